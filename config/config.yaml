@@ -1,0 +1,101 @@
+# aedmp workflow configuration. Validated against workflow/schemas/config.schema.yaml
+# before any job runs (unknown keys and wrong types stop the run, naming the key).
+# Every rule receives the settings it uses through `params:`, so changing one value here
+# reruns exactly the jobs that depend on it.
+
+data:
+  # Where raw ASF/AMC files come from: CMU's own site (default), a local folder with
+  # CMU's layout (subjects/NN/NN.asf, subjects/NN/NN_TT.amc) or a base URL with that layout.
+  # The environment variable AEDMP_DATA_MIRROR overrides this value.
+  source: "http://mocap.cs.cmu.edu"
+  # Trials that the source does not have: false = stop with an error naming the trial;
+  # true = warn, skip them, and record them in every table and the report.
+  # AEDMP_SKIP_UNAVAILABLE=1 also enables it.
+  skip_unavailable: false
+  # Manifest of every trial the default config uses (description, frames, canonical hash).
+  manifest: "config/manifest.tsv"
+  # Download retries (with exponential back-off) and per-request timeout in seconds.
+  retries: 4
+  timeout_s: 60
+
+# Datasets: name -> trials (CMU ids SS_TT) and the trial evaluated in Table I.
+# The paper trains on 21 walking and 9 jogging sequences; CMU's full sets are listed here,
+# and the mirror's gaps are handled by data.skip_unavailable.
+datasets:
+  walking:      # subject 35, every trial INDEX.txt calls "walk"
+    trials: ["35_01", "35_02", "35_03", "35_04", "35_05", "35_06", "35_07", "35_08", "35_09", "35_10", "35_11",
+             "35_12", "35_13", "35_14", "35_15", "35_16", "35_28", "35_29", "35_30", "35_31", "35_32", "35_33", "35_34"]
+    eval_trial: "35_01"
+  jogging:      # subject 35, "run/jog"
+    trials: ["35_17", "35_18", "35_19", "35_20", "35_21", "35_22", "35_23", "35_24", "35_25", "35_26"]
+    eval_trial: "35_17"
+  balance:      # subject 49, "balance on one leg, outstretched arms"
+    trials: ["49_18", "49_19", "49_20"]
+    eval_trial: "49_18"
+  kicking:      # subject 74, "kick"
+    trials: ["74_03", "74_04", "74_05", "74_06"]
+    eval_trial: "74_03"
+  punching:     # subject 143, "Punching"
+    trials: ["143_23"]
+    eval_trial: "143_23"
+  taichi:       # The paper's Table I names subject 120 for tai chi, but CMU's index has no
+                # tai chi for 120; "12_04" is CMU's only tai chi trial, and our mirror lacks it.
+    trials: ["12_04"]
+    eval_trial: "12_04"
+
+# Movements of Table I, in the paper's column order (each must be a dataset above).
+table1_movements: [walking, balance, kicking, taichi, punching]
+
+preprocess:
+  # Frames per sequence after segmentation/scaling (paper: 70).
+  frames: 70
+  # How a trial becomes 70-frame sequences:
+  #   window   = cut `window_frames` consecutive frames (at 120 Hz) starting at
+  #              `start_frame`, then resample that window to `frames`;
+  #   resample = scale the whole trial to `frames`.
+  # The default was chosen by `workflow/rules/calibrate.smk` (plain joint-space DMP only,
+  # never the learned models) as the protocol whose DMP row is closest to the paper's;
+  # see README "Segmentation protocol".
+  segmentation: window
+  window_frames: 140
+  start_frame: 0
+  # Non-overlapping windows taken per trial (1 = one sequence per trial, as the paper).
+  segments_per_trial: 1
+  # Channels whose variance (rad^2, over the dataset's frames) is below this are dropped
+  # (the paper: 6 clavicle/finger channels with variance < 1e-26).
+  variance_threshold: 1.0e-10
+  # The root's 6 channels (translation and orientation) are always dropped (paper III-A).
+
+dmp:
+  n_kernels: 20            # paper III-B
+  alpha_z: 25.0            # beta_z = alpha_z / 4 (critical damping, paper III-B)
+  forcing: paper           # paper = eq. 4 as written; standard = s*(g-y0)*sum(psi w)/sum(psi)
+  ridge: 1.0e-6            # ridge on the least-squares fit of the forcing weights (eq. 8)
+
+pca:
+  n_components: 5          # PCA-DMP baseline (paper III-B)
+
+autoencoder:
+  hidden: [36, 20, 5]      # encoder layer sizes; decoder mirrors them with tied weights
+  masking_p: 0.1           # probability that an input joint is set to 0 (eq. 2)
+
+training:
+  device: auto             # auto = CUDA when present, else CPU; or "cpu" / "cuda"
+  seeds: [0, 1, 2]         # every model is trained once per seed; tables report the spread
+  optimizer: adam
+  pretrain_epochs: 400     # denoising autoencoder pre-training (eq. 2)
+  pretrain_lr: 3.0e-3
+  pretrain_batch: 256      # frames per batch
+  finetune_epochs: 300     # joint AE-DMP training (eq. 9), whole sequences per batch
+  finetune_lr: 1.0e-3
+  lambda_forcing: 1.0e-3   # lambda of eq. 9
+  eta_sparse: 1.0e-3       # eta of eq. 10 (sparse AE-DMP)
+
+imputation:
+  steps: 4                 # k of III-D
+  init: mean               # initial value of the missing joints: mean (= 0 after normalisation)
+
+experiments:
+  missing_section_observed: 10  # III-E: first 10 frames observed, the last 60 filled
+  generation_steps: 5           # interpolation steps between walking and jogging level (III-C)
+  goal_offsets: [-0.3, -0.15, 0.0, 0.15, 0.3]   # III-F: latent goal shifts (normalised latent units)

@@ -1,0 +1,236 @@
+"""Reader for Acclaim Motion Capture (AMC) files, against a parsed ASF skeleton.
+
+Layout of an AMC file::
+
+    # comment lines                      (header only)
+    :FULLY-SPECIFIED
+    :DEGREES                             (or :RADIANS)
+    1                                    frame number, 1, 2, 3, ... consecutively
+    root tx ty tz rx ry rz               values in the ASF root ``order``
+    lowerback rx ry rz                   values in that bone's ASF ``dof`` order
+    ...                                  one line per bone that has dofs
+    2
+    ...
+
+Notation and units used throughout:
+
+``T``
+    number of frames; ``C`` number of channels (62 for CMU skeletons).
+channel
+    ``"bone.dof"`` in lowercase, e.g. ``root.tx``, ``lfemur.rx``. The channel layout is
+    the bone order of the lines in frame 1, each bone contributing its dofs in ASF
+    order (see :func:`channel_layout`). Later frames may list the bones in another
+    order; their values are put into frame 1's layout.
+values
+    ``root.tx/ty/tz`` are lengths in ASF length units; every other channel is an
+    angle in :attr:`Motion.angle_unit` (degrees for CMU). :meth:`Motion.radians`
+    converts the angle channels only.
+
+Every frame must list exactly the bones that have dofs in the skeleton, plus ``root``;
+bones without dofs (``lhipjoint``, ``rhipjoint`` in CMU) must not appear. Any defect
+raises :class:`~aedmp.data.errors.ParseError` with the line number. The angle unit is
+taken from ``:DEGREES``/``:RADIANS`` and falls back to the ASF's ``:units angle``.
+CMU files are sampled at 120 frames per second, the default ``frame_rate``.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .asf import ROOT, Skeleton
+from .errors import NUMBER_LIST_RE, ParseError, parse_float, read_text
+
+#: Frame rate of the CMU database (frames per second).
+CMU_FRAME_RATE = 120.0
+#: Root channels that are translations (ASF length units), not angles.
+ROOT_TRANSLATION_CHANNELS = ("root.tx", "root.ty", "root.tz")
+_HEADER_KEYWORDS = (":FULLY-SPECIFIED", ":DEGREES", ":RADIANS")
+
+
+@dataclass(frozen=True, eq=False)
+class Motion:
+    """One AMC trial.
+
+    ``frames``: shape (T, C), float64, in file units (translations in ASF length units,
+    angles in ``angle_unit``). ``channels``: the C channel names, column order.
+    ``frame_rate``: frames per second. ``source``: file the motion came from.
+    """
+
+    frames: np.ndarray
+    channels: tuple[str, ...]
+    angle_unit: str
+    frame_rate: float = CMU_FRAME_RATE
+    source: str = "<string>"
+
+    def __post_init__(self) -> None:
+        if self.frames.ndim != 2 or self.frames.shape[1] != len(self.channels):
+            raise ValueError(f"frames of shape {self.frames.shape} do not match {len(self.channels)} channels")
+        if self.angle_unit not in ("deg", "rad"):
+            raise ValueError(f"angle_unit must be 'deg' or 'rad', not {self.angle_unit!r}")
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.frames.shape[0])
+
+    @property
+    def bone_order(self) -> tuple[str, ...]:
+        """Bones in channel order (``root`` first for CMU), each once."""
+        return tuple(dict.fromkeys(channel.split(".", 1)[0] for channel in self.channels))
+
+    @property
+    def angle_channel_mask(self) -> np.ndarray:
+        """Shape (C,) bool: True for angle channels, False for root translations."""
+        return np.array([channel not in ROOT_TRANSLATION_CHANNELS for channel in self.channels])
+
+    def radians(self) -> np.ndarray:
+        """Return a (T, C) copy with angle channels in radians; translations unchanged."""
+        out = np.array(self.frames, dtype=np.float64, copy=True)
+        if self.angle_unit == "deg":
+            mask = self.angle_channel_mask
+            out[:, mask] = np.deg2rad(out[:, mask])
+        return out
+
+
+def bone_channel_names(skeleton: Skeleton, bone: str) -> tuple[str, ...]:
+    """Channel names of one bone (``root`` included), in the order the AMC lists its values."""
+    if bone == ROOT:
+        return tuple(f"{ROOT}.{channel.lower()}" for channel in skeleton.root.order)
+    return tuple(f"{bone}.{dof}".lower() for dof in skeleton.bones[bone].dof)
+
+
+def channel_layout(skeleton: Skeleton, bone_order: Sequence[str] | None = None) -> tuple[str, ...]:
+    """Channel names for bones listed in ``bone_order`` (default: root, then ASF order).
+
+    ``bone_order`` must contain ``root`` and every bone with dofs exactly once, and no
+    bone without dofs; raises ValueError otherwise.
+    """
+    required = (ROOT, *skeleton.dof_bones)
+    order = tuple(required if bone_order is None else bone_order)
+    if len(set(order)) != len(order) or set(order) != set(required):
+        raise ValueError(f"bone order {order} is not a permutation of root and the bones with dofs {required}")
+    return tuple(channel for bone in order for channel in bone_channel_names(skeleton, bone))
+
+
+def parse_amc(path: str | os.PathLike, skeleton: Skeleton, frame_rate: float = CMU_FRAME_RATE) -> Motion:
+    """Parse the AMC file at ``path``. Raises ParseError (bad content) or OSError (I/O)."""
+    return parse_amc_text(read_text(path), skeleton, source=str(path), frame_rate=frame_rate)
+
+
+def parse_amc_text(
+    text: str, skeleton: Skeleton, source: str = "<string>", frame_rate: float = CMU_FRAME_RATE
+) -> Motion:
+    """Parse AMC content given as a string; ``source`` names it in error messages."""
+    lines = text.split("\n")
+    n_lines = len(lines)
+
+    # Header: comments and keywords up to the first frame number.
+    angle_unit: str | None = None
+    index = 0
+    while index < n_lines:
+        stripped = lines[index].strip()
+        if stripped and not stripped.startswith("#"):
+            if not stripped.startswith(":"):
+                break
+            if stripped not in _HEADER_KEYWORDS:
+                raise ParseError(source, index + 1, "a header keyword (" + ", ".join(_HEADER_KEYWORDS) + ")", stripped)
+            if stripped != ":FULLY-SPECIFIED":
+                unit = "deg" if stripped == ":DEGREES" else "rad"
+                if angle_unit not in (None, unit):
+                    raise ParseError(source, index + 1, "only one of :DEGREES and :RADIANS", stripped)
+                angle_unit = unit
+        index += 1
+    if angle_unit is None:
+        angle_unit = skeleton.angle_unit
+
+    # value count per bone allowed in a frame
+    arity = {ROOT: len(skeleton.root.order), **{name: len(skeleton.bones[name].dof) for name in skeleton.dof_bones}}
+    n_bones = len(arity)
+
+    # Frames. Value tokens are collected as strings and converted in one numpy call;
+    # each token is syntax-checked per line first so that errors carry a line number.
+    tokens: list[str] = []
+    line_numbers: list[list[int]] = []  # per frame: line of each bone, in layout order
+    bone_order: list[str] | None = None  # layout, fixed by frame 1
+    slot: dict[str, int] = {}  # bone -> position in bone_order
+    frame_number = 0
+    frame_lines: list[tuple[str, list[str], int]] = []  # (bone, value tokens, line) of current frame
+    seen: set[str] = set()
+    last_content_line = index
+
+    def close_frame(found_line: int | None, found: str | None) -> None:
+        """Check that the current frame lists every bone; append its values in layout order."""
+        nonlocal bone_order, slot
+        if len(frame_lines) != n_bones:
+            missing = [bone for bone in arity if bone not in seen]
+            raise ParseError(
+                source, found_line, f"a line for bone '{missing[0]}' in frame {frame_number}", found
+            )
+        names = [bone for bone, _, _ in frame_lines]
+        if bone_order is None:
+            bone_order = names
+            slot = {bone: position for position, bone in enumerate(names)}
+        if names == bone_order:
+            for _, values, _ in frame_lines:
+                tokens.extend(values)
+            line_numbers.append([number for _, _, number in frame_lines])
+        else:
+            ordered = sorted(frame_lines, key=lambda item: slot[item[0]])
+            for _, values, _ in ordered:
+                tokens.extend(values)
+            line_numbers.append([number for _, _, number in ordered])
+
+    for index in range(index, n_lines):
+        parts = lines[index].split()
+        if not parts:
+            continue
+        number = index + 1
+        last_content_line = number
+        head = parts[0]
+        if len(parts) == 1 and head.isascii() and head.isdigit():
+            if frame_number:
+                close_frame(number, head)
+            if int(head) != frame_number + 1:
+                raise ParseError(source, number, f"frame number {frame_number + 1}", head)
+            frame_number += 1
+            frame_lines = []
+            seen = set()
+            continue
+        if not frame_number:
+            raise ParseError(source, number, "frame number 1", lines[index].strip())
+        expected_count = arity.get(head)
+        if expected_count is None:
+            if head in skeleton.bones:
+                raise ParseError(source, number, f"a bone with dofs (bone '{head}' has none)", head)
+            raise ParseError(source, number, "a bone name from the skeleton or the next frame number", head)
+        if head in seen:
+            raise ParseError(source, number, f"each bone once per frame ('{head}' repeated in frame {frame_number})", head)
+        values = parts[1:]
+        if len(values) != expected_count:
+            raise ParseError(
+                source, number, f"{expected_count} values for '{head}'", lines[index].strip()
+            )
+        if NUMBER_LIST_RE.fullmatch(" ".join(values)) is None:
+            for token in values:
+                parse_float(token, path=source, line=number, expected=f"a number for '{head}'")
+        seen.add(head)
+        frame_lines.append((head, values, number))
+
+    if not frame_number:
+        raise ParseError(source, None, "at least one frame", None)
+    # A frame cut short by the end of the file is reported where its next line belongs.
+    close_frame(last_content_line + 1, None)
+
+    assert bone_order is not None  # set by the first close_frame
+    channels = channel_layout(skeleton, bone_order)
+    frames = np.array(tokens, dtype=np.float64).reshape(frame_number, len(channels))
+    if not np.isfinite(frames).all():
+        # Syntactically valid but beyond float64 range (e.g. 1e999): locate it.
+        t, c = np.argwhere(~np.isfinite(frames))[0]
+        bone = channels[c].split(".", 1)[0]
+        line = line_numbers[t][bone_order.index(bone)]
+        raise ParseError(source, int(line), f"a finite number for '{bone}'", lines[line - 1].strip())
+    return Motion(frames=frames, channels=channels, angle_unit=angle_unit, frame_rate=frame_rate, source=source)

@@ -1,0 +1,89 @@
+"""Errors raised by the ASF/AMC readers, and the strict number syntax they share.
+
+Every defect in an input file is reported as :class:`ParseError`, which names the file,
+the 1-based line number (``None`` when the problem is not tied to one line, e.g. a
+missing section) and what the reader expected there. Line numbers count ``\\n``
+terminators, so they agree with editors for both LF and CRLF files.
+
+Numbers are read with one grammar for both formats: optional sign, ASCII digits with an
+optional decimal point, optional exponent (``-7.62852e-016``, ``.5``, ``20``). Python's
+``float`` is deliberately not the judge: it also accepts ``nan``, ``inf``, ``1_0`` and
+non-ASCII digits, none of which belong in a mocap file.
+"""
+
+from __future__ import annotations
+
+import re
+
+#: One decimal number, ASCII only (no ``nan``/``inf``, no ``_`` separators).
+NUMBER_PATTERN = r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
+NUMBER_RE = re.compile(NUMBER_PATTERN)
+#: One or more numbers separated by single spaces (for tokens re-joined with " ").
+NUMBER_LIST_RE = re.compile(rf"{NUMBER_PATTERN}(?: {NUMBER_PATTERN})*")
+INTEGER_RE = re.compile(r"[+-]?[0-9]+")
+
+
+class ParseError(ValueError):
+    """A malformed ASF or AMC input.
+
+    Attributes
+    ----------
+    path:
+        The file (or pseudo-name such as ``"<string>"``) being read.
+    line:
+        1-based line number of the offending line, or ``None`` if the defect is not
+        located on one line.
+    expected:
+        Human-readable description of what the reader expected.
+    got:
+        The text found instead; ``None`` means the input ended.
+    """
+
+    def __init__(self, path: str, line: int | None, expected: str, got: str | None = None) -> None:
+        self.path = str(path)
+        self.line = line
+        self.expected = expected
+        self.got = got
+        where = self.path if line is None else f"{self.path}:{line}"
+        found = "end of input" if got is None else repr(got)
+        super().__init__(f"{where}: expected {expected}, got {found}")
+
+    def __reduce__(self):
+        # The default exception pickling calls cls(*self.args) with the formatted
+        # message only; rebuild from the structured fields instead (multiprocessing).
+        return (type(self), (self.path, self.line, self.expected, self.got))
+
+
+def parse_float(token: str, *, path: str, line: int, expected: str) -> float:
+    """Return ``token`` as a finite float, or raise :class:`ParseError` at ``line``."""
+    if NUMBER_RE.fullmatch(token) is None:
+        raise ParseError(path, line, expected, token)
+    value = float(token)
+    if value in (float("inf"), float("-inf")):
+        # Syntactically a number but overflows float64 (e.g. 1e999).
+        raise ParseError(path, line, f"{expected} (finite in float64)", token)
+    return value
+
+
+def parse_int(token: str, *, path: str, line: int, expected: str) -> int:
+    """Return ``token`` as an int, or raise :class:`ParseError` at ``line``."""
+    if INTEGER_RE.fullmatch(token) is None:
+        raise ParseError(path, line, expected, token)
+    return int(token)
+
+
+def decode_text(data: bytes, path: str) -> str:
+    """Decode file bytes as UTF-8 (CMU files are ASCII); undecodable bytes are a ParseError."""
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        bad = data[exc.start : exc.end].decode("latin-1")
+        raise ParseError(path, line, "UTF-8 text", bad) from None
+
+
+def read_text(path) -> str:
+    """Read a whole input file as text; OSErrors (missing file, ...) propagate unchanged."""
+    with open(path, "rb") as handle:
+        data = handle.read()
+    return decode_text(data, str(path))

@@ -1,0 +1,305 @@
+"""Preprocessing of CMU trials into the paper's datasets (Section III-A).
+
+Notation
+--------
+A trial is a motion of ``T`` frames at 120 Hz with ``C = 62`` channels (root translation in
+ASF length units, every other channel an angle).  A *dataset* is ``N`` sequences of
+``F = 70`` frames each (the paper's "segmented or scaled to 70 frames") over ``D = 50``
+channels: the root's 6 channels are dropped, and so are the channels whose variance over
+the dataset is below a threshold (the paper's 6 near-constant clavicle/finger channels).
+
+Steps, in order:
+
+1. angles to radians, and Euler wrap-arounds unwrapped (``np.unwrap``), so that no channel
+   jumps by about 2π between frames (the kicking and punching trials have such jumps);
+2. segmentation: ``window`` cuts ``window_frames`` consecutive frames from ``start_frame``
+   and resamples them to ``F`` frames, ``resample`` scales the whole trial to ``F`` frames
+   (linear interpolation on a uniform grid; both keep the end points);
+3. channel selection (root and low-variance channels dropped, by name);
+4. normalisation of every channel to zero mean within [-1, 1]:
+   ``x_norm = (x - offset) / scale`` with ``offset`` the channel mean over the dataset and
+   ``scale = max |x - offset|``; the map is stored so that every error can be reported in
+   radians (``x = x_norm * scale + offset``).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from aedmp.atomic import atomic_path, write_json_atomic
+from aedmp.data.amc import parse_amc
+from aedmp.data.asf import parse_asf
+
+ROOT_PREFIX = "root."
+CMU_FRAME_RATE_HZ = 120.0
+
+
+@dataclass(frozen=True)
+class SegmentationSettings:
+    """How a trial becomes fixed-length sequences (see module docstring)."""
+
+    frames: int = 70
+    segmentation: str = "window"
+    window_frames: int = 140
+    start_frame: int = 0
+    segments_per_trial: int = 1
+
+    def __post_init__(self) -> None:
+        if self.segmentation not in ("window", "resample"):
+            raise ValueError(f"segmentation must be 'window' or 'resample', got {self.segmentation!r}")
+        if self.frames < 2 or self.window_frames < 2 or self.segments_per_trial < 1:
+            raise ValueError(f"invalid segmentation settings: {self}")
+
+
+def is_angle_channel(name: str) -> bool:
+    """Every channel is an angle except the root's translation (``root.tx/ty/tz``)."""
+    return name not in ("root.tx", "root.ty", "root.tz")
+
+
+def unwrap_angles(frames_rad: np.ndarray, channels: Sequence[str]) -> np.ndarray:
+    """Remove 2π jumps of Euler angles along time.
+
+    frames_rad: (T, C) radians (translations untouched). Returns a new (T, C) array.
+    """
+    out = np.array(frames_rad, dtype=np.float64, copy=True)
+    angle_cols = [i for i, c in enumerate(channels) if is_angle_channel(c)]
+    out[:, angle_cols] = np.unwrap(out[:, angle_cols], axis=0)
+    return out
+
+
+def load_trial_radians(asf_path: str | Path, amc_path: str | Path) -> tuple[np.ndarray, tuple[str, ...]]:
+    """Parse one trial; return its frames (T, 62) in radians, unwrapped, and channel names."""
+    skeleton = parse_asf(asf_path)
+    motion = parse_amc(amc_path, skeleton)
+    return unwrap_angles(motion.radians(), motion.channels), tuple(motion.channels)
+
+
+def resample_sequence(seq: np.ndarray, n_frames: int) -> np.ndarray:
+    """Linear resampling of (T, C) to (n_frames, C) on a uniform grid; end points are kept."""
+    seq = np.asarray(seq, dtype=np.float64)
+    if seq.shape[0] < 2:
+        raise ValueError(f"cannot resample a sequence of {seq.shape[0]} frame(s)")
+    src = np.linspace(0.0, 1.0, seq.shape[0])
+    dst = np.linspace(0.0, 1.0, n_frames)
+    # np.interp is 1-d; the column loop is over channels of one trial (cheap, C = 62).
+    return np.stack([np.interp(dst, src, seq[:, c]) for c in range(seq.shape[1])], axis=1)
+
+
+def segment_trial(frames: np.ndarray, settings: SegmentationSettings, trial: str = "?") -> list[np.ndarray]:
+    """Cut/scale one trial (T, C) into ``settings.frames``-frame sequences.
+
+    ``window`` mode takes up to ``segments_per_trial`` consecutive, non-overlapping windows
+    of ``window_frames`` source frames starting at ``start_frame`` (at least one, or an
+    error naming the trial if it is too short); ``resample`` mode returns the whole trial
+    scaled to ``frames``.
+    """
+    if settings.segmentation == "resample":
+        return [resample_sequence(frames, settings.frames)]
+    segments = []
+    for k in range(settings.segments_per_trial):
+        start = settings.start_frame + k * settings.window_frames
+        stop = start + settings.window_frames
+        if stop > frames.shape[0]:
+            break
+        segments.append(resample_sequence(frames[start:stop], settings.frames))
+    if not segments:
+        raise ValueError(
+            f"trial {trial}: {frames.shape[0]} frames, too short for a window of "
+            f"{settings.window_frames} frames starting at frame {settings.start_frame}"
+        )
+    return segments
+
+
+def select_channels(
+    sequences: np.ndarray, channels: Sequence[str], variance_threshold: float
+) -> tuple[list[str], dict[str, float]]:
+    """Channels kept (in frame order) and those dropped for low variance, with their variance.
+
+    sequences: (N, F, C) radians. The root's channels are always dropped (not listed).
+    """
+    flat = sequences.reshape(-1, sequences.shape[-1])
+    variance = flat.var(axis=0)
+    kept, dropped = [], {}
+    for i, name in enumerate(channels):
+        if name.startswith(ROOT_PREFIX):
+            continue
+        if variance[i] < variance_threshold:
+            dropped[name] = float(variance[i])
+        else:
+            kept.append(name)
+    return kept, dropped
+
+
+@dataclass
+class Normaliser:
+    """Per-channel affine map to zero mean within [-1, 1]: ``x_norm = (x - offset_) / scale_``."""
+
+    offset_: np.ndarray | None = None
+    scale_: np.ndarray | None = None
+
+    def fit(self, x: np.ndarray) -> "Normaliser":
+        """x: (..., D) radians."""
+        flat = np.asarray(x, dtype=np.float64).reshape(-1, np.shape(x)[-1])
+        self.offset_ = flat.mean(axis=0)
+        spread = np.abs(flat - self.offset_).max(axis=0)
+        # A channel that survived selection has non-zero spread; guard anyway so that a
+        # constant channel maps to 0 rather than NaN.
+        self.scale_ = np.where(spread > 0, spread, 1.0)
+        return self
+
+    def transform(self, x: np.ndarray) -> np.ndarray:
+        return (np.asarray(x) - self.offset_) / self.scale_
+
+    def inverse_transform(self, x_norm: np.ndarray) -> np.ndarray:
+        return np.asarray(x_norm) * self.scale_ + self.offset_
+
+
+@dataclass
+class Dataset:
+    """A preprocessed dataset as stored in ``results/data/{name}.npz``.
+
+    sequences:      (N, F, D) normalised to zero mean within [-1, 1]
+    radians:        (N, F, D) the same in radians
+    full_radians:   (N, F, 62) every channel (root included) in radians, for forward kinematics
+    sequence_trials: (N,) trial id of each sequence
+    channels:       (D,) kept channel names; all_channels: (62,) the trial's frame layout
+    offset, scale:  (D,) the normalisation map
+    """
+
+    name: str
+    sequences: np.ndarray
+    radians: np.ndarray
+    full_radians: np.ndarray
+    sequence_trials: list[str]
+    channels: list[str]
+    all_channels: list[str]
+    offset: np.ndarray
+    scale: np.ndarray
+    meta: dict = field(default_factory=dict)
+
+    def to_radians(self, x_norm: np.ndarray) -> np.ndarray:
+        """Map normalised (..., D) values back to radians."""
+        return np.asarray(x_norm) * self.scale + self.offset
+
+    def to_normalised(self, x_rad: np.ndarray) -> np.ndarray:
+        return (np.asarray(x_rad) - self.offset) / self.scale
+
+    def sequences_of(self, trial: str) -> np.ndarray:
+        """Indices of the sequences cut from ``trial``."""
+        idx = [i for i, t in enumerate(self.sequence_trials) if t == trial]
+        if not idx:
+            raise KeyError(f"dataset {self.name!r} has no sequence of trial {trial} (has {sorted(set(self.sequence_trials))})")
+        return np.asarray(idx)
+
+
+def build_dataset(
+    name: str,
+    trials: Sequence[tuple[str, Path, Path]],
+    settings: SegmentationSettings,
+    variance_threshold: float,
+    skipped: Sequence[dict] = (),
+) -> Dataset:
+    """Build a dataset from ``(trial_id, asf_path, amc_path)`` triples (all present on disk)."""
+    if not trials:
+        raise ValueError(f"dataset {name!r}: no trial available (skipped: {[s.get('trial') for s in skipped]})")
+    segments, seq_trials, frames_before = [], [], {}
+    layout: tuple[str, ...] | None = None
+    for trial_id, asf_path, amc_path in trials:
+        frames, channels = load_trial_radians(asf_path, amc_path)
+        if layout is None:
+            layout = channels
+        elif channels != layout:
+            raise ValueError(f"dataset {name!r}: trial {trial_id} ({amc_path}) has channel layout {channels}, expected {layout}")
+        frames_before[trial_id] = int(frames.shape[0])
+        for seg in segment_trial(frames, settings, trial_id):
+            segments.append(seg)
+            seq_trials.append(trial_id)
+    full = np.stack(segments)  # (N, F, 62)
+    kept, dropped = select_channels(full, layout, variance_threshold)
+    cols = [layout.index(c) for c in kept]
+    radians = full[:, :, cols]
+    norm = Normaliser().fit(radians)
+    meta = {
+        "dataset": name,
+        "trials_used": [t for t, _, _ in trials],
+        "trials_skipped": list(skipped),
+        "frames_before": frames_before,
+        "frames_after": settings.frames,
+        "n_sequences": len(seq_trials),
+        "sequence_trials": seq_trials,
+        "segmentation": {
+            "mode": settings.segmentation,
+            "window_frames": settings.window_frames,
+            "start_frame": settings.start_frame,
+            "segments_per_trial": settings.segments_per_trial,
+            "source_frame_rate_hz": CMU_FRAME_RATE_HZ,
+        },
+        "channels": kept,
+        "n_channels": len(kept),
+        "dropped_root_channels": [c for c in layout if c.startswith(ROOT_PREFIX)],
+        "dropped_low_variance_channels": dropped,
+        "variance_threshold_rad2": variance_threshold,
+        "normalisation": {
+            "formula": "x_norm = (x_rad - offset) / scale",
+            "offset": dict(zip(kept, norm.offset_.tolist())),
+            "scale": dict(zip(kept, norm.scale_.tolist())),
+        },
+        "angle_unit": "rad",
+        "unwrapped": True,
+    }
+    return Dataset(
+        name=name,
+        sequences=norm.transform(radians),
+        radians=radians,
+        full_radians=full,
+        sequence_trials=seq_trials,
+        channels=kept,
+        all_channels=list(layout),
+        offset=norm.offset_,
+        scale=norm.scale_,
+        meta=meta,
+    )
+
+
+def save_dataset(dataset: Dataset, npz_path: str | Path, json_path: str | Path) -> None:
+    """Write the arrays (npz) and the sidecar (JSON), each atomically."""
+    with atomic_path(npz_path) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez(
+                fh,
+                sequences=dataset.sequences,
+                radians=dataset.radians,
+                full_radians=dataset.full_radians,
+                sequence_trials=np.asarray(dataset.sequence_trials),
+                channels=np.asarray(dataset.channels),
+                all_channels=np.asarray(dataset.all_channels),
+                offset=dataset.offset,
+                scale=dataset.scale,
+            )
+    write_json_atomic(json_path, dataset.meta)
+
+
+def load_dataset(npz_path: str | Path) -> Dataset:
+    """Load a dataset written by :func:`save_dataset` (its sidecar is read if present)."""
+    npz_path = Path(npz_path)
+    with np.load(npz_path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    sidecar = npz_path.with_suffix(".json")
+    meta = json.loads(sidecar.read_text()) if sidecar.exists() else {}
+    return Dataset(
+        name=meta.get("dataset", npz_path.stem),
+        sequences=arrays["sequences"],
+        radians=arrays["radians"],
+        full_radians=arrays["full_radians"],
+        sequence_trials=[str(t) for t in arrays["sequence_trials"]],
+        channels=[str(c) for c in arrays["channels"]],
+        all_channels=[str(c) for c in arrays["all_channels"]],
+        offset=arrays["offset"],
+        scale=arrays["scale"],
+        meta=meta,
+    )

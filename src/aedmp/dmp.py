@@ -1,0 +1,724 @@
+r"""Discrete Dynamic Movement Primitives (Ijspeert et al. 2013), batched and differentiable.
+
+A small functional numerical core (pure torch functions, shapes documented) under a thin
+scikit-learn-style class :class:`DMP`.  Every function follows the device and dtype of
+its tensor inputs, works on CPU or CUDA, and is batched over demonstrations and
+channels by broadcasting (no Python loop over either), so that AE-DMP can hold one
+weight tensor per demonstration as an ``nn.Parameter``, compute the forcing targets
+``f_t`` from encoder outputs with :func:`forcing_targets`, the DMP forcing ``f_s`` with
+:func:`forcing_term`, and back-propagate through :func:`rollout`.
+
+Notation and units
+------------------
+``B`` demonstrations, ``T`` frames, ``D`` channels (latent features or joints),
+``K`` kernels.  A trajectory ``y`` has shape ``(B, T, D)`` (any leading batch shape
+``(..., T, D)`` works); frame ``n`` is at time ``t_n = n * dt`` seconds,
+``n = 0 .. T-1``, so the movement lasts ``t_end = (T - 1) * dt``.  When no ``dt`` is
+given to :meth:`DMP.fit`, time is normalised: ``dt = 1 / (T - 1)``, ``t_end = 1``.
+
+Transformation system (second order, per channel)::
+
+    tau^2 * ydd = alpha_z * (beta_z * (g - y) - tau * yd) + f(s)
+
+equivalently, with the scaled velocity ``z = tau * yd``::
+
+    tau * zd = alpha_z * (beta_z * (g - y) - z) + f(s),      tau * yd = z.
+
+The paper's eq. 3 writes ``tau * ydd = alpha_z (beta_z (g - y) - yd) + f``, i.e. the
+first-order form above with ``z`` printed as ``yd``; its eq. 7 (the forcing targets)
+has ``tau * yd``.  We use the form consistent with eq. 7 and Ijspeert et al. 2013
+eq. 2.1, because it is the only one in which ``tau`` is a pure time scaling: in the
+normalised time ``u = t / tau`` the equation reads
+``y'' = alpha_z (beta_z (g - y) - y') + f`` whatever ``tau`` is, so a DMP run with
+``2 * tau`` traces the same path at half the speed.
+
+Canonical system ``tau * sd = -alpha_s * s``, ``s(0) = 1``, solved exactly:
+``s(t) = exp(-alpha_s * t / tau)``.
+
+``tau``: seconds; fitted as the demonstration's duration ``tau = t_end`` (so ``tau = 1``
+with normalised time).  With this choice the constants ``alpha_z, beta_z, alpha_s`` are
+dimensionless in normalised time and the defaults below do not depend on the frame rate.
+
+``alpha_s = ln(100) ~ 4.605`` (default) so that ``s(t_end) = 0.01`` at ``tau = t_end``:
+the phase sweeps almost its whole range ``(1, 0.01]`` during the demonstration, so the
+kernels cover all of it, and the phase-gated ``"standard"`` forcing has decayed to 1 % at
+the end, so the attractor ``g`` dominates.  It is also the value movement_primitives
+uses, which keeps our oracle comparison exact.
+
+Kernels (paper eq. 6): ``Psi_i(s) = exp(-(s - c_i)^2 / (2 sigma_i^2))``.  Centres are the
+phase at ``K`` equally spaced times ``t_i = i * tau / (K - 1)``, ``i = 0 .. K-1``:
+``c_i = exp(-alpha_s * i / (K - 1))`` (independent of ``tau``, because they live in phase
+space).  Widths from the spacing of neighbouring centres::
+
+    sigma_i = |c_{i+1} - c_i| / sqrt(2 * ln(1 / overlap)),   sigma_{K-1} = sigma_{K-2},
+
+i.e. kernel ``i`` has the value ``overlap`` (default 0.8) at the next centre -- the
+movement_primitives convention (``h_i = ln(1/overlap) / (c_{i+1} - c_i)^2``,
+``h_i = 1 / (2 sigma_i^2)``).  Defaults: ``K = 20`` (the paper, III-B),
+``alpha_z = 25``, ``beta_z = alpha_z / 4`` (critical damping, the paper and [10]).
+
+Forcing term, two forms (``forcing=``):
+
+* ``"paper"`` (default), eq. 4 exactly: ``f(s) = sum_i Psi_i(s) w_i / sum_i Psi_i(s)``
+  -- no phase factor, no ``(g - y0)`` factor.  The paper's III-F says the right side may
+  be multiplied by ``(g - y0)`` when invariance is needed; its punching and walking
+  experiments do not.
+* ``"standard"`` (Ijspeert et al. 2013 eq. 2.3):
+  ``f(s) = s * (g - y0) * sum_i Psi_i(s) w_i / sum_i Psi_i(s)``.  Walking is cyclic, so
+  ``g ~ y0`` in many channels: the amplitude ``g - y0`` then tends to 0, the least-squares
+  weights grow like ``1 / (g - y0)`` and any later goal change is amplified by
+  ``(g' - y0) / (g - y0)``.  We guard it with ``amplitude_floor``: the amplitude used is
+  ``sign(g - y0) * max(|g - y0|, amplitude_floor)`` (``sign(0) = +1``), in both fitting and
+  rollout, so the fitted forcing and the reproduction are unaffected, the weights stay
+  finite (``<= |f| / amplitude_floor``), and goal scaling is meaningful only for channels
+  whose amplitude exceeds the floor.  Default ``1e-2``, i.e. 1 % of the ``[-1, 1]`` range
+  of the paper's normalised data and of tanh features.  Prefer ``"paper"`` for cyclic data.
+
+Forcing targets (paper eq. 7), per frame::
+
+    f_t = tau^2 * ydd_demo - alpha_z * (beta_z * (g - y_demo) - tau * yd_demo),
+
+with ``g`` the last frame and the derivatives from :func:`derivatives`: central
+differences in the interior (second order), second-order one-sided differences at both
+ends::
+
+    yd_0    = (-3 y_0 + 4 y_1 - y_2) / (2 dt),        yd_n  = (y_{n+1} - y_{n-1}) / (2 dt),
+    ydd_0   = (2 y_0 - 5 y_1 + 4 y_2 - y_3) / dt^2,    ydd_n = (y_{n+1} - 2 y_n + y_{n-1}) / dt^2,
+
+mirrored at the last frame (exact for quadratics; needs ``T >= 4``).
+
+Weights (paper eq. 8): per demonstration and channel, the (ridge-regularised) least
+squares ``w = argmin ||f_t - a X w||^2 + ridge ||w||^2`` over the ``T`` frames, where
+``X`` (T, K) is the design matrix (normalised kernels, times ``s`` for ``"standard"``)
+and ``a`` the amplitude (1 for ``"paper"``).  ``X`` is shared by all demonstrations, so
+it is decomposed once (SVD, float64) and the solution is a linear map of ``f_t``:
+differentiable, and with ``ridge = 0`` the minimum-norm least-squares solution.
+
+Rollout: the transformation system is integrated with the classical 4th-order
+Runge-Kutta method, ``substeps`` (default 4) RK4 steps per frame interval, on the
+demonstration's time grid, with the forcing evaluated at the exact phase of every RK4
+stage time.  Start: ``y(0) = y0`` (first frame by default) and ``yd(0) = v0``; by default
+the demonstration's initial velocity (same derivative scheme as the forcing targets,
+so that the fitted targets are consistent with the start: with the exact targets the
+ODE reproduces the demonstration), or zero (``initial_velocity="zero"``, which needs a
+demonstration that starts at rest).  When ``tau`` changes, the scaled velocity
+``z = tau * yd`` is kept, so ``yd(0) = v0 * tau_fit / tau``.
+
+Because the system is linear with constant coefficients in ``(y, yd)``, RK4 applied to
+it is a fixed linear map of the start state, the goal and the forcing samples.  We run
+the RK4 recursion once for unit inputs (start position, start velocity, goal and each of
+the ``K`` basis functions as forcing) in float64 and superpose: the rollout of every
+demonstration and channel is then one small matrix product, numerically the same RK4
+result as stepping each channel, and differentiable in ``w``, ``y0``, ``goal`` and ``v0``.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import warnings
+from typing import Literal
+
+import numpy as np
+import torch
+from torch import Tensor
+
+__all__ = [
+    "DEFAULT_ALPHA_S",
+    "DEFAULT_ALPHA_Z",
+    "DEFAULT_AMPLITUDE_FLOOR",
+    "DEFAULT_KERNEL_OVERLAP",
+    "DEFAULT_N_KERNELS",
+    "DEFAULT_SUBSTEPS",
+    "DMP",
+    "FORCING_FORMS",
+    "basis_functions",
+    "derivatives",
+    "design_matrix",
+    "fit_forcing_weights",
+    "forcing_amplitude",
+    "forcing_targets",
+    "forcing_term",
+    "kernel_centres",
+    "kernel_widths",
+    "phase",
+    "rollout",
+]
+
+DEFAULT_N_KERNELS = 20
+DEFAULT_ALPHA_Z = 25.0
+DEFAULT_ALPHA_S = math.log(100.0)  # s(t_end) = 0.01 at tau = t_end
+DEFAULT_KERNEL_OVERLAP = 0.8
+DEFAULT_SUBSTEPS = 4
+DEFAULT_AMPLITUDE_FLOOR = 1e-2
+FORCING_FORMS = ("paper", "standard")
+
+ForcingForm = Literal["paper", "standard"]
+
+
+# --------------------------------------------------------------------------------------
+# canonical system and kernels
+# --------------------------------------------------------------------------------------
+
+
+def phase(
+    n_steps: int,
+    dt: float,
+    tau: float,
+    alpha_s: float = DEFAULT_ALPHA_S,
+    *,
+    dtype: torch.dtype | None = None,
+    device: torch.device | str | None = None,
+) -> Tensor:
+    """Phase ``s_n = exp(-alpha_s * n * dt / tau)`` at the frames, shape ``(n_steps,)``.
+
+    Exact solution of the canonical system ``tau * sd = -alpha_s * s``, ``s(0) = 1``.
+    """
+    times = torch.arange(n_steps, dtype=torch.float64, device=device) * dt
+    return torch.exp(-alpha_s * times / tau).to(dtype or torch.get_default_dtype())
+
+
+def kernel_centres(
+    n_kernels: int = DEFAULT_N_KERNELS,
+    alpha_s: float = DEFAULT_ALPHA_S,
+    *,
+    dtype: torch.dtype = torch.float64,
+    device: torch.device | str | None = None,
+) -> Tensor:
+    """Centres ``c_i = exp(-alpha_s * i / (K - 1))``, shape ``(K,)``, decreasing from 1.
+
+    The phase at ``K`` equally spaced times over the movement (``t_i = i tau / (K-1)``).
+    """
+    if n_kernels < 2:
+        raise ValueError(f"n_kernels must be >= 2, got {n_kernels}")
+    index = torch.arange(n_kernels, dtype=torch.float64, device=device)
+    return torch.exp(-alpha_s * index / (n_kernels - 1)).to(dtype)
+
+
+def kernel_widths(centres: Tensor, overlap: float = DEFAULT_KERNEL_OVERLAP) -> Tensor:
+    """Standard deviations ``sigma_i = |c_{i+1} - c_i| / sqrt(2 ln(1/overlap))``, ``(K,)``.
+
+    Kernel ``i`` takes the value ``overlap`` at centre ``i + 1``; the last kernel copies
+    the width of the one before it.
+    """
+    if not 0.0 < overlap < 1.0:
+        raise ValueError(f"overlap must lie in (0, 1), got {overlap}")
+    spacing = (centres[1:] - centres[:-1]).abs()
+    sigma = spacing / math.sqrt(2.0 * math.log(1.0 / overlap))
+    return torch.cat([sigma, sigma[-1:]])
+
+
+def basis_functions(s: Tensor, centres: Tensor, widths: Tensor) -> Tensor:
+    """Normalised Gaussian kernels ``Psi_i(s) / sum_j Psi_j(s)``, shape ``(T, K)``.
+
+    Args:
+        s: phase values, shape ``(T,)``.
+        centres: ``c_i``, shape ``(K,)``.
+        widths: ``sigma_i``, shape ``(K,)``.
+
+    Computed as a softmax of ``-(s - c_i)^2 / (2 sigma_i^2)`` over the kernels, which is
+    the same ratio but cannot underflow to 0/0 far from every centre.
+    """
+    log_kernels = -((s[:, None] - centres[None, :]) ** 2) / (2.0 * widths[None, :] ** 2)
+    return torch.softmax(log_kernels, dim=-1)
+
+
+def design_matrix(
+    s: Tensor, centres: Tensor, widths: Tensor, forcing: ForcingForm = "paper"
+) -> Tensor:
+    """Regressors ``X`` of the forcing term, shape ``(T, K)``.
+
+    ``"paper"``: the normalised kernels; ``"standard"``: the normalised kernels times the
+    phase ``s`` (the amplitude ``g - y0`` is per channel and applied separately, see
+    :func:`forcing_amplitude`).
+    """
+    _check_forcing(forcing)
+    basis = basis_functions(s, centres, widths)
+    return basis * s[:, None] if forcing == "standard" else basis
+
+
+def forcing_amplitude(
+    goal: Tensor,
+    y0: Tensor,
+    forcing: ForcingForm = "paper",
+    floor: float = DEFAULT_AMPLITUDE_FLOOR,
+) -> Tensor | None:
+    """Per-channel amplitude of the forcing, shape ``(B, D)``, or ``None`` for ``"paper"``.
+
+    ``"standard"``: ``sign(g - y0) * max(|g - y0|, floor)`` with ``sign(0) = +1`` (see the
+    module docstring: it keeps the weights finite when ``g ~ y0``).
+    """
+    _check_forcing(forcing)
+    if forcing == "paper":
+        return None
+    amplitude = goal - y0
+    if floor > 0.0:
+        floor_value = torch.full_like(amplitude, floor)
+        floored = torch.where(amplitude < 0, -floor_value, floor_value)
+        amplitude = torch.where(amplitude.abs() < floor, floored, amplitude)
+    return amplitude
+
+
+# --------------------------------------------------------------------------------------
+# demonstration → forcing targets → weights → forcing
+# --------------------------------------------------------------------------------------
+
+
+def derivatives(y: Tensor, dt: float) -> tuple[Tensor, Tensor]:
+    """First and second time derivatives along the frame axis, each shaped like ``y``.
+
+    Args:
+        y: trajectory, shape ``(..., T, D)`` with ``T >= 4``.
+        dt: frame spacing in seconds.
+
+    Returns:
+        ``(yd, ydd)``: central differences in the interior, second-order one-sided
+        differences at the first and last frame (formulas in the module docstring).
+    """
+    n_frames = y.shape[-2]
+    if n_frames < 4:
+        raise ValueError(f"need at least 4 frames for the derivative scheme, got {n_frames}")
+    first, second, third, fourth = (y[..., i : i + 1, :] for i in range(4))
+    last, last1, last2, last3 = (y[..., n_frames - 1 - i : n_frames - i, :] for i in range(4))
+
+    yd = torch.cat(
+        [
+            (-3.0 * first + 4.0 * second - third) / (2.0 * dt),
+            (y[..., 2:, :] - y[..., :-2, :]) / (2.0 * dt),
+            (3.0 * last - 4.0 * last1 + last2) / (2.0 * dt),
+        ],
+        dim=-2,
+    )
+    ydd = torch.cat(
+        [
+            (2.0 * first - 5.0 * second + 4.0 * third - fourth) / dt**2,
+            (y[..., 2:, :] - 2.0 * y[..., 1:-1, :] + y[..., :-2, :]) / dt**2,
+            (2.0 * last - 5.0 * last1 + 4.0 * last2 - last3) / dt**2,
+        ],
+        dim=-2,
+    )
+    return yd, ydd
+
+
+def forcing_targets(
+    y: Tensor,
+    dt: float,
+    tau: float,
+    alpha_z: float = DEFAULT_ALPHA_Z,
+    beta_z: float | None = None,
+    goal: Tensor | None = None,
+) -> Tensor:
+    """Forcing targets (paper eq. 7), shape ``(B, T, D)``.
+
+    ``f_t = tau^2 ydd - alpha_z (beta_z (g - y) - tau yd)``.
+
+    Args:
+        y: demonstration, shape ``(B, T, D)``.
+        dt: frame spacing (s); tau: time constant (s), normally ``(T - 1) * dt``.
+        alpha_z, beta_z: gains; ``beta_z=None`` means ``alpha_z / 4``.
+        goal: shape ``(B, D)``; ``None`` means the last frame ``y[:, -1]``.
+    """
+    beta_z = alpha_z / 4.0 if beta_z is None else beta_z
+    goal = y[..., -1, :] if goal is None else goal
+    yd, ydd = derivatives(y, dt)
+    return tau**2 * ydd - alpha_z * (beta_z * (goal[..., None, :] - y) - tau * yd)
+
+
+def fit_forcing_weights(
+    f_t: Tensor,
+    design: Tensor,
+    amplitude: Tensor | None = None,
+    ridge: float = 0.0,
+    rcond: float | None = None,
+) -> Tensor:
+    """Least-squares forcing weights (paper eq. 8), shape ``(B, D, K)``.
+
+    Per demonstration ``b`` and channel ``d``:
+    ``w[b, d] = argmin_w ||f_t[b, :, d] - a[b, d] * design @ w||^2 + ridge * ||w||^2``.
+
+    Args:
+        f_t: forcing targets, shape ``(B, T, D)``.
+        design: ``X`` from :func:`design_matrix`, shape ``(T, K)`` (shared by all).
+        amplitude: ``a``, shape ``(B, D)``, or ``None`` (``a = 1``, the paper's form).
+        ridge: Tikhonov coefficient ``>= 0``.
+        rcond: with ``ridge == 0``, singular values of ``X`` below ``rcond * max`` are
+            dropped (minimum-norm solution); default ``max(T, K) * eps(float64)``.
+
+    ``X = U S V^T`` is decomposed once in float64; the solution
+    ``w = V diag(a s / (a^2 s^2 + ridge)) U^T f_t`` is linear in ``f_t`` and
+    differentiable in ``f_t`` and ``amplitude``.
+    """
+    if ridge < 0.0:
+        raise ValueError(f"ridge must be >= 0, got {ridge}")
+    n_frames, n_kernels = design.shape
+    if f_t.shape[-2] != n_frames:
+        raise ValueError(f"f_t has {f_t.shape[-2]} frames, design has {n_frames}")
+    u, sv, vh = torch.linalg.svd(design.detach().to(torch.float64), full_matrices=False)
+    if ridge == 0.0:
+        rcond = max(n_frames, n_kernels) * torch.finfo(torch.float64).eps if rcond is None else rcond
+        keep = sv > rcond * sv.max()
+        sv_inverse = torch.where(keep, 1.0 / torch.where(keep, sv, 1.0), 0.0)
+    u, sv, vh = (m.to(dtype=f_t.dtype) for m in (u, sv, vh))
+    projected = torch.einsum("...td,tk->...dk", f_t, u)  # U^T f_t, (B, D, K)
+    if amplitude is None:
+        gains = sv_inverse.to(f_t.dtype) if ridge == 0.0 else sv / (sv**2 + ridge)
+    else:
+        a = amplitude[..., None]
+        if ridge == 0.0:
+            gains = sv_inverse.to(f_t.dtype) / a
+        else:
+            gains = a * sv / (a**2 * sv**2 + ridge)
+    return torch.einsum("...dk,kj->...dj", projected * gains, vh)
+
+
+def forcing_term(w: Tensor, design: Tensor, amplitude: Tensor | None = None) -> Tensor:
+    """Forcing ``f = a * design @ w`` at the design's frames, shape ``(B, T, D)``.
+
+    Args:
+        w: weights, shape ``(B, D, K)``.
+        design: from :func:`design_matrix`, shape ``(T, K)``.
+        amplitude: shape ``(B, D)`` (``"standard"`` form) or ``None`` (``"paper"``).
+    """
+    forcing = torch.einsum("...dk,tk->...td", w, design.to(w.dtype))
+    return forcing if amplitude is None else forcing * amplitude[..., None, :]
+
+
+# --------------------------------------------------------------------------------------
+# integration
+# --------------------------------------------------------------------------------------
+
+
+def _rk4_step_matrices(
+    alpha_z: float, beta_z: float, tau: float, step: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """One RK4 step of ``x' = A x + e2 * b(t)``, ``x = (y, yd)``, as a linear map.
+
+    Returns ``propagator`` (2, 2) and ``input_gains`` (2, 3) with
+    ``x(t + h) = propagator @ x(t) + input_gains @ (b(t), b(t + h/2), b(t + h))``.
+    """
+    a = np.array([[0.0, 1.0], [-alpha_z * beta_z / tau**2, -alpha_z / tau]])
+    e2 = np.array([0.0, 1.0])
+
+    def rk4(x: np.ndarray, b0: float, b_half: float, b1: float) -> np.ndarray:
+        k1 = a @ x + e2 * b0
+        k2 = a @ (x + 0.5 * step * k1) + e2 * b_half
+        k3 = a @ (x + 0.5 * step * k2) + e2 * b_half
+        k4 = a @ (x + step * k3) + e2 * b1
+        return x + step / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+    zero = np.zeros(2)
+    propagator = np.stack([rk4(np.eye(2)[:, j], 0.0, 0.0, 0.0) for j in range(2)], axis=1)
+    input_gains = np.stack(
+        [rk4(zero, 1.0, 0.0, 0.0), rk4(zero, 0.0, 1.0, 0.0), rk4(zero, 0.0, 0.0, 1.0)], axis=1
+    )
+    return propagator, input_gains
+
+
+@functools.lru_cache(maxsize=64)
+def _rollout_coefficients(
+    n_steps: int,
+    dt: float,
+    tau: float,
+    alpha_z: float,
+    beta_z: float,
+    alpha_s: float,
+    centres: tuple[float, ...],
+    widths: tuple[float, ...],
+    forcing: str,
+    substeps: int,
+) -> np.ndarray:
+    """RK4 responses at the frames to unit inputs, float64, shape ``(n_steps, 3 + K)``.
+
+    Columns: start position, start velocity, goal, then each basis function ``k`` as
+    forcing (the design column at the exact phase of every RK4 stage time).  Any rollout
+    is ``y = C[:, 0] y0 + C[:, 1] v0 + C[:, 2] g + a * C[:, 3:] @ w``.
+    """
+    n_kernels = len(centres)
+    coefficients = np.zeros((n_steps, 3 + n_kernels))
+    coefficients[0, 0] = 1.0
+    if n_steps == 1:
+        return coefficients
+    step = dt / substeps
+    propagator, input_gains = _rk4_step_matrices(alpha_z, beta_z, tau, step)
+
+    # Inputs b(t) on the acceleration at every RK4 stage time t_q = q * step / 2.
+    n_samples = 2 * substeps * (n_steps - 1) + 1
+    sample_times = torch.arange(n_samples, dtype=torch.float64) * (0.5 * step)
+    s = torch.exp(-alpha_s * sample_times / tau)
+    design = design_matrix(
+        s,
+        torch.tensor(centres, dtype=torch.float64),
+        torch.tensor(widths, dtype=torch.float64),
+        forcing,  # type: ignore[arg-type]
+    ).numpy()
+    inputs = np.zeros((n_samples, 3 + n_kernels))
+    inputs[:, 2] = alpha_z * beta_z / tau**2
+    inputs[:, 3:] = design / tau**2
+
+    # One frame interval = `substeps` RK4 steps = 2*substeps+1 input samples; its effect
+    # from zero state is a fixed (2, 2*substeps+1) window, the same for every interval.
+    window = np.zeros((2, 2 * substeps + 1))
+    frame_propagator = np.eye(2)
+    for i in reversed(range(substeps)):  # effect of sub-step i after the remaining ones
+        window[:, 2 * i : 2 * i + 3] += frame_propagator @ input_gains
+        frame_propagator = frame_propagator @ propagator
+    windows = np.lib.stride_tricks.sliding_window_view(inputs, 2 * substeps + 1, axis=0)
+    frame_inputs = np.einsum("iq,ncq->nic", window, windows[:: 2 * substeps])  # (n-1, 2, C)
+
+    state = np.zeros((2, 3 + n_kernels))
+    state[0, 0] = state[1, 1] = 1.0
+    for n in range(n_steps - 1):
+        state = frame_propagator @ state + frame_inputs[n]
+        coefficients[n + 1] = state[0]
+    coefficients.setflags(write=False)
+    return coefficients
+
+
+def rollout(
+    w: Tensor,
+    y0: Tensor,
+    goal: Tensor,
+    n_steps: int,
+    dt: float,
+    tau: float,
+    *,
+    alpha_z: float = DEFAULT_ALPHA_Z,
+    beta_z: float | None = None,
+    alpha_s: float = DEFAULT_ALPHA_S,
+    centres: Tensor | None = None,
+    widths: Tensor | None = None,
+    forcing: ForcingForm = "paper",
+    initial_velocity: Tensor | None = None,
+    substeps: int = DEFAULT_SUBSTEPS,
+    amplitude_floor: float = DEFAULT_AMPLITUDE_FLOOR,
+) -> Tensor:
+    """Integrate the DMP from ``t = 0`` on the grid ``t_n = n dt``; shape ``(B, n_steps, D)``.
+
+    RK4 with ``substeps`` steps per frame interval (see the module docstring).
+
+    Args:
+        w: forcing weights, shape ``(B, D, K)``.
+        y0: start position, shape ``(B, D)``; goal: attractor ``g``, shape ``(B, D)``.
+        n_steps: number of output frames (the first one is ``y0``).
+        dt: frame spacing (s); tau: time constant (s) -- ``2 * tau_fit`` is half speed.
+        alpha_z, beta_z (``None``: ``alpha_z / 4``), alpha_s: DMP constants.
+        centres, widths: kernels, shape ``(K,)``; ``None``: the defaults for ``K``
+            (:func:`kernel_centres`, :func:`kernel_widths` with overlap 0.8).  They are
+            constants of the integrator (no gradient flows into them).
+        forcing: ``"paper"`` or ``"standard"`` (amplitude ``g - y0`` from these
+            ``goal``/``y0``, floored by ``amplitude_floor``).
+        initial_velocity: ``yd(0)``, shape ``(B, D)``; ``None``: zero.
+
+    Differentiable with respect to ``w``, ``y0``, ``goal`` and ``initial_velocity``.
+    """
+    _check_forcing(forcing)
+    if n_steps < 1:
+        raise ValueError(f"n_steps must be >= 1, got {n_steps}")
+    if substeps < 1:
+        raise ValueError(f"substeps must be >= 1, got {substeps}")
+    beta_z = alpha_z / 4.0 if beta_z is None else beta_z
+    n_kernels = w.shape[-1]
+    if centres is None:
+        centres = kernel_centres(n_kernels, alpha_s)
+    if widths is None:
+        widths = kernel_widths(centres, DEFAULT_KERNEL_OVERLAP)
+    if centres.shape[-1] != n_kernels or widths.shape[-1] != n_kernels:
+        raise ValueError(f"weights have {n_kernels} kernels, centres/widths {centres.shape[-1]}")
+    coefficients = _rollout_coefficients(
+        int(n_steps),
+        float(dt),
+        float(tau),
+        float(alpha_z),
+        float(beta_z),
+        float(alpha_s),
+        tuple(float(c) for c in centres.detach().cpu().tolist()),
+        tuple(float(s) for s in widths.detach().cpu().tolist()),
+        forcing,
+        int(substeps),
+    )
+    coefficients = torch.tensor(coefficients, dtype=w.dtype, device=w.device)
+    from_y0, from_v0, from_goal = (coefficients[:, i, None] for i in range(3))
+    from_weights = coefficients[:, 3:]
+
+    response = from_y0 * y0[..., None, :] + from_goal * goal[..., None, :]
+    if initial_velocity is not None:
+        response = response + from_v0 * initial_velocity[..., None, :]
+    forced = torch.einsum("...dk,nk->...nd", w, from_weights)
+    amplitude = forcing_amplitude(goal, y0, forcing, amplitude_floor)
+    if amplitude is not None:
+        forced = forced * amplitude[..., None, :]
+    return response + forced
+
+
+def _check_forcing(forcing: str) -> None:
+    if forcing not in FORCING_FORMS:
+        raise ValueError(f"forcing must be one of {FORCING_FORMS}, got {forcing!r}")
+
+
+# --------------------------------------------------------------------------------------
+# estimator
+# --------------------------------------------------------------------------------------
+
+
+class DMP:
+    """Discrete DMPs for a batch of demonstrations, scikit-learn style.
+
+    Hyper-parameters (``__init__``) are stored unchanged; :meth:`fit` sets the fitted
+    state (trailing underscore).  Arrays in, arrays out: fitted attributes and
+    :meth:`predict` results are numpy arrays if ``Y`` was one, torch tensors otherwise
+    (same dtype and device as ``Y``).
+
+    Args:
+        n_kernels: ``K`` kernels per channel.
+        alpha_z, beta_z: transformation-system gains (``beta_z=None``: ``alpha_z / 4``).
+        alpha_s: canonical decay (``None``: ``ln 100``, ``s(t_end) = 0.01``).
+        forcing: ``"paper"`` (eq. 4, default) or ``"standard"`` (``s (g - y0)`` factor).
+        ridge: Tikhonov coefficient of the weight regression.
+        substeps: RK4 steps per frame interval in :meth:`predict`.
+        kernel_overlap: value of kernel ``i`` at centre ``i + 1``.
+        initial_velocity: ``"demo"`` (start with the demonstration's estimated initial
+            velocity, consistent with the forcing targets) or ``"zero"``.
+        amplitude_floor: floor on ``|g - y0|`` for the ``"standard"`` form.
+
+    Fitted attributes: ``weights_`` (B, D, K), ``y0_`` (B, D), ``goal_`` (B, D), ``v0_``
+    (B, D), ``tau_`` and ``dt_`` (s), ``n_steps_``, ``alpha_s_``, ``beta_z_``,
+    ``centres_`` and ``widths_`` (K,), ``design_`` (T, K), ``forcing_targets_`` (B, T, D)
+    (eq. 7) and ``forcing_`` (B, T, D), the fitted forcing at the frames, so that
+    ``L(f_t, f_s)`` of eq. 9 is ``forcing_targets_`` against ``forcing_``.
+    A single demonstration ``(T, D)`` is accepted and gives unbatched results.
+    """
+
+    def __init__(
+        self,
+        n_kernels: int = DEFAULT_N_KERNELS,
+        alpha_z: float = DEFAULT_ALPHA_Z,
+        beta_z: float | None = None,
+        alpha_s: float | None = None,
+        forcing: ForcingForm = "paper",
+        ridge: float = 0.0,
+        substeps: int = DEFAULT_SUBSTEPS,
+        kernel_overlap: float = DEFAULT_KERNEL_OVERLAP,
+        initial_velocity: Literal["demo", "zero"] = "demo",
+        amplitude_floor: float = DEFAULT_AMPLITUDE_FLOOR,
+    ) -> None:
+        self.n_kernels = n_kernels
+        self.alpha_z = alpha_z
+        self.beta_z = beta_z
+        self.alpha_s = alpha_s
+        self.forcing = forcing
+        self.ridge = ridge
+        self.substeps = substeps
+        self.kernel_overlap = kernel_overlap
+        self.initial_velocity = initial_velocity
+        self.amplitude_floor = amplitude_floor
+
+    def __repr__(self) -> str:
+        params = ", ".join(f"{k}={v!r}" for k, v in vars(self).items() if not k.endswith("_"))
+        return f"DMP({params})"
+
+    def fit(self, Y: np.ndarray | Tensor, dt: float | None = None) -> "DMP":
+        """Fit one DMP per demonstration and channel.
+
+        Args:
+            Y: demonstrations, shape ``(B, T, D)`` or ``(T, D)``; numpy or torch.
+            dt: frame spacing (s); ``None``: normalised time, ``dt = 1 / (T - 1)``.
+        """
+        _check_forcing(self.forcing)
+        if self.initial_velocity not in ("demo", "zero"):
+            raise ValueError(f"initial_velocity must be 'demo' or 'zero', got {self.initial_velocity!r}")
+        self._numpy_io = isinstance(Y, np.ndarray)
+        y = torch.as_tensor(Y)
+        if not y.is_floating_point():
+            y = y.to(torch.get_default_dtype())
+        if y.ndim not in (2, 3):
+            raise ValueError(f"Y must have shape (B, T, D) or (T, D), got {tuple(y.shape)}")
+        n_frames = y.shape[-2]
+        dt = 1.0 / (n_frames - 1) if dt is None else float(dt)
+
+        alpha_s = DEFAULT_ALPHA_S if self.alpha_s is None else float(self.alpha_s)
+        beta_z = self.alpha_z / 4.0 if self.beta_z is None else float(self.beta_z)
+        tau = (n_frames - 1) * dt
+        centres = kernel_centres(self.n_kernels, alpha_s, dtype=y.dtype, device=y.device)
+        widths = kernel_widths(centres, self.kernel_overlap)
+        s = phase(n_frames, dt, tau, alpha_s, dtype=y.dtype, device=y.device)
+        design = design_matrix(s, centres, widths, self.forcing)
+        y0, goal = y[..., 0, :], y[..., -1, :]
+        amplitude = forcing_amplitude(goal, y0, self.forcing, self.amplitude_floor)
+        if amplitude is not None and bool(((goal - y0).abs() < self.amplitude_floor).any()):
+            warnings.warn(
+                "forcing='standard' with |g - y0| < amplitude_floor in some channels "
+                f"(floor {self.amplitude_floor} used there): goal changes are strongly "
+                "amplified in those channels; consider forcing='paper'",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+        f_t = forcing_targets(y, dt, tau, self.alpha_z, beta_z, goal)
+        weights = fit_forcing_weights(f_t, design, amplitude, self.ridge)
+        if self.initial_velocity == "demo":
+            v0 = derivatives(y[..., :4, :], dt)[0][..., 0, :]
+        else:
+            v0 = torch.zeros_like(y0)
+
+        self._dtype, self._device = y.dtype, y.device
+        self.dt_, self.tau_, self.n_steps_ = dt, tau, n_frames
+        self.alpha_s_, self.beta_z_ = alpha_s, beta_z
+        self.centres_, self.widths_ = self._output(centres), self._output(widths)
+        self.design_ = self._output(design)
+        self.weights_ = self._output(weights)
+        self.y0_, self.goal_, self.v0_ = self._output(y0), self._output(goal), self._output(v0)
+        self.forcing_targets_ = self._output(f_t)
+        self.forcing_ = self._output(forcing_term(weights, design, amplitude))
+        return self
+
+    def predict(
+        self,
+        n_steps: int | None = None,
+        tau: float | None = None,
+        goal: np.ndarray | Tensor | None = None,
+        y0: np.ndarray | Tensor | None = None,
+    ) -> np.ndarray | Tensor:
+        """Roll out the fitted DMPs on the grid ``t_n = n * dt_``, shape ``(B, n_steps, D)``.
+
+        Args:
+            n_steps: output frames; ``None``: the whole movement at this ``tau``,
+                ``round((n_steps_ - 1) * tau / tau_) + 1``.
+            tau: time constant (s); ``None``: ``tau_``.  ``2 * tau_`` is half speed.
+            goal, y0: new attractor / start, shape ``(B, D)`` or ``(D,)``; ``None``: fitted.
+        """
+        if not hasattr(self, "weights_"):
+            raise RuntimeError("DMP is not fitted; call fit first")
+        tau = self.tau_ if tau is None else float(tau)
+        if n_steps is None:
+            n_steps = int(round((self.n_steps_ - 1) * tau / self.tau_)) + 1
+        weights = self._input(self.weights_)
+        start = self._input(self.y0_ if y0 is None else y0)
+        target = self._input(self.goal_ if goal is None else goal)
+        start, target = torch.broadcast_tensors(start, target)
+        # keep the scaled velocity z = tau * yd: the demonstration's speed scales by tau_/tau
+        v0 = self._input(self.v0_) * (self.tau_ / tau)
+        y = rollout(
+            weights,
+            start,
+            target,
+            n_steps,
+            self.dt_,
+            tau,
+            alpha_z=self.alpha_z,
+            beta_z=self.beta_z_,
+            alpha_s=self.alpha_s_,
+            centres=self._input(self.centres_),
+            widths=self._input(self.widths_),
+            forcing=self.forcing,
+            initial_velocity=v0,
+            substeps=self.substeps,
+            amplitude_floor=self.amplitude_floor,
+        )
+        return self._output(y)
+
+    # ----------------------------------------------------------------------------------
+
+    def _output(self, x: Tensor) -> np.ndarray | Tensor:
+        return x.detach().cpu().numpy() if self._numpy_io else x
+
+    def _input(self, x: np.ndarray | Tensor) -> Tensor:
+        return torch.as_tensor(x, dtype=self._dtype, device=self._device)

@@ -1,0 +1,209 @@
+"""Table I: model error per movement (paper III-B).
+
+Protocol (config ``datasets.*``): every model of a movement is trained on that movement's
+dataset (all its available trials, one 70-frame sequence each), and evaluated on the
+sequence of the dataset's ``eval_trial`` — the paper's "5 subjects with 1 sequence for
+every movement". Since a DMP has one weight set per demonstration, the evaluated sequence
+is one of the demonstrations: Table I measures how well each model *represents* a
+movement (its "model error"), not generalisation to unseen trials. Errors are mapped back
+to radians with the dataset's normalisation before they are measured.
+
+Time: every sequence is treated as one movement of unit duration, dt = 1 / (F − 1), τ = 1
+(DMP settings are shared by every model, as the paper: "all the three model use the same
+parameters for DMP").
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from aedmp.data.preprocess import Dataset
+from aedmp.dmp import DMP
+from aedmp.experiments import paper
+from aedmp.experiments.metrics import error_summary
+from aedmp.models.pca import PCA
+
+
+def sequence_dt(n_frames: int) -> float:
+    """Time step of a unit-duration sequence of ``n_frames`` frames."""
+    return 1.0 / (n_frames - 1)
+
+
+def fit_rollout_dmp(sequences: np.ndarray, n_kernels: int, alpha_z: float, forcing: str, ridge: float) -> np.ndarray:
+    """One DMP per sequence and channel: fit to (N, T, D) and roll out (N, T, D)."""
+    dmp = DMP(n_kernels=n_kernels, alpha_z=alpha_z, forcing=forcing, ridge=ridge)
+    return dmp.fit(sequences, sequence_dt(sequences.shape[1])).predict()
+
+
+def evaluate_joint_dmp(dataset: Dataset, eval_trial: str, *, n_kernels: int, alpha_z: float, forcing: str, ridge: float) -> tuple[dict, dict]:
+    """The plain DMP baseline: a DMP per channel of the normalised joint-space sequence."""
+    idx = dataset.sequences_of(eval_trial)
+    pred_norm = fit_rollout_dmp(dataset.sequences[idx], n_kernels, alpha_z, forcing, ridge)
+    truth = dataset.radians[idx]
+    pred = dataset.to_radians(pred_norm)
+    return error_summary(truth, pred, dataset.channels), {"truth_rad": truth, "prediction_rad": pred}
+
+
+def evaluate_pca_dmp(
+    dataset: Dataset, eval_trial: str, *, n_components: int, n_kernels: int, alpha_z: float, forcing: str, ridge: float
+) -> tuple[dict, dict]:
+    """PCA-DMP: PCA fitted on every frame of the dataset, a DMP per component of the
+    evaluated sequence's scores, rolled out and mapped back to joint space."""
+    frames = dataset.sequences.reshape(-1, dataset.sequences.shape[-1])
+    pca = PCA(n_components).fit(frames)
+    idx = dataset.sequences_of(eval_trial)
+    scores = pca.transform(dataset.sequences[idx])
+    pred_scores = fit_rollout_dmp(scores, n_kernels, alpha_z, forcing, ridge)
+    pred = dataset.to_radians(pca.inverse_transform(pred_scores))
+    truth = dataset.radians[idx]
+    summary = error_summary(truth, pred, dataset.channels)
+    summary["pca_explained_variance_ratio"] = pca.explained_variance_ratio_.tolist()
+    return summary, {"truth_rad": truth, "prediction_rad": pred, "latent": scores, "latent_rollout": pred_scores}
+
+
+def evaluate_learned_model(
+    dataset: Dataset, eval_trial: str, model: str, ae_checkpoint: dict, aedmp_checkpoint: dict | None,
+    *, n_kernels: int, alpha_z: float, forcing: str, ridge: float,
+) -> tuple[dict, dict]:
+    """AE-DMP (``aedmp``, ``aedmp_nolambda``: the trained model's own rollout of the
+    evaluated demonstration) or the non-integrated model (``noninteg``: least-squares DMP
+    in the latent space of the autoencoder trained alone), decoded and mapped to radians."""
+    import torch
+
+    from aedmp.models.aedmp import non_integrated_reconstruction
+    from aedmp.models.dmp_layer import LatentDMPLayer
+    from aedmp.models.training import aedmp_from_checkpoint, autoencoder_from_checkpoint
+
+    idx = dataset.sequences_of(eval_trial)
+    x = torch.as_tensor(dataset.sequences[idx], dtype=torch.float64)
+    if model == "noninteg":
+        autoencoder = autoencoder_from_checkpoint(ae_checkpoint)
+        layer = LatentDMPLayer(x.shape[1], n_kernels, alpha_z, forcing, ridge)
+        out = non_integrated_reconstruction(autoencoder, layer, x)
+    else:
+        if aedmp_checkpoint is None:
+            raise ValueError(f"model {model!r} needs its AE-DMP checkpoint")
+        out = aedmp_from_checkpoint(aedmp_checkpoint).reconstruct(x, torch.as_tensor(idx))
+    pred = dataset.to_radians(out["reconstruction"].numpy())
+    truth = dataset.radians[idx]
+    summary = error_summary(truth, pred, dataset.channels)
+    arrays = {"truth_rad": truth, "prediction_rad": pred, "latent": out["latent"].numpy(),
+              "latent_rollout": out["latent_rollout"].numpy()}
+    return summary, arrays
+
+
+def aggregate_seeds(per_seed: Sequence[dict]) -> dict:
+    """Combine per-seed metrics: mse/sd are means over seeds, ``seed_spread`` is the
+    standard deviation of the per-seed MSEs (how much a model's number moves with the seed)."""
+    if not per_seed:
+        raise ValueError("no per-seed metrics to aggregate")
+    mses = np.array([m["mse"] for m in per_seed])
+    channels = list(per_seed[0]["per_joint_mse"])
+    out = dict(per_seed[0])
+    out.update(
+        {
+            "mse": float(mses.mean()),
+            "sd": float(np.mean([m["sd"] for m in per_seed])),
+            "seed_spread": float(mses.std(ddof=1)) if len(mses) > 1 else 0.0,
+            "per_seed_mse": mses.tolist(),
+            "seeds": [m["seed"] for m in per_seed],
+            "per_joint_mse": {c: float(np.mean([m["per_joint_mse"][c] for m in per_seed])) for c in channels},
+            "per_joint_r2": {c: float(np.mean([m["per_joint_r2"][c] for m in per_seed])) for c in channels},
+        }
+    )
+    out.pop("seed", None)
+    return out
+
+
+TABLE1_COLUMNS = ["movement", "subject", "trials", "model", "mse", "sd", "seeds", "seed_spread", "paper_mse", "paper_sd"]
+
+
+def table1_rows(metrics: Mapping[tuple[str, str], dict], movements: Sequence[str], models: Sequence[str],
+                availability: Mapping[str, dict]) -> list[dict]:
+    """One row per (movement, model); a movement the data source lacks gets rows with
+    empty values and its skipped trials named."""
+    rows = []
+    for movement in movements:
+        avail = availability.get(movement, {})
+        for model in models:
+            p_mse, p_sd = paper.TABLE1.get(movement, {}).get(model, (math.nan, math.nan))
+            m = metrics.get((movement, model))
+            row = {
+                "movement": movement,
+                "subject": paper.TABLE1_SUBJECT.get(movement, ""),
+                "trials": avail.get("eval_trial", "") if m else "not run: missing " + " ".join(avail.get("trials_skipped", [])),
+                "model": model,
+                "mse": m["mse"] if m else math.nan,
+                "sd": m["sd"] if m else math.nan,
+                "seeds": " ".join(str(s) for s in m.get("seeds", [])) if m else "",
+                "seed_spread": m.get("seed_spread", 0.0) if m else math.nan,
+                "paper_mse": p_mse,
+                "paper_sd": p_sd,
+            }
+            rows.append(row)
+    return rows
+
+
+def _fmt(x: float) -> str:
+    return "" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.3g}"
+
+
+def rows_to_csv(rows: Sequence[dict], columns: Sequence[str] = TABLE1_COLUMNS) -> str:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(columns), lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: (_fmt(v) if isinstance(v, float) else v) for k, v in row.items()})
+    return buf.getvalue()
+
+
+def _cell(row: dict, unit: float = 1e-4) -> str:
+    if math.isnan(row["mse"]):
+        return "not run"
+    spread = f" (±{row['seed_spread'] / unit:.2g} over seeds)" if row.get("seed_spread") else ""
+    return f"{row['mse'] / unit:.2f}e-4 ± {row['sd']:.2g}{spread}"
+
+
+def rows_to_markdown(rows: Sequence[dict]) -> str:
+    """Markdown table: movements as columns (as the paper), ours above the paper's value."""
+    movements = list(dict.fromkeys(r["movement"] for r in rows))
+    models = list(dict.fromkeys(r["model"] for r in rows))
+    by = {(r["movement"], r["model"]): r for r in rows}
+    head = "| model | " + " | ".join(f"{paper.MOVEMENT_LABELS.get(m, m)} {paper.TABLE1_SUBJECT.get(m, '')}" for m in movements) + " |"
+    lines = [head, "|" + "---|" * (len(movements) + 1)]
+    for model in models:
+        ours = [_cell(by[(m, model)]) for m in movements]
+        theirs = [f"{by[(m, model)]['paper_mse'] / 1e-4:.2g}e-4 ± {by[(m, model)]['paper_sd']:.2g}" for m in movements]
+        lines.append(f"| {paper.MODEL_LABELS.get(model, model)} (ours) | " + " | ".join(ours) + " |")
+        lines.append(f"| {paper.MODEL_LABELS.get(model, model)} (paper) | " + " | ".join(theirs) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def rows_to_latex(rows: Sequence[dict]) -> str:
+    movements = list(dict.fromkeys(r["movement"] for r in rows))
+    models = list(dict.fromkeys(r["model"] for r in rows))
+    by = {(r["movement"], r["model"]): r for r in rows}
+
+    def sci(x: float) -> str:
+        if math.isnan(x):
+            return "--"
+        exp = int(math.floor(math.log10(abs(x)))) if x else 0
+        return f"${x / 10**exp:.2g}\\cdot 10^{{{exp}}}$"
+
+    lines = [
+        "\\begin{tabular}{l" + "c" * len(movements) + "}",
+        "\\hline",
+        "movement & " + " & ".join(paper.MOVEMENT_LABELS.get(m, m) for m in movements) + " \\\\",
+        "\\hline",
+    ]
+    for model in models:
+        label = paper.MODEL_LABELS.get(model, model).replace("λ", "$\\lambda$")
+        lines.append(f"{label} (ours) & " + " & ".join(f"{sci(by[(m, model)]['mse'])} $\\pm$ {sci(by[(m, model)]['sd'])}" if not math.isnan(by[(m, model)]["mse"]) else "not run" for m in movements) + " \\\\")
+        lines.append(f"{label} (paper) & " + " & ".join(f"{sci(by[(m, model)]['paper_mse'])} $\\pm$ {sci(by[(m, model)]['paper_sd'])}" for m in movements) + " \\\\")
+    lines += ["\\hline", "\\end{tabular}"]
+    return "\n".join(lines) + "\n"

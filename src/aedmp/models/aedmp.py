@@ -1,0 +1,113 @@
+"""AE-DMP: a DMP layer in the latent space of the denoising autoencoder (paper II-C, eq. 9),
+its sparse variant (II-D, eq. 10) and the non-integrated model (autoencoder, then DMP).
+
+Notation
+--------
+x (B, T, d): B normalised demonstrations of T frames. y = h_θ(x̃) (B, T, k): their latent
+trajectories (the encoder applied frame by frame). For demonstration i the DMP layer has
+its own forcing weights w_i (k, K) — "one w for one demonstration" — and rolls out
+ỹ_i from y_i(0) towards the goal g_i = y_i(T−1); z̃ = g_θ'(ỹ) decodes it.
+
+Joint objective (eq. 9), summed over demonstrations and frames:
+    Σ ‖x − z̃‖² + λ Σ ‖f_t − f_s‖² (+ η Σ ‖y‖₁ for the sparse model, eq. 10)
+where f_t are the forcing targets of y (eq. 7) and f_s = f(s; w) the forcing term (eq. 4).
+With λ = 0 (the ablation of Fig 4a) the encoder only reaches the loss through y(0) and g.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from aedmp.models.dmp_layer import LatentDMPLayer
+from aedmp.models.autoencoder import TiedDenoisingAutoencoder
+
+
+class AEDMP(nn.Module):
+    """Autoencoder with a DMP layer between encoder and decoder.
+
+    Parameters
+    ----------
+    autoencoder : the (pre-trained) tied denoising autoencoder.
+    n_demos : number of training demonstrations (one weight set each).
+    dmp : the DMP layer (kernels, gains, forcing form, time grid).
+    lambda_forcing : λ of eq. 9.
+    eta_sparse : η of eq. 10 (0 → plain AE-DMP).
+    """
+
+    def __init__(
+        self,
+        autoencoder: TiedDenoisingAutoencoder,
+        n_demos: int,
+        dmp: LatentDMPLayer,
+        lambda_forcing: float = 1e-3,
+        eta_sparse: float = 0.0,
+    ):
+        super().__init__()
+        self.autoencoder = autoencoder
+        self.dmp = dmp
+        self.lambda_forcing = float(lambda_forcing)
+        self.eta_sparse = float(eta_sparse)
+        self.forcing_weights = nn.Parameter(torch.zeros(n_demos, autoencoder.latent_dim, dmp.n_kernels))
+
+    @torch.no_grad()
+    def init_forcing_weights(self, x: torch.Tensor) -> None:
+        """DMP pre-training: least-squares weights (eq. 8) of the encoded demonstrations."""
+        was_training = self.autoencoder.training
+        self.autoencoder.eval()
+        y = self.autoencoder.encode(x)
+        self.forcing_weights.copy_(self.dmp.fit_weights(y))
+        self.autoencoder.train(was_training)
+
+    def latent(self, x: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+        """Encoder output y (B, T, k); masking noise on the input in train mode."""
+        if self.autoencoder.training:
+            x = self.autoencoder.corrupt(x, generator)
+        return self.autoencoder.encode(x)
+
+    def forward(self, x: torch.Tensor, demo_index: torch.Tensor, generator: torch.Generator | None = None):
+        """Returns (z̃ (B,T,d), ỹ (B,T,k), y (B,T,k), f_t (B,T,k), f_s (B,T,k))."""
+        y = self.latent(x, generator)
+        w = self.forcing_weights[demo_index]
+        y0, goal = y[:, 0], y[:, -1]
+        y_rollout = self.dmp.rollout(w, y0, goal, self.dmp.initial_velocity(y))
+        f_target = self.dmp.forcing_targets(y)
+        f_fitted = self.dmp.forcing(w, y0, goal)
+        return self.autoencoder.decode(y_rollout), y_rollout, y, f_target, f_fitted
+
+    def loss_terms(self, x: torch.Tensor, demo_index: torch.Tensor, generator: torch.Generator | None = None) -> dict:
+        """Each term of eq. 9/10 as a per-demonstration mean (sums over frames and units)."""
+        z, _, y, f_t, f_s = self(x, demo_index, generator)
+        n = x.shape[0]
+        terms = {
+            "reconstruction": ((x - z) ** 2).sum() / n,
+            "forcing": ((f_t - f_s) ** 2).sum() / n,
+            "sparsity": y.abs().sum() / n,
+        }
+        terms["total"] = (
+            terms["reconstruction"] + self.lambda_forcing * terms["forcing"] + self.eta_sparse * terms["sparsity"]
+        )
+        return terms
+
+    @torch.no_grad()
+    def reconstruct(self, x: torch.Tensor, demo_index: torch.Tensor) -> dict:
+        """Evaluation (eval mode: no masking, (1 − p) scaling): decoded DMP rollout and latents."""
+        was_training = self.training
+        self.eval()
+        z, y_rollout, y, f_t, f_s = self(x, demo_index)
+        self.train(was_training)
+        return {"reconstruction": z, "latent_rollout": y_rollout, "latent": y, "forcing_targets": f_t, "forcing": f_s}
+
+
+@torch.no_grad()
+def non_integrated_reconstruction(autoencoder: TiedDenoisingAutoencoder, dmp: LatentDMPLayer, x: torch.Tensor) -> dict:
+    """The non-integrated model: a DMP fitted (least squares) in the latent space of an
+    autoencoder trained alone, its rollout decoded. x (B, T, d)."""
+    was_training = autoencoder.training
+    autoencoder.eval()
+    y = autoencoder.encode(x)
+    w = dmp.fit_weights(y)
+    y_rollout = dmp.rollout(w, y[:, 0], y[:, -1], dmp.initial_velocity(y))
+    z = autoencoder.decode(y_rollout)
+    autoencoder.train(was_training)
+    return {"reconstruction": z, "latent_rollout": y_rollout, "latent": y, "weights": w}

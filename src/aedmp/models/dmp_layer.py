@@ -1,0 +1,74 @@
+"""The DMP layer of AE-DMP: the functional DMP core (``aedmp.dmp``) bound to one time grid.
+
+All demonstrations of a dataset share the grid (T frames, unit duration: dt = 1/(T − 1),
+τ = 1), hence the kernels, the design matrix and the integrator coefficients; only the
+per-demonstration quantities — forcing weights w (B, k, K), start y(0), initial velocity
+ẏ(0) and goal g — differ. Every method is differentiable in its tensor inputs.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from aedmp import dmp as dmp_core
+
+
+class LatentDMPLayer(nn.Module):
+    """DMP over a (B, T, k) latent trajectory on a unit-duration grid of ``n_steps`` frames.
+
+    Parameters: ``n_steps`` (T), ``n_kernels`` (K), ``alpha_z`` (β_z = α_z/4), ``forcing``
+    (``"paper"`` = eq. 4, or ``"standard"``), ``ridge`` (of the least-squares fit, eq. 8).
+    Holds no trainable parameters: AE-DMP owns the per-demonstration weights.
+    """
+
+    def __init__(self, n_steps: int, n_kernels: int = 20, alpha_z: float = 25.0, forcing: str = "paper", ridge: float = 0.0):
+        super().__init__()
+        self.n_steps = int(n_steps)
+        self.n_kernels = int(n_kernels)
+        self.alpha_z = float(alpha_z)
+        self.beta_z = self.alpha_z / 4.0
+        self.alpha_s = dmp_core.DEFAULT_ALPHA_S
+        self.forcing_form = forcing
+        self.ridge = float(ridge)
+        self.dt = 1.0 / (self.n_steps - 1)
+        self.tau = 1.0
+        centres = dmp_core.kernel_centres(self.n_kernels, self.alpha_s)
+        widths = dmp_core.kernel_widths(centres)
+        s = dmp_core.phase(self.n_steps, self.dt, self.tau, self.alpha_s, dtype=torch.float64)
+        self.register_buffer("centres", centres, persistent=False)
+        self.register_buffer("widths", widths, persistent=False)
+        self.register_buffer("design", dmp_core.design_matrix(s, centres, widths, forcing), persistent=False)
+
+    def _amplitude(self, y0: torch.Tensor, goal: torch.Tensor):
+        return dmp_core.forcing_amplitude(goal, y0, self.forcing_form)
+
+    def forcing_targets(self, y: torch.Tensor) -> torch.Tensor:
+        """f_t of eq. 7 for trajectories y (B, T, k), goal = last frame: (B, T, k)."""
+        return dmp_core.forcing_targets(y, self.dt, self.tau, self.alpha_z, self.beta_z)
+
+    def initial_velocity(self, y: torch.Tensor) -> torch.Tensor:
+        """ẏ(0) of y (B, T, k) by the same derivative scheme as the forcing targets: (B, k)."""
+        return dmp_core.derivatives(y[..., :4, :], self.dt)[0][..., 0, :]
+
+    def fit_weights(self, y: torch.Tensor) -> torch.Tensor:
+        """Least-squares weights (eq. 8) of trajectories y (B, T, k): (B, k, K)."""
+        amplitude = self._amplitude(y[..., 0, :], y[..., -1, :])
+        return dmp_core.fit_forcing_weights(self.forcing_targets(y), self.design.to(y.dtype), amplitude, self.ridge)
+
+    def forcing(self, w: torch.Tensor, y0: torch.Tensor | None = None, goal: torch.Tensor | None = None) -> torch.Tensor:
+        """f_s = f(s; w) at the frames (eq. 4): (B, T, k). y0/goal only for ``"standard"``."""
+        amplitude = None if self.forcing_form == "paper" else self._amplitude(y0, goal)
+        return dmp_core.forcing_term(w, self.design.to(w.dtype), amplitude)
+
+    def rollout(self, w: torch.Tensor, y0: torch.Tensor, goal: torch.Tensor, v0: torch.Tensor | None = None,
+                n_steps: int | None = None, tau: float | None = None) -> torch.Tensor:
+        """Integrate from y0 (B, k) with ẏ(0) = v0 towards goal (B, k): (B, n_steps, k)."""
+        tau = self.tau if tau is None else float(tau)
+        if v0 is not None and tau != self.tau:
+            v0 = v0 * (self.tau / tau)  # keep the scaled velocity τẏ, as aedmp.dmp.DMP.predict
+        return dmp_core.rollout(
+            w, y0, goal, self.n_steps if n_steps is None else int(n_steps), self.dt, tau,
+            alpha_z=self.alpha_z, beta_z=self.beta_z, alpha_s=self.alpha_s,
+            centres=self.centres, widths=self.widths, forcing=self.forcing_form, initial_velocity=v0,
+        )

@@ -1,0 +1,42 @@
+# Stage 1: raw CMU files. One job per trial; its output is a status file (ok/unavailable),
+# written last, with the AMC and the subject's ASF placed beside it under
+# resources/cmu/subjects/NN/ (see aedmp.data.download for the source layout).
+
+
+rule download_trial:
+    output:
+        status=f"{RESOURCES}/status/{{trial}}.json",
+    params:
+        source=DATA_SOURCE,
+        skip_unavailable=SKIP_UNAVAILABLE,
+        manifest=config["data"]["manifest"],
+        retries=config["data"]["retries"],
+        timeout_s=config["data"]["timeout_s"],
+        resources_dir=RESOURCES,
+    input:
+        manifest=config["data"]["manifest"],
+        code=code("data.download", "data.manifest", "data.asf", "data.amc", "data.errors"),
+    log:
+        "logs/download/{trial}.log",
+    benchmark:
+        "results/benchmarks/download/{trial}.tsv"
+    wildcard_constraints:
+        trial=r"[0-9]{1,3}_[0-9]{2}",
+    resources:
+        downloads=1,
+    script:
+        "../scripts/download_trial.py"
+
+
+checkpoint data_availability:
+    """Which trials each dataset got; decides which datasets later stages build."""
+    input:
+        status=sorted({f"{RESOURCES}/status/{t}.json" for d in DATASETS.values() for t in d["trials"]}),
+    output:
+        "results/data/availability.json",
+    params:
+        datasets=DATASETS,
+    log:
+        "logs/data_availability.log",
+    script:
+        "../scripts/data_availability.py"

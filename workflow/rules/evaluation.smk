@@ -1,0 +1,81 @@
+# Stage 6: Table I. Each learned model is evaluated per seed on the dataset's evaluation
+# trial; seeds are aggregated; the table puts the paper's value beside ours.
+
+LEARNED_MODELS = ["aedmp", "aedmp_nolambda", "noninteg"]
+TABLE1_MODELS = ["aedmp", "noninteg", "dmp", "pca_dmp"]
+
+
+def model_inputs(wildcards):
+    d, s = wildcards.dataset, wildcards.seed
+    files = {"data": f"results/data/{d}.npz", "autoencoder": f"results/models/{d}/ae_seed{s}.pt"}
+    if wildcards.model != "noninteg":
+        files["model"] = f"results/models/{d}/{wildcards.model}_seed{s}.pt"
+    return files
+
+
+rule evaluate_learned_model:
+    input:
+        unpack(model_inputs),
+        code=code("models", "dmp", "experiments.table1", "experiments.metrics", "data.preprocess"),
+    output:
+        metrics="results/metrics/{model}/{dataset}_seed{seed}.json",
+        predictions="results/predictions/{model}/{dataset}_seed{seed}.npz",
+    params:
+        model=lambda w: w.model,
+        seed=lambda w: int(w.seed),
+        eval_trial=lambda w: DATASETS[w.dataset]["eval_trial"],
+        n_kernels=DMP["n_kernels"],
+        alpha_z=DMP["alpha_z"],
+        forcing=DMP["forcing"],
+        ridge=DMP["ridge"],
+    wildcard_constraints:
+        model="aedmp|aedmp_nolambda|noninteg",
+        seed=r"\d+",
+    log:
+        "logs/evaluation/{model}_{dataset}_seed{seed}.log",
+    script:
+        "../scripts/evaluate_learned_model.py"
+
+
+rule aggregate_seeds:
+    input:
+        metrics=expand("results/metrics/{{model}}/{{dataset}}_seed{seed}.json", seed=SEEDS),
+        code=code("experiments.table1"),
+    output:
+        "results/metrics/{model}/{dataset}.json",
+    params:
+        seeds=SEEDS,
+    wildcard_constraints:
+        model="aedmp|aedmp_nolambda|noninteg",
+    log:
+        "logs/evaluation/aggregate_{model}_{dataset}.log",
+    script:
+        "../scripts/aggregate_seeds.py"
+
+
+def table1_inputs(wildcards):
+    available = available_datasets()
+    return {
+        "availability": "results/data/availability.json",
+        "metrics": [f"results/metrics/{m}/{d}.json" for d in config["table1_movements"] if d in available for m in TABLE1_MODELS],
+    }
+
+
+rule table1:
+    input:
+        unpack(table1_inputs),
+        code=code("experiments.table1", "experiments.paper"),
+    output:
+        csv="results/tables/table1.csv",
+        md="results/tables/table1.md",
+        tex="results/tables/table1.tex",
+        walking="results/metrics/table1_walking_iiib.json",
+    params:
+        movements=config["table1_movements"],
+        models=TABLE1_MODELS,
+        datasets=DATASETS,
+        seeds=SEEDS,
+    log:
+        "logs/evaluation/table1.log",
+    script:
+        "../scripts/table1.py"

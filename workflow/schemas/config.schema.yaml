@@ -1,0 +1,111 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: aedmp workflow configuration
+type: object
+additionalProperties: false
+required: [data, datasets, table1_movements, preprocess, dmp, pca, autoencoder, training, imputation, experiments]
+
+$defs:
+  trial_id:
+    type: string
+    pattern: "^[0-9]{1,3}_[0-9]{2}$"
+  positive_int:
+    type: integer
+    minimum: 1
+
+properties:
+  data:
+    type: object
+    additionalProperties: false
+    properties:
+      source: {type: string, minLength: 1, default: "http://mocap.cs.cmu.edu"}
+      skip_unavailable: {type: boolean, default: false}
+      manifest: {type: string, default: "config/manifest.tsv"}
+      retries: {type: integer, minimum: 0, default: 4}
+      timeout_s: {type: number, exclusiveMinimum: 0, default: 60}
+  datasets:
+    type: object
+    minProperties: 1
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [trials, eval_trial]
+      properties:
+        trials:
+          type: array
+          minItems: 1
+          uniqueItems: true
+          items: {$ref: "#/$defs/trial_id"}
+        eval_trial: {$ref: "#/$defs/trial_id"}
+  table1_movements:
+    type: array
+    items: {type: string}
+    minItems: 1
+  preprocess:
+    type: object
+    additionalProperties: false
+    properties:
+      frames: {type: integer, minimum: 8, default: 70}
+      segmentation: {enum: [window, resample], default: window}
+      window_frames: {type: integer, minimum: 8, default: 140}
+      start_frame: {type: integer, minimum: 0, default: 0}
+      segments_per_trial: {$ref: "#/$defs/positive_int", default: 1}
+      variance_threshold: {type: number, minimum: 0, default: 1.0e-10}
+  dmp:
+    type: object
+    additionalProperties: false
+    properties:
+      n_kernels: {$ref: "#/$defs/positive_int", default: 20}
+      alpha_z: {type: number, exclusiveMinimum: 0, default: 25.0}
+      forcing: {enum: [paper, standard], default: paper}
+      ridge: {type: number, minimum: 0, default: 1.0e-6}
+  pca:
+    type: object
+    additionalProperties: false
+    properties:
+      n_components: {$ref: "#/$defs/positive_int", default: 5}
+  autoencoder:
+    type: object
+    additionalProperties: false
+    properties:
+      hidden:
+        type: array
+        minItems: 1
+        items: {$ref: "#/$defs/positive_int"}
+        default: [36, 20, 5]
+      masking_p: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.1}
+  training:
+    type: object
+    additionalProperties: false
+    properties:
+      device: {enum: [auto, cpu, cuda], default: auto}
+      seeds:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {type: integer, minimum: 0}
+        default: [0, 1, 2]
+      optimizer: {enum: [adam, sgd], default: adam}
+      pretrain_epochs: {type: integer, minimum: 0, default: 400}
+      pretrain_lr: {type: number, exclusiveMinimum: 0, default: 3.0e-3}
+      pretrain_batch: {$ref: "#/$defs/positive_int", default: 256}
+      finetune_epochs: {type: integer, minimum: 0, default: 300}
+      finetune_lr: {type: number, exclusiveMinimum: 0, default: 1.0e-3}
+      lambda_forcing: {type: number, minimum: 0, default: 1.0e-3}
+      eta_sparse: {type: number, minimum: 0, default: 1.0e-3}
+  imputation:
+    type: object
+    additionalProperties: false
+    properties:
+      steps: {$ref: "#/$defs/positive_int", default: 4}
+      init: {enum: [mean], default: mean}
+  experiments:
+    type: object
+    additionalProperties: false
+    properties:
+      missing_section_observed: {$ref: "#/$defs/positive_int", default: 10}
+      generation_steps: {$ref: "#/$defs/positive_int", default: 5}
+      goal_offsets:
+        type: array
+        items: {type: number}
+        minItems: 1
+        default: [-0.3, -0.15, 0.0, 0.15, 0.3]
