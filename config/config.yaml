@@ -29,6 +29,15 @@ datasets:
   jogging:      # subject 35, "run/jog"
     trials: ["35_17", "35_18", "35_19", "35_20", "35_21", "35_22", "35_23", "35_24", "35_25", "35_26"]
     eval_trial: "35_17"
+    preprocess:
+      window_frames: 160   # jog trials are 161-175 frames long: a 210-frame window won't fit
+  walking_jogging:  # III-C: one model on walking and jogging together (sparse AE-DMP)
+    trials: ["35_01", "35_02", "35_03", "35_04", "35_05", "35_06", "35_07", "35_08", "35_09", "35_10", "35_11",
+             "35_12", "35_13", "35_14", "35_15", "35_16", "35_28", "35_29", "35_30", "35_31", "35_32", "35_33", "35_34",
+             "35_17", "35_18", "35_19", "35_20", "35_21", "35_22", "35_23", "35_24", "35_25", "35_26"]
+    eval_trial: "35_01"
+    preprocess:
+      window_frames: 160   # the same window for both movements, so their rhythms compare
   balance:      # subject 49, "balance on one leg, outstretched arms"
     trials: ["49_18", "49_19", "49_20"]
     eval_trial: "49_18"
@@ -53,11 +62,12 @@ preprocess:
   #   window   = cut `window_frames` consecutive frames (at 120 Hz) starting at
   #              `start_frame`, then resample that window to `frames`;
   #   resample = scale the whole trial to `frames`.
-  # The default was chosen by `workflow/rules/calibrate.smk` (plain joint-space DMP only,
-  # never the learned models) as the protocol whose DMP row is closest to the paper's;
-  # see README "Segmentation protocol".
+  # The default (a 210-frame = 1.75 s window) was chosen by the calibrate_segmentation rule
+  # (plain joint-space DMP only, never the learned models) as the protocol whose DMP row
+  # is closest to the paper's; see results/calibration/ and README "Segmentation protocol".
+  # A dataset may override these keys under datasets.<name>.preprocess.
   segmentation: window
-  window_frames: 140
+  window_frames: 210
   start_frame: 0
   # Non-overlapping windows taken per trial (1 = one sequence per trial, as the paper).
   segments_per_trial: 1

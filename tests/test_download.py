@@ -295,6 +295,7 @@ HEADER = "\t".join(MANIFEST_COLUMNS)
         (["# comment", HEADER, GOOD_ROW, GOOD_ROW], 4, "one row per"),
         (["35\tasf\tasf\tskeleton\t12\t-\tno"], 1, "header"),
         ([HEADER, "35\tasf\tasf\tskeleton\t12\t-\tno"], 2, "frames"),
+        ([HEADER, GOOD_ROW.replace("\t358\t", "\t-\t")], 2, "frame count of an AMC"),
     ],
 )
 def test_malformed_manifest_is_a_parse_error(tmp_path, lines, bad_line, expected_words):

@@ -261,3 +261,24 @@ def evaluate_learned_model(job: SimpleNamespace) -> None:
     log.info("%s %s seed %d: MSE %.3g ± %.3g rad^2", p["model"], dataset.name, p["seed"], summary["mse"], summary["sd"])
     _save_predictions(job.output.predictions, arrays)
     write_json_atomic(job.output.metrics, summary)
+
+
+def calibrate_segmentation(job: SimpleNamespace) -> None:
+    from aedmp.atomic import write_text_atomic
+    from aedmp.experiments.calibration import calibrate_segmentation as calibrate, calibration_markdown
+
+    p = _params(job)
+    trials = {}
+    for movement, status_path in zip(p["movements"], job.input.status):
+        entry = json.loads(Path(status_path).read_text())
+        if entry["status"] == "ok":
+            trials[movement] = (entry["trial"], entry["asf"], entry["amc"])
+    result = calibrate(trials, p["candidates"], frames=p["frames"], n_kernels=p["n_kernels"], alpha_z=p["alpha_z"],
+                       forcing=p["forcing"], ridge=p["ridge"], variance_threshold=p["variance_threshold"])
+    result["configured"] = p["configured"]
+    result["configured_is_closest"] = bool(result["closest"]) and all(
+        result["closest"].get(k) == v for k, v in p["configured"].items() if k in result["closest"])
+    if not result["configured_is_closest"]:
+        log.warning("configured protocol %s is not the closest to the paper's DMP row (%s)", p["configured"], result["closest"])
+    write_text_atomic(job.output.md, calibration_markdown(result, p["configured"]))
+    write_json_atomic(job.output.json, result)

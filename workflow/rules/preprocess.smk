@@ -1,6 +1,11 @@
 # Stage 2: trials -> normalised 50-channel, 70-frame datasets (paper III-A).
 
 
+def segmentation_setting(dataset, key):
+    """A dataset's own preprocess override, else the global setting."""
+    return DATASETS[dataset].get("preprocess", {}).get(key, config["preprocess"][key])
+
+
 rule preprocess_dataset:
     input:
         status=trial_status_files,
@@ -11,10 +16,10 @@ rule preprocess_dataset:
     params:
         trials=lambda w: DATASETS[w.dataset]["trials"],
         frames=config["preprocess"]["frames"],
-        segmentation=config["preprocess"]["segmentation"],
-        window_frames=config["preprocess"]["window_frames"],
-        start_frame=config["preprocess"]["start_frame"],
-        segments_per_trial=config["preprocess"]["segments_per_trial"],
+        segmentation=lambda w: segmentation_setting(w.dataset, "segmentation"),
+        window_frames=lambda w: segmentation_setting(w.dataset, "window_frames"),
+        start_frame=lambda w: segmentation_setting(w.dataset, "start_frame"),
+        segments_per_trial=lambda w: segmentation_setting(w.dataset, "segments_per_trial"),
         variance_threshold=config["preprocess"]["variance_threshold"],
     log:
         "logs/preprocess/{dataset}.log",

@@ -36,6 +36,15 @@ properties:
           uniqueItems: true
           items: {$ref: "#/$defs/trial_id"}
         eval_trial: {$ref: "#/$defs/trial_id"}
+        preprocess:
+          description: per-dataset overrides of the global preprocess settings
+          type: object
+          additionalProperties: false
+          properties:
+            segmentation: {enum: [window, resample]}
+            window_frames: {type: integer, minimum: 8}
+            start_frame: {type: integer, minimum: 0}
+            segments_per_trial: {$ref: "#/$defs/positive_int"}
   table1_movements:
     type: array
     items: {type: string}
@@ -46,7 +55,7 @@ properties:
     properties:
       frames: {type: integer, minimum: 8, default: 70}
       segmentation: {enum: [window, resample], default: window}
-      window_frames: {type: integer, minimum: 8, default: 140}
+      window_frames: {type: integer, minimum: 8, default: 210}
       start_frame: {type: integer, minimum: 0, default: 0}
       segments_per_trial: {$ref: "#/$defs/positive_int", default: 1}
       variance_threshold: {type: number, minimum: 0, default: 1.0e-10}

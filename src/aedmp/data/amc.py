@@ -165,7 +165,8 @@ def parse_amc_text(
         """Check that the current frame lists every bone; append its values in layout order."""
         nonlocal bone_order, slot
         if len(frame_lines) != n_bones:
-            missing = [bone for bone in arity if bone not in seen]
+            # Name the first missing bone in the layout's order once frame 1 fixed it.
+            missing = [bone for bone in (bone_order or arity) if bone not in seen]
             raise ParseError(
                 source, found_line, f"a line for bone '{missing[0]}' in frame {frame_number}", found
             )

@@ -40,6 +40,7 @@ import os
 import re
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -282,7 +283,7 @@ class _AsfParser:
 
     def section_root(self, line: _Line) -> None:
         self.arity(line, 0, "nothing (root fields go on the following lines)")
-        fields: dict[str, object] = {}
+        fields: dict[str, Any] = {}
         for entry in self.body():
             key = entry.tokens[0]
             if key in fields:
@@ -304,10 +305,10 @@ class _AsfParser:
             if key not in fields:
                 raise self.fail(line, f"a root '{key}' line", line.text)
         self.root = Root(
-            order=fields["order"],  # type: ignore[arg-type]
-            axis_order=fields["axis"],  # type: ignore[arg-type]
-            position=fields["position"],  # type: ignore[arg-type]
-            orientation=fields["orientation"],  # type: ignore[arg-type]
+            order=fields["order"],
+            axis_order=fields["axis"],
+            position=fields["position"],
+            orientation=fields["orientation"],
         )
 
     def rotation_order(self, line: _Line, token: str) -> str:
@@ -331,9 +332,10 @@ class _AsfParser:
 
     def bone_block(self, begin: _Line) -> tuple[Bone, _Line]:
         """Parse one block after its 'begin'; return the bone and its 'id' line."""
-        fields: dict[str, object] = {}
+        fields: dict[str, Any] = {}  # field keyword -> parsed value (also catches repeats)
         limits: list[tuple[float, float]] = []
         limits_line: _Line | None = None
+        id_line = axis_order = None
         while True:
             entry = self.peek()
             if entry is None or entry.tokens[0].startswith(":"):
@@ -366,7 +368,7 @@ class _AsfParser:
             elif key == "axis":
                 *values, order = self.arity(entry, 4, "three angles and a rotation order")
                 fields[key] = _frozen_vector(self.floats(entry, tuple(values), "an angle in axis"))
-                fields["axis_order"] = self.rotation_order(entry, order)
+                axis_order = self.rotation_order(entry, order)
             elif key == "dof":
                 dof = tuple(token.lower() for token in entry.tokens[1:])
                 if not dof or any(d not in BONE_DOFS for d in dof) or len(set(dof)) != len(dof):
@@ -394,21 +396,20 @@ class _AsfParser:
         for key in ("id", "name", "direction", "length", "axis"):
             if key not in fields:
                 raise self.fail(end, f"a '{key}' line in the bone block begun at line {begin.number}", end.text)
-        dof = fields.get("dof", ())
+        dof: tuple[str, ...] = fields.get("dof", ())
         if dof and limits_line is None:
-            raise self.fail(end, f"a 'limits' line for dof {' '.join(dof)}", end.text)  # type: ignore[arg-type]
-        if limits_line is not None and len(limits) != len(dof):  # type: ignore[arg-type]
-            raise self.fail(
-                limits_line, f"{len(dof)} limit pairs, one per dof ({' '.join(dof)})", f"{len(limits)} pairs"  # type: ignore[arg-type]
-            )
+            raise self.fail(end, f"a 'limits' line for dof {' '.join(dof)}", end.text)
+        if limits_line is not None and len(limits) != len(dof):
+            raise self.fail(limits_line, f"{len(dof)} limit pairs, one per dof ({' '.join(dof)})", f"{len(limits)} pairs")
+        assert id_line is not None and axis_order is not None  # set with the required id/axis
         bone = Bone(
-            id=fields["id"],  # type: ignore[arg-type]
-            name=fields["name"],  # type: ignore[arg-type]
-            direction=fields["direction"],  # type: ignore[arg-type]
-            length=fields["length"],  # type: ignore[arg-type]
-            axis=fields["axis"],  # type: ignore[arg-type]
-            axis_order=fields["axis_order"],  # type: ignore[arg-type]
-            dof=dof,  # type: ignore[arg-type]
+            id=fields["id"],
+            name=fields["name"],
+            direction=fields["direction"],
+            length=fields["length"],
+            axis=fields["axis"],
+            axis_order=axis_order,
+            dof=dof,
             limits=tuple(limits),
         )
         return bone, id_line

@@ -45,23 +45,26 @@ Snakemake requires every declared output of a job to exist afterwards, and a ski
 has no AMC. So the download rule declares one output per trial, a status JSON
 ``resources/cmu/status/{trial}.json``, and :func:`download_trial_to` writes the AMC and ASF
 beside it under ``resources/cmu/subjects/<NN>/`` (undeclared; the ASF is shared by the
-subject's trials, which is safe because every writer renames identical validated bytes
+subject's trials, which is safe because each writer renames a complete, validated file
 into place) and the status file last, atomically::
 
     rule download_trial:
+        input: manifest="config/manifest.tsv"
         output: "resources/cmu/status/{trial}.json"
-        params: subject=lambda w: w.trial.split("_")[0]
         run:
             from aedmp.data.download import download_trial_to
+            subject = wildcards.trial.split("_")[0]  # "35" of "35_01", padded like CMU's
+            folder = f"resources/cmu/subjects/{subject}"
             download_trial_to(
-                params.subject, wildcards.trial,
-                amc_out=f"resources/cmu/subjects/{int(params.subject):02d}/{wildcards.trial}.amc",
-                asf_out=f"resources/cmu/subjects/{int(params.subject):02d}/{int(params.subject):02d}.asf",
-                status_out=output[0], source=config.get("data_source"),
-                manifest_path="config/manifest.tsv",
-                skip_unavailable=config.get("skip_unavailable", False))
+                subject, wildcards.trial,
+                amc_out=f"{folder}/{wildcards.trial}.amc", asf_out=f"{folder}/{subject}.asf",
+                status_out=output[0], source=config["data"]["source"],
+                manifest_path=input.manifest,
+                skip_unavailable=config["data"]["skip_unavailable"])
 
-or the same from a shell rule: ``python -m aedmp.data.download TRIAL --status-out ...``.
+(``source``/``skip_unavailable`` are configuration values here; a caller that has already
+applied the environment passes ``env={}``), or the same from a shell rule:
+``python -m aedmp.data.download TRIAL --status-out ...``.
 Downstream rules take the status files as input and use the ``amc``/``asf`` paths of those
 whose ``status`` is ``"ok"``.
 """
@@ -490,8 +493,6 @@ def _fetch_trial_to(
     if amc_kept is not None:
         amc = _ValidatedFile(amc_kept, amc_entry.canonical_sha256, None)
         frames = amc_entry.frames
-        if frames is None:
-            raise AssertionError("a reusable AMC has a manifest hash, so the manifest knows its frames")
     else:
         skeleton = asf.parsed if asf.parsed is not None else parse_asf_text(asf.data.decode("utf-8"), str(asf_path))
         amc = _fetch_validated(
@@ -532,9 +533,12 @@ def _fetch_trial_to(
 def _reusable_bytes(path: Path, entry: ManifestEntry | None) -> bytes | None:
     """The bytes of ``path`` if it exists and has the manifest's canonical hash, else None.
 
-    Without a manifest hash an existing file cannot be trusted and is fetched again.
+    Without a manifest hash (and, for an AMC, frame count) an existing file cannot be
+    trusted and is fetched again.
     """
     if entry is None or entry.canonical_sha256 is None or not path.is_file():
+        return None
+    if entry.kind == "amc" and entry.frames is None:
         return None
     data = path.read_bytes()
     try:

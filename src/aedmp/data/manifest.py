@@ -395,6 +395,8 @@ def _parse_row(path: Path, line_number: int, fields: list[str]) -> ManifestEntry
     available = available_text == "yes"
     if available and canonical is None:
         raise fail("canonical_sha256", "a hash for a file available in the reference mirror", hash_text)
+    if kind == "amc" and canonical is not None and frames is None:
+        raise fail("frames", "the frame count of an AMC whose hash is known", frames_text)
     return ManifestEntry(subject, trial, kind, description, frames, canonical, available)
 
 
