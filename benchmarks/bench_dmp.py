@@ -117,34 +117,49 @@ def main(argv: list[str] | None = None) -> dict:
         "--reference-max-demos", type=int, default=30,
         help="reference libraries time at most this many demonstrations per batch, then extrapolate",
     )
-    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument(
+        "--threads", type=int, nargs="+", default=[2],
+        help="torch intra-op thread counts to time ours with (the first is the headline)",
+    )
     args = parser.parse_args(argv)
 
-    torch.set_num_threads(args.threads)
     warnings.simplefilter("ignore", RuntimeWarning)
     dt = 1.0 / (N_FRAMES - 1)
     demos_all = make_demos(max(args.batches))
+    load_before = os.getloadavg()
 
-    # Accuracy sanity check on 30 demonstrations (RMS error of the reproduction).
-    check = demos_all[:30]
+    torch.set_num_threads(args.threads[0])
+    check = demos_all[:30]  # accuracy sanity check: RMS error of the reproduction
     accuracy = {
         "ours_paper_float64": float(np.sqrt(np.mean((run_ours(torch.tensor(check), dt).numpy() - check) ** 2))),
         "movement_primitives": float(np.sqrt(np.mean((run_movement_primitives(check, dt) - check) ** 2))),
         "pydmps": float(np.sqrt(np.mean((run_pydmps(check, dt) - check) ** 2))),
     }
 
-    implementations: dict[str, Callable[[np.ndarray], object]] = {
-        "ours_float64": lambda y: run_ours(torch.tensor(y), dt),
-        "ours_float32": lambda y: run_ours(torch.tensor(y, dtype=torch.float32), dt),
-        "movement_primitives": lambda y: run_movement_primitives(y, dt),
-        "pydmps": lambda y: run_pydmps(y, dt),
-    }
+    def ours_cold(y: np.ndarray) -> object:
+        ours._rollout_coefficients.cache_clear()
+        ours._difference_stencils.cache_clear()
+        return run_ours(torch.tensor(y), dt)
+
+    implementations: list[tuple[str, int | None, Callable[[np.ndarray], object]]] = []
+    for threads in args.threads:
+        implementations += [
+            (f"ours_float64_threads{threads}", threads, lambda y: run_ours(torch.tensor(y), dt)),
+            (f"ours_float32_threads{threads}", threads, lambda y: run_ours(torch.tensor(y, dtype=torch.float32), dt)),
+            (f"ours_float64_cold_threads{threads}", threads, ours_cold),
+        ]
+    implementations += [
+        ("movement_primitives", None, lambda y: run_movement_primitives(y, dt)),
+        ("pydmps", None, lambda y: run_pydmps(y, dt)),
+    ]
+
     results: dict[str, dict] = {}
     for batch in args.batches:
         demos = demos_all[:batch]
         row: dict[str, dict] = {}
-        for name, func in implementations.items():
-            reference = not name.startswith("ours")
+        for name, threads, func in implementations:
+            reference = threads is None
+            torch.set_num_threads(threads or args.threads[0])
             timed = min(batch, args.reference_max_demos) if reference else batch
             subset = demos[:timed]
             func(subset)  # warm-up (imports, caches)
@@ -156,41 +171,34 @@ def main(argv: list[str] | None = None) -> dict:
                 "extrapolated": timed < batch,
                 "samples_s": samples,
             }
-        # ours without the cached RK4 response matrices (first call of a new configuration)
-        cold = []
-        for _ in range(args.repeats):
-            ours._rollout_coefficients.cache_clear()
-            start = time.perf_counter()
-            run_ours(torch.tensor(demos), dt)
-            cold.append(time.perf_counter() - start)
-        row["ours_float64_cold"] = {
-            "median_s": statistics.median(cold), "per_demo_s": statistics.median(cold) / batch,
-            "timed_demos": batch, "extrapolated": False, "samples_s": cold,
-        }
-        for name in ("movement_primitives", "pydmps"):
-            row[name]["ratio_per_demo_vs_ours_float64"] = row[name]["per_demo_s"] / row["ours_float64"]["per_demo_s"]
+        for name, entry in row.items():
+            entry["movement_primitives_per_demo_over_this"] = row["movement_primitives"]["per_demo_s"] / entry["per_demo_s"]
         results[str(batch)] = row
 
     report = {
         "workload": {
             "channels": N_CHANNELS, "frames": N_FRAMES, "kernels": N_KERNELS, "dt": dt,
             "what": "fit (forcing targets + weights) and one open-loop rollout of every demonstration",
-            "ours": "aedmp.dmp.DMP, forcing='paper', RK4 with 4 sub-steps; warm = RK4 response "
-            "matrices cached (steady state in a training loop), cold = cache cleared before each run",
+            "ours": "aedmp.dmp.DMP, forcing='paper', RK4 with 4 sub-steps, torch CPU; warm: cached RK4 "
+            "response and difference matrices (steady state of a training loop); cold: caches cleared "
+            "before each run",
             "movement_primitives": "movement_primitives.dmp.DMP.imitate + open_loop (rk4-cython), one "
             "demonstration at a time",
             "pydmps": "pydmps DMPs_discrete.imitate_path + rollout (ax=ln 100, dt=1/70 so 70 steps), one "
             "demonstration at a time; not matched: locally weighted regression per kernel instead of "
             "least squares, first-order differences, Euler with one step per frame, its own kernel widths",
+            "extrapolated": f"reference libraries: at most {args.reference_max_demos} demonstrations timed "
+            "per batch, total = per-demonstration median x batch",
         },
+        "headline_threads": args.threads[0],
         "median_of": {"ours": args.repeats, "references": args.reference_repeats},
         "reference_max_demos": args.reference_max_demos,
         "reproduction_rms_error_30_demos": accuracy,
         "results": results,
         "environment": {
             "torch": torch.__version__, "numpy": np.__version__, "python": platform.python_version(),
-            "torch_threads": torch.get_num_threads(), "machine": platform.machine(),
-            "processor": platform.processor() or "unknown", "cpu_count": os.cpu_count(),
+            "machine": platform.machine(), "cpu_count": os.cpu_count(),
+            "load_average_1_5_15min_before": load_before, "load_average_1_5_15min_after": os.getloadavg(),
         },
     }
     write_json_atomic(args.output, report)
@@ -200,26 +208,23 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 def print_table(report: dict) -> None:
-    names = ["ours_float64", "ours_float32", "ours_float64_cold", "movement_primitives", "pydmps"]
-    print(f"DMP fit + rollout, {N_CHANNELS} channels x {N_FRAMES} frames x {N_KERNELS} kernels, "
-          f"torch threads {report['environment']['torch_threads']}; median wall time")
-    header = f"{'batch':>6} | " + " | ".join(f"{n:>22}" for n in names) + " | mp/ours  pydmps/ours (per demo)"
+    print(f"DMP fit + rollout: {N_CHANNELS} channels x {N_FRAMES} frames x {N_KERNELS} kernels; "
+          f"median wall time ({report['median_of']['ours']} runs ours, "
+          f"{report['median_of']['references']} runs references)")
+    header = f"{'batch':>6}  {'implementation':<30} {'total':>12} {'per demo':>12}  {'mp/this per demo':>16}"
     print(header)
     print("-" * len(header))
     for batch, row in report["results"].items():
-        cells = []
-        for name in names:
-            r = row[name]
-            mark = "*" if r["extrapolated"] else " "
-            cells.append(f"{r['median_s'] * 1e3:10.2f} ms {r['per_demo_s'] * 1e3:6.3f}/d{mark}")
-        ratios = (
-            f"{row['movement_primitives']['ratio_per_demo_vs_ours_float64']:8.1f}x "
-            f"{row['pydmps']['ratio_per_demo_vs_ours_float64']:10.1f}x"
-        )
-        print(f"{batch:>6} | " + " | ".join(f"{c:>22}" for c in cells) + " | " + ratios)
+        for name, entry in row.items():
+            mark = " *" if entry["extrapolated"] else ""
+            print(f"{batch:>6}  {name:<30} {entry['median_s'] * 1e3:9.2f} ms {entry['per_demo_s'] * 1e3:9.3f} ms"
+                  f"  {entry['movement_primitives_per_demo_over_this']:15.1f}x{mark}")
     print(f"* extrapolated from {report['reference_max_demos']} timed demonstrations")
-    print("reproduction RMS error (30 demos):",
+    print("reproduction RMS error on 30 demos:",
           ", ".join(f"{k} {v:.2e}" for k, v in report["reproduction_rms_error_30_demos"].items()))
+    env = report["environment"]
+    print(f"load average before {env['load_average_1_5_15min_before'][0]:.2f}, "
+          f"after {env['load_average_1_5_15min_after'][0]:.2f} (2 cores shared with other work)")
 
 
 if __name__ == "__main__":

@@ -62,7 +62,10 @@ Forcing term, two forms (``forcing=``):
 * ``"paper"`` (default), eq. 4 exactly: ``f(s) = sum_i Psi_i(s) w_i / sum_i Psi_i(s)``
   -- no phase factor, no ``(g - y0)`` factor.  The paper's III-F says the right side may
   be multiplied by ``(g - y0)`` when invariance is needed; its punching and walking
-  experiments do not.
+  experiments do not.  Without the phase factor the forcing does not vanish after the
+  movement: as ``s -> 0`` it tends to ``f(0)`` (mostly the last kernels' weights), so a
+  rollout continued past ``t_end`` settles at ``g + f(0) / (alpha_z beta_z)``, not at
+  ``g``.  Within ``[0, t_end]`` it reproduces the demonstration like the standard form.
 * ``"standard"`` (Ijspeert et al. 2013 eq. 2.3):
   ``f(s) = s * (g - y0) * sum_i Psi_i(s) w_i / sum_i Psi_i(s)``.  Walking is cyclic, so
   ``g ~ y0`` in many channels: the amplitude ``g - y0`` then tends to 0, the least-squares
@@ -70,8 +73,8 @@ Forcing term, two forms (``forcing=``):
   ``(g' - y0) / (g - y0)``.  We guard it with ``amplitude_floor``: the amplitude used is
   ``sign(g - y0) * max(|g - y0|, amplitude_floor)`` (``sign(0) = +1``), in both fitting and
   rollout, so the fitted forcing and the reproduction are unaffected, the weights stay
-  finite (``<= |f| / amplitude_floor``), and goal scaling is meaningful only for channels
-  whose amplitude exceeds the floor.  Default ``1e-2``, i.e. 1 % of the ``[-1, 1]`` range
+  finite (they scale like ``1 / amplitude_floor`` instead of ``1 / |g - y0|``), and goal
+  scaling is meaningful only for channels whose amplitude exceeds the floor.  Default ``1e-2``, i.e. 1 % of the ``[-1, 1]`` range
   of the paper's normalised data and of tanh features.  Prefer ``"paper"`` for cyclic data.
 
 Forcing targets (paper eq. 7), per frame::
@@ -85,14 +88,20 @@ ends::
     yd_0    = (-3 y_0 + 4 y_1 - y_2) / (2 dt),        yd_n  = (y_{n+1} - y_{n-1}) / (2 dt),
     ydd_0   = (2 y_0 - 5 y_1 + 4 y_2 - y_3) / dt^2,    ydd_n = (y_{n+1} - 2 y_n + y_{n-1}) / dt^2,
 
-mirrored at the last frame (exact for quadratics; needs ``T >= 4``).
+mirrored at the last frame (exact for quadratics; needs ``T >= 4``), applied as dense
+``(T, T)`` difference matrices (:func:`derivative_matrices`), so eq. 7 is one matrix
+product per batch.
 
 Weights (paper eq. 8): per demonstration and channel, the (ridge-regularised) least
 squares ``w = argmin ||f_t - a X w||^2 + ridge ||w||^2`` over the ``T`` frames, where
 ``X`` (T, K) is the design matrix (normalised kernels, times ``s`` for ``"standard"``)
 and ``a`` the amplitude (1 for ``"paper"``).  ``X`` is shared by all demonstrations, so
 it is decomposed once (SVD, float64) and the solution is a linear map of ``f_t``:
-differentiable, and with ``ridge = 0`` the minimum-norm least-squares solution.
+differentiable, and with ``ridge = 0`` the minimum-norm least-squares solution.  The
+kernels overlap strongly (0.8), so unregularised weights can be large and alternating
+(the design is well conditioned, ``cond(X) ~ 1.4e2`` for 20 kernels on 70 frames, but
+the standard form's late kernels need ``w ~ f / s`` with ``s ~ 0.01``); ``ridge > 0``
+penalises ``||w||^2`` (also for the standard form, i.e. not ``||(g - y0) w||^2``).
 
 Rollout: the transformation system is integrated with the classical 4th-order
 Runge-Kutta method, ``substeps`` (default 4) RK4 steps per frame interval, on the
@@ -133,6 +142,7 @@ __all__ = [
     "DMP",
     "FORCING_FORMS",
     "basis_functions",
+    "derivative_matrices",
     "derivatives",
     "design_matrix",
     "fit_forcing_weights",
@@ -264,6 +274,45 @@ def forcing_amplitude(
 # --------------------------------------------------------------------------------------
 
 
+@functools.lru_cache(maxsize=32)
+def _difference_stencils(n_frames: int) -> tuple[np.ndarray, np.ndarray]:
+    """(T, T) float64 matrices of the scheme for ``dt = 1``: ``yd = S1 y``, ``ydd = S2 y``."""
+    if n_frames < 4:
+        raise ValueError(f"need at least 4 frames for the derivative scheme, got {n_frames}")
+    first, second = np.zeros((n_frames, n_frames)), np.zeros((n_frames, n_frames))
+    interior = np.arange(1, n_frames - 1)
+    first[interior, interior - 1], first[interior, interior + 1] = -0.5, 0.5
+    second[interior, interior - 1], second[interior, interior], second[interior, interior + 1] = 1.0, -2.0, 1.0
+    first[0, :3] = [-1.5, 2.0, -0.5]
+    first[-1, -3:] = [0.5, -2.0, 1.5]
+    second[0, :4] = [2.0, -5.0, 4.0, -1.0]
+    second[-1, -4:] = [-1.0, 4.0, -5.0, 2.0]
+    first.setflags(write=False)
+    second.setflags(write=False)
+    return first, second
+
+
+def derivative_matrices(
+    n_frames: int,
+    dt: float,
+    *,
+    dtype: torch.dtype = torch.float64,
+    device: torch.device | str | None = None,
+) -> tuple[Tensor, Tensor]:
+    """Differentiation matrices ``(D1, D2)``, each ``(T, T)``: ``yd = D1 @ y``, ``ydd = D2 @ y``.
+
+    Central differences in the interior, second-order one-sided differences at the first
+    and last frame (formulas in the module docstring); ``T >= 4``.  Dense, so meant for
+    movement segments (``T`` up to a few thousand frames): applying them is one matrix
+    product, much faster on a batch than the equivalent slicing.
+    """
+    first, second = _difference_stencils(int(n_frames))
+    return (
+        torch.tensor(first / dt, dtype=dtype, device=device),
+        torch.tensor(second / dt**2, dtype=dtype, device=device),
+    )
+
+
 def derivatives(y: Tensor, dt: float) -> tuple[Tensor, Tensor]:
     """First and second time derivatives along the frame axis, each shaped like ``y``.
 
@@ -272,32 +321,10 @@ def derivatives(y: Tensor, dt: float) -> tuple[Tensor, Tensor]:
         dt: frame spacing in seconds.
 
     Returns:
-        ``(yd, ydd)``: central differences in the interior, second-order one-sided
-        differences at the first and last frame (formulas in the module docstring).
+        ``(yd, ydd)`` with the scheme of :func:`derivative_matrices`.
     """
-    n_frames = y.shape[-2]
-    if n_frames < 4:
-        raise ValueError(f"need at least 4 frames for the derivative scheme, got {n_frames}")
-    first, second, third, fourth = (y[..., i : i + 1, :] for i in range(4))
-    last, last1, last2, last3 = (y[..., n_frames - 1 - i : n_frames - i, :] for i in range(4))
-
-    yd = torch.cat(
-        [
-            (-3.0 * first + 4.0 * second - third) / (2.0 * dt),
-            (y[..., 2:, :] - y[..., :-2, :]) / (2.0 * dt),
-            (3.0 * last - 4.0 * last1 + last2) / (2.0 * dt),
-        ],
-        dim=-2,
-    )
-    ydd = torch.cat(
-        [
-            (2.0 * first - 5.0 * second + 4.0 * third - fourth) / dt**2,
-            (y[..., 2:, :] - 2.0 * y[..., 1:-1, :] + y[..., :-2, :]) / dt**2,
-            (2.0 * last - 5.0 * last1 + 4.0 * last2 - last3) / dt**2,
-        ],
-        dim=-2,
-    )
-    return yd, ydd
+    first, second = derivative_matrices(y.shape[-2], dt, dtype=y.dtype, device=y.device)
+    return torch.matmul(first, y), torch.matmul(second, y)
 
 
 def forcing_targets(
@@ -320,8 +347,11 @@ def forcing_targets(
     """
     beta_z = alpha_z / 4.0 if beta_z is None else beta_z
     goal = y[..., -1, :] if goal is None else goal
-    yd, ydd = derivatives(y, dt)
-    return tau**2 * ydd - alpha_z * (beta_z * (goal[..., None, :] - y) - tau * yd)
+    first, second = derivative_matrices(y.shape[-2], dt, dtype=y.dtype, device=y.device)
+    # eq. 7 rearranged: f_t = (tau^2 D2 + alpha_z tau D1 + alpha_z beta_z I) y - alpha_z beta_z g
+    identity = torch.eye(y.shape[-2], dtype=y.dtype, device=y.device)
+    operator = tau**2 * second + alpha_z * tau * first + alpha_z * beta_z * identity
+    return torch.matmul(operator, y) - (alpha_z * beta_z) * goal[..., None, :]
 
 
 def fit_forcing_weights(
@@ -346,7 +376,7 @@ def fit_forcing_weights(
 
     ``X = U S V^T`` is decomposed once in float64; the solution
     ``w = V diag(a s / (a^2 s^2 + ridge)) U^T f_t`` is linear in ``f_t`` and
-    differentiable in ``f_t`` and ``amplitude``.
+    differentiable in ``f_t`` and ``amplitude`` (``design`` is treated as a constant).
     """
     if ridge < 0.0:
         raise ValueError(f"ridge must be >= 0, got {ridge}")
@@ -354,21 +384,23 @@ def fit_forcing_weights(
     if f_t.shape[-2] != n_frames:
         raise ValueError(f"f_t has {f_t.shape[-2]} frames, design has {n_frames}")
     u, sv, vh = torch.linalg.svd(design.detach().to(torch.float64), full_matrices=False)
-    if ridge == 0.0:
-        rcond = max(n_frames, n_kernels) * torch.finfo(torch.float64).eps if rcond is None else rcond
-        keep = sv > rcond * sv.max()
-        sv_inverse = torch.where(keep, 1.0 / torch.where(keep, sv, 1.0), 0.0)
-    u, sv, vh = (m.to(dtype=f_t.dtype) for m in (u, sv, vh))
-    projected = torch.einsum("...td,tk->...dk", f_t, u)  # U^T f_t, (B, D, K)
-    if amplitude is None:
-        gains = sv_inverse.to(f_t.dtype) if ridge == 0.0 else sv / (sv**2 + ridge)
-    else:
-        a = amplitude[..., None]
+    if amplitude is None or ridge == 0.0:
+        # one (K, T) solution operator shared by every demonstration and channel
         if ridge == 0.0:
-            gains = sv_inverse.to(f_t.dtype) / a
+            rcond = max(n_frames, n_kernels) * torch.finfo(torch.float64).eps if rcond is None else rcond
+            keep = sv > rcond * sv.max()
+            gains = torch.where(keep, 1.0 / torch.where(keep, sv, 1.0), 0.0)
         else:
-            gains = a * sv / (a**2 * sv**2 + ridge)
-    return torch.einsum("...dk,kj->...dj", projected * gains, vh)
+            gains = sv / (sv**2 + ridge)
+        solve = (vh.mT * gains) @ u.mT
+        w = torch.matmul(solve.to(f_t.dtype), f_t).transpose(-1, -2)  # (B, D, K)
+        return w if amplitude is None else w / amplitude[..., None]
+    # ridge with a per-channel amplitude: per-channel gains in the SVD basis
+    projected = torch.matmul(u.mT.to(f_t.dtype), f_t)  # U^T f_t, (B, K, D)
+    a = amplitude[..., None, :]
+    sv = sv.to(f_t.dtype)[:, None]
+    gains = a * sv / (a**2 * sv**2 + ridge)
+    return torch.matmul(vh.mT.to(f_t.dtype), projected * gains).transpose(-1, -2)
 
 
 def forcing_term(w: Tensor, design: Tensor, amplitude: Tensor | None = None) -> Tensor:
@@ -379,8 +411,9 @@ def forcing_term(w: Tensor, design: Tensor, amplitude: Tensor | None = None) -> 
         design: from :func:`design_matrix`, shape ``(T, K)``.
         amplitude: shape ``(B, D)`` (``"standard"`` form) or ``None`` (``"paper"``).
     """
-    forcing = torch.einsum("...dk,tk->...td", w, design.to(w.dtype))
-    return forcing if amplitude is None else forcing * amplitude[..., None, :]
+    if amplitude is not None:
+        w = w * amplitude[..., None]
+    return torch.matmul(design.to(w.dtype), w.transpose(-1, -2))
 
 
 # --------------------------------------------------------------------------------------
@@ -536,18 +569,21 @@ def rollout(
         forcing,
         int(substeps),
     )
-    coefficients = torch.tensor(coefficients, dtype=w.dtype, device=w.device)
-    from_y0, from_v0, from_goal = (coefficients[:, i, None] for i in range(3))
-    from_weights = coefficients[:, 3:]
-
-    response = from_y0 * y0[..., None, :] + from_goal * goal[..., None, :]
-    if initial_velocity is not None:
-        response = response + from_v0 * initial_velocity[..., None, :]
-    forced = torch.einsum("...dk,nk->...nd", w, from_weights)
+    coefficients = torch.tensor(coefficients, dtype=w.dtype, device=w.device)  # (T, 3 + K)
     amplitude = forcing_amplitude(goal, y0, forcing, amplitude_floor)
     if amplitude is not None:
-        forced = forced * amplitude[..., None, :]
-    return response + forced
+        w = w * amplitude[..., None]
+    if initial_velocity is None:
+        initial_velocity = torch.zeros_like(y0)
+    batch_shape = torch.broadcast_shapes(y0.shape, initial_velocity.shape, goal.shape, w.shape[:-1])
+    y0, initial_velocity, goal = (x.expand(batch_shape) for x in (y0, initial_velocity, goal))
+    w = w.expand(*batch_shape, n_kernels)
+    # superposition: y = C[:, 0] y0 + C[:, 1] v0 + C[:, 2] g + C[:, 3:] (a w)
+    inputs = torch.cat(
+        [y0[..., None, :], initial_velocity[..., None, :], goal[..., None, :], w.transpose(-1, -2)],
+        dim=-2,
+    )  # (B, 3 + K, D)
+    return torch.matmul(coefficients, inputs)
 
 
 def _check_forcing(forcing: str) -> None:

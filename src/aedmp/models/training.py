@@ -83,9 +83,11 @@ def pretrain_autoencoder(
     generator: torch.Generator,
     on_epoch: Callable[[int, dict], None] | None = None,
 ) -> History:
-    """Denoising pre-training (eq. 2) on frames (n, d): minibatches of shuffled frames."""
+    """Denoising pre-training (eq. 2) on frames (n, d): minibatches of shuffled frames,
+    learning rate annealed from ``lr`` to 0 on a cosine schedule over the epochs."""
     model.train()
     opt = make_optimizer(optimizer, model.parameters(), lr)
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(epochs, 1))
     history = History()
     n = frames.shape[0]
     for epoch in _progress(range(epochs), "pretrain"):
@@ -98,7 +100,8 @@ def pretrain_autoencoder(
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
-            total += float(loss) * batch.shape[0]
+            total += float(loss.detach()) * batch.shape[0]
+        schedule.step()
         terms = {"reconstruction": total / n}
         history.append(epoch, terms)
         if on_epoch:
@@ -118,9 +121,15 @@ def finetune_aedmp(
     on_epoch: Callable[[int, dict], None] | None = None,
 ) -> History:
     """Joint training by eq. 9 (+ eq. 10 when η > 0) on whole sequences (N, T, d): every
-    update uses the whole batch of demonstrations, as the paper ("a whole sequence batch")."""
+    update uses the whole batch of demonstrations, as the paper ("a whole sequence batch").
+
+    Eq. 9 compares x with z̃ — no corruption: the autoencoder runs as at test time (no
+    masking noise, first layer scaled by 1 − p) so that the start, goal and initial
+    velocity the DMP layer reads from the encoder are those it is evaluated with."""
     model.train()
+    model.autoencoder.eval()
     opt = make_optimizer(optimizer, model.parameters(), lr)
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(epochs, 1))
     index = torch.arange(sequences.shape[0], device=sequences.device)
     history = History()
     for epoch in _progress(range(epochs), "finetune"):
@@ -128,6 +137,7 @@ def finetune_aedmp(
         opt.zero_grad(set_to_none=True)
         terms["total"].backward()
         opt.step()
+        schedule.step()
         history.append(epoch, terms)
         if on_epoch:
             on_epoch(epoch, {k: float(v) for k, v in terms.items()})
@@ -212,6 +222,7 @@ def train_aedmp_run(sequences, ae_checkpoint: dict, *, lambda_forcing, eta_spars
     with torch.no_grad():
         history0 = {k: float(v) for k, v in model.eval().loss_terms(x, torch.arange(x.shape[0], device=dev)).items()}
     log.info("after DMP pre-training (eval mode): %s", history0)
+    print("after DMP pretraining", history0)
     history = finetune_aedmp(model, x, epochs=epochs, lr=lr, optimizer=optimizer, generator=gen, on_epoch=report)
     checkpoint = {
         "kind": "aedmp",
