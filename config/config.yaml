@@ -93,10 +93,10 @@ training:
   device: auto             # auto = CUDA when present, else CPU; or "cpu" / "cuda"
   seeds: [0, 1, 2]         # every model is trained once per seed; tables report the spread
   optimizer: adam
-  pretrain_epochs: 400     # denoising autoencoder pre-training (eq. 2)
-  pretrain_lr: 3.0e-3
-  pretrain_batch: 256      # frames per batch
-  finetune_epochs: 300     # joint AE-DMP training (eq. 9), whole sequences per batch
+  pretrain_epochs: 3000    # denoising autoencoder pre-training (eq. 2), cosine-annealed lr
+  pretrain_lr: 1.0e-2
+  pretrain_batch: 4096     # frames per batch (4096 = every frame of a dataset at once)
+  finetune_epochs: 2000    # joint AE-DMP training (eq. 9), whole sequences per batch
   finetune_lr: 1.0e-3
   lambda_forcing: 1.0e-3   # lambda of eq. 9
   eta_sparse: 1.0e-3       # eta of eq. 10 (sparse AE-DMP)

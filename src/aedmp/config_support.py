@@ -29,8 +29,8 @@ def resolve_skip_unavailable(config_value: bool, env: Mapping[str, str] = os.env
 def source_modules(*modules: str) -> list[str]:
     """Paths of aedmp source files, given as dotted module names relative to the package
     (``"dmp"``, ``"data.preprocess"``) or sub-packages (``"models"`` → every file in it).
-    ``atomic`` and ``workflow_steps`` are always included since every step runs through them."""
-    paths: set[Path] = {PACKAGE_DIR / "atomic.py", PACKAGE_DIR / "workflow_steps.py"}
+    ``atomic`` and ``steps/__init__`` are always included since every step runs through them."""
+    paths: set[Path] = {PACKAGE_DIR / "atomic.py", PACKAGE_DIR / "steps" / "__init__.py"}
     for module in modules:
         rel = Path(*module.split("."))
         file = PACKAGE_DIR / rel.with_suffix(".py")

@@ -5,7 +5,7 @@
 rule baseline_dmp:
     input:
         data="results/data/{dataset}.npz",
-        code=code("dmp", "experiments.table1", "experiments.metrics", "data.preprocess"),
+        code=code("steps.table1", "dmp", "experiments.table1", "experiments.metrics", "data.preprocess"),
     output:
         metrics="results/metrics/dmp/{dataset}.json",
         predictions="results/predictions/dmp/{dataset}.npz",
@@ -26,7 +26,7 @@ rule baseline_dmp:
 rule baseline_pca_dmp:
     input:
         data="results/data/{dataset}.npz",
-        code=code("dmp", "models.pca", "experiments.table1", "experiments.metrics", "data.preprocess"),
+        code=code("steps.table1", "dmp", "models.pca", "experiments.table1", "experiments.metrics", "data.preprocess"),
     output:
         metrics="results/metrics/pca_dmp/{dataset}.json",
         predictions="results/predictions/pca_dmp/{dataset}.npz",

@@ -8,7 +8,7 @@ CALIBRATION_MOVEMENTS = [m for m in ["walking", "balance", "kicking", "punching"
 rule calibrate_segmentation:
     input:
         status=[f"{RESOURCES}/status/{DATASETS[m]['eval_trial']}.json" for m in CALIBRATION_MOVEMENTS],
-        code=code("experiments.calibration", "experiments.paper", "data.preprocess", "dmp"),
+        code=code("steps.data", "experiments.calibration", "experiments.paper", "data.preprocess", "dmp"),
     output:
         json="results/calibration/segmentation.json",
         md="results/calibration/segmentation.md",

@@ -15,7 +15,7 @@ rule download_trial:
         resources_dir=RESOURCES,
     input:
         manifest=config["data"]["manifest"],
-        code=code("data.download", "data.manifest", "data.asf", "data.amc", "data.errors"),
+        code=code("steps.data", "data.download", "data.manifest", "data.asf", "data.amc", "data.errors"),
     log:
         "logs/download/{trial}.log",
     benchmark:

@@ -16,7 +16,7 @@ def model_inputs(wildcards):
 rule evaluate_learned_model:
     input:
         unpack(model_inputs),
-        code=code("models", "dmp", "experiments.table1", "experiments.metrics", "data.preprocess"),
+        code=code("steps.table1", "models", "dmp", "experiments.table1", "experiments.metrics", "data.preprocess"),
     output:
         metrics="results/metrics/{model}/{dataset}_seed{seed}.json",
         predictions="results/predictions/{model}/{dataset}_seed{seed}.npz",
@@ -40,7 +40,7 @@ rule evaluate_learned_model:
 rule aggregate_seeds:
     input:
         metrics=expand("results/metrics/{{model}}/{{dataset}}_seed{seed}.json", seed=SEEDS),
-        code=code("experiments.table1"),
+        code=code("steps.table1", "experiments.table1"),
     output:
         "results/metrics/{model}/{dataset}.json",
     params:
@@ -64,7 +64,7 @@ def table1_inputs(wildcards):
 rule table1:
     input:
         unpack(table1_inputs),
-        code=code("experiments.table1", "experiments.paper"),
+        code=code("steps.table1", "experiments.table1", "experiments.paper"),
     output:
         csv="results/tables/table1.csv",
         md="results/tables/table1.md",

@@ -9,7 +9,7 @@ def segmentation_setting(dataset, key):
 rule preprocess_dataset:
     input:
         status=trial_status_files,
-        code=code("data"),
+        code=code("steps.data", "data"),
     output:
         npz="results/data/{dataset}.npz",
         meta="results/data/{dataset}.json",

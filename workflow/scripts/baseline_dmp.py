@@ -1,3 +1,4 @@
-from aedmp.workflow_steps import baseline_dmp, run_step
+from aedmp.steps import run_step
+from aedmp.steps.table1 import baseline_dmp
 
-run_step(snakemake, baseline_dmp)  # noqa: F821 (injected by Snakemake)
+run_step(snakemake, baseline_dmp)  # noqa: F821 (snakemake is injected by the script directive)

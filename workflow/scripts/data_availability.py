@@ -1,3 +1,4 @@
-from aedmp.workflow_steps import data_availability, run_step
+from aedmp.steps import run_step
+from aedmp.steps.data import data_availability
 
-run_step(snakemake, data_availability)  # noqa: F821 (injected by Snakemake)
+run_step(snakemake, data_availability)  # noqa: F821 (snakemake is injected by the script directive)

@@ -1,3 +1,4 @@
-from aedmp.workflow_steps import pretrain_autoencoder, run_step
+from aedmp.steps import run_step
+from aedmp.steps.table1 import pretrain_autoencoder
 
-run_step(snakemake, pretrain_autoencoder)  # noqa: F821 (injected by Snakemake)
+run_step(snakemake, pretrain_autoencoder)  # noqa: F821 (snakemake is injected by the script directive)

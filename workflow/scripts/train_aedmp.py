@@ -1,3 +1,4 @@
-from aedmp.workflow_steps import train_aedmp, run_step
+from aedmp.steps import run_step
+from aedmp.steps.table1 import train_aedmp
 
-run_step(snakemake, train_aedmp)  # noqa: F821 (injected by Snakemake)
+run_step(snakemake, train_aedmp)  # noqa: F821 (snakemake is injected by the script directive)

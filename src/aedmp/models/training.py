@@ -222,7 +222,7 @@ def train_aedmp_run(sequences, ae_checkpoint: dict, *, lambda_forcing, eta_spars
     with torch.no_grad():
         history0 = {k: float(v) for k, v in model.eval().loss_terms(x, torch.arange(x.shape[0], device=dev)).items()}
     log.info("after DMP pre-training (eval mode): %s", history0)
-    print("after DMP pretraining", history0)
+
     history = finetune_aedmp(model, x, epochs=epochs, lr=lr, optimizer=optimizer, generator=gen, on_epoch=report)
     checkpoint = {
         "kind": "aedmp",
