@@ -98,7 +98,7 @@ training:
   pretrain_batch: 4096     # frames per batch (4096 = every frame of a dataset at once)
   finetune_epochs: 2000    # joint AE-DMP training (eq. 9), whole sequences per batch
   finetune_lr: 1.0e-3
-  lambda_forcing: 1.0e-3   # lambda of eq. 9
+  lambda_forcing: 1.0e-7   # lambda of eq. 9 (scale: the forcing residual is summed over frames and units)
   eta_sparse: 1.0e-3       # eta of eq. 10 (sparse AE-DMP)
 
 imputation:

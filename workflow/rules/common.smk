@@ -40,3 +40,8 @@ def code(*modules):
     return source_modules(*modules)
 
 
+
+
+wildcard_constraints:
+    dataset="|".join(sorted(DATASETS)),
+    seed=r"\d+",

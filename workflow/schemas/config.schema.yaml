@@ -94,12 +94,12 @@ properties:
         items: {type: integer, minimum: 0}
         default: [0, 1, 2]
       optimizer: {enum: [adam, sgd], default: adam}
-      pretrain_epochs: {type: integer, minimum: 0, default: 400}
-      pretrain_lr: {type: number, exclusiveMinimum: 0, default: 3.0e-3}
-      pretrain_batch: {$ref: "#/$defs/positive_int", default: 256}
-      finetune_epochs: {type: integer, minimum: 0, default: 300}
+      pretrain_epochs: {type: integer, minimum: 0, default: 3000}
+      pretrain_lr: {type: number, exclusiveMinimum: 0, default: 1.0e-2}
+      pretrain_batch: {$ref: "#/$defs/positive_int", default: 4096}
+      finetune_epochs: {type: integer, minimum: 0, default: 2000}
       finetune_lr: {type: number, exclusiveMinimum: 0, default: 1.0e-3}
-      lambda_forcing: {type: number, minimum: 0, default: 1.0e-3}
+      lambda_forcing: {type: number, minimum: 0, default: 1.0e-7}
       eta_sparse: {type: number, minimum: 0, default: 1.0e-3}
   imputation:
     type: object

@@ -162,11 +162,12 @@ def rows_to_csv(rows: Sequence[dict], columns: Sequence[str] = TABLE1_COLUMNS) -
     return buf.getvalue()
 
 
-def _cell(row: dict, unit: float = 1e-4) -> str:
+def _cell(row: dict) -> str:
+    """``MSE ± SD`` as the paper, and the spread of the MSE over seeds where there are several."""
     if math.isnan(row["mse"]):
         return "not run"
-    spread = f" (±{row['seed_spread'] / unit:.2g} over seeds)" if row.get("seed_spread") else ""
-    return f"{row['mse'] / unit:.2f}e-4 ± {row['sd']:.2g}{spread}"
+    spread = f" (seeds: ±{row['seed_spread']:.1e})" if row.get("seed_spread") else ""
+    return f"{row['mse']:.2e} ± {row['sd']:.1e}{spread}"
 
 
 def rows_to_markdown(rows: Sequence[dict]) -> str:
@@ -178,7 +179,7 @@ def rows_to_markdown(rows: Sequence[dict]) -> str:
     lines = [head, "|" + "---|" * (len(movements) + 1)]
     for model in models:
         ours = [_cell(by[(m, model)]) for m in movements]
-        theirs = [f"{by[(m, model)]['paper_mse'] / 1e-4:.2g}e-4 ± {by[(m, model)]['paper_sd']:.2g}" for m in movements]
+        theirs = [f"{by[(m, model)]['paper_mse']:.2e} ± {by[(m, model)]['paper_sd']:.1e}" for m in movements]
         lines.append(f"| {paper.MODEL_LABELS.get(model, model)} (ours) | " + " | ".join(ours) + " |")
         lines.append(f"| {paper.MODEL_LABELS.get(model, model)} (paper) | " + " | ".join(theirs) + " |")
     return "\n".join(lines) + "\n"

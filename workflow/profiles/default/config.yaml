@@ -8,3 +8,5 @@ show-failed-logs: true
 keep-going: false
 resources:
   downloads: 4   # at most 4 downloads at once (politeness to the data source)
+default-resources:
+  mem_mb: 2000   # every job of this workflow fits in 2 GB

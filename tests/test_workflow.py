@@ -1,0 +1,91 @@
+"""The Snakemake workflow itself: config validation, profiles, and an end-to-end run of the
+data stages on the real CMU files (mirror)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from workflow_support import copy_workflow, run_snakemake
+
+
+@pytest.fixture()
+def workdir(tmp_path):
+    return copy_workflow(tmp_path / "wf")
+
+
+def test_dry_run_of_whole_workflow_is_clean(workdir, mirror):
+    proc = run_snakemake(workdir, "-n", "--cores", "1", mirror=mirror)
+    out = proc.stdout + proc.stderr
+    assert "download_trial" in out and "data_availability" in out
+    assert "Exception" not in out and "Error" not in out
+
+
+def test_default_profile_is_the_one_used(workdir, mirror):
+    proc = run_snakemake(workdir, "-n", mirror=mirror)
+    out = proc.stdout + proc.stderr
+    assert "Using workflow specific profile profiles/default" in out
+    # Its settings are really applied: the profile's default resources show on every job.
+    assert "mem_mb=2000" in out
+    proc = run_snakemake(workdir, "-n", "--cores", "1", "--workflow-profile", "none", mirror=mirror)
+    out = proc.stdout + proc.stderr
+    assert "Using workflow specific profile" not in out and "mem_mb=2000" not in out
+
+
+@pytest.mark.parametrize(
+    "section, change, key",
+    [
+        (None, {"bogus_key": 1}, "bogus_key"),
+        ("preprocess", {"frames": "seventy"}, "frames"),
+        ("training", {"finetune_lr": -1}, "finetune_lr"),
+        ("data", {"skip_unavailable": "maybe"}, "skip_unavailable"),
+        ("dmp", {"n_kernel": 20}, "n_kernel"),
+    ],
+)
+def test_bad_config_stops_before_any_job_naming_the_key(workdir, mirror, section, change, key):
+    path = workdir / "config" / "config.yaml"
+    cfg = yaml.safe_load(path.read_text())
+    (cfg if section is None else cfg[section]).update(change)
+    path.write_text(yaml.safe_dump(cfg))
+    proc = run_snakemake(workdir, "-n", "--cores", "1", mirror=mirror, check=False)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode != 0
+    assert "Error validating config" in out and key in out
+    assert "download_trial" not in out  # nothing was scheduled
+
+
+def test_unquoted_trial_ids_are_rejected(workdir, mirror):
+    # YAML reads 35_01 as the integer 3501: the schema must catch it.
+    cfg = (workdir / "config" / "config.yaml").read_text().replace('eval_trial: "74_03"', "eval_trial: 74_03")
+    (workdir / "config" / "config.yaml").write_text(cfg)
+    proc = run_snakemake(workdir, "-n", "--cores", "1", mirror=mirror, check=False)
+    assert proc.returncode != 0 and "7403" in proc.stdout + proc.stderr
+
+
+@pytest.mark.e2e
+def test_workflow_builds_walking_dataset_from_mirror(workdir, mirror):
+    run_snakemake(workdir, "--cores", "2", "results/data/walking.npz", "results/data/availability.json", mirror=mirror)
+    meta = json.loads((workdir / "results/data/walking.json").read_text())
+    with np.load(workdir / "results/data/walking.npz") as z:
+        seq, rad = z["sequences"], z["radians"]
+    available = sorted(p.stem for p in (mirror / "subjects" / "35").glob("35_*.amc"))
+    walk_trials = [t for t in meta["trials_used"]]
+    assert set(walk_trials) <= set(available) and len(walk_trials) == 13
+    assert seq.shape == (13, 70, 50) and rad.shape == seq.shape
+    assert sorted(meta["dropped_low_variance_channels"]) == sorted(
+        ["rclavicle.ry", "rclavicle.rz", "lclavicle.ry", "lclavicle.rz", "rfingers.rx", "lfingers.rx"])
+    assert all(not c.startswith("root.") for c in meta["channels"])
+    # zero mean within [-1, 1] per channel, and the stored map gives radians back
+    assert np.allclose(seq.reshape(-1, 50).mean(axis=0), 0, atol=1e-9)
+    assert np.abs(seq).max() <= 1 + 1e-12 and np.isclose(np.abs(seq).max(axis=(0, 1)), 1).all()
+    offset = np.array([meta["normalisation"]["offset"][c] for c in meta["channels"]])
+    scale = np.array([meta["normalisation"]["scale"][c] for c in meta["channels"]])
+    assert np.allclose(seq * scale + offset, rad)
+    skipped = {s["trial"] for s in meta["trials_skipped"]}
+    assert "35_14" in skipped and "35_01" not in skipped
+    status = json.loads((workdir / "resources/cmu/status/35_14.json").read_text())
+    assert status["status"] == "unavailable"
+    assert not (workdir / "resources/cmu/subjects/35/35_14.amc").exists()
