@@ -1,0 +1,372 @@
+"""The paper's Figs 3-11, one function each, from arrays already loaded.
+
+Every function takes plain numpy arrays (and, for stick figures, a
+:class:`aedmp.figures.stick.StickModel`-like object with ``segments`` and
+``segment_colors``), returns a :class:`matplotlib.figure.Figure` and never touches
+files; :mod:`aedmp.steps.figures` loads the workflow's outputs and saves the figures.
+
+Conventions shared by all figures
+---------------------------------
+* Latent ("hidden") units are numbered from 1 as in the paper ("hidden neuron 2"); their
+  values are tanh activations, dimensionless.
+* Time is in frames of the 70-frame sequences (frame 0 .. 69; the DMP's unit-duration
+  grid has dt = 1/69).
+* Joint angles are drawn in degrees, stick-figure coordinates in metres.
+* Red = ground truth (the encoder's latent trajectory, or the recorded angles), blue =
+  the DMP prediction / the reconstruction, black circles = goals (Fig 11).
+"""
+
+from __future__ import annotations
+
+from typing import Mapping, Sequence
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+
+from aedmp.experiments.metrics import mean_squared_jerk
+from aedmp.figures import style
+from aedmp.figures.stick import DEFAULT_VIEW, draw_filmstrip, draw_pose, pose_extent
+
+LATENT_UNIT = "(tanh, dimensionless)"
+FRAME_LABEL = "frame (70-frame sequence)"
+MODEL_LABELS = {"aedmp": "AE-DMP", "aedmp_nolambda": "AE-DMP, λ = 0", "noninteg": "non-integrated", "dmp": "DMP",
+                "pca_dmp": "PCA-DMP"}
+MOVEMENT_LABELS = {"walking": "walking", "balance": "balance", "kicking": "kicking", "taichi": "tai chi",
+                   "punching": "punching", "jogging": "jogging"}
+
+
+def unit_label(unit: int, prefix: str = "hidden unit") -> str:
+    return f"{prefix} {unit + 1} {LATENT_UNIT}"
+
+
+def units_by_variance(latent: np.ndarray) -> np.ndarray:
+    """Latent unit indices sorted by decreasing variance over every frame (and sequence)."""
+    flat = np.asarray(latent, dtype=np.float64).reshape(-1, np.shape(latent)[-1])
+    return np.argsort(-flat.var(axis=0), kind="stable")
+
+
+def _as_2d(latent: np.ndarray) -> np.ndarray:
+    """(1, T, k) or (T, k) -> (T, k)."""
+    latent = np.asarray(latent, dtype=np.float64)
+    return latent[0] if latent.ndim == 3 else latent
+
+
+def smoothness(latent: np.ndarray, dt: float) -> dict:
+    """Mean squared jerk of a latent trajectory (T, k): over all units and per unit."""
+    latent = _as_2d(latent)
+    return {
+        "mean_squared_jerk": mean_squared_jerk(latent, dt),
+        "per_unit": [mean_squared_jerk(latent[:, [u]], dt) for u in range(latent.shape[1])],
+        "dt": dt,
+    }
+
+
+def _latent_panel(ax, latent: np.ndarray, rollout: np.ndarray, unit: int, legend: bool = True) -> None:
+    frames = np.arange(latent.shape[0])
+    ax.plot(frames, latent[:, unit], color=style.TRUTH_COLOR, label="encoder (ground truth)")
+    ax.plot(frames, rollout[:, unit], color=style.PREDICTION_COLOR, label="DMP prediction")
+    mse = float(np.mean((latent[:, unit] - rollout[:, unit]) ** 2))
+    ax.text(0.98, 0.04, f"MSE {mse:.2e}", transform=ax.transAxes, ha="right", va="bottom", fontsize=6.5)
+    ax.set_xlabel(FRAME_LABEL)
+    ax.set_ylabel(unit_label(unit))
+    ax.set_xlim(frames[0], frames[-1])
+    if legend:
+        ax.legend(loc="best", frameon=True)
+
+
+# ---------------------------------------------------------------------------- Fig 3
+
+
+def latent_grid(latents: np.ndarray, units: Sequence[int], n: int = 5, margin: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A regular n x n grid over the range of two latent units, the others at their mean.
+
+    Returns (values of unit a (n,), values of unit b (n,), grid points (n_b, n_a, k)):
+    row r, column c holds unit a = values_a[c], unit b = values_b[r].
+    """
+    flat = np.asarray(latents, dtype=np.float64).reshape(-1, np.shape(latents)[-1])
+    a, b = units
+    def span(u):
+        lo, hi = flat[:, u].min(), flat[:, u].max()
+        pad = margin * (hi - lo)
+        return np.linspace(lo - pad, hi + pad, n)
+    va, vb = span(a), span(b)
+    points = np.broadcast_to(flat.mean(axis=0), (n, n, flat.shape[1])).copy()
+    points[:, :, a] = va[None, :]
+    points[:, :, b] = vb[:, None]
+    return va, vb, points
+
+
+def fig3(rollout_latents: np.ndarray, units: Sequence[int], grid_a: np.ndarray, grid_b: np.ndarray,
+         grid_positions: np.ndarray, stick, *, highlight_sequence: np.ndarray | None = None,
+         view: str = DEFAULT_VIEW) -> Figure:
+    """Walking data in the two highest-variance latent units after the DMP (left) and the
+    decoded poses of a grid of latent points (right).
+
+    rollout_latents (N, T, k): the DMP rollouts of every walking sequence; units (a, b);
+    grid_a (n_a,), grid_b (n_b,): the grid's values; grid_positions (n_b, n_a, J, 3):
+    the decoded pose of grid point (row = b, column = a) in metres.
+    """
+    a, b = units
+    fig = style.new_figure(style.PAGE_WIDTH, 3.3)
+    left, right = fig.subplots(1, 2, width_ratios=[1.0, 1.15])
+    flat = np.asarray(rollout_latents).reshape(-1, rollout_latents.shape[-1])
+    left.plot(flat[:, a], flat[:, b], linestyle="none", marker="*", markersize=3.0, color=style.PREDICTION_COLOR,
+              alpha=0.55, label="walking sequences (DMP rollout)")
+    if highlight_sequence is not None:
+        left.plot(highlight_sequence[:, a], highlight_sequence[:, b], color=style.PREDICTION_COLOR, linewidth=0.8,
+                  label="evaluation sequence")
+    ga, gb = np.meshgrid(grid_a, grid_b)
+    left.plot(ga.ravel(), gb.ravel(), linestyle="none", marker="o", markersize=5, markerfacecolor="none",
+              markeredgecolor=style.TRUTH_COLOR, label="grid points (decoded right)")
+    left.set_xlabel(unit_label(a))
+    left.set_ylabel(unit_label(b))
+    left.legend(loc="upper center", bbox_to_anchor=(0.5, -0.17), ncol=2, frameon=False)
+    style.panel_label(left, "(a)")
+
+    # Right: poses at grid index coordinates (equal aspect), ticks labelled with latent values.
+    n_b, n_a = grid_positions.shape[:2]
+    lo, hi = pose_extent(grid_positions, view)
+    size = float(np.max(hi - lo))
+    scale = 0.85 / size if size > 0 else 1.0
+    centre = (lo + hi) / 2
+    colors = stick.segment_colors()
+    for r in range(n_b):
+        for c in range(n_a):
+            draw_pose(right, grid_positions[r, c], stick.segments, view=view, scale=scale,
+                      offset=(c - centre[0] * scale, r - centre[1] * scale), color=colors, linewidth=0.8)
+    right.set_xlim(-0.6, n_a - 0.4)
+    right.set_ylim(-0.6, n_b - 0.4)
+    right.set_aspect("equal")
+    right.set_xticks(range(n_a), [f"{v:.2f}" for v in grid_a])
+    right.set_yticks(range(n_b), [f"{v:.2f}" for v in grid_b])
+    right.set_xlabel(unit_label(a))
+    right.set_ylabel(unit_label(b))
+    right.text(0.99, -0.2, f"pose scale: 1 cell = {1 / scale:.2f} m; side view, facing right",
+               transform=right.transAxes, ha="right", va="top", fontsize=6.5)
+    style.panel_label(right, "(b)")
+    return fig
+
+
+# ---------------------------------------------------------------------------- Fig 4 / 5
+
+
+def fig4(latents: Mapping[str, np.ndarray], rollouts: Mapping[str, np.ndarray],
+         variants: Sequence[str] = ("aedmp_nolambda", "aedmp")) -> Figure:
+    """Walking latent trajectories, encoder (red) vs DMP prediction (blue), for the
+    highest- and lowest-variance unit of each variant: row (a) without the forcing
+    regulariser (λ = 0), row (b) with it. latents/rollouts: variant -> (T, k)."""
+    fig = style.new_figure(style.PAGE_WIDTH, 3.6)
+    axes = fig.subplots(len(variants), 2, squeeze=False)
+    for row, variant in enumerate(variants):
+        latent, rollout = _as_2d(latents[variant]), _as_2d(rollouts[variant])
+        order = units_by_variance(latent)
+        for col, (unit, what) in enumerate(((order[0], "highest"), (order[-1], "lowest"))):
+            ax = axes[row, col]
+            _latent_panel(ax, latent, rollout, int(unit), legend=(row == 0 and col == 0))
+            ax.set_title(f"({'ab'[row]}) {MODEL_LABELS.get(variant, variant)}: unit {unit + 1}, {what} variance")
+    return fig
+
+
+def fig5(latents: Mapping[str, np.ndarray], rollouts: Mapping[str, np.ndarray], dt: float,
+         variants: Sequence[str] = ("aedmp", "noninteg")) -> tuple[Figure, dict]:
+    """Kicking latent trajectory, integrated (a) vs non-integrated (b) model.
+
+    Each panel shows the unit whose encoder trajectory has the largest mean squared jerk
+    (the least smooth unit of that model) and prints the model's smoothness number (mean
+    squared jerk of the encoder latent over all units, ``mean_squared_jerk(latent, dt)``).
+    Returns the figure and the smoothness numbers {variant: smoothness(...)}.
+    """
+    fig = style.new_figure(style.PAGE_WIDTH, 2.2)
+    axes = fig.subplots(1, len(variants), squeeze=False)[0]
+    numbers = {}
+    for k, variant in enumerate(variants):
+        latent, rollout = _as_2d(latents[variant]), _as_2d(rollouts[variant])
+        numbers[variant] = smooth = smoothness(latent, dt)
+        unit = int(np.argmax(smooth["per_unit"]))
+        ax = axes[k]
+        _latent_panel(ax, latent, rollout, unit, legend=(k == 0))
+        ax.set_title(f"({'ab'[k]}) {MODEL_LABELS.get(variant, variant)}: unit {unit + 1} (least smooth)")
+        ax.text(0.02, 0.96, f"mean sq. jerk, all units: {smooth['mean_squared_jerk']:.3g}\n"
+                            f"this unit: {smooth['per_unit'][unit]:.3g}  (unit/(unit time)³)²",
+                transform=ax.transAxes, ha="left", va="top", fontsize=6.5,
+                bbox={"facecolor": "white", "edgecolor": "0.7", "alpha": 0.85, "pad": 1.5})
+    return fig, numbers
+
+
+# ---------------------------------------------------------------------------- Fig 6
+
+
+def sqrt_r2_matrix(per_joint_r2: Mapping[str, float], channels: Sequence[str]) -> np.ndarray:
+    """√R² per channel (R² clipped to [0, 1]); NaN for a channel the metrics lack."""
+    r2 = np.array([per_joint_r2.get(c, np.nan) for c in channels], dtype=np.float64)
+    return np.sqrt(np.clip(r2, 0.0, 1.0))
+
+
+def fig6(r2: Mapping[str, Mapping[str, Mapping[str, float]]], channels: Sequence[str], models: Sequence[str],
+         movements: Sequence[str]) -> Figure:
+    """√R² per joint: one panel per model, rows = movements, 50 columns = joint channels;
+    grey scale black = 1, white = 0 (R² clipped at 0). r2[model][movement][channel]."""
+    fig = style.new_figure(style.PAGE_WIDTH, 1.15 + 0.2 * len(models) * max(len(movements), 1) + 0.6)
+    axes = fig.subplots(len(models), 1, squeeze=False, sharex=True)[:, 0]
+    image = None
+    for ax, model in zip(axes, models):
+        rows = [sqrt_r2_matrix(r2.get(model, {}).get(m, {}), channels) for m in movements]
+        matrix = np.ma.masked_invalid(np.array(rows))
+        image = ax.imshow(matrix, cmap=style.GREY_CMAP, vmin=0.0, vmax=1.0, aspect="auto", interpolation="nearest")
+        image.cmap.set_bad("white")
+        ax.set_yticks(range(len(movements)), [MOVEMENT_LABELS.get(m, m) for m in movements])
+        ax.set_ylabel(MODEL_LABELS.get(model, model), rotation=0, ha="right", va="center")
+        ax.set_xticks(np.arange(-0.5, len(channels), 1), minor=True)
+        ax.set_yticks(np.arange(-0.5, len(movements), 1), minor=True)
+        ax.grid(which="minor", color="0.8", linewidth=0.3)
+        ax.tick_params(which="minor", length=0)
+        for (i, j) in zip(*np.where(np.ma.getmaskarray(matrix))):
+            ax.text(j, i, "×", ha="center", va="center", fontsize=5, color="0.5")
+    axes[-1].set_xticks(range(len(channels)), list(channels), rotation=90, fontsize=5.5)
+    axes[-1].set_xlabel("joint channel (angle)")
+    bar = fig.colorbar(image, ax=list(axes), fraction=0.03, pad=0.01)
+    bar.set_label("√R² (dimensionless)")
+    return fig
+
+
+# ---------------------------------------------------------------------------- Fig 7
+
+
+def fig7(walking: np.ndarray, jogging: np.ndarray, kinds: Sequence[tuple[int, str]]) -> Figure:
+    """The three kinds of sparse latent units: for each (unit, description) in ``kinds``
+    (top to bottom: both active, jogging only, neither), every walking (red) and
+    jogging (blue) sequence's latent trajectory. walking (N_w, T, k), jogging (N_j, T, k)."""
+    fig = style.new_figure(style.COLUMN_WIDTH, 1.15 * len(kinds) + 0.5)
+    axes = fig.subplots(len(kinds), 1, squeeze=False, sharex=True)[:, 0]
+    walking, jogging = np.atleast_3d(walking), np.atleast_3d(jogging)
+    frames = np.arange(walking.shape[1])
+    for k, (ax, (unit, description)) in enumerate(zip(axes, kinds)):
+        for n, seq in enumerate(walking):
+            ax.plot(frames, seq[:, unit], color=style.TRUTH_COLOR, linewidth=0.8, alpha=0.7, label="walking" if n == 0 else None)
+        for n, seq in enumerate(jogging):
+            ax.plot(np.arange(seq.shape[0]), seq[:, unit], color=style.PREDICTION_COLOR, linewidth=0.8, alpha=0.7,
+                    label="jogging" if n == 0 else None)
+        ax.set_title(f"({'abc'[k] if k < 3 else k}) unit {unit + 1}: {description}")
+        ax.set_ylabel(f"unit {unit + 1}\n{LATENT_UNIT}")
+        ax.set_ylim(-1.05, 1.05)
+    axes[0].legend(loc="upper right", ncol=2)
+    axes[-1].set_xlabel(FRAME_LABEL)
+    axes[-1].set_xlim(frames[0], frames[-1])
+    return fig
+
+
+# ---------------------------------------------------------------------------- Fig 8
+
+
+def fig8(rows: Sequence[tuple[str, np.ndarray]], stick, step: int = 6, view: str = DEFAULT_VIEW) -> Figure:
+    """Filmstrips: one row per (label, positions (T, J, 3) in metres), a pose every
+    ``step`` frames, time running left to right (paper: jogging, walking, generated)."""
+    fig = style.new_figure(style.PAGE_WIDTH, 0.95 * len(rows) + 0.45)
+    axes = fig.subplots(len(rows), 1, squeeze=False)[:, 0]
+    all_pos = np.concatenate([np.asarray(p)[::step] for _, p in rows])
+    lo, hi = pose_extent(all_pos, view)
+    spacing = float(hi[0] - lo[0]) * 1.1
+    for ax, (label, positions) in zip(axes, rows):
+        draw_filmstrip(ax, stick, np.asarray(positions), step=step, spacing=spacing, view=view)
+        ax.set_ylim(lo[1] - 0.05, hi[1] + 0.05)
+        ax.set_xlim(lo[0] - 0.05, (len(range(0, positions.shape[0], step)) - 1) * spacing + hi[0] + 0.05)
+        ax.set_ylabel(f"{label}\nheight (m)")
+        ax.set_xlabel(f"frame (a pose every {step} frames; side view, facing right)")
+    for ax in axes[:-1]:
+        ax.set_xlabel("")
+    return fig
+
+
+# ---------------------------------------------------------------------------- Fig 9
+
+
+def fig9(truth: Mapping[str, np.ndarray], steps: Mapping[str, np.ndarray], missing_segments: Mapping[str, Sequence[int]],
+         stick, step_labels: Sequence[str] | None = None, view: str = "oblique") -> Figure:
+    """Missing-joint reconstruction, one row per case (e.g. right leg, left arm), one
+    column per imputation step. truth[case] (J, 3) the recorded pose; steps[case]
+    (S, J, 3) the pose after each step (step 0 = the initial fill); the missing limb
+    (``missing_segments[case]``) is red: dashed = truth, solid = reconstruction."""
+    cases = list(steps)
+    n_steps = max(np.asarray(steps[c]).shape[0] for c in cases)
+    labels = list(step_labels) if step_labels is not None else [f"step {k}" for k in range(n_steps)]
+    fig = style.new_figure(style.PAGE_WIDTH, 1.75 * len(cases) + 0.3)
+    axes = fig.subplots(len(cases), n_steps, squeeze=False, sharex=True, sharey=True)
+    everything = np.concatenate([np.concatenate([np.asarray(steps[c]), np.asarray(truth[c])[None]]) for c in cases])
+    lo, hi = pose_extent(everything, view)
+    for r, case in enumerate(cases):
+        red = {k: style.MISSING_COLOR for k in missing_segments[case]}
+        colors = stick.segment_colors(None, red)
+        for s in range(n_steps):
+            ax = axes[r, s]
+            poses = np.asarray(steps[case])
+            if s >= poses.shape[0]:
+                ax.set_visible(False)
+                continue
+            draw_pose(ax, np.asarray(truth[case]), stick.segments, view=view, color=style.MISSING_COLOR,
+                      linestyle="--", linewidth=0.9, only=missing_segments[case], zorder=3)
+            draw_pose(ax, poses[s], stick.segments, view=view, color=colors, linewidth=0.9)
+            ax.set_aspect("equal")
+            ax.set_xlim(lo[0] - 0.05, hi[0] + 0.05)
+            ax.set_ylim(lo[1] - 0.05, hi[1] + 0.05)
+            if r == 0:
+                ax.set_title(labels[s])
+            if s == 0:
+                ax.set_ylabel(f"{case}\nheight (m)")
+            if r == len(cases) - 1:
+                ax.set_xlabel("horizontal (m)")
+    handles = [Line2D([], [], color=style.MISSING_COLOR, linestyle="--", label="missing limb, ground truth"),
+               Line2D([], [], color=style.MISSING_COLOR, label="missing limb, reconstruction"),
+               Line2D([], [], color=style.POSE_COLOR, label="observed joints")]
+    fig.legend(handles=handles, loc="outside lower center", ncol=3, frameon=False)
+    return fig
+
+
+# ---------------------------------------------------------------------------- Fig 10
+
+
+def fig10(truth_deg: np.ndarray, filled_deg: np.ndarray, n_observed: int, labels: Sequence[str]) -> Figure:
+    """Missing section: truth_deg, filled_deg (T, m) angles in degrees (e.g. right hip and
+    knee pitch); the first ``n_observed`` frames are the demonstration (solid red), the
+    rest the missing section's truth (dotted red) and the AE-DMP fill (blue)."""
+    truth_deg, filled_deg = np.asarray(truth_deg), np.asarray(filled_deg)
+    fig = style.new_figure(style.COLUMN_WIDTH, 1.25 * truth_deg.shape[1] + 0.5)
+    axes = fig.subplots(truth_deg.shape[1], 1, squeeze=False, sharex=True)[:, 0]
+    frames = np.arange(truth_deg.shape[0])
+    obs = slice(0, n_observed)
+    miss = slice(max(n_observed - 1, 0), None)  # joined to the demo's last frame
+    for k, ax in enumerate(axes):
+        ax.plot(frames[obs], truth_deg[obs, k], color=style.TRUTH_COLOR, linestyle="-", label="demonstration")
+        ax.plot(frames[miss], truth_deg[miss, k], color=style.TRUTH_COLOR, linestyle=":", label="truth (missing)")
+        ax.plot(frames[miss], filled_deg[miss, k], color=style.PREDICTION_COLOR, linestyle="-", label="filled by AE-DMP")
+        ax.axvline(n_observed - 0.5, color="0.6", linewidth=0.5)
+        ax.set_ylabel(f"{labels[k]} (deg)")
+    axes[0].legend(loc="best", fontsize=6.5)
+    axes[-1].set_xlabel(FRAME_LABEL)
+    axes[-1].set_xlim(frames[0], frames[-1])
+    return fig
+
+
+# ---------------------------------------------------------------------------- Fig 11
+
+
+def fig11(demo: np.ndarray, rollouts: np.ndarray, goals: np.ndarray, units: Sequence[int]) -> Figure:
+    """Goal change in the plane of two latent units: demonstration (solid), rollouts
+    towards shifted goals (dashed), the goals (black circles). demo (T, k), rollouts
+    (G, T, k), goals (G, k)."""
+    a, b = units
+    demo = _as_2d(demo)
+    fig = style.new_figure(style.COLUMN_WIDTH, 3.0)
+    ax = fig.subplots()
+    for g, roll in enumerate(np.asarray(rollouts)):
+        ax.plot(roll[:, a], roll[:, b], color=style.PREDICTION_COLOR, linestyle="--", linewidth=0.9,
+                label="generalised (shifted goal)" if g == 0 else None)
+    ax.plot(demo[:, a], demo[:, b], color=style.TRUTH_COLOR, linestyle="-", linewidth=1.4, label="demonstration")
+    ax.plot(demo[0, a], demo[0, b], marker="s", color="0.3", linestyle="none", markersize=4, label="common start")
+    goals = np.asarray(goals)
+    ax.plot(goals[:, a], goals[:, b], linestyle="none", marker="o", markersize=6, markerfacecolor="none",
+            markeredgecolor=style.GOAL_COLOR, markeredgewidth=1.0, label="shifted goals")
+    ax.set_xlabel(unit_label(a))
+    ax.set_ylabel(unit_label(b))
+    ax.legend(loc="best", fontsize=6.5)
+    return fig
