@@ -104,8 +104,29 @@ training:
 imputation:
   steps: 4                 # k of III-D
   init: mean               # initial value of the missing joints: mean (= 0 after normalisation)
+  # Test data of III-D and III-E: these trials of `dataset` are held out. The split
+  # (results/experiments/heldout/) refits the normalisation on the other trials, and the
+  # autoencoder / AE-DMP of both experiments are trained on those only (same settings as
+  # every other model), so no test frame is ever trained on.
+  dataset: walking
+  test_trials: ["35_13"]
+  # Test frames (indices into the test sequences' frames) whose per-step imputations are
+  # stored for Fig 9.
+  figure_frames: [0, 23, 46, 69]
 
 experiments:
   missing_section_observed: 10  # III-E: first 10 frames observed, the last 60 filled
-  generation_steps: 5           # interpolation steps between walking and jogging level (III-C)
-  goal_offsets: [-0.3, -0.15, 0.0, 0.15, 0.3]   # III-F: latent goal shifts (normalised latent units)
+  # III-E: how goal and forcing weights of the unseen part are obtained (all three are
+  # computed, this one is reported against the paper): nearest_shifted = the weights of the
+  # training demonstration nearest in latent space over the observed window, its goal
+  # moved by the start offset; nearest_absolute = its goal unchanged; mean = the mean
+  # training weights and goal offset. See aedmp.experiments.missing_section.
+  missing_section_method: nearest_shifted
+  generation_steps: 5           # interpolation steps between walking and jogging level (III-C), both ends included
+  generation_source_trial: "35_01"  # III-C: the walking sequence generated from
+  # III-C (Fig 7): a latent unit is "active" for a movement when its mean |y| over that
+  # movement's frames exceeds this (tanh units).
+  active_threshold: 0.1
+  stride_band_hz: [0.5, 3.0]    # III-C: frequency band searched for the stride (hip flexion) frequency
+  amc_source_rate: true         # III-C: write generated AMC files resampled to CMU's 120 Hz (real speed)
+  goal_offsets: [-0.3, -0.15, 0.0, 0.15, 0.3]   # III-F: latent goal shifts (normalised latent units), a 2-D grid

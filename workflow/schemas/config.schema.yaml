@@ -107,12 +107,35 @@ properties:
     properties:
       steps: {$ref: "#/$defs/positive_int", default: 4}
       init: {enum: [mean], default: mean}
+      dataset: {type: string, default: walking, description: dataset whose test_trials are held out (III-D, III-E)}
+      test_trials:
+        description: trials held out of the training data of III-D and III-E
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {$ref: "#/$defs/trial_id"}
+        default: ["35_13"]
+      figure_frames:
+        description: test frames whose per-step imputations are stored for Fig 9
+        type: array
+        items: {type: integer, minimum: 0}
+        default: [0, 23, 46, 69]
   experiments:
     type: object
     additionalProperties: false
     properties:
-      missing_section_observed: {$ref: "#/$defs/positive_int", default: 10}
+      missing_section_observed: {type: integer, minimum: 4, default: 10}
+      missing_section_method: {enum: [nearest_shifted, nearest_absolute, mean], default: nearest_shifted}
       generation_steps: {$ref: "#/$defs/positive_int", default: 5}
+      generation_source_trial: {$ref: "#/$defs/trial_id", default: "35_01"}
+      active_threshold: {type: number, minimum: 0, default: 0.1}
+      stride_band_hz:
+        type: array
+        items: {type: number, exclusiveMinimum: 0}
+        minItems: 2
+        maxItems: 2
+        default: [0.5, 3.0]
+      amc_source_rate: {type: boolean, default: true}
       goal_offsets:
         type: array
         items: {type: number}

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from typing import Mapping, Sequence
 
+import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
@@ -28,7 +29,7 @@ from aedmp.experiments.metrics import mean_squared_jerk
 from aedmp.figures import style
 from aedmp.figures.stick import DEFAULT_VIEW, draw_filmstrip, draw_pose, pose_extent
 
-LATENT_UNIT = "(tanh, dimensionless)"
+LATENT_UNIT = "(dimensionless)"
 FRAME_LABEL = "frame (70-frame sequence)"
 MODEL_LABELS = {"aedmp": "AE-DMP", "aedmp_nolambda": "AE-DMP, λ = 0", "noninteg": "non-integrated", "dmp": "DMP",
                 "pca_dmp": "PCA-DMP"}
@@ -36,8 +37,8 @@ MOVEMENT_LABELS = {"walking": "walking", "balance": "balance", "kicking": "kicki
                    "punching": "punching", "jogging": "jogging"}
 
 
-def unit_label(unit: int, prefix: str = "hidden unit") -> str:
-    return f"{prefix} {unit + 1} {LATENT_UNIT}"
+def unit_label(unit: int, prefix: str = "hidden unit", two_lines: bool = False) -> str:
+    return f"{prefix} {unit + 1}{chr(10) if two_lines else ' '}{LATENT_UNIT}"
 
 
 def units_by_variance(latent: np.ndarray) -> np.ndarray:
@@ -69,7 +70,7 @@ def _latent_panel(ax, latent: np.ndarray, rollout: np.ndarray, unit: int, legend
     mse = float(np.mean((latent[:, unit] - rollout[:, unit]) ** 2))
     ax.text(0.98, 0.04, f"MSE {mse:.2e}", transform=ax.transAxes, ha="right", va="bottom", fontsize=6.5)
     ax.set_xlabel(FRAME_LABEL)
-    ax.set_ylabel(unit_label(unit))
+    ax.set_ylabel(unit_label(unit, two_lines=True))
     ax.set_xlim(frames[0], frames[-1])
     if legend:
         ax.legend(loc="best", frameon=True)
@@ -108,8 +109,8 @@ def fig3(rollout_latents: np.ndarray, units: Sequence[int], grid_a: np.ndarray, 
     the decoded pose of grid point (row = b, column = a) in metres.
     """
     a, b = units
-    fig = style.new_figure(style.PAGE_WIDTH, 3.3)
-    left, right = fig.subplots(1, 2, width_ratios=[1.0, 1.15])
+    fig = style.new_figure(style.PAGE_WIDTH, 4.1)
+    left, right = fig.subplots(1, 2, width_ratios=[1.0, 1.3])
     flat = np.asarray(rollout_latents).reshape(-1, rollout_latents.shape[-1])
     left.plot(flat[:, a], flat[:, b], linestyle="none", marker="*", markersize=3.0, color=style.PREDICTION_COLOR,
               alpha=0.55, label="walking sequences (DMP rollout)")
@@ -121,34 +122,37 @@ def fig3(rollout_latents: np.ndarray, units: Sequence[int], grid_a: np.ndarray, 
               markeredgecolor=style.TRUTH_COLOR, label="grid points (decoded right)")
     left.set_xlabel(unit_label(a))
     left.set_ylabel(unit_label(b))
-    left.legend(loc="upper center", bbox_to_anchor=(0.5, -0.17), ncol=2, frameon=False)
+    left.set_title("DMP-layer output of the walking data", fontsize=7)
+    left.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, frameon=False)
     style.panel_label(left, "(a)")
 
     # Right: poses at grid index coordinates (equal aspect), ticks labelled with latent values.
     n_b, n_a = grid_positions.shape[:2]
     lo, hi = pose_extent(grid_positions, view)
     size = float(np.max(hi - lo))
-    scale = 0.85 / size if size > 0 else 1.0
+    scale = 0.95 / size if size > 0 else 1.0
     centre = (lo + hi) / 2
     colors = stick.segment_colors()
     for r in range(n_b):
         for c in range(n_a):
             draw_pose(right, grid_positions[r, c], stick.segments, view=view, scale=scale,
-                      offset=(c - centre[0] * scale, r - centre[1] * scale), color=colors, linewidth=0.8)
-    right.set_xlim(-0.6, n_a - 0.4)
-    right.set_ylim(-0.6, n_b - 0.4)
+                      offset=(c - centre[0] * scale, r - centre[1] * scale), color=colors, linewidth=1.1)
+    right.set_xlim(-0.5, n_a - 0.5)
+    right.set_ylim(-0.5, n_b - 0.5)
     right.set_aspect("equal")
     right.set_xticks(range(n_a), [f"{v:.2f}" for v in grid_a])
     right.set_yticks(range(n_b), [f"{v:.2f}" for v in grid_b])
     right.set_xlabel(unit_label(a))
     right.set_ylabel(unit_label(b))
-    right.text(0.99, -0.2, f"pose scale: 1 cell = {1 / scale:.2f} m; side view, facing right",
-               transform=right.transAxes, ha="right", va="top", fontsize=6.5)
+    right.set_title(f"decoded poses (side view, facing right; 1 grid cell = {1 / scale:.2f} m)", fontsize=7)
     style.panel_label(right, "(b)")
     return fig
 
 
 # ---------------------------------------------------------------------------- Fig 4 / 5
+
+
+FIG4_TITLES = {"aedmp_nolambda": "without forcing regulariser (λ = 0)", "aedmp": "with forcing regulariser"}
 
 
 def fig4(latents: Mapping[str, np.ndarray], rollouts: Mapping[str, np.ndarray],
@@ -164,7 +168,7 @@ def fig4(latents: Mapping[str, np.ndarray], rollouts: Mapping[str, np.ndarray],
         for col, (unit, what) in enumerate(((order[0], "highest"), (order[-1], "lowest"))):
             ax = axes[row, col]
             _latent_panel(ax, latent, rollout, int(unit), legend=(row == 0 and col == 0))
-            ax.set_title(f"({'ab'[row]}) {MODEL_LABELS.get(variant, variant)}: unit {unit + 1}, {what} variance")
+            ax.set_title(f"({'ab'[row]}) {FIG4_TITLES.get(variant, variant)}: unit {unit + 1}, {what} variance")
     return fig
 
 
@@ -187,8 +191,9 @@ def fig5(latents: Mapping[str, np.ndarray], rollouts: Mapping[str, np.ndarray], 
         ax = axes[k]
         _latent_panel(ax, latent, rollout, unit, legend=(k == 0))
         ax.set_title(f"({'ab'[k]}) {MODEL_LABELS.get(variant, variant)}: unit {unit + 1} (least smooth)")
-        ax.text(0.02, 0.96, f"mean sq. jerk, all units: {smooth['mean_squared_jerk']:.3g}\n"
-                            f"this unit: {smooth['per_unit'][unit]:.3g}  (unit/(unit time)³)²",
+        ax.text(0.02, 0.96, f"mean squared jerk of the encoder latent\n"
+                            f"all units: {smooth['mean_squared_jerk']:.3g}, this unit: {smooth['per_unit'][unit]:.3g}\n"
+                            f"(dimensionless; time normalised to [0, 1])",
                 transform=ax.transAxes, ha="left", va="top", fontsize=6.5,
                 bbox={"facecolor": "white", "edgecolor": "0.7", "alpha": 0.85, "pad": 1.5})
     return fig, numbers
@@ -209,12 +214,12 @@ def fig6(r2: Mapping[str, Mapping[str, Mapping[str, float]]], channels: Sequence
     grey scale black = 1, white = 0 (R² clipped at 0). r2[model][movement][channel]."""
     fig = style.new_figure(style.PAGE_WIDTH, 1.15 + 0.2 * len(models) * max(len(movements), 1) + 0.6)
     axes = fig.subplots(len(models), 1, squeeze=False, sharex=True)[:, 0]
+    cmap = matplotlib.colormaps[style.GREY_CMAP].with_extremes(bad="white")  # missing cells: white with a cross
     image = None
     for ax, model in zip(axes, models):
         rows = [sqrt_r2_matrix(r2.get(model, {}).get(m, {}), channels) for m in movements]
         matrix = np.ma.masked_invalid(np.array(rows))
-        image = ax.imshow(matrix, cmap=style.GREY_CMAP, vmin=0.0, vmax=1.0, aspect="auto", interpolation="nearest")
-        image.cmap.set_bad("white")
+        image = ax.imshow(matrix, cmap=cmap, vmin=0.0, vmax=1.0, aspect="auto", interpolation="nearest")
         ax.set_yticks(range(len(movements)), [MOVEMENT_LABELS.get(m, m) for m in movements])
         ax.set_ylabel(MODEL_LABELS.get(model, model), rotation=0, ha="right", va="center")
         ax.set_xticks(np.arange(-0.5, len(channels), 1), minor=True)
@@ -232,14 +237,48 @@ def fig6(r2: Mapping[str, Mapping[str, Mapping[str, float]]], channels: Sequence
 
 # ---------------------------------------------------------------------------- Fig 7
 
+KIND_DESCRIPTIONS = {
+    "both": "walking and jogging active",
+    "jogging_only": "jogging active, walking not",
+    "walking_only": "walking active, jogging not",
+    "neither": "neither active",
+}
 
-def fig7(walking: np.ndarray, jogging: np.ndarray, kinds: Sequence[tuple[int, str]]) -> Figure:
+
+def pick_unit_kinds(classes: Sequence[str], activity_walk: np.ndarray, activity_jog: np.ndarray,
+                    kinds: Sequence[str] = ("both", "jogging_only", "neither")) -> list[tuple[int, str]]:
+    """One representative unit per kind for Fig 7, with its panel description.
+
+    both: the unit with the largest min(walk, jog) activity; jogging_only: the largest
+    jog − walk difference; neither: the smallest max(walk, jog) activity; each chosen
+    among the units of that class. A kind no unit has is shown with the unit closest to
+    it, and the description says so.
+    """
+    act_w, act_j = np.asarray(activity_walk, dtype=np.float64), np.asarray(activity_jog, dtype=np.float64)
+    score = {"both": np.minimum(act_w, act_j), "jogging_only": act_j - act_w, "walking_only": act_w - act_j,
+             "neither": -np.maximum(act_w, act_j)}
+    out, used = [], set()
+    for kind in kinds:
+        members = [u for u, c in enumerate(classes) if c == kind and u not in used]
+        pool = members or [u for u in range(len(classes)) if u not in used] or list(range(len(classes)))
+        unit = int(max(pool, key=lambda u: score[kind][u]))
+        used.add(unit)
+        text = KIND_DESCRIPTIONS.get(kind, kind)
+        if not members:
+            text += f" — no such unit; closest: unit {unit + 1} ({classes[unit]})"
+        out.append((unit, f"{text}  [activity walk {act_w[unit]:.2f}, jog {act_j[unit]:.2f}]"))
+    return out
+
+
+def fig7(walking: np.ndarray, jogging: np.ndarray, kinds: Sequence[tuple[int, str]],
+         threshold: float | None = None) -> Figure:
     """The three kinds of sparse latent units: for each (unit, description) in ``kinds``
     (top to bottom: both active, jogging only, neither), every walking (red) and
-    jogging (blue) sequence's latent trajectory. walking (N_w, T, k), jogging (N_j, T, k)."""
-    fig = style.new_figure(style.COLUMN_WIDTH, 1.15 * len(kinds) + 0.5)
+    jogging (blue) sequence's latent trajectory. walking (N_w, T, k), jogging (N_j, T, k).
+    ``threshold``: the activity threshold (mean |y|), drawn as ±threshold."""
+    fig = style.new_figure(style.COLUMN_WIDTH, 1.2 * len(kinds) + 0.5)
     axes = fig.subplots(len(kinds), 1, squeeze=False, sharex=True)[:, 0]
-    walking, jogging = np.atleast_3d(walking), np.atleast_3d(jogging)
+    walking, jogging = np.asarray(walking), np.asarray(jogging)
     frames = np.arange(walking.shape[1])
     for k, (ax, (unit, description)) in enumerate(zip(axes, kinds)):
         for n, seq in enumerate(walking):
@@ -247,10 +286,14 @@ def fig7(walking: np.ndarray, jogging: np.ndarray, kinds: Sequence[tuple[int, st
         for n, seq in enumerate(jogging):
             ax.plot(np.arange(seq.shape[0]), seq[:, unit], color=style.PREDICTION_COLOR, linewidth=0.8, alpha=0.7,
                     label="jogging" if n == 0 else None)
-        ax.set_title(f"({'abc'[k] if k < 3 else k}) unit {unit + 1}: {description}")
+        if threshold is not None:
+            for sign in (-1, 1):
+                ax.axhline(sign * threshold, color="0.6", linewidth=0.5, linestyle=":",
+                           label="activity threshold" if sign > 0 else None)
+        ax.set_title(f"({'abcdefgh'[k]}) unit {unit + 1}: {description}", fontsize=6.5)
         ax.set_ylabel(f"unit {unit + 1}\n{LATENT_UNIT}")
         ax.set_ylim(-1.05, 1.05)
-    axes[0].legend(loc="upper right", ncol=2)
+    axes[0].legend(loc="lower right", ncol=3, fontsize=6)
     axes[-1].set_xlabel(FRAME_LABEL)
     axes[-1].set_xlim(frames[0], frames[-1])
     return fig
@@ -282,39 +325,54 @@ def fig8(rows: Sequence[tuple[str, np.ndarray]], stick, step: int = 6, view: str
 
 
 def fig9(truth: Mapping[str, np.ndarray], steps: Mapping[str, np.ndarray], missing_segments: Mapping[str, Sequence[int]],
-         stick, step_labels: Sequence[str] | None = None, view: str = "oblique") -> Figure:
+         stick, step_labels: Sequence[str] | None = None, view: str = "oblique",
+         case_labels: Mapping[str, str] | None = None, frame_labels: Sequence[str] | None = None) -> Figure:
     """Missing-joint reconstruction, one row per case (e.g. right leg, left arm), one
-    column per imputation step. truth[case] (J, 3) the recorded pose; steps[case]
-    (S, J, 3) the pose after each step (step 0 = the initial fill); the missing limb
-    (``missing_segments[case]``) is red: dashed = truth, solid = reconstruction."""
+    column per imputation step (step 0 = the initial fill).
+
+    truth[case] (F, J, 3) or (J, 3): the recorded pose of F frames; steps[case]
+    (S, F, J, 3) or (S, J, 3): the poses after each step. The F frames of a panel stand
+    side by side. The missing limb (``missing_segments[case]``, segment indices) is red:
+    dashed = ground truth, solid = reconstruction; observed joints are grey/black.
+    """
     cases = list(steps)
-    n_steps = max(np.asarray(steps[c]).shape[0] for c in cases)
+    truth = {c: np.asarray(truth[c])[None] if np.asarray(truth[c]).ndim == 2 else np.asarray(truth[c]) for c in cases}
+    steps = {c: np.asarray(steps[c])[:, None] if np.asarray(steps[c]).ndim == 3 else np.asarray(steps[c]) for c in cases}
+    n_steps = max(steps[c].shape[0] for c in cases)
+    n_frames = max(steps[c].shape[1] for c in cases)
     labels = list(step_labels) if step_labels is not None else [f"step {k}" for k in range(n_steps)]
-    fig = style.new_figure(style.PAGE_WIDTH, 1.75 * len(cases) + 0.3)
-    axes = fig.subplots(len(cases), n_steps, squeeze=False, sharex=True, sharey=True)
-    everything = np.concatenate([np.concatenate([np.asarray(steps[c]), np.asarray(truth[c])[None]]) for c in cases])
+    everything = np.concatenate([np.concatenate([steps[c].reshape(-1, *steps[c].shape[-2:]), truth[c]]) for c in cases])
     lo, hi = pose_extent(everything, view)
+    spacing = float(hi[0] - lo[0]) * 1.05
+    # Height from the panels' data aspect (equal axes), so that no space is wasted.
+    data_w = (hi[0] - lo[0]) + (n_frames - 1) * spacing + 0.1
+    data_h = (hi[1] - lo[1]) + 0.1
+    panel_w = (style.PAGE_WIDTH - 0.6) / n_steps
+    fig = style.new_figure(style.PAGE_WIDTH, len(cases) * (panel_w * data_h / data_w + 0.45) + 0.5)
+    axes = fig.subplots(len(cases), n_steps, squeeze=False, sharex=True, sharey=True)
     for r, case in enumerate(cases):
-        red = {k: style.MISSING_COLOR for k in missing_segments[case]}
-        colors = stick.segment_colors(None, red)
+        colors = stick.segment_colors(None, {k: style.MISSING_COLOR for k in missing_segments[case]})
         for s in range(n_steps):
             ax = axes[r, s]
-            poses = np.asarray(steps[case])
-            if s >= poses.shape[0]:
+            if s >= steps[case].shape[0]:
                 ax.set_visible(False)
                 continue
-            draw_pose(ax, np.asarray(truth[case]), stick.segments, view=view, color=style.MISSING_COLOR,
-                      linestyle="--", linewidth=0.9, only=missing_segments[case], zorder=3)
-            draw_pose(ax, poses[s], stick.segments, view=view, color=colors, linewidth=0.9)
+            for f in range(steps[case].shape[1]):
+                off = (f * spacing, 0.0)
+                draw_pose(ax, truth[case][f], stick.segments, view=view, offset=off, color=style.MISSING_COLOR,
+                          linestyle="--", linewidth=0.9, only=missing_segments[case], zorder=3)
+                draw_pose(ax, steps[case][s, f], stick.segments, view=view, offset=off, color=colors, linewidth=0.9)
             ax.set_aspect("equal")
-            ax.set_xlim(lo[0] - 0.05, hi[0] + 0.05)
+            ax.set_xlim(lo[0] - 0.05, hi[0] + (n_frames - 1) * spacing + 0.05)
             ax.set_ylim(lo[1] - 0.05, hi[1] + 0.05)
+            if frame_labels is not None and n_frames > 1:
+                ax.set_xticks([f * spacing + (lo[0] + hi[0]) / 2 for f in range(n_frames)], list(frame_labels))
             if r == 0:
                 ax.set_title(labels[s])
             if s == 0:
-                ax.set_ylabel(f"{case}\nheight (m)")
+                ax.set_ylabel(f"{(case_labels or {}).get(case, case)}\nheight (m)")
             if r == len(cases) - 1:
-                ax.set_xlabel("horizontal (m)")
+                ax.set_xlabel("frame of the test sequence" if frame_labels is not None and n_frames > 1 else "horizontal (m)")
     handles = [Line2D([], [], color=style.MISSING_COLOR, linestyle="--", label="missing limb, ground truth"),
                Line2D([], [], color=style.MISSING_COLOR, label="missing limb, reconstruction"),
                Line2D([], [], color=style.POSE_COLOR, label="observed joints")]

@@ -1,0 +1,178 @@
+# Stage 7: the experiments of III-C..III-F.
+#
+#   III-D missing joints (Table II, Fig 9)  -> imputation
+#   III-E missing section (Fig 10)          -> missing_section
+#   III-C novel motion generation (Figs 7-8) -> generation
+#   III-F changing the goal attractor (Fig 11) -> goal_change
+#
+# III-D and III-E test on trials no model saw: heldout_split holds imputation.test_trials
+# out of imputation.dataset, and heldout_autoencoder / heldout_aedmp train on the rest with
+# exactly the settings of pretrain_autoencoder / train_aedmp (`use rule`; needs
+# training.smk included first). Everything else uses the models of training.smk.
+
+IMPUTATION = config["imputation"]
+EXPERIMENTS = config["experiments"]
+HELDOUT = f"results/experiments/heldout/{IMPUTATION['dataset']}"
+GENERATION_DATASET = "walking_jogging"  # III-C: walking and jogging in one model
+GOAL_CHANGE_DATASET = "punching"  # III-F: the paper's punching movement
+
+
+def status_file(trial):
+    return f"{RESOURCES}/status/{trial}.json"
+
+
+rule heldout_split:
+    input:
+        data="results/data/{dataset}.npz",
+        code=code("steps.experiments", "experiments.imputation", "data.preprocess", "models.pca"),
+    output:
+        train="results/experiments/heldout/{dataset}/train.npz",
+        train_meta="results/experiments/heldout/{dataset}/train.json",
+        test="results/experiments/heldout/{dataset}/test.npz",
+        test_meta="results/experiments/heldout/{dataset}/test.json",
+    params:
+        test_trials=IMPUTATION["test_trials"],
+    log:
+        "logs/experiments/heldout_split_{dataset}.log",
+    script:
+        "../scripts/heldout_split.py"
+
+
+use rule pretrain_autoencoder as heldout_autoencoder with:
+    input:
+        data="results/experiments/heldout/{dataset}/train.npz",
+        code=code("steps.table1", "models", "data.preprocess"),
+    output:
+        model="results/experiments/heldout/{dataset}/ae_seed{seed}.pt",
+        history="results/experiments/heldout/{dataset}/ae_seed{seed}.history.json",
+    log:
+        "logs/experiments/heldout_ae_{dataset}_seed{seed}.log",
+    benchmark:
+        "results/benchmarks/experiments/heldout_ae_{dataset}_seed{seed}.tsv"
+
+
+use rule train_aedmp as heldout_aedmp with:
+    input:
+        data="results/experiments/heldout/{dataset}/train.npz",
+        autoencoder="results/experiments/heldout/{dataset}/ae_seed{seed}.pt",
+        code=code("steps.table1", "models", "dmp", "data.preprocess"),
+    output:
+        model="results/experiments/heldout/{dataset}/{variant}_seed{seed}.pt",
+        history="results/experiments/heldout/{dataset}/{variant}_seed{seed}.history.json",
+    wildcard_constraints:
+        variant="aedmp",
+        seed=r"\d+",
+    log:
+        "logs/experiments/heldout_{variant}_{dataset}_seed{seed}.log",
+    benchmark:
+        "results/benchmarks/experiments/heldout_{variant}_{dataset}_seed{seed}.tsv"
+
+
+rule imputation:
+    input:
+        train=f"{HELDOUT}/train.npz",
+        test=f"{HELDOUT}/test.npz",
+        autoencoders=expand(f"{HELDOUT}/ae_seed{{seed}}.pt", seed=SEEDS),
+        status=status_file(IMPUTATION["test_trials"][0]),
+        code=code("steps.experiments", "experiments.imputation", "experiments.paper", "models", "data.preprocess",
+                  "data.asf", "data.skeleton"),
+    output:
+        metrics="results/metrics/imputation.json",
+        csv="results/tables/table2.csv",
+        md="results/tables/table2.md",
+        tex="results/tables/table2.tex",
+        steps="results/experiments/imputation_steps.npz",
+    params:
+        seeds=SEEDS,
+        steps=IMPUTATION["steps"],
+        init=IMPUTATION["init"],
+        dataset=IMPUTATION["dataset"],
+        test_trials=IMPUTATION["test_trials"],
+        figure_frames=IMPUTATION["figure_frames"],
+        pca_components=config["pca"]["n_components"],
+    log:
+        "logs/experiments/imputation.log",
+    benchmark:
+        "results/benchmarks/experiments/imputation.tsv"
+    script:
+        "../scripts/imputation.py"
+
+
+rule missing_section:
+    input:
+        train=f"{HELDOUT}/train.npz",
+        test=f"{HELDOUT}/test.npz",
+        models=expand(f"{HELDOUT}/aedmp_seed{{seed}}.pt", seed=SEEDS),
+        code=code("steps.experiments", "experiments.missing_section", "experiments.metrics", "experiments.paper",
+                  "models", "dmp", "data.preprocess"),
+    output:
+        metrics="results/metrics/missing_section.json",
+        arrays="results/experiments/missing_section.npz",
+    params:
+        seeds=SEEDS,
+        dataset=IMPUTATION["dataset"],
+        test_trials=IMPUTATION["test_trials"],
+        n_observed=EXPERIMENTS["missing_section_observed"],
+        method=EXPERIMENTS["missing_section_method"],
+        n_kernels=DMP["n_kernels"],
+        alpha_z=DMP["alpha_z"],
+        forcing=DMP["forcing"],
+        ridge=DMP["ridge"],
+    log:
+        "logs/experiments/missing_section.log",
+    benchmark:
+        "results/benchmarks/experiments/missing_section.tsv"
+    script:
+        "../scripts/missing_section.py"
+
+
+rule generation:
+    input:
+        data=f"results/data/{GENERATION_DATASET}.npz",
+        models=expand(f"results/models/{GENERATION_DATASET}/sparse_seed{{seed}}.pt", seed=SEEDS),
+        status=status_file(EXPERIMENTS["generation_source_trial"]),
+        code=code("steps.experiments", "experiments.generation", "experiments.amc_export", "models",
+                  "data.preprocess", "data.amc", "data.asf"),
+    output:
+        metrics="results/metrics/generation.json",
+        arrays="results/experiments/generation.npz",
+        amc=[f"results/generated/slow_jog_step{k}.amc" for k in range(EXPERIMENTS["generation_steps"])],
+    params:
+        seeds=SEEDS,
+        dataset=GENERATION_DATASET,
+        walking_trials=DATASETS["walking"]["trials"],
+        jogging_trials=DATASETS["jogging"]["trials"],
+        source_trial=EXPERIMENTS["generation_source_trial"],
+        steps=EXPERIMENTS["generation_steps"],
+        active_threshold=EXPERIMENTS["active_threshold"],
+        stride_band_hz=EXPERIMENTS["stride_band_hz"],
+        amc_source_rate=EXPERIMENTS["amc_source_rate"],
+        eta_sparse=TRAINING["eta_sparse"],
+    log:
+        "logs/experiments/generation.log",
+    benchmark:
+        "results/benchmarks/experiments/generation.tsv"
+    script:
+        "../scripts/generation.py"
+
+
+rule goal_change:
+    input:
+        data=f"results/data/{GOAL_CHANGE_DATASET}.npz",
+        models=expand(f"results/models/{GOAL_CHANGE_DATASET}/aedmp_seed{{seed}}.pt", seed=SEEDS),
+        code=code("steps.experiments", "experiments.goal_change", "experiments.generation", "experiments.metrics",
+                  "models", "dmp", "data.preprocess"),
+    output:
+        metrics="results/metrics/goal_change.json",
+        arrays="results/experiments/goal_change.npz",
+    params:
+        seeds=SEEDS,
+        dataset=GOAL_CHANGE_DATASET,
+        trial=DATASETS[GOAL_CHANGE_DATASET]["eval_trial"],
+        offsets=EXPERIMENTS["goal_offsets"],
+    log:
+        "logs/experiments/goal_change.log",
+    benchmark:
+        "results/benchmarks/experiments/goal_change.tsv"
+    script:
+        "../scripts/goal_change.py"

@@ -1,0 +1,268 @@
+# Stage 8: the paper's figures (Figs 3-11) and three animations, from the outputs of the
+# evaluation and experiment stages. One rule per figure; each declares exactly the files
+# it reads, takes every setting through params and marks its outputs for the HTML
+# report (snakemake --report) with a caption in workflow/report/.
+#
+# Learned-model figures use the first training seed. Stick figures read the subject's
+# ASF through the evaluation trial's download status file (it names the ASF path).
+
+# Figure settings (each reaches its rules through params, so changing one redraws
+# exactly the figures that use it).
+FIG_SEED = SEEDS[0]          # learned models: the first training seed
+FIG_DPI = 200                # PNG resolution
+FIG_VIEW = "side"            # stick-figure projection (aedmp.figures.stick.VIEWS)
+FIG3_GRID = 5                # Fig 3: n x n grid of decoded latent points
+FRAMES = int(config["preprocess"]["frames"])
+
+
+def eval_status(dataset):
+    return f"{RESOURCES}/status/{DATASETS[dataset]['eval_trial']}.json"
+
+
+def figure_outputs(name):
+    return {
+        "png": report(f"results/figures/{name}.png", caption=f"../report/{name}.rst", category="Figures"),
+        "pdf": f"results/figures/{name}.pdf",
+    }
+
+
+rule fig3:
+    input:
+        data="results/data/walking.npz",
+        model=f"results/models/walking/aedmp_seed{FIG_SEED}.pt",
+        status=eval_status("walking"),
+        code=code("steps.figures", "figures", "models", "dmp", "data.preprocess", "data.skeleton", "data.asf",
+                  "data.amc"),
+    output:
+        **figure_outputs("fig3"),
+    params:
+        seed=FIG_SEED,
+        eval_trial=DATASETS["walking"]["eval_trial"],
+        grid_size=FIG3_GRID,
+        view=FIG_VIEW,
+        dpi=FIG_DPI,
+    log:
+        "logs/figures/fig3.log",
+    script:
+        "../scripts/figure_fig3.py"
+
+
+rule fig4:
+    input:
+        nolambda=f"results/predictions/aedmp_nolambda/walking_seed{FIG_SEED}.npz",
+        aedmp=f"results/predictions/aedmp/walking_seed{FIG_SEED}.npz",
+        code=code("steps.figures", "figures", "experiments.metrics"),
+    output:
+        **figure_outputs("fig4"),
+    params:
+        seed=FIG_SEED,
+        dataset="walking",
+        dpi=FIG_DPI,
+    log:
+        "logs/figures/fig4.log",
+    script:
+        "../scripts/figure_fig4.py"
+
+
+rule fig5:
+    input:
+        aedmp=f"results/predictions/aedmp/kicking_seed{FIG_SEED}.npz",
+        noninteg=f"results/predictions/noninteg/kicking_seed{FIG_SEED}.npz",
+        code=code("steps.figures", "figures", "experiments.metrics"),
+    output:
+        **figure_outputs("fig5"),
+        smoothness="results/metrics/fig5_smoothness.json",
+    params:
+        seed=FIG_SEED,
+        dataset="kicking",
+        dt=1.0 / (FRAMES - 1),
+        dpi=FIG_DPI,
+    log:
+        "logs/figures/fig5.log",
+    script:
+        "../scripts/figure_fig5.py"
+
+
+FIG6_MODELS = ["aedmp", "noninteg", "dmp", "pca_dmp"]
+
+
+def fig6_movements():
+    available = available_datasets()
+    return [d for d in config["table1_movements"] if d in available]
+
+
+rule fig6:
+    input:
+        metrics=lambda w: [f"results/metrics/{m}/{d}.json" for m in FIG6_MODELS for d in fig6_movements()],
+        sidecars=lambda w: [f"results/data/{d}.json" for d in fig6_movements()],
+        code=code("steps.figures", "figures", "experiments.metrics"),
+    output:
+        **figure_outputs("fig6"),
+    params:
+        models=FIG6_MODELS,
+        movements=lambda w: fig6_movements(),
+        dpi=FIG_DPI,
+    log:
+        "logs/figures/fig6.log",
+    script:
+        "../scripts/figure_fig6.py"
+
+
+# Figs 7-11 read the experiment stage's outputs (results/experiments/*.npz).
+EXPERIMENTS = config.get("experiments", {})
+
+
+rule fig7:
+    input:
+        generation="results/experiments/generation.npz",
+        code=code("steps.figures", "figures", "experiments.metrics"),
+    output:
+        **figure_outputs("fig7"),
+    params:
+        active_threshold=float(EXPERIMENTS.get("active_threshold", 0.1)),
+        dpi=FIG_DPI,
+    log:
+        "logs/figures/fig7.log",
+    script:
+        "../scripts/figure_fig7.py"
+
+
+rule fig8:
+    input:
+        generation="results/experiments/generation.npz",
+        status=eval_status("walking_jogging"),
+        code=code("steps.figures", "figures", "experiments.metrics", "data.skeleton", "data.asf", "data.amc"),
+    output:
+        **figure_outputs("fig8"),
+    params:
+        frame_step=6,          # paper: "plotted every 6 steps"
+        include_alpha0=False,  # alpha = 0 is the model's own walking reconstruction
+        view=FIG_VIEW,
+        dpi=FIG_DPI,
+    log:
+        "logs/figures/fig8.log",
+    script:
+        "../scripts/figure_fig8.py"
+
+
+rule fig9:
+    input:
+        imputation="results/experiments/imputation_steps.npz",
+        status=eval_status("walking"),
+        code=code("steps.figures", "figures", "experiments.metrics", "data.skeleton", "data.asf", "data.amc"),
+    output:
+        **figure_outputs("fig9"),
+    params:
+        cases=["right_leg", "left_arm"],
+        view="oblique",        # turned 30 deg so that the far-side (left) arm is not hidden
+        dpi=FIG_DPI,
+    log:
+        "logs/figures/fig9.log",
+    script:
+        "../scripts/figure_fig9.py"
+
+
+rule fig10:
+    input:
+        missing_section="results/experiments/missing_section.npz",
+        code=code("steps.figures", "figures", "experiments.metrics"),
+    output:
+        **figure_outputs("fig10"),
+    params:
+        channels=["rfemur.rx", "rtibia.rx"],
+        labels=["right hip pitch", "right knee pitch"],
+        sequence=0,            # the first test sequence
+        dpi=FIG_DPI,
+    log:
+        "logs/figures/fig10.log",
+    script:
+        "../scripts/figure_fig10.py"
+
+
+rule fig11:
+    input:
+        goal_change="results/experiments/goal_change.npz",
+        code=code("steps.figures", "figures", "experiments.metrics"),
+    output:
+        **figure_outputs("fig11"),
+    params:
+        dpi=FIG_DPI,
+    log:
+        "logs/figures/fig11.log",
+    script:
+        "../scripts/figure_fig11.py"
+
+
+# Animations (GIF, matplotlib's PillowWriter), in the report beside the figures.
+ANIM_FPS = 15
+ANIM_DPI = 100
+
+
+def gif_output(name):
+    return report(f"results/figures/{name}.gif", caption=f"../report/{name}.rst", category="Animations")
+
+
+rule anim_walk_reconstruction:
+    input:
+        data="results/data/walking.npz",
+        predictions=f"results/predictions/aedmp/walking_seed{FIG_SEED}.npz",
+        status=eval_status("walking"),
+        code=code("steps.figures", "figures", "experiments.metrics", "data.preprocess", "data.skeleton", "data.asf",
+                  "data.amc"),
+    output:
+        gif=gif_output("anim_walk_reconstruction"),
+    params:
+        seed=FIG_SEED,
+        eval_trial=DATASETS["walking"]["eval_trial"],
+        fps=ANIM_FPS,
+        dpi=ANIM_DPI,
+        view=FIG_VIEW,
+    log:
+        "logs/figures/anim_walk_reconstruction.log",
+    script:
+        "../scripts/figure_anim_walk_reconstruction.py"
+
+
+rule anim_slow_jog:
+    input:
+        generation="results/experiments/generation.npz",
+        status=eval_status("walking_jogging"),
+        code=code("steps.figures", "figures", "experiments.metrics", "data.skeleton", "data.asf", "data.amc"),
+    output:
+        gif=gif_output("anim_slow_jog"),
+    params:
+        fps=ANIM_FPS,
+        dpi=ANIM_DPI,
+        view=FIG_VIEW,
+    log:
+        "logs/figures/anim_slow_jog.log",
+    script:
+        "../scripts/figure_anim_slow_jog.py"
+
+
+rule anim_punch_goal_shift:
+    input:
+        data="results/data/punching.npz",
+        goal_change="results/experiments/goal_change.npz",
+        status=eval_status("punching"),
+        code=code("steps.figures", "figures", "experiments.metrics", "data.preprocess", "data.skeleton", "data.asf",
+                  "data.amc"),
+    output:
+        gif=gif_output("anim_punch_goal_shift"),
+    params:
+        fps=ANIM_FPS,
+        dpi=ANIM_DPI,
+        view="oblique",        # the punch goes forward; turned so that both arms show
+    log:
+        "logs/figures/anim_punch_goal_shift.log",
+    script:
+        "../scripts/figure_anim_punch_goal_shift.py"
+
+
+# Everything this stage draws (for rule all).
+FIGURE_TARGETS = [f"results/figures/fig{n}.{ext}" for n in range(3, 12) for ext in ("png", "pdf")] + [
+    "results/figures/anim_walk_reconstruction.gif",
+    "results/figures/anim_slow_jog.gif",
+    "results/figures/anim_punch_goal_shift.gif",
+    "results/metrics/fig5_smoothness.json",
+]
