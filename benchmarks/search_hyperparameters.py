@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
 import logging
 import os
 import platform
@@ -49,14 +48,7 @@ import yaml
 from aedmp.atomic import write_json_atomic
 from aedmp.data.preprocess import load_dataset
 from aedmp.experiments.table1 import evaluate_learned_model
-from aedmp.models.aedmp import non_integrated_reconstruction
-from aedmp.models.dmp_layer import LatentDMPLayer
-from aedmp.models.training import (
-    aedmp_from_checkpoint,
-    autoencoder_from_checkpoint,
-    train_aedmp_run,
-    train_autoencoder_run,
-)
+from aedmp.models.training import aedmp_from_checkpoint, train_aedmp_run, train_autoencoder_run
 
 REPO = Path(__file__).resolve().parents[1]
 DATASET = "walking"
@@ -212,8 +204,13 @@ def main(argv=None) -> int:
         r["rank"] = i
     record["results"] = ranked
     best = ranked[0]
-    record["suggested_defaults"] = {"autoencoder.masking_p": best["masking_p"], "training.lambda_forcing": best["lambda_forcing"],
-                                    "training.finetune_lr": best["finetune_lr"]}
+    # The arg-min of the criterion, not a recommendation by itself: reconstruction MSE cannot
+    # reward the forcing term of eq. 9, so lambda = 0 (the aedmp_nolambda ablation) tends to win.
+    record["best_by_criterion"] = {"autoencoder.masking_p": best["masking_p"], "training.lambda_forcing": best["lambda_forcing"],
+                                   "training.finetune_lr": best["finetune_lr"]}
+    if best["lambda_forcing"] == 0.0:
+        record["note"] = ("the best point has lambda = 0, i.e. AE-DMP without the forcing term (the Fig 4a ablation); "
+                          "compare the positive lambdas' MSE against the seed spread before choosing a default")
 
     if args.confirm_top and args.confirm_seeds:
         confirm = []

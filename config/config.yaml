@@ -87,7 +87,7 @@ pca:
 
 autoencoder:
   hidden: [36, 20, 5]      # encoder layer sizes; decoder mirrors them with tied weights
-  masking_p: 0.1           # probability that an input joint is set to 0 (eq. 2)
+  masking_p: 0.2           # probability that an input joint is set to 0 (eq. 2); chosen by benchmarks/search_hyperparameters.py
 
 training:
   device: auto             # auto = CUDA when present, else CPU; or "cpu" / "cuda"
@@ -98,7 +98,7 @@ training:
   pretrain_batch: 4096     # frames per batch (4096 = every frame of a dataset at once)
   finetune_epochs: 2000    # joint AE-DMP training (eq. 9), whole sequences per batch
   finetune_lr: 1.0e-3
-  lambda_forcing: 1.0e-7   # lambda of eq. 9 (scale: the forcing residual is summed over frames and units)
+  lambda_forcing: 1.0e-8   # lambda of eq. 9 (the forcing residual, summed over frames and units, is ~1e8 per demonstration); see README search
   eta_sparse: 1.0e-3       # eta of eq. 10 (sparse AE-DMP)
 
 imputation:

@@ -9,7 +9,6 @@ import torch
 
 from aedmp import dmp as dmp_core
 from aedmp.models.aedmp import AEDMP, non_integrated_reconstruction
-from aedmp.models.autoencoder import TiedDenoisingAutoencoder
 from aedmp.models.dmp_layer import LatentDMPLayer
 from aedmp.models.training import autoencoder_from_checkpoint, finetune_aedmp, seed_everything, train_autoencoder_run
 

@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 import torch
 
-from aedmp.models import training
 from aedmp.models.autoencoder import TiedDenoisingAutoencoder, reconstruction_loss
 from aedmp.models.training import (
     autoencoder_from_checkpoint,

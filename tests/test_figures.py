@@ -138,7 +138,7 @@ def test_fig5_smoothness(rng):
     assert_labelled(fig)
     assert numbers["aedmp"]["mean_squared_jerk"] < numbers["noninteg"]["mean_squared_jerk"]
     assert len(numbers["aedmp"]["per_unit"]) == K
-    texts = " ".join(t.get_text() for ax in fig.axes for t in ax.texts)
+    texts = " ".join(ax.get_title() for ax in fig.axes)
     assert f"{numbers['aedmp']['mean_squared_jerk']:.3g}" in texts
 
 

@@ -81,7 +81,7 @@ properties:
         minItems: 1
         items: {$ref: "#/$defs/positive_int"}
         default: [36, 20, 5]
-      masking_p: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.1}
+      masking_p: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.2}
   training:
     type: object
     additionalProperties: false
@@ -99,7 +99,7 @@ properties:
       pretrain_batch: {$ref: "#/$defs/positive_int", default: 4096}
       finetune_epochs: {type: integer, minimum: 0, default: 2000}
       finetune_lr: {type: number, exclusiveMinimum: 0, default: 1.0e-3}
-      lambda_forcing: {type: number, minimum: 0, default: 1.0e-7}
+      lambda_forcing: {type: number, minimum: 0, default: 1.0e-8}
       eta_sparse: {type: number, minimum: 0, default: 1.0e-3}
   imputation:
     type: object

@@ -181,7 +181,7 @@ def fig5(latents: Mapping[str, np.ndarray], rollouts: Mapping[str, np.ndarray], 
     squared jerk of the encoder latent over all units, ``mean_squared_jerk(latent, dt)``).
     Returns the figure and the smoothness numbers {variant: smoothness(...)}.
     """
-    fig = style.new_figure(style.PAGE_WIDTH, 2.2)
+    fig = style.new_figure(style.PAGE_WIDTH, 2.7)
     axes = fig.subplots(1, len(variants), squeeze=False)[0]
     numbers = {}
     for k, variant in enumerate(variants):
@@ -190,12 +190,10 @@ def fig5(latents: Mapping[str, np.ndarray], rollouts: Mapping[str, np.ndarray], 
         unit = int(np.argmax(smooth["per_unit"]))
         ax = axes[k]
         _latent_panel(ax, latent, rollout, unit, legend=(k == 0))
-        ax.set_title(f"({'ab'[k]}) {MODEL_LABELS.get(variant, variant)}: unit {unit + 1} (least smooth)")
-        ax.text(0.02, 0.96, f"mean squared jerk of the encoder latent\n"
-                            f"all units: {smooth['mean_squared_jerk']:.3g}, this unit: {smooth['per_unit'][unit]:.3g}\n"
-                            f"(dimensionless; time normalised to [0, 1])",
-                transform=ax.transAxes, ha="left", va="top", fontsize=6.5,
-                bbox={"facecolor": "white", "edgecolor": "0.7", "alpha": 0.85, "pad": 1.5})
+        ax.set_title(f"({'ab'[k]}) {MODEL_LABELS.get(variant, variant)}: unit {unit + 1} (its least smooth unit)\n"
+                     f"mean squared jerk of the encoder latent:\n"
+                     f"{smooth['mean_squared_jerk']:.3g} (all units), {smooth['per_unit'][unit]:.3g} (this unit)",
+                     fontsize=6.5)
     return fig, numbers
 
 
@@ -399,7 +397,8 @@ def fig10(truth_deg: np.ndarray, filled_deg: np.ndarray, n_observed: int, labels
         ax.plot(frames[miss], filled_deg[miss, k], color=style.PREDICTION_COLOR, linestyle="-", label="filled by AE-DMP")
         ax.axvline(n_observed - 0.5, color="0.6", linewidth=0.5)
         ax.set_ylabel(f"{labels[k]} (deg)")
-    axes[0].legend(loc="best", fontsize=6.5)
+    axes[0].legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=3, fontsize=6, frameon=False,
+                   handlelength=1.6, columnspacing=1.0)
     axes[-1].set_xlabel(FRAME_LABEL)
     axes[-1].set_xlim(frames[0], frames[-1])
     return fig

@@ -69,7 +69,7 @@ class History:
     epochs: list[dict] = field(default_factory=list)
 
     def append(self, epoch: int, terms: dict) -> None:
-        self.epochs.append({"epoch": epoch, **{k: float(v) for k, v in terms.items()}})
+        self.epochs.append({"epoch": epoch, **{k: float(v.detach() if hasattr(v, "detach") else v) for k, v in terms.items()}})
 
 
 def pretrain_autoencoder(

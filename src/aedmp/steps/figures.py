@@ -215,7 +215,7 @@ def fig10(job: SimpleNamespace) -> None:
     s = int(p["sequence"])
     truth = np.rad2deg(z["truth_rad"][s][:, cols])
     filled = np.rad2deg(z["filled_rad"][s][:, cols])
-    labels = [f"{name} ({c})" for name, c in zip(p["labels"], p["channels"])]
+    labels = [f"{name}\n{c}" for name, c in zip(p["labels"], p["channels"])]
     trial = _strings(z["test_trials"])[s] if "test_trials" in z else "?"
     fig = paper_figures.fig10(truth, filled, int(z["n_observed"]), labels)
     fig.suptitle(f"test trial {trial}", fontsize=7)
