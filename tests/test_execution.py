@@ -149,3 +149,28 @@ def test_killed_training_job_leaves_nothing_and_rerun_matches(tmp_path, mirror):
     run_snakemake(wd, target, "--forcerun", "pretrain_autoencoder", *only_main_config, mirror=mirror)
     uninterrupted = json.loads((wd / target).read_text())
     assert resumed == uninterrupted
+
+
+CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+
+
+def test_html_report_renders_in_headless_chromium(ci_runs, mirror, tmp_path):
+    import shutil
+
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    if chromium is None:
+        pytest.skip("Debian's chromium is not installed (.ci/run installs it); cannot render the report")
+    wd = ci_runs[0]
+    run_snakemake(wd, *CI, "--report", "results/report.html", mirror=mirror, timeout=600)
+    report = wd / "results/report.html"
+    assert report.stat().st_size > 10_000
+    proc = subprocess.run(
+        [chromium, *CHROMIUM_FLAGS, f"--user-data-dir={tmp_path / 'profile'}", "--virtual-time-budget=15000",
+         "--dump-dom", report.as_uri()],
+        capture_output=True, text=True, timeout=180)
+    dom = proc.stdout
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    # The rendered page lists the figures (their file names appear in the result list).
+    for fig in ("fig3.png", "fig6.png", "fig11.png", "table1"):
+        assert fig in dom, f"{fig} not in the rendered report"

@@ -210,6 +210,9 @@ def test_fig11(rng):
     assert_labelled(fig)
     ax = fig.axes[0]
     assert sum(ln.get_linestyle() == "--" for ln in ax.lines) == 3
+    grid = np.array([[a, b] for a in (-1, 0, 1) for b in (-1, 0, 1)])
+    assert list(pf.goal_selection(grid, "cross")) == [1, 3, 4, 5, 7]
+    assert list(pf.goal_selection(grid, "diagonal")) == [0, 4, 8]
 
 
 # ---------------------------------------------------------------------------- byte stability
@@ -248,10 +251,10 @@ def test_pick_unit_kinds():
     act_j = np.array([0.6, 0.7, 0.03, 0.2, 0.3])
     kinds = pf.pick_unit_kinds(classes, act_w, act_j)
     assert [u for u, _ in kinds] == [0, 1, 2]
-    assert "no such unit" not in " ".join(d for _, d in kinds)
+    assert "closest shown" not in " ".join(d for _, d in kinds)
     # A model without a "neither" unit: the closest one is shown, and the panel says so.
     kinds = pf.pick_unit_kinds(["both", "jogging_only", "both"], act_w[:3], act_j[:3])
-    assert kinds[2][0] == 2 and "no such unit" in kinds[2][1]
+    assert kinds[2][0] == 2 and "no inactive unit" in kinds[2][1]
 
 
 # ---------------------------------------------------------------------------- rule bodies on fake experiment outputs
@@ -321,7 +324,7 @@ def test_figure_steps_on_fake_experiment_outputs(fake_outputs, name):
     params = {"fig7": {"active_threshold": 0.1}, "fig8": {"frame_step": 6, "include_alpha0": False, "view": "side"},
               "fig9": {"cases": ["right_leg", "left_arm"], "view": "oblique"},
               "fig10": {"channels": ["rfemur.rx", "rtibia.rx"], "labels": ["right hip pitch", "right knee pitch"],
-                        "sequence": 0}, "fig11": {}}[name]
+                        "sequence": 0}, "fig11": {"goals_shown": "cross"}}[name]
     out = {"png": str(r / f"{name}.png"), "pdf": str(r / f"{name}.pdf")}
     getattr(steps, name)(_job(inputs, out, {**params, "dpi": 50}))
     with Image.open(out["png"]) as im:

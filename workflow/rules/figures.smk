@@ -186,6 +186,7 @@ rule fig11:
     output:
         **figure_outputs("fig11"),
     params:
+        goals_shown="cross",   # one unit shifted at a time (+ the original goal); "all" draws the whole grid
         dpi=FIG_DPI,
     log:
         "logs/figures/fig11.log",

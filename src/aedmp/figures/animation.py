@@ -39,11 +39,12 @@ class GifWriter(PillowWriter):
 
 def animate_tracks(path: str | os.PathLike, stick, tracks: Sequence[dict], *, fps: float = 15.0,
                    title: str | None = None, view: str = DEFAULT_VIEW, dpi: int = 80,
-                   width: float = style.COLUMN_WIDTH, height: float = 3.0, frame_note: str = "frame") -> int:
+                   width: float | None = None, height: float = 3.0, frame_note: str = "frame") -> int:
     """Write an animated GIF of ``tracks`` (see module docstring); return the frame count.
 
     Every track must have the same number of frames T. The axes are fixed over the whole
-    animation (the extent of every pose of every track), labelled in metres.
+    animation (the extent of every pose of every track), labelled in metres; ``width=None``
+    sizes the figure to the data's aspect.
     """
     n_frames = {np.asarray(t["positions"]).shape[0] for t in tracks}
     if len(n_frames) != 1:
@@ -55,15 +56,25 @@ def animate_tracks(path: str | os.PathLike, stick, tracks: Sequence[dict], *, fp
     lo = np.min([l + o for l, o in zip(los, offsets)], axis=0) - 0.08
     hi = np.max([h + o for h, o in zip(his, offsets)], axis=0) + 0.08
 
-    # A fixed layout (no constrained layout): every frame has the same geometry.
+    # A fixed layout (no constrained layout): every frame has the same geometry. Margins in
+    # inches; with ``width=None`` the width follows the data's aspect (equal axes).
+    n_labels = sum(bool(t.get("label")) for t in tracks)
+    left, right, top = 0.55, 0.1, 0.3
+    bottom = 0.45 + 0.14 * n_labels  # x label + a one-column legend (the worst case)
+    if width is None:
+        axes_h = height - bottom - top
+        width = max(3.0, left + right + axes_h * float(hi[0] - lo[0]) / float(hi[1] - lo[1]))
+    legend_columns = n_labels if width >= 2.3 * max(n_labels, 1) else 1
+    if legend_columns > 1:
+        bottom = 0.6
     fig = style.new_figure(width, height, layout=None)
-    fig.subplots_adjust(left=0.2 if width < 5 else 0.08, right=0.97, bottom=0.3, top=0.9)
+    fig.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height, top=1 - top / height)
     ax = fig.subplots()
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
     ax.set_xlabel("forward (m)" if view == "side" else "horizontal (m)")
-    ax.set_ylabel("height (m)")
+    ax.set_ylabel("height rel. pelvis (m)")
     # Lines are created once (first frame) and then moved: much faster than redrawing.
     artists = []
     for t, pos, off in zip(tracks, placed, offsets):
@@ -74,8 +85,7 @@ def animate_tracks(path: str | os.PathLike, stick, tracks: Sequence[dict], *, fp
     handles = [Line2D([], [], color=t.get("color") or style.POSE_COLOR, linestyle=t.get("linestyle", "-"),
                       label=t.get("label", "")) for t in tracks]
     if any(h.get_label() for h in handles):
-        fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 3 if width >= 5 else 1), fontsize=6,
-                   frameon=False)
+        fig.legend(handles=handles, loc="lower center", ncol=legend_columns, fontsize=6, frameon=False)
     heading = ax.set_title("")
     projected = [project(pos, view) + off for pos, off in zip(placed, offsets)]  # (T, J, 2) each
     writer = GifWriter(fps=fps)

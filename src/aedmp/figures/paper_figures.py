@@ -31,6 +31,7 @@ from aedmp.figures.stick import DEFAULT_VIEW, draw_filmstrip, draw_pose, pose_ex
 
 LATENT_UNIT = "(dimensionless)"
 FRAME_LABEL = "frame (70-frame sequence)"
+HEIGHT_LABEL = "height rel. pelvis (m)"
 MODEL_LABELS = {"aedmp": "AE-DMP", "aedmp_nolambda": "AE-DMP, λ = 0", "noninteg": "non-integrated", "dmp": "DMP",
                 "pca_dmp": "PCA-DMP"}
 MOVEMENT_LABELS = {"walking": "walking", "balance": "balance", "kicking": "kicking", "taichi": "tai chi",
@@ -235,6 +236,8 @@ def fig6(r2: Mapping[str, Mapping[str, Mapping[str, float]]], channels: Sequence
 
 # ---------------------------------------------------------------------------- Fig 7
 
+KIND_SHORT = {"both": "both-active", "jogging_only": "jogging-only", "walking_only": "walking-only",
+              "neither": "inactive"}
 KIND_DESCRIPTIONS = {
     "both": "walking and jogging active",
     "jogging_only": "jogging active, walking not",
@@ -245,7 +248,7 @@ KIND_DESCRIPTIONS = {
 
 def pick_unit_kinds(classes: Sequence[str], activity_walk: np.ndarray, activity_jog: np.ndarray,
                     kinds: Sequence[str] = ("both", "jogging_only", "neither")) -> list[tuple[int, str]]:
-    """One representative unit per kind for Fig 7, with its panel description.
+    """One representative unit per kind for Fig 7, with its (two-line) panel description.
 
     both: the unit with the largest min(walk, jog) activity; jogging_only: the largest
     jog − walk difference; neither: the smallest max(walk, jog) activity; each chosen
@@ -263,8 +266,8 @@ def pick_unit_kinds(classes: Sequence[str], activity_walk: np.ndarray, activity_
         used.add(unit)
         text = KIND_DESCRIPTIONS.get(kind, kind)
         if not members:
-            text += f" — no such unit; closest: unit {unit + 1} ({classes[unit]})"
-        out.append((unit, f"{text}  [activity walk {act_w[unit]:.2f}, jog {act_j[unit]:.2f}]"))
+            text = f"no {KIND_SHORT.get(kind, kind)} unit; closest shown ({classes[unit]})"
+        out.append((unit, f"{text}\nmean |activation|: walking {act_w[unit]:.2f}, jogging {act_j[unit]:.2f}"))
     return out
 
 
@@ -274,7 +277,7 @@ def fig7(walking: np.ndarray, jogging: np.ndarray, kinds: Sequence[tuple[int, st
     (top to bottom: both active, jogging only, neither), every walking (red) and
     jogging (blue) sequence's latent trajectory. walking (N_w, T, k), jogging (N_j, T, k).
     ``threshold``: the activity threshold (mean |y|), drawn as ±threshold."""
-    fig = style.new_figure(style.COLUMN_WIDTH, 1.2 * len(kinds) + 0.5)
+    fig = style.new_figure(style.COLUMN_WIDTH, 1.45 * len(kinds) + 0.7)
     axes = fig.subplots(len(kinds), 1, squeeze=False, sharex=True)[:, 0]
     walking, jogging = np.asarray(walking), np.asarray(jogging)
     frames = np.arange(walking.shape[1])
@@ -288,10 +291,10 @@ def fig7(walking: np.ndarray, jogging: np.ndarray, kinds: Sequence[tuple[int, st
             for sign in (-1, 1):
                 ax.axhline(sign * threshold, color="0.6", linewidth=0.5, linestyle=":",
                            label="activity threshold" if sign > 0 else None)
-        ax.set_title(f"({'abcdefgh'[k]}) unit {unit + 1}: {description}", fontsize=6.5)
+        ax.set_title(f"({'abcdefgh'[k]}) unit {unit + 1}: {description}", fontsize=6)
         ax.set_ylabel(f"unit {unit + 1}\n{LATENT_UNIT}")
         ax.set_ylim(-1.05, 1.05)
-    axes[0].legend(loc="lower right", ncol=3, fontsize=6)
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside upper center", ncol=3, fontsize=6, frameon=False)
     axes[-1].set_xlabel(FRAME_LABEL)
     axes[-1].set_xlim(frames[0], frames[-1])
     return fig
@@ -303,16 +306,21 @@ def fig7(walking: np.ndarray, jogging: np.ndarray, kinds: Sequence[tuple[int, st
 def fig8(rows: Sequence[tuple[str, np.ndarray]], stick, step: int = 6, view: str = DEFAULT_VIEW) -> Figure:
     """Filmstrips: one row per (label, positions (T, J, 3) in metres), a pose every
     ``step`` frames, time running left to right (paper: jogging, walking, generated)."""
-    fig = style.new_figure(style.PAGE_WIDTH, 0.95 * len(rows) + 0.45)
-    axes = fig.subplots(len(rows), 1, squeeze=False)[:, 0]
     all_pos = np.concatenate([np.asarray(p)[::step] for _, p in rows])
     lo, hi = pose_extent(all_pos, view)
-    spacing = float(hi[0] - lo[0]) * 1.1
+    spacing = float(hi[0] - lo[0]) * 0.9  # poses are narrower than the union of them all
+    n_poses = max(len(range(0, np.asarray(p).shape[0], step)) for _, p in rows)
+    # Height from the strips' data aspect (equal axes): no space wasted between rows.
+    data_w = (n_poses - 1) * spacing + (hi[0] - lo[0]) + 0.1
+    data_h = (hi[1] - lo[1]) + 0.1
+    fig = style.new_figure(style.PAGE_WIDTH, len(rows) * ((style.PAGE_WIDTH - 0.7) * data_h / data_w + 0.42) + 0.3)
+    axes = fig.subplots(len(rows), 1, squeeze=False)[:, 0]
     for ax, (label, positions) in zip(axes, rows):
         draw_filmstrip(ax, stick, np.asarray(positions), step=step, spacing=spacing, view=view)
         ax.set_ylim(lo[1] - 0.05, hi[1] + 0.05)
         ax.set_xlim(lo[0] - 0.05, (len(range(0, positions.shape[0], step)) - 1) * spacing + hi[0] + 0.05)
-        ax.set_ylabel(f"{label}\nheight (m)")
+        ax.set_title(label.replace("\n", ", "), loc="left", fontsize=7, pad=2)
+        ax.set_ylabel(HEIGHT_LABEL)
         ax.set_xlabel(f"frame (a pose every {step} frames; side view, facing right)")
     for ax in axes[:-1]:
         ax.set_xlabel("")
@@ -368,7 +376,7 @@ def fig9(truth: Mapping[str, np.ndarray], steps: Mapping[str, np.ndarray], missi
             if r == 0:
                 ax.set_title(labels[s])
             if s == 0:
-                ax.set_ylabel(f"{(case_labels or {}).get(case, case)}\nheight (m)")
+                ax.set_ylabel(f"{(case_labels or {}).get(case, case)}\n{HEIGHT_LABEL}")
             if r == len(cases) - 1:
                 ax.set_xlabel("frame of the test sequence" if frame_labels is not None and n_frames > 1 else "horizontal (m)")
     handles = [Line2D([], [], color=style.MISSING_COLOR, linestyle="--", label="missing limb, ground truth"),
@@ -407,23 +415,43 @@ def fig10(truth_deg: np.ndarray, filled_deg: np.ndarray, n_observed: int, labels
 # ---------------------------------------------------------------------------- Fig 11
 
 
-def fig11(demo: np.ndarray, rollouts: np.ndarray, goals: np.ndarray, units: Sequence[int]) -> Figure:
+def goal_selection(offset_grid: np.ndarray, shown: str = "cross") -> np.ndarray:
+    """Indices of the goal offsets to draw: ``all``; ``cross`` (one unit shifted at a
+    time, plus the unshifted goal); ``diagonal`` (both units shifted equally)."""
+    grid = np.asarray(offset_grid, dtype=np.float64)
+    if shown == "all":
+        return np.arange(grid.shape[0])
+    if shown == "cross":
+        return np.flatnonzero(np.isclose(grid, 0.0).any(axis=1))
+    if shown == "diagonal":
+        return np.flatnonzero(np.isclose(grid[:, 0], grid[:, 1]))
+    raise ValueError(f"unknown goal selection {shown!r} (all, cross, diagonal)")
+
+
+def fig11(demo: np.ndarray, rollouts: np.ndarray, goals: np.ndarray, units: Sequence[int],
+          demo_rollout: np.ndarray | None = None) -> Figure:
     """Goal change in the plane of two latent units: demonstration (solid), rollouts
-    towards shifted goals (dashed), the goals (black circles). demo (T, k), rollouts
-    (G, T, k), goals (G, k)."""
+    towards shifted goals (dashed), the goals (black circles). demo (T, k) the encoder's
+    latent trajectory, rollouts (G, T, k), goals (G, k); ``demo_rollout`` (T, k), the DMP
+    rollout towards the unshifted goal, is drawn thin if given."""
     a, b = units
     demo = _as_2d(demo)
-    fig = style.new_figure(style.COLUMN_WIDTH, 3.0)
+    fig = style.new_figure(style.COLUMN_WIDTH, 3.4)
     ax = fig.subplots()
     for g, roll in enumerate(np.asarray(rollouts)):
-        ax.plot(roll[:, a], roll[:, b], color=style.PREDICTION_COLOR, linestyle="--", linewidth=0.9,
+        ax.plot(roll[:, a], roll[:, b], color=style.PREDICTION_COLOR, linestyle="--", linewidth=0.8, alpha=0.8,
                 label="generalised (shifted goal)" if g == 0 else None)
-    ax.plot(demo[:, a], demo[:, b], color=style.TRUTH_COLOR, linestyle="-", linewidth=1.4, label="demonstration")
-    ax.plot(demo[0, a], demo[0, b], marker="s", color="0.3", linestyle="none", markersize=4, label="common start")
+        ax.plot(roll[-1, a], roll[-1, b], marker=".", color=style.PREDICTION_COLOR, markersize=3, linestyle="none")
+    ax.plot(demo[:, a], demo[:, b], color=style.TRUTH_COLOR, linestyle="-", linewidth=1.4, label="demonstration", zorder=3)
+    if demo_rollout is not None:
+        demo_rollout = _as_2d(demo_rollout)
+        ax.plot(demo_rollout[:, a], demo_rollout[:, b], color="0.3", linestyle="-", linewidth=0.7,
+                label="DMP rollout, original goal", zorder=3)
+    ax.plot(demo[0, a], demo[0, b], marker="s", color="0.3", linestyle="none", markersize=4, label="common start", zorder=4)
     goals = np.asarray(goals)
     ax.plot(goals[:, a], goals[:, b], linestyle="none", marker="o", markersize=6, markerfacecolor="none",
-            markeredgecolor=style.GOAL_COLOR, markeredgewidth=1.0, label="shifted goals")
+            markeredgecolor=style.GOAL_COLOR, markeredgewidth=1.0, label="shifted goals", zorder=4)
     ax.set_xlabel(unit_label(a))
     ax.set_ylabel(unit_label(b))
-    ax.legend(loc="best", fontsize=6.5)
+    fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncol=2, fontsize=6, frameon=False)
     return fig

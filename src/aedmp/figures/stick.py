@@ -3,8 +3,8 @@
 Geometry
 --------
 Positions come from :func:`aedmp.data.skeleton.forward_kinematics` in ASF length units;
-with CMU's ``:units length 0.45`` one unit is 1/0.45 inch, so :func:`to_metres`
-multiplies by ``0.0254 / 0.45``. The root's six channels are always set to zero here: the
+with CMU's ``:units length 0.45`` one unit is 1/0.45 inch, so :func:`length_to_metres`
+gives ``0.0254 / 0.45``. The root's six channels are always set to zero here: the
 pelvis sits at the origin, the body faces +z, its left side is +x and y points up (the
 rest pose of CMU's skeletons).
 
@@ -15,7 +15,7 @@ and vertical axes. ``"side"`` (the default) looks at the body's right side: hori
 z (the walking direction, to the right), vertical = y (up). ``"front"``: the viewer
 faces the subject, horizontal = x (the subject's left on the viewer's right), vertical
 = y. ``"oblique"`` turns the side view 30° about y so that left and right limbs
-separate. The same projection is used for every panel of every figure.
+separate. A figure uses one view for all its panels (its rule's ``view`` parameter).
 
 In the side view left and right limbs overlap, so the near (right) limbs are drawn dark
 and the far (left) limbs light grey (:data:`RIGHT_SHADE`, :data:`LEFT_SHADE`) unless a
@@ -34,7 +34,7 @@ from aedmp.data.asf import Skeleton, parse_asf
 from aedmp.data.skeleton import embed_channels, forward_kinematics, joint_names, segments
 
 INCH_M = 0.0254
-#: World axes (index, sign) of the drawing's horizontal and vertical directions.
+#: Unit vectors (world coordinates) of the drawing's horizontal and vertical directions.
 VIEWS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
     "side": ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0)),
     "front": ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
@@ -236,5 +236,5 @@ def draw_filmstrip(
         draw_pose(ax, positions[t], model.segments, view=view, offset=off, color=colors, linewidth=linewidth)
     ax.set_xticks(frames / step * spacing)
     ax.set_xticklabels([str(int(t)) for t in frames])
-    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_aspect("equal", adjustable="box")
     return frames

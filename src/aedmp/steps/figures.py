@@ -228,7 +228,9 @@ def fig11(job: SimpleNamespace) -> None:
     p = params_of(job)
     z = _npz(job.input.goal_change)
     units = [int(u) for u in np.asarray(z["units"]).ravel()[:2]]
-    fig = paper_figures.fig11(z["demo_latent"], z["rollouts"], z["goals"], units)
+    shown = paper_figures.goal_selection(z["offset_grid"], p["goals_shown"])
+    fig = paper_figures.fig11(z["demo_latent"], z["rollouts"][shown], z["goals"][shown], units,
+                              demo_rollout=z["demo_rollout"] if "demo_rollout" in z else None)
     _save(job, fig, p["dpi"])
 
 
@@ -258,7 +260,7 @@ def anim_walk_reconstruction(job: SimpleNamespace) -> None:
         {"positions": truth, "label": "recorded (ground truth)", "color": style.TRUTH_COLOR, "linestyle": "--",
          "linewidth": 1.0, "zorder": 3},
         {"positions": recon, "label": "AE-DMP reconstruction"},
-    ], fps=p["fps"], dpi=p["dpi"], view=p["view"], width=2.6, title=f"walking {p['eval_trial']}, seed {p['seed']}")
+    ], fps=p["fps"], dpi=p["dpi"], view=p["view"], title=f"walking {p['eval_trial']}, seed {p['seed']}")
 
 
 def anim_slow_jog(job: SimpleNamespace) -> None:
@@ -278,7 +280,7 @@ def anim_slow_jog(job: SimpleNamespace) -> None:
         {"positions": source, "label": "walking (source)", "offset": (-gap, 0.0)},
         {"positions": gen, "label": "generated slow jog", "color": style.PREDICTION_COLOR},
         {"positions": jog, "label": "jogging (training)", "offset": (gap, 0.0), "color": "0.45"},
-    ], fps=p["fps"], dpi=p["dpi"], view=p["view"], width=style.PAGE_WIDTH, height=3.0,
+    ], fps=p["fps"], dpi=p["dpi"], view=p["view"], height=3.0,
         title=f"unit {int(g['generating_unit']) + 1} at the jogging level")
 
 
@@ -297,8 +299,9 @@ def anim_punch_goal_shift(job: SimpleNamespace) -> None:
     # first and last on the grid), side by side.
     far = [int(i) for i in np.flatnonzero(np.isclose(norms, norms.max()))]
     picks = [far[0], far[-1]] if len(far) > 1 else far
-    demo = stick.positions(z["truth_rad"], dataset.channels)
-    poses = [demo] + [stick.positions(z["joint_rad"][i], dataset.channels) for i in picks]
+    channels = _strings(z["channels"]) if "channels" in z else dataset.channels
+    demo = stick.positions(z["truth_rad"], channels)
+    poses = [demo] + [stick.positions(z["joint_rad"][i], channels) for i in picks]
     gap = _gap(poses, p["view"])
     tracks = []
     units = [int(u) + 1 for u in np.asarray(z["units"]).ravel()]
@@ -307,5 +310,5 @@ def anim_punch_goal_shift(job: SimpleNamespace) -> None:
         d = grid[i]
         tracks.append({"positions": pos, "offset": (k * gap, 0.0), "color": style.PREDICTION_COLOR if k == 1 else "0.3",
                        "label": f"goal shifted by ({d[0]:+.2f}, {d[1]:+.2f}) in units {units[0]}, {units[1]}"})
-    animate_tracks(job.output.gif, stick, tracks, fps=p["fps"], dpi=p["dpi"], view=p["view"], width=style.PAGE_WIDTH,
+    animate_tracks(job.output.gif, stick, tracks, fps=p["fps"], dpi=p["dpi"], view=p["view"],
                    height=3.0, title="punching, shifted latent goals")
