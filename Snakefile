@@ -5,13 +5,15 @@
 #
 # Stages, one rule file each: download -> preprocess -> calibrate -> baselines (DMP,
 # PCA-DMP) -> training (AE pre-training, AE-DMP joint fine-tuning) -> evaluation (Table I)
-# -> experiments -> figures -> report.
+# -> experiments (III-C..F) -> figures -> report.
 
 from snakemake.utils import min_version, validate
 
 min_version("9.0")
 
 configfile: "config/config.yaml"
+
+report: "workflow/report/workflow.rst"
 
 # Validate (and fill defaults) before any job is scheduled: a wrong key or type stops here.
 validate(config, "workflow/schemas/config.schema.yaml", set_default=True)
@@ -23,11 +25,14 @@ include: "workflow/rules/calibrate.smk"
 include: "workflow/rules/baselines.smk"
 include: "workflow/rules/training.smk"
 include: "workflow/rules/evaluation.smk"
+include: "workflow/rules/experiments.smk"
+include: "workflow/rules/figures.smk"
+include: "workflow/rules/report.smk"
 
 
 def all_targets(wildcards):
     """Everything the paper reports, for the datasets the data source provided."""
-    return rules.table1.output
+    return [*rules.table1.output, *rules.report_markdown.output, *ANIMATIONS, "results/tables/table2.csv"]
 
 
 rule all:

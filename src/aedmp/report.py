@@ -175,3 +175,100 @@ def provenance_section(prov: Mapping) -> list[str]:
         f"- summed job time (Snakemake benchmarks): {prov['benchmark_total_s']:.0f} s over {len(prov['benchmarks'])} jobs",
         "",
     ]
+
+
+def iiib_section(walk: dict) -> list[str]:
+    ours = {"mse": walk["mse"], "sd": walk["sd"], "seed_spread": walk.get("seed_spread"), "seeds": walk.get("seeds")} if walk.get("mse") is not None else None
+    return ["## Section III-B: AE-DMP on walking", "", "| claim | paper | ours | verdict |", "|---|---|---|---|",
+            claim_row("joint-space MSE of AE-DMP on walking", paper.WALKING_IIIB, ours, f"eval trial {walk.get('eval_trial')}"), ""]
+
+
+TABLE2_JOINTS = {"right_leg": ["hip pitch", "hip yaw", "hip roll", "knee pitch"],
+                 "left_arm": ["shoulder pitch", "shoulder yaw", "shoulder roll", "elbow pitch"]}
+
+
+def table2_section(imputation: dict) -> list[str]:
+    lines = ["## Table II: missing-joint imputation (MSE ± SD, rad²)", "",
+             f"Test data: {imputation.get('test_data_note', '')}", "",
+             "| case | joint (channel) | paper | ours (DAE, k steps) | verdict | per-channel mean | PCA (iterative) |",
+             "|---|---|---|---|---|---|---|"]
+    for case, joints in TABLE2_JOINTS.items():
+        entry = imputation["cases"].get(case)
+        if not entry:
+            continue
+        for joint, channel in zip(joints, entry["channels"]):
+            ours = entry["dae"]["per_joint"][channel]
+            base = entry.get("baselines", {})
+            mean = base.get("mean", {}).get("per_joint", {}).get(channel)
+            pca = base.get("pca_iterative", {}).get("per_joint", {}).get(channel)
+            p = paper.TABLE2[case][joint]
+            lines.append(f"| {case.replace('_', ' ')} | {joint} (`{channel}`) | {fmt(p[0])} ± {fmt(p[1])} | {_ours(ours)} | "
+                         f"{verdict(ours['mse'], p[0])} | {fmt(mean['mse']) if mean else '–'} | {fmt(pca['mse']) if pca else '–'} |")
+    return lines + [""]
+
+
+def missing_section_section(ms: dict) -> list[str]:
+    lines = ["## Section III-E: missing section (first 10 frames observed, last 60 filled)", "",
+             f"Method: {ms.get('method', '')}", "", "| model | MSE ± SD (rad²) | verdict vs paper |", "|---|---|---|",
+             f"| paper (AE-DMP) | {fmt(paper.MISSING_SECTION[0])} ± {fmt(paper.MISSING_SECTION[1])} | |",
+             f"| AE-DMP (ours) | {_ours({**ms['aedmp'], 'seeds': ms.get('seeds')})} | {verdict(ms['aedmp']['mse'], paper.MISSING_SECTION[0])} |"]
+    for name, b in ms.get("baselines", {}).items():
+        lines.append(f"| {name.replace('_', ' ')} (baseline) | {fmt(b['mse'])} ± {fmt(b.get('sd'))} | |")
+    return lines + [""]
+
+
+def generation_section(gen: dict) -> list[str]:
+    seed0 = gen["per_seed"][str(gen.get("figure_seed", 0))]
+    ref = seed0["reference"]
+    lines = ["## Section III-C: novel motion generation (sparse AE-DMP, walking + jogging)", "",
+             "The paper could not evaluate this numerically; we measure its claim that the generated motion keeps "
+             "walking's rhythm while its posture moves to jogging.", "",
+             f"- latent unit classes (seed {gen.get('figure_seed', 0)}): {seed0['unit_classes']}; generating unit "
+             f"{seed0['generating_unit']}" + (f" (fallback: {seed0.get('generating_unit_rule')})" if seed0.get("generating_unit_fallback") else ""),
+             f"- stride period: walking {ref['walking_stride_period_s']['mean']:.3f} s, jogging {ref['jogging_stride_period_s']['mean']:.3f} s", "",
+             "| step | unit level α (0 = walking, 1 = jogging) | stride period (s) | posture: fraction of the way walk → jog |",
+             "|---|---|---|---|"]
+    for i, step in enumerate(gen["across_seeds"]["steps"]):
+        lines.append(f"| {i} | {step['alpha']:.2f} | {step['stride_period_s']['mean']:.3f} ± {step['stride_period_s']['sd']:.3f} | "
+                     f"{step['fraction_walk_to_jog']['mean']:.3f} ± {step['fraction_walk_to_jog']['sd']:.3f} |")
+    last = gen["across_seeds"]["steps"][-1]
+    walk_p, jog_p = ref["walking_stride_period_s"]["mean"], ref["jogging_stride_period_s"]["mean"]
+    keeps_rhythm = abs(last["stride_period_s"]["mean"] - walk_p) < abs(last["stride_period_s"]["mean"] - jog_p)
+    moves = last["fraction_walk_to_jog"]["mean"] > 0.5
+    lines += ["", f"Verdict: rhythm kept (closer to walking's period): **{'holds' if keeps_rhythm else 'fails'}**; "
+              f"posture moves past half-way to jogging: **{'holds' if moves else 'fails'}**.", ""]
+    return lines
+
+
+def goal_change_section(goal: dict) -> list[str]:
+    lines = ["## Section III-F: changing the goal attractor (punching)", "", f"{goal.get('note', '')}", "",
+             "| seed | max end-point distance to shifted goal | end point follows the offset (shift ratio) | max jerk ratio (joint space) vs unshifted |",
+             "|---|---|---|---|"]
+    for seed, s in goal["per_seed"].items():
+        ratios = [o["shift_ratio"] for o in s["per_offset"]]
+        lines.append(f"| {seed} | {s['end_distance_max']:.3f} | {min(ratios):.3f}–{max(ratios):.3f} | {s['msj_joint_ratio_max']:.2f} |")
+    return lines + [""]
+
+
+def fig5_section(smooth: dict) -> list[str]:
+    return ["## Fig 5: smoothness of the kicking latent trajectory", "",
+            f"Mean squared jerk of the encoder latent: AE-DMP {smooth['aedmp']['mean_squared_jerk']:.3g}, non-integrated "
+            f"{smooth['noninteg']['mean_squared_jerk']:.3g} (ratio {smooth['ratio_noninteg_over_aedmp']:.2f}); claim "
+            f"'integrated is smoother': **{'holds' if smooth['aedmp_smoother'] else 'fails'}**.", ""]
+
+
+def build_report(*, availability: dict, table1_metrics: Mapping[tuple[str, str], dict], movements: Sequence[str],
+                 walking_iiib: dict, imputation: dict | None, missing_section: dict | None, generation: dict | None,
+                 goal_change: dict | None, fig5: dict | None, provenance: dict, figures: Sequence[str]) -> str:
+    lines = ["# AE-DMP reproduction report", "",
+             "Generated by the workflow from the metrics files (`aedmp.report`); every number below comes from "
+             "`results/metrics/`. Verdicts: ratio ours/paper within [1/2, 2] = reproduced, < 1/2 = better, > 2 = worse.", ""]
+    lines += provenance_section(provenance) + data_section(availability)
+    lines += table1_section(table1_metrics, availability["datasets"], movements)
+    lines += iiib_section(walking_iiib)
+    for section, value in ((fig5_section, fig5), (table2_section, imputation), (missing_section_section, missing_section),
+                           (generation_section, generation), (goal_change_section, goal_change)):
+        if value:
+            lines += section(value)
+    lines += ["## Figures", ""] + [f"- `{f}`" for f in figures] + [""]
+    return "\n".join(lines)

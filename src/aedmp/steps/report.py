@@ -1,0 +1,43 @@
+"""Workflow steps of the last stage: provenance and the generated reproduction report."""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from types import SimpleNamespace
+
+from aedmp.atomic import write_json_atomic, write_text_atomic
+from aedmp.steps import params_of
+
+log = logging.getLogger("aedmp")
+
+
+def _load(path) -> dict:
+    return json.loads(Path(path).read_text())
+
+
+def provenance(job: SimpleNamespace) -> None:
+    from aedmp.report import build_provenance
+
+    p = params_of(job)
+    bench = sorted(Path(p["benchmark_dir"]).rglob("*.tsv")) if Path(p["benchmark_dir"]).is_dir() else []
+    prov = build_provenance(repo=Path(p["repo"]), config=p["config"], status_files=job.input.status, benchmark_files=bench)
+    write_json_atomic(job.output[0], prov)
+
+
+def report_markdown(job: SimpleNamespace) -> None:
+    from aedmp.report import build_report
+
+    p = params_of(job)
+    metrics = {}
+    for path in job.input.table1_metrics:
+        m = _load(path)
+        metrics[(m["dataset"], m["model"])] = m
+    text = build_report(
+        availability=_load(job.input.availability), table1_metrics=metrics, movements=p["movements"],
+        walking_iiib=_load(job.input.walking_iiib), imputation=_load(job.input.imputation),
+        missing_section=_load(job.input.missing_section), generation=_load(job.input.generation),
+        goal_change=_load(job.input.goal_change), fig5=_load(job.input.fig5), provenance=_load(job.input.provenance),
+        figures=[str(f) for f in job.input.figures])
+    write_text_atomic(job.output[0], text)

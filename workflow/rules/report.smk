@@ -1,0 +1,50 @@
+# Stage 9: provenance and the generated reproduction report (results/REPORT.md). The HTML
+# report is Snakemake's own: `snakemake --report results/report.html` (make reproduce runs it).
+
+FIGURES = [f"results/figures/fig{n}.png" for n in range(3, 12)]
+ANIMATIONS = [f"results/figures/{name}.gif" for name in ("anim_walk_reconstruction", "anim_slow_jog", "anim_punch_goal_shift")]
+EXPERIMENT_METRICS = {name: f"results/metrics/{name}.json" for name in ("imputation", "missing_section", "generation", "goal_change")}
+
+
+def report_inputs(wildcards):
+    inputs = table1_inputs(wildcards)
+    return {
+        "availability": inputs["availability"],
+        "table1_metrics": inputs["metrics"],
+        "walking_iiib": "results/metrics/table1_walking_iiib.json",
+        "fig5": "results/metrics/fig5_smoothness.json",
+        "provenance": "results/provenance.json",
+        "figures": FIGURES,
+        **EXPERIMENT_METRICS,
+    }
+
+
+rule provenance:
+    input:
+        status=sorted({f"{RESOURCES}/status/{t}.json" for d in DATASETS.values() for t in d["trials"]}),
+        outputs=[*FIGURES, *ANIMATIONS, *EXPERIMENT_METRICS.values(), "results/tables/table1.csv", "results/tables/table2.csv"],
+        code=code("report"),
+    output:
+        report("results/provenance.json", caption="../report/provenance.rst", category="Provenance"),
+    params:
+        config=config,
+        repo=str(Path(workflow.basedir)),
+        benchmark_dir="results/benchmarks",
+    log:
+        "logs/report/provenance.log",
+    script:
+        "../scripts/provenance.py"
+
+
+rule report_markdown:
+    input:
+        unpack(report_inputs),
+        code=code("report", "steps.report", "experiments.paper"),
+    output:
+        report("results/REPORT.md", caption="../report/report_md.rst", category="Report"),
+    params:
+        movements=config["table1_movements"],
+    log:
+        "logs/report/report_markdown.log",
+    script:
+        "../scripts/report_markdown.py"
