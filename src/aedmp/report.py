@@ -197,7 +197,7 @@ def table2_section(imputation: dict) -> list[str]:
         if not entry:
             continue
         for joint, channel in zip(joints, entry["channels"]):
-            ours = entry["dae"]["per_joint"][channel]
+            ours = {**entry["dae"]["per_joint"][channel], "seeds": imputation.get("seeds")}
             base = entry.get("baselines", {})
             mean = base.get("mean", {}).get("per_joint", {}).get(channel)
             pca = base.get("pca_iterative", {}).get("per_joint", {}).get(channel)
@@ -245,7 +245,7 @@ def goal_change_section(goal: dict) -> list[str]:
              "| seed | max end-point distance to shifted goal | end point follows the offset (shift ratio) | max jerk ratio (joint space) vs unshifted |",
              "|---|---|---|---|"]
     for seed, s in goal["per_seed"].items():
-        ratios = [o["shift_ratio"] for o in s["per_offset"]]
+        ratios = [o["shift_ratio"] for o in s["per_offset"] if o.get("shift_ratio") is not None]  # undefined at offset 0
         lines.append(f"| {seed} | {s['end_distance_max']:.3f} | {min(ratios):.3f}–{max(ratios):.3f} | {s['msj_joint_ratio_max']:.2f} |")
     return lines + [""]
 

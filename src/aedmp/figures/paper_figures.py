@@ -48,6 +48,11 @@ def units_by_variance(latent: np.ndarray) -> np.ndarray:
     return np.argsort(-flat.var(axis=0), kind="stable")
 
 
+def _tick(value: float) -> str:
+    """Two-decimal tick label without a "-0.00"."""
+    return f"{round(float(value), 2) + 0.0:.2f}"
+
+
 def _as_2d(latent: np.ndarray) -> np.ndarray:
     """(1, T, k) or (T, k) -> (T, k)."""
     latent = np.asarray(latent, dtype=np.float64)
@@ -141,8 +146,8 @@ def fig3(rollout_latents: np.ndarray, units: Sequence[int], grid_a: np.ndarray, 
     right.set_xlim(-0.5, n_a - 0.5)
     right.set_ylim(-0.5, n_b - 0.5)
     right.set_aspect("equal")
-    right.set_xticks(range(n_a), [f"{v:.2f}" for v in grid_a])
-    right.set_yticks(range(n_b), [f"{v:.2f}" for v in grid_b])
+    right.set_xticks(range(n_a), [_tick(v) for v in grid_a])
+    right.set_yticks(range(n_b), [_tick(v) for v in grid_b])
     right.set_xlabel(unit_label(a))
     right.set_ylabel(unit_label(b))
     right.set_title(f"decoded poses (side view, facing right; 1 grid cell = {1 / scale:.2f} m)", fontsize=7)
@@ -153,7 +158,7 @@ def fig3(rollout_latents: np.ndarray, units: Sequence[int], grid_a: np.ndarray, 
 # ---------------------------------------------------------------------------- Fig 4 / 5
 
 
-FIG4_TITLES = {"aedmp_nolambda": "without forcing regulariser (λ = 0)", "aedmp": "with forcing regulariser"}
+FIG4_TITLES = {"aedmp_nolambda": "no forcing regulariser (λ = 0)", "aedmp": "with forcing regulariser"}
 
 
 def fig4(latents: Mapping[str, np.ndarray], rollouts: Mapping[str, np.ndarray],
@@ -161,7 +166,7 @@ def fig4(latents: Mapping[str, np.ndarray], rollouts: Mapping[str, np.ndarray],
     """Walking latent trajectories, encoder (red) vs DMP prediction (blue), for the
     highest- and lowest-variance unit of each variant: row (a) without the forcing
     regulariser (λ = 0), row (b) with it. latents/rollouts: variant -> (T, k)."""
-    fig = style.new_figure(style.PAGE_WIDTH, 3.6)
+    fig = style.new_figure(style.PAGE_WIDTH, 3.9)
     axes = fig.subplots(len(variants), 2, squeeze=False)
     for row, variant in enumerate(variants):
         latent, rollout = _as_2d(latents[variant]), _as_2d(rollouts[variant])
@@ -169,7 +174,7 @@ def fig4(latents: Mapping[str, np.ndarray], rollouts: Mapping[str, np.ndarray],
         for col, (unit, what) in enumerate(((order[0], "highest"), (order[-1], "lowest"))):
             ax = axes[row, col]
             _latent_panel(ax, latent, rollout, int(unit), legend=(row == 0 and col == 0))
-            ax.set_title(f"({'ab'[row]}) {FIG4_TITLES.get(variant, variant)}: unit {unit + 1}, {what} variance")
+            ax.set_title(f"({'ab'[row]}) {FIG4_TITLES.get(variant, variant)}\nunit {unit + 1} ({what} variance)", fontsize=7)
     return fig
 
 

@@ -20,6 +20,13 @@ def _seed_files(paths, seeds) -> dict[int, str]:
     return dict(zip((int(s) for s in seeds), paths))
 
 
+def _model_settings(checkpoint: dict) -> dict:
+    """What a checkpoint says about how it was trained (recorded beside every result)."""
+    keys = ("kind", "seed", "init", "autoencoder_init", "dmp_init", "n_demos", "lambda_forcing", "eta_sparse",
+            "sequence_trials")
+    return {k: checkpoint[k] for k in keys if k in checkpoint}
+
+
 def _asf_of(status_path: str) -> str:
     entry = json.loads(Path(status_path).read_text())
     if entry.get("status") != "ok":
@@ -51,7 +58,8 @@ def imputation(job: SimpleNamespace) -> None:
     p = params_of(job)
     train, test = load_dataset(job.input.train), load_dataset(job.input.test)
     files = _seed_files(job.input.autoencoders, p["seeds"])
-    autoencoders = {s: autoencoder_from_checkpoint(load_checkpoint(f)) for s, f in files.items()}
+    checkpoints = {s: load_checkpoint(f) for s, f in files.items()}
+    autoencoders = {s: autoencoder_from_checkpoint(c) for s, c in checkpoints.items()}
     metrics, arrays = imp.run_imputation(train, test, autoencoders, steps=p["steps"], pca_components=p["pca_components"],
                                          figure_frames=p["figure_frames"])
     naming = imp.joint_naming_check(parse_asf(_asf_of(job.input.status)))
@@ -70,6 +78,7 @@ def imputation(job: SimpleNamespace) -> None:
         "unit": "rad^2 (MSE and SD over test frames of the squared joint-angle error)",
         "joint_naming": naming,
         "models": {str(s): f for s, f in files.items()},
+        "model_settings": {str(s): _model_settings(c) for s, c in checkpoints.items()},
     })
     for case, m in metrics["cases"].items():
         for c, v in m["dae"]["per_joint"].items():
@@ -94,9 +103,10 @@ def missing_section(job: SimpleNamespace) -> None:
     p = params_of(job)
     train, test = load_dataset(job.input.train), load_dataset(job.input.test)
     files = _seed_files(job.input.models, p["seeds"])
-    models = {}
+    models, settings = {}, {}
     for s, f in files.items():
         ckpt = load_checkpoint(f)
+        settings[str(s)] = _model_settings(ckpt)
         if list(ckpt.get("sequence_trials", train.sequence_trials)) != list(train.sequence_trials):
             raise ValueError(f"{f} was trained on {ckpt.get('sequence_trials')}, not on the split's {train.sequence_trials}")
         models[s] = aedmp_from_checkpoint(ckpt)
@@ -111,6 +121,7 @@ def missing_section(job: SimpleNamespace) -> None:
         "dmp_setup": "y0, v0 from the encoded observed frames; forcing weights and goal from the training "
                      "demonstration nearest in latent space over the observed window (see method / aedmp_variants)",
         "models": {str(s): f for s, f in files.items()},
+        "model_settings": settings,
     })
     log.info("missing section: AE-DMP %.3g ± %.3g (paper %.3g ± %.3g); baselines %s", metrics["aedmp"]["mse"],
              metrics["aedmp"]["sd"], *metrics["paper"].values(),
@@ -143,7 +154,7 @@ def generation(job: SimpleNamespace) -> None:
         metrics, arrays = gen.run_generation(dataset, aedmp_from_checkpoint(ckpt), source_index, movement_of,
                                              threshold=p["active_threshold"], n_steps=p["steps"], dt=dt,
                                              band_hz=p["stride_band_hz"])
-        metrics["eta_sparse"] = ckpt.get("eta_sparse")
+        metrics["model_settings"] = _model_settings(ckpt)
         per_seed[s] = metrics
         if arrays_first is None:
             arrays_first = arrays
@@ -199,6 +210,7 @@ def goal_change(job: SimpleNamespace) -> None:
             raise ValueError(f"{f} was not trained on {dataset.name!r}'s sequences")
         summary, arrays = run_goal_change(aedmp_from_checkpoint(ckpt), dataset.sequences[index], index, p["offsets"],
                                           to_radians=dataset.to_radians, dt_joint=sequence_dt_seconds(dataset))
+        summary["model_settings"] = _model_settings(ckpt)
         per_seed[s] = summary
         if arrays_first is None:
             arrays_first = arrays
