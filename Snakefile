@@ -30,11 +30,6 @@ include: "workflow/rules/figures.smk"
 include: "workflow/rules/report.smk"
 
 
-def all_targets(wildcards):
-    """Everything the paper reports, for the datasets the data source provided."""
-    return [*rules.table1.output, *rules.report_markdown.output, *ANIMATIONS, "results/tables/table2.csv"]
-
-
 rule all:
     default_target: True
     input:

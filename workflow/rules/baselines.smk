@@ -15,6 +15,8 @@ rule baseline_dmp:
         alpha_z=config["dmp"]["alpha_z"],
         forcing=config["dmp"]["forcing"],
         ridge=config["dmp"]["ridge"],
+    conda:
+        CONDA_ENV
     log:
         "logs/baselines/dmp_{dataset}.log",
     benchmark:
@@ -37,6 +39,8 @@ rule baseline_pca_dmp:
         alpha_z=config["dmp"]["alpha_z"],
         forcing=config["dmp"]["forcing"],
         ridge=config["dmp"]["ridge"],
+    conda:
+        CONDA_ENV
     log:
         "logs/baselines/pca_dmp_{dataset}.log",
     benchmark:

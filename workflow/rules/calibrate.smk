@@ -22,6 +22,8 @@ rule calibrate_segmentation:
         alpha_z=config["dmp"]["alpha_z"],
         forcing=config["dmp"]["forcing"],
         ridge=config["dmp"]["ridge"],
+    conda:
+        CONDA_ENV
     log:
         "logs/calibrate_segmentation.log",
     script:

@@ -12,6 +12,8 @@ from aedmp.config_support import (
 DATA_SOURCE = resolve_data_source(config["data"]["source"], os.environ)
 SKIP_UNAVAILABLE = resolve_skip_unavailable(config["data"]["skip_unavailable"], os.environ)
 RESOURCES = "resources/cmu"
+# One pip-based environment for every rule (for --sdm conda; see workflow/envs/aedmp.yaml).
+CONDA_ENV = "../envs/aedmp.yaml"
 SEEDS = [int(s) for s in config["training"]["seeds"]]
 DATASETS = config["datasets"]
 
@@ -40,6 +42,80 @@ def code(*modules):
     return source_modules(*modules)
 
 
+
+
+# from Snakefile
+def all_targets(wildcards):
+    """Everything the paper reports, for the datasets the data source provided."""
+    return [*rules.table1.output, *rules.report_markdown.output, *FIGURE_TARGETS, *rules.imputation.output,
+            *rules.missing_section.output, *rules.generation.output, *rules.goal_change.output]
+
+
+# from workflow/rules/preprocess.smk
+def segmentation_setting(dataset, key):
+    """A dataset's own preprocess override, else the global setting."""
+    return DATASETS[dataset].get("preprocess", {}).get(key, config["preprocess"][key])
+
+
+# from workflow/rules/evaluation.smk
+def model_inputs(wildcards):
+    d, s = wildcards.dataset, wildcards.seed
+    files = {"data": f"results/data/{d}.npz", "autoencoder": f"results/models/{d}/ae_seed{s}.pt"}
+    if wildcards.model != "noninteg":
+        files["model"] = f"results/models/{d}/{wildcards.model}_seed{s}.pt"
+    return files
+
+
+# from workflow/rules/evaluation.smk
+def table1_inputs(wildcards):
+    available = available_datasets()
+    return {
+        "availability": "results/data/availability.json",
+        "metrics": [f"results/metrics/{m}/{d}.json" for d in config["table1_movements"] if d in available for m in TABLE1_MODELS],
+    }
+
+
+# from workflow/rules/figures.smk
+def eval_status(dataset):
+    return f"{RESOURCES}/status/{DATASETS[dataset]['eval_trial']}.json"
+
+
+# from workflow/rules/figures.smk
+def figure_outputs(name):
+    return {
+        "png": report(f"results/figures/{name}.png", caption=f"../report/{name}.rst", category="Figures"),
+        "pdf": f"results/figures/{name}.pdf",
+    }
+
+
+# from workflow/rules/figures.smk
+def fig6_movements():
+    available = available_datasets()
+    return [d for d in config["table1_movements"] if d in available]
+
+
+# from workflow/rules/figures.smk
+def gif_output(name):
+    return report(f"results/figures/{name}.gif", caption=f"../report/{name}.rst", category="Animations")
+
+
+# from workflow/rules/experiments.smk
+def status_file(trial):
+    return f"{RESOURCES}/status/{trial}.json"
+
+
+# from workflow/rules/report.smk
+def report_inputs(wildcards):
+    inputs = table1_inputs(wildcards)
+    return {
+        "availability": inputs["availability"],
+        "table1_metrics": inputs["metrics"],
+        "walking_iiib": "results/metrics/table1_walking_iiib.json",
+        "fig5": "results/metrics/fig5_smoothness.json",
+        "provenance": "results/provenance.json",
+        "figures": FIGURES,
+        **EXPERIMENT_METRICS,
+    }
 
 
 wildcard_constraints:

@@ -9,13 +9,15 @@ rule download_trial:
     params:
         source=DATA_SOURCE,
         skip_unavailable=SKIP_UNAVAILABLE,
-        manifest=config["data"]["manifest"],
+        manifest=lambda w, input: input.manifest,
         retries=config["data"]["retries"],
         timeout_s=config["data"]["timeout_s"],
-        resources_dir=RESOURCES,
+        resources_dir=lambda w, output: str(Path(output.status).parent.parent),
     input:
         manifest=config["data"]["manifest"],
         code=code("steps.data", "data.download", "data.manifest", "data.asf", "data.amc", "data.errors"),
+    conda:
+        CONDA_ENV
     log:
         "logs/download/{trial}.log",
     benchmark:
@@ -36,6 +38,8 @@ checkpoint data_availability:
         "results/data/availability.json",
     params:
         datasets=DATASETS,
+    conda:
+        CONDA_ENV
     log:
         "logs/data_availability.log",
     script:

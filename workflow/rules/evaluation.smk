@@ -5,14 +5,6 @@ LEARNED_MODELS = ["aedmp", "aedmp_nolambda", "noninteg"]
 TABLE1_MODELS = ["aedmp", "noninteg", "dmp", "pca_dmp"]
 
 
-def model_inputs(wildcards):
-    d, s = wildcards.dataset, wildcards.seed
-    files = {"data": f"results/data/{d}.npz", "autoencoder": f"results/models/{d}/ae_seed{s}.pt"}
-    if wildcards.model != "noninteg":
-        files["model"] = f"results/models/{d}/{wildcards.model}_seed{s}.pt"
-    return files
-
-
 rule evaluate_learned_model:
     input:
         unpack(model_inputs),
@@ -31,6 +23,8 @@ rule evaluate_learned_model:
     wildcard_constraints:
         model="aedmp|aedmp_nolambda|noninteg",
         seed=r"\d+",
+    conda:
+        CONDA_ENV
     log:
         "logs/evaluation/{model}_{dataset}_seed{seed}.log",
     script:
@@ -47,18 +41,12 @@ rule aggregate_seeds:
         seeds=SEEDS,
     wildcard_constraints:
         model="aedmp|aedmp_nolambda|noninteg",
+    conda:
+        CONDA_ENV
     log:
         "logs/evaluation/aggregate_{model}_{dataset}.log",
     script:
         "../scripts/aggregate_seeds.py"
-
-
-def table1_inputs(wildcards):
-    available = available_datasets()
-    return {
-        "availability": "results/data/availability.json",
-        "metrics": [f"results/metrics/{m}/{d}.json" for d in config["table1_movements"] if d in available for m in TABLE1_MODELS],
-    }
 
 
 rule table1:
@@ -75,6 +63,8 @@ rule table1:
         models=TABLE1_MODELS,
         datasets=DATASETS,
         seeds=SEEDS,
+    conda:
+        CONDA_ENV
     log:
         "logs/evaluation/table1.log",
     script:

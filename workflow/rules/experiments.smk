@@ -17,10 +17,6 @@ GENERATION_DATASET = "walking_jogging"  # III-C: walking and jogging in one mode
 GOAL_CHANGE_DATASET = "punching"  # III-F: the paper's punching movement
 
 
-def status_file(trial):
-    return f"{RESOURCES}/status/{trial}.json"
-
-
 rule heldout_split:
     input:
         data="results/data/{dataset}.npz",
@@ -32,6 +28,8 @@ rule heldout_split:
         test_meta="results/experiments/heldout/{dataset}/test.json",
     params:
         test_trials=IMPUTATION["test_trials"],
+    conda:
+        CONDA_ENV
     log:
         "logs/experiments/heldout_split_{dataset}.log",
     script:
@@ -45,6 +43,8 @@ use rule pretrain_autoencoder as heldout_autoencoder with:
     output:
         model="results/experiments/heldout/{dataset}/ae_seed{seed}.pt",
         history="results/experiments/heldout/{dataset}/ae_seed{seed}.history.json",
+    conda:
+        CONDA_ENV
     log:
         "logs/experiments/heldout_ae_{dataset}_seed{seed}.log",
     benchmark:
@@ -62,6 +62,8 @@ use rule train_aedmp as heldout_aedmp with:
     wildcard_constraints:
         variant="aedmp",
         seed=r"\d+",
+    conda:
+        CONDA_ENV
     log:
         "logs/experiments/heldout_{variant}_{dataset}_seed{seed}.log",
     benchmark:
@@ -90,6 +92,8 @@ rule imputation:
         test_trials=IMPUTATION["test_trials"],
         figure_frames=IMPUTATION["figure_frames"],
         pca_components=config["pca"]["n_components"],
+    conda:
+        CONDA_ENV
     log:
         "logs/experiments/imputation.log",
     benchmark:
@@ -118,6 +122,8 @@ rule missing_section:
         alpha_z=DMP["alpha_z"],
         forcing=DMP["forcing"],
         ridge=DMP["ridge"],
+    conda:
+        CONDA_ENV
     log:
         "logs/experiments/missing_section.log",
     benchmark:
@@ -148,6 +154,8 @@ rule generation:
         stride_band_hz=EXPERIMENTS["stride_band_hz"],
         amc_source_rate=EXPERIMENTS["amc_source_rate"],
         eta_sparse=TRAINING["eta_sparse"],
+    conda:
+        CONDA_ENV
     log:
         "logs/experiments/generation.log",
     benchmark:
@@ -170,6 +178,8 @@ rule goal_change:
         dataset=GOAL_CHANGE_DATASET,
         trial=DATASETS[GOAL_CHANGE_DATASET]["eval_trial"],
         offsets=EXPERIMENTS["goal_offsets"],
+    conda:
+        CONDA_ENV
     log:
         "logs/experiments/goal_change.log",
     benchmark:

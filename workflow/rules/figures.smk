@@ -15,17 +15,6 @@ FIG3_GRID = 5                # Fig 3: n x n grid of decoded latent points
 FRAMES = int(config["preprocess"]["frames"])
 
 
-def eval_status(dataset):
-    return f"{RESOURCES}/status/{DATASETS[dataset]['eval_trial']}.json"
-
-
-def figure_outputs(name):
-    return {
-        "png": report(f"results/figures/{name}.png", caption=f"../report/{name}.rst", category="Figures"),
-        "pdf": f"results/figures/{name}.pdf",
-    }
-
-
 rule fig3:
     input:
         data="results/data/walking.npz",
@@ -41,6 +30,8 @@ rule fig3:
         grid_size=FIG3_GRID,
         view=FIG_VIEW,
         dpi=FIG_DPI,
+    conda:
+        CONDA_ENV
     log:
         "logs/figures/fig3.log",
     script:
@@ -58,6 +49,8 @@ rule fig4:
         seed=FIG_SEED,
         dataset="walking",
         dpi=FIG_DPI,
+    conda:
+        CONDA_ENV
     log:
         "logs/figures/fig4.log",
     script:
@@ -77,6 +70,8 @@ rule fig5:
         dataset="kicking",
         dt=1.0 / (FRAMES - 1),
         dpi=FIG_DPI,
+    conda:
+        CONDA_ENV
     log:
         "logs/figures/fig5.log",
     script:
@@ -84,11 +79,6 @@ rule fig5:
 
 
 FIG6_MODELS = ["aedmp", "noninteg", "dmp", "pca_dmp"]
-
-
-def fig6_movements():
-    available = available_datasets()
-    return [d for d in config["table1_movements"] if d in available]
 
 
 rule fig6:
@@ -102,6 +92,8 @@ rule fig6:
         models=FIG6_MODELS,
         movements=lambda w: fig6_movements(),
         dpi=FIG_DPI,
+    conda:
+        CONDA_ENV
     log:
         "logs/figures/fig6.log",
     script:
@@ -121,6 +113,8 @@ rule fig7:
     params:
         active_threshold=float(EXPERIMENTS.get("active_threshold", 0.1)),
         dpi=FIG_DPI,
+    conda:
+        CONDA_ENV
     log:
         "logs/figures/fig7.log",
     script:
@@ -139,6 +133,8 @@ rule fig8:
         include_alpha0=False,  # alpha = 0 is the model's own walking reconstruction
         view=FIG_VIEW,
         dpi=FIG_DPI,
+    conda:
+        CONDA_ENV
     log:
         "logs/figures/fig8.log",
     script:
@@ -156,6 +152,8 @@ rule fig9:
         cases=["right_leg", "left_arm"],
         view="oblique",        # turned 30 deg so that the far-side (left) arm is not hidden
         dpi=FIG_DPI,
+    conda:
+        CONDA_ENV
     log:
         "logs/figures/fig9.log",
     script:
@@ -173,6 +171,8 @@ rule fig10:
         labels=["right hip pitch", "right knee pitch"],
         sequence=0,            # the first test sequence
         dpi=FIG_DPI,
+    conda:
+        CONDA_ENV
     log:
         "logs/figures/fig10.log",
     script:
@@ -188,6 +188,8 @@ rule fig11:
     params:
         goals_shown="cross",   # one unit shifted at a time (+ the original goal); "all" draws the whole grid
         dpi=FIG_DPI,
+    conda:
+        CONDA_ENV
     log:
         "logs/figures/fig11.log",
     script:
@@ -197,10 +199,6 @@ rule fig11:
 # Animations (GIF, matplotlib's PillowWriter), in the report beside the figures.
 ANIM_FPS = 15
 ANIM_DPI = 100
-
-
-def gif_output(name):
-    return report(f"results/figures/{name}.gif", caption=f"../report/{name}.rst", category="Animations")
 
 
 rule anim_walk_reconstruction:
@@ -218,6 +216,8 @@ rule anim_walk_reconstruction:
         fps=ANIM_FPS,
         dpi=ANIM_DPI,
         view=FIG_VIEW,
+    conda:
+        CONDA_ENV
     log:
         "logs/figures/anim_walk_reconstruction.log",
     script:
@@ -235,6 +235,8 @@ rule anim_slow_jog:
         fps=ANIM_FPS,
         dpi=ANIM_DPI,
         view=FIG_VIEW,
+    conda:
+        CONDA_ENV
     log:
         "logs/figures/anim_slow_jog.log",
     script:
@@ -254,6 +256,8 @@ rule anim_punch_goal_shift:
         fps=ANIM_FPS,
         dpi=ANIM_DPI,
         view="oblique",        # the punch goes forward; turned so that both arms show
+    conda:
+        CONDA_ENV
     log:
         "logs/figures/anim_punch_goal_shift.log",
     script:

@@ -1,11 +1,6 @@
 # Stage 2: trials -> normalised 50-channel, 70-frame datasets (paper III-A).
 
 
-def segmentation_setting(dataset, key):
-    """A dataset's own preprocess override, else the global setting."""
-    return DATASETS[dataset].get("preprocess", {}).get(key, config["preprocess"][key])
-
-
 rule preprocess_dataset:
     input:
         status=trial_status_files,
@@ -21,6 +16,8 @@ rule preprocess_dataset:
         start_frame=lambda w: segmentation_setting(w.dataset, "start_frame"),
         segments_per_trial=lambda w: segmentation_setting(w.dataset, "segments_per_trial"),
         variance_threshold=config["preprocess"]["variance_threshold"],
+    conda:
+        CONDA_ENV
     log:
         "logs/preprocess/{dataset}.log",
     benchmark:

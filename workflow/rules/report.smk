@@ -6,19 +6,6 @@ ANIMATIONS = [f"results/figures/{name}.gif" for name in ("anim_walk_reconstructi
 EXPERIMENT_METRICS = {name: f"results/metrics/{name}.json" for name in ("imputation", "missing_section", "generation", "goal_change")}
 
 
-def report_inputs(wildcards):
-    inputs = table1_inputs(wildcards)
-    return {
-        "availability": inputs["availability"],
-        "table1_metrics": inputs["metrics"],
-        "walking_iiib": "results/metrics/table1_walking_iiib.json",
-        "fig5": "results/metrics/fig5_smoothness.json",
-        "provenance": "results/provenance.json",
-        "figures": FIGURES,
-        **EXPERIMENT_METRICS,
-    }
-
-
 rule provenance:
     input:
         status=sorted({f"{RESOURCES}/status/{t}.json" for d in DATASETS.values() for t in d["trials"]}),
@@ -28,8 +15,9 @@ rule provenance:
         report("results/provenance.json", caption="../report/provenance.rst", category="Provenance"),
     params:
         config=config,
-        repo=str(Path(workflow.basedir)),
         benchmark_dir="results/benchmarks",
+    conda:
+        CONDA_ENV
     log:
         "logs/report/provenance.log",
     script:
@@ -44,6 +32,8 @@ rule report_markdown:
         report("results/REPORT.md", caption="../report/report_md.rst", category="Report"),
     params:
         movements=config["table1_movements"],
+    conda:
+        CONDA_ENV
     log:
         "logs/report/report_markdown.log",
     script:

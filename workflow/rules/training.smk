@@ -27,6 +27,8 @@ rule pretrain_autoencoder:
         device=TRAINING["device"],
     wildcard_constraints:
         seed=r"\d+",
+    conda:
+        CONDA_ENV
     log:
         "logs/training/ae_{dataset}_seed{seed}.log",
     benchmark:
@@ -60,6 +62,8 @@ rule train_aedmp:
     wildcard_constraints:
         variant="aedmp|aedmp_nolambda|sparse",
         seed=r"\d+",
+    conda:
+        CONDA_ENV
     log:
         "logs/training/{variant}_{dataset}_seed{seed}.log",
     benchmark:

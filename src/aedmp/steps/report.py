@@ -22,7 +22,8 @@ def provenance(job: SimpleNamespace) -> None:
 
     p = params_of(job)
     bench = sorted(Path(p["benchmark_dir"]).rglob("*.tsv")) if Path(p["benchmark_dir"]).is_dir() else []
-    prov = build_provenance(repo=Path(p["repo"]), config=p["config"], status_files=job.input.status, benchmark_files=bench)
+    # The workflow runs from the repository root: its git state is the code that ran.
+    prov = build_provenance(repo=Path.cwd(), config=p["config"], status_files=job.input.status, benchmark_files=bench)
     write_json_atomic(job.output[0], prov)
 
 
