@@ -89,3 +89,11 @@ def test_workflow_builds_walking_dataset_from_mirror(workdir, mirror):
     status = json.loads((workdir / "resources/cmu/status/35_14.json").read_text())
     assert status["status"] == "unavailable"
     assert not (workdir / "resources/cmu/subjects/35/35_14.amc").exists()
+
+
+def test_slurm_profile_dry_run_uses_the_slurm_executor_and_resources(workdir, mirror):
+    proc = run_snakemake(workdir, "--workflow-profile", "profiles/slurm", "-n", mirror=mirror)
+    out = proc.stdout + proc.stderr
+    assert "Using workflow specific profile profiles/slurm" in out
+    # per-rule resources from the profile reach the jobs
+    assert "slurm_partition=normal" in out and "runtime=10" in out and "cpus_per_task=1" in out

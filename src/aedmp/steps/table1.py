@@ -17,34 +17,34 @@ def _dmp_kwargs(p: dict) -> dict:
     return {k: p[k] for k in ("n_kernels", "alpha_z", "forcing", "ridge")}
 
 
-def baseline_dmp(job: SimpleNamespace) -> None:
+def _write_baseline(job: SimpleNamespace, model: str, seed_note: str, evaluate) -> None:
+    """Shared body of the baselines: evaluate on the dataset's eval trial, record, write."""
     from aedmp.data.preprocess import load_dataset
-    from aedmp.experiments.table1 import evaluate_joint_dmp
 
     p = params_of(job)
     dataset = load_dataset(job.input.data)
-    summary, arrays = evaluate_joint_dmp(dataset, p["eval_trial"], **_dmp_kwargs(p))
-    summary.update({"model": "dmp", "dataset": dataset.name, "eval_trial": p["eval_trial"], "seeds": [],
-                    "seed_note": "deterministic (no random draws)", "settings": p,
+    summary, arrays = evaluate(dataset, p)
+    summary.update({"model": model, "dataset": dataset.name, "eval_trial": p["eval_trial"], "seeds": [],
+                    "seed_note": seed_note, "settings": p,
                     "trials_used": dataset.meta.get("trials_used"), "trials_skipped": dataset.meta.get("trials_skipped")})
-    log.info("DMP %s: MSE %.3g ± %.3g rad^2", dataset.name, summary["mse"], summary["sd"])
+    log.info("%s %s: MSE %.3g ± %.3g rad^2", model, dataset.name, summary["mse"], summary["sd"])
     save_arrays(job.output.predictions, arrays)
     write_json_atomic(job.output.metrics, summary)
+
+
+def baseline_dmp(job: SimpleNamespace) -> None:
+    from aedmp.experiments.table1 import evaluate_joint_dmp
+
+    _write_baseline(job, "dmp", "deterministic (no random draws)",
+                    lambda dataset, p: evaluate_joint_dmp(dataset, p["eval_trial"], **_dmp_kwargs(p)))
 
 
 def baseline_pca_dmp(job: SimpleNamespace) -> None:
-    from aedmp.data.preprocess import load_dataset
     from aedmp.experiments.table1 import evaluate_pca_dmp
 
-    p = params_of(job)
-    dataset = load_dataset(job.input.data)
-    summary, arrays = evaluate_pca_dmp(dataset, p["eval_trial"], n_components=p["n_components"], **_dmp_kwargs(p))
-    summary.update({"model": "pca_dmp", "dataset": dataset.name, "eval_trial": p["eval_trial"], "seeds": [],
-                    "seed_note": "deterministic (SVD, sign-fixed)", "settings": p,
-                    "trials_used": dataset.meta.get("trials_used"), "trials_skipped": dataset.meta.get("trials_skipped")})
-    log.info("PCA-DMP %s: MSE %.3g ± %.3g rad^2", dataset.name, summary["mse"], summary["sd"])
-    save_arrays(job.output.predictions, arrays)
-    write_json_atomic(job.output.metrics, summary)
+    _write_baseline(job, "pca_dmp", "deterministic (SVD, sign-fixed)",
+                    lambda dataset, p: evaluate_pca_dmp(dataset, p["eval_trial"], n_components=p["n_components"],
+                                                        **_dmp_kwargs(p)))
 
 
 def aggregate_seeds(job: SimpleNamespace) -> None:
