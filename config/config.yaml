@@ -99,7 +99,7 @@ training:
   finetune_epochs: 2000    # joint AE-DMP training (eq. 9), whole sequences per batch
   finetune_lr: 1.0e-3
   lambda_forcing: 1.0e-8   # lambda of eq. 9 (the forcing residual, summed over frames and units, is ~1e8 per demonstration); see README search
-  eta_sparse: 1.0e-3       # eta of eq. 10 (sparse AE-DMP)
+  eta_sparse: 1.0        # eta of eq. 10 (sparse AE-DMP, on the DMP-layer output); the smallest of {0.01, 0.1, 0.3, 1} that gave a jogging-only unit on walking_jogging
 
 imputation:
   steps: 4                 # k of III-D

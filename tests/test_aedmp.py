@@ -109,9 +109,10 @@ def test_forcing_term_is_sum_of_squared_eq7_residuals(ae_ckpt, x3):
     ft_hand = ydd - ALPHA_Z * (ALPHA_Z / 4 * (g - yn[:, 1:-1]) - yd)
     np.testing.assert_allclose(ft[:, 1:-1], ft_hand, rtol=1e-9, atol=1e-7)
     # the other terms and the total
-    z = model(x3, idx)[0]
+    z, y_rollout = model(x3, idx)[:2]
     torch.testing.assert_close(terms["reconstruction"] * 3, ((x3 - z) ** 2).sum(), rtol=1e-12, atol=0)
-    torch.testing.assert_close(terms["sparsity"] * 3, y.abs().sum(), rtol=1e-12, atol=0)
+    # eq. 10 on the feature layer the decoder reads: the DMP layer's output
+    torch.testing.assert_close(terms["sparsity"] * 3, y_rollout.abs().sum(), rtol=1e-12, atol=0)
     torch.testing.assert_close(terms["total"], terms["reconstruction"] + 1e-7 * terms["forcing"], rtol=1e-12, atol=0)
 
 
@@ -203,13 +204,13 @@ def test_joint_loss_decreases_on_real_walking(ae_ckpt, x3):
     assert abs(final - totals[-1]) / totals[-1] < 0.02
 
 
-def test_sparsity_term_reduces_mean_abs_latent(ae_ckpt, x3):
+def test_sparsity_term_reduces_mean_abs_features(ae_ckpt, x3):
     torch.set_num_threads(1)
     dense, _ = _finetune(ae_ckpt, x3, lam=1e-7, eta=0.0, epochs=40)
-    sparse, _ = _finetune(ae_ckpt, x3, lam=1e-7, eta=0.2, epochs=40)
+    sparse, _ = _finetune(ae_ckpt, x3, lam=1e-7, eta=1.0, epochs=40)
     idx = torch.arange(3)
-    y_dense = dense.reconstruct(x3, idx)["latent"].abs().mean().item()
-    y_sparse = sparse.reconstruct(x3, idx)["latent"].abs().mean().item()
+    y_dense = dense.reconstruct(x3, idx)["latent_rollout"].abs().mean().item()
+    y_sparse = sparse.reconstruct(x3, idx)["latent_rollout"].abs().mean().item()
     assert y_sparse < 0.95 * y_dense, (y_sparse, y_dense)
 
 

@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from workflow_support import REPO, copy_workflow, run_snakemake
+from workflow_support import copy_workflow, run_snakemake
 
 pytestmark = pytest.mark.e2e
 
@@ -101,14 +101,15 @@ def test_changing_hidden_size_reruns_downstream_of_pretraining_only(ci_runs, mir
 
 def test_changing_a_source_module_reruns_the_rules_that_use_it(ci_runs, mirror):
     wd = ci_runs[1]
-    module = REPO / "src" / "aedmp" / "models" / "pca.py"
-    before = module.stat()
+    # The copy runs its own src/ (workflow_support): edit it, not the repository's. Snakemake
+    # compares content checksums, so the edit must change the file's bytes.
+    module = wd / "src" / "aedmp" / "models" / "pca.py"
+    original = module.read_text()
     try:
-        later = time.time() + 5
-        os.utime(module, (later, later))
+        module.write_text(original + "\n# an edit\n")
         jobs = scheduled_jobs(run_snakemake(wd, *CI, "-n", mirror=mirror))
     finally:
-        os.utime(module, ns=(before.st_atime_ns, before.st_mtime_ns))
+        module.write_text(original)
     assert jobs.get("baseline_pca_dmp", 0) >= 1
     assert not {"download_trial", "preprocess_dataset", "pretrain_autoencoder", "baseline_dmp"} & set(jobs)
 
@@ -124,7 +125,7 @@ def test_killed_training_job_leaves_nothing_and_rerun_matches(tmp_path, mirror):
     run_snakemake(wd, *CI, "results/data/walking.npz", mirror=mirror)
     # Long enough pre-training that the kill lands mid-way.
     set_config(wd, "training", "pretrain_epochs", 4000)
-    env = dict(os.environ, AEDMP_DATA_MIRROR=str(mirror), AEDMP_SKIP_UNAVAILABLE="1",
+    env = dict(os.environ, AEDMP_DATA_MIRROR=str(mirror), AEDMP_SKIP_UNAVAILABLE="1", PYTHONPATH=str(wd / "src"),
                PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
     # --configfile replaces the profile's [config.yaml, ci.yaml], so the 4000 epochs hold.
     only_main_config = ("--workflow-profile", "profiles/ci", "--configfile", "config/config.yaml")

@@ -12,8 +12,11 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def copy_workflow(dest: Path) -> Path:
-    """Copy what the workflow needs (Snakefile, workflow/, config/, profiles link) to dest."""
+    """Copy what the workflow needs (Snakefile, workflow/, config/, profiles link, and the
+    package source, which :func:`run_snakemake` puts first on PYTHONPATH) to dest, so a test
+    can change any of it without touching the repository."""
     dest.mkdir(parents=True, exist_ok=True)
+    shutil.copytree(REPO / "src", dest / "src", ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
     shutil.copy2(REPO / "Snakefile", dest / "Snakefile")
     shutil.copytree(REPO / "workflow", dest / "workflow", symlinks=True)
     shutil.copytree(REPO / "config", dest / "config")
@@ -28,6 +31,8 @@ def run_snakemake(workdir: Path, *args: str, mirror: Path, timeout: float = 900,
     env["AEDMP_DATA_MIRROR"] = str(mirror)
     env["AEDMP_SKIP_UNAVAILABLE"] = "1"
     env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env.get('PATH', '')}"
+    # The copy's own package source, ahead of the editable install of the repository.
+    env["PYTHONPATH"] = str(workdir / "src") + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     env.update(extra_env or {})
     proc = subprocess.run([sys.executable, "-m", "snakemake", *args], cwd=workdir, env=env, text=True,
                           capture_output=True, timeout=timeout)

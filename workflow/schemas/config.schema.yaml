@@ -100,7 +100,7 @@ properties:
       finetune_epochs: {type: integer, minimum: 0, default: 2000}
       finetune_lr: {type: number, exclusiveMinimum: 0, default: 1.0e-3}
       lambda_forcing: {type: number, minimum: 0, default: 1.0e-8}
-      eta_sparse: {type: number, minimum: 0, default: 1.0e-3}
+      eta_sparse: {type: number, minimum: 0, default: 1.0}
   imputation:
     type: object
     additionalProperties: false

@@ -9,8 +9,13 @@ its own forcing weights w_i (k, K) — "one w for one demonstration" — and rol
 ỹ_i from y_i(0) towards the goal g_i = y_i(T−1); z̃ = g_θ'(ỹ) decodes it.
 
 Joint objective (eq. 9), summed over demonstrations and frames:
-    Σ ‖x − z̃‖² + λ Σ ‖f_t − f_s‖² (+ η Σ ‖y‖₁ for the sparse model, eq. 10)
+    Σ ‖x − z̃‖² + λ Σ ‖f_t − f_s‖² (+ η Σ ‖ỹ‖₁ for the sparse model, eq. 10)
 where f_t are the forcing targets of y (eq. 7) and f_s = f(s; w) the forcing term (eq. 4).
+The l1 penalty acts on the feature layer the decoder reads, the DMP layer's output ỹ (the
+paper's Figs 3 and 7 show the features "after the DMP component"). Penalising the encoder
+output y alone does not make the decoded features sparse: with a small λ the movement
+moves into the unpenalised per-demonstration weights w, and ỹ stays dense (measured: at
+η = 3 the encoder output collapsed while every unit of ỹ stayed active in both movements).
 With λ = 0 (the ablation of Fig 4a) the encoder only reaches the loss through y(0) and g.
 """
 
@@ -77,12 +82,12 @@ class AEDMP(nn.Module):
 
     def loss_terms(self, x: torch.Tensor, demo_index: torch.Tensor, generator: torch.Generator | None = None) -> dict:
         """Each term of eq. 9/10 as a per-demonstration mean (sums over frames and units)."""
-        z, _, y, f_t, f_s = self(x, demo_index, generator)
+        z, y_rollout, _, f_t, f_s = self(x, demo_index, generator)
         n = x.shape[0]
         terms = {
             "reconstruction": ((x - z) ** 2).sum() / n,
             "forcing": ((f_t - f_s) ** 2).sum() / n,
-            "sparsity": y.abs().sum() / n,
+            "sparsity": y_rollout.abs().sum() / n,
         }
         terms["total"] = (
             terms["reconstruction"] + self.lambda_forcing * terms["forcing"] + self.eta_sparse * terms["sparsity"]
