@@ -54,6 +54,12 @@ datasets:
 
 # Movements of Table I, in the paper's column order (each must be a dataset above).
 table1_movements: [walking, balance, kicking, taichi, punching]
+# What the Table I models of a movement are trained on (III-B is ambiguous; see
+# src/aedmp/experiments/table1.py): per_movement = each movement's own dataset (its
+# evaluated sequence is one of the demonstrations: Table I's "model error");
+# walking_model = the walking models serve every movement (a DMP is fitted to the
+# movement in their latent space; PCA fitted on walking).
+table1_protocol: per_movement
 
 preprocess:
   # Frames per sequence after segmentation/scaling (paper: 70).

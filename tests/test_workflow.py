@@ -97,3 +97,17 @@ def test_slurm_profile_dry_run_uses_the_slurm_executor_and_resources(workdir, mi
     assert "Using workflow specific profile profiles/slurm" in out
     # per-rule resources from the profile reach the jobs
     assert "slurm_partition=normal" in out and "runtime=10" in out and "cpus_per_task=1" in out
+
+
+def test_walking_model_protocol_evaluates_every_movement_with_the_walking_models(workdir, mirror):
+    path = workdir / "config" / "config.yaml"
+    cfg = yaml.safe_load(path.read_text())
+    cfg["table1_protocol"] = "walking_model"
+    cfg["training"]["seeds"] = [0]
+    path.write_text(yaml.safe_dump(cfg))
+    # Build the data first so that the checkpoint resolves and the evaluation jobs show.
+    run_snakemake(workdir, "--cores", "2", "results/data/availability.json", mirror=mirror)
+    out = run_snakemake(workdir, "-n", "--cores", "1", "results/metrics/aedmp/kicking_seed0.json",
+                        "results/metrics/pca_dmp/kicking.json", mirror=mirror).stdout
+    assert "results/models/walking/aedmp_seed0.pt" in out and "results/models/kicking/" not in out
+    assert "reference" not in out or "results/data/walking.npz" in out

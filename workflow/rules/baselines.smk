@@ -27,6 +27,7 @@ rule baseline_dmp:
 
 rule baseline_pca_dmp:
     input:
+        unpack(reference_input),
         data="results/data/{dataset}.npz",
         code=code("steps.table1", "dmp", "models.pca", "experiments.table1", "experiments.metrics", "data.preprocess"),
     output:

@@ -58,11 +58,24 @@ def segmentation_setting(dataset, key):
 
 
 # from workflow/rules/evaluation.smk
+def trained_on(dataset):
+    """The dataset whose models serve ``dataset`` in Table I (see experiments.table1)."""
+    return "walking" if config["table1_protocol"] == "walking_model" else dataset
+
+
+def reference_input(wildcards):
+    """Under the walking_model protocol, the walking dataset (its normalisation and frames)."""
+    if trained_on(wildcards.dataset) == wildcards.dataset:
+        return {}
+    return {"reference": f"results/data/{trained_on(wildcards.dataset)}.npz"}
+
+
 def model_inputs(wildcards):
-    d, s = wildcards.dataset, wildcards.seed
-    files = {"data": f"results/data/{d}.npz", "autoencoder": f"results/models/{d}/ae_seed{s}.pt"}
+    d, s, t = wildcards.dataset, wildcards.seed, trained_on(wildcards.dataset)
+    files = {"data": f"results/data/{d}.npz", "autoencoder": f"results/models/{t}/ae_seed{s}.pt",
+             **reference_input(wildcards)}
     if wildcards.model != "noninteg":
-        files["model"] = f"results/models/{d}/{wildcards.model}_seed{s}.pt"
+        files["model"] = f"results/models/{t}/{wildcards.model}_seed{s}.pt"
     return files
 
 

@@ -15,6 +15,7 @@ rule evaluate_learned_model:
     params:
         model=lambda w: w.model,
         seed=lambda w: int(w.seed),
+        protocol=config["table1_protocol"],
         eval_trial=lambda w: DATASETS[w.dataset]["eval_trial"],
         n_kernels=DMP["n_kernels"],
         alpha_z=DMP["alpha_z"],

@@ -1,12 +1,25 @@
 """Table I: model error per movement (paper III-B).
 
-Protocol (config ``datasets.*``): every model of a movement is trained on that movement's
-dataset (all its available trials, one 70-frame sequence each), and evaluated on the
-sequence of the dataset's ``eval_trial`` — the paper's "5 subjects with 1 sequence for
-every movement". Since a DMP has one weight set per demonstration, the evaluated sequence
-is one of the demonstrations: Table I measures how well each model *represents* a
-movement (its "model error"), not generalisation to unseen trials. Errors are mapped back
-to radians with the dataset's normalisation before they are measured.
+Protocol (config ``table1_protocol``). III-B trains "using a walking motion … After that,
+additional results of 5 subjects with 1 sequence for every movement are evaluated", which
+reads two ways:
+
+* ``per_movement`` (default): every model of a movement is trained on that movement's
+  dataset (all its available trials, one 70-frame sequence each) and evaluated on the
+  sequence of the dataset's ``eval_trial``. Since a DMP has one weight set per
+  demonstration, the evaluated sequence is one of the demonstrations: Table I measures
+  how well each model *represents* a movement (its "model error", the table's caption),
+  which is why the non-walking columns can be compared with walking's at all. We take
+  this reading because a walking-trained 5-unit autoencoder cannot represent a kick or a
+  punch it never saw (its error would measure the autoencoder's generalisation, not the
+  DMP integration Table I is about).
+* ``walking_model``: the models trained on walking serve every movement: the movement's
+  sequence is normalised with walking's map, encoded by the walking autoencoder (AE-DMP:
+  its jointly trained encoder and decoder), a DMP is fitted to it in the latent space by
+  least squares (the DMP pre-training of AE-DMP, since the model has no weights for an
+  unseen demonstration) and the rollout is decoded; PCA is fitted on walking's frames.
+
+Errors are mapped back to radians before they are measured.
 
 Time: every sequence is treated as one movement of unit duration, dt = 1 / (F − 1), τ = 1
 (DMP settings are shared by every model, as the paper: "all the three model use the same
@@ -50,16 +63,19 @@ def evaluate_joint_dmp(dataset: Dataset, eval_trial: str, *, n_kernels: int, alp
 
 
 def evaluate_pca_dmp(
-    dataset: Dataset, eval_trial: str, *, n_components: int, n_kernels: int, alpha_z: float, forcing: str, ridge: float
+    dataset: Dataset, eval_trial: str, *, n_components: int, n_kernels: int, alpha_z: float, forcing: str, ridge: float,
+    reference: Dataset | None = None,
 ) -> tuple[dict, dict]:
-    """PCA-DMP: PCA fitted on every frame of the dataset, a DMP per component of the
-    evaluated sequence's scores, rolled out and mapped back to joint space."""
-    frames = dataset.sequences.reshape(-1, dataset.sequences.shape[-1])
+    """PCA-DMP: PCA fitted on every frame of the dataset (or of ``reference``, the
+    ``walking_model`` protocol, in whose normalisation everything then runs), a DMP per
+    component of the evaluated sequence's scores, rolled out and mapped back to joint space."""
+    space = reference or dataset
+    frames = space.sequences.reshape(-1, space.sequences.shape[-1])
     pca = PCA(n_components).fit(frames)
     idx = dataset.sequences_of(eval_trial)
-    scores = pca.transform(dataset.sequences[idx])
+    scores = pca.transform(space.to_normalised(dataset.radians[idx]))
     pred_scores = fit_rollout_dmp(scores, n_kernels, alpha_z, forcing, ridge)
-    pred = dataset.to_radians(pca.inverse_transform(pred_scores))
+    pred = space.to_radians(pca.inverse_transform(pred_scores))
     truth = dataset.radians[idx]
     summary = error_summary(truth, pred, dataset.channels)
     summary["pca_explained_variance_ratio"] = pca.explained_variance_ratio_.tolist()
@@ -68,11 +84,15 @@ def evaluate_pca_dmp(
 
 def evaluate_learned_model(
     dataset: Dataset, eval_trial: str, model: str, ae_checkpoint: dict, aedmp_checkpoint: dict | None,
-    *, n_kernels: int, alpha_z: float, forcing: str, ridge: float,
+    *, n_kernels: int, alpha_z: float, forcing: str, ridge: float, reference: Dataset | None = None,
 ) -> tuple[dict, dict]:
     """AE-DMP (``aedmp``, ``aedmp_nolambda``: the trained model's own rollout of the
     evaluated demonstration) or the non-integrated model (``noninteg``: least-squares DMP
-    in the latent space of the autoencoder trained alone), decoded and mapped to radians."""
+    in the latent space of the autoencoder trained alone), decoded and mapped to radians.
+
+    With ``reference`` (the ``walking_model`` protocol: the checkpoints were trained on
+    ``reference``), the sequence is mapped into the reference's normalisation and the
+    AE-DMP's DMP weights are fitted to it by least squares, as for the non-integrated model."""
     import torch
 
     from aedmp.models.aedmp import non_integrated_reconstruction
@@ -80,16 +100,20 @@ def evaluate_learned_model(
     from aedmp.models.training import aedmp_from_checkpoint, autoencoder_from_checkpoint
 
     idx = dataset.sequences_of(eval_trial)
-    x = torch.as_tensor(dataset.sequences[idx], dtype=torch.float64)
+    space = reference or dataset
+    x = torch.as_tensor(space.to_normalised(dataset.radians[idx]), dtype=torch.float64)
     if model == "noninteg":
         autoencoder = autoencoder_from_checkpoint(ae_checkpoint)
         layer = LatentDMPLayer(x.shape[1], n_kernels, alpha_z, forcing, ridge)
         out = non_integrated_reconstruction(autoencoder, layer, x)
+    elif aedmp_checkpoint is None:
+        raise ValueError(f"model {model!r} needs its AE-DMP checkpoint")
+    elif reference is not None:
+        trained = aedmp_from_checkpoint(aedmp_checkpoint)
+        out = non_integrated_reconstruction(trained.autoencoder, trained.dmp, x)
     else:
-        if aedmp_checkpoint is None:
-            raise ValueError(f"model {model!r} needs its AE-DMP checkpoint")
         out = aedmp_from_checkpoint(aedmp_checkpoint).reconstruct(x, torch.as_tensor(idx))
-    pred = dataset.to_radians(out["reconstruction"].numpy())
+    pred = space.to_radians(out["reconstruction"].numpy())
     truth = dataset.radians[idx]
     summary = error_summary(truth, pred, dataset.channels)
     arrays = {"truth_rad": truth, "prediction_rad": pred, "latent": out["latent"].numpy(),

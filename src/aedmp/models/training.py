@@ -177,8 +177,7 @@ def train_autoencoder_run(sequences, *, hidden, masking_p, epochs, lr, batch, op
     model.to(dev)
 
     def report(epoch: int, terms: dict) -> None:
-        if epoch % max(1, epochs // 20) == 0 or epoch == epochs - 1:
-            log.info("pretrain epoch %d/%d reconstruction %.6g", epoch + 1, epochs, terms["reconstruction"])
+        log.info("pretrain epoch %d/%d reconstruction %.6g", epoch + 1, epochs, terms["reconstruction"])
 
     history = pretrain_autoencoder(model, frames, epochs=epochs, lr=lr, batch_size=batch, optimizer=optimizer,
                                    generator=gen, on_epoch=report)
@@ -215,9 +214,8 @@ def train_aedmp_run(sequences, ae_checkpoint: dict, *, lambda_forcing, eta_spars
     model.init_forcing_weights(x)
 
     def report(epoch: int, terms: dict) -> None:
-        if epoch % max(1, epochs // 20) == 0 or epoch == epochs - 1:
-            log.info("finetune epoch %d/%d total %.6g reconstruction %.6g forcing %.6g sparsity %.6g", epoch + 1, epochs,
-                     terms["total"], terms["reconstruction"], terms["forcing"], terms["sparsity"])
+        log.info("finetune epoch %d/%d total %.6g reconstruction %.6g forcing %.6g sparsity %.6g", epoch + 1, epochs,
+                 terms["total"], terms["reconstruction"], terms["forcing"], terms["sparsity"])
 
     with torch.no_grad():
         history0 = {k: float(v) for k, v in model.eval().loss_terms(x, torch.arange(x.shape[0], device=dev)).items()}

@@ -17,6 +17,13 @@ def _dmp_kwargs(p: dict) -> dict:
     return {k: p[k] for k in ("n_kernels", "alpha_z", "forcing", "ridge")}
 
 
+def _reference_dataset(job: SimpleNamespace):
+    """The walking dataset under the ``walking_model`` protocol (input ``reference``), else None."""
+    from aedmp.data.preprocess import load_dataset
+
+    return load_dataset(job.input.reference) if "reference" in job.input.keys() else None
+
+
 def _write_baseline(job: SimpleNamespace, model: str, seed_note: str, evaluate) -> None:
     """Shared body of the baselines: evaluate on the dataset's eval trial, record, write."""
     from aedmp.data.preprocess import load_dataset
@@ -44,7 +51,7 @@ def baseline_pca_dmp(job: SimpleNamespace) -> None:
 
     _write_baseline(job, "pca_dmp", "deterministic (SVD, sign-fixed)",
                     lambda dataset, p: evaluate_pca_dmp(dataset, p["eval_trial"], n_components=p["n_components"],
-                                                        **_dmp_kwargs(p)))
+                                                        reference=_reference_dataset(job), **_dmp_kwargs(p)))
 
 
 def aggregate_seeds(job: SimpleNamespace) -> None:
@@ -124,8 +131,9 @@ def evaluate_learned_model(job: SimpleNamespace) -> None:
     dataset = load_dataset(job.input.data)
     aedmp_ckpt = load_checkpoint(job.input.model) if "model" in job.input.keys() else None
     summary, arrays = evaluate(dataset, p["eval_trial"], p["model"], load_checkpoint(job.input.autoencoder), aedmp_ckpt,
-                               **_dmp_kwargs(p))
+                               reference=_reference_dataset(job), **_dmp_kwargs(p))
     summary.update({"model": p["model"], "dataset": dataset.name, "eval_trial": p["eval_trial"], "seed": p["seed"],
+                    "protocol": p["protocol"],
                     "settings": p, "trials_used": dataset.meta.get("trials_used"),
                     "trials_skipped": dataset.meta.get("trials_skipped")})
     log.info("%s %s seed %d: MSE %.3g ± %.3g rad^2", p["model"], dataset.name, p["seed"], summary["mse"], summary["sd"])
