@@ -18,9 +18,7 @@ import math
 import os
 import platform
 import statistics
-import sys
 import time
-import types
 import warnings
 from pathlib import Path
 from typing import Callable
@@ -47,21 +45,8 @@ def make_demos(n_demos: int, seed: int = 0) -> np.ndarray:
 
 
 def movement_primitives_dmp_class():
-    """``movement_primitives.dmp.DMP``; loads the module directly when the package's
-    ``__init__`` fails only on the optional ``pytransform3d`` (Cartesian DMPs)."""
-    try:
-        return importlib.import_module("movement_primitives.dmp._dmp").DMP
-    except ModuleNotFoundError as error:
-        if error.name != "pytransform3d":
-            raise
-    import movement_primitives
-
-    for name in [n for n in sys.modules if n.startswith("movement_primitives.dmp")]:
-        del sys.modules[name]
-    package = types.ModuleType("movement_primitives.dmp")
-    package.__path__ = [os.path.join(movement_primitives.__path__[0], "dmp")]
-    sys.modules["movement_primitives.dmp"] = package
-    return importlib.import_module("movement_primitives.dmp._dmp").DMP
+    """``movement_primitives.dmp.DMP`` (pinned in environment.txt, with pytransform3d)."""
+    return importlib.import_module("movement_primitives.dmp").DMP
 
 
 # --------------------------------------------------------------------------------------

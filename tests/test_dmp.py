@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import importlib
 import math
-import sys
-import types
 import warnings
 
 import numpy as np
@@ -446,21 +444,8 @@ def test_gradients_match_finite_differences(forcing):
 
 
 def _movement_primitives_dmp():
-    """``movement_primitives.dmp`` without its package ``__init__`` when that fails only
-    because the optional ``pytransform3d`` (Cartesian DMPs) is not installed."""
-    pytest.importorskip("movement_primitives")
-    try:
-        return importlib.import_module("movement_primitives.dmp._dmp")
-    except ModuleNotFoundError as error:
-        if error.name != "pytransform3d":
-            raise
-    import movement_primitives
-
-    for name in [n for n in sys.modules if n.startswith("movement_primitives.dmp")]:
-        del sys.modules[name]
-    package = types.ModuleType("movement_primitives.dmp")
-    package.__path__ = [movement_primitives.__path__[0] + "/dmp"]
-    sys.modules["movement_primitives.dmp"] = package
+    """The oracle's implementation module, ``movement_primitives.dmp._dmp`` (its functions,
+    e.g. ``determine_forces``, are not re-exported by the package)."""
     return importlib.import_module("movement_primitives.dmp._dmp")
 
 

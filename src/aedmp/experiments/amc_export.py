@@ -33,8 +33,8 @@ import numpy as np
 
 from aedmp.atomic import write_text_atomic
 from aedmp.data.amc import ROOT_TRANSLATION_CHANNELS, channel_layout
-from aedmp.data.asf import ROOT, Skeleton
-from aedmp.data.preprocess import CMU_FRAME_RATE_HZ, Dataset, resample_sequence
+from aedmp.data.asf import Skeleton
+from aedmp.data.preprocess import Dataset, resample_sequence
 
 
 def to_amc_units(frames_rad: np.ndarray, channels: Sequence[str]) -> np.ndarray:

@@ -54,7 +54,7 @@ Baselines (same observation, same training data):
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from typing import Mapping
 
 import numpy as np
 import torch

@@ -9,15 +9,12 @@ from ``params`` and write every output atomically.
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
-import sys
 import time
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any, Callable
 
-from aedmp.atomic import write_json_atomic
 
 log = logging.getLogger("aedmp")
 

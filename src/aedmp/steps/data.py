@@ -8,7 +8,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from aedmp.atomic import write_json_atomic
-from aedmp.steps import params_of, save_arrays
+from aedmp.steps import params_of
 
 log = logging.getLogger("aedmp")
 
