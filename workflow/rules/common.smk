@@ -36,6 +36,10 @@ def trial_status_files(wildcards):
     return [f"{RESOURCES}/status/{t}.json" for t in DATASETS[wildcards.dataset]["trials"]]
 
 
+# The network models and what they import (the DMP core); PCA is listed where it is used.
+NETWORK_MODULES = ("models.autoencoder", "models.aedmp", "models.dmp_layer", "models.training", "dmp")
+
+
 def code(*modules):
     """Source files of the aedmp modules a rule runs, declared as inputs so that editing
     one reruns the rules that use it (Snakemake does not track imported modules)."""

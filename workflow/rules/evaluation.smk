@@ -8,7 +8,7 @@ TABLE1_MODELS = ["aedmp", "noninteg", "dmp", "pca_dmp"]
 rule evaluate_learned_model:
     input:
         unpack(model_inputs),
-        code=code("steps.table1", "models", "dmp", "experiments.table1", "experiments.metrics", "data.preprocess"),
+        code=code("steps.table1", *NETWORK_MODULES, "experiments.table1", "experiments.metrics", "data.preprocess"),
     output:
         metrics="results/metrics/{model}/{dataset}_seed{seed}.json",
         predictions="results/predictions/{model}/{dataset}_seed{seed}.npz",

@@ -39,7 +39,7 @@ rule heldout_split:
 use rule pretrain_autoencoder as heldout_autoencoder with:
     input:
         data="results/experiments/heldout/{dataset}/train.npz",
-        code=code("steps.table1", "models", "data.preprocess"),
+        code=code("steps.table1", *NETWORK_MODULES, "data.preprocess"),
     output:
         model="results/experiments/heldout/{dataset}/ae_seed{seed}.pt",
         history="results/experiments/heldout/{dataset}/ae_seed{seed}.history.json",
@@ -55,7 +55,7 @@ use rule train_aedmp as heldout_aedmp with:
     input:
         data="results/experiments/heldout/{dataset}/train.npz",
         autoencoder="results/experiments/heldout/{dataset}/ae_seed{seed}.pt",
-        code=code("steps.table1", "models", "dmp", "data.preprocess"),
+        code=code("steps.table1", *NETWORK_MODULES, "data.preprocess"),
     output:
         model="results/experiments/heldout/{dataset}/{variant}_seed{seed}.pt",
         history="results/experiments/heldout/{dataset}/{variant}_seed{seed}.history.json",
@@ -76,7 +76,7 @@ rule imputation:
         test=f"{HELDOUT}/test.npz",
         autoencoders=expand(f"{HELDOUT}/ae_seed{{seed}}.pt", seed=SEEDS),
         status=status_file(IMPUTATION["test_trials"][0]),
-        code=code("steps.experiments", "experiments.imputation", "experiments.paper", "models", "data.preprocess",
+        code=code("steps.experiments", "experiments.imputation", "experiments.paper", *NETWORK_MODULES, "models.pca", "data.preprocess",
                   "data.asf", "data.skeleton"),
     output:
         metrics="results/metrics/imputation.json",
@@ -137,7 +137,7 @@ rule generation:
         data=f"results/data/{GENERATION_DATASET}.npz",
         models=expand(f"results/models/{GENERATION_DATASET}/sparse_seed{{seed}}.pt", seed=SEEDS),
         status=status_file(EXPERIMENTS["generation_source_trial"]),
-        code=code("steps.experiments", "experiments.generation", "experiments.amc_export", "models",
+        code=code("steps.experiments", "experiments.generation", "experiments.amc_export", *NETWORK_MODULES,
                   "data.preprocess", "data.amc", "data.asf"),
     output:
         metrics="results/metrics/generation.json",

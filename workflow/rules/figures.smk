@@ -20,7 +20,7 @@ rule fig3:
         data="results/data/walking.npz",
         model=f"results/models/walking/aedmp_seed{FIG_SEED}.pt",
         status=eval_status("walking"),
-        code=code("steps.figures", "figures", "models", "dmp", "data.preprocess", "data.skeleton", "data.asf",
+        code=code("steps.figures", "figures", *NETWORK_MODULES, "data.preprocess", "data.skeleton", "data.asf",
                   "data.amc"),
     output:
         **figure_outputs("fig3"),

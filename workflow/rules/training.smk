@@ -12,7 +12,7 @@ VARIANT_ETA = {"aedmp": 0.0, "aedmp_nolambda": 0.0, "sparse": TRAINING["eta_spar
 rule pretrain_autoencoder:
     input:
         data="results/data/{dataset}.npz",
-        code=code("steps.table1", "models", "data.preprocess"),
+        code=code("steps.table1", *NETWORK_MODULES, "data.preprocess"),
     output:
         model="results/models/{dataset}/ae_seed{seed}.pt",
         history="results/models/{dataset}/ae_seed{seed}.history.json",
@@ -43,7 +43,7 @@ rule train_aedmp:
     input:
         data="results/data/{dataset}.npz",
         autoencoder="results/models/{dataset}/ae_seed{seed}.pt",
-        code=code("steps.table1", "models", "dmp", "data.preprocess"),
+        code=code("steps.table1", *NETWORK_MODULES, "data.preprocess"),
     output:
         model="results/models/{dataset}/{variant}_seed{seed}.pt",
         history="results/models/{dataset}/{variant}_seed{seed}.history.json",

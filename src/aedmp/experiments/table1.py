@@ -39,7 +39,6 @@ from aedmp.data.preprocess import Dataset
 from aedmp.dmp import DMP
 from aedmp.experiments import paper
 from aedmp.experiments.metrics import error_summary
-from aedmp.models.pca import PCA
 
 
 def sequence_dt(n_frames: int) -> float:
@@ -69,6 +68,8 @@ def evaluate_pca_dmp(
     """PCA-DMP: PCA fitted on every frame of the dataset (or of ``reference``, the
     ``walking_model`` protocol, in whose normalisation everything then runs), a DMP per
     component of the evaluated sequence's scores, rolled out and mapped back to joint space."""
+    from aedmp.models.pca import PCA  # here, so that only the PCA-DMP rule depends on it
+
     space = reference or dataset
     frames = space.sequences.reshape(-1, space.sequences.shape[-1])
     pca = PCA(n_components).fit(frames)
