@@ -31,3 +31,14 @@ def mirror() -> Path:
 @pytest.fixture(scope="session")
 def repo() -> Path:
     return REPO
+
+
+@pytest.fixture(scope="session")
+def walking_dataset(mirror):
+    """Subject 35's walking trials in the mirror, preprocessed with the default settings
+    (built here from the raw files, so tests need no earlier workflow run)."""
+    from aedmp.data.preprocess import SegmentationSettings, build_dataset
+
+    folder = mirror / "subjects" / "35"
+    trials = [(p.stem, folder / "35.asf", p) for p in sorted(folder.glob("35_*.amc")) if int(p.stem[3:]) <= 16]
+    return build_dataset("walking", trials, SegmentationSettings(), variance_threshold=1e-10)

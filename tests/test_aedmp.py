@@ -17,13 +17,8 @@ HIDDEN = (36, 20, 5)
 
 
 @pytest.fixture(scope="module")
-def walking(repo):
-    path = repo / "results" / "data" / "walking.npz"
-    if not path.exists():
-        pytest.fail(f"{path} missing: run `snakemake --cores 1 results/data/walking.npz` first")
-    from aedmp.data.preprocess import load_dataset
-
-    return load_dataset(path)
+def walking(walking_dataset):
+    return walking_dataset
 
 
 @pytest.fixture(scope="module")

@@ -318,13 +318,8 @@ def test_resolve_device(monkeypatch):
 
 
 @pytest.fixture(scope="module")
-def walking(repo):
-    path = repo / "results" / "data" / "walking.npz"
-    if not path.exists():
-        pytest.fail(f"{path} missing: run `snakemake --cores 1 results/data/walking.npz` first")
-    from aedmp.data.preprocess import load_dataset
-
-    return load_dataset(path)
+def walking(walking_dataset):
+    return walking_dataset
 
 
 def test_tiny_training_on_walking_beats_untrained(walking):
