@@ -20,6 +20,17 @@ def _seed_files(paths, seeds) -> dict[int, str]:
     return dict(zip((int(s) for s in seeds), paths))
 
 
+def _checkpoint_trained_on(path: str, dataset) -> dict:
+    """Load an AE-DMP checkpoint and check it was trained on ``dataset``'s sequences (its
+    per-demonstration DMP weights are indexed by them)."""
+    from aedmp.models.training import load_checkpoint
+
+    ckpt = load_checkpoint(path)
+    if list(ckpt.get("sequence_trials", dataset.sequence_trials)) != list(dataset.sequence_trials):
+        raise ValueError(f"{path} was not trained on {dataset.name!r}'s sequences")
+    return ckpt
+
+
 def _model_settings(checkpoint: dict) -> dict:
     """What a checkpoint says about how it was trained (recorded beside every result)."""
     keys = ("kind", "seed", "init", "autoencoder_init", "dmp_init", "n_demos", "lambda_forcing", "eta_sparse",
@@ -135,7 +146,7 @@ def generation(job: SimpleNamespace) -> None:
     from aedmp.data.preprocess import load_dataset
     from aedmp.experiments import generation as gen
     from aedmp.experiments.amc_export import resample_to_source_rate, window_frames_of, write_amc
-    from aedmp.models.training import aedmp_from_checkpoint, load_checkpoint
+    from aedmp.models.training import aedmp_from_checkpoint
 
     p = params_of(job)
     dataset = load_dataset(job.input.data)
@@ -146,9 +157,7 @@ def generation(job: SimpleNamespace) -> None:
     files = _seed_files(job.input.models, p["seeds"])
     per_seed, arrays_first = {}, None
     for s, f in files.items():
-        ckpt = load_checkpoint(f)
-        if list(ckpt.get("sequence_trials", dataset.sequence_trials)) != list(dataset.sequence_trials):
-            raise ValueError(f"{f} was not trained on {dataset.name!r}'s sequences")
+        ckpt = _checkpoint_trained_on(f, dataset)
         if ckpt.get("eta_sparse", 0.0) <= 0:
             log.warning("%s has eta_sparse = %s: not a sparse AE-DMP", f, ckpt.get("eta_sparse"))
         metrics, arrays = gen.run_generation(dataset, aedmp_from_checkpoint(ckpt), source_index, movement_of,
@@ -197,7 +206,7 @@ def goal_change(job: SimpleNamespace) -> None:
     from aedmp.data.preprocess import load_dataset
     from aedmp.experiments.generation import sequence_dt_seconds
     from aedmp.experiments.goal_change import run_goal_change
-    from aedmp.models.training import aedmp_from_checkpoint, load_checkpoint
+    from aedmp.models.training import aedmp_from_checkpoint
 
     p = params_of(job)
     dataset = load_dataset(job.input.data)
@@ -205,9 +214,7 @@ def goal_change(job: SimpleNamespace) -> None:
     files = _seed_files(job.input.models, p["seeds"])
     per_seed, arrays_first = {}, None
     for s, f in files.items():
-        ckpt = load_checkpoint(f)
-        if list(ckpt.get("sequence_trials", dataset.sequence_trials)) != list(dataset.sequence_trials):
-            raise ValueError(f"{f} was not trained on {dataset.name!r}'s sequences")
+        ckpt = _checkpoint_trained_on(f, dataset)
         summary, arrays = run_goal_change(aedmp_from_checkpoint(ckpt), dataset.sequences[index], index, p["offsets"],
                                           to_radians=dataset.to_radians, dt_joint=sequence_dt_seconds(dataset))
         summary["model_settings"] = _model_settings(ckpt)
