@@ -163,16 +163,25 @@ def _source_walk_index(g: dict) -> int:
     return matches[0]
 
 
-def fig8(job: SimpleNamespace) -> None:
-    from aedmp.figures import paper_figures
-
-    p = params_of(job)
+def _generation_poses(job: SimpleNamespace):
+    """generation.npz, its stick-figure renderer and channel layout, and the joint positions
+    of the first jogging sequence and of the walking sequence the generation started from."""
     g = _npz(job.input.generation)
     stick = stick_for(job.input.status)
     channels = _strings(g["all_channels"])
     walk = _source_walk_index(g)
-    rows = [(f"jogging ({_strings(g['jogging_trials'])[0]})", stick.positions(g["jogging_full_rad"][0], channels)),
-            (f"walking ({_strings(g['walking_trials'])[walk]})", stick.positions(g["walking_full_rad"][walk], channels))]
+    jog = stick.positions(g["jogging_full_rad"][0], channels)
+    source = stick.positions(g["walking_full_rad"][walk], channels)
+    return g, stick, channels, walk, jog, source
+
+
+def fig8(job: SimpleNamespace) -> None:
+    from aedmp.figures import paper_figures
+
+    p = params_of(job)
+    g, stick, channels, walk, jog, source = _generation_poses(job)
+    rows = [(f"jogging ({_strings(g['jogging_trials'])[0]})", jog),
+            (f"walking ({_strings(g['walking_trials'])[walk]})", source)]
     unit = int(g["generating_unit"])
     for alpha, full in zip(g["alphas"], g["generated_full_rad"]):
         if alpha <= 0 and not p["include_alpha0"]:
@@ -268,13 +277,8 @@ def anim_slow_jog(job: SimpleNamespace) -> None:
     from aedmp.figures.animation import animate_tracks
 
     p = params_of(job)
-    g = _npz(job.input.generation)
-    stick = stick_for(job.input.status)
-    channels = _strings(g["all_channels"])
-    walk = _source_walk_index(g)
+    g, stick, channels, _, jog, source = _generation_poses(job)
     gen = stick.positions(g["generated_full_rad"][-1], channels)
-    source = stick.positions(g["walking_full_rad"][walk], channels)
-    jog = stick.positions(g["jogging_full_rad"][0], channels)
     gap = _gap([source, gen, jog], p["view"])
     animate_tracks(job.output.gif, stick, [
         {"positions": source, "label": "walking (source)", "offset": (-gap, 0.0)},
