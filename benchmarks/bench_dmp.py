@@ -20,8 +20,8 @@ import platform
 import statistics
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import torch
@@ -63,7 +63,9 @@ def run_movement_primitives(demos: np.ndarray, dt: float) -> np.ndarray:
     times = np.arange(N_FRAMES) * dt
     out = np.empty_like(demos)
     for b, demo in enumerate(demos):
-        model = mp_dmp(n_dims=N_CHANNELS, execution_time=times[-1], dt=dt, n_weights_per_dim=N_KERNELS)
+        model = mp_dmp(
+            n_dims=N_CHANNELS, execution_time=times[-1], dt=dt, n_weights_per_dim=N_KERNELS
+        )
         model.imitate(times, demo)
         out[b] = model.open_loop()[1]  # default step function: rk4-cython
     return out
@@ -75,7 +77,10 @@ def run_pydmps(demos: np.ndarray, dt: float) -> np.ndarray:
     out = np.empty_like(demos)
     for b, demo in enumerate(demos):
         model = DMPs_discrete(
-            n_dmps=N_CHANNELS, n_bfs=N_KERNELS, dt=1.0 / N_FRAMES, ay=np.full(N_CHANNELS, 25.0),
+            n_dmps=N_CHANNELS,
+            n_bfs=N_KERNELS,
+            dt=1.0 / N_FRAMES,
+            ay=np.full(N_CHANNELS, 25.0),
             ax=math.log(100.0),
         )
         model.imitate_path(y_des=demo.T)
@@ -99,11 +104,16 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--repeats", type=int, default=7, help="repeats for ours")
     parser.add_argument("--reference-repeats", type=int, default=3)
     parser.add_argument(
-        "--reference-max-demos", type=int, default=30,
+        "--reference-max-demos",
+        type=int,
+        default=30,
         help="reference libraries time at most this many demonstrations per batch, then extrapolate",
     )
     parser.add_argument(
-        "--threads", type=int, nargs="+", default=[2],
+        "--threads",
+        type=int,
+        nargs="+",
+        default=[2],
         help="torch intra-op thread counts to time ours with (the first is the headline)",
     )
     args = parser.parse_args(argv)
@@ -116,8 +126,12 @@ def main(argv: list[str] | None = None) -> dict:
     torch.set_num_threads(args.threads[0])
     check = demos_all[:30]  # accuracy sanity check: RMS error of the reproduction
     accuracy = {
-        "ours_paper_float64": float(np.sqrt(np.mean((run_ours(torch.tensor(check), dt).numpy() - check) ** 2))),
-        "movement_primitives": float(np.sqrt(np.mean((run_movement_primitives(check, dt) - check) ** 2))),
+        "ours_paper_float64": float(
+            np.sqrt(np.mean((run_ours(torch.tensor(check), dt).numpy() - check) ** 2))
+        ),
+        "movement_primitives": float(
+            np.sqrt(np.mean((run_movement_primitives(check, dt) - check) ** 2))
+        ),
         "pydmps": float(np.sqrt(np.mean((run_pydmps(check, dt) - check) ** 2))),
     }
 
@@ -130,7 +144,11 @@ def main(argv: list[str] | None = None) -> dict:
     for threads in args.threads:
         implementations += [
             (f"ours_float64_threads{threads}", threads, lambda y: run_ours(torch.tensor(y), dt)),
-            (f"ours_float32_threads{threads}", threads, lambda y: run_ours(torch.tensor(y, dtype=torch.float32), dt)),
+            (
+                f"ours_float32_threads{threads}",
+                threads,
+                lambda y: run_ours(torch.tensor(y, dtype=torch.float32), dt),
+            ),
             (f"ours_float64_cold_threads{threads}", threads, ours_cold),
         ]
     implementations += [
@@ -148,7 +166,10 @@ def main(argv: list[str] | None = None) -> dict:
             timed = min(batch, args.reference_max_demos) if reference else batch
             subset = demos[:timed]
             func(subset)  # warm-up (imports, caches)
-            median, samples = median_time(lambda: func(subset), args.reference_repeats if reference else args.repeats)
+            median, samples = median_time(
+                lambda func=func, subset=subset: func(subset),
+                args.reference_repeats if reference else args.repeats,
+            )
             row[name] = {
                 "median_s": median * batch / timed,
                 "per_demo_s": median / timed,
@@ -156,13 +177,18 @@ def main(argv: list[str] | None = None) -> dict:
                 "extrapolated": timed < batch,
                 "samples_s": samples,
             }
-        for name, entry in row.items():
-            entry["movement_primitives_per_demo_over_this"] = row["movement_primitives"]["per_demo_s"] / entry["per_demo_s"]
+        for entry in row.values():
+            entry["movement_primitives_per_demo_over_this"] = (
+                row["movement_primitives"]["per_demo_s"] / entry["per_demo_s"]
+            )
         results[str(batch)] = row
 
     report = {
         "workload": {
-            "channels": N_CHANNELS, "frames": N_FRAMES, "kernels": N_KERNELS, "dt": dt,
+            "channels": N_CHANNELS,
+            "frames": N_FRAMES,
+            "kernels": N_KERNELS,
+            "dt": dt,
             "what": "fit (forcing targets + weights) and one open-loop rollout of every demonstration",
             "ours": "aedmp.dmp.DMP, forcing='paper', RK4 with 4 sub-steps, torch CPU; warm: cached RK4 "
             "response and difference matrices (steady state of a training loop); cold: caches cleared "
@@ -181,9 +207,13 @@ def main(argv: list[str] | None = None) -> dict:
         "reproduction_rms_error_30_demos": accuracy,
         "results": results,
         "environment": {
-            "torch": torch.__version__, "numpy": np.__version__, "python": platform.python_version(),
-            "machine": platform.machine(), "cpu_count": os.cpu_count(),
-            "load_average_1_5_15min_before": load_before, "load_average_1_5_15min_after": os.getloadavg(),
+            "torch": torch.__version__,
+            "numpy": np.__version__,
+            "python": platform.python_version(),
+            "machine": platform.machine(),
+            "cpu_count": os.cpu_count(),
+            "load_average_1_5_15min_before": load_before,
+            "load_average_1_5_15min_after": os.getloadavg(),
         },
     }
     write_json_atomic(args.output, report)
@@ -193,23 +223,31 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 def print_table(report: dict) -> None:
-    print(f"DMP fit + rollout: {N_CHANNELS} channels x {N_FRAMES} frames x {N_KERNELS} kernels; "
-          f"median wall time ({report['median_of']['ours']} runs ours, "
-          f"{report['median_of']['references']} runs references)")
+    print(
+        f"DMP fit + rollout: {N_CHANNELS} channels x {N_FRAMES} frames x {N_KERNELS} kernels; "
+        f"median wall time ({report['median_of']['ours']} runs ours, "
+        f"{report['median_of']['references']} runs references)"
+    )
     header = f"{'batch':>6}  {'implementation':<30} {'total':>12} {'per demo':>12}  {'mp/this per demo':>16}"
     print(header)
     print("-" * len(header))
     for batch, row in report["results"].items():
         for name, entry in row.items():
             mark = " *" if entry["extrapolated"] else ""
-            print(f"{batch:>6}  {name:<30} {entry['median_s'] * 1e3:9.2f} ms {entry['per_demo_s'] * 1e3:9.3f} ms"
-                  f"  {entry['movement_primitives_per_demo_over_this']:15.1f}x{mark}")
+            print(
+                f"{batch:>6}  {name:<30} {entry['median_s'] * 1e3:9.2f} ms {entry['per_demo_s'] * 1e3:9.3f} ms"
+                f"  {entry['movement_primitives_per_demo_over_this']:15.1f}x{mark}"
+            )
     print(f"* extrapolated from {report['reference_max_demos']} timed demonstrations")
-    print("reproduction RMS error on 30 demos:",
-          ", ".join(f"{k} {v:.2e}" for k, v in report["reproduction_rms_error_30_demos"].items()))
+    print(
+        "reproduction RMS error on 30 demos:",
+        ", ".join(f"{k} {v:.2e}" for k, v in report["reproduction_rms_error_30_demos"].items()),
+    )
     env = report["environment"]
-    print(f"load average before {env['load_average_1_5_15min_before'][0]:.2f}, "
-          f"after {env['load_average_1_5_15min_after'][0]:.2f} (2 cores shared with other work)")
+    print(
+        f"load average before {env['load_average_1_5_15min_before'][0]:.2f}, "
+        f"after {env['load_average_1_5_15min_after'][0]:.2f} (2 cores shared with other work)"
+    )
 
 
 if __name__ == "__main__":

@@ -40,5 +40,9 @@ def walking_dataset(mirror):
     from aedmp.data.preprocess import SegmentationSettings, build_dataset
 
     folder = mirror / "subjects" / "35"
-    trials = [(p.stem, folder / "35.asf", p) for p in sorted(folder.glob("35_*.amc")) if int(p.stem[3:]) <= 16]
+    trials = [
+        (p.stem, folder / "35.asf", p)
+        for p in sorted(folder.glob("35_*.amc"))
+        if int(p.stem[3:]) <= 16
+    ]
     return build_dataset("walking", trials, SegmentationSettings(), variance_threshold=1e-10)

@@ -10,7 +10,12 @@ import torch
 from aedmp import dmp as dmp_core
 from aedmp.models.aedmp import AEDMP, non_integrated_reconstruction
 from aedmp.models.dmp_layer import LatentDMPLayer
-from aedmp.models.training import autoencoder_from_checkpoint, finetune_aedmp, seed_everything, train_autoencoder_run
+from aedmp.models.training import (
+    autoencoder_from_checkpoint,
+    finetune_aedmp,
+    seed_everything,
+    train_autoencoder_run,
+)
 
 T, D, K, ALPHA_Z = 70, 50, 20, 25.0
 HIDDEN = (36, 20, 5)
@@ -31,8 +36,17 @@ def x3(walking) -> torch.Tensor:
 def ae_ckpt(walking):
     """An autoencoder briefly pre-trained on those three demonstrations (about 1 s)."""
     torch.set_num_threads(1)
-    ckpt, _ = train_autoencoder_run(walking.sequences[:3], hidden=list(HIDDEN), masking_p=0.1, epochs=200, lr=1e-2,
-                                    batch=4096, optimizer="adam", seed=0, device="cpu")
+    ckpt, _ = train_autoencoder_run(
+        walking.sequences[:3],
+        hidden=list(HIDDEN),
+        masking_p=0.1,
+        epochs=200,
+        lr=1e-2,
+        batch=4096,
+        optimizer="adam",
+        seed=0,
+        device="cpu",
+    )
     return ckpt
 
 
@@ -86,7 +100,9 @@ def test_forcing_term_is_sum_of_squared_eq7_residuals(ae_ckpt, x3):
     model = make_model(ae_ckpt, lam=1e-7)
     model.init_forcing_weights(x3)
     with torch.no_grad():
-        model.forcing_weights.add_(0.5 * torch.randn(model.forcing_weights.shape, dtype=torch.float64))
+        model.forcing_weights.add_(
+            0.5 * torch.randn(model.forcing_weights.shape, dtype=torch.float64)
+        )
     model.eval()
     idx = torch.arange(3)
     terms = model.loss_terms(x3, idx)
@@ -105,10 +121,14 @@ def test_forcing_term_is_sum_of_squared_eq7_residuals(ae_ckpt, x3):
     np.testing.assert_allclose(ft[:, 1:-1], ft_hand, rtol=1e-9, atol=1e-7)
     # the other terms and the total
     z, y_rollout = model(x3, idx)[:2]
-    torch.testing.assert_close(terms["reconstruction"] * 3, ((x3 - z) ** 2).sum(), rtol=1e-12, atol=0)
+    torch.testing.assert_close(
+        terms["reconstruction"] * 3, ((x3 - z) ** 2).sum(), rtol=1e-12, atol=0
+    )
     # eq. 10 on the feature layer the decoder reads: the DMP layer's output
     torch.testing.assert_close(terms["sparsity"] * 3, y_rollout.abs().sum(), rtol=1e-12, atol=0)
-    torch.testing.assert_close(terms["total"], terms["reconstruction"] + 1e-7 * terms["forcing"], rtol=1e-12, atol=0)
+    torch.testing.assert_close(
+        terms["total"], terms["reconstruction"] + 1e-7 * terms["forcing"], rtol=1e-12, atol=0
+    )
 
 
 def _grads(model, loss):
@@ -129,7 +149,9 @@ def test_lambda_zero_forcing_has_no_influence_on_gradients(ae_ckpt, x3, monkeypa
         assert torch.equal(g_total[n], g_rec[n]), n
     # replacing f_s with something else entirely does not move a single gradient at λ = 0
     real_forcing = model.dmp.forcing
-    monkeypatch.setattr(model.dmp, "forcing", lambda w, y0=None, goal=None: 1e3 * real_forcing(w, y0, goal) + 7.0)
+    monkeypatch.setattr(
+        model.dmp, "forcing", lambda w, y0=None, goal=None: 1e3 * real_forcing(w, y0, goal) + 7.0
+    )
     g_patched = _grads(model, model.loss_terms(x3, idx)["total"])
     for n in g_total:
         assert torch.equal(g_total[n], g_patched[n]), n
@@ -139,7 +161,9 @@ def test_lambda_zero_forcing_has_no_influence_on_gradients(ae_ckpt, x3, monkeypa
     g_lam = _grads(model, model.loss_terms(x3, idx)["total"])
     assert not torch.allclose(g_lam["forcing_weights"], g_total["forcing_weights"])
     assert not torch.allclose(g_lam["autoencoder.weights.0"], g_total["autoencoder.weights.0"])
-    assert torch.equal(g_lam["autoencoder.decoder_biases.0"], g_total["autoencoder.decoder_biases.0"])
+    assert torch.equal(
+        g_lam["autoencoder.decoder_biases.0"], g_total["autoencoder.decoder_biases.0"]
+    )
 
 
 def test_init_forcing_weights_is_least_squares(ae_ckpt, x3):
@@ -152,8 +176,11 @@ def test_init_forcing_weights_is_least_squares(ae_ckpt, x3):
         y = model.autoencoder.eval().encode(x3)
     f_t, _ = independent_forcing(y, w)
     centres = dmp_core.kernel_centres(K)
-    design = dmp_core.basis_functions(dmp_core.phase(T, 1 / (T - 1), 1.0, dtype=torch.float64), centres,
-                                      dmp_core.kernel_widths(centres)).numpy()
+    design = dmp_core.basis_functions(
+        dmp_core.phase(T, 1 / (T - 1), 1.0, dtype=torch.float64),
+        centres,
+        dmp_core.kernel_widths(centres),
+    ).numpy()
     for b in range(3):
         w_np = np.linalg.lstsq(design, f_t[b].numpy(), rcond=None)[0].T  # (k, K)
         np.testing.assert_allclose(w[b].numpy(), w_np, rtol=1e-7, atol=1e-6 * np.abs(w_np).max())
@@ -172,7 +199,12 @@ def test_init_forcing_weights_is_least_squares(ae_ckpt, x3):
     ridged.init_forcing_weights(x3)
     a = design.T @ design + 1e-6 * np.eye(K)
     w_ridge = np.stack([np.linalg.solve(a, design.T @ f_t[b].numpy()).T for b in range(3)])
-    np.testing.assert_allclose(ridged.forcing_weights.detach().numpy(), w_ridge, rtol=1e-6, atol=1e-6 * np.abs(w_ridge).max())
+    np.testing.assert_allclose(
+        ridged.forcing_weights.detach().numpy(),
+        w_ridge,
+        rtol=1e-6,
+        atol=1e-6 * np.abs(w_ridge).max(),
+    )
 
 
 # ---------------------------------------------------------------------------- training
@@ -223,7 +255,9 @@ def test_reconstruct_is_eval_mode_and_restores_mode(ae_ckpt, x3):
     w = model.forcing_weights.detach()
     y_roll = model.dmp.rollout(w, y[:, 0], y[:, -1], model.dmp.initial_velocity(y))
     torch.testing.assert_close(out["latent_rollout"], y_roll, rtol=0, atol=1e-12)
-    torch.testing.assert_close(out["reconstruction"], model.autoencoder.decode(y_roll), rtol=0, atol=1e-12)
+    torch.testing.assert_close(
+        out["reconstruction"], model.autoencoder.decode(y_roll), rtol=0, atol=1e-12
+    )
 
 
 def test_non_integrated_equals_decoded_latent_dmp(ae_ckpt, x3):
@@ -233,7 +267,11 @@ def test_non_integrated_equals_decoded_latent_dmp(ae_ckpt, x3):
     # independently: encode (eval mode), fit + roll out the estimator DMP in latent space, decode
     ae.eval()
     y = ae.encode(x3).detach()
-    rolled = dmp_core.DMP(n_kernels=K, alpha_z=ALPHA_Z, forcing="paper", ridge=1e-6).fit(y.numpy()).predict()
+    rolled = (
+        dmp_core.DMP(n_kernels=K, alpha_z=ALPHA_Z, forcing="paper", ridge=1e-6)
+        .fit(y.numpy())
+        .predict()
+    )
     z_ref = ae.decode(torch.as_tensor(rolled)).detach()
     torch.testing.assert_close(out["latent"], y, rtol=0, atol=0)
     torch.testing.assert_close(out["latent_rollout"], torch.as_tensor(rolled), rtol=1e-9, atol=1e-9)

@@ -59,7 +59,14 @@ def test_every_trial_parses_with_sources_frame_count(mirror: Path, skeletons) ->
         assert motion.n_frames == frames, relative
         assert motion.frames.shape == (frames, 62)
         assert len(motion.bone_order) == 29
-        assert motion.channels[:6] == ("root.tx", "root.ty", "root.tz", "root.rx", "root.ry", "root.rz")
+        assert motion.channels[:6] == (
+            "root.tx",
+            "root.ty",
+            "root.tz",
+            "root.rx",
+            "root.ry",
+            "root.rz",
+        )
         assert motion.angle_unit == "deg" and motion.frame_rate == 120.0
         assert np.isfinite(motion.frames).all()
 
@@ -76,7 +83,11 @@ def test_values_match_a_naive_reader(mirror: Path, skeletons, trial: str) -> Non
 
 
 def _dofs(skeleton, bone: str) -> list[str]:
-    return [c.lower() for c in skeleton.root.order] if bone == "root" else list(skeleton.bones[bone].dof)
+    return (
+        [c.lower() for c in skeleton.root.order]
+        if bone == "root"
+        else list(skeleton.bones[bone].dof)
+    )
 
 
 def test_known_values_and_layout_of_35_01(mirror: Path, skeleton35) -> None:
@@ -161,9 +172,17 @@ def _edit(text: str, number: int, new: str | None) -> str:
 @pytest.mark.parametrize(
     ("edit", "line", "fragment"),
     [
-        (lambda t: _edit(t, 10, "upperneck 19.9076 -4.57025 1.0x3589"), 10, "a number for 'upperneck'"),
+        (
+            lambda t: _edit(t, 10, "upperneck 19.9076 -4.57025 1.0x3589"),
+            10,
+            "a number for 'upperneck'",
+        ),
         (lambda t: _edit(t, 10, "upperneck 19.9076 -4.57025"), 10, "3 values for 'upperneck'"),
-        (lambda t: _edit(t, 10, "upperneck 19.9076 -4.57025 1.0 2.0"), 10, "3 values for 'upperneck'"),
+        (
+            lambda t: _edit(t, 10, "upperneck 19.9076 -4.57025 1.0 2.0"),
+            10,
+            "3 values for 'upperneck'",
+        ),
         (lambda t: _edit(t, 10, "upperneck 19.9076 -4.57025 nan"), 10, "a number for 'upperneck'"),
         (lambda t: _edit(t, 10, "upperneck 19.9076 -4.57025 1e999"), 10, "a finite number"),
         (lambda t: _edit(t, 10, "uppernek 19.9076 -4.57025 1.03589"), 10, "a bone name"),
@@ -174,7 +193,11 @@ def _edit(text: str, number: int, new: str | None) -> str:
         (lambda t: _edit(t, 34, "3"), 34, "frame number 2"),
         (lambda t: _edit(t, 64, "2"), 64, "frame number 3"),
         (lambda t: _edit(t, 2, ":FULLY_SPECIFIED"), 2, "a header keyword"),
-        (lambda t: _edit(t, 4, "root 4.40047 17.8934 -21.0986 -0.943965 -8.37963 -7.42612"), 4, "frame number 1"),
+        (
+            lambda t: _edit(t, 4, "root 4.40047 17.8934 -21.0986 -0.943965 -8.37963 -7.42612"),
+            4,
+            "frame number 1",
+        ),
         (lambda t: _edit(t, 4, "2"), 4, "frame number 1"),
     ],
 )
@@ -196,9 +219,14 @@ def test_truncated_last_frame_and_empty_file(amc35_text: str, skeleton35) -> Non
     with pytest.raises(ParseError) as info:
         parse_amc_text(cut, skeleton35, source="cut.amc")
     assert info.value.line == 21 and info.value.got is None
-    assert str(info.value) == "cut.amc:21: expected a line for bone 'lfemur' in frame 1, got end of input"
+    assert (
+        str(info.value)
+        == "cut.amc:21: expected a line for bone 'lfemur' in frame 1, got end of input"
+    )
     cut = "\r\n".join(lines[: HEADER_LINES + LINES_PER_FRAME + 20])  # frame 2 stops after lhand
-    with pytest.raises(ParseError, match=r"^<string>:54: expected a line for bone 'lfingers' in frame 2"):
+    with pytest.raises(
+        ParseError, match=r"^<string>:54: expected a line for bone 'lfingers' in frame 2"
+    ):
         parse_amc_text(cut, skeleton35)
     with pytest.raises(ParseError, match="at least one frame"):
         parse_amc_text("\r\n".join(lines[:HEADER_LINES]), skeleton35)
@@ -213,7 +241,22 @@ def test_missing_file_is_an_oserror(tmp_path: Path, skeleton35) -> None:
 
 BASE_FRAMES = 20
 NON_NUMBERS = st.sampled_from(
-    ["abc", "nan", "inf", "-inf", "Infinity", "1.2.3", "--1", "1e", "1_0", "\u0661", "0x1F", "1,5", "1e999", ""]
+    [
+        "abc",
+        "nan",
+        "inf",
+        "-inf",
+        "Infinity",
+        "1.2.3",
+        "--1",
+        "1e",
+        "1_0",
+        "\u0661",
+        "0x1F",
+        "1,5",
+        "1e999",
+        "",
+    ]
 ) | st.text(alphabet="ghjkmopqrsuvwxz#$%&*?@!", min_size=1, max_size=4)
 
 
@@ -235,7 +278,17 @@ def corrupted_amc(draw, text: str, bone_names: list[str]) -> str:
     offsets = np.cumsum([0] + [len(line) + 2 for line in lines]).tolist()  # start of each line
     kind = draw(
         st.sampled_from(
-            ["truncate", "delete", "duplicate", "non_number", "swap_frames", "duplicate_frame_number", "rename", "add_value", "remove_value"]
+            [
+                "truncate",
+                "delete",
+                "duplicate",
+                "non_number",
+                "swap_frames",
+                "duplicate_frame_number",
+                "rename",
+                "add_value",
+                "remove_value",
+            ]
         )
     )
     frame_lines = list(range(HEADER_LINES, HEADER_LINES + BASE_FRAMES * LINES_PER_FRAME))
@@ -261,7 +314,9 @@ def corrupted_amc(draw, text: str, bone_names: list[str]) -> str:
             copy.insert(index, lines[index])
         return "\r\n".join(copy)
     if kind in ("swap_frames", "duplicate_frame_number"):
-        first, second = draw(st.lists(st.integers(1, BASE_FRAMES), min_size=2, max_size=2, unique=True))
+        first, second = draw(
+            st.lists(st.integers(1, BASE_FRAMES), min_size=2, max_size=2, unique=True)
+        )
         a, b = _frame_header_index(first), _frame_header_index(second)
         if kind == "swap_frames":
             copy[a], copy[b] = lines[b], lines[a]
@@ -272,7 +327,11 @@ def corrupted_amc(draw, text: str, bone_names: list[str]) -> str:
     tokens = lines[index].split(" ")
     if kind == "rename":
         # Another real bone (then repeated in its frame), a bone without dofs, or a new name.
-        name = draw(st.sampled_from([*bone_names, "lhipjoint", "Root", "bone7"]).filter(lambda n: n != tokens[0]))
+        name = draw(
+            st.sampled_from([*bone_names, "lhipjoint", "Root", "bone7"]).filter(
+                lambda n: n != tokens[0]
+            )
+        )
         tokens[0] = name
     elif kind == "remove_value":
         del tokens[draw(st.integers(1, len(tokens) - 1))]
@@ -291,7 +350,9 @@ def test_base_of_corruptions_is_valid(amc_base: str, skeleton35) -> None:
     assert motion.n_frames == BASE_FRAMES
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(data=st.data())
 def test_corrupted_amc_raises_parse_error_only(amc_base: str, skeleton35, data) -> None:
     broken = data.draw(corrupted_amc(amc_base, ["root", *skeleton35.dof_bones]))

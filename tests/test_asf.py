@@ -71,7 +71,9 @@ def test_known_values_of_35(mirror: Path) -> None:
 def test_143_normalised_copy_has_its_own_numbers(mirror: Path) -> None:
     # 143.asf is LF with stripped trailing spaces; its bone geometry differs from 35's.
     skeleton = parse_asf(mirror / "subjects/143/143.asf")
-    np.testing.assert_array_equal(skeleton.bones["lhipjoint"].direction, [0.693937, -0.600361, 0.397515])
+    np.testing.assert_array_equal(
+        skeleton.bones["lhipjoint"].direction, [0.693937, -0.600361, 0.397515]
+    )
     assert skeleton.bones["lhipjoint"].length == 2.37164
     assert skeleton.bones["lfemur"].length == 6.18497
 
@@ -84,7 +86,11 @@ def test_line_endings_and_trailing_spaces_do_not_matter(asf35_text: str) -> None
     for name, bone in crlf.bones.items():
         other = lf_stripped.bones[name]
         assert (bone.id, bone.length, bone.axis_order, bone.dof, bone.limits) == (
-            other.id, other.length, other.axis_order, other.dof, other.limits
+            other.id,
+            other.length,
+            other.axis_order,
+            other.dof,
+            other.limits,
         )
         np.testing.assert_array_equal(bone.direction, other.direction)
         np.testing.assert_array_equal(bone.axis, other.axis)
@@ -124,7 +130,11 @@ def _delete_line(text: str, number: int) -> str:
         (lambda t: _replace_line(t, 331, "    lwristx lhand lthumb"), 331, "'root' or a bone"),
         (lambda t: _replace_line(t, 331, "    lwrist lhand lfemur"), 331, "one parent per bone"),
         (lambda t: _delete_line(t, 332), 337, "hang below 'root'"),
-        (lambda t: _delete_line(t, 35), 35, "a bone field"),  # 'end' missing: next 'begin' inside the block
+        (
+            lambda t: _delete_line(t, 35),
+            35,
+            "a bone field",
+        ),  # 'end' missing: next 'begin' inside the block
         (lambda t: _delete_line(t, 13), 12, "root 'order'"),
         (lambda t: _replace_line(t, 3, ":version 1.10 1.11"), 3, "one version number"),
         (lambda t: _replace_line(t, 5, ":unit"), 5, "a section keyword"),
@@ -145,14 +155,20 @@ def test_hand_made_defect_reports_file_and_line(
     # Structured fields survive pickling (errors cross process boundaries in workflows).
     clone = pickle.loads(pickle.dumps(error))
     assert (clone.path, clone.line, clone.expected, clone.got, str(clone)) == (
-        error.path, error.line, error.expected, error.got, str(error)
+        error.path,
+        error.line,
+        error.expected,
+        error.got,
+        str(error),
     )
 
 
 def test_missing_section_and_unterminated_blocks(asf35_text: str) -> None:
     lines = asf35_text.split("\r\n")
     without_hierarchy = "\r\n".join(lines[: lines.index(":hierarchy")])
-    with pytest.raises(ParseError, match=r"^<string>: expected a :hierarchy section, got end of input$"):
+    with pytest.raises(
+        ParseError, match=r"^<string>: expected a :hierarchy section, got end of input$"
+    ):
         parse_asf_text(without_hierarchy)
     with pytest.raises(ParseError) as info:
         parse_asf_text("\r\n".join(lines[:-2]))  # hierarchy 'end' (and the final '') cut off
@@ -181,9 +197,9 @@ def test_missing_file_is_an_oserror_not_a_parse_error(tmp_path: Path) -> None:
 
 # -- generated corruptions ---------------------------------------------------------------
 
-NON_NUMBERS = st.sampled_from(["abc", "nan", "NaN", "infinity", "1.2.3", "--1", "1e", "1_0", "\u0661", "0x1F", "1,5", ""]) | st.text(
-    alphabet="ghjkmopqrsuvwxz#$%&*?@!", min_size=1, max_size=4
-)
+NON_NUMBERS = st.sampled_from(
+    ["abc", "nan", "NaN", "infinity", "1.2.3", "--1", "1e", "1_0", "\u0661", "0x1F", "1,5", ""]
+) | st.text(alphabet="ghjkmopqrsuvwxz#$%&*?@!", min_size=1, max_size=4)
 
 
 def _layout(text: str) -> tuple[list[str], list[int], list[int]]:
@@ -216,7 +232,11 @@ def _layout(text: str) -> tuple[list[str], list[int], list[int]]:
 @st.composite
 def corrupted_asf(draw, text: str) -> str:
     lines, significant, numeric = _layout(text)
-    kind = draw(st.sampled_from(["truncate", "delete", "duplicate", "non_number", "rename", "add_value", "remove_value"]))
+    kind = draw(
+        st.sampled_from(
+            ["truncate", "delete", "duplicate", "non_number", "rename", "add_value", "remove_value"]
+        )
+    )
     if kind == "truncate":
         # Any cut before the hierarchy's closing 'end' is complete leaves the file unfinished.
         last_end = text.rindex("end")
@@ -273,7 +293,9 @@ def asf_base(mirror: Path) -> str:
     return (mirror / "subjects/35/35.asf").read_bytes().decode("ascii")
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(data=st.data())
 def test_corrupted_asf_raises_parse_error_only(asf_base: str, data) -> None:
     broken = data.draw(corrupted_asf(asf_base))

@@ -88,7 +88,9 @@ def test_decoder_uses_the_encoder_weight_objects():
     # editing an encoder weight in place changes the decoder output exactly as the tied form says
     with torch.no_grad():
         model.weights[1].mul_(1.7)
-    torch.testing.assert_close(model.decode(y), manual_decode(y, model.weights, model.decoder_biases), rtol=0, atol=1e-12)
+    torch.testing.assert_close(
+        model.decode(y), manual_decode(y, model.weights, model.decoder_biases), rtol=0, atol=1e-12
+    )
     assert not torch.allclose(model.decode(y), ref)
 
 
@@ -129,7 +131,9 @@ def test_gradient_step_changes_decoder_through_shared_weight():
         assert torch.equal(b, b0)
     after = model.decode(y_fixed).detach()
     assert (after - before).abs().max() > 1e-4
-    torch.testing.assert_close(after, manual_decode(y_fixed, model.weights, model.decoder_biases), rtol=0, atol=1e-12)
+    torch.testing.assert_close(
+        after, manual_decode(y_fixed, model.weights, model.decoder_biases), rtol=0, atol=1e-12
+    )
 
 
 # ------------------------------------------------------------------------ masking noise
@@ -196,7 +200,9 @@ def test_eval_scales_first_layer_weights_by_one_minus_p(p):
     model.eval()
     y_eval = model.encode(x)
     # by hand, from the raw parameters
-    ref = manual_encode(x, [w.detach() for w in model.weights], [b.detach() for b in model.encoder_biases], 1.0 - p)
+    ref = manual_encode(
+        x, [w.detach() for w in model.weights], [b.detach() for b in model.encoder_biases], 1.0 - p
+    )
     torch.testing.assert_close(y_eval, ref, rtol=0, atol=1e-12)
     # = train-mode encode of a copy whose first-layer weights are multiplied by (1 - p)
     scaled = copy.deepcopy(model).train()
@@ -215,7 +221,9 @@ def test_decoder_not_scaled_at_evaluation():
     z_eval = model.decode(y)
     model.train()
     torch.testing.assert_close(z_eval, model.decode(y), rtol=0, atol=0)
-    ref = manual_decode(y, [w.detach() for w in model.weights], [b.detach() for b in model.decoder_biases])
+    ref = manual_decode(
+        y, [w.detach() for w in model.weights], [b.detach() for b in model.decoder_biases]
+    )
     torch.testing.assert_close(z_eval, ref, rtol=0, atol=1e-12)
 
 
@@ -236,8 +244,17 @@ def test_output_in_unit_interval():
 
 
 def tiny_run(sequences, seed, epochs=5):
-    return train_autoencoder_run(sequences, hidden=list(HIDDEN), masking_p=0.1, epochs=epochs, lr=1e-2, batch=64,
-                                 optimizer="adam", seed=seed, device="cpu")
+    return train_autoencoder_run(
+        sequences,
+        hidden=list(HIDDEN),
+        masking_p=0.1,
+        epochs=epochs,
+        lr=1e-2,
+        batch=64,
+        optimizer="adam",
+        seed=seed,
+        device="cpu",
+    )
 
 
 def test_training_is_deterministic_for_a_seed():
@@ -259,7 +276,9 @@ def test_checkpoint_round_trip(tmp_path):
     path = tmp_path / "sub" / "ae.pt"
     save_checkpoint(path, ckpt)
     loaded = load_checkpoint(path)
-    assert loaded["init"] == ckpt["init"] and loaded["seed"] == 0 and loaded["kind"] == "autoencoder"
+    assert (
+        loaded["init"] == ckpt["init"] and loaded["seed"] == 0 and loaded["kind"] == "autoencoder"
+    )
     for k, v in ckpt["state_dict"].items():
         assert torch.equal(loaded["state_dict"][k], v)
     m1, m2 = autoencoder_from_checkpoint(ckpt), autoencoder_from_checkpoint(loaded)
@@ -277,7 +296,11 @@ def test_load_checkpoint_is_weights_only(tmp_path):
     torch.save({"obj": _NotATensor()}, path)
     with pytest.raises(Exception) as err:
         load_checkpoint(path)
-    assert "weights_only" in str(err.value) or "Unsupported" in str(err.value) or "global" in str(err.value).lower()
+    assert (
+        "weights_only" in str(err.value)
+        or "Unsupported" in str(err.value)
+        or "global" in str(err.value).lower()
+    )
 
 
 def test_interrupted_save_leaves_no_file(tmp_path, monkeypatch):
@@ -325,7 +348,15 @@ def walking(walking_dataset):
 def test_tiny_training_on_walking_beats_untrained(walking):
     torch.set_num_threads(1)
     seqs = walking.sequences
-    kw = dict(hidden=list(HIDDEN), masking_p=0.1, lr=1e-2, batch=4096, optimizer="adam", seed=0, device="cpu")
+    kw = dict(
+        hidden=list(HIDDEN),
+        masking_p=0.1,
+        lr=1e-2,
+        batch=4096,
+        optimizer="adam",
+        seed=0,
+        device="cpu",
+    )
     untrained, _ = train_autoencoder_run(seqs, epochs=0, **kw)
     trained, history = train_autoencoder_run(seqs, epochs=300, **kw)
     x = torch.as_tensor(seqs)

@@ -37,7 +37,9 @@ def test_convert_writes_header_and_one_row_per_frame(tmp_path: Path, mirror: Pat
     assert header[:4] == ["root.tx", "root.ty", "root.tz", "root.rx"]
     assert len(body) == 358 and all(len(row) == 62 for row in body)
     first = dict(zip(header, body[0]))
-    assert first["root.tx"] == "4.40047" and first["lfemur.rz"] == "-9.04925"  # file units, as written
+    assert (
+        first["root.tx"] == "4.40047" and first["lfemur.rz"] == "-9.04925"
+    )  # file units, as written
     assert [float(v) for v in body[-1]] == motion.frames[-1].tolist()
     assert sorted(p.name for p in out.parent.iterdir()) == ["35_01.csv"]  # no temporary left
 
@@ -45,8 +47,21 @@ def test_convert_writes_header_and_one_row_per_frame(tmp_path: Path, mirror: Pat
 def test_convert_as_a_subprocess(tmp_path: Path, mirror: Path) -> None:
     amc, asf = _trial(mirror)
     out = tmp_path / "35_01.csv"
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(SRC), os.environ.get("PYTHONPATH")]))}
-    command = [sys.executable, "-m", "aedmp.cli", "convert", str(amc), "--asf", str(asf), "-o", str(out)]
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join(filter(None, [str(SRC), os.environ.get("PYTHONPATH")])),
+    }
+    command = [
+        sys.executable,
+        "-m",
+        "aedmp.cli",
+        "convert",
+        str(amc),
+        "--asf",
+        str(asf),
+        "-o",
+        str(out),
+    ]
     done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=60)
     assert done.returncode == 0, done.stderr
     rows = _read_csv(out)
@@ -55,7 +70,17 @@ def test_convert_as_a_subprocess(tmp_path: Path, mirror: Path) -> None:
     broken = tmp_path / "broken.amc"
     broken.write_text(amc.read_text().replace("lfemur -27.9936", "lfemur -27.99x36", 1))
     bad_out = tmp_path / "bad.csv"
-    command = [sys.executable, "-m", "aedmp.cli", "convert", str(broken), "--asf", str(asf), "-o", str(bad_out)]
+    command = [
+        sys.executable,
+        "-m",
+        "aedmp.cli",
+        "convert",
+        str(broken),
+        "--asf",
+        str(asf),
+        "-o",
+        str(bad_out),
+    ]
     done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=60)
     assert done.returncode == 2
     assert f"{broken}:30: expected a number for 'lfemur'" in done.stderr

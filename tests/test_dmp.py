@@ -88,7 +88,9 @@ def test_derivatives_exact_on_quadratics():
     a, b, c = rng.normal(size=(3, 2, 1, 3))  # (B, 1, D) coefficients
     y = a + b * t[None, :, None] + c * t[None, :, None] ** 2
     yd, ydd = derivatives(torch.tensor(y), dt)
-    np.testing.assert_allclose(yd.numpy(), np.broadcast_to(b + 2 * c * t[:, None], y.shape), atol=1e-12)
+    np.testing.assert_allclose(
+        yd.numpy(), np.broadcast_to(b + 2 * c * t[:, None], y.shape), atol=1e-12
+    )
     np.testing.assert_allclose(ydd.numpy(), np.broadcast_to(2 * c, y.shape), atol=1e-10)
 
 
@@ -108,7 +110,10 @@ def test_acceleration_exact_on_cubics_and_scheme_second_order_everywhere():
         pick = [0, n_frames // 2, n_frames - 1]  # the same times at every resolution
         errors.append(
             np.concatenate(
-                [np.abs(yd - 3 * np.cos(3 * t + 0.5))[pick], np.abs(ydd + 9 * np.sin(3 * t + 0.5))[pick]]
+                [
+                    np.abs(yd - 3 * np.cos(3 * t + 0.5))[pick],
+                    np.abs(ydd + 9 * np.sin(3 * t + 0.5))[pick],
+                ]
             )
         )
     for coarse, fine in zip(errors[:-1], errors[1:]):
@@ -118,7 +123,9 @@ def test_acceleration_exact_on_cubics_and_scheme_second_order_everywhere():
 def test_phase_centres_widths():
     s = phase(70, 1.0 / 69, 1.0, dtype=F64)
     assert s[0] == 1.0 and s[-1] == pytest.approx(0.01, rel=1e-12)
-    np.testing.assert_allclose(s.numpy(), np.exp(-math.log(100) * np.linspace(0, 1, 70)), rtol=1e-12)
+    np.testing.assert_allclose(
+        s.numpy(), np.exp(-math.log(100) * np.linspace(0, 1, 70)), rtol=1e-12
+    )
     # tau scales time: at tau = 2 the phase is at sqrt(0.01) at the old end time
     assert phase(70, 1.0 / 69, 2.0, dtype=F64)[-1] == pytest.approx(0.1, rel=1e-12)
 
@@ -135,7 +142,9 @@ def test_phase_centres_widths():
     assert basis.shape == (70, 20)
     np.testing.assert_allclose(basis.sum(1).numpy(), 1.0, rtol=1e-12)
     raw = np.exp(-((s.numpy()[:, None] - centres.numpy()) ** 2) / (2 * widths.numpy() ** 2))
-    np.testing.assert_allclose(basis.numpy(), raw / raw.sum(1, keepdims=True), rtol=1e-12, atol=1e-300)
+    np.testing.assert_allclose(
+        basis.numpy(), raw / raw.sum(1, keepdims=True), rtol=1e-12, atol=1e-300
+    )
     standard = design_matrix(s, centres, widths, "standard")
     np.testing.assert_allclose(standard.numpy(), basis.numpy() * s.numpy()[:, None], rtol=1e-12)
 
@@ -159,7 +168,9 @@ def test_weights_solve_the_least_squares_problem(ridge):
     for b in range(3):
         for d in range(2):
             a = amplitude[b, d].item()
-            normal = np.linalg.solve(a**2 * x.T @ x + ridge * np.eye(8), a * x.T @ f_t[b, :, d].numpy())
+            normal = np.linalg.solve(
+                a**2 * x.T @ x + ridge * np.eye(8), a * x.T @ f_t[b, :, d].numpy()
+            )
             np.testing.assert_allclose(w[b, d], normal, rtol=1e-6, atol=1e-8)
             normal = np.linalg.solve(x.T @ x + ridge * np.eye(8), x.T @ f_t[b, :, d].numpy())
             np.testing.assert_allclose(w_paper[b, d], normal, rtol=1e-6, atol=1e-8)
@@ -173,7 +184,9 @@ def test_weights_solve_the_least_squares_problem(ridge):
 # --------------------------------------------------------------------------------------
 
 
-def _numpy_rk4_rollout(w, y0, goal, v0, n_steps, dt, tau, forcing, substeps, alpha_s, centres, widths):
+def _numpy_rk4_rollout(
+    w, y0, goal, v0, n_steps, dt, tau, forcing, substeps, alpha_s, centres, widths
+):
     """Reference: classical RK4 on (y, yd), one channel at a time, forcing from scratch."""
     alpha_z, beta_z = 25.0, 6.25
 
@@ -191,8 +204,10 @@ def _numpy_rk4_rollout(w, y0, goal, v0, n_steps, dt, tau, forcing, substeps, alp
             y, v = y0[b, d], v0[b, d]
             out[b, 0, d] = y
 
-            def acc(t, y, v):
-                return (alpha_z * (beta_z * (g - y) - tau * v) + forcing_at(t, w[b, d], amplitude)) / tau**2
+            def acc(t, y, v, g=g, weights=w[b, d], amplitude=amplitude):
+                return (
+                    alpha_z * (beta_z * (g - y) - tau * v) + forcing_at(t, weights, amplitude)
+                ) / tau**2
 
             t = 0.0
             for n in range(1, n_steps):
@@ -217,12 +232,30 @@ def test_rollout_equals_stepwise_rk4(forcing):
     centres = kernel_centres(6)
     widths = kernel_widths(centres)
     ours = rollout(
-        torch.tensor(w), torch.tensor(y0), torch.tensor(goal), n_steps, dt, tau,
-        forcing=forcing, initial_velocity=torch.tensor(v0), substeps=substeps, amplitude_floor=0.0,
+        torch.tensor(w),
+        torch.tensor(y0),
+        torch.tensor(goal),
+        n_steps,
+        dt,
+        tau,
+        forcing=forcing,
+        initial_velocity=torch.tensor(v0),
+        substeps=substeps,
+        amplitude_floor=0.0,
     ).numpy()
     reference = _numpy_rk4_rollout(
-        w, y0, goal, v0, n_steps, dt, tau, forcing, substeps, dmp.DEFAULT_ALPHA_S,
-        centres.numpy(), widths.numpy(),
+        w,
+        y0,
+        goal,
+        v0,
+        n_steps,
+        dt,
+        tau,
+        forcing,
+        substeps,
+        dmp.DEFAULT_ALPHA_S,
+        centres.numpy(),
+        widths.numpy(),
     )
     np.testing.assert_allclose(ours, reference, rtol=1e-11, atol=1e-11)
 
@@ -240,7 +273,9 @@ def test_forcing_targets_invert_the_rollout():
         errors = []
         for n_frames in (401, 801):
             dt = tau / (n_frames - 1)
-            y = rollout(w, y0, goal, n_frames, dt, tau, forcing=form, initial_velocity=v0, substeps=2)
+            y = rollout(
+                w, y0, goal, n_frames, dt, tau, forcing=form, initial_velocity=v0, substeps=2
+            )
             f_t = forcing_targets(y, dt, tau, goal=goal)
             design = design_matrix(phase(n_frames, dt, tau, dtype=F64), centres, widths, form)
             f = forcing_term(w, design, forcing_amplitude(goal, y0, form))
@@ -286,9 +321,13 @@ def test_rollout_ends_at_goal(forcing):
     # eq. 4 has no phase factor, so its forcing tends to f(s=0) and the rest point is
     # g + f(0) / (alpha_z beta_z).
     late = model.predict(n_steps=5 * 69 + 1)[:, -1]
-    forcing_at_zero = np.einsum("k,bdk->bd", basis_functions(
-        torch.zeros(1, dtype=F64), torch.tensor(model.centres_), torch.tensor(model.widths_)
-    )[0].numpy(), model.weights_)
+    forcing_at_zero = np.einsum(
+        "k,bdk->bd",
+        basis_functions(
+            torch.zeros(1, dtype=F64), torch.tensor(model.centres_), torch.tensor(model.widths_)
+        )[0].numpy(),
+        model.weights_,
+    )
     rest = y[:, -1] if forcing == "standard" else y[:, -1] + forcing_at_zero / (25.0 * 6.25)
     np.testing.assert_allclose(late, rest, atol=1e-6)
 
@@ -339,7 +378,10 @@ def test_batch_equals_one_by_one():
             np.testing.assert_allclose(batch.weights_[b], single.weights_[0], rtol=1e-10, atol=1e-9)
             np.testing.assert_allclose(batch.forcing_[b], single.forcing_[0], rtol=1e-10, atol=1e-9)
             np.testing.assert_allclose(
-                predicted[b], single.predict(tau=1.3, goal=ys[b : b + 1, -1] + 0.1)[0], rtol=1e-10, atol=1e-12
+                predicted[b],
+                single.predict(tau=1.3, goal=ys[b : b + 1, -1] + 0.1)[0],
+                rtol=1e-10,
+                atol=1e-12,
             )
         unbatched = DMP(forcing=forcing, n_kernels=12).fit(ys[1])
         assert unbatched.weights_.shape == (2, 12)
@@ -353,7 +395,9 @@ def test_numpy_and_torch_io_and_dtype():
     model = DMP().fit(torch.tensor(y, dtype=torch.float32))
     as_torch = model.predict()
     assert isinstance(as_torch, torch.Tensor) and as_torch.dtype == torch.float32
-    assert isinstance(model.weights_, torch.Tensor) and isinstance(model.forcing_targets_, torch.Tensor)
+    assert isinstance(model.weights_, torch.Tensor) and isinstance(
+        model.forcing_targets_, torch.Tensor
+    )
     np.testing.assert_allclose(as_torch.numpy(), as_numpy, atol=1e-4)
 
 
@@ -411,16 +455,22 @@ def test_gradients_match_finite_differences(forcing):
     n_frames, dt, tau = 9, 0.1, 0.8
 
     def dmp_of_weights(w, y0, goal, v0):
-        return rollout(w, y0, goal, n_frames, dt, tau, forcing=forcing, initial_velocity=v0, substeps=2)
+        return rollout(
+            w, y0, goal, n_frames, dt, tau, forcing=forcing, initial_velocity=v0, substeps=2
+        )
 
     w = torch.randn(2, 2, 5, dtype=F64, generator=gen, requires_grad=True)
-    y0, goal, v0 = (torch.randn(2, 2, dtype=F64, generator=gen, requires_grad=True) for _ in range(3))
+    y0, goal, v0 = (
+        torch.randn(2, 2, dtype=F64, generator=gen, requires_grad=True) for _ in range(3)
+    )
     with torch.no_grad():
         goal += 1.0  # keep |g - y0| away from the floor's kink
     assert torch.autograd.gradcheck(dmp_of_weights, (w, y0, goal, v0))
 
     centres = kernel_centres(5)
-    design = design_matrix(phase(n_frames, dt, tau, dtype=F64), centres, kernel_widths(centres), forcing)
+    design = design_matrix(
+        phase(n_frames, dt, tau, dtype=F64), centres, kernel_widths(centres), forcing
+    )
 
     def fit_then_rollout(demo):
         """Demo trajectory -> eq. 7 targets -> eq. 8 weights -> rollout (AE-DMP's path)."""
@@ -428,9 +478,9 @@ def test_gradients_match_finite_differences(forcing):
         amplitude = forcing_amplitude(goal, y0, forcing)
         f_t = forcing_targets(demo, dt, tau, goal=goal)
         weights = fit_forcing_weights(f_t, design, amplitude, ridge=1e-3)
-        return rollout(weights, y0, goal, n_frames, dt, tau, forcing=forcing, substeps=2), forcing_term(
-            weights, design, amplitude
-        )
+        return rollout(
+            weights, y0, goal, n_frames, dt, tau, forcing=forcing, substeps=2
+        ), forcing_term(weights, design, amplitude)
 
     demo = torch.randn(2, n_frames, 2, dtype=F64, generator=gen)
     demo[:, -1] += 1.0
@@ -451,7 +501,9 @@ def _movement_primitives_dmp():
 
 def _oracle(y: np.ndarray, t: np.ndarray, n_kernels: int):
     mp = _movement_primitives_dmp()
-    model = mp.DMP(n_dims=y.shape[1], execution_time=t[-1], dt=t[1] - t[0], n_weights_per_dim=n_kernels)
+    model = mp.DMP(
+        n_dims=y.shape[1], execution_time=t[-1], dt=t[1] - t[0], n_weights_per_dim=n_kernels
+    )
     model.imitate(t, y)
     return mp, model
 
@@ -490,7 +542,10 @@ def test_oracle_kernels_design_and_weights():
     amplitude = forcing_amplitude(torch.tensor(y[-1]), torch.tensor(y[0]), "standard")
     weights = fit_forcing_weights(torch.tensor(targets), design, amplitude)
     np.testing.assert_allclose(
-        (weights * amplitude[:, None]).numpy(), term.weights_, rtol=1e-7, atol=1e-8 * np.abs(term.weights_).max()
+        (weights * amplitude[:, None]).numpy(),
+        term.weights_,
+        rtol=1e-7,
+        atol=1e-8 * np.abs(term.weights_).max(),
     )
 
 
@@ -505,7 +560,12 @@ def test_oracle_integration():
     amplitude = y[-1] - y[0]
     ours = rollout(
         torch.tensor(model.forcing_term.weights_ / amplitude[:, None]),
-        torch.tensor(y[0]), torch.tensor(y[-1]), n_frames, dt, t[-1], forcing="standard",
+        torch.tensor(y[0]),
+        torch.tensor(y[-1]),
+        n_frames,
+        dt,
+        t[-1],
+        forcing="standard",
     ).numpy()
     assert np.abs(ours - reference).max() < 2e-6
     # the forcing-free part (shared by both forcing forms)
@@ -513,8 +573,13 @@ def test_oracle_integration():
     reference = _euler_richardson(model, dt)
     for forcing in ("paper", "standard"):
         free = rollout(
-            torch.zeros(2, 20, dtype=F64), torch.tensor(y[0]), torch.tensor(y[-1]) + 0.5,
-            n_frames, dt, t[-1], forcing=forcing,
+            torch.zeros(2, 20, dtype=F64),
+            torch.tensor(y[0]),
+            torch.tensor(y[-1]) + 0.5,
+            n_frames,
+            dt,
+            t[-1],
+            forcing=forcing,
         ).numpy()
         model.configure(goal_y=y[-1] + 0.5)
         assert np.abs(free - _euler_richardson(model, dt)).max() < 2e-6

@@ -16,8 +16,8 @@ import socket
 import threading
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import pytest
 
@@ -50,7 +50,14 @@ FAST = dict(timeout=5, retries=3, backoff=0.001, progress=False)
 
 # Default-config trials that the reference mirror lacks (per INDEX.txt vs subjects/).
 MISSING_FROM_MIRROR = {
-    "12_04", "35_14", "35_15", "35_16", "35_19", "35_24", "35_25", "35_26",
+    "12_04",
+    "35_14",
+    "35_15",
+    "35_16",
+    "35_19",
+    "35_24",
+    "35_25",
+    "35_26",
     *(f"35_{t}" for t in range(28, 35)),
 }
 
@@ -102,7 +109,9 @@ class MirrorServer(http.server.ThreadingHTTPServer):
         self.behaviour = behaviour
         self.requests: list[str] = []
         self.lock = threading.Lock()
-        self.thread = threading.Thread(target=self.serve_forever, kwargs={"poll_interval": 0.01}, daemon=True)
+        self.thread = threading.Thread(
+            target=self.serve_forever, kwargs={"poll_interval": 0.01}, daemon=True
+        )
         self.thread.start()
 
     @property
@@ -238,7 +247,9 @@ def test_manifest_rows_are_the_default_config_files(manifest):
 def test_manifest_knows_frames_and_hashes_of_mirror_files(manifest, mirror):
     entry = manifest[35, "35_01"]
     assert (entry.kind, entry.frames, entry.available_in_reference_mirror) == ("amc", 358, True)
-    assert entry.canonical_sha256 == canonical_sha256((mirror / "subjects/35/35_01.amc").read_bytes())
+    assert entry.canonical_sha256 == canonical_sha256(
+        (mirror / "subjects/35/35_01.amc").read_bytes()
+    )
     assert manifest[49, "49_18"].frames == 1102
     assert manifest[143, "143_23"].frames == 814
     asf = manifest[143, "asf"]
@@ -321,7 +332,10 @@ def test_manifest_without_header_is_a_parse_error(tmp_path):
 
 def test_resolve_source_env_overrides_config(mirror):
     assert resolve_source(None, env={}) == CMU_SOURCE
-    assert CMU_SOURCE.locate("subjects/35/35_01.amc") == "http://mocap.cs.cmu.edu/subjects/35/35_01.amc"
+    assert (
+        CMU_SOURCE.locate("subjects/35/35_01.amc")
+        == "http://mocap.cs.cmu.edu/subjects/35/35_01.amc"
+    )
     assert resolve_source("https://example.org/cmu/", env={}).locate("subjects/35/35.asf") == (
         "https://example.org/cmu/subjects/35/35.asf"
     )
@@ -412,7 +426,9 @@ def test_connection_always_dropped_leaves_nothing(tmp_path, serve, manifest):
 
 
 def test_corrupted_body_is_rejected_with_expected_and_got_hash(tmp_path, serve, manifest):
-    server = serve(lambda path, nth, data: ("ok", change_one_value(data) if path == AMC_35_01 else data))
+    server = serve(
+        lambda path, nth, data: ("ok", change_one_value(data) if path == AMC_35_01 else data)
+    )
     dest = tmp_path / "cmu"
     with pytest.raises(DownloadError) as caught:
         fetch_trial(35, "35_01", dest, server.url, manifest, **FAST)
@@ -437,7 +453,17 @@ def test_wrong_frame_count_is_rejected(tmp_path, serve, manifest):
 def test_stalled_server_times_out(tmp_path, serve, manifest):
     server = serve(lambda path, nth, data: ("stall", data))
     with pytest.raises(DownloadError, match="timed out") as caught:
-        fetch_trial(35, "35_01", tmp_path, server.url, manifest, timeout=0.2, retries=1, backoff=0.001, progress=False)
+        fetch_trial(
+            35,
+            "35_01",
+            tmp_path,
+            server.url,
+            manifest,
+            timeout=0.2,
+            retries=1,
+            backoff=0.001,
+            progress=False,
+        )
     assert server.url + ASF_35 in str(caught.value)
     assert files_under(tmp_path) == []
 
@@ -466,10 +492,17 @@ def test_skip_unavailable_in_dataset_fetch(tmp_path, serve, manifest):
     dest = tmp_path / "cmu"
     with pytest.warns(TrialSkippedWarning, match="35_14"):
         fetched, skipped = fetch_dataset_trials(
-            ["35_01", "35_14", (35, "17")], dest, server.url, manifest, skip_unavailable=True, **FAST
+            ["35_01", "35_14", (35, "17")],
+            dest,
+            server.url,
+            manifest,
+            skip_unavailable=True,
+            **FAST,
         )
     assert [r.trial for r in fetched] == ["35_01", "35_17"]
-    assert [(s.trial, s.looked_at) for s in skipped] == [("35_14", server.url + "/subjects/35/35_14.amc")]
+    assert [(s.trial, s.looked_at) for s in skipped] == [
+        ("35_14", server.url + "/subjects/35/35_14.amc")
+    ]
     assert not (dest / "subjects/35/35_14.amc").exists()
     with pytest.raises(TrialUnavailable, match="35_14"):
         fetch_dataset_trials(["35_14"], tmp_path / "strict", server.url, manifest, **FAST)
@@ -480,8 +513,15 @@ def test_download_trial_to_writes_status(tmp_path, serve, manifest_file, manifes
     folder = tmp_path / "subjects/35"
     status_path = tmp_path / "status/35_01.json"
     status = download_trial_to(
-        35, "35_01", folder / "35_01.amc", folder / "35.asf", status_path,
-        server.url, manifest_file, False, **FAST,
+        35,
+        "35_01",
+        folder / "35_01.amc",
+        folder / "35.asf",
+        status_path,
+        server.url,
+        manifest_file,
+        False,
+        **FAST,
     )
     assert json.loads(status_path.read_text()) == status
     assert status["status"] == "ok" and status["trial"] == "35_01" and status["frames"] == 358
@@ -490,19 +530,30 @@ def test_download_trial_to_writes_status(tmp_path, serve, manifest_file, manifes
     assert Path(status["amc"]).is_file()
 
 
-def test_download_trial_to_skipped_trial_writes_only_status(tmp_path, serve, manifest_file, monkeypatch):
+def test_download_trial_to_skipped_trial_writes_only_status(
+    tmp_path, serve, manifest_file, monkeypatch
+):
     server = serve()
     monkeypatch.setenv("AEDMP_SKIP_UNAVAILABLE", "1")  # enables skipping although config says no
     folder = tmp_path / "subjects/12"
     status_path = tmp_path / "status/12_04.json"
     with pytest.warns(TrialSkippedWarning, match="12_04"):
         status = download_trial_to(
-            12, "12_04", folder / "12_04.amc", folder / "12.asf", status_path,
-            server.url, manifest_file, False, **FAST,
+            12,
+            "12_04",
+            folder / "12_04.amc",
+            folder / "12.asf",
+            status_path,
+            server.url,
+            manifest_file,
+            False,
+            **FAST,
         )
     assert json.loads(status_path.read_text()) == status
     assert status["status"] == "unavailable" and status["trial"] == "12_04"
-    assert status["looked_at"] == server.url + "/subjects/12/12_04.amc" and "404" in status["reason"]
+    assert (
+        status["looked_at"] == server.url + "/subjects/12/12_04.amc" and "404" in status["reason"]
+    )
     assert files_under(tmp_path) == [status_path]  # no AMC, and not even the (available) ASF
 
 
@@ -511,8 +562,15 @@ def test_download_trial_to_without_skip_raises_and_writes_no_status(tmp_path, se
     status_path = tmp_path / "status/12_04.json"
     with pytest.raises(TrialUnavailable):
         download_trial_to(
-            12, "12_04", tmp_path / "12_04.amc", tmp_path / "12.asf", status_path,
-            server.url, manifest_file, False, **FAST,
+            12,
+            "12_04",
+            tmp_path / "12_04.amc",
+            tmp_path / "12.asf",
+            status_path,
+            server.url,
+            manifest_file,
+            False,
+            **FAST,
         )
     assert files_under(tmp_path) == []
 
@@ -522,8 +580,15 @@ def test_env_mirror_overrides_configured_source(tmp_path, serve, manifest_file, 
     monkeypatch.setenv("AEDMP_DATA_MIRROR", server.url)
     unreachable = "http://127.0.0.1:9/not-a-mirror"  # discard port: nothing listens
     status = download_trial_to(
-        35, "35_01", tmp_path / "35_01.amc", tmp_path / "35.asf", tmp_path / "status.json",
-        unreachable, manifest_file, False, **FAST,
+        35,
+        "35_01",
+        tmp_path / "35_01.amc",
+        tmp_path / "35.asf",
+        tmp_path / "status.json",
+        unreachable,
+        manifest_file,
+        False,
+        **FAST,
     )
     assert status["fetched_from"]["amc"] == server.url + AMC_35_01
     assert server.requests == [ASF_35, AMC_35_01]
@@ -554,7 +619,12 @@ def test_unknown_hash_is_validated_by_parsing_with_a_warning(tmp_path, serve, ma
     assert not result.verified_by_hash and result.frames == 358
     assert result.status()["validated_by"] == "parse only"
     # Parsing still rejects a body that is not an AMC of this skeleton.
-    broken = serve(lambda path, nth, data: ("ok", data.replace(b"rtibia", b"rtibiX") if path == AMC_35_01 else data))
+    broken = serve(
+        lambda path, nth, data: (
+            "ok",
+            data.replace(b"rtibia", b"rtibiX") if path == AMC_35_01 else data,
+        )
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UnverifiedDownloadWarning)
         with pytest.raises(DownloadError, match="does not parse"):

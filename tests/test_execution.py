@@ -71,7 +71,9 @@ def test_same_seed_gives_identical_metrics_across_runs(ci_runs):
     assert len(files) > 10
     for rel in files:
         assert json.loads((a / rel).read_text()) == json.loads((b / rel).read_text()), rel
-    assert (a / "results/tables/table1.csv").read_text() == (b / "results/tables/table1.csv").read_text()
+    assert (a / "results/tables/table1.csv").read_text() == (
+        b / "results/tables/table1.csv"
+    ).read_text()
 
 
 def test_changing_pca_components_reruns_only_pca_dmp_and_consumers(ci_runs, mirror, tmp_path):
@@ -82,8 +84,16 @@ def test_changing_pca_components_reruns_only_pca_dmp_and_consumers(ci_runs, mirr
     finally:
         set_config(wd, "pca", "n_components", 5)
     assert jobs.get("baseline_pca_dmp", 0) >= 1
-    upstream = {"download_trial", "data_availability", "preprocess_dataset", "pretrain_autoencoder", "train_aedmp",
-                "evaluate_learned_model", "baseline_dmp", "calibrate_segmentation"}
+    upstream = {
+        "download_trial",
+        "data_availability",
+        "preprocess_dataset",
+        "pretrain_autoencoder",
+        "train_aedmp",
+        "evaluate_learned_model",
+        "baseline_dmp",
+        "calibrate_segmentation",
+    }
     assert not upstream & set(jobs), jobs
 
 
@@ -96,7 +106,13 @@ def test_changing_hidden_size_reruns_downstream_of_pretraining_only(ci_runs, mir
         set_config(wd, "autoencoder", "hidden", [36, 20, 5])
     assert jobs.get("pretrain_autoencoder", 0) >= 4 and jobs.get("train_aedmp", 0) >= 4
     assert jobs.get("evaluate_learned_model", 0) >= 4 and "table1" in jobs
-    assert not {"download_trial", "data_availability", "preprocess_dataset", "baseline_dmp", "baseline_pca_dmp"} & set(jobs)
+    assert not {
+        "download_trial",
+        "data_availability",
+        "preprocess_dataset",
+        "baseline_dmp",
+        "baseline_pca_dmp",
+    } & set(jobs)
 
 
 def test_changing_a_source_module_reruns_the_rules_that_use_it(ci_runs, mirror):
@@ -111,7 +127,12 @@ def test_changing_a_source_module_reruns_the_rules_that_use_it(ci_runs, mirror):
     finally:
         module.write_text(original)
     assert jobs.get("baseline_pca_dmp", 0) >= 1
-    assert not {"download_trial", "preprocess_dataset", "pretrain_autoencoder", "baseline_dmp"} & set(jobs)
+    assert not {
+        "download_trial",
+        "preprocess_dataset",
+        "pretrain_autoencoder",
+        "baseline_dmp",
+    } & set(jobs)
 
 
 def _snakemake_cmd(*args: str) -> list[str]:
@@ -125,35 +146,62 @@ def test_killed_training_job_leaves_nothing_and_rerun_matches(tmp_path, mirror):
     run_snakemake(wd, *CI, "results/data/walking.npz", mirror=mirror)
     # Long enough pre-training that the kill lands mid-way.
     set_config(wd, "training", "pretrain_epochs", 4000)
-    env = dict(os.environ, AEDMP_DATA_MIRROR=str(mirror), AEDMP_SKIP_UNAVAILABLE="1", PYTHONPATH=str(wd / "src"),
-               PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
+    env = dict(
+        os.environ,
+        AEDMP_DATA_MIRROR=str(mirror),
+        AEDMP_SKIP_UNAVAILABLE="1",
+        PYTHONPATH=str(wd / "src"),
+        PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}",
+    )
     # --configfile replaces the profile's [config.yaml, ci.yaml], so the 4000 epochs hold.
     only_main_config = ("--workflow-profile", "profiles/ci", "--configfile", "config/config.yaml")
-    proc = subprocess.Popen(_snakemake_cmd(target, *only_main_config), cwd=wd, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(
+        _snakemake_cmd(target, *only_main_config),
+        cwd=wd,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     log = wd / "logs/training/ae_walking_seed0.log"
     deadline = time.time() + 300
-    while time.time() < deadline and proc.poll() is None and not (log.exists() and "pretrain epoch" in log.read_text()):
+    while (
+        time.time() < deadline
+        and proc.poll() is None
+        and not (log.exists() and "pretrain epoch" in log.read_text())
+    ):
         time.sleep(0.2)
     assert proc.poll() is None, f"snakemake exited early ({proc.returncode})"
     assert log.exists(), "training job never started"
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait(timeout=60)
     assert not checkpoint.exists(), "a killed job left its checkpoint behind"
-    leftovers = [p.name for p in checkpoint.parent.glob(".*tmp")] if checkpoint.parent.exists() else []
+    leftovers = (
+        [p.name for p in checkpoint.parent.glob(".*tmp")] if checkpoint.parent.exists() else []
+    )
     assert not leftovers, leftovers
 
     # A SIGKILLed Snakemake cannot release its lock: --unlock is the documented way on.
     run_snakemake(wd, "--unlock", *only_main_config, mirror=mirror)
     run_snakemake(wd, target, *only_main_config, mirror=mirror)
     resumed = json.loads((wd / target).read_text())
-    run_snakemake(wd, target, "--forcerun", "pretrain_autoencoder", *only_main_config, mirror=mirror)
+    run_snakemake(
+        wd, target, "--forcerun", "pretrain_autoencoder", *only_main_config, mirror=mirror
+    )
     uninterrupted = json.loads((wd / target).read_text())
     assert resumed == uninterrupted
 
 
-CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+CHROMIUM_FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
 
 
 def test_html_report_renders_in_headless_chromium(ci_runs, mirror, tmp_path):
@@ -161,15 +209,26 @@ def test_html_report_renders_in_headless_chromium(ci_runs, mirror, tmp_path):
 
     chromium = shutil.which("chromium") or shutil.which("chromium-browser")
     if chromium is None:
-        pytest.skip("Debian's chromium is not installed (.ci/run installs it); cannot render the report")
+        pytest.skip(
+            "Debian's chromium is not installed (.ci/run installs it); cannot render the report"
+        )
     wd = ci_runs[0]
     run_snakemake(wd, *CI, "--report", "results/report.html", mirror=mirror, timeout=600)
     report = wd / "results/report.html"
     assert report.stat().st_size > 10_000
     proc = subprocess.run(
-        [chromium, *CHROMIUM_FLAGS, f"--user-data-dir={tmp_path / 'profile'}", "--virtual-time-budget=15000",
-         "--dump-dom", report.as_uri()],
-        capture_output=True, text=True, timeout=180)
+        [
+            chromium,
+            *CHROMIUM_FLAGS,
+            f"--user-data-dir={tmp_path / 'profile'}",
+            "--virtual-time-budget=15000",
+            "--dump-dom",
+            report.as_uri(),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     dom = proc.stdout
     assert proc.returncode == 0, proc.stderr[-2000:]
     # The rendered page lists the figures (their file names appear in the result list).

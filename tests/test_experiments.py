@@ -31,12 +31,23 @@ def projector(frames: np.ndarray, rank: int):
     return lambda x: pca.inverse_transform(pca.transform(x))
 
 
-def make_dataset(radians: np.ndarray, channels, trials, name="synthetic", normaliser=None) -> Dataset:
+def make_dataset(
+    radians: np.ndarray, channels, trials, name="synthetic", normaliser=None
+) -> Dataset:
     """A Dataset (N, T, D) with the 62-channel frames = the D channels (no root)."""
     norm = normaliser or Normaliser().fit(radians)
-    return Dataset(name=name, sequences=norm.transform(radians), radians=radians, full_radians=radians.copy(),
-                   sequence_trials=list(trials), channels=list(channels), all_channels=list(channels),
-                   offset=norm.offset_, scale=norm.scale_, meta={})
+    return Dataset(
+        name=name,
+        sequences=norm.transform(radians),
+        radians=radians,
+        full_radians=radians.copy(),
+        sequence_trials=list(trials),
+        channels=list(channels),
+        all_channels=list(channels),
+        offset=norm.offset_,
+        scale=norm.scale_,
+        meta={},
+    )
 
 
 # ----------------------------------------------------------------------------- imputation
@@ -105,7 +116,9 @@ def test_run_case_records_errors_per_step_and_matches_the_perfect_model():
     test = make_dataset(radians[4:], channels, trials[4:], normaliser=norm)
     perfect = projector(train.sequences.reshape(-1, 12), 2)
     pca = PCA(2).fit(train.sequences.reshape(-1, 12))
-    m, arrays = imputation.run_case(train, test, {0: perfect}, "right_leg", steps=60, pca=pca, figure_frames=[0, 3])
+    m, arrays = imputation.run_case(
+        train, test, {0: perfect}, "right_leg", steps=60, pca=pca, figure_frames=[0, 3]
+    )
     per_step = m["dae"]["per_joint"]["rfemur.rx"]["per_step_mse"]
     assert len(per_step) == 61
     # step 0 is the mean initialisation = the mean imputer
@@ -121,7 +134,9 @@ def test_run_case_records_errors_per_step_and_matches_the_perfect_model():
 def test_heldout_split_keeps_test_trials_out_and_normalises_on_train():
     rng = np.random.default_rng(6)
     radians = rng.normal(size=(4, 10, 3))
-    ds = make_dataset(radians, ["a.rx", "b.rx", "c.rx"], ["35_01", "35_02", "35_13", "35_04"], name="walking")
+    ds = make_dataset(
+        radians, ["a.rx", "b.rx", "c.rx"], ["35_01", "35_02", "35_13", "35_04"], name="walking"
+    )
     train, test = imputation.heldout_split(ds, ["35_13"])
     assert "35_13" not in train.sequence_trials and test.sequence_trials == ["35_13"]
     np.testing.assert_allclose(train.sequences.reshape(-1, 3).mean(0), 0, atol=1e-12)
@@ -136,9 +151,13 @@ def test_joint_names_agree_with_the_asf_axes(mirror: Path):
     assert check["all_consistent"]
     leg = check["cases"]["right_leg"]
     assert leg["rfemur.ry"]["abs_cos_with_bone_direction"] > 0.99  # yaw = twist about the femur
-    assert leg["rfemur.rx"]["nearest_world_axis"].startswith("mediolateral")  # pitch = sagittal flexion
+    assert leg["rfemur.rx"]["nearest_world_axis"].startswith(
+        "mediolateral"
+    )  # pitch = sagittal flexion
     # a wrong name is caught
-    wrong = imputation.joint_naming_check(parse_asf(mirror / "subjects/35/35.asf"), {"x": {"rfemur.ry": "hip roll"}})
+    wrong = imputation.joint_naming_check(
+        parse_asf(mirror / "subjects/35/35.asf"), {"x": {"rfemur.ry": "hip roll"}}
+    )
     assert not wrong["all_consistent"]
 
 
@@ -147,10 +166,14 @@ def test_joint_names_agree_with_the_asf_axes(mirror: Path):
 
 def test_missing_section_nearest_shifted_reproduces_a_translated_demonstration():
     t = np.linspace(0, 1, 30)
-    demos = np.stack([np.stack([np.sin(2 * np.pi * (t + p)), np.cos(3 * t + p)], -1) for p in (0.0, 0.3, 0.6)])
+    demos = np.stack(
+        [np.stack([np.sin(2 * np.pi * (t + p)), np.cos(3 * t + p)], -1) for p in (0.0, 0.3, 0.6)]
+    )
     delta = np.array([0.2, -0.1])
     test = demos[1] + delta
-    fill = missing_section.fill_joint_dmp(demos, test[:8], 30, n_kernels=10, alpha_z=25.0, forcing="paper", ridge=0.0)
+    fill = missing_section.fill_joint_dmp(
+        demos, test[:8], 30, n_kernels=10, alpha_z=25.0, forcing="paper", ridge=0.0
+    )
     assert fill["nearest"] == 1
     layer = LatentDMPLayer(30, 10, 25.0, "paper", 0.0)
     y = torch.as_tensor(demos[1:2])
@@ -188,7 +211,9 @@ def test_unit_classification_rule():
     assert classes == ["both", "jogging_only", "neither", "walking_only"]
     assert generation.select_generating_unit(classes, walk, jog) == (1, False)
     # no jogging-only unit: the largest jog - walk difference, flagged
-    assert generation.select_generating_unit(["both", "both", "neither", "walking_only"], walk, jog) == (1, True)
+    assert generation.select_generating_unit(
+        ["both", "both", "neither", "walking_only"], walk, jog
+    ) == (1, True)
     latent = np.zeros((2, 3, 4))
     latent[..., 0] = -0.5
     latent[1, :, 1] = 0.3
@@ -200,8 +225,13 @@ def test_stride_period_of_a_sinusoid():
     t = np.arange(70) * dt
     rng = np.random.default_rng(8)
     for period in (0.7, 1.1, 1.3):
-        hips = np.stack([0.4 * np.sin(2 * np.pi * t / period + 0.3) + 0.1,
-                         -0.35 * np.sin(2 * np.pi * t / period + 0.3) - 0.2], -1)
+        hips = np.stack(
+            [
+                0.4 * np.sin(2 * np.pi * t / period + 0.3) + 0.1,
+                -0.35 * np.sin(2 * np.pi * t / period + 0.3) - 0.2,
+            ],
+            -1,
+        )
         hips = hips + 0.01 * rng.normal(size=hips.shape)
         est = generation.stride_period(hips, ["rfemur.rx", "lfemur.rx"], dt, (0.5, 3.0))
         assert est == pytest.approx(period, rel=0.01)
@@ -217,8 +247,14 @@ def test_interpolation_moves_only_the_unit():
 
 
 def test_posture_measures():
-    m = generation.posture_measures(np.array([1.0, 0.0]), np.array([0.0, 0.0]), np.array([2.0, 0.0]))
-    assert m == {"distance_to_walking": 1.0, "distance_to_jogging": 1.0, "fraction_walk_to_jog": 0.5}
+    m = generation.posture_measures(
+        np.array([1.0, 0.0]), np.array([0.0, 0.0]), np.array([2.0, 0.0])
+    )
+    assert m == {
+        "distance_to_walking": 1.0,
+        "distance_to_jogging": 1.0,
+        "fraction_walk_to_jog": 0.5,
+    }
 
 
 # ----------------------------------------------------------------------------- AMC export
@@ -238,8 +274,12 @@ def test_amc_export_round_trips(walk35, tmp_path):
     amc_export.write_amc(path, frames_rad, motion.channels, skeleton, comments=["test"])
     back = parse_amc(path, skeleton)
     assert back.channels == motion.channels and back.angle_unit == "deg"
-    np.testing.assert_allclose(back.frames, amc_export.to_amc_units(frames_rad, motion.channels), atol=1e-4, rtol=0)
-    np.testing.assert_allclose(back.frames[:, :3], motion.frames[:40, :3], atol=1e-4, rtol=0)  # root translation
+    np.testing.assert_allclose(
+        back.frames, amc_export.to_amc_units(frames_rad, motion.channels), atol=1e-4, rtol=0
+    )
+    np.testing.assert_allclose(
+        back.frames[:, :3], motion.frames[:40, :3], atol=1e-4, rtol=0
+    )  # root translation
     # the original file's values, written again, read back the same
     again = parse_amc_text(amc_export.amc_text(motion.frames, motion.channels, skeleton), skeleton)
     np.testing.assert_allclose(again.frames, motion.frames, atol=1e-4, rtol=0)
@@ -254,15 +294,39 @@ def test_cli_export_amc(walk35, mirror, tmp_path):
 
     skeleton, _ = walk35
     asf = mirror / "subjects/35/35.asf"
-    ds = build_dataset("walk2", [(t, asf, mirror / f"subjects/35/{t}.amc") for t in ("35_01", "35_02")],
-                       SegmentationSettings(frames=20, window_frames=60), 1e-10)
+    ds = build_dataset(
+        "walk2",
+        [(t, asf, mirror / f"subjects/35/{t}.amc") for t in ("35_01", "35_02")],
+        SegmentationSettings(frames=20, window_frames=60),
+        1e-10,
+    )
     save_dataset(ds, tmp_path / "d.npz", tmp_path / "d.json")
-    ckpt, _ = train_autoencoder_run(ds.sequences, hidden=[8, 3], masking_p=0.1, epochs=3, lr=1e-2, batch=64,
-                                    optimizer="adam", seed=0, device="cpu")
+    ckpt, _ = train_autoencoder_run(
+        ds.sequences,
+        hidden=[8, 3],
+        masking_p=0.1,
+        epochs=3,
+        lr=1e-2,
+        batch=64,
+        optimizer="adam",
+        seed=0,
+        device="cpu",
+    )
     save_checkpoint(tmp_path / "ae.pt", ckpt)
     out = tmp_path / "gen.amc"
-    args = ["export-amc", "--model", str(tmp_path / "ae.pt"), "--data", str(tmp_path / "d.npz"), "--asf", str(asf),
-            "--trial", "35_02", "-o", str(out)]
+    args = [
+        "export-amc",
+        "--model",
+        str(tmp_path / "ae.pt"),
+        "--data",
+        str(tmp_path / "d.npz"),
+        "--asf",
+        str(asf),
+        "--trial",
+        "35_02",
+        "-o",
+        str(out),
+    ]
     assert main(args + ["--unit", "1", "--level", "0.5"]) == 0
     back = parse_amc(out, skeleton)
     frames, _ = amc_export.model_trial_motion(ckpt, ds, "35_02", unit=1, level=0.5)
@@ -290,7 +354,9 @@ def test_goal_change_end_points_move_with_the_offset():
     x = np.stack([0.5 * np.sin(2 * np.pi * (t + k / 6)) for k in range(6)], -1)
     model.init_forcing_weights(torch.as_tensor(x[None]))
     offsets = [-0.2, 0.0, 0.3]
-    summary, arrays = goal_change.run_goal_change(model, x, 0, offsets, to_radians=lambda z: 2 * z, dt_joint=0.02)
+    summary, arrays = goal_change.run_goal_change(
+        model, x, 0, offsets, to_radians=lambda z: 2 * z, dt_joint=0.02
+    )
     assert arrays["rollouts"].shape == (9, 25, 3) and arrays["goals"].shape == (9, 3)
     units = summary["units"]
     assert units == goal_change.top_variance_units(arrays["demo_latent"])
@@ -303,8 +369,12 @@ def test_goal_change_end_points_move_with_the_offset():
         np.testing.assert_allclose(moved[units], h * delta, atol=1e-9)  # the end follows the shift
         other = [u for u in range(3) if u not in units]
         np.testing.assert_allclose(moved[other], 0.0, atol=1e-12)
-        np.testing.assert_allclose(arrays["goals"][g][units] - arrays["demo_latent"][-1][units], delta, atol=1e-12)
-        np.testing.assert_allclose(arrays["rollouts"][g, 0], arrays["demo_latent"][0], atol=1e-12)  # same start
+        np.testing.assert_allclose(
+            arrays["goals"][g][units] - arrays["demo_latent"][-1][units], delta, atol=1e-12
+        )
+        np.testing.assert_allclose(
+            arrays["rollouts"][g, 0], arrays["demo_latent"][0], atol=1e-12
+        )  # same start
     for e in summary["per_offset"]:
         if e["offset_norm"] > 0:
             assert e["shift_ratio"] == pytest.approx(h, abs=1e-9)

@@ -29,7 +29,7 @@ def rng():
 
 def latent_walk(rng, n=None):
     t = np.linspace(0.0, 1.0, T)
-    base = np.stack([0.8 * np.sin(2 * np.pi * 2 * t + k) * 0.6 ** k for k in range(K)], axis=-1)
+    base = np.stack([0.8 * np.sin(2 * np.pi * 2 * t + k) * 0.6**k for k in range(K)], axis=-1)
     if n is None:
         return base
     return np.stack([base + 0.03 * rng.standard_normal(base.shape) for _ in range(n)])
@@ -38,9 +38,20 @@ def latent_walk(rng, n=None):
 def walking_poses(stick, n_frames=T):
     """Leg and arm swing of a walk: real FK on a few channels."""
     phase = np.linspace(0, 4 * np.pi, n_frames)
-    values = np.stack([0.5 * np.sin(phase), -0.5 * np.sin(phase), 0.6 * (1 + np.cos(phase)), 0.6 * (1 - np.cos(phase)),
-                       1.2 * np.ones_like(phase), 1.2 * np.ones_like(phase)], axis=-1)
-    return stick.positions(values, ["lfemur.rx", "rfemur.rx", "ltibia.rx", "rtibia.rx", "lhumerus.rz", "rhumerus.rz"])
+    values = np.stack(
+        [
+            0.5 * np.sin(phase),
+            -0.5 * np.sin(phase),
+            0.6 * (1 + np.cos(phase)),
+            0.6 * (1 - np.cos(phase)),
+            1.2 * np.ones_like(phase),
+            1.2 * np.ones_like(phase),
+        ],
+        axis=-1,
+    )
+    return stick.positions(
+        values, ["lfemur.rx", "rfemur.rx", "ltibia.rx", "rtibia.rx", "lhumerus.rz", "rhumerus.rz"]
+    )
 
 
 def assert_labelled(fig):
@@ -49,8 +60,12 @@ def assert_labelled(fig):
     for ax in visible:
         # Shared axes label only the outer panels; every panel of a figure must be
         # covered by a label in its row and column.
-        row_has_y = any(a.get_ylabel() for a in visible if np.isclose(a.get_position().y0, ax.get_position().y0))
-        col_has_x = any(a.get_xlabel() for a in visible if np.isclose(a.get_position().x0, ax.get_position().x0))
+        row_has_y = any(
+            a.get_ylabel() for a in visible if np.isclose(a.get_position().y0, ax.get_position().y0)
+        )
+        col_has_x = any(
+            a.get_xlabel() for a in visible if np.isclose(a.get_position().x0, ax.get_position().x0)
+        )
         assert row_has_y, f"no y label in the row of {ax}"
         assert col_has_x, f"no x label in the column of {ax}"
     labels = " ".join(a.get_xlabel() + " " + a.get_ylabel() for a in visible)
@@ -88,7 +103,11 @@ def test_root_is_zeroed_and_base_fills_dropped_channels(stick):
     assert frames[col["root.tx"]] == 0.0 and frames[col["lfemur.rx"]] == 0.3
     base = np.full(len(stick.channels), 0.1)
     filled = StickModel(stick.skeleton, base).full_frames(np.array([0.3]), ["lfemur.rx"])
-    assert filled[col["lfemur.rx"]] == 0.3 and filled[col["lhumerus.rz"]] == 0.1 and filled[col["root.ry"]] == 0.0
+    assert (
+        filled[col["lfemur.rx"]] == 0.3
+        and filled[col["lhumerus.rz"]] == 0.1
+        and filled[col["root.ry"]] == 0.0
+    )
 
 
 def test_missing_limb_segments(stick):
@@ -116,8 +135,12 @@ def test_fig3(stick, rng):
     assert units == [0, 1]
     ga, gb, points = pf.latent_grid(latents, units, n=3)
     assert points.shape == (3, 3, K) and np.allclose(points[1, 2, units], [ga[2], gb[1]])
-    positions = np.stack([np.stack([stick.positions(np.array([a, b]), ["lfemur.rx", "rfemur.rx"]) for a in ga])
-                          for b in gb])
+    positions = np.stack(
+        [
+            np.stack([stick.positions(np.array([a, b]), ["lfemur.rx", "rfemur.rx"]) for a in ga])
+            for b in gb
+        ]
+    )
     fig = pf.fig3(latents, units, ga, gb, positions, stick, highlight_sequence=latents[0])
     assert_labelled(fig)
     assert len(fig.axes[1].lines) == 9 * 30
@@ -125,7 +148,10 @@ def test_fig3(stick, rng):
 
 def test_fig4(rng):
     lat = latent_walk(rng)
-    fig = pf.fig4({"aedmp_nolambda": lat, "aedmp": lat[None]}, {"aedmp_nolambda": lat + 0.1, "aedmp": lat[None] + 0.01})
+    fig = pf.fig4(
+        {"aedmp_nolambda": lat, "aedmp": lat[None]},
+        {"aedmp_nolambda": lat + 0.1, "aedmp": lat[None] + 0.01},
+    )
     assert len(fig.axes) == 4
     assert_labelled(fig)
     assert "unit 1" in fig.axes[0].get_title() and f"unit {K}" in fig.axes[1].get_title()
@@ -134,7 +160,9 @@ def test_fig4(rng):
 def test_fig5_smoothness(rng):
     lat = latent_walk(rng)
     jerky = lat + 0.05 * rng.standard_normal(lat.shape)
-    fig, numbers = pf.fig5({"aedmp": lat, "noninteg": jerky}, {"aedmp": lat, "noninteg": lat}, dt=1 / 69)
+    fig, numbers = pf.fig5(
+        {"aedmp": lat, "noninteg": jerky}, {"aedmp": lat, "noninteg": lat}, dt=1 / 69
+    )
     assert_labelled(fig)
     assert numbers["aedmp"]["mean_squared_jerk"] < numbers["noninteg"]["mean_squared_jerk"]
     assert len(numbers["aedmp"]["per_unit"]) == K
@@ -144,8 +172,10 @@ def test_fig5_smoothness(rng):
 
 def test_fig6_grey_scale_black_is_one_white_is_zero():
     channels = [f"j{i}.rx" for i in range(50)]
-    r2 = {"aedmp": {"walking": {c: 1.0 for c in channels}, "kicking": {c: -3.0 for c in channels}},
-          "dmp": {"walking": {c: 0.25 for c in channels}}}
+    r2 = {
+        "aedmp": {"walking": {c: 1.0 for c in channels}, "kicking": {c: -3.0 for c in channels}},
+        "dmp": {"walking": {c: 0.25 for c in channels}},
+    }
     fig = pf.fig6(r2, channels, ["aedmp", "dmp"], ["walking", "kicking"])
     assert_labelled(fig)
     images = [im for ax in fig.axes for im in ax.get_images() if isinstance(im, AxesImage)]
@@ -174,7 +204,9 @@ def test_fig7(rng):
 
 def test_fig8(stick):
     poses = walking_poses(stick)
-    fig = pf.fig8([("jogging", poses), ("walking", poses[::-1]), ("generated", poses)], stick, step=6)
+    fig = pf.fig8(
+        [("jogging", poses), ("walking", poses[::-1]), ("generated", poses)], stick, step=6
+    )
     assert_labelled(fig)
     assert all(len(ax.lines) == 30 * 12 for ax in fig.axes)
 
@@ -183,8 +215,12 @@ def test_fig9(stick):
     poses = walking_poses(stick, 5)
     leg = stick.bones_of_channels(["rfemur.rx", "rtibia.rx"])
     arm = stick.bones_of_channels(["lhumerus.rx", "lradius.rx"])
-    fig = pf.fig9({"right leg": poses[0], "left arm": poses[0]}, {"right leg": poses, "left arm": poses},
-                  {"right leg": leg, "left arm": arm}, stick)
+    fig = pf.fig9(
+        {"right leg": poses[0], "left arm": poses[0]},
+        {"right leg": poses, "left arm": poses},
+        {"right leg": leg, "left arm": arm},
+        stick,
+    )
     assert_labelled(fig)
     ax = fig.axes[0]
     red = [ln for ln in ax.lines if ln.get_color() == style.MISSING_COLOR]
@@ -195,10 +231,16 @@ def test_fig9(stick):
 def test_fig10():
     t = np.arange(T)
     truth = np.stack([20 * np.sin(t / 10), 40 * (1 + np.sin(t / 7))], axis=-1)
-    fig = pf.fig10(truth, truth + 2.0, 10, ["right hip pitch (rfemur.rx)", "right knee pitch (rtibia.rx)"])
+    fig = pf.fig10(
+        truth, truth + 2.0, 10, ["right hip pitch (rfemur.rx)", "right knee pitch (rtibia.rx)"]
+    )
     assert_labelled(fig)
     demo, missing, filled = fig.axes[0].lines[:3]
-    assert len(demo.get_xdata()) == 10 and missing.get_linestyle() == ":" and filled.get_xdata()[0] == 9
+    assert (
+        len(demo.get_xdata()) == 10
+        and missing.get_linestyle() == ":"
+        and filled.get_xdata()[0] == 9
+    )
     assert "(deg)" in fig.axes[0].get_ylabel()
 
 
@@ -222,7 +264,9 @@ def test_save_twice_gives_identical_bytes(tmp_path, rng):
     lat = latent_walk(rng)
     outs = []
     for k in range(2):
-        fig, _ = pf.fig5({"aedmp": lat, "noninteg": lat}, {"aedmp": lat, "noninteg": lat}, dt=1 / 69)
+        fig, _ = pf.fig5(
+            {"aedmp": lat, "noninteg": lat}, {"aedmp": lat, "noninteg": lat}, dt=1 / 69
+        )
         png, pdf = style.save_figure(fig, tmp_path / f"f{k}")
         outs.append((png.read_bytes(), pdf.read_bytes()))
     assert outs[0][0] == outs[1][0]
@@ -234,8 +278,10 @@ def test_save_twice_gives_identical_bytes(tmp_path, rng):
 
 def test_gif_is_valid_multiframe_and_byte_stable(tmp_path, stick):
     poses = walking_poses(stick, 6)
-    tracks = [{"positions": poses, "label": "truth", "color": style.TRUTH_COLOR, "linestyle": "--"},
-              {"positions": poses, "label": "reconstruction"}]
+    tracks = [
+        {"positions": poses, "label": "truth", "color": style.TRUTH_COLOR, "linestyle": "--"},
+        {"positions": poses, "label": "reconstruction"},
+    ]
     paths = [tmp_path / f"a{k}.gif" for k in range(2)]
     for path in paths:
         assert animate_tracks(path, stick, tracks, fps=10, dpi=40, title="test") == 6
@@ -263,8 +309,14 @@ def test_pick_unit_kinds():
 def _job(inputs, outputs, params):
     from types import SimpleNamespace
 
-    return SimpleNamespace(input=SimpleNamespace(**inputs), output=SimpleNamespace(**outputs), params=dict(params),
-                           wildcards=SimpleNamespace(), threads=1, log=[])
+    return SimpleNamespace(
+        input=SimpleNamespace(**inputs),
+        output=SimpleNamespace(**outputs),
+        params=dict(params),
+        wildcards=SimpleNamespace(),
+        threads=1,
+        log=[],
+    )
 
 
 @pytest.fixture(scope="module")
@@ -281,33 +333,78 @@ def fake_outputs(tmp_path_factory, stick, mirror):
     cols = [all_ch.index(c) for c in chans]
     full = 0.2 * rng.standard_normal((3, n_t, len(all_ch)))
     status = root / "status.json"
-    status.write_text(json.dumps({"status": "ok", "trial": "35_01", "asf": str(mirror / "subjects/35/35.asf")}))
-    ds = Dataset(name="fake", sequences=full[..., cols] / 0.6, radians=full[..., cols], full_radians=full,
-                 sequence_trials=["35_01", "35_02", "35_03"], channels=chans, all_channels=list(all_ch),
-                 offset=np.zeros(50), scale=np.full(50, 0.6), meta={"dataset": "fake"})
+    status.write_text(
+        json.dumps({"status": "ok", "trial": "35_01", "asf": str(mirror / "subjects/35/35.asf")})
+    )
+    ds = Dataset(
+        name="fake",
+        sequences=full[..., cols] / 0.6,
+        radians=full[..., cols],
+        full_radians=full,
+        sequence_trials=["35_01", "35_02", "35_03"],
+        channels=chans,
+        all_channels=list(all_ch),
+        offset=np.zeros(50),
+        scale=np.full(50, 0.6),
+        meta={"dataset": "fake"},
+    )
     save_dataset(ds, root / "data.npz", root / "data.json")
     lat = np.tanh(rng.standard_normal((4, n_t, 5)))
-    np.savez(root / "generation.npz", latent_walking=lat[:2], latent_jogging=lat[2:],
-             unit_classes=np.array(["both", "jogging_only", "neither", "both", "neither"]),
-             activity_walking=np.array([0.5, 0.02, 0.01, 0.3, 0.05]), activity_jogging=np.array([0.6, 0.7, 0.03, 0.2, 0.04]),
-             generating_unit=np.asarray(1), alphas=np.array([0.0, 0.5, 1.0]), generated_full_rad=full,
-             walking_full_rad=full[:2], jogging_full_rad=full[1:], walking_truth_rad=full[:2, :, cols],
-             source_truth_rad=full[1][:, cols], walking_trials=np.array(["35_01", "35_02"]),
-             jogging_trials=np.array(["35_17", "35_18"]), all_channels=np.array(all_ch), channels=np.array(chans))
-    imp = {"channels": np.array(chans), "all_channels": np.array(all_ch), "figure_frames": np.array([3, 7]),
-           "steps": np.arange(5)}
-    for case, missing in (("right_leg", ["rfemur.rx", "rfemur.ry", "rfemur.rz", "rtibia.rx"]),
-                          ("left_arm", ["lhumerus.rx", "lhumerus.ry", "lhumerus.rz", "lradius.rx"])):
+    np.savez(
+        root / "generation.npz",
+        latent_walking=lat[:2],
+        latent_jogging=lat[2:],
+        unit_classes=np.array(["both", "jogging_only", "neither", "both", "neither"]),
+        activity_walking=np.array([0.5, 0.02, 0.01, 0.3, 0.05]),
+        activity_jogging=np.array([0.6, 0.7, 0.03, 0.2, 0.04]),
+        generating_unit=np.asarray(1),
+        alphas=np.array([0.0, 0.5, 1.0]),
+        generated_full_rad=full,
+        walking_full_rad=full[:2],
+        jogging_full_rad=full[1:],
+        walking_truth_rad=full[:2, :, cols],
+        source_truth_rad=full[1][:, cols],
+        walking_trials=np.array(["35_01", "35_02"]),
+        jogging_trials=np.array(["35_17", "35_18"]),
+        all_channels=np.array(all_ch),
+        channels=np.array(chans),
+    )
+    imp = {
+        "channels": np.array(chans),
+        "all_channels": np.array(all_ch),
+        "figure_frames": np.array([3, 7]),
+        "steps": np.arange(5),
+    }
+    for case, missing in (
+        ("right_leg", ["rfemur.rx", "rfemur.ry", "rfemur.rz", "rtibia.rx"]),
+        ("left_arm", ["lhumerus.rx", "lhumerus.ry", "lhumerus.rz", "lradius.rx"]),
+    ):
         imp[f"{case}_steps_full_rad"] = 0.2 * rng.standard_normal((5, 2, len(all_ch)))
         imp[f"{case}_truth_full_rad"] = full[0, [3, 7]]
         imp[f"{case}_missing_channels"] = np.array(missing)
     np.savez(root / "imputation_steps.npz", **imp)
-    np.savez(root / "missing_section.npz", truth_rad=full[:, :, cols], filled_rad=full[:, :, cols] + 0.01,
-             n_observed=np.asarray(4), channels=np.array(chans), test_trials=np.array(["35_02"] * 3))
+    np.savez(
+        root / "missing_section.npz",
+        truth_rad=full[:, :, cols],
+        filled_rad=full[:, :, cols] + 0.01,
+        n_observed=np.asarray(4),
+        channels=np.array(chans),
+        test_trials=np.array(["35_02"] * 3),
+    )
     grid = np.array([[-0.2, -0.2], [0.0, 0.0], [0.2, 0.2]])
-    np.savez(root / "goal_change.npz", units=np.array([0, 2]), offset_grid=grid, goals=lat[0, -1] + np.pad(grid, ((0, 0), (0, 3))),
-             rollouts=lat[:3], demo_latent=lat[0], joint_rad=full[:, :, cols], truth_rad=full[0][:, cols])
-    np.savez(root / "predictions.npz", truth_rad=full[:1, :, cols], prediction_rad=full[1:2, :, cols])
+    np.savez(
+        root / "goal_change.npz",
+        units=np.array([0, 2]),
+        offset_grid=grid,
+        goals=lat[0, -1] + np.pad(grid, ((0, 0), (0, 3))),
+        rollouts=lat[:3],
+        demo_latent=lat[0],
+        joint_rad=full[:, :, cols],
+        truth_rad=full[0][:, cols],
+    )
+    np.savez(
+        root / "predictions.npz", truth_rad=full[:1, :, cols], prediction_rad=full[1:2, :, cols]
+    )
     return root
 
 
@@ -316,29 +413,42 @@ def test_figure_steps_on_fake_experiment_outputs(fake_outputs, name):
     from aedmp.steps import figures as steps
 
     r = fake_outputs
-    inputs = {"fig7": {"generation": r / "generation.npz"},
-              "fig8": {"generation": r / "generation.npz", "status": r / "status.json"},
-              "fig9": {"imputation": r / "imputation_steps.npz", "status": r / "status.json"},
-              "fig10": {"missing_section": r / "missing_section.npz"},
-              "fig11": {"goal_change": r / "goal_change.npz"}}[name]
-    params = {"fig7": {"active_threshold": 0.1}, "fig8": {"frame_step": 6, "include_alpha0": False, "view": "side"},
-              "fig9": {"cases": ["right_leg", "left_arm"], "view": "oblique"},
-              "fig10": {"channels": ["rfemur.rx", "rtibia.rx"], "labels": ["right hip pitch", "right knee pitch"],
-                        "sequence": 0}, "fig11": {"goals_shown": "cross"}}[name]
+    inputs = {
+        "fig7": {"generation": r / "generation.npz"},
+        "fig8": {"generation": r / "generation.npz", "status": r / "status.json"},
+        "fig9": {"imputation": r / "imputation_steps.npz", "status": r / "status.json"},
+        "fig10": {"missing_section": r / "missing_section.npz"},
+        "fig11": {"goal_change": r / "goal_change.npz"},
+    }[name]
+    params = {
+        "fig7": {"active_threshold": 0.1},
+        "fig8": {"frame_step": 6, "include_alpha0": False, "view": "side"},
+        "fig9": {"cases": ["right_leg", "left_arm"], "view": "oblique"},
+        "fig10": {
+            "channels": ["rfemur.rx", "rtibia.rx"],
+            "labels": ["right hip pitch", "right knee pitch"],
+            "sequence": 0,
+        },
+        "fig11": {"goals_shown": "cross"},
+    }[name]
     out = {"png": str(r / f"{name}.png"), "pdf": str(r / f"{name}.pdf")}
     getattr(steps, name)(_job(inputs, out, {**params, "dpi": 50}))
     with Image.open(out["png"]) as im:
         assert im.size[0] > 100
 
 
-@pytest.mark.parametrize("name", ["anim_walk_reconstruction", "anim_slow_jog", "anim_punch_goal_shift"])
+@pytest.mark.parametrize(
+    "name", ["anim_walk_reconstruction", "anim_slow_jog", "anim_punch_goal_shift"]
+)
 def test_animation_steps_on_fake_outputs(fake_outputs, name):
     from aedmp.steps import figures as steps
 
     r = fake_outputs
-    inputs = {"anim_walk_reconstruction": {"data": r / "data.npz", "predictions": r / "predictions.npz"},
-              "anim_slow_jog": {"generation": r / "generation.npz"},
-              "anim_punch_goal_shift": {"data": r / "data.npz", "goal_change": r / "goal_change.npz"}}[name]
+    inputs = {
+        "anim_walk_reconstruction": {"data": r / "data.npz", "predictions": r / "predictions.npz"},
+        "anim_slow_jog": {"generation": r / "generation.npz"},
+        "anim_punch_goal_shift": {"data": r / "data.npz", "goal_change": r / "goal_change.npz"},
+    }[name]
     out = {"gif": str(r / f"{name}.gif")}
     params = {"fps": 10, "dpi": 30, "view": "side", "seed": 0, "eval_trial": "35_01"}
     getattr(steps, name)(_job({**inputs, "status": r / "status.json"}, out, params))

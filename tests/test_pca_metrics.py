@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from aedmp.experiments import metrics
-from aedmp.experiments.metrics import error_summary, mean_squared_jerk, r_squared_per_joint, squared_errors
+from aedmp.experiments.metrics import (
+    error_summary,
+    mean_squared_jerk,
+    r_squared_per_joint,
+    squared_errors,
+)
 from aedmp.models import pca as pca_module
 from aedmp.models.pca import PCA
 
@@ -23,7 +28,9 @@ def low_rank(n=300, d=12, rank=3, seed=0):
 def test_pca_reconstructs_rank_k_data_exactly(rank, k):
     x = low_rank(rank=rank)
     p = PCA(k).fit(x)
-    np.testing.assert_allclose(p.inverse_transform(p.transform(x)), x, rtol=0, atol=1e-9 * np.abs(x).max())
+    np.testing.assert_allclose(
+        p.inverse_transform(p.transform(x)), x, rtol=0, atol=1e-9 * np.abs(x).max()
+    )
     # and not data of higher rank
     y = low_rank(rank=k + 2, seed=1)
     q = PCA(k).fit(y)
@@ -41,14 +48,18 @@ def test_pca_components_orthonormal_and_shapes():
 
 
 def test_pca_matches_numpy_svd_explained_variance():
-    x = np.random.default_rng(3).normal(size=(150, 8)) @ np.random.default_rng(4).normal(size=(8, 8))
+    x = np.random.default_rng(3).normal(size=(150, 8)) @ np.random.default_rng(4).normal(
+        size=(8, 8)
+    )
     p = PCA(4).fit(x)
     xc = x - x.mean(axis=0)
     sv = np.linalg.svd(xc, compute_uv=False)
     np.testing.assert_allclose(p.explained_variance_, sv[:4] ** 2 / (x.shape[0] - 1), rtol=1e-12)
     np.testing.assert_allclose(p.explained_variance_ratio_, sv[:4] ** 2 / (sv**2).sum(), rtol=1e-12)
     # the variance of each score is the explained variance (ddof = 1)
-    np.testing.assert_allclose(p.transform(x).var(axis=0, ddof=1), p.explained_variance_, rtol=1e-10)
+    np.testing.assert_allclose(
+        p.transform(x).var(axis=0, ddof=1), p.explained_variance_, rtol=1e-10
+    )
     # the components span the top right-singular subspace (projector equality, sign-free)
     vt = np.linalg.svd(xc, full_matrices=False)[2][:4]
     np.testing.assert_allclose(p.components_.T @ p.components_, vt.T @ vt, atol=1e-10)
@@ -93,7 +104,9 @@ def test_error_summary_matches_hand_computation():
     truth = rng.normal(size=(2, 7, 3))
     pred = truth + rng.normal(scale=0.1, size=truth.shape)
     s = error_summary(truth, pred, ["a", "b", "c"])
-    e = [(truth[i, t, j] - pred[i, t, j]) ** 2 for i in range(2) for t in range(7) for j in range(3)]
+    e = [
+        (truth[i, t, j] - pred[i, t, j]) ** 2 for i in range(2) for t in range(7) for j in range(3)
+    ]
     mean = sum(e) / len(e)
     sd = (sum((v - mean) ** 2 for v in e) / len(e)) ** 0.5  # population SD of the squared errors
     assert s["mse"] == pytest.approx(mean, rel=1e-12)
@@ -127,7 +140,9 @@ def test_mean_squared_jerk():
     t = np.arange(50)[:, None] * dt
     quad = np.hstack([3 * t**2 - t + 1, -0.5 * t**2])
     assert mean_squared_jerk(quad, dt) == pytest.approx(0.0, abs=1e-6)
-    cubic = np.hstack([2 * t**3, -t**3 + t**2])  # jerk 12 and -6 everywhere
+    cubic = np.hstack([2 * t**3, -(t**3) + t**2])  # jerk 12 and -6 everywhere
     assert mean_squared_jerk(cubic, dt) == pytest.approx((12**2 + 6**2) / 2, rel=1e-6)
     # the same samples read with twice the frame spacing: jerk / 8, squared jerk / 64
-    assert metrics.mean_squared_jerk(cubic, 2 * dt) == pytest.approx((12**2 + 6**2) / 2 / 64, rel=1e-6)
+    assert metrics.mean_squared_jerk(cubic, 2 * dt) == pytest.approx(
+        (12**2 + 6**2) / 2 / 64, rel=1e-6
+    )

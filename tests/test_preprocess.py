@@ -21,7 +21,11 @@ from aedmp.data.preprocess import (
 
 def trial(mirror, trial_id):
     subject = trial_id.split("_")[0]
-    return trial_id, mirror / "subjects" / subject / f"{subject}.asf", mirror / "subjects" / subject / f"{trial_id}.amc"
+    return (
+        trial_id,
+        mirror / "subjects" / subject / f"{subject}.asf",
+        mirror / "subjects" / subject / f"{trial_id}.amc",
+    )
 
 
 @pytest.mark.parametrize("trial_id", ["74_03", "143_23"])
@@ -63,7 +67,9 @@ def test_resampling_keeps_the_end_points_and_is_linear():
 
 def test_window_segmentation_and_too_short_trial():
     frames = np.arange(500, dtype=float)[:, None] * np.ones((1, 3))
-    s = SegmentationSettings(frames=70, segmentation="window", window_frames=210, start_frame=10, segments_per_trial=3)
+    s = SegmentationSettings(
+        frames=70, segmentation="window", window_frames=210, start_frame=10, segments_per_trial=3
+    )
     segs = segment_trial(frames, s, "x")
     assert len(segs) == 2  # 10-220, 220-430; a third would end at 640 > 500
     assert segs[0][0, 0] == 10 and segs[0][-1, 0] == 219 and segs[1][0, 0] == 220
@@ -87,19 +93,37 @@ def test_low_variance_channels_are_the_clavicle_and_finger_ones(mirror):
     _, asf, amc = trial(mirror, "35_01")
     frames, channels = load_trial_radians(asf, amc)
     kept, dropped = select_channels(frames[None], channels, 1e-10)
-    assert sorted(dropped) == sorted(["rclavicle.ry", "rclavicle.rz", "lclavicle.ry", "lclavicle.rz", "rfingers.rx", "lfingers.rx"])
+    assert sorted(dropped) == sorted(
+        [
+            "rclavicle.ry",
+            "rclavicle.rz",
+            "lclavicle.ry",
+            "lclavicle.rz",
+            "rfingers.rx",
+            "lfingers.rx",
+        ]
+    )
     assert len(kept) == 50 and not any(c.startswith("root.") for c in kept)
 
 
 def test_build_save_load_dataset_round_trip(mirror, tmp_path):
     triples = [trial(mirror, t) for t in ("74_03", "74_04")]
-    ds = build_dataset("kick", triples, SegmentationSettings(), 1e-10, skipped=[{"trial": "74_99", "reason": "test"}])
+    ds = build_dataset(
+        "kick",
+        triples,
+        SegmentationSettings(),
+        1e-10,
+        skipped=[{"trial": "74_99", "reason": "test"}],
+    )
     assert ds.sequences.shape == (2, 70, 50) and ds.full_radians.shape == (2, 70, 62)
     assert np.allclose(ds.to_radians(ds.sequences), ds.radians)
     assert list(ds.sequences_of("74_04")) == [1]
     save_dataset(ds, tmp_path / "kick.npz", tmp_path / "kick.json")
     back = load_dataset(tmp_path / "kick.npz")
     assert np.array_equal(back.sequences, ds.sequences) and back.channels == ds.channels
-    assert back.meta["trials_skipped"][0]["trial"] == "74_99" and back.meta["frames_before"]["74_03"] == 396
+    assert (
+        back.meta["trials_skipped"][0]["trial"] == "74_99"
+        and back.meta["frames_before"]["74_03"] == 396
+    )
     with pytest.raises(ValueError, match="no trial available"):
         build_dataset("empty", [], SegmentationSettings(), 1e-10)

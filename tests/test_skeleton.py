@@ -55,13 +55,17 @@ def _reference_fk(skeleton, channels, frame_rad) -> dict[str, np.ndarray]:
     root = skeleton.root
 
     def frame_of(angles_xyz, order):
-        return Rotation.from_euler(order.lower(), [angles_xyz["XYZ".index(c)] for c in order], degrees=deg)
+        return Rotation.from_euler(
+            order.lower(), [angles_xyz["XYZ".index(c)] for c in order], degrees=deg
+        )
 
     root_c = frame_of(root.orientation, root.axis_order)
     sequence = "".join(c[1].lower() for c in root.order if c.startswith("R"))
     root_m = Rotation.from_euler(sequence, [value[f"root.r{a}"] for a in sequence])
     rotation = {"root": root_c * root_m * root_c.inv()}
-    position = {"root": root.position + np.array([value["root.tx"], value["root.ty"], value["root.tz"]])}
+    position = {
+        "root": root.position + np.array([value["root.tx"], value["root.ty"], value["root.tz"]])
+    }
 
     def visit(parent: str) -> None:
         for name in skeleton.children[parent]:
@@ -85,7 +89,9 @@ def test_euler_matrix_composes_first_letter_first() -> None:
     rx, ry, rz = (axis_rotation(a, t) for a, t in zip("xyz", angles))
     np.testing.assert_allclose(euler_matrix(angles, "XYZ"), rz @ ry @ rx, atol=1e-15)
     np.testing.assert_allclose(euler_matrix(angles, "ZYX"), rx @ ry @ rz, atol=1e-15)
-    np.testing.assert_allclose(euler_matrix(angles, "XYZ"), Rotation.from_euler("xyz", angles).as_matrix(), atol=1e-15)
+    np.testing.assert_allclose(
+        euler_matrix(angles, "XYZ"), Rotation.from_euler("xyz", angles).as_matrix(), atol=1e-15
+    )
     # Right-handed: +90° about z takes x to y.
     np.testing.assert_allclose(axis_rotation("z", np.pi / 2) @ [1, 0, 0], [0, 1, 0], atol=1e-15)
 
@@ -109,7 +115,9 @@ def test_bone_lengths_preserved_in_every_frame(which: str, walk, skeleton35, car
     for parent_index, child_index in segments(skeleton):
         bone = skeleton.bones[joint_names(skeleton)[child_index]]
         distance = np.linalg.norm(positions[:, child_index] - positions[:, parent_index], axis=-1)
-        np.testing.assert_allclose(distance, bone.length * np.linalg.norm(bone.direction), rtol=1e-12)
+        np.testing.assert_allclose(
+            distance, bone.length * np.linalg.norm(bone.direction), rtol=1e-12
+        )
     # The root follows the AMC translation.
     np.testing.assert_array_equal(positions[:, 0], motion.frames[:, :3])
 
@@ -133,13 +141,19 @@ def test_lowerback_rx_90_tips_the_upper_body_forward(skeleton35) -> None:
     # lowerback's axis is 0 0 0, so its rx is about world x: (x, y, z) -> (x, -z, y)
     # for everything from lowerback down, pivoting about the root.
     rest = rest_pose(skeleton35)
-    bent = forward_kinematics(skeleton35, channel_layout(skeleton35), _pose(skeleton35, lowerback_rx=90))
+    bent = forward_kinematics(
+        skeleton35, channel_layout(skeleton35), _pose(skeleton35, lowerback_rx=90)
+    )
     names = joint_names(skeleton35)
     lowerback = skeleton35.bones["lowerback"]
     dx, dy, dz = lowerback.length * lowerback.direction
     np.testing.assert_allclose(bent[names.index("lowerback")], [dx, -dz, dy], atol=1e-12)
     upper_body = {"lowerback", "upperback", "thorax", "lowerneck", "upperneck", "head"}
-    upper_body |= {n for n in names if n[1:] in ("clavicle", "humerus", "radius", "wrist", "hand", "fingers", "thumb")}
+    upper_body |= {
+        n
+        for n in names
+        if n[1:] in ("clavicle", "humerus", "radius", "wrist", "hand", "fingers", "thumb")
+    }
     for index, name in enumerate(names):
         x, y, z = rest[index]
         expected = [x, -z, y] if name in upper_body else [x, y, z]
@@ -149,18 +163,25 @@ def test_lowerback_rx_90_tips_the_upper_body_forward(skeleton35) -> None:
 
 
 @pytest.mark.parametrize(("angle", "sign"), [(90.0, -1.0), (-90.0, 1.0)])
-def test_lfemur_rx_rotates_the_leg_about_the_bones_own_x_axis(skeleton35, angle: float, sign: float) -> None:
+def test_lfemur_rx_rotates_the_leg_about_the_bones_own_x_axis(
+    skeleton35, angle: float, sign: float
+) -> None:
     # lfemur: axis 0 0 20 XYZ, so its local x axis is a = Rz(20°)·x = (cos20°, sin20°, 0).
     # Femur and tibia point along d = (sin20°, -cos20°, 0) ⟂ a; a ±90° turn about a gives
     # ±a×d = ∓(0, 0, 1): +rx swings the leg backwards (hip extension, limit +20°),
     # -rx forwards (flexion, limit -160°). Hand-computed, not taken from the code.
     names = joint_names(skeleton35)
-    posed = forward_kinematics(skeleton35, channel_layout(skeleton35), _pose(skeleton35, lfemur_rx=angle))
+    posed = forward_kinematics(
+        skeleton35, channel_layout(skeleton35), _pose(skeleton35, lfemur_rx=angle)
+    )
     rest = rest_pose(skeleton35)
     hip = rest[names.index("lhipjoint")]
     femur, tibia = skeleton35.bones["lfemur"], skeleton35.bones["ltibia"]
     a = np.array([np.cos(np.deg2rad(20)), np.sin(np.deg2rad(20)), 0.0])
-    rotated = lambda v: np.sign(angle) * np.cross(a, v) + a * (a @ v)  # Rodrigues, |angle| = 90°
+
+    def rotated(v):  # Rodrigues, |angle| = 90°
+        return np.sign(angle) * np.cross(a, v) + a * (a @ v)
+
     knee = hip + femur.length * rotated(femur.direction)
     ankle = knee + tibia.length * rotated(tibia.direction)
     np.testing.assert_allclose(posed[names.index("lfemur")], knee, atol=1e-12)
@@ -174,7 +195,9 @@ def test_lfemur_rx_rotates_the_leg_about_the_bones_own_x_axis(skeleton35, angle:
 def test_root_translation_and_rotation(skeleton35) -> None:
     rest = rest_pose(skeleton35)
     channels = channel_layout(skeleton35)
-    moved = forward_kinematics(skeleton35, channels, _pose(skeleton35, root_tx=1.0, root_ty=2.0, root_tz=-3.0))
+    moved = forward_kinematics(
+        skeleton35, channels, _pose(skeleton35, root_tx=1.0, root_ty=2.0, root_tz=-3.0)
+    )
     np.testing.assert_allclose(moved, rest + [1.0, 2.0, -3.0], atol=1e-12)
     turned = forward_kinematics(skeleton35, channels, _pose(skeleton35, root_ry=90, root_tx=5.0))
     x, y, z = rest.T  # Ry(90°): (x, y, z) -> (z, y, -x), then the translation
@@ -205,7 +228,10 @@ def test_segments_and_joint_names(skeleton35) -> None:
     assert len(pairs) == 30 and len({child for _, child in pairs}) == 30
     for parent_index, child_index in pairs:
         assert skeleton35.parent[names[child_index]] == names[parent_index]
-    assert (0, names.index("lowerback")) in pairs and (names.index("lwrist"), names.index("lthumb")) in pairs
+    assert (0, names.index("lowerback")) in pairs and (
+        names.index("lwrist"),
+        names.index("lthumb"),
+    ) in pairs
 
 
 def test_batched_shapes_and_channel_order(walk, skeleton35) -> None:
@@ -213,9 +239,13 @@ def test_batched_shapes_and_channel_order(walk, skeleton35) -> None:
     flat = forward_kinematics(skeleton35, walk.channels, radians)
     batched = forward_kinematics(skeleton35, walk.channels, radians.reshape(2, 3, -1))
     np.testing.assert_array_equal(batched.reshape(6, 31, 3), flat)
-    np.testing.assert_array_equal(forward_kinematics(skeleton35, walk.channels, radians[4]), flat[4])
+    np.testing.assert_array_equal(
+        forward_kinematics(skeleton35, walk.channels, radians[4]), flat[4]
+    )
     permutation = np.random.default_rng(0).permutation(len(walk.channels))
-    shuffled = forward_kinematics(skeleton35, [walk.channels[i] for i in permutation], radians[:, permutation])
+    shuffled = forward_kinematics(
+        skeleton35, [walk.channels[i] for i in permutation], radians[:, permutation]
+    )
     np.testing.assert_allclose(shuffled, flat, atol=1e-12)
     with pytest.raises(ValueError, match="missing"):
         forward_kinematics(skeleton35, walk.channels[:-1], radians[:, :-1])

@@ -59,7 +59,11 @@ def test_bad_config_stops_before_any_job_naming_the_key(workdir, mirror, section
 
 def test_unquoted_trial_ids_are_rejected(workdir, mirror):
     # YAML reads 35_01 as the integer 3501: the schema must catch it.
-    cfg = (workdir / "config" / "config.yaml").read_text().replace('eval_trial: "74_03"', "eval_trial: 74_03")
+    cfg = (
+        (workdir / "config" / "config.yaml")
+        .read_text()
+        .replace('eval_trial: "74_03"', "eval_trial: 74_03")
+    )
     (workdir / "config" / "config.yaml").write_text(cfg)
     proc = run_snakemake(workdir, "-n", "--cores", "1", mirror=mirror, check=False)
     assert proc.returncode != 0 and "7403" in proc.stdout + proc.stderr
@@ -67,7 +71,14 @@ def test_unquoted_trial_ids_are_rejected(workdir, mirror):
 
 @pytest.mark.e2e
 def test_workflow_builds_walking_dataset_from_mirror(workdir, mirror):
-    run_snakemake(workdir, "--cores", "2", "results/data/walking.npz", "results/data/availability.json", mirror=mirror)
+    run_snakemake(
+        workdir,
+        "--cores",
+        "2",
+        "results/data/walking.npz",
+        "results/data/availability.json",
+        mirror=mirror,
+    )
     meta = json.loads((workdir / "results/data/walking.json").read_text())
     with np.load(workdir / "results/data/walking.npz") as z:
         seq, rad = z["sequences"], z["radians"]
@@ -76,7 +87,15 @@ def test_workflow_builds_walking_dataset_from_mirror(workdir, mirror):
     assert set(walk_trials) <= set(available) and len(walk_trials) == 13
     assert seq.shape == (13, 70, 50) and rad.shape == seq.shape
     assert sorted(meta["dropped_low_variance_channels"]) == sorted(
-        ["rclavicle.ry", "rclavicle.rz", "lclavicle.ry", "lclavicle.rz", "rfingers.rx", "lfingers.rx"])
+        [
+            "rclavicle.ry",
+            "rclavicle.rz",
+            "lclavicle.ry",
+            "lclavicle.rz",
+            "rfingers.rx",
+            "lfingers.rx",
+        ]
+    )
     assert all(not c.startswith("root.") for c in meta["channels"])
     # zero mean within [-1, 1] per channel, and the stored map gives radians back
     assert np.allclose(seq.reshape(-1, 50).mean(axis=0), 0, atol=1e-9)
@@ -107,7 +126,14 @@ def test_walking_model_protocol_evaluates_every_movement_with_the_walking_models
     path.write_text(yaml.safe_dump(cfg))
     # Build the data first so that the checkpoint resolves and the evaluation jobs show.
     run_snakemake(workdir, "--cores", "2", "results/data/availability.json", mirror=mirror)
-    out = run_snakemake(workdir, "-n", "--cores", "1", "results/metrics/aedmp/kicking_seed0.json",
-                        "results/metrics/pca_dmp/kicking.json", mirror=mirror).stdout
+    out = run_snakemake(
+        workdir,
+        "-n",
+        "--cores",
+        "1",
+        "results/metrics/aedmp/kicking_seed0.json",
+        "results/metrics/pca_dmp/kicking.json",
+        mirror=mirror,
+    ).stdout
     assert "results/models/walking/aedmp_seed0.pt" in out and "results/models/kicking/" not in out
     assert "reference" not in out or "results/data/walking.npz" in out

@@ -54,8 +54,12 @@ def add_convert(subparsers: argparse._SubParsersAction) -> None:
         "values in file units (degrees for angles, ASF length units for root.tx/ty/tz).",
     )
     parser.add_argument("amc", metavar="TRIAL.amc", help="AMC motion file")
-    parser.add_argument("--asf", required=True, metavar="SUBJECT.asf", help="the subject's ASF skeleton file")
-    parser.add_argument("-o", "--output", required=True, metavar="OUT.csv", help="CSV file to write (atomically)")
+    parser.add_argument(
+        "--asf", required=True, metavar="SUBJECT.asf", help="the subject's ASF skeleton file"
+    )
+    parser.add_argument(
+        "-o", "--output", required=True, metavar="OUT.csv", help="CSV file to write (atomically)"
+    )
     parser.set_defaults(handler=run_convert)
 
 
@@ -63,14 +67,25 @@ def run_export_amc(args: argparse.Namespace) -> int:
     """Write a model's reconstruction (or, with --unit/--level, generation) of a trial as AMC."""
     from aedmp.data.asf import parse_asf
     from aedmp.data.preprocess import load_dataset
-    from aedmp.experiments.amc_export import model_trial_motion, resample_to_source_rate, window_frames_of, write_amc
+    from aedmp.experiments.amc_export import (
+        model_trial_motion,
+        resample_to_source_rate,
+        window_frames_of,
+        write_amc,
+    )
     from aedmp.models.training import load_checkpoint
 
     skeleton = parse_asf(args.asf)
     dataset = load_dataset(args.data)
     try:
-        frames, info = model_trial_motion(load_checkpoint(args.model), dataset, args.trial, segment=args.segment,
-                                          unit=args.unit, level=args.level)
+        frames, info = model_trial_motion(
+            load_checkpoint(args.model),
+            dataset,
+            args.trial,
+            segment=args.segment,
+            unit=args.unit,
+            level=args.level,
+        )
     except (KeyError, ValueError) as exc:
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"aedmp {args.command}: error: {message}", file=sys.stderr)
@@ -78,16 +93,29 @@ def run_export_amc(args: argparse.Namespace) -> int:
     window = window_frames_of(dataset)
     if args.source_rate:
         if window is None:
-            print(f"aedmp {args.command}: error: --source-rate needs a window-segmented dataset", file=sys.stderr)
+            print(
+                f"aedmp {args.command}: error: --source-rate needs a window-segmented dataset",
+                file=sys.stderr,
+            )
             return EXIT_BAD_INPUT
         frames = resample_to_source_rate(frames, window)
     generated = "" if args.unit is None else f", latent unit {args.unit} held at {args.level}"
-    write_amc(args.output, frames, dataset.all_channels, skeleton, comments=[
-        f"aedmp export-amc: {info['kind']} {args.model} on {args.data}, trial {args.trial} "
-        f"(sequence {info['sequence_index']}){generated}",
-        "root and non-modelled channels from the trial's sequence; "
-        + ("resampled to 120 Hz" if args.source_rate else f"{frames.shape[0]} frames of the dataset's time grid"),
-    ])
+    write_amc(
+        args.output,
+        frames,
+        dataset.all_channels,
+        skeleton,
+        comments=[
+            f"aedmp export-amc: {info['kind']} {args.model} on {args.data}, trial {args.trial} "
+            f"(sequence {info['sequence_index']}){generated}",
+            "root and non-modelled channels from the trial's sequence; "
+            + (
+                "resampled to 120 Hz"
+                if args.source_rate
+                else f"{frames.shape[0]} frames of the dataset's time grid"
+            ),
+        ],
+    )
     return EXIT_OK
 
 
@@ -101,16 +129,31 @@ def add_export_amc(subparsers: argparse._SubParsersAction) -> None:
         "checkpoint must have been trained on DATA), an autoencoder checkpoint its reconstruction. "
         "--unit U --level L hold latent unit U at L (tanh units) over every frame, as in III-C.",
     )
-    parser.add_argument("--model", required=True, metavar="M.pt", help="AE-DMP or autoencoder checkpoint")
-    parser.add_argument("--data", required=True, metavar="D.npz", help="the dataset (results/data/NAME.npz)")
-    parser.add_argument("--asf", required=True, metavar="S.asf", help="the subject's ASF skeleton file")
+    parser.add_argument(
+        "--model", required=True, metavar="M.pt", help="AE-DMP or autoencoder checkpoint"
+    )
+    parser.add_argument(
+        "--data", required=True, metavar="D.npz", help="the dataset (results/data/NAME.npz)"
+    )
+    parser.add_argument(
+        "--asf", required=True, metavar="S.asf", help="the subject's ASF skeleton file"
+    )
     parser.add_argument("--trial", required=True, metavar="T", help="trial id, e.g. 35_01")
-    parser.add_argument("--segment", type=int, default=0, help="which of the trial's sequences (default 0)")
+    parser.add_argument(
+        "--segment", type=int, default=0, help="which of the trial's sequences (default 0)"
+    )
     parser.add_argument("--unit", type=int, default=None, metavar="U", help="latent unit to set")
-    parser.add_argument("--level", type=float, default=None, metavar="L", help="value of --unit over every frame")
-    parser.add_argument("--source-rate", action="store_true",
-                        help="resample to the source's 120 Hz so that viewers play it at real speed")
-    parser.add_argument("-o", "--output", required=True, metavar="OUT.amc", help="AMC file to write (atomically)")
+    parser.add_argument(
+        "--level", type=float, default=None, metavar="L", help="value of --unit over every frame"
+    )
+    parser.add_argument(
+        "--source-rate",
+        action="store_true",
+        help="resample to the source's 120 Hz so that viewers play it at real speed",
+    )
+    parser.add_argument(
+        "-o", "--output", required=True, metavar="OUT.amc", help="AMC file to write (atomically)"
+    )
     parser.set_defaults(handler=run_export_amc)
 
 

@@ -282,7 +282,11 @@ def _difference_stencils(n_frames: int) -> tuple[np.ndarray, np.ndarray]:
     first, second = np.zeros((n_frames, n_frames)), np.zeros((n_frames, n_frames))
     interior = np.arange(1, n_frames - 1)
     first[interior, interior - 1], first[interior, interior + 1] = -0.5, 0.5
-    second[interior, interior - 1], second[interior, interior], second[interior, interior + 1] = 1.0, -2.0, 1.0
+    second[interior, interior - 1], second[interior, interior], second[interior, interior + 1] = (
+        1.0,
+        -2.0,
+        1.0,
+    )
     first[0, :3] = [-1.5, 2.0, -0.5]
     first[-1, -3:] = [0.5, -2.0, 1.5]
     second[0, :4] = [2.0, -5.0, 4.0, -1.0]
@@ -387,7 +391,11 @@ def fit_forcing_weights(
     if amplitude is None or ridge == 0.0:
         # one (K, T) solution operator shared by every demonstration and channel
         if ridge == 0.0:
-            rcond = max(n_frames, n_kernels) * torch.finfo(torch.float64).eps if rcond is None else rcond
+            rcond = (
+                max(n_frames, n_kernels) * torch.finfo(torch.float64).eps
+                if rcond is None
+                else rcond
+            )
             keep = sv > rcond * sv.max()
             gains = torch.where(keep, 1.0 / torch.where(keep, sv, 1.0), 0.0)
         else:
@@ -652,7 +660,7 @@ class DMP:
         params = ", ".join(f"{k}={v!r}" for k, v in vars(self).items() if not k.endswith("_"))
         return f"DMP({params})"
 
-    def fit(self, Y: np.ndarray | Tensor, dt: float | None = None) -> "DMP":
+    def fit(self, Y: np.ndarray | Tensor, dt: float | None = None) -> DMP:
         """Fit one DMP per demonstration and channel.
 
         Args:
@@ -661,7 +669,9 @@ class DMP:
         """
         _check_forcing(self.forcing)
         if self.initial_velocity not in ("demo", "zero"):
-            raise ValueError(f"initial_velocity must be 'demo' or 'zero', got {self.initial_velocity!r}")
+            raise ValueError(
+                f"initial_velocity must be 'demo' or 'zero', got {self.initial_velocity!r}"
+            )
         self._numpy_io = isinstance(Y, np.ndarray)
         y = torch.as_tensor(Y)
         if not y.is_floating_point():

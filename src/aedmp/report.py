@@ -17,14 +17,25 @@ import math
 import platform
 import subprocess
 import sys
+from collections.abc import Iterable, Mapping, Sequence
 from importlib import metadata
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
 
 from aedmp.experiments import paper
 
 VERDICT_FACTOR = 2.0
-PACKAGES = ["aedmp", "torch", "numpy", "scipy", "pandas", "matplotlib", "snakemake", "pyyaml", "jsonschema", "pillow"]
+PACKAGES = [
+    "aedmp",
+    "torch",
+    "numpy",
+    "scipy",
+    "pandas",
+    "matplotlib",
+    "snakemake",
+    "pyyaml",
+    "jsonschema",
+    "pillow",
+]
 
 
 def verdict(ours: float | None, theirs: float | None) -> str:
@@ -58,12 +69,22 @@ def _ours(m: dict | None) -> str:
     if not m:
         return "–"
     spread = m.get("seed_spread")
-    return f"{fmt(m['mse'])} ± {fmt(m['sd'])}" + (f" (seeds {m.get('seeds')}: ±{fmt(spread)})" if spread else "")
+    return f"{fmt(m['mse'])} ± {fmt(m['sd'])}" + (
+        f" (seeds {m.get('seeds')}: ±{fmt(spread)})" if spread else ""
+    )
 
 
-def table1_section(metrics: Mapping[tuple[str, str], dict], availability: Mapping[str, dict], movements: Sequence[str]) -> list[str]:
-    lines = ["## Table I: model error per movement (MSE ± SD, rad²)", "",
-             "| movement | model | paper | ours | verdict |", "|---|---|---|---|---|"]
+def table1_section(
+    metrics: Mapping[tuple[str, str], dict],
+    availability: Mapping[str, dict],
+    movements: Sequence[str],
+) -> list[str]:
+    lines = [
+        "## Table I: model error per movement (MSE ± SD, rad²)",
+        "",
+        "| movement | model | paper | ours | verdict |",
+        "|---|---|---|---|---|",
+    ]
     for movement in movements:
         for model in ("aedmp", "noninteg", "dmp", "pca_dmp"):
             p_mse, p_sd = paper.TABLE1[movement][model]
@@ -72,37 +93,62 @@ def table1_section(metrics: Mapping[tuple[str, str], dict], availability: Mappin
             if not m:
                 skipped = availability.get(movement, {}).get("trials_skipped", [])
                 v += f" (trials missing from the data source: {', '.join(skipped) or '?'})"
-            lines.append(f"| {paper.MOVEMENT_LABELS[movement]} | {paper.MODEL_LABELS[model]} | "
-                         f"{fmt(p_mse)} ± {fmt(p_sd)} | {_ours(m)} | {v} |")
+            lines.append(
+                f"| {paper.MOVEMENT_LABELS[movement]} | {paper.MODEL_LABELS[model]} | "
+                f"{fmt(p_mse)} ± {fmt(p_sd)} | {_ours(m)} | {v} |"
+            )
     lines.append("")
-    lines += ["### Orderings claimed in III-B", "", "| claim | movement | verdict |", "|---|---|---|"]
-    claims = [("aedmp", "noninteg", "AE-DMP better than non-integrated"), ("aedmp", "dmp", "AE-DMP better than DMP"),
-              ("aedmp", "pca_dmp", "AE-DMP better than PCA-DMP")]
+    lines += [
+        "### Orderings claimed in III-B",
+        "",
+        "| claim | movement | verdict |",
+        "|---|---|---|",
+    ]
+    claims = [
+        ("aedmp", "noninteg", "AE-DMP better than non-integrated"),
+        ("aedmp", "dmp", "AE-DMP better than DMP"),
+        ("aedmp", "pca_dmp", "AE-DMP better than PCA-DMP"),
+    ]
     for better, worse, text in claims:
         for movement in movements:
-            lines.append(f"| {text} | {paper.MOVEMENT_LABELS[movement]} | "
-                         f"{ordering_verdict(metrics.get((movement, better)), metrics.get((movement, worse)))} |")
+            lines.append(
+                f"| {text} | {paper.MOVEMENT_LABELS[movement]} | "
+                f"{ordering_verdict(metrics.get((movement, better)), metrics.get((movement, worse)))} |"
+            )
     gains = {}
     for movement in movements:
         a, n = metrics.get((movement, "aedmp")), metrics.get((movement, "noninteg"))
         if a and n:
             gains[movement] = n["mse"] / a["mse"]
     if gains:
-        lines += ["", "Improvement of AE-DMP over the non-integrated model (MSE ratio non-integrated / AE-DMP; "
-                  "the paper claims it is largest for kicking and tai chi): "
-                  + ", ".join(f"{paper.MOVEMENT_LABELS[m]} {g:.2f}" for m, g in gains.items()), ""]
+        lines += [
+            "",
+            "Improvement of AE-DMP over the non-integrated model (MSE ratio non-integrated / AE-DMP; "
+            "the paper claims it is largest for kicking and tai chi): "
+            + ", ".join(f"{paper.MOVEMENT_LABELS[m]} {g:.2f}" for m, g in gains.items()),
+            "",
+        ]
     return lines
 
 
-def claim_row(name: str, paper_value: tuple[float, float], ours: dict | None, note: str = "") -> str:
+def claim_row(
+    name: str, paper_value: tuple[float, float], ours: dict | None, note: str = ""
+) -> str:
     v = verdict(ours["mse"] if ours else None, paper_value[0])
     return f"| {name} | {fmt(paper_value[0])} ± {fmt(paper_value[1])} | {_ours(ours)} | {v}{(' — ' + note) if note else ''} |"
 
 
 def data_section(availability: Mapping) -> list[str]:
-    lines = ["## Data used", "", "| dataset | trials used | trials skipped (not in the data source) |", "|---|---|---|"]
+    lines = [
+        "## Data used",
+        "",
+        "| dataset | trials used | trials skipped (not in the data source) |",
+        "|---|---|---|",
+    ]
     for name, entry in availability["datasets"].items():
-        lines.append(f"| {name} | {' '.join(entry['trials_used']) or '–'} | {' '.join(entry['trials_skipped']) or '–'} |")
+        lines.append(
+            f"| {name} | {' '.join(entry['trials_used']) or '–'} | {' '.join(entry['trials_skipped']) or '–'} |"
+        )
     return lines + [""]
 
 
@@ -118,7 +164,9 @@ def versions() -> dict[str, str]:
 
 def git_state(repo: Path) -> dict:
     def run(*args: str) -> str:
-        return subprocess.run(["git", *args], cwd=repo, capture_output=True, text=True, timeout=30).stdout.strip()
+        return subprocess.run(
+            ["git", *args], cwd=repo, capture_output=True, text=True, timeout=30
+        ).stdout.strip()
 
     try:
         commit = run("rev-parse", "HEAD")
@@ -141,16 +189,31 @@ def read_benchmarks(paths: Iterable[Path]) -> dict[str, dict]:
             continue
         head, values = lines[0].split("\t"), lines[1].split("\t")
         row = dict(zip(head, values))
-        out[str(path)] = {"s": float(row.get("s", "nan")), "max_rss_mb": float(row.get("max_rss", "nan") or "nan")}
+        out[str(path)] = {
+            "s": float(row.get("s", "nan")),
+            "max_rss_mb": float(row.get("max_rss", "nan") or "nan"),
+        }
     return out
 
 
-def build_provenance(*, repo: Path, config: Mapping, status_files: Iterable[Path], benchmark_files: Iterable[Path]) -> dict:
+def build_provenance(
+    *, repo: Path, config: Mapping, status_files: Iterable[Path], benchmark_files: Iterable[Path]
+) -> dict:
     data = {}
     for path in status_files:
         entry = json.loads(Path(path).read_text())
-        data[entry["trial"]] = {k: entry.get(k) for k in ("status", "amc_canonical_sha256", "asf_canonical_sha256",
-                                                           "frames", "fetched_from", "looked_at", "reason")}
+        data[entry["trial"]] = {
+            k: entry.get(k)
+            for k in (
+                "status",
+                "amc_canonical_sha256",
+                "asf_canonical_sha256",
+                "frames",
+                "fetched_from",
+                "looked_at",
+                "reason",
+            )
+        }
     bench = read_benchmarks(Path(p) for p in benchmark_files)
     return {
         "git": git_state(repo),
@@ -168,8 +231,10 @@ def provenance_section(prov: Mapping) -> list[str]:
     v = prov["versions"]
     git = prov["git"]
     return [
-        "## Provenance", "",
-        f"- git commit `{git.get('commit')}`" + (" (working tree had uncommitted changes)" if git.get("dirty") else ""),
+        "## Provenance",
+        "",
+        f"- git commit `{git.get('commit')}`"
+        + (" (working tree had uncommitted changes)" if git.get("dirty") else ""),
         f"- config sha256 `{prov['config_sha256'][:16]}…`, seeds {prov['seeds']}",
         "- software: " + ", ".join(f"{k} {val}" for k, val in v.items()),
         f"- summed job time (Snakemake benchmarks): {prov['benchmark_total_s']:.0f} s over {len(prov['benchmarks'])} jobs",
@@ -178,20 +243,46 @@ def provenance_section(prov: Mapping) -> list[str]:
 
 
 def iiib_section(walk: dict) -> list[str]:
-    ours = {"mse": walk["mse"], "sd": walk["sd"], "seed_spread": walk.get("seed_spread"), "seeds": walk.get("seeds")} if walk.get("mse") is not None else None
-    return ["## Section III-B: AE-DMP on walking", "", "| claim | paper | ours | verdict |", "|---|---|---|---|",
-            claim_row("joint-space MSE of AE-DMP on walking", paper.WALKING_IIIB, ours, f"eval trial {walk.get('eval_trial')}"), ""]
+    ours = (
+        {
+            "mse": walk["mse"],
+            "sd": walk["sd"],
+            "seed_spread": walk.get("seed_spread"),
+            "seeds": walk.get("seeds"),
+        }
+        if walk.get("mse") is not None
+        else None
+    )
+    return [
+        "## Section III-B: AE-DMP on walking",
+        "",
+        "| claim | paper | ours | verdict |",
+        "|---|---|---|---|",
+        claim_row(
+            "joint-space MSE of AE-DMP on walking",
+            paper.WALKING_IIIB,
+            ours,
+            f"eval trial {walk.get('eval_trial')}",
+        ),
+        "",
+    ]
 
 
-TABLE2_JOINTS = {"right_leg": ["hip pitch", "hip yaw", "hip roll", "knee pitch"],
-                 "left_arm": ["shoulder pitch", "shoulder yaw", "shoulder roll", "elbow pitch"]}
+TABLE2_JOINTS = {
+    "right_leg": ["hip pitch", "hip yaw", "hip roll", "knee pitch"],
+    "left_arm": ["shoulder pitch", "shoulder yaw", "shoulder roll", "elbow pitch"],
+}
 
 
 def table2_section(imputation: dict) -> list[str]:
-    lines = ["## Table II: missing-joint imputation (MSE ± SD, rad²)", "",
-             f"Test data: {imputation.get('test_data_note', '')}", "",
-             "| case | joint (channel) | paper | ours (DAE, k steps) | verdict | per-channel mean | PCA (iterative) |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "## Table II: missing-joint imputation (MSE ± SD, rad²)",
+        "",
+        f"Test data: {imputation.get('test_data_note', '')}",
+        "",
+        "| case | joint (channel) | paper | ours (DAE, k steps) | verdict | per-channel mean | PCA (iterative) |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for case, joints in TABLE2_JOINTS.items():
         entry = imputation["cases"].get(case)
         if not entry:
@@ -202,72 +293,133 @@ def table2_section(imputation: dict) -> list[str]:
             mean = base.get("mean", {}).get("per_joint", {}).get(channel)
             pca = base.get("pca_iterative", {}).get("per_joint", {}).get(channel)
             p = paper.TABLE2[case][joint]
-            lines.append(f"| {case.replace('_', ' ')} | {joint} (`{channel}`) | {fmt(p[0])} ± {fmt(p[1])} | {_ours(ours)} | "
-                         f"{verdict(ours['mse'], p[0])} | {fmt(mean['mse']) if mean else '–'} | {fmt(pca['mse']) if pca else '–'} |")
+            lines.append(
+                f"| {case.replace('_', ' ')} | {joint} (`{channel}`) | {fmt(p[0])} ± {fmt(p[1])} | {_ours(ours)} | "
+                f"{verdict(ours['mse'], p[0])} | {fmt(mean['mse']) if mean else '–'} | {fmt(pca['mse']) if pca else '–'} |"
+            )
     return lines + [""]
 
 
 def missing_section_section(ms: dict) -> list[str]:
-    lines = ["## Section III-E: missing section (first 10 frames observed, last 60 filled)", "",
-             f"Method: {ms.get('method', '')}", "", "| model | MSE ± SD (rad²) | verdict vs paper |", "|---|---|---|",
-             f"| paper (AE-DMP) | {fmt(paper.MISSING_SECTION[0])} ± {fmt(paper.MISSING_SECTION[1])} | |",
-             f"| AE-DMP (ours) | {_ours({**ms['aedmp'], 'seeds': ms.get('seeds')})} | {verdict(ms['aedmp']['mse'], paper.MISSING_SECTION[0])} |"]
+    lines = [
+        "## Section III-E: missing section (first 10 frames observed, last 60 filled)",
+        "",
+        f"Method: {ms.get('method', '')}",
+        "",
+        "| model | MSE ± SD (rad²) | verdict vs paper |",
+        "|---|---|---|",
+        f"| paper (AE-DMP) | {fmt(paper.MISSING_SECTION[0])} ± {fmt(paper.MISSING_SECTION[1])} | |",
+        f"| AE-DMP (ours) | {_ours({**ms['aedmp'], 'seeds': ms.get('seeds')})} | {verdict(ms['aedmp']['mse'], paper.MISSING_SECTION[0])} |",
+    ]
     for name, b in ms.get("baselines", {}).items():
-        lines.append(f"| {name.replace('_', ' ')} (baseline) | {fmt(b['mse'])} ± {fmt(b.get('sd'))} | |")
+        lines.append(
+            f"| {name.replace('_', ' ')} (baseline) | {fmt(b['mse'])} ± {fmt(b.get('sd'))} | |"
+        )
     return lines + [""]
 
 
 def generation_section(gen: dict) -> list[str]:
     seed0 = gen["per_seed"][str(gen.get("figure_seed", 0))]
     ref = seed0["reference"]
-    lines = ["## Section III-C: novel motion generation (sparse AE-DMP, walking + jogging)", "",
-             "The paper could not evaluate this numerically; we measure its claim that the generated motion keeps "
-             "walking's rhythm while its posture moves to jogging.", "",
-             f"- latent unit classes (seed {gen.get('figure_seed', 0)}): {seed0['unit_classes']}; generating unit "
-             f"{seed0['generating_unit']}" + (f" (fallback: {seed0.get('generating_unit_rule')})" if seed0.get("generating_unit_fallback") else ""),
-             f"- stride period: walking {ref['walking_stride_period_s']['mean']:.3f} s, jogging {ref['jogging_stride_period_s']['mean']:.3f} s", "",
-             "| step | unit level α (0 = walking, 1 = jogging) | stride period (s) | posture: fraction of the way walk → jog |",
-             "|---|---|---|---|"]
+    lines = [
+        "## Section III-C: novel motion generation (sparse AE-DMP, walking + jogging)",
+        "",
+        "The paper could not evaluate this numerically; we measure its claim that the generated motion keeps "
+        "walking's rhythm while its posture moves to jogging.",
+        "",
+        f"- latent unit classes (seed {gen.get('figure_seed', 0)}): {seed0['unit_classes']}; generating unit "
+        f"{seed0['generating_unit']}"
+        + (
+            f" (fallback: {seed0.get('generating_unit_rule')})"
+            if seed0.get("generating_unit_fallback")
+            else ""
+        ),
+        f"- stride period: walking {ref['walking_stride_period_s']['mean']:.3f} s, jogging {ref['jogging_stride_period_s']['mean']:.3f} s",
+        "",
+        "| step | unit level α (0 = walking, 1 = jogging) | stride period (s) | posture: fraction of the way walk → jog |",
+        "|---|---|---|---|",
+    ]
     for i, step in enumerate(gen["across_seeds"]["steps"]):
-        lines.append(f"| {i} | {step['alpha']:.2f} | {step['stride_period_s']['mean']:.3f} ± {step['stride_period_s']['sd']:.3f} | "
-                     f"{step['fraction_walk_to_jog']['mean']:.3f} ± {step['fraction_walk_to_jog']['sd']:.3f} |")
+        lines.append(
+            f"| {i} | {step['alpha']:.2f} | {step['stride_period_s']['mean']:.3f} ± {step['stride_period_s']['sd']:.3f} | "
+            f"{step['fraction_walk_to_jog']['mean']:.3f} ± {step['fraction_walk_to_jog']['sd']:.3f} |"
+        )
     last = gen["across_seeds"]["steps"][-1]
     walk_p, jog_p = ref["walking_stride_period_s"]["mean"], ref["jogging_stride_period_s"]["mean"]
-    keeps_rhythm = abs(last["stride_period_s"]["mean"] - walk_p) < abs(last["stride_period_s"]["mean"] - jog_p)
+    keeps_rhythm = abs(last["stride_period_s"]["mean"] - walk_p) < abs(
+        last["stride_period_s"]["mean"] - jog_p
+    )
     moves = last["fraction_walk_to_jog"]["mean"] > 0.5
-    lines += ["", f"Verdict: rhythm kept (closer to walking's period): **{'holds' if keeps_rhythm else 'fails'}**; "
-              f"posture moves past half-way to jogging: **{'holds' if moves else 'fails'}**.", ""]
+    lines += [
+        "",
+        f"Verdict: rhythm kept (closer to walking's period): **{'holds' if keeps_rhythm else 'fails'}**; "
+        f"posture moves past half-way to jogging: **{'holds' if moves else 'fails'}**.",
+        "",
+    ]
     return lines
 
 
 def goal_change_section(goal: dict) -> list[str]:
-    lines = ["## Section III-F: changing the goal attractor (punching)", "", f"{goal.get('note', '')}", "",
-             "| seed | max end-point distance to shifted goal | end point follows the offset (shift ratio) | max jerk ratio (joint space) vs unshifted |",
-             "|---|---|---|---|"]
+    lines = [
+        "## Section III-F: changing the goal attractor (punching)",
+        "",
+        f"{goal.get('note', '')}",
+        "",
+        "| seed | max end-point distance to shifted goal | end point follows the offset (shift ratio) | max jerk ratio (joint space) vs unshifted |",
+        "|---|---|---|---|",
+    ]
     for seed, s in goal["per_seed"].items():
-        ratios = [o["shift_ratio"] for o in s["per_offset"] if o.get("shift_ratio") is not None]  # undefined at offset 0
-        lines.append(f"| {seed} | {s['end_distance_max']:.3f} | {min(ratios):.3f}–{max(ratios):.3f} | {s['msj_joint_ratio_max']:.2f} |")
+        ratios = [
+            o["shift_ratio"] for o in s["per_offset"] if o.get("shift_ratio") is not None
+        ]  # undefined at offset 0
+        lines.append(
+            f"| {seed} | {s['end_distance_max']:.3f} | {min(ratios):.3f}–{max(ratios):.3f} | {s['msj_joint_ratio_max']:.2f} |"
+        )
     return lines + [""]
 
 
 def fig5_section(smooth: dict) -> list[str]:
-    return ["## Fig 5: smoothness of the kicking latent trajectory", "",
-            f"Mean squared jerk of the encoder latent: AE-DMP {smooth['aedmp']['mean_squared_jerk']:.3g}, non-integrated "
-            f"{smooth['noninteg']['mean_squared_jerk']:.3g} (ratio {smooth['ratio_noninteg_over_aedmp']:.2f}); claim "
-            f"'integrated is smoother': **{'holds' if smooth['aedmp_smoother'] else 'fails'}**.", ""]
+    return [
+        "## Fig 5: smoothness of the kicking latent trajectory",
+        "",
+        f"Mean squared jerk of the encoder latent: AE-DMP {smooth['aedmp']['mean_squared_jerk']:.3g}, non-integrated "
+        f"{smooth['noninteg']['mean_squared_jerk']:.3g} (ratio {smooth['ratio_noninteg_over_aedmp']:.2f}); claim "
+        f"'integrated is smoother': **{'holds' if smooth['aedmp_smoother'] else 'fails'}**.",
+        "",
+    ]
 
 
-def build_report(*, availability: dict, table1_metrics: Mapping[tuple[str, str], dict], movements: Sequence[str],
-                 walking_iiib: dict, imputation: dict | None, missing_section: dict | None, generation: dict | None,
-                 goal_change: dict | None, fig5: dict | None, provenance: dict, figures: Sequence[str]) -> str:
-    lines = ["# AE-DMP reproduction report", "",
-             "Generated by the workflow from the metrics files (`aedmp.report`); every number below comes from "
-             "`results/metrics/`. Verdicts: ratio ours/paper within [1/2, 2] = reproduced, < 1/2 = better, > 2 = worse.", ""]
+def build_report(
+    *,
+    availability: dict,
+    table1_metrics: Mapping[tuple[str, str], dict],
+    movements: Sequence[str],
+    walking_iiib: dict,
+    imputation: dict | None,
+    missing_section: dict | None,
+    generation: dict | None,
+    goal_change: dict | None,
+    fig5: dict | None,
+    provenance: dict,
+    figures: Sequence[str],
+) -> str:
+    lines = [
+        "# AE-DMP reproduction report",
+        "",
+        "Generated by the workflow from the metrics files (`aedmp.report`); every number below comes from "
+        "`results/metrics/`. Verdicts: ratio ours/paper within [1/2, 2] = reproduced, < 1/2 = better, > 2 = worse.",
+        "",
+    ]
     lines += provenance_section(provenance) + data_section(availability)
     lines += table1_section(table1_metrics, availability["datasets"], movements)
     lines += iiib_section(walking_iiib)
-    for section, value in ((fig5_section, fig5), (table2_section, imputation), (missing_section_section, missing_section),
-                           (generation_section, generation), (goal_change_section, goal_change)):
+    for section, value in (
+        (fig5_section, fig5),
+        (table2_section, imputation),
+        (missing_section_section, missing_section),
+        (generation_section, generation),
+        (goal_change_section, goal_change),
+    ):
         if value:
             lines += section(value)
     lines += ["## Figures", ""] + [f"- `{f}`" for f in figures] + [""]

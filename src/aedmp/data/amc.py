@@ -68,7 +68,9 @@ class Motion:
 
     def __post_init__(self) -> None:
         if self.frames.ndim != 2 or self.frames.shape[1] != len(self.channels):
-            raise ValueError(f"frames of shape {self.frames.shape} do not match {len(self.channels)} channels")
+            raise ValueError(
+                f"frames of shape {self.frames.shape} do not match {len(self.channels)} channels"
+            )
         if self.angle_unit not in ("deg", "rad"):
             raise ValueError(f"angle_unit must be 'deg' or 'rad', not {self.angle_unit!r}")
 
@@ -111,11 +113,15 @@ def channel_layout(skeleton: Skeleton, bone_order: Sequence[str] | None = None) 
     required = (ROOT, *skeleton.dof_bones)
     order = tuple(required if bone_order is None else bone_order)
     if len(set(order)) != len(order) or set(order) != set(required):
-        raise ValueError(f"bone order {order} is not a permutation of root and the bones with dofs {required}")
+        raise ValueError(
+            f"bone order {order} is not a permutation of root and the bones with dofs {required}"
+        )
     return tuple(channel for bone in order for channel in bone_channel_names(skeleton, bone))
 
 
-def parse_amc(path: str | os.PathLike, skeleton: Skeleton, frame_rate: float = CMU_FRAME_RATE) -> Motion:
+def parse_amc(
+    path: str | os.PathLike, skeleton: Skeleton, frame_rate: float = CMU_FRAME_RATE
+) -> Motion:
     """Parse the AMC file at ``path``. Raises ParseError (bad content) or OSError (I/O)."""
     return parse_amc_text(read_text(path), skeleton, source=str(path), frame_rate=frame_rate)
 
@@ -136,18 +142,28 @@ def parse_amc_text(
             if not stripped.startswith(":"):
                 break
             if stripped not in _HEADER_KEYWORDS:
-                raise ParseError(source, index + 1, "a header keyword (" + ", ".join(_HEADER_KEYWORDS) + ")", stripped)
+                raise ParseError(
+                    source,
+                    index + 1,
+                    "a header keyword (" + ", ".join(_HEADER_KEYWORDS) + ")",
+                    stripped,
+                )
             if stripped != ":FULLY-SPECIFIED":
                 unit = "deg" if stripped == ":DEGREES" else "rad"
                 if angle_unit not in (None, unit):
-                    raise ParseError(source, index + 1, "only one of :DEGREES and :RADIANS", stripped)
+                    raise ParseError(
+                        source, index + 1, "only one of :DEGREES and :RADIANS", stripped
+                    )
                 angle_unit = unit
         index += 1
     if angle_unit is None:
         angle_unit = skeleton.angle_unit
 
     # value count per bone allowed in a frame
-    arity = {ROOT: len(skeleton.root.order), **{name: len(skeleton.bones[name].dof) for name in skeleton.dof_bones}}
+    arity = {
+        ROOT: len(skeleton.root.order),
+        **{name: len(skeleton.bones[name].dof) for name in skeleton.dof_bones},
+    }
     n_bones = len(arity)
 
     # Frames. Value tokens are collected as strings and converted in one numpy call;
@@ -157,7 +173,9 @@ def parse_amc_text(
     bone_order: list[str] | None = None  # layout, fixed by frame 1
     slot: dict[str, int] = {}  # bone -> position in bone_order
     frame_number = 0
-    frame_lines: list[tuple[str, list[str], int]] = []  # (bone, value tokens, line) of current frame
+    frame_lines: list[
+        tuple[str, list[str], int]
+    ] = []  # (bone, value tokens, line) of current frame
     seen: set[str] = set()
     last_content_line = index
 
@@ -184,7 +202,8 @@ def parse_amc_text(
                 tokens.extend(values)
             line_numbers.append([number for _, _, number in ordered])
 
-    for index in range(index, n_lines):
+    first_frame_line = index
+    for index in range(first_frame_line, n_lines):
         parts = lines[index].split()
         if not parts:
             continue
@@ -206,9 +225,16 @@ def parse_amc_text(
         if expected_count is None:
             if head in skeleton.bones:
                 raise ParseError(source, number, f"a bone with dofs (bone '{head}' has none)", head)
-            raise ParseError(source, number, "a bone name from the skeleton or the next frame number", head)
+            raise ParseError(
+                source, number, "a bone name from the skeleton or the next frame number", head
+            )
         if head in seen:
-            raise ParseError(source, number, f"each bone once per frame ('{head}' repeated in frame {frame_number})", head)
+            raise ParseError(
+                source,
+                number,
+                f"each bone once per frame ('{head}' repeated in frame {frame_number})",
+                head,
+            )
         values = parts[1:]
         if len(values) != expected_count:
             raise ParseError(
@@ -233,5 +259,13 @@ def parse_amc_text(
         t, c = np.argwhere(~np.isfinite(frames))[0]
         bone = channels[c].split(".", 1)[0]
         line = line_numbers[t][bone_order.index(bone)]
-        raise ParseError(source, int(line), f"a finite number for '{bone}'", lines[line - 1].strip())
-    return Motion(frames=frames, channels=channels, angle_unit=angle_unit, frame_rate=frame_rate, source=source)
+        raise ParseError(
+            source, int(line), f"a finite number for '{bone}'", lines[line - 1].strip()
+        )
+    return Motion(
+        frames=frames,
+        channels=channels,
+        angle_unit=angle_unit,
+        frame_rate=frame_rate,
+        source=source,
+    )

@@ -222,7 +222,9 @@ class _AsfParser:
             if keyword not in sections:
                 raise self.fail(line, "a section keyword (" + ", ".join(sections) + ")", line.text)
             if keyword in seen:
-                raise self.fail(line, f"{keyword} only once (first at line {seen[keyword]})", line.text)
+                raise self.fail(
+                    line, f"{keyword} only once (first at line {seen[keyword]})", line.text
+                )
             seen[keyword] = line.number
             self.pos += 1
             sections[keyword](line)
@@ -265,7 +267,9 @@ class _AsfParser:
         for entry in self.body():
             key = entry.tokens[0]
             if key not in ("mass", "length", "angle"):
-                raise self.fail(entry, "a units entry 'mass X', 'length X' or 'angle deg|rad'", entry.text)
+                raise self.fail(
+                    entry, "a units entry 'mass X', 'length X' or 'angle deg|rad'", entry.text
+                )
             if key in self.units:
                 raise self.fail(entry, f"units '{key}' only once", entry.text)
             (value,) = self.arity(entry, 1, "one value")
@@ -274,7 +278,9 @@ class _AsfParser:
                     raise self.fail(entry, "angle unit 'deg' or 'rad'", value)
                 self.units[key] = value
             else:
-                scale = parse_float(value, path=self.source, line=entry.number, expected=f"a number for {key}")
+                scale = parse_float(
+                    value, path=self.source, line=entry.number, expected=f"a number for {key}"
+                )
                 if scale <= 0:
                     raise self.fail(entry, f"a positive {key} scale", value)
                 self.units[key] = scale
@@ -291,7 +297,9 @@ class _AsfParser:
             if key == "order":
                 order = tuple(token.upper() for token in entry.tokens[1:])
                 if sorted(order) != sorted(ROOT_CHANNELS):
-                    raise self.fail(entry, "root order: a permutation of " + " ".join(ROOT_CHANNELS), entry.text)
+                    raise self.fail(
+                        entry, "root order: a permutation of " + " ".join(ROOT_CHANNELS), entry.text
+                    )
                 fields[key] = order
             elif key == "axis":
                 (axis_order,) = self.arity(entry, 1, "a rotation order such as XYZ")
@@ -300,7 +308,9 @@ class _AsfParser:
                 values = self.arity(entry, 3, "three numbers")
                 fields[key] = _frozen_vector(self.floats(entry, values, f"a number in root {key}"))
             else:
-                raise self.fail(entry, "a root field (order, axis, position, orientation)", entry.text)
+                raise self.fail(
+                    entry, "a root field (order, axis, position, orientation)", entry.text
+                )
         for key in ("order", "axis", "position", "orientation"):
             if key not in fields:
                 raise self.fail(line, f"a root '{key}' line", line.text)
@@ -327,7 +337,11 @@ class _AsfParser:
             bone, id_line = self.bone_block(begin)
             first_id = ids.setdefault(bone.id, id_line.number)
             if first_id != id_line.number:
-                raise self.fail(id_line, f"a unique bone id ({bone.id} already used at line {first_id})", str(bone.id))
+                raise self.fail(
+                    id_line,
+                    f"a unique bone id ({bone.id} already used at line {first_id})",
+                    str(bone.id),
+                )
             self.bones[bone.name] = bone
 
     def bone_block(self, begin: _Line) -> tuple[Bone, _Line]:
@@ -340,7 +354,9 @@ class _AsfParser:
             entry = self.peek()
             if entry is None or entry.tokens[0].startswith(":"):
                 raise self.fail(
-                    entry, f"'end' closing the bone block begun at line {begin.number}", None if entry is None else entry.text
+                    entry,
+                    f"'end' closing the bone block begun at line {begin.number}",
+                    None if entry is None else entry.text,
                 )
             self.pos += 1
             key = entry.tokens[0]
@@ -350,7 +366,9 @@ class _AsfParser:
                 raise self.fail(entry, f"bone field '{key}' only once per block", entry.text)
             if key == "id":
                 (token,) = self.arity(entry, 1, "one integer")
-                fields[key] = parse_int(token, path=self.source, line=entry.number, expected="an integer bone id")
+                fields[key] = parse_int(
+                    token, path=self.source, line=entry.number, expected="an integer bone id"
+                )
                 id_line = entry
             elif key == "name":
                 (name,) = self.arity(entry, 1, "one bone name")
@@ -361,7 +379,9 @@ class _AsfParser:
                 fields[key] = _frozen_vector(self.floats(entry, values, "a number in direction"))
             elif key == "length":
                 (token,) = self.arity(entry, 1, "one number")
-                length = parse_float(token, path=self.source, line=entry.number, expected="a number for length")
+                length = parse_float(
+                    token, path=self.source, line=entry.number, expected="a number for length"
+                )
                 if length < 0:
                     raise self.fail(entry, "a non-negative bone length", token)
                 fields[key] = length
@@ -386,21 +406,31 @@ class _AsfParser:
                 fields[key] = True
             elif key in ("bodymass", "cofmass"):
                 (token,) = self.arity(entry, 1, "one number")
-                parse_float(token, path=self.source, line=entry.number, expected=f"a number for {key}")
+                parse_float(
+                    token, path=self.source, line=entry.number, expected=f"a number for {key}"
+                )
                 fields[key] = True
             else:
                 raise self.fail(
-                    entry, "a bone field (id, name, direction, length, axis, dof, limits) or 'end'", entry.text
+                    entry,
+                    "a bone field (id, name, direction, length, axis, dof, limits) or 'end'",
+                    entry.text,
                 )
         end = entry
         for key in ("id", "name", "direction", "length", "axis"):
             if key not in fields:
-                raise self.fail(end, f"a '{key}' line in the bone block begun at line {begin.number}", end.text)
+                raise self.fail(
+                    end, f"a '{key}' line in the bone block begun at line {begin.number}", end.text
+                )
         dof: tuple[str, ...] = fields.get("dof", ())
         if dof and limits_line is None:
             raise self.fail(end, f"a 'limits' line for dof {' '.join(dof)}", end.text)
         if limits_line is not None and len(limits) != len(dof):
-            raise self.fail(limits_line, f"{len(dof)} limit pairs, one per dof ({' '.join(dof)})", f"{len(limits)} pairs")
+            raise self.fail(
+                limits_line,
+                f"{len(dof)} limit pairs, one per dof ({' '.join(dof)})",
+                f"{len(limits)} pairs",
+            )
         assert id_line is not None and axis_order is not None  # set with the required id/axis
         bone = Bone(
             id=fields["id"],
@@ -437,7 +467,9 @@ class _AsfParser:
         self.arity(line, 0, "nothing (the hierarchy block goes on the following lines)")
         begin = self.peek()
         if begin is None or begin.tokens[0].startswith(":") or begin.tokens != ("begin",):
-            raise self.fail(begin, "'begin' opening the hierarchy block", None if begin is None else begin.text)
+            raise self.fail(
+                begin, "'begin' opening the hierarchy block", None if begin is None else begin.text
+            )
         self.pos += 1
         for entry in self.body():
             if entry.tokens == ("end",):
@@ -449,10 +481,14 @@ class _AsfParser:
         if self.hierarchy_end is None:
             found = self.peek()
             raise self.fail(
-                found, f"'end' closing the hierarchy block begun at line {begin.number}", None if found is None else found.text
+                found,
+                f"'end' closing the hierarchy block begun at line {begin.number}",
+                None if found is None else found.text,
             )
         for extra in self.body():
-            raise self.fail(extra, "a section keyword after the hierarchy block's 'end'", extra.text)
+            raise self.fail(
+                extra, "a section keyword after the hierarchy block's 'end'", extra.text
+            )
 
     def resolve_hierarchy(self) -> tuple[dict[str, tuple[str, ...]], dict[str, str]]:
         """Check the recorded hierarchy lines against the bones; build children/parent maps."""
@@ -468,7 +504,9 @@ class _AsfParser:
                     raise self.fail(entry, "a child that is a bone from :bonedata", kid)
                 if kid in parent:
                     raise self.fail(
-                        entry, f"one parent per bone ('{kid}' is already a child of '{parent[kid]}' at line {parent_line[kid]})", kid
+                        entry,
+                        f"one parent per bone ('{kid}' is already a child of '{parent[kid]}' at line {parent_line[kid]})",
+                        kid,
                     )
                 parent[kid] = head
                 parent_line[kid] = entry.number
@@ -482,5 +520,7 @@ class _AsfParser:
                 frontier.append(kid)
         for name in self.bones:
             if name not in reached:
-                raise self.fail(self.hierarchy_end, "every bone to hang below 'root' in :hierarchy", name)
+                raise self.fail(
+                    self.hierarchy_end, "every bone to hang below 'root' in :hierarchy", name
+                )
         return {name: tuple(kids) for name, kids in children.items()}, parent

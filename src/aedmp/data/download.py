@@ -80,9 +80,10 @@ import urllib.error
 import urllib.parse
 import urllib.request
 import warnings
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any
 
 from aedmp.atomic import write_bytes_atomic, write_json_atomic
 from aedmp.data.errors import ParseError, decode_text
@@ -188,7 +189,9 @@ def parse_source(value: str | os.PathLike | Source | None) -> Source:
     if scheme == "file":
         folder = Path(urllib.request.url2pathname(urllib.parse.urlsplit(text).path))
     elif "://" in text:
-        raise ValueError(f"unsupported data source {text!r}: expected a folder, file://, http:// or https://")
+        raise ValueError(
+            f"unsupported data source {text!r}: expected a folder, file://, http:// or https://"
+        )
     else:
         folder = Path(text).expanduser()
     if not folder.is_dir():
@@ -196,7 +199,9 @@ def parse_source(value: str | os.PathLike | Source | None) -> Source:
     return Source(str(folder.resolve()), is_local=True)
 
 
-def resolve_source(config_value: str | os.PathLike | None, env: Mapping[str, str] = os.environ) -> Source:
+def resolve_source(
+    config_value: str | os.PathLike | None, env: Mapping[str, str] = os.environ
+) -> Source:
     """The source to use: ``$AEDMP_DATA_MIRROR`` if set and non-empty, else ``config_value``."""
     override = env.get(MIRROR_ENV_VAR, "").strip()
     return parse_source(override or config_value)
@@ -251,7 +256,9 @@ class FetchResult:
             "frames": self.frames,
             "amc_canonical_sha256": self.amc_canonical_sha256,
             "asf_canonical_sha256": self.asf_canonical_sha256,
-            "validated_by": "canonical_sha256, frames and parse" if self.verified_by_hash else "parse only",
+            "validated_by": "canonical_sha256, frames and parse"
+            if self.verified_by_hash
+            else "parse only",
             "fetched_from": {"amc": self.amc_location, "asf": self.asf_location},
         }
 
@@ -346,7 +353,9 @@ def fetch_dataset_trials(
     fetched: list[FetchResult] = []
     skipped: list[SkippedTrial] = []
     for item in trials:
-        subject, trial_id = split_trial_id(item) if isinstance(item, str) else normalise_trial_id(*item)
+        subject, trial_id = (
+            split_trial_id(item) if isinstance(item, str) else normalise_trial_id(*item)
+        )
         try:
             fetched.append(
                 fetch_trial(
@@ -494,7 +503,11 @@ def _fetch_trial_to(
         amc = _ValidatedFile(amc_kept, amc_entry.canonical_sha256, None)
         frames = amc_entry.frames
     else:
-        skeleton = asf.parsed if asf.parsed is not None else parse_asf_text(asf.data.decode("utf-8"), str(asf_path))
+        skeleton = (
+            asf.parsed
+            if asf.parsed is not None
+            else parse_asf_text(asf.data.decode("utf-8"), str(asf_path))
+        )
         amc = _fetch_validated(
             amc_location,
             lambda: _retrieve(source, amc_location, timeout, progress),
@@ -573,15 +586,23 @@ def _fetch_validated(
     raise DownloadError(location, f"{last_error}{tries}")
 
 
-def _validate(data: bytes, location: str, parse: Callable[[str], Any], entry: ManifestEntry | None) -> _ValidatedFile:
+def _validate(
+    data: bytes, location: str, parse: Callable[[str], Any], entry: ManifestEntry | None
+) -> _ValidatedFile:
     try:
         text = decode_text(data, location)
     except ParseError as exc:
         raise _RetryableError(f"not text: {exc}") from None
     got_hash = canonical_sha256(text)
     differences = []
-    if entry is not None and entry.canonical_sha256 is not None and got_hash != entry.canonical_sha256:
-        differences.append(f"canonical sha256 mismatch: expected {entry.canonical_sha256}, got {got_hash}")
+    if (
+        entry is not None
+        and entry.canonical_sha256 is not None
+        and got_hash != entry.canonical_sha256
+    ):
+        differences.append(
+            f"canonical sha256 mismatch: expected {entry.canonical_sha256}, got {got_hash}"
+        )
     try:
         parsed = parse(text)
     except ParseError as exc:
@@ -589,7 +610,9 @@ def _validate(data: bytes, location: str, parse: Callable[[str], Any], entry: Ma
         parsed = None
     if parsed is not None and entry is not None and entry.frames is not None:
         if parsed.n_frames != entry.frames:
-            differences.append(f"frame count mismatch: expected {entry.frames}, got {parsed.n_frames}")
+            differences.append(
+                f"frame count mismatch: expected {entry.frames}, got {parsed.n_frames}"
+            )
     if differences:
         raise _RetryableError("; ".join(differences))
     return _ValidatedFile(data, got_hash, parsed)
@@ -636,7 +659,9 @@ def _http_get(url: str, timeout: float, progress: bool) -> bytes:
             raise _RetryableError(status) from None
         raise DownloadError(url, status) from None
     except http.client.IncompleteRead as exc:
-        raise _RetryableError(f"truncated body: IncompleteRead after {len(exc.partial)} bytes") from None
+        raise _RetryableError(
+            f"truncated body: IncompleteRead after {len(exc.partial)} bytes"
+        ) from None
     except (urllib.error.URLError, http.client.HTTPException, OSError) as exc:
         # URLError: refused/unreachable; OSError: reset, timeout; HTTPException: a bad reply.
         reason = exc.reason if isinstance(exc, urllib.error.URLError) else exc
@@ -661,7 +686,9 @@ class _ProgressMeter:
             from tqdm import tqdm
         except ImportError:
             return
-        self._bar = tqdm(total=total, unit="B", unit_scale=True, desc=label, file=sys.stderr, leave=False)
+        self._bar = tqdm(
+            total=total, unit="B", unit_scale=True, desc=label, file=sys.stderr, leave=False
+        )
 
     def update(self, received: int) -> None:
         if not self._enabled:
@@ -671,7 +698,9 @@ class _ProgressMeter:
         elif self._total:
             percent = 100 * received // self._total
             if percent >= self._next_percent:
-                print(f"{self._label}: {received}/{self._total} bytes ({percent}%)", file=sys.stderr)
+                print(
+                    f"{self._label}: {received}/{self._total} bytes ({percent}%)", file=sys.stderr
+                )
                 self._next_percent = (percent // 25 + 1) * 25
         self._received = received
 
@@ -692,14 +721,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("trial", help="CMU trial id, e.g. 35_01")
     parser.add_argument("--status-out", required=True, type=Path)
-    parser.add_argument("--dest-root", type=Path, default=DEFAULT_DEST_ROOT,
-                        help="CMU-layout folder for the AMC/ASF (default: resources/cmu)")
-    parser.add_argument("--source", default=None,
-                        help=f"folder, file:// or http(s) mirror URL (default: {CMU_BASE_URL}; "
-                             f"${MIRROR_ENV_VAR} overrides)")
+    parser.add_argument(
+        "--dest-root",
+        type=Path,
+        default=DEFAULT_DEST_ROOT,
+        help="CMU-layout folder for the AMC/ASF (default: resources/cmu)",
+    )
+    parser.add_argument(
+        "--source",
+        default=None,
+        help=f"folder, file:// or http(s) mirror URL (default: {CMU_BASE_URL}; "
+        f"${MIRROR_ENV_VAR} overrides)",
+    )
     parser.add_argument("--manifest", type=Path, default=Path("config/manifest.tsv"))
-    parser.add_argument("--skip-unavailable", action="store_true",
-                        help=f"write an 'unavailable' status instead of failing (or ${SKIP_UNAVAILABLE_ENV_VAR}=1)")
+    parser.add_argument(
+        "--skip-unavailable",
+        action="store_true",
+        help=f"write an 'unavailable' status instead of failing (or ${SKIP_UNAVAILABLE_ENV_VAR}=1)",
+    )
     parser.add_argument("--timeout", type=float, default=30)
     parser.add_argument("--retries", type=int, default=4)
     parser.add_argument("--backoff", type=float, default=1.0)

@@ -46,9 +46,9 @@ import hashlib
 import io
 import re
 import sys
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
 
 from aedmp.atomic import write_text_atomic
 from aedmp.data.errors import ParseError
@@ -182,9 +182,7 @@ def read_trial_index(path: str | Path) -> dict[str, str]:
             continue
         trial, sep, description = raw.partition("\t")
         if not sep or not _TRIAL_ID.match(trial.strip()):
-            raise ParseError(
-                path, line_number, "'<subject>_<trial><TAB><description>'", got=raw
-            )
+            raise ParseError(path, line_number, "'<subject>_<trial><TAB><description>'", got=raw)
         descriptions[split_trial_id(trial)[1]] = description.strip()
     return descriptions
 
@@ -276,9 +274,7 @@ def _check_against_sources(
         return
     byte_hash = hashlib.sha256(path.read_bytes()).hexdigest()
     if row.get("sha256") and row["sha256"] != byte_hash:
-        raise ValueError(
-            f"{path}: sha256 {byte_hash} differs from SOURCES.tsv's {row['sha256']}"
-        )
+        raise ValueError(f"{path}: sha256 {byte_hash} differs from SOURCES.tsv's {row['sha256']}")
     if frames is not None and row.get("frames", UNKNOWN) not in ("", UNKNOWN):
         if int(row["frames"]) != frames:
             raise ValueError(f"{path}: {frames} frames, SOURCES.tsv says {row['frames']}")
@@ -309,7 +305,9 @@ def format_manifest(entries: Iterable[ManifestEntry], header_comment: str = "") 
     return out.getvalue()
 
 
-def write_manifest(path: str | Path, entries: Iterable[ManifestEntry], header_comment: str = "") -> None:
+def write_manifest(
+    path: str | Path, entries: Iterable[ManifestEntry], header_comment: str = ""
+) -> None:
     write_text_atomic(path, format_manifest(entries, header_comment))
 
 
@@ -348,10 +346,14 @@ def load_manifest(path: str | Path) -> Manifest:
         entry = _parse_row(path, line_number, fields)
         key = (entry.subject, entry.trial)
         if key in manifest:
-            raise ParseError(path, line_number, "one row per (subject, trial)", got=f"second row for {key}")
+            raise ParseError(
+                path, line_number, "one row per (subject, trial)", got=f"second row for {key}"
+            )
         manifest[key] = entry
     if not header_seen:
-        raise ParseError(path, None, "a header line '" + "<TAB>".join(MANIFEST_COLUMNS) + "'", got="no rows")
+        raise ParseError(
+            path, None, "a header line '" + "<TAB>".join(MANIFEST_COLUMNS) + "'", got="no rows"
+        )
     return manifest
 
 
@@ -377,7 +379,9 @@ def _parse_row(path: Path, line_number: int, fields: list[str]) -> ManifestEntry
         except ValueError:
             raise fail("trial", "a CMU trial id like '35_01'", trial) from None
         if trial_subject != subject or normalised != trial:
-            raise fail("trial", f"a trial id '{subject_dir_name(subject)}_TT' of subject {subject}", trial)
+            raise fail(
+                "trial", f"a trial id '{subject_dir_name(subject)}_TT' of subject {subject}", trial
+            )
     if frames_text == UNKNOWN:
         frames = None
     elif frames_text.isdigit() and int(frames_text) > 0:
@@ -394,7 +398,9 @@ def _parse_row(path: Path, line_number: int, fields: list[str]) -> ManifestEntry
         raise fail("available_in_reference_mirror", "'yes' or 'no'", available_text)
     available = available_text == "yes"
     if available and canonical is None:
-        raise fail("canonical_sha256", "a hash for a file available in the reference mirror", hash_text)
+        raise fail(
+            "canonical_sha256", "a hash for a file available in the reference mirror", hash_text
+        )
     if kind == "amc" and canonical is not None and frames is None:
         raise fail("frames", "the frame count of an AMC whose hash is known", frames_text)
     return ManifestEntry(subject, trial, kind, description, frames, canonical, available)
@@ -430,7 +436,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         ]
     )
     write_manifest(args.output, entries, header_comment=comment)
-    missing = [e.trial if e.kind == "amc" else e.file_name for e in entries if not e.available_in_reference_mirror]
+    missing = [
+        e.trial if e.kind == "amc" else e.file_name
+        for e in entries
+        if not e.available_in_reference_mirror
+    ]
     print(
         f"wrote {args.output}: {len(entries)} files, {len(entries) - len(missing)} in the mirror; "
         f"missing: {' '.join(missing) or 'none'}",

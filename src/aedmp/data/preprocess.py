@@ -25,9 +25,9 @@ Steps, in order:
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -51,7 +51,9 @@ class SegmentationSettings:
 
     def __post_init__(self) -> None:
         if self.segmentation not in ("window", "resample"):
-            raise ValueError(f"segmentation must be 'window' or 'resample', got {self.segmentation!r}")
+            raise ValueError(
+                f"segmentation must be 'window' or 'resample', got {self.segmentation!r}"
+            )
         if self.frames < 2 or self.window_frames < 2 or self.segments_per_trial < 1:
             raise ValueError(f"invalid segmentation settings: {self}")
 
@@ -72,7 +74,9 @@ def unwrap_angles(frames_rad: np.ndarray, channels: Sequence[str]) -> np.ndarray
     return out
 
 
-def load_trial_radians(asf_path: str | Path, amc_path: str | Path) -> tuple[np.ndarray, tuple[str, ...]]:
+def load_trial_radians(
+    asf_path: str | Path, amc_path: str | Path
+) -> tuple[np.ndarray, tuple[str, ...]]:
     """Parse one trial; return its frames (T, 62) in radians, unwrapped, and channel names."""
     skeleton = parse_asf(asf_path)
     motion = parse_amc(amc_path, skeleton)
@@ -90,7 +94,9 @@ def resample_sequence(seq: np.ndarray, n_frames: int) -> np.ndarray:
     return np.stack([np.interp(dst, src, seq[:, c]) for c in range(seq.shape[1])], axis=1)
 
 
-def segment_trial(frames: np.ndarray, settings: SegmentationSettings, trial: str = "?") -> list[np.ndarray]:
+def segment_trial(
+    frames: np.ndarray, settings: SegmentationSettings, trial: str = "?"
+) -> list[np.ndarray]:
     """Cut/scale one trial (T, C) into ``settings.frames``-frame sequences.
 
     ``window`` mode takes up to ``segments_per_trial`` consecutive, non-overlapping windows
@@ -142,7 +148,7 @@ class Normaliser:
     offset_: np.ndarray | None = None
     scale_: np.ndarray | None = None
 
-    def fit(self, x: np.ndarray) -> "Normaliser":
+    def fit(self, x: np.ndarray) -> Normaliser:
         """x: (..., D) radians."""
         flat = np.asarray(x, dtype=np.float64).reshape(-1, np.shape(x)[-1])
         self.offset_ = flat.mean(axis=0)
@@ -193,7 +199,9 @@ class Dataset:
         """Indices of the sequences cut from ``trial``."""
         idx = [i for i, t in enumerate(self.sequence_trials) if t == trial]
         if not idx:
-            raise KeyError(f"dataset {self.name!r} has no sequence of trial {trial} (has {sorted(set(self.sequence_trials))})")
+            raise KeyError(
+                f"dataset {self.name!r} has no sequence of trial {trial} (has {sorted(set(self.sequence_trials))})"
+            )
         return np.asarray(idx)
 
 
@@ -206,7 +214,9 @@ def build_dataset(
 ) -> Dataset:
     """Build a dataset from ``(trial_id, asf_path, amc_path)`` triples (all present on disk)."""
     if not trials:
-        raise ValueError(f"dataset {name!r}: no trial available (skipped: {[s.get('trial') for s in skipped]})")
+        raise ValueError(
+            f"dataset {name!r}: no trial available (skipped: {[s.get('trial') for s in skipped]})"
+        )
     segments, seq_trials, frames_before = [], [], {}
     layout: tuple[str, ...] | None = None
     for trial_id, asf_path, amc_path in trials:
@@ -214,7 +224,9 @@ def build_dataset(
         if layout is None:
             layout = channels
         elif channels != layout:
-            raise ValueError(f"dataset {name!r}: trial {trial_id} ({amc_path}) has channel layout {channels}, expected {layout}")
+            raise ValueError(
+                f"dataset {name!r}: trial {trial_id} ({amc_path}) has channel layout {channels}, expected {layout}"
+            )
         frames_before[trial_id] = int(frames.shape[0])
         for seg in segment_trial(frames, settings, trial_id):
             segments.append(seg)

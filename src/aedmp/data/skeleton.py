@@ -91,7 +91,9 @@ def segments(skeleton: Skeleton) -> list[tuple[int, int]]:
     return [(index[skeleton.parent[name]], index[name]) for name in skeleton.bones]
 
 
-def embed_channels(values: np.ndarray, subset: Sequence[str], channels: Sequence[str]) -> np.ndarray:
+def embed_channels(
+    values: np.ndarray, subset: Sequence[str], channels: Sequence[str]
+) -> np.ndarray:
     """Place ``values`` (shape (..., K), columns named by ``subset``) into a zero array of
     shape (..., C) with columns ``channels``; every name in ``subset`` must be in ``channels``.
     """
@@ -109,7 +111,9 @@ def embed_channels(values: np.ndarray, subset: Sequence[str], channels: Sequence
 
 def _skeleton_angles(skeleton: Skeleton, angles: np.ndarray) -> np.ndarray:
     """ASF constants (bone axis, root orientation) are in the ASF's angle unit."""
-    return np.deg2rad(angles) if skeleton.angle_unit == "deg" else np.asarray(angles, dtype=np.float64)
+    return (
+        np.deg2rad(angles) if skeleton.angle_unit == "deg" else np.asarray(angles, dtype=np.float64)
+    )
 
 
 def _dof_rotation(frames: np.ndarray, dofs: Sequence[tuple[str, int]]) -> np.ndarray:
@@ -123,7 +127,9 @@ def _dof_rotation(frames: np.ndarray, dofs: Sequence[tuple[str, int]]) -> np.nda
     return result
 
 
-def forward_kinematics(skeleton: Skeleton, channels: Sequence[str], frames_rad: np.ndarray) -> np.ndarray:
+def forward_kinematics(
+    skeleton: Skeleton, channels: Sequence[str], frames_rad: np.ndarray
+) -> np.ndarray:
     """Joint positions for each frame.
 
     ``channels``: the C channel names of ``frames_rad``'s columns; must be exactly the
@@ -140,7 +146,9 @@ def forward_kinematics(skeleton: Skeleton, channels: Sequence[str], frames_rad: 
     if len(set(channels)) != len(channels) or set(channels) != expected:
         missing = sorted(expected - set(channels))
         unknown = sorted(set(channels) - expected)
-        raise ValueError(f"channels must be the skeleton's channels once each; missing {missing}, unknown {unknown}")
+        raise ValueError(
+            f"channels must be the skeleton's channels once each; missing {missing}, unknown {unknown}"
+        )
     column = {name: position for position, name in enumerate(channels)}
     names = joint_names(skeleton)
     joint_index = {name: position for position, name in enumerate(names)}
@@ -151,7 +159,9 @@ def forward_kinematics(skeleton: Skeleton, channels: Sequence[str], frames_rad: 
     root_channels = bone_channel_names(skeleton, ROOT)  # "root.tx", ... in root.order
     translation = np.stack([frames[..., column[f"{ROOT}.t{axis}"]] for axis in "xyz"], axis=-1)
     positions[..., 0, :] = root.position + translation
-    root_rotations = [(name[-1], column[name]) for name in root_channels if name.startswith(f"{ROOT}.r")]
+    root_rotations = [
+        (name[-1], column[name]) for name in root_channels if name.startswith(f"{ROOT}.r")
+    ]
     root_frame = euler_matrix(_skeleton_angles(skeleton, root.orientation), root.axis_order)
     rotation = {ROOT: root_frame @ _dof_rotation(frames, root_rotations) @ root_frame.T}
 

@@ -27,7 +27,7 @@ speed.
 from __future__ import annotations
 
 import os
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -45,7 +45,12 @@ def to_amc_units(frames_rad: np.ndarray, channels: Sequence[str]) -> np.ndarray:
     return out
 
 
-def embed(full_rad: np.ndarray, all_channels: Sequence[str], values_rad: np.ndarray, channels: Sequence[str]) -> np.ndarray:
+def embed(
+    full_rad: np.ndarray,
+    all_channels: Sequence[str],
+    values_rad: np.ndarray,
+    channels: Sequence[str],
+) -> np.ndarray:
     """Copy of ``full_rad`` (T, C) with the columns ``channels`` replaced by ``values_rad`` (T, D)."""
     out = np.array(full_rad, dtype=np.float64, copy=True)
     cols = [list(all_channels).index(c) for c in channels]
@@ -58,7 +63,9 @@ def resample_to_source_rate(frames: np.ndarray, window_frames: int) -> np.ndarra
     return resample_sequence(frames, int(window_frames))
 
 
-def amc_text(frames: np.ndarray, channels: Sequence[str], skeleton: Skeleton, comments: Sequence[str] = ()) -> str:
+def amc_text(
+    frames: np.ndarray, channels: Sequence[str], skeleton: Skeleton, comments: Sequence[str] = ()
+) -> str:
     """AMC text of ``frames`` (T, C) in AMC units (degrees, ASF length units)."""
     frames = np.asarray(frames, dtype=np.float64)
     channels = tuple(channels)
@@ -69,7 +76,9 @@ def amc_text(frames: np.ndarray, channels: Sequence[str], skeleton: Skeleton, co
     bone_order = list(dict.fromkeys(c.split(".", 1)[0] for c in channels))
     expected = channel_layout(skeleton, bone_order)  # raises if bones are missing or extra
     if expected != channels:
-        raise ValueError(f"channels are not in the skeleton's per-bone dof order: got {channels}, expected {expected}")
+        raise ValueError(
+            f"channels are not in the skeleton's per-bone dof order: got {channels}, expected {expected}"
+        )
     spans, start = [], 0
     for bone in bone_order:
         n = sum(1 for c in channels if c.split(".", 1)[0] == bone)
@@ -83,23 +92,41 @@ def amc_text(frames: np.ndarray, channels: Sequence[str], skeleton: Skeleton, co
     return "\n".join(lines) + "\n"
 
 
-def write_amc(path: str | os.PathLike, frames_rad: np.ndarray, channels: Sequence[str], skeleton: Skeleton,
-              comments: Sequence[str] = ()) -> None:
+def write_amc(
+    path: str | os.PathLike,
+    frames_rad: np.ndarray,
+    channels: Sequence[str],
+    skeleton: Skeleton,
+    comments: Sequence[str] = (),
+) -> None:
     """Write (T, C) frames (angles in radians) as an AMC file, atomically."""
-    write_text_atomic(path, amc_text(to_amc_units(frames_rad, channels), channels, skeleton, comments))
+    write_text_atomic(
+        path, amc_text(to_amc_units(frames_rad, channels), channels, skeleton, comments)
+    )
 
 
 def window_frames_of(dataset: Dataset) -> int | None:
     """Source frames per sequence (the segmentation window) from the dataset's metadata."""
     seg = dataset.meta.get("segmentation") or {}
-    return int(seg["window_frames"]) if seg.get("mode") == "window" and "window_frames" in seg else None
+    return (
+        int(seg["window_frames"])
+        if seg.get("mode") == "window" and "window_frames" in seg
+        else None
+    )
 
 
 # ----------------------------------------------------------------------------- models
 
 
-def model_trial_motion(checkpoint: dict, dataset: Dataset, trial: str, *, segment: int = 0, unit: int | None = None,
-                       level: float | None = None) -> tuple[np.ndarray, dict]:
+def model_trial_motion(
+    checkpoint: dict,
+    dataset: Dataset,
+    trial: str,
+    *,
+    segment: int = 0,
+    unit: int | None = None,
+    level: float | None = None,
+) -> tuple[np.ndarray, dict]:
     """A model's reconstruction of one sequence of ``trial``, optionally with latent unit
     ``unit`` held at ``level`` (tanh units) over every frame (III-C generation).
 
@@ -116,7 +143,9 @@ def model_trial_motion(checkpoint: dict, dataset: Dataset, trial: str, *, segmen
         raise ValueError("--unit and --level go together")
     idx = dataset.sequences_of(trial)
     if not 0 <= segment < idx.size:
-        raise ValueError(f"trial {trial} has {idx.size} sequence(s) in {dataset.name!r}; segment {segment} does not exist")
+        raise ValueError(
+            f"trial {trial} has {idx.size} sequence(s) in {dataset.name!r}; segment {segment} does not exist"
+        )
     i = int(idx[segment])
     x = torch.as_tensor(dataset.sequences[i : i + 1], dtype=torch.float64)
     kind = checkpoint.get("kind")
@@ -124,11 +153,15 @@ def model_trial_motion(checkpoint: dict, dataset: Dataset, trial: str, *, segmen
         if kind == "aedmp":
             trained = checkpoint.get("sequence_trials")
             if trained is not None and list(trained) != list(dataset.sequence_trials):
-                raise ValueError(f"the AE-DMP was trained on sequences {trained}, not on {dataset.name!r}'s "
-                                 f"{dataset.sequence_trials}: its demonstration weights do not match")
+                raise ValueError(
+                    f"the AE-DMP was trained on sequences {trained}, not on {dataset.name!r}'s "
+                    f"{dataset.sequence_trials}: its demonstration weights do not match"
+                )
             if checkpoint["n_demos"] != len(dataset.sequence_trials):
-                raise ValueError(f"the AE-DMP has {checkpoint['n_demos']} demonstrations, the dataset "
-                                 f"{len(dataset.sequence_trials)} sequences")
+                raise ValueError(
+                    f"the AE-DMP has {checkpoint['n_demos']} demonstrations, the dataset "
+                    f"{len(dataset.sequence_trials)} sequences"
+                )
             model = aedmp_from_checkpoint(checkpoint)
             latent = model.reconstruct(x, torch.as_tensor([i]))["latent_rollout"]
             decoder = model.autoencoder
@@ -143,5 +176,7 @@ def model_trial_motion(checkpoint: dict, dataset: Dataset, trial: str, *, segmen
             latent = latent.clone()
             latent[..., unit] = float(level)
         z = decoder.decode(latent)[0].numpy()
-    frames = embed(dataset.full_radians[i], dataset.all_channels, dataset.to_radians(z), dataset.channels)
+    frames = embed(
+        dataset.full_radians[i], dataset.all_channels, dataset.to_radians(z), dataset.channels
+    )
     return frames, {"kind": kind, "trial": trial, "sequence_index": i, "unit": unit, "level": level}

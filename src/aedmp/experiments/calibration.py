@@ -12,18 +12,31 @@ not differences, are what "closest" should mean).
 from __future__ import annotations
 
 import math
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from aedmp.data.preprocess import SegmentationSettings, load_trial_radians, segment_trial, select_channels
+from aedmp.data.preprocess import (
+    SegmentationSettings,
+    load_trial_radians,
+    segment_trial,
+    select_channels,
+)
 from aedmp.dmp import DMP
 from aedmp.experiments import paper
 
 
-def dmp_error_for_protocol(frames_rad: np.ndarray, channels: Sequence[str], settings: SegmentationSettings,
-                           *, n_kernels: int, alpha_z: float, forcing: str, ridge: float,
-                           variance_threshold: float) -> float:
+def dmp_error_for_protocol(
+    frames_rad: np.ndarray,
+    channels: Sequence[str],
+    settings: SegmentationSettings,
+    *,
+    n_kernels: int,
+    alpha_z: float,
+    forcing: str,
+    ridge: float,
+    variance_threshold: float,
+) -> float:
     """MSE (rad²) of a per-channel DMP on the first sequence the protocol cuts from a trial."""
     seq = segment_trial(frames_rad, settings)[0][None]  # (1, F, 62)
     kept, _ = select_channels(seq, channels, variance_threshold)
@@ -33,21 +46,42 @@ def dmp_error_for_protocol(frames_rad: np.ndarray, channels: Sequence[str], sett
     return float(((pred - x) ** 2).mean())
 
 
-def calibrate_segmentation(trials: Mapping[str, tuple[str, str, str]], candidates: Sequence[dict], *, frames: int,
-                           n_kernels: int, alpha_z: float, forcing: str, ridge: float, variance_threshold: float) -> dict:
+def calibrate_segmentation(
+    trials: Mapping[str, tuple[str, str, str]],
+    candidates: Sequence[dict],
+    *,
+    frames: int,
+    n_kernels: int,
+    alpha_z: float,
+    forcing: str,
+    ridge: float,
+    variance_threshold: float,
+) -> dict:
     """trials: movement -> (trial id, asf path, amc path); candidates: dicts with
     ``segmentation`` and ``window_frames``. Returns every protocol's errors, its distance
     to the paper's DMP row and the closest protocol."""
     loaded = {m: (t, *load_trial_radians(asf, amc)) for m, (t, asf, amc) in trials.items()}
     results = []
     for cand in candidates:
-        settings = SegmentationSettings(frames=frames, segmentation=cand["segmentation"],
-                                        window_frames=cand.get("window_frames", frames), start_frame=0)
+        settings = SegmentationSettings(
+            frames=frames,
+            segmentation=cand["segmentation"],
+            window_frames=cand.get("window_frames", frames),
+            start_frame=0,
+        )
         errors, log_ratios = {}, []
         for movement, (trial, frames_rad, channels) in loaded.items():
             try:
-                mse = dmp_error_for_protocol(frames_rad, channels, settings, n_kernels=n_kernels, alpha_z=alpha_z,
-                                             forcing=forcing, ridge=ridge, variance_threshold=variance_threshold)
+                mse = dmp_error_for_protocol(
+                    frames_rad,
+                    channels,
+                    settings,
+                    n_kernels=n_kernels,
+                    alpha_z=alpha_z,
+                    forcing=forcing,
+                    ridge=ridge,
+                    variance_threshold=variance_threshold,
+                )
             except ValueError as exc:  # trial shorter than the window
                 errors[movement] = {"trial": trial, "mse": None, "error": str(exc)}
                 continue
@@ -55,24 +89,38 @@ def calibrate_segmentation(trials: Mapping[str, tuple[str, str, str]], candidate
             errors[movement] = {"trial": trial, "mse": mse, "paper_mse": ref, "ratio": mse / ref}
             log_ratios.append(abs(math.log10(mse / ref)))
         complete = len(log_ratios) == len(loaded)
-        results.append({
-            "protocol": cand,
-            "label": cand["segmentation"] if cand["segmentation"] == "resample" else f"window {cand['window_frames']} frames",
-            "errors": errors,
-            "mean_abs_log10_ratio": float(np.mean(log_ratios)) if complete else None,
-        })
+        results.append(
+            {
+                "protocol": cand,
+                "label": cand["segmentation"]
+                if cand["segmentation"] == "resample"
+                else f"window {cand['window_frames']} frames",
+                "errors": errors,
+                "mean_abs_log10_ratio": float(np.mean(log_ratios)) if complete else None,
+            }
+        )
     ranked = [r for r in results if r["mean_abs_log10_ratio"] is not None]
     best = min(ranked, key=lambda r: r["mean_abs_log10_ratio"]) if ranked else None
-    return {"candidates": results, "closest": best["protocol"] if best else None,
-            "criterion": "mean over movements of |log10(DMP MSE ours / paper)|"}
+    return {
+        "candidates": results,
+        "closest": best["protocol"] if best else None,
+        "criterion": "mean over movements of |log10(DMP MSE ours / paper)|",
+    }
 
 
 def calibration_markdown(result: dict, configured: dict) -> str:
     movements = list(result["candidates"][0]["errors"])
-    lines = ["| protocol | " + " | ".join(f"{m} (paper {paper.TABLE1[m]['dmp'][0]:.2g})" for m in movements) + " | mean abs log10 ratio |",
-             "|" + "---|" * (len(movements) + 2)]
+    lines = [
+        "| protocol | "
+        + " | ".join(f"{m} (paper {paper.TABLE1[m]['dmp'][0]:.2g})" for m in movements)
+        + " | mean abs log10 ratio |",
+        "|" + "---|" * (len(movements) + 2),
+    ]
     for r in result["candidates"]:
-        cells = [f"{r['errors'][m]['mse']:.2g}" if r["errors"][m].get("mse") is not None else "too short" for m in movements]
+        cells = [
+            f"{r['errors'][m]['mse']:.2g}" if r["errors"][m].get("mse") is not None else "too short"
+            for m in movements
+        ]
         dist = f"{r['mean_abs_log10_ratio']:.2f}" if r["mean_abs_log10_ratio"] is not None else "-"
         mark = " (closest)" if r["protocol"] == result["closest"] else ""
         lines.append(f"| {r['label']}{mark} | " + " | ".join(cells) + f" | {dist} |")

@@ -36,7 +36,7 @@ Measures, per interpolation step, in radians:
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -51,17 +51,28 @@ def unit_activity(latent: np.ndarray) -> np.ndarray:
     return np.abs(latent.reshape(-1, latent.shape[-1])).mean(axis=0)
 
 
-def classify_units(activity_walk: np.ndarray, activity_jog: np.ndarray, threshold: float) -> list[str]:
+def classify_units(
+    activity_walk: np.ndarray, activity_jog: np.ndarray, threshold: float
+) -> list[str]:
     """Class of every unit from its activities (module docstring)."""
     out = []
     for w, j in zip(np.asarray(activity_walk), np.asarray(activity_jog)):
         active_w, active_j = w > threshold, j > threshold
-        out.append("both" if active_w and active_j else "jogging_only" if active_j else
-                   "walking_only" if active_w else "neither")
+        out.append(
+            "both"
+            if active_w and active_j
+            else "jogging_only"
+            if active_j
+            else "walking_only"
+            if active_w
+            else "neither"
+        )
     return out
 
 
-def select_generating_unit(classes: Sequence[str], activity_walk: np.ndarray, activity_jog: np.ndarray) -> tuple[int, bool]:
+def select_generating_unit(
+    classes: Sequence[str], activity_walk: np.ndarray, activity_jog: np.ndarray
+) -> tuple[int, bool]:
     """(unit, fallback): the jogging-only unit with the largest jog − walk activity
     difference, else (fallback = True) the unit with the largest difference overall."""
     diff = np.asarray(activity_jog, dtype=np.float64) - np.asarray(activity_walk, dtype=np.float64)
@@ -76,7 +87,9 @@ def interpolation_weights(n_steps: int) -> np.ndarray:
     return np.linspace(0.0, 1.0, n_steps) if n_steps > 1 else np.ones(1)
 
 
-def interpolate_unit(latent: np.ndarray, unit: int, level: float, alphas: Sequence[float]) -> np.ndarray:
+def interpolate_unit(
+    latent: np.ndarray, unit: int, level: float, alphas: Sequence[float]
+) -> np.ndarray:
     """(T, k) latent -> (S, T, k) with unit ``unit`` moved towards the constant ``level``."""
     latent = np.asarray(latent, dtype=np.float64)
     out = np.repeat(latent[None], len(alphas), axis=0)
@@ -85,7 +98,9 @@ def interpolate_unit(latent: np.ndarray, unit: int, level: float, alphas: Sequen
     return out
 
 
-def dominant_frequency(signals: np.ndarray, dt: float, band_hz: Sequence[float], n_freq: int = 2000) -> tuple[float, np.ndarray, np.ndarray]:
+def dominant_frequency(
+    signals: np.ndarray, dt: float, band_hz: Sequence[float], n_freq: int = 2000
+) -> tuple[float, np.ndarray, np.ndarray]:
     """Least-squares periodogram of (T, C) signals: (f*, grid, explained variance).
 
     For every f on a linear grid over ``band_hz`` the model ``a cos(2πft) + b sin(2πft) + c``
@@ -104,20 +119,27 @@ def dominant_frequency(signals: np.ndarray, dt: float, band_hz: Sequence[float],
     coef = np.linalg.pinv(design) @ x  # (F, 3, C)
     fitted = design @ coef  # (F, T, C)
     centred = x - x.mean(axis=0)
-    explained = ((centred**2).sum() - ((x[None] - fitted) ** 2).sum(axis=(1, 2)))
+    explained = (centred**2).sum() - ((x[None] - fitted) ** 2).sum(axis=(1, 2))
     best = int(np.argmax(explained))
     return float(grid[best]), grid, explained
 
 
-def stride_period(x_rad: np.ndarray, channels: Sequence[str], dt: float, band_hz: Sequence[float],
-                  hip_channels: Sequence[str] = HIP_CHANNELS) -> float:
+def stride_period(
+    x_rad: np.ndarray,
+    channels: Sequence[str],
+    dt: float,
+    band_hz: Sequence[float],
+    hip_channels: Sequence[str] = HIP_CHANNELS,
+) -> float:
     """Stride period (s) of a (T, D) sequence from its hip flexion channels."""
     cols = [list(channels).index(c) for c in hip_channels]
     f, _, _ = dominant_frequency(np.asarray(x_rad)[:, cols], dt, band_hz)
     return 1.0 / f
 
 
-def posture(x_rad: np.ndarray, channels: Sequence[str], posture_channels: Sequence[str] = POSTURE_CHANNELS) -> np.ndarray:
+def posture(
+    x_rad: np.ndarray, channels: Sequence[str], posture_channels: Sequence[str] = POSTURE_CHANNELS
+) -> np.ndarray:
     """Mean over frames (and sequences) of the posture channels: (P,) radians."""
     x = np.asarray(x_rad, dtype=np.float64)
     cols = [list(channels).index(c) for c in posture_channels]
@@ -128,12 +150,24 @@ def posture_measures(p: np.ndarray, p_walk: np.ndarray, p_jog: np.ndarray) -> di
     """Distances (rad) of posture p to the walking and jogging means, and the fraction of
     the way from walking (0) to jogging (1) along their difference."""
     d = p_jog - p_walk
-    return {"distance_to_walking": float(np.linalg.norm(p - p_walk)), "distance_to_jogging": float(np.linalg.norm(p - p_jog)),
-            "fraction_walk_to_jog": float((p - p_walk) @ d / (d @ d)) if d @ d > 0 else float("nan")}
+    return {
+        "distance_to_walking": float(np.linalg.norm(p - p_walk)),
+        "distance_to_jogging": float(np.linalg.norm(p - p_jog)),
+        "fraction_walk_to_jog": float((p - p_walk) @ d / (d @ d)) if d @ d > 0 else float("nan"),
+    }
 
 
-def run_generation(dataset, model, source_index: int, movement_of: Sequence[str], *, threshold: float, n_steps: int,
-                   dt: float, band_hz: Sequence[float]) -> tuple[dict, dict]:
+def run_generation(
+    dataset,
+    model,
+    source_index: int,
+    movement_of: Sequence[str],
+    *,
+    threshold: float,
+    n_steps: int,
+    dt: float,
+    band_hz: Sequence[float],
+) -> tuple[dict, dict]:
     """One sparse AE-DMP: unit classes, the generated sequences and their measures.
 
     ``movement_of``: "walking" or "jogging" per dataset sequence; ``source_index``: the
@@ -171,43 +205,76 @@ def run_generation(dataset, model, source_index: int, movement_of: Sequence[str]
     period_jog = np.array([stride_period(s, channels, dt, band_hz) for s in truth[jog]])
     steps = []
     for a, g in zip(alphas, generated_rad):
-        steps.append({"alpha": float(a), "stride_period_s": stride_period(g, channels, dt, band_hz),
-                      "posture_rad": dict(zip(POSTURE_CHANNELS, posture(g, channels).tolist())),
-                      **posture_measures(posture(g, channels), p_walk, p_jog)})
+        steps.append(
+            {
+                "alpha": float(a),
+                "stride_period_s": stride_period(g, channels, dt, band_hz),
+                "posture_rad": dict(zip(POSTURE_CHANNELS, posture(g, channels).tolist())),
+                **posture_measures(posture(g, channels), p_walk, p_jog),
+            }
+        )
     source_truth = truth[source_index]
     metrics = {
         "unit_activity": {"walking": act_w.tolist(), "jogging": act_j.tolist()},
-        "unit_activity_encoder": {"walking": unit_activity(encoded[walk]).tolist(), "jogging": unit_activity(encoded[jog]).tolist()},
+        "unit_activity_encoder": {
+            "walking": unit_activity(encoded[walk]).tolist(),
+            "jogging": unit_activity(encoded[jog]).tolist(),
+        },
         "unit_classes": classes,
         "generating_unit": unit,
         "generating_unit_fallback": fallback,
-        "generating_unit_rule": ("largest jog - walk activity among units with no jogging-only unit" if fallback
-                                 else "jogging-only unit with the largest jog - walk activity"),
+        "generating_unit_rule": (
+            "largest jog - walk activity among units with no jogging-only unit"
+            if fallback
+            else "jogging-only unit with the largest jog - walk activity"
+        ),
         "level_jogging": level_jog,
         "level_walking": level_walk,
         "steps": steps,
         "reference": {
-            "walking_stride_period_s": {"mean": float(period_walk.mean()), "sd": float(period_walk.std()), "per_sequence": period_walk.tolist()},
-            "jogging_stride_period_s": {"mean": float(period_jog.mean()), "sd": float(period_jog.std()), "per_sequence": period_jog.tolist()},
+            "walking_stride_period_s": {
+                "mean": float(period_walk.mean()),
+                "sd": float(period_walk.std()),
+                "per_sequence": period_walk.tolist(),
+            },
+            "jogging_stride_period_s": {
+                "mean": float(period_jog.mean()),
+                "sd": float(period_jog.std()),
+                "per_sequence": period_jog.tolist(),
+            },
             "source_truth_stride_period_s": stride_period(source_truth, channels, dt, band_hz),
             "walking_posture_rad": dict(zip(POSTURE_CHANNELS, p_walk.tolist())),
             "jogging_posture_rad": dict(zip(POSTURE_CHANNELS, p_jog.tolist())),
-            "source_truth_posture": posture_measures(posture(source_truth, channels), p_walk, p_jog),
-            "reconstruction_mse_rad2": {"walking": float(((recon_rad[walk] - truth[walk]) ** 2).mean()),
-                                        "jogging": float(((recon_rad[jog] - truth[jog]) ** 2).mean())},
+            "source_truth_posture": posture_measures(
+                posture(source_truth, channels), p_walk, p_jog
+            ),
+            "reconstruction_mse_rad2": {
+                "walking": float(((recon_rad[walk] - truth[walk]) ** 2).mean()),
+                "jogging": float(((recon_rad[jog] - truth[jog]) ** 2).mean()),
+            },
         },
     }
     arrays = {
-        "latent_walking": rollout[walk], "latent_jogging": rollout[jog],
-        "encoded_walking": encoded[walk], "encoded_jogging": encoded[jog],
+        "latent_walking": rollout[walk],
+        "latent_jogging": rollout[jog],
+        "encoded_walking": encoded[walk],
+        "encoded_jogging": encoded[jog],
         "walking_trials": np.asarray([dataset.sequence_trials[i] for i in walk]),
         "jogging_trials": np.asarray([dataset.sequence_trials[i] for i in jog]),
-        "unit_classes": np.asarray(classes), "activity_walking": act_w, "activity_jogging": act_j,
-        "generating_unit": np.asarray(unit), "alphas": alphas, "generated_latent": latents,
-        "generated_rad": generated_rad, "source_truth_rad": source_truth,
-        "walking_truth_rad": truth[walk], "jogging_truth_rad": truth[jog],
-        "channels": np.asarray(channels), "all_channels": np.asarray(dataset.all_channels),
-        "source_index": np.asarray(source_index), "dt_s": np.asarray(dt),
+        "unit_classes": np.asarray(classes),
+        "activity_walking": act_w,
+        "activity_jogging": act_j,
+        "generating_unit": np.asarray(unit),
+        "alphas": alphas,
+        "generated_latent": latents,
+        "generated_rad": generated_rad,
+        "source_truth_rad": source_truth,
+        "walking_truth_rad": truth[walk],
+        "jogging_truth_rad": truth[jog],
+        "channels": np.asarray(channels),
+        "all_channels": np.asarray(dataset.all_channels),
+        "source_index": np.asarray(source_index),
+        "dt_s": np.asarray(dt),
     }
     full = np.repeat(dataset.full_radians[source_index][None], len(alphas), axis=0)
     cols = [dataset.all_channels.index(c) for c in channels]
@@ -226,7 +293,9 @@ def sequence_dt_seconds(dataset) -> float:
     rate = float(seg.get("source_frame_rate_hz", 120.0))
     if seg.get("mode") == "window":
         return (int(seg["window_frames"]) - 1) / rate / (n_frames - 1)
-    raise ValueError(f"dataset {dataset.name!r}: the real frame interval needs window segmentation, got {seg.get('mode')!r}")
+    raise ValueError(
+        f"dataset {dataset.name!r}: the real frame interval needs window segmentation, got {seg.get('mode')!r}"
+    )
 
 
 def aggregate_generation(per_seed: Mapping[int, dict]) -> dict:
@@ -242,5 +311,8 @@ def aggregate_generation(per_seed: Mapping[int, dict]) -> dict:
             vals = np.array([per_seed[s]["steps"][k][key] for s in seeds])
             entry[key] = {"mean": float(vals.mean()), "sd": float(vals.std())}
         steps.append(entry)
-    return {"seeds": seeds, "steps": steps,
-            "fallback_seeds": [s for s in seeds if per_seed[s]["generating_unit_fallback"]]}
+    return {
+        "seeds": seeds,
+        "steps": steps,
+        "fallback_seeds": [s for s in seeds if per_seed[s]["generating_unit_fallback"]],
+    }

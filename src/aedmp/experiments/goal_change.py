@@ -23,7 +23,7 @@ Checks, per offset:
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import torch
@@ -45,15 +45,24 @@ def offset_grid(offsets: Sequence[float]) -> np.ndarray:
     return np.stack([a.ravel(), b.ravel()], axis=-1)
 
 
-def shifted_goal_rollouts(layer, weights: torch.Tensor, y0: torch.Tensor, v0: torch.Tensor, goal: torch.Tensor,
-                          units: Sequence[int], grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def shifted_goal_rollouts(
+    layer,
+    weights: torch.Tensor,
+    y0: torch.Tensor,
+    v0: torch.Tensor,
+    goal: torch.Tensor,
+    units: Sequence[int],
+    grid: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
     """Rollouts (G, T, k) from the same start towards ``goal`` shifted by each grid row
     along ``units``; and the shifted goals (G, k)."""
     g = goal.detach().clone().repeat(grid.shape[0], 1)
     g[:, list(units)] += torch.as_tensor(grid, dtype=g.dtype)
     n = grid.shape[0]
     with torch.no_grad():
-        roll = layer.rollout(weights[None].expand(n, -1, -1), y0[None].expand(n, -1), g, v0[None].expand(n, -1))
+        roll = layer.rollout(
+            weights[None].expand(n, -1, -1), y0[None].expand(n, -1), g, v0[None].expand(n, -1)
+        )
     return roll.numpy(), g.numpy()
 
 
@@ -64,8 +73,15 @@ def step_response_end(layer) -> float:
     return float(layer.rollout(w, zero, one, zero)[0, -1, 0])
 
 
-def run_goal_change(model, x_norm: np.ndarray, demo_index: int, offsets: Sequence[float], *, to_radians, dt_joint: float
-                    ) -> tuple[dict, dict]:
+def run_goal_change(
+    model,
+    x_norm: np.ndarray,
+    demo_index: int,
+    offsets: Sequence[float],
+    *,
+    to_radians,
+    dt_joint: float,
+) -> tuple[dict, dict]:
     """The experiment for demonstration ``demo_index`` of the model (x_norm (T, D) its data)."""
     model.eval()
     ae, layer = model.autoencoder, model.dmp
@@ -93,15 +109,18 @@ def run_goal_change(model, x_norm: np.ndarray, demo_index: int, offsets: Sequenc
     jerk0_joint = mean_squared_jerk(unshifted_joint, dt_joint)
     unshifted_end_distance = float(np.linalg.norm(unshifted[-1] - y[-1].numpy()))
     per_offset = []
-    for r, (delta, roll, goal, joint) in enumerate(zip(grid, rollouts, goals, joints)):
+    for delta, roll, goal, joint in zip(grid, rollouts, goals, joints):
         norm = float(np.linalg.norm(delta))
         end_dist = float(np.linalg.norm(roll[-1] - goal))
         move = roll[-1, units] - unshifted[-1, units]
         entry = {
-            "offset": delta.tolist(), "offset_norm": norm, "end_distance_to_goal": end_dist,
+            "offset": delta.tolist(),
+            "offset_norm": norm,
+            "end_distance_to_goal": end_dist,
             "end_distance_relative_to_offset": end_dist / norm if norm > 0 else None,
             "shift_ratio": float(move @ delta / norm**2) if norm > 0 else None,
-            "msj_latent": mean_squared_jerk(roll, dt_latent), "msj_joint_rad": mean_squared_jerk(joint, dt_joint),
+            "msj_latent": mean_squared_jerk(roll, dt_latent),
+            "msj_joint_rad": mean_squared_jerk(joint, dt_joint),
         }
         entry["msj_latent_ratio_to_unshifted"] = entry["msj_latent"] / jerk0_latent
         entry["msj_joint_ratio_to_unshifted"] = entry["msj_joint_rad"] / jerk0_joint
@@ -115,8 +134,11 @@ def run_goal_change(model, x_norm: np.ndarray, demo_index: int, offsets: Sequenc
         "shift_ratio_max": max(e["shift_ratio"] for e in shifted) if shifted else None,
         "unshifted_end_distance_to_goal": unshifted_end_distance,
         "end_distance_max": max(e["end_distance_to_goal"] for e in per_offset),
-        "end_distance_relative_max": max(e["end_distance_relative_to_offset"] for e in shifted) if shifted else None,
-        "msj_latent_unshifted": jerk0_latent, "msj_joint_unshifted": jerk0_joint,
+        "end_distance_relative_max": max(e["end_distance_relative_to_offset"] for e in shifted)
+        if shifted
+        else None,
+        "msj_latent_unshifted": jerk0_latent,
+        "msj_joint_unshifted": jerk0_joint,
         "msj_latent_ratio_max": max(e["msj_latent_ratio_to_unshifted"] for e in per_offset),
         "msj_joint_ratio_max": max(e["msj_joint_ratio_to_unshifted"] for e in per_offset),
         "per_offset": per_offset,
@@ -124,10 +146,18 @@ def run_goal_change(model, x_norm: np.ndarray, demo_index: int, offsets: Sequenc
     with torch.no_grad():
         demo_rollout = layer.rollout(w[None], y[0][None], y[-1][None], v0[None])[0].numpy()
     arrays = {
-        "offsets": np.asarray(offsets, dtype=np.float64), "offset_grid": grid, "units": np.asarray(units),
-        "goals": goals, "rollouts": rollouts, "joint_rad": joints,
-        "demo_latent": y.numpy(), "demo_rollout": demo_rollout, "truth_rad": to_radians(np.asarray(x_norm)),
+        "offsets": np.asarray(offsets, dtype=np.float64),
+        "offset_grid": grid,
+        "units": np.asarray(units),
+        "goals": goals,
+        "rollouts": rollouts,
+        "joint_rad": joints,
+        "demo_latent": y.numpy(),
+        "demo_rollout": demo_rollout,
+        "truth_rad": to_radians(np.asarray(x_norm)),
         "end_distance": np.array([e["end_distance_to_goal"] for e in per_offset]),
-        "shift_ratio": np.array([np.nan if e["shift_ratio"] is None else e["shift_ratio"] for e in per_offset]),
+        "shift_ratio": np.array(
+            [np.nan if e["shift_ratio"] is None else e["shift_ratio"] for e in per_offset]
+        ),
     }
     return summary, arrays

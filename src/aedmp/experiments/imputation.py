@@ -63,7 +63,7 @@ from __future__ import annotations
 import csv
 import io
 import math
-from typing import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -73,13 +73,26 @@ from aedmp.models.pca import PCA
 
 #: Table II's cases: channel -> the paper's joint name (keys of ``paper.TABLE2``).
 CASES: dict[str, dict[str, str]] = {
-    "right_leg": {"rfemur.rx": "hip pitch", "rfemur.ry": "hip yaw", "rfemur.rz": "hip roll", "rtibia.rx": "knee pitch"},
-    "left_arm": {"lhumerus.rx": "shoulder pitch", "lhumerus.ry": "shoulder yaw", "lhumerus.rz": "shoulder roll",
-                 "lradius.rx": "elbow pitch"},
+    "right_leg": {
+        "rfemur.rx": "hip pitch",
+        "rfemur.ry": "hip yaw",
+        "rfemur.rz": "hip roll",
+        "rtibia.rx": "knee pitch",
+    },
+    "left_arm": {
+        "lhumerus.rx": "shoulder pitch",
+        "lhumerus.ry": "shoulder yaw",
+        "lhumerus.rz": "shoulder roll",
+        "lradius.rx": "elbow pitch",
+    },
 }
 #: The naming rule checked by :func:`joint_naming_check`: dof -> angle name.
 DOF_ANGLE = {"rx": "pitch", "ry": "yaw", "rz": "roll"}
-WORLD_AXES = ("mediolateral (x, subject's left)", "vertical (y, up)", "antero-posterior (z, forward)")
+WORLD_AXES = (
+    "mediolateral (x, subject's left)",
+    "vertical (y, up)",
+    "antero-posterior (z, forward)",
+)
 
 Reconstructor = Callable[[np.ndarray], np.ndarray]
 
@@ -87,7 +100,9 @@ Reconstructor = Callable[[np.ndarray], np.ndarray]
 # ----------------------------------------------------------------------------- test split
 
 
-def subset_dataset(dataset: Dataset, indices: Sequence[int], name: str, normaliser: Normaliser, meta: dict) -> Dataset:
+def subset_dataset(
+    dataset: Dataset, indices: Sequence[int], name: str, normaliser: Normaliser, meta: dict
+) -> Dataset:
     """The sequences ``indices`` of ``dataset``, normalised with ``normaliser``."""
     idx = np.asarray(indices, dtype=int)
     radians = dataset.radians[idx]
@@ -114,9 +129,14 @@ def heldout_split(dataset: Dataset, test_trials: Sequence[str]) -> tuple[Dataset
     """
     test_trials = list(test_trials)
     test_idx = np.concatenate([dataset.sequences_of(t) for t in test_trials])
-    train_idx = np.array([i for i in range(len(dataset.sequence_trials)) if i not in set(test_idx.tolist())], dtype=int)
+    train_idx = np.array(
+        [i for i in range(len(dataset.sequence_trials)) if i not in set(test_idx.tolist())],
+        dtype=int,
+    )
     if train_idx.size == 0:
-        raise ValueError(f"dataset {dataset.name!r}: no sequence left for training after holding out {test_trials}")
+        raise ValueError(
+            f"dataset {dataset.name!r}: no sequence left for training after holding out {test_trials}"
+        )
     normaliser = Normaliser().fit(dataset.radians[train_idx])
     train_trials = sorted({dataset.sequence_trials[i] for i in train_idx})
     common = {
@@ -137,20 +157,47 @@ def heldout_split(dataset: Dataset, test_trials: Sequence[str]) -> tuple[Dataset
         "angle_unit": "rad",
         "note": "held-out split by trial: no sequence of a test trial is in the training part",
     }
-    train = subset_dataset(dataset, train_idx, f"{dataset.name}_train", normaliser, {
-        **common, "dataset": f"{dataset.name}_train", "part": "train", "trials_used": train_trials,
-        "sequence_trials": [dataset.sequence_trials[i] for i in train_idx], "n_sequences": int(train_idx.size)})
-    test = subset_dataset(dataset, test_idx, f"{dataset.name}_test", normaliser, {
-        **common, "dataset": f"{dataset.name}_test", "part": "test", "trials_used": test_trials,
-        "sequence_trials": [dataset.sequence_trials[i] for i in test_idx], "n_sequences": int(test_idx.size)})
+    train = subset_dataset(
+        dataset,
+        train_idx,
+        f"{dataset.name}_train",
+        normaliser,
+        {
+            **common,
+            "dataset": f"{dataset.name}_train",
+            "part": "train",
+            "trials_used": train_trials,
+            "sequence_trials": [dataset.sequence_trials[i] for i in train_idx],
+            "n_sequences": int(train_idx.size),
+        },
+    )
+    test = subset_dataset(
+        dataset,
+        test_idx,
+        f"{dataset.name}_test",
+        normaliser,
+        {
+            **common,
+            "dataset": f"{dataset.name}_test",
+            "part": "test",
+            "trials_used": test_trials,
+            "sequence_trials": [dataset.sequence_trials[i] for i in test_idx],
+            "n_sequences": int(test_idx.size),
+        },
+    )
     return train, test
 
 
 # ----------------------------------------------------------------------------- imputers
 
 
-def impute_iterative(reconstruct: Reconstructor, x: np.ndarray, missing: Sequence[int], steps: int,
-                     init: np.ndarray | float = 0.0) -> np.ndarray:
+def impute_iterative(
+    reconstruct: Reconstructor,
+    x: np.ndarray,
+    missing: Sequence[int],
+    steps: int,
+    init: np.ndarray | float = 0.0,
+) -> np.ndarray:
     """Iterative imputation of the columns ``missing`` of frames ``x`` (n, D).
 
     The missing entries of ``x`` are ignored: they start at ``init`` (a scalar or one value
@@ -164,7 +211,9 @@ def impute_iterative(reconstruct: Reconstructor, x: np.ndarray, missing: Sequenc
     if steps < 0:
         raise ValueError(f"steps must be >= 0, got {steps}")
     state = x.copy()
-    state[:, missing] = np.broadcast_to(np.asarray(init, dtype=np.float64), (x.shape[0], missing.size))
+    state[:, missing] = np.broadcast_to(
+        np.asarray(init, dtype=np.float64), (x.shape[0], missing.size)
+    )
     states = [state.copy()]
     for _ in range(steps):
         out = np.asarray(reconstruct(state), dtype=np.float64)
@@ -211,7 +260,9 @@ def pca_impute(pca: PCA, x: np.ndarray, missing: Sequence[int]) -> np.ndarray:
     missing = np.asarray(missing, dtype=int)
     observed = np.setdiff1d(np.arange(x.shape[1]), missing)
     basis = pca.components_  # (k, D)
-    scores, *_ = np.linalg.lstsq(basis[:, observed].T, (x[:, observed] - pca.mean_[observed]).T, rcond=None)
+    scores, *_ = np.linalg.lstsq(
+        basis[:, observed].T, (x[:, observed] - pca.mean_[observed]).T, rcond=None
+    )
     out = x.copy()
     out[:, missing] = (scores.T @ basis[:, missing]) + pca.mean_[missing]
     return out
@@ -220,16 +271,29 @@ def pca_impute(pca: PCA, x: np.ndarray, missing: Sequence[int]) -> np.ndarray:
 # ----------------------------------------------------------------------------- errors
 
 
-def per_joint_errors(truth_rad: np.ndarray, pred_rad: np.ndarray, columns: Sequence[int],
-                     channels: Sequence[str]) -> dict[str, dict]:
+def per_joint_errors(
+    truth_rad: np.ndarray, pred_rad: np.ndarray, columns: Sequence[int], channels: Sequence[str]
+) -> dict[str, dict]:
     """Per column: MSE and SD over frames of the squared error (rad²), and n frames."""
-    err = (np.asarray(truth_rad, dtype=np.float64)[:, columns] - np.asarray(pred_rad, dtype=np.float64)[:, columns]) ** 2
-    return {channels[c]: {"mse": float(err[:, j].mean()), "sd": float(err[:, j].std()), "n_frames": int(err.shape[0])}
-            for j, c in enumerate(columns)}
+    err = (
+        np.asarray(truth_rad, dtype=np.float64)[:, columns]
+        - np.asarray(pred_rad, dtype=np.float64)[:, columns]
+    ) ** 2
+    return {
+        channels[c]: {
+            "mse": float(err[:, j].mean()),
+            "sd": float(err[:, j].std()),
+            "n_frames": int(err.shape[0]),
+        }
+        for j, c in enumerate(columns)
+    }
 
 
 def _case_summary(per_joint: Mapping[str, dict]) -> dict:
-    return {"mse_mean_over_joints": float(np.mean([v["mse"] for v in per_joint.values()])), "per_joint": dict(per_joint)}
+    return {
+        "mse_mean_over_joints": float(np.mean([v["mse"] for v in per_joint.values()])),
+        "per_joint": dict(per_joint),
+    }
 
 
 # ----------------------------------------------------------------------------- ASF check
@@ -241,7 +305,9 @@ def dof_axes(skeleton, bone: str) -> dict[str, dict]:
     from aedmp.data.skeleton import euler_matrix
 
     b = skeleton.bones[bone]
-    axis_angles = np.deg2rad(b.axis) if skeleton.angle_unit == "deg" else np.asarray(b.axis, dtype=np.float64)
+    axis_angles = (
+        np.deg2rad(b.axis) if skeleton.angle_unit == "deg" else np.asarray(b.axis, dtype=np.float64)
+    )
     frame = euler_matrix(axis_angles, b.axis_order)  # columns: the local axes in world coordinates
     direction = np.asarray(b.direction, dtype=np.float64)
     direction = direction / np.linalg.norm(direction)
@@ -252,7 +318,9 @@ def dof_axes(skeleton, bone: str) -> dict[str, dict]:
             "axis_world": axis.round(6).tolist(),
             "abs_cos_with_bone_direction": float(abs(axis @ direction)),
             "nearest_world_axis": WORLD_AXES[int(np.argmax(np.abs(axis)))],
-            "angle_to_nearest_world_axis_deg": float(np.degrees(np.arccos(min(1.0, np.max(np.abs(axis)))))),
+            "angle_to_nearest_world_axis_deg": float(
+                np.degrees(np.arccos(min(1.0, np.max(np.abs(axis)))))
+            ),
         }
     return out
 
@@ -283,18 +351,34 @@ def joint_naming_check(skeleton, cases: Mapping[str, Mapping[str, str]] = CASES)
                 role_ok = axes[dof]["abs_cos_with_bone_direction"] < 0.5
             ok = bool(word_ok and role_ok)
             all_ok &= ok
-            report[case][channel] = {"name": name, "bone_dofs": list(skeleton.bones[bone].dof), "role": role,
-                                     **axes[dof], "consistent": ok}
-    return {"rule": "rx = pitch, ry = yaw, rz = roll about the bone's local (ASF axis) frame; "
-                    "ry of a 3-dof bone is the long axis; a 1-dof bone's rx is its flexion",
-            "all_consistent": bool(all_ok), "cases": report}
+            report[case][channel] = {
+                "name": name,
+                "bone_dofs": list(skeleton.bones[bone].dof),
+                "role": role,
+                **axes[dof],
+                "consistent": ok,
+            }
+    return {
+        "rule": "rx = pitch, ry = yaw, rz = roll about the bone's local (ASF axis) frame; "
+        "ry of a 3-dof bone is the long axis; a 1-dof bone's rx is its flexion",
+        "all_consistent": bool(all_ok),
+        "cases": report,
+    }
 
 
 # ----------------------------------------------------------------------------- experiment
 
 
-def run_case(train: Dataset, test: Dataset, reconstructors: Mapping[int, Reconstructor], case: str, *, steps: int,
-             pca: PCA, figure_frames: Sequence[int]) -> tuple[dict, dict]:
+def run_case(
+    train: Dataset,
+    test: Dataset,
+    reconstructors: Mapping[int, Reconstructor],
+    case: str,
+    *,
+    steps: int,
+    pca: PCA,
+    figure_frames: Sequence[int],
+) -> tuple[dict, dict]:
     """One case of Table II for every seed's autoencoder (``reconstructors``: seed -> f).
 
     Returns (metrics, arrays); arrays hold the first seed's states for the Fig 9 frames.
@@ -314,8 +398,14 @@ def run_case(train: Dataset, test: Dataset, reconstructors: Mapping[int, Reconst
         per_seed[seed] = {
             "final": per_step[-1],
             "per_step_mse": {c: [p[c]["mse"] for p in per_step] for c in names},
-            "per_step_mse_mean_over_joints": [float(np.mean([p[c]["mse"] for c in names])) for p in per_step],
-            "observed_unchanged": bool(np.array_equal(np.delete(states[-1], missing, axis=1), np.delete(x, missing, axis=1))),
+            "per_step_mse_mean_over_joints": [
+                float(np.mean([p[c]["mse"] for c in names])) for p in per_step
+            ],
+            "observed_unchanged": bool(
+                np.array_equal(
+                    np.delete(states[-1], missing, axis=1), np.delete(x, missing, axis=1)
+                )
+            ),
         }
         if states_first is None:
             states_first = states_rad
@@ -324,16 +414,26 @@ def run_case(train: Dataset, test: Dataset, reconstructors: Mapping[int, Reconst
     ours = {}
     for c in names:
         mses = np.array([per_seed[s]["final"][c]["mse"] for s in seeds])
-        ours[c] = {"mse": float(mses.mean()), "sd": float(np.mean([per_seed[s]["final"][c]["sd"] for s in seeds])),
-                   "seed_spread": float(mses.std(ddof=1)) if len(mses) > 1 else 0.0, "per_seed_mse": mses.tolist(),
-                   "per_step_mse": np.mean([per_seed[s]["per_step_mse"][c] for s in seeds], axis=0).tolist()}
+        ours[c] = {
+            "mse": float(mses.mean()),
+            "sd": float(np.mean([per_seed[s]["final"][c]["sd"] for s in seeds])),
+            "seed_spread": float(mses.std(ddof=1)) if len(mses) > 1 else 0.0,
+            "per_seed_mse": mses.tolist(),
+            "per_step_mse": np.mean(
+                [per_seed[s]["per_step_mse"][c] for s in seeds], axis=0
+            ).tolist(),
+        }
 
     mean_pred = test.to_radians(mean_impute(train_frames, x, missing))
     pca_pred = test.to_radians(pca_impute(pca, x, missing))
-    pca_iter = test.to_radians(impute_iterative(pca_reconstructor(pca), x, missing, steps, init=0.0)[-1])
-    baselines = {"mean": per_joint_errors(truth, mean_pred, missing, channels),
-                 "pca_lstsq": per_joint_errors(truth, pca_pred, missing, channels),
-                 "pca_iterative": per_joint_errors(truth, pca_iter, missing, channels)}
+    pca_iter = test.to_radians(
+        impute_iterative(pca_reconstructor(pca), x, missing, steps, init=0.0)[-1]
+    )
+    baselines = {
+        "mean": per_joint_errors(truth, mean_pred, missing, channels),
+        "pca_lstsq": per_joint_errors(truth, pca_pred, missing, channels),
+        "pca_iterative": per_joint_errors(truth, pca_iter, missing, channels),
+    }
 
     metrics = {
         "channels": list(names),
@@ -360,13 +460,22 @@ def run_case(train: Dataset, test: Dataset, reconstructors: Mapping[int, Reconst
         f"{case}_truth_full_rad": flat_full[frames],
         f"{case}_missing_channels": np.asarray(list(names)),
         f"{case}_missing_columns": np.asarray(missing),
-        f"{case}_per_step_mse": np.asarray([[p for p in per_seed[seeds[0]]["per_step_mse"][c]] for c in names]),
+        f"{case}_per_step_mse": np.asarray(
+            [[p for p in per_seed[seeds[0]]["per_step_mse"][c]] for c in names]
+        ),
     }
     return metrics, arrays
 
 
-def run_imputation(train: Dataset, test: Dataset, autoencoders: Mapping[int, object], *, steps: int,
-                   pca_components: int, figure_frames: Sequence[int]) -> tuple[dict, dict]:
+def run_imputation(
+    train: Dataset,
+    test: Dataset,
+    autoencoders: Mapping[int, object],
+    *,
+    steps: int,
+    pca_components: int,
+    figure_frames: Sequence[int],
+) -> tuple[dict, dict]:
     """Both cases of Table II; ``autoencoders``: seed -> trained (held-out) autoencoder."""
     overlap = set(train.sequence_trials) & set(test.sequence_trials)
     if overlap:
@@ -374,11 +483,17 @@ def run_imputation(train: Dataset, test: Dataset, autoencoders: Mapping[int, obj
     reconstructors = {int(s): autoencoder_reconstructor(a) for s, a in autoencoders.items()}
     pca = PCA(pca_components).fit(train.sequences.reshape(-1, len(train.channels)))
     metrics: dict = {"cases": {}}
-    arrays: dict = {"channels": np.asarray(test.channels), "all_channels": np.asarray(test.all_channels),
-                    "figure_frames": np.asarray(figure_frames, dtype=int), "steps": np.arange(steps + 1),
-                    "figure_seed": np.asarray(next(iter(reconstructors)))}
+    arrays: dict = {
+        "channels": np.asarray(test.channels),
+        "all_channels": np.asarray(test.all_channels),
+        "figure_frames": np.asarray(figure_frames, dtype=int),
+        "steps": np.arange(steps + 1),
+        "figure_seed": np.asarray(next(iter(reconstructors))),
+    }
     for case in CASES:
-        m, a = run_case(train, test, reconstructors, case, steps=steps, pca=pca, figure_frames=figure_frames)
+        m, a = run_case(
+            train, test, reconstructors, case, steps=steps, pca=pca, figure_frames=figure_frames
+        )
         metrics["cases"][case] = m
         arrays.update(a)
     metrics["pca_explained_variance_ratio"] = pca.explained_variance_ratio_.tolist()
@@ -387,10 +502,28 @@ def run_imputation(train: Dataset, test: Dataset, autoencoders: Mapping[int, obj
 
 # ----------------------------------------------------------------------------- Table II
 
-TABLE2_COLUMNS = ["case", "joint", "channel", "dae_mse", "dae_sd", "dae_seed_spread", "mean_mse", "mean_sd",
-                  "pca_lstsq_mse", "pca_lstsq_sd", "pca_iterative_mse", "pca_iterative_sd", "paper_mse", "paper_sd"]
-METHOD_LABELS = {"dae": "DAE imputation (ours)", "mean": "channel mean", "pca_lstsq": "PCA, least squares",
-                 "pca_iterative": "PCA, iterative"}
+TABLE2_COLUMNS = [
+    "case",
+    "joint",
+    "channel",
+    "dae_mse",
+    "dae_sd",
+    "dae_seed_spread",
+    "mean_mse",
+    "mean_sd",
+    "pca_lstsq_mse",
+    "pca_lstsq_sd",
+    "pca_iterative_mse",
+    "pca_iterative_sd",
+    "paper_mse",
+    "paper_sd",
+]
+METHOD_LABELS = {
+    "dae": "DAE imputation (ours)",
+    "mean": "channel mean",
+    "pca_lstsq": "PCA, least squares",
+    "pca_iterative": "PCA, iterative",
+}
 
 
 def table2_rows(metrics: Mapping) -> list[dict]:
@@ -399,14 +532,24 @@ def table2_rows(metrics: Mapping) -> list[dict]:
         for channel, name in m["joint_names"].items():
             ours = m["dae"]["per_joint"][channel]
             base = {k: v["per_joint"][channel] for k, v in m["baselines"].items()}
-            rows.append({
-                "case": case, "joint": name, "channel": channel,
-                "dae_mse": ours["mse"], "dae_sd": ours["sd"], "dae_seed_spread": ours["seed_spread"],
-                "mean_mse": base["mean"]["mse"], "mean_sd": base["mean"]["sd"],
-                "pca_lstsq_mse": base["pca_lstsq"]["mse"], "pca_lstsq_sd": base["pca_lstsq"]["sd"],
-                "pca_iterative_mse": base["pca_iterative"]["mse"], "pca_iterative_sd": base["pca_iterative"]["sd"],
-                "paper_mse": m["paper"][channel]["mse"], "paper_sd": m["paper"][channel]["sd"],
-            })
+            rows.append(
+                {
+                    "case": case,
+                    "joint": name,
+                    "channel": channel,
+                    "dae_mse": ours["mse"],
+                    "dae_sd": ours["sd"],
+                    "dae_seed_spread": ours["seed_spread"],
+                    "mean_mse": base["mean"]["mse"],
+                    "mean_sd": base["mean"]["sd"],
+                    "pca_lstsq_mse": base["pca_lstsq"]["mse"],
+                    "pca_lstsq_sd": base["pca_lstsq"]["sd"],
+                    "pca_iterative_mse": base["pca_iterative"]["mse"],
+                    "pca_iterative_sd": base["pca_iterative"]["sd"],
+                    "paper_mse": m["paper"][channel]["mse"],
+                    "paper_sd": m["paper"][channel]["sd"],
+                }
+            )
     return rows
 
 
@@ -425,15 +568,19 @@ def _pm(mse: float, sd: float, unit: float = 1e-3) -> str:
 
 def rows_to_markdown(rows: Sequence[dict], note: str = "") -> str:
     """Paper's layout (one row per joint), errors in 10⁻³ rad², ours beside the paper's."""
-    head = ("| limb | joint | channel | DAE imputation (ours) | channel mean | PCA, least squares | PCA, iterative | paper |\n"
-            "|---|---|---|---|---|---|---|---|\n")
+    head = (
+        "| limb | joint | channel | DAE imputation (ours) | channel mean | PCA, least squares | PCA, iterative | paper |\n"
+        "|---|---|---|---|---|---|---|---|\n"
+    )
     lines = []
     for r in rows:
         spread = f" (±{r['dae_seed_spread'] / 1e-3:.2f} over seeds)" if r["dae_seed_spread"] else ""
-        lines.append(f"| {r['case'].replace('_', ' ')} | {r['joint']} | `{r['channel']}` | "
-                     f"{_pm(r['dae_mse'], r['dae_sd'])}{spread} | {_pm(r['mean_mse'], r['mean_sd'])} | "
-                     f"{_pm(r['pca_lstsq_mse'], r['pca_lstsq_sd'])} | {_pm(r['pca_iterative_mse'], r['pca_iterative_sd'])} | "
-                     f"{_pm(r['paper_mse'], r['paper_sd'])} |")
+        lines.append(
+            f"| {r['case'].replace('_', ' ')} | {r['joint']} | `{r['channel']}` | "
+            f"{_pm(r['dae_mse'], r['dae_sd'])}{spread} | {_pm(r['mean_mse'], r['mean_sd'])} | "
+            f"{_pm(r['pca_lstsq_mse'], r['pca_lstsq_sd'])} | {_pm(r['pca_iterative_mse'], r['pca_iterative_sd'])} | "
+            f"{_pm(r['paper_mse'], r['paper_sd'])} |"
+        )
     caption = "Table II: missing-joint imputation, MSE ± SD of the squared joint-angle error (10⁻³ rad²).\n"
     return caption + (note + "\n" if note else "") + "\n" + head + "\n".join(lines) + "\n"
 
@@ -448,11 +595,17 @@ def rows_to_latex(rows: Sequence[dict]) -> str:
     def cell(mse: float, sd: float) -> str:
         return f"${sci(mse)} \\pm {sci(sd)}$"
 
-    lines = ["\\begin{tabular}{llccccc}", "\\hline",
-             "limb & joint & DAE (ours) & mean & PCA (lstsq) & PCA (iter.) & paper \\\\", "\\hline"]
+    lines = [
+        "\\begin{tabular}{llccccc}",
+        "\\hline",
+        "limb & joint & DAE (ours) & mean & PCA (lstsq) & PCA (iter.) & paper \\\\",
+        "\\hline",
+    ]
     for r in rows:
-        lines.append(f"{r['case'].replace('_', ' ')} & {r['joint']} & {cell(r['dae_mse'], r['dae_sd'])} & "
-                     f"{cell(r['mean_mse'], r['mean_sd'])} & {cell(r['pca_lstsq_mse'], r['pca_lstsq_sd'])} & "
-                     f"{cell(r['pca_iterative_mse'], r['pca_iterative_sd'])} & {cell(r['paper_mse'], r['paper_sd'])} \\\\")
+        lines.append(
+            f"{r['case'].replace('_', ' ')} & {r['joint']} & {cell(r['dae_mse'], r['dae_sd'])} & "
+            f"{cell(r['mean_mse'], r['mean_sd'])} & {cell(r['pca_lstsq_mse'], r['pca_lstsq_sd'])} & "
+            f"{cell(r['pca_iterative_mse'], r['pca_iterative_sd'])} & {cell(r['paper_mse'], r['paper_sd'])} \\\\"
+        )
     lines += ["\\hline", "\\end{tabular}"]
     return "\n".join(lines) + "\n"

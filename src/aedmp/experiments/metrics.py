@@ -10,7 +10,7 @@ Fig 6: per-joint R² = 1 − Σ_t e_{t,j} / Σ_t (x_{t,j} − mean_t x_{t,j})²,
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

@@ -54,7 +54,7 @@ Baselines (same observation, same training data):
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 import torch
@@ -76,8 +76,13 @@ def nearest_demonstration(observed: np.ndarray, demos: np.ndarray) -> tuple[int,
     return int(np.argmin(d)), d
 
 
-def dmp_parameters(method: str, y_obs: torch.Tensor, demos: torch.Tensor, weights: torch.Tensor,
-                   layer: LatentDMPLayer) -> dict:
+def dmp_parameters(
+    method: str,
+    y_obs: torch.Tensor,
+    demos: torch.Tensor,
+    weights: torch.Tensor,
+    layer: LatentDMPLayer,
+) -> dict:
     """Start, velocity, goal and weights of the unseen sequence (module docstring).
 
     y_obs (n, k) observed latent (or joint) frames, demos (N, T, k) the training
@@ -86,7 +91,9 @@ def dmp_parameters(method: str, y_obs: torch.Tensor, demos: torch.Tensor, weight
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     if y_obs.shape[0] < 4:
-        raise ValueError(f"need at least 4 observed frames for the initial velocity, got {y_obs.shape[0]}")
+        raise ValueError(
+            f"need at least 4 observed frames for the initial velocity, got {y_obs.shape[0]}"
+        )
     y0 = y_obs[0]
     v0 = layer.initial_velocity(y_obs[None])[0]
     nearest, distances = nearest_demonstration(y_obs.numpy(), demos.numpy())
@@ -95,8 +102,19 @@ def dmp_parameters(method: str, y_obs: torch.Tensor, demos: torch.Tensor, weight
         goal = y0 + (demos[:, -1] - demos[:, 0]).mean(0)
     else:
         w = weights[nearest]
-        goal = demos[nearest, -1] + (y0 - demos[nearest, 0]) if method == "nearest_shifted" else demos[nearest, -1]
-    return {"y0": y0, "v0": v0, "goal": goal, "weights": w, "nearest": nearest, "distances": distances}
+        goal = (
+            demos[nearest, -1] + (y0 - demos[nearest, 0])
+            if method == "nearest_shifted"
+            else demos[nearest, -1]
+        )
+    return {
+        "y0": y0,
+        "v0": v0,
+        "goal": goal,
+        "weights": w,
+        "nearest": nearest,
+        "distances": distances,
+    }
 
 
 def _rollout(layer: LatentDMPLayer, p: Mapping) -> torch.Tensor:
@@ -116,19 +134,39 @@ def fill_aedmp(model, train_x: np.ndarray, observed_x: np.ndarray, method: str) 
         p = dmp_parameters(method, y_obs, demos, model.forcing_weights.detach(), layer)
         y_roll = _rollout(layer, p)
         z = ae.decode(y_roll)
-    return {"decoded": z.numpy(), "latent_rollout": y_roll.numpy(), "latent_observed": y_obs.numpy(),
-            "nearest": p["nearest"], "goal": p["goal"].numpy(), "y0": p["y0"].numpy(),
-            "distances": p["distances"]}
+    return {
+        "decoded": z.numpy(),
+        "latent_rollout": y_roll.numpy(),
+        "latent_observed": y_obs.numpy(),
+        "nearest": p["nearest"],
+        "goal": p["goal"].numpy(),
+        "y0": p["y0"].numpy(),
+        "distances": p["distances"],
+    }
 
 
-def fill_joint_dmp(train_x: np.ndarray, observed_x: np.ndarray, n_frames: int, *, n_kernels: int, alpha_z: float,
-                   forcing: str, ridge: float) -> dict:
+def fill_joint_dmp(
+    train_x: np.ndarray,
+    observed_x: np.ndarray,
+    n_frames: int,
+    *,
+    n_kernels: int,
+    alpha_z: float,
+    forcing: str,
+    ridge: float,
+) -> dict:
     """Joint-space DMP continuation with the ``nearest_shifted`` recipe (module docstring)."""
     layer = LatentDMPLayer(n_frames, n_kernels, alpha_z, forcing, ridge)
     demos = torch.as_tensor(train_x, dtype=torch.float64)
     with torch.no_grad():
         weights = layer.fit_weights(demos)
-        p = dmp_parameters("nearest_shifted", torch.as_tensor(observed_x, dtype=torch.float64), demos, weights, layer)
+        p = dmp_parameters(
+            "nearest_shifted",
+            torch.as_tensor(observed_x, dtype=torch.float64),
+            demos,
+            weights,
+            layer,
+        )
         y = _rollout(layer, p)
     return {"decoded": y.numpy(), "nearest": p["nearest"]}
 
@@ -140,7 +178,11 @@ def fill_nearest_copy(train_x: np.ndarray, observed_x: np.ndarray) -> dict:
 
 
 def fill_hold(observed_x: np.ndarray, n_frames: int) -> dict:
-    return {"decoded": np.concatenate([observed_x, np.repeat(observed_x[-1:], n_frames - observed_x.shape[0], 0)])}
+    return {
+        "decoded": np.concatenate(
+            [observed_x, np.repeat(observed_x[-1:], n_frames - observed_x.shape[0], 0)]
+        )
+    }
 
 
 def _section_errors(test: Dataset, truth_norm: np.ndarray, fills: np.ndarray, n_obs: int) -> dict:
@@ -149,14 +191,26 @@ def _section_errors(test: Dataset, truth_norm: np.ndarray, fills: np.ndarray, n_
     pred = test.to_radians(fills)[:, n_obs:]
     summary = error_summary(truth, pred, test.channels)
     seam_fill = np.abs(test.to_radians(fills)[:, n_obs] - test.to_radians(truth_norm)[:, n_obs - 1])
-    seam_truth = np.abs(test.to_radians(truth_norm)[:, n_obs] - test.to_radians(truth_norm)[:, n_obs - 1])
+    seam_truth = np.abs(
+        test.to_radians(truth_norm)[:, n_obs] - test.to_radians(truth_norm)[:, n_obs - 1]
+    )
     summary["seam_jump_rad_mean"] = float(seam_fill.mean())
     summary["truth_step_at_seam_rad_mean"] = float(seam_truth.mean())
     return summary
 
 
-def run_missing_section(train: Dataset, test: Dataset, models: Mapping[int, object], *, n_obs: int, method: str,
-                        n_kernels: int, alpha_z: float, forcing: str, ridge: float) -> tuple[dict, dict]:
+def run_missing_section(
+    train: Dataset,
+    test: Dataset,
+    models: Mapping[int, object],
+    *,
+    n_obs: int,
+    method: str,
+    n_kernels: int,
+    alpha_z: float,
+    forcing: str,
+    ridge: float,
+) -> tuple[dict, dict]:
     """Every test sequence, every seed's AE-DMP (``models``: seed -> AEDMP trained on the
     sequences of ``train``, in that order: its forcing weights are indexed by them), baselines."""
     overlap = set(train.sequence_trials) & set(test.sequence_trials)
@@ -172,11 +226,15 @@ def run_missing_section(train: Dataset, test: Dataset, models: Mapping[int, obje
     for seed, model in models.items():
         variants = {}
         for m in METHODS:
-            fills = [fill_aedmp(model, train.sequences, observed[s], m) for s in range(truth.shape[0])]
+            fills = [
+                fill_aedmp(model, train.sequences, observed[s], m) for s in range(truth.shape[0])
+            ]
             decoded = np.stack([f["decoded"] for f in fills])
             filled = np.concatenate([observed, decoded[:, n_obs:]], axis=1)
             summary = _section_errors(test, truth, filled, n_obs)
-            obs_err = error_summary(test.to_radians(observed), test.to_radians(decoded[:, :n_obs]), test.channels)
+            obs_err = error_summary(
+                test.to_radians(observed), test.to_radians(decoded[:, :n_obs]), test.channels
+            )
             summary["observed_window_rollout_mse"] = obs_err["mse"]
             summary["nearest_training_trial"] = [train.sequence_trials[f["nearest"]] for f in fills]
             variants[m] = summary
@@ -188,17 +246,43 @@ def run_missing_section(train: Dataset, test: Dataset, models: Mapping[int, obje
 
     def aggregate(m: str) -> dict:
         mses = np.array([per_seed[s][m]["mse"] for s in seeds])
-        return {"mse": float(mses.mean()), "sd": float(np.mean([per_seed[s][m]["sd"] for s in seeds])),
-                "seed_spread": float(mses.std(ddof=1)) if len(mses) > 1 else 0.0, "per_seed_mse": mses.tolist(),
-                "seam_jump_rad_mean": float(np.mean([per_seed[s][m]["seam_jump_rad_mean"] for s in seeds])),
-                "observed_window_rollout_mse": float(np.mean([per_seed[s][m]["observed_window_rollout_mse"] for s in seeds]))}
+        return {
+            "mse": float(mses.mean()),
+            "sd": float(np.mean([per_seed[s][m]["sd"] for s in seeds])),
+            "seed_spread": float(mses.std(ddof=1)) if len(mses) > 1 else 0.0,
+            "per_seed_mse": mses.tolist(),
+            "seam_jump_rad_mean": float(
+                np.mean([per_seed[s][m]["seam_jump_rad_mean"] for s in seeds])
+            ),
+            "observed_window_rollout_mse": float(
+                np.mean([per_seed[s][m]["observed_window_rollout_mse"] for s in seeds])
+            ),
+        }
 
     baselines_fill = {
-        "hold_last_pose": np.stack([fill_hold(observed[s], n_frames)["decoded"] for s in range(truth.shape[0])]),
-        "joint_dmp": np.stack([fill_joint_dmp(train.sequences, observed[s], n_frames, n_kernels=n_kernels,
-                                              alpha_z=alpha_z, forcing=forcing, ridge=ridge)["decoded"]
-                               for s in range(truth.shape[0])]),
-        "nearest_copy": np.stack([fill_nearest_copy(train.sequences, observed[s])["decoded"] for s in range(truth.shape[0])]),
+        "hold_last_pose": np.stack(
+            [fill_hold(observed[s], n_frames)["decoded"] for s in range(truth.shape[0])]
+        ),
+        "joint_dmp": np.stack(
+            [
+                fill_joint_dmp(
+                    train.sequences,
+                    observed[s],
+                    n_frames,
+                    n_kernels=n_kernels,
+                    alpha_z=alpha_z,
+                    forcing=forcing,
+                    ridge=ridge,
+                )["decoded"]
+                for s in range(truth.shape[0])
+            ]
+        ),
+        "nearest_copy": np.stack(
+            [
+                fill_nearest_copy(train.sequences, observed[s])["decoded"]
+                for s in range(truth.shape[0])
+            ]
+        ),
     }
     baselines = {}
     for name, dec in baselines_fill.items():
@@ -208,14 +292,30 @@ def run_missing_section(train: Dataset, test: Dataset, models: Mapping[int, obje
         baselines_fill[name] = filled
 
     primary = aggregate(method)
-    primary_per_joint = {c: float(np.mean([per_seed[s][method]["per_joint_mse"][c] for s in seeds])) for c in test.channels}
+    primary_per_joint = {
+        c: float(np.mean([per_seed[s][method]["per_joint_mse"][c] for s in seeds]))
+        for c in test.channels
+    }
     metrics = {
         "method": method,
         "aedmp": {**primary, "per_joint_mse": primary_per_joint},
         "aedmp_variants": {m: aggregate(m) for m in METHODS},
-        "aedmp_per_seed": {str(s): {m: {k: v[k] for k in ("mse", "sd", "nearest_training_trial", "seam_jump_rad_mean",
-                                                           "observed_window_rollout_mse")}
-                                    for m, v in per_seed[s].items()} for s in seeds},
+        "aedmp_per_seed": {
+            str(s): {
+                m: {
+                    k: v[k]
+                    for k in (
+                        "mse",
+                        "sd",
+                        "nearest_training_trial",
+                        "seam_jump_rad_mean",
+                        "observed_window_rollout_mse",
+                    )
+                }
+                for m, v in per_seed[s].items()
+            }
+            for s in seeds
+        },
         "baselines": baselines,
         "paper": {"mse": paper.MISSING_SECTION[0], "sd": paper.MISSING_SECTION[1]},
         "n_observed": int(n_obs),

@@ -6,13 +6,44 @@ from __future__ import annotations
 # Table I: movement -> model -> (mse, sd).  Column headers: walking 35, balance 49,
 # kicking 74, tai chi 120, punching 143.
 TABLE1 = {
-    "walking": {"aedmp": (3.3e-4, 1.2e-3), "noninteg": (5.1e-4, 2.4e-3), "dmp": (5.6e-4, 2.5e-3), "pca_dmp": (11e-4, 4.0e-3)},
-    "balance": {"aedmp": (2.8e-4, 1.7e-3), "noninteg": (2.9e-4, 1.8e-3), "dmp": (2.7e-4, 1.8e-3), "pca_dmp": (6.0e-4, 2.4e-3)},
-    "kicking": {"aedmp": (2.3e-4, 1.7e-3), "noninteg": (21e-4, 30e-3), "dmp": (20e-4, 27e-3), "pca_dmp": (45e-4, 28e-3)},
-    "taichi": {"aedmp": (3.4e-4, 1.7e-3), "noninteg": (25e-4, 12e-3), "dmp": (26e-4, 13e-3), "pca_dmp": (38e-4, 14e-3)},
-    "punching": {"aedmp": (1.5e-4, 0.93e-3), "noninteg": (2.4e-4, 1.7e-3), "dmp": (8.4e-4, 4.4e-3), "pca_dmp": (17e-4, 57e-3)},
+    "walking": {
+        "aedmp": (3.3e-4, 1.2e-3),
+        "noninteg": (5.1e-4, 2.4e-3),
+        "dmp": (5.6e-4, 2.5e-3),
+        "pca_dmp": (11e-4, 4.0e-3),
+    },
+    "balance": {
+        "aedmp": (2.8e-4, 1.7e-3),
+        "noninteg": (2.9e-4, 1.8e-3),
+        "dmp": (2.7e-4, 1.8e-3),
+        "pca_dmp": (6.0e-4, 2.4e-3),
+    },
+    "kicking": {
+        "aedmp": (2.3e-4, 1.7e-3),
+        "noninteg": (21e-4, 30e-3),
+        "dmp": (20e-4, 27e-3),
+        "pca_dmp": (45e-4, 28e-3),
+    },
+    "taichi": {
+        "aedmp": (3.4e-4, 1.7e-3),
+        "noninteg": (25e-4, 12e-3),
+        "dmp": (26e-4, 13e-3),
+        "pca_dmp": (38e-4, 14e-3),
+    },
+    "punching": {
+        "aedmp": (1.5e-4, 0.93e-3),
+        "noninteg": (2.4e-4, 1.7e-3),
+        "dmp": (8.4e-4, 4.4e-3),
+        "pca_dmp": (17e-4, 57e-3),
+    },
 }
-TABLE1_SUBJECT = {"walking": "35", "balance": "49", "kicking": "74", "taichi": "120", "punching": "143"}
+TABLE1_SUBJECT = {
+    "walking": "35",
+    "balance": "49",
+    "kicking": "74",
+    "taichi": "120",
+    "punching": "143",
+}
 
 # Section III-B: AE-DMP on walking, error in joint space.
 WALKING_IIIB = (3.8e-4, 1.2e-3)
@@ -22,9 +53,32 @@ MISSING_SECTION = (8.1e-4, 3.4e-3)
 
 # Table II: joint -> (mse, sd).
 TABLE2 = {
-    "right_leg": {"hip pitch": (1.5e-3, 2.0e-3), "hip yaw": (1.1e-3, 1.3e-3), "hip roll": (0.33e-3, 0.50e-3), "knee pitch": (5.0e-3, 8.5e-3)},
-    "left_arm": {"shoulder pitch": (0.74e-3, 0.91e-3), "shoulder yaw": (0.73e-3, 0.97e-3), "shoulder roll": (0.38e-3, 0.048e-3), "elbow pitch": (2.7e-3, 3.6e-3)},
+    "right_leg": {
+        "hip pitch": (1.5e-3, 2.0e-3),
+        "hip yaw": (1.1e-3, 1.3e-3),
+        "hip roll": (0.33e-3, 0.50e-3),
+        "knee pitch": (5.0e-3, 8.5e-3),
+    },
+    "left_arm": {
+        "shoulder pitch": (0.74e-3, 0.91e-3),
+        "shoulder yaw": (0.73e-3, 0.97e-3),
+        "shoulder roll": (0.38e-3, 0.048e-3),
+        "elbow pitch": (2.7e-3, 3.6e-3),
+    },
 }
 
-MODEL_LABELS = {"aedmp": "AE-DMP", "noninteg": "non-integrated", "dmp": "DMP", "pca_dmp": "PCA-DMP", "aedmp_nolambda": "AE-DMP (λ = 0)"}
-MOVEMENT_LABELS = {"walking": "walking", "balance": "balance", "kicking": "kicking", "taichi": "tai chi", "punching": "punching", "jogging": "jogging"}
+MODEL_LABELS = {
+    "aedmp": "AE-DMP",
+    "noninteg": "non-integrated",
+    "dmp": "DMP",
+    "pca_dmp": "PCA-DMP",
+    "aedmp_nolambda": "AE-DMP (λ = 0)",
+}
+MOVEMENT_LABELS = {
+    "walking": "walking",
+    "balance": "balance",
+    "kicking": "kicking",
+    "taichi": "tai chi",
+    "punching": "punching",
+    "jogging": "jogging",
+}

@@ -31,7 +31,7 @@ from __future__ import annotations
 import csv
 import io
 import math
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -46,23 +46,37 @@ def sequence_dt(n_frames: int) -> float:
     return 1.0 / (n_frames - 1)
 
 
-def fit_rollout_dmp(sequences: np.ndarray, n_kernels: int, alpha_z: float, forcing: str, ridge: float) -> np.ndarray:
+def fit_rollout_dmp(
+    sequences: np.ndarray, n_kernels: int, alpha_z: float, forcing: str, ridge: float
+) -> np.ndarray:
     """One DMP per sequence and channel: fit to (N, T, D) and roll out (N, T, D)."""
     dmp = DMP(n_kernels=n_kernels, alpha_z=alpha_z, forcing=forcing, ridge=ridge)
     return dmp.fit(sequences, sequence_dt(sequences.shape[1])).predict()
 
 
-def evaluate_joint_dmp(dataset: Dataset, eval_trial: str, *, n_kernels: int, alpha_z: float, forcing: str, ridge: float) -> tuple[dict, dict]:
+def evaluate_joint_dmp(
+    dataset: Dataset, eval_trial: str, *, n_kernels: int, alpha_z: float, forcing: str, ridge: float
+) -> tuple[dict, dict]:
     """The plain DMP baseline: a DMP per channel of the normalised joint-space sequence."""
     idx = dataset.sequences_of(eval_trial)
     pred_norm = fit_rollout_dmp(dataset.sequences[idx], n_kernels, alpha_z, forcing, ridge)
     truth = dataset.radians[idx]
     pred = dataset.to_radians(pred_norm)
-    return error_summary(truth, pred, dataset.channels), {"truth_rad": truth, "prediction_rad": pred}
+    return error_summary(truth, pred, dataset.channels), {
+        "truth_rad": truth,
+        "prediction_rad": pred,
+    }
 
 
 def evaluate_pca_dmp(
-    dataset: Dataset, eval_trial: str, *, n_components: int, n_kernels: int, alpha_z: float, forcing: str, ridge: float,
+    dataset: Dataset,
+    eval_trial: str,
+    *,
+    n_components: int,
+    n_kernels: int,
+    alpha_z: float,
+    forcing: str,
+    ridge: float,
     reference: Dataset | None = None,
 ) -> tuple[dict, dict]:
     """PCA-DMP: PCA fitted on every frame of the dataset (or of ``reference``, the
@@ -80,12 +94,26 @@ def evaluate_pca_dmp(
     truth = dataset.radians[idx]
     summary = error_summary(truth, pred, dataset.channels)
     summary["pca_explained_variance_ratio"] = pca.explained_variance_ratio_.tolist()
-    return summary, {"truth_rad": truth, "prediction_rad": pred, "latent": scores, "latent_rollout": pred_scores}
+    return summary, {
+        "truth_rad": truth,
+        "prediction_rad": pred,
+        "latent": scores,
+        "latent_rollout": pred_scores,
+    }
 
 
 def evaluate_learned_model(
-    dataset: Dataset, eval_trial: str, model: str, ae_checkpoint: dict, aedmp_checkpoint: dict | None,
-    *, n_kernels: int, alpha_z: float, forcing: str, ridge: float, reference: Dataset | None = None,
+    dataset: Dataset,
+    eval_trial: str,
+    model: str,
+    ae_checkpoint: dict,
+    aedmp_checkpoint: dict | None,
+    *,
+    n_kernels: int,
+    alpha_z: float,
+    forcing: str,
+    ridge: float,
+    reference: Dataset | None = None,
 ) -> tuple[dict, dict]:
     """AE-DMP (``aedmp``, ``aedmp_nolambda``: the trained model's own rollout of the
     evaluated demonstration) or the non-integrated model (``noninteg``: least-squares DMP
@@ -117,8 +145,12 @@ def evaluate_learned_model(
     pred = space.to_radians(out["reconstruction"].numpy())
     truth = dataset.radians[idx]
     summary = error_summary(truth, pred, dataset.channels)
-    arrays = {"truth_rad": truth, "prediction_rad": pred, "latent": out["latent"].numpy(),
-              "latent_rollout": out["latent_rollout"].numpy()}
+    arrays = {
+        "truth_rad": truth,
+        "prediction_rad": pred,
+        "latent": out["latent"].numpy(),
+        "latent_rollout": out["latent_rollout"].numpy(),
+    }
     return summary, arrays
 
 
@@ -137,19 +169,38 @@ def aggregate_seeds(per_seed: Sequence[dict]) -> dict:
             "seed_spread": float(mses.std(ddof=1)) if len(mses) > 1 else 0.0,
             "per_seed_mse": mses.tolist(),
             "seeds": [m["seed"] for m in per_seed],
-            "per_joint_mse": {c: float(np.mean([m["per_joint_mse"][c] for m in per_seed])) for c in channels},
-            "per_joint_r2": {c: float(np.mean([m["per_joint_r2"][c] for m in per_seed])) for c in channels},
+            "per_joint_mse": {
+                c: float(np.mean([m["per_joint_mse"][c] for m in per_seed])) for c in channels
+            },
+            "per_joint_r2": {
+                c: float(np.mean([m["per_joint_r2"][c] for m in per_seed])) for c in channels
+            },
         }
     )
     out.pop("seed", None)
     return out
 
 
-TABLE1_COLUMNS = ["movement", "subject", "trials", "model", "mse", "sd", "seeds", "seed_spread", "paper_mse", "paper_sd"]
+TABLE1_COLUMNS = [
+    "movement",
+    "subject",
+    "trials",
+    "model",
+    "mse",
+    "sd",
+    "seeds",
+    "seed_spread",
+    "paper_mse",
+    "paper_sd",
+]
 
 
-def table1_rows(metrics: Mapping[tuple[str, str], dict], movements: Sequence[str], models: Sequence[str],
-                availability: Mapping[str, dict]) -> list[dict]:
+def table1_rows(
+    metrics: Mapping[tuple[str, str], dict],
+    movements: Sequence[str],
+    models: Sequence[str],
+    availability: Mapping[str, dict],
+) -> list[dict]:
     """One row per (movement, model); a movement the data source lacks gets rows with
     empty values and its skipped trials named."""
     rows = []
@@ -161,7 +212,9 @@ def table1_rows(metrics: Mapping[tuple[str, str], dict], movements: Sequence[str
             row = {
                 "movement": movement,
                 "subject": paper.TABLE1_SUBJECT.get(movement, ""),
-                "trials": avail.get("eval_trial", "") if m else "not run: missing " + " ".join(avail.get("trials_skipped", [])),
+                "trials": avail.get("eval_trial", "")
+                if m
+                else "not run: missing " + " ".join(avail.get("trials_skipped", [])),
                 "model": model,
                 "mse": m["mse"] if m else math.nan,
                 "sd": m["sd"] if m else math.nan,
@@ -200,13 +253,27 @@ def rows_to_markdown(rows: Sequence[dict]) -> str:
     movements = list(dict.fromkeys(r["movement"] for r in rows))
     models = list(dict.fromkeys(r["model"] for r in rows))
     by = {(r["movement"], r["model"]): r for r in rows}
-    head = "| model | " + " | ".join(f"{paper.MOVEMENT_LABELS.get(m, m)} {paper.TABLE1_SUBJECT.get(m, '')}" for m in movements) + " |"
+    head = (
+        "| model | "
+        + " | ".join(
+            f"{paper.MOVEMENT_LABELS.get(m, m)} {paper.TABLE1_SUBJECT.get(m, '')}"
+            for m in movements
+        )
+        + " |"
+    )
     lines = [head, "|" + "---|" * (len(movements) + 1)]
     for model in models:
         ours = [_cell(by[(m, model)]) for m in movements]
-        theirs = [f"{by[(m, model)]['paper_mse']:.2e} ± {by[(m, model)]['paper_sd']:.1e}" for m in movements]
-        lines.append(f"| {paper.MODEL_LABELS.get(model, model)} (ours) | " + " | ".join(ours) + " |")
-        lines.append(f"| {paper.MODEL_LABELS.get(model, model)} (paper) | " + " | ".join(theirs) + " |")
+        theirs = [
+            f"{by[(m, model)]['paper_mse']:.2e} ± {by[(m, model)]['paper_sd']:.1e}"
+            for m in movements
+        ]
+        lines.append(
+            f"| {paper.MODEL_LABELS.get(model, model)} (ours) | " + " | ".join(ours) + " |"
+        )
+        lines.append(
+            f"| {paper.MODEL_LABELS.get(model, model)} (paper) | " + " | ".join(theirs) + " |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -229,7 +296,23 @@ def rows_to_latex(rows: Sequence[dict]) -> str:
     ]
     for model in models:
         label = paper.MODEL_LABELS.get(model, model).replace("λ", "$\\lambda$")
-        lines.append(f"{label} (ours) & " + " & ".join(f"{sci(by[(m, model)]['mse'])} $\\pm$ {sci(by[(m, model)]['sd'])}" if not math.isnan(by[(m, model)]["mse"]) else "not run" for m in movements) + " \\\\")
-        lines.append(f"{label} (paper) & " + " & ".join(f"{sci(by[(m, model)]['paper_mse'])} $\\pm$ {sci(by[(m, model)]['paper_sd'])}" for m in movements) + " \\\\")
+        lines.append(
+            f"{label} (ours) & "
+            + " & ".join(
+                f"{sci(by[(m, model)]['mse'])} $\\pm$ {sci(by[(m, model)]['sd'])}"
+                if not math.isnan(by[(m, model)]["mse"])
+                else "not run"
+                for m in movements
+            )
+            + " \\\\"
+        )
+        lines.append(
+            f"{label} (paper) & "
+            + " & ".join(
+                f"{sci(by[(m, model)]['paper_mse'])} $\\pm$ {sci(by[(m, model)]['paper_sd'])}"
+                for m in movements
+            )
+            + " \\\\"
+        )
     lines += ["\\hline", "\\end{tabular}"]
     return "\n".join(lines) + "\n"

@@ -16,7 +16,7 @@ bytes (tests/test_figures.py checks it).
 from __future__ import annotations
 
 import os
-from typing import Sequence
+from collections.abc import Sequence
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -33,13 +33,30 @@ class GifWriter(PillowWriter):
     file without a ``.gif`` suffix) and keeps every frame (no frame merging)."""
 
     def finish(self):
-        self._frames[0].save(self.outfile, format="GIF", save_all=True, append_images=self._frames[1:],
-                             duration=int(round(1000 / self.fps)), loop=0, optimize=False)
+        self._frames[0].save(
+            self.outfile,
+            format="GIF",
+            save_all=True,
+            append_images=self._frames[1:],
+            duration=int(round(1000 / self.fps)),
+            loop=0,
+            optimize=False,
+        )
 
 
-def animate_tracks(path: str | os.PathLike, stick, tracks: Sequence[dict], *, fps: float = 15.0,
-                   title: str | None = None, view: str = DEFAULT_VIEW, dpi: int = 80,
-                   width: float | None = None, height: float = 3.0, frame_note: str = "frame") -> int:
+def animate_tracks(
+    path: str | os.PathLike,
+    stick,
+    tracks: Sequence[dict],
+    *,
+    fps: float = 15.0,
+    title: str | None = None,
+    view: str = DEFAULT_VIEW,
+    dpi: int = 80,
+    width: float | None = None,
+    height: float = 3.0,
+    frame_note: str = "frame",
+) -> int:
     """Write an animated GIF of ``tracks`` (see module docstring); return the frame count.
 
     Every track must have the same number of frames T. The axes are fixed over the whole
@@ -53,7 +70,7 @@ def animate_tracks(path: str | os.PathLike, stick, tracks: Sequence[dict], *, fp
     placed = [np.asarray(t["positions"], dtype=np.float64) for t in tracks]
     offsets = [np.asarray(t.get("offset", (0.0, 0.0)), dtype=np.float64) for t in tracks]
     los, his = zip(*(pose_extent(p, view) for p in placed))
-    lo = np.min([l + o for l, o in zip(los, offsets)], axis=0) - 0.08
+    lo = np.min([low + o for low, o in zip(los, offsets)], axis=0) - 0.08
     hi = np.max([h + o for h, o in zip(his, offsets)], axis=0) + 0.08
 
     # A fixed layout (no constrained layout): every frame has the same geometry. Margins in
@@ -68,7 +85,9 @@ def animate_tracks(path: str | os.PathLike, stick, tracks: Sequence[dict], *, fp
     if legend_columns > 1:
         bottom = 0.6
     fig = style.new_figure(width, height, layout=None)
-    fig.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height, top=1 - top / height)
+    fig.subplots_adjust(
+        left=left / width, right=1 - right / width, bottom=bottom / height, top=1 - top / height
+    )
     ax = fig.subplots()
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
@@ -79,13 +98,34 @@ def animate_tracks(path: str | os.PathLike, stick, tracks: Sequence[dict], *, fp
     artists = []
     for t, pos, off in zip(tracks, placed, offsets):
         colors = stick.segment_colors(t.get("color"), t.get("highlight"))
-        artists.append(draw_pose(ax, pos[0], stick.segments, view=view, offset=off, color=colors,
-                                 linestyle=t.get("linestyle", "-"), linewidth=t.get("linewidth", 1.4),
-                                 alpha=t.get("alpha", 1.0), zorder=t.get("zorder", 2.0)))
-    handles = [Line2D([], [], color=t.get("color") or style.POSE_COLOR, linestyle=t.get("linestyle", "-"),
-                      label=t.get("label", "")) for t in tracks]
+        artists.append(
+            draw_pose(
+                ax,
+                pos[0],
+                stick.segments,
+                view=view,
+                offset=off,
+                color=colors,
+                linestyle=t.get("linestyle", "-"),
+                linewidth=t.get("linewidth", 1.4),
+                alpha=t.get("alpha", 1.0),
+                zorder=t.get("zorder", 2.0),
+            )
+        )
+    handles = [
+        Line2D(
+            [],
+            [],
+            color=t.get("color") or style.POSE_COLOR,
+            linestyle=t.get("linestyle", "-"),
+            label=t.get("label", ""),
+        )
+        for t in tracks
+    ]
     if any(h.get_label() for h in handles):
-        fig.legend(handles=handles, loc="lower center", ncol=legend_columns, fontsize=6, frameon=False)
+        fig.legend(
+            handles=handles, loc="lower center", ncol=legend_columns, fontsize=6, frameon=False
+        )
     heading = ax.set_title("")
     projected = [project(pos, view) + off for pos, off in zip(placed, offsets)]  # (T, J, 2) each
     writer = GifWriter(fps=fps)
@@ -95,7 +135,9 @@ def animate_tracks(path: str | os.PathLike, stick, tracks: Sequence[dict], *, fp
                 for lines, xy in zip(artists, projected):
                     for line, (a, b) in zip(lines, stick.segments):
                         line.set_data(xy[frame, [a, b], 0], xy[frame, [a, b], 1])
-                heading.set_text(f"{title + ' — ' if title else ''}{frame_note} {frame + 1}/{n_frames}")
+                heading.set_text(
+                    f"{title + ' — ' if title else ''}{frame_note} {frame + 1}/{n_frames}"
+                )
                 writer.grab_frame()
     plt.close(fig)
     return n_frames

@@ -18,7 +18,7 @@ Conventions shared by all figures
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import matplotlib
 import numpy as np
@@ -32,10 +32,21 @@ from aedmp.figures.stick import DEFAULT_VIEW, draw_filmstrip, draw_pose, pose_ex
 LATENT_UNIT = "(dimensionless)"
 FRAME_LABEL = "frame (70-frame sequence)"
 HEIGHT_LABEL = "height rel. pelvis (m)"
-MODEL_LABELS = {"aedmp": "AE-DMP", "aedmp_nolambda": "AE-DMP, λ = 0", "noninteg": "non-integrated", "dmp": "DMP",
-                "pca_dmp": "PCA-DMP"}
-MOVEMENT_LABELS = {"walking": "walking", "balance": "balance", "kicking": "kicking", "taichi": "tai chi",
-                   "punching": "punching", "jogging": "jogging"}
+MODEL_LABELS = {
+    "aedmp": "AE-DMP",
+    "aedmp_nolambda": "AE-DMP, λ = 0",
+    "noninteg": "non-integrated",
+    "dmp": "DMP",
+    "pca_dmp": "PCA-DMP",
+}
+MOVEMENT_LABELS = {
+    "walking": "walking",
+    "balance": "balance",
+    "kicking": "kicking",
+    "taichi": "tai chi",
+    "punching": "punching",
+    "jogging": "jogging",
+}
 
 
 def unit_label(unit: int, prefix: str = "hidden unit", two_lines: bool = False) -> str:
@@ -69,12 +80,16 @@ def smoothness(latent: np.ndarray, dt: float) -> dict:
     }
 
 
-def _latent_panel(ax, latent: np.ndarray, rollout: np.ndarray, unit: int, legend: bool = True) -> None:
+def _latent_panel(
+    ax, latent: np.ndarray, rollout: np.ndarray, unit: int, legend: bool = True
+) -> None:
     frames = np.arange(latent.shape[0])
     ax.plot(frames, latent[:, unit], color=style.TRUTH_COLOR, label="encoder (ground truth)")
     ax.plot(frames, rollout[:, unit], color=style.PREDICTION_COLOR, label="DMP prediction")
     mse = float(np.mean((latent[:, unit] - rollout[:, unit]) ** 2))
-    ax.text(0.98, 0.04, f"MSE {mse:.2e}", transform=ax.transAxes, ha="right", va="bottom", fontsize=6.5)
+    ax.text(
+        0.98, 0.04, f"MSE {mse:.2e}", transform=ax.transAxes, ha="right", va="bottom", fontsize=6.5
+    )
     ax.set_xlabel(FRAME_LABEL)
     ax.set_ylabel(unit_label(unit, two_lines=True))
     ax.set_xlim(frames[0], frames[-1])
@@ -85,7 +100,9 @@ def _latent_panel(ax, latent: np.ndarray, rollout: np.ndarray, unit: int, legend
 # ---------------------------------------------------------------------------- Fig 3
 
 
-def latent_grid(latents: np.ndarray, units: Sequence[int], n: int = 5, margin: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def latent_grid(
+    latents: np.ndarray, units: Sequence[int], n: int = 5, margin: float = 0.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A regular n x n grid over the range of two latent units, the others at their mean.
 
     Returns (values of unit a (n,), values of unit b (n,), grid points (n_b, n_a, k)):
@@ -93,10 +110,12 @@ def latent_grid(latents: np.ndarray, units: Sequence[int], n: int = 5, margin: f
     """
     flat = np.asarray(latents, dtype=np.float64).reshape(-1, np.shape(latents)[-1])
     a, b = units
+
     def span(u):
         lo, hi = flat[:, u].min(), flat[:, u].max()
         pad = margin * (hi - lo)
         return np.linspace(lo - pad, hi + pad, n)
+
     va, vb = span(a), span(b)
     points = np.broadcast_to(flat.mean(axis=0), (n, n, flat.shape[1])).copy()
     points[:, :, a] = va[None, :]
@@ -104,9 +123,17 @@ def latent_grid(latents: np.ndarray, units: Sequence[int], n: int = 5, margin: f
     return va, vb, points
 
 
-def fig3(rollout_latents: np.ndarray, units: Sequence[int], grid_a: np.ndarray, grid_b: np.ndarray,
-         grid_positions: np.ndarray, stick, *, highlight_sequence: np.ndarray | None = None,
-         view: str = DEFAULT_VIEW) -> Figure:
+def fig3(
+    rollout_latents: np.ndarray,
+    units: Sequence[int],
+    grid_a: np.ndarray,
+    grid_b: np.ndarray,
+    grid_positions: np.ndarray,
+    stick,
+    *,
+    highlight_sequence: np.ndarray | None = None,
+    view: str = DEFAULT_VIEW,
+) -> Figure:
     """Walking data in the two highest-variance latent units after the DMP (left) and the
     decoded poses of a grid of latent points (right).
 
@@ -118,14 +145,35 @@ def fig3(rollout_latents: np.ndarray, units: Sequence[int], grid_a: np.ndarray, 
     fig = style.new_figure(style.PAGE_WIDTH, 4.1)
     left, right = fig.subplots(1, 2, width_ratios=[1.0, 1.3])
     flat = np.asarray(rollout_latents).reshape(-1, rollout_latents.shape[-1])
-    left.plot(flat[:, a], flat[:, b], linestyle="none", marker="*", markersize=3.0, color=style.PREDICTION_COLOR,
-              alpha=0.55, label="walking sequences (DMP rollout)")
+    left.plot(
+        flat[:, a],
+        flat[:, b],
+        linestyle="none",
+        marker="*",
+        markersize=3.0,
+        color=style.PREDICTION_COLOR,
+        alpha=0.55,
+        label="walking sequences (DMP rollout)",
+    )
     if highlight_sequence is not None:
-        left.plot(highlight_sequence[:, a], highlight_sequence[:, b], color=style.PREDICTION_COLOR, linewidth=0.8,
-                  label="evaluation sequence")
+        left.plot(
+            highlight_sequence[:, a],
+            highlight_sequence[:, b],
+            color=style.PREDICTION_COLOR,
+            linewidth=0.8,
+            label="evaluation sequence",
+        )
     ga, gb = np.meshgrid(grid_a, grid_b)
-    left.plot(ga.ravel(), gb.ravel(), linestyle="none", marker="o", markersize=5, markerfacecolor="none",
-              markeredgecolor=style.TRUTH_COLOR, label="grid points (decoded right)")
+    left.plot(
+        ga.ravel(),
+        gb.ravel(),
+        linestyle="none",
+        marker="o",
+        markersize=5,
+        markerfacecolor="none",
+        markeredgecolor=style.TRUTH_COLOR,
+        label="grid points (decoded right)",
+    )
     left.set_xlabel(unit_label(a))
     left.set_ylabel(unit_label(b))
     left.set_title("DMP-layer output of the walking data", fontsize=7)
@@ -141,8 +189,16 @@ def fig3(rollout_latents: np.ndarray, units: Sequence[int], grid_a: np.ndarray, 
     colors = stick.segment_colors()
     for r in range(n_b):
         for c in range(n_a):
-            draw_pose(right, grid_positions[r, c], stick.segments, view=view, scale=scale,
-                      offset=(c - centre[0] * scale, r - centre[1] * scale), color=colors, linewidth=1.1)
+            draw_pose(
+                right,
+                grid_positions[r, c],
+                stick.segments,
+                view=view,
+                scale=scale,
+                offset=(c - centre[0] * scale, r - centre[1] * scale),
+                color=colors,
+                linewidth=1.1,
+            )
     right.set_xlim(-0.5, n_a - 0.5)
     right.set_ylim(-0.5, n_b - 0.5)
     right.set_aspect("equal")
@@ -150,7 +206,9 @@ def fig3(rollout_latents: np.ndarray, units: Sequence[int], grid_a: np.ndarray, 
     right.set_yticks(range(n_b), [_tick(v) for v in grid_b])
     right.set_xlabel(unit_label(a))
     right.set_ylabel(unit_label(b))
-    right.set_title(f"decoded poses (side view, facing right; 1 grid cell = {1 / scale:.2f} m)", fontsize=7)
+    right.set_title(
+        f"decoded poses (side view, facing right; 1 grid cell = {1 / scale:.2f} m)", fontsize=7
+    )
     style.panel_label(right, "(b)")
     return fig
 
@@ -158,11 +216,17 @@ def fig3(rollout_latents: np.ndarray, units: Sequence[int], grid_a: np.ndarray, 
 # ---------------------------------------------------------------------------- Fig 4 / 5
 
 
-FIG4_TITLES = {"aedmp_nolambda": "no forcing regulariser (λ = 0)", "aedmp": "with forcing regulariser"}
+FIG4_TITLES = {
+    "aedmp_nolambda": "no forcing regulariser (λ = 0)",
+    "aedmp": "with forcing regulariser",
+}
 
 
-def fig4(latents: Mapping[str, np.ndarray], rollouts: Mapping[str, np.ndarray],
-         variants: Sequence[str] = ("aedmp_nolambda", "aedmp")) -> Figure:
+def fig4(
+    latents: Mapping[str, np.ndarray],
+    rollouts: Mapping[str, np.ndarray],
+    variants: Sequence[str] = ("aedmp_nolambda", "aedmp"),
+) -> Figure:
     """Walking latent trajectories, encoder (red) vs DMP prediction (blue), for the
     highest- and lowest-variance unit of each variant: row (a) without the forcing
     regulariser (λ = 0), row (b) with it. latents/rollouts: variant -> (T, k)."""
@@ -174,12 +238,19 @@ def fig4(latents: Mapping[str, np.ndarray], rollouts: Mapping[str, np.ndarray],
         for col, (unit, what) in enumerate(((order[0], "highest"), (order[-1], "lowest"))):
             ax = axes[row, col]
             _latent_panel(ax, latent, rollout, int(unit), legend=(row == 0 and col == 0))
-            ax.set_title(f"({'ab'[row]}) {FIG4_TITLES.get(variant, variant)}\nunit {unit + 1} ({what} variance)", fontsize=7)
+            ax.set_title(
+                f"({'ab'[row]}) {FIG4_TITLES.get(variant, variant)}\nunit {unit + 1} ({what} variance)",
+                fontsize=7,
+            )
     return fig
 
 
-def fig5(latents: Mapping[str, np.ndarray], rollouts: Mapping[str, np.ndarray], dt: float,
-         variants: Sequence[str] = ("aedmp", "noninteg")) -> tuple[Figure, dict]:
+def fig5(
+    latents: Mapping[str, np.ndarray],
+    rollouts: Mapping[str, np.ndarray],
+    dt: float,
+    variants: Sequence[str] = ("aedmp", "noninteg"),
+) -> tuple[Figure, dict]:
     """Kicking latent trajectory, integrated (a) vs non-integrated (b) model.
 
     Each panel shows the unit whose encoder trajectory has the largest mean squared jerk
@@ -196,10 +267,12 @@ def fig5(latents: Mapping[str, np.ndarray], rollouts: Mapping[str, np.ndarray], 
         unit = int(np.argmax(smooth["per_unit"]))
         ax = axes[k]
         _latent_panel(ax, latent, rollout, unit, legend=(k == 0))
-        ax.set_title(f"({'ab'[k]}) {MODEL_LABELS.get(variant, variant)}: unit {unit + 1} (its least smooth unit)\n"
-                     f"mean squared jerk of the encoder latent:\n"
-                     f"{smooth['mean_squared_jerk']:.3g} (all units), {smooth['per_unit'][unit]:.3g} (this unit)",
-                     fontsize=6.5)
+        ax.set_title(
+            f"({'ab'[k]}) {MODEL_LABELS.get(variant, variant)}: unit {unit + 1} (its least smooth unit)\n"
+            f"mean squared jerk of the encoder latent:\n"
+            f"{smooth['mean_squared_jerk']:.3g} (all units), {smooth['per_unit'][unit]:.3g} (this unit)",
+            fontsize=6.5,
+        )
     return fig, numbers
 
 
@@ -212,25 +285,35 @@ def sqrt_r2_matrix(per_joint_r2: Mapping[str, float], channels: Sequence[str]) -
     return np.sqrt(np.clip(r2, 0.0, 1.0))
 
 
-def fig6(r2: Mapping[str, Mapping[str, Mapping[str, float]]], channels: Sequence[str], models: Sequence[str],
-         movements: Sequence[str]) -> Figure:
+def fig6(
+    r2: Mapping[str, Mapping[str, Mapping[str, float]]],
+    channels: Sequence[str],
+    models: Sequence[str],
+    movements: Sequence[str],
+) -> Figure:
     """√R² per joint: one panel per model, rows = movements, 50 columns = joint channels;
     grey scale black = 1, white = 0 (R² clipped at 0). r2[model][movement][channel]."""
-    fig = style.new_figure(style.PAGE_WIDTH, 1.15 + 0.2 * len(models) * max(len(movements), 1) + 0.6)
+    fig = style.new_figure(
+        style.PAGE_WIDTH, 1.15 + 0.2 * len(models) * max(len(movements), 1) + 0.6
+    )
     axes = fig.subplots(len(models), 1, squeeze=False, sharex=True)[:, 0]
-    cmap = matplotlib.colormaps[style.GREY_CMAP].with_extremes(bad="white")  # missing cells: white with a cross
+    cmap = matplotlib.colormaps[style.GREY_CMAP].with_extremes(
+        bad="white"
+    )  # missing cells: white with a cross
     image = None
     for ax, model in zip(axes, models):
         rows = [sqrt_r2_matrix(r2.get(model, {}).get(m, {}), channels) for m in movements]
         matrix = np.ma.masked_invalid(np.array(rows))
-        image = ax.imshow(matrix, cmap=cmap, vmin=0.0, vmax=1.0, aspect="auto", interpolation="nearest")
+        image = ax.imshow(
+            matrix, cmap=cmap, vmin=0.0, vmax=1.0, aspect="auto", interpolation="nearest"
+        )
         ax.set_yticks(range(len(movements)), [MOVEMENT_LABELS.get(m, m) for m in movements])
         ax.set_ylabel(MODEL_LABELS.get(model, model), rotation=0, ha="right", va="center")
         ax.set_xticks(np.arange(-0.5, len(channels), 1), minor=True)
         ax.set_yticks(np.arange(-0.5, len(movements), 1), minor=True)
         ax.grid(which="minor", color="0.8", linewidth=0.3)
         ax.tick_params(which="minor", length=0)
-        for (i, j) in zip(*np.where(np.ma.getmaskarray(matrix))):
+        for i, j in zip(*np.where(np.ma.getmaskarray(matrix))):
             ax.text(j, i, "×", ha="center", va="center", fontsize=5, color="0.5")
     axes[-1].set_xticks(range(len(channels)), list(channels), rotation=90, fontsize=5.5)
     axes[-1].set_xlabel("joint channel (angle)")
@@ -241,8 +324,12 @@ def fig6(r2: Mapping[str, Mapping[str, Mapping[str, float]]], channels: Sequence
 
 # ---------------------------------------------------------------------------- Fig 7
 
-KIND_SHORT = {"both": "both-active", "jogging_only": "jogging-only", "walking_only": "walking-only",
-              "neither": "inactive"}
+KIND_SHORT = {
+    "both": "both-active",
+    "jogging_only": "jogging-only",
+    "walking_only": "walking-only",
+    "neither": "inactive",
+}
 KIND_DESCRIPTIONS = {
     "both": "walking and jogging active",
     "jogging_only": "jogging active, walking not",
@@ -251,8 +338,12 @@ KIND_DESCRIPTIONS = {
 }
 
 
-def pick_unit_kinds(classes: Sequence[str], activity_walk: np.ndarray, activity_jog: np.ndarray,
-                    kinds: Sequence[str] = ("both", "jogging_only", "neither")) -> list[tuple[int, str]]:
+def pick_unit_kinds(
+    classes: Sequence[str],
+    activity_walk: np.ndarray,
+    activity_jog: np.ndarray,
+    kinds: Sequence[str] = ("both", "jogging_only", "neither"),
+) -> list[tuple[int, str]]:
     """One representative unit per kind for Fig 7, with its (two-line) panel description.
 
     both: the unit with the largest min(walk, jog) activity; jogging_only: the largest
@@ -260,24 +351,44 @@ def pick_unit_kinds(classes: Sequence[str], activity_walk: np.ndarray, activity_
     among the units of that class. A kind no unit has is shown with the unit closest to
     it, and the description says so.
     """
-    act_w, act_j = np.asarray(activity_walk, dtype=np.float64), np.asarray(activity_jog, dtype=np.float64)
-    score = {"both": np.minimum(act_w, act_j), "jogging_only": act_j - act_w, "walking_only": act_w - act_j,
-             "neither": -np.maximum(act_w, act_j)}
+    act_w, act_j = (
+        np.asarray(activity_walk, dtype=np.float64),
+        np.asarray(activity_jog, dtype=np.float64),
+    )
+    score = {
+        "both": np.minimum(act_w, act_j),
+        "jogging_only": act_j - act_w,
+        "walking_only": act_w - act_j,
+        "neither": -np.maximum(act_w, act_j),
+    }
     out, used = [], set()
     for kind in kinds:
         members = [u for u, c in enumerate(classes) if c == kind and u not in used]
-        pool = members or [u for u in range(len(classes)) if u not in used] or list(range(len(classes)))
+        pool = (
+            members
+            or [u for u in range(len(classes)) if u not in used]
+            or list(range(len(classes)))
+        )
         unit = int(max(pool, key=lambda u: score[kind][u]))
         used.add(unit)
         text = KIND_DESCRIPTIONS.get(kind, kind)
         if not members:
             text = f"no {KIND_SHORT.get(kind, kind)} unit; closest shown ({classes[unit]})"
-        out.append((unit, f"{text}\nmean |activation|: walking {act_w[unit]:.2f}, jogging {act_j[unit]:.2f}"))
+        out.append(
+            (
+                unit,
+                f"{text}\nmean |activation|: walking {act_w[unit]:.2f}, jogging {act_j[unit]:.2f}",
+            )
+        )
     return out
 
 
-def fig7(walking: np.ndarray, jogging: np.ndarray, kinds: Sequence[tuple[int, str]],
-         threshold: float | None = None) -> Figure:
+def fig7(
+    walking: np.ndarray,
+    jogging: np.ndarray,
+    kinds: Sequence[tuple[int, str]],
+    threshold: float | None = None,
+) -> Figure:
     """The three kinds of sparse latent units: for each (unit, description) in ``kinds``
     (top to bottom: both active, jogging only, neither), every walking (red) and
     jogging (blue) sequence's latent trajectory. walking (N_w, T, k), jogging (N_j, T, k).
@@ -288,18 +399,42 @@ def fig7(walking: np.ndarray, jogging: np.ndarray, kinds: Sequence[tuple[int, st
     frames = np.arange(walking.shape[1])
     for k, (ax, (unit, description)) in enumerate(zip(axes, kinds)):
         for n, seq in enumerate(walking):
-            ax.plot(frames, seq[:, unit], color=style.TRUTH_COLOR, linewidth=0.8, alpha=0.7, label="walking" if n == 0 else None)
+            ax.plot(
+                frames,
+                seq[:, unit],
+                color=style.TRUTH_COLOR,
+                linewidth=0.8,
+                alpha=0.7,
+                label="walking" if n == 0 else None,
+            )
         for n, seq in enumerate(jogging):
-            ax.plot(np.arange(seq.shape[0]), seq[:, unit], color=style.PREDICTION_COLOR, linewidth=0.8, alpha=0.7,
-                    label="jogging" if n == 0 else None)
+            ax.plot(
+                np.arange(seq.shape[0]),
+                seq[:, unit],
+                color=style.PREDICTION_COLOR,
+                linewidth=0.8,
+                alpha=0.7,
+                label="jogging" if n == 0 else None,
+            )
         if threshold is not None:
             for sign in (-1, 1):
-                ax.axhline(sign * threshold, color="0.6", linewidth=0.5, linestyle=":",
-                           label="activity threshold" if sign > 0 else None)
+                ax.axhline(
+                    sign * threshold,
+                    color="0.6",
+                    linewidth=0.5,
+                    linestyle=":",
+                    label="activity threshold" if sign > 0 else None,
+                )
         ax.set_title(f"({'abcdefgh'[k]}) unit {unit + 1}: {description}", fontsize=6)
         ax.set_ylabel(f"unit {unit + 1}\n{LATENT_UNIT}")
         ax.set_ylim(-1.05, 1.05)
-    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside upper center", ncol=3, fontsize=6, frameon=False)
+    fig.legend(
+        *axes[0].get_legend_handles_labels(),
+        loc="outside upper center",
+        ncol=3,
+        fontsize=6,
+        frameon=False,
+    )
     axes[-1].set_xlabel(FRAME_LABEL)
     axes[-1].set_xlim(frames[0], frames[-1])
     return fig
@@ -308,7 +443,9 @@ def fig7(walking: np.ndarray, jogging: np.ndarray, kinds: Sequence[tuple[int, st
 # ---------------------------------------------------------------------------- Fig 8
 
 
-def fig8(rows: Sequence[tuple[str, np.ndarray]], stick, step: int = 6, view: str = DEFAULT_VIEW) -> Figure:
+def fig8(
+    rows: Sequence[tuple[str, np.ndarray]], stick, step: int = 6, view: str = DEFAULT_VIEW
+) -> Figure:
     """Filmstrips: one row per (label, positions (T, J, 3) in metres), a pose every
     ``step`` frames, time running left to right (paper: jogging, walking, generated)."""
     all_pos = np.concatenate([np.asarray(p)[::step] for _, p in rows])
@@ -318,12 +455,16 @@ def fig8(rows: Sequence[tuple[str, np.ndarray]], stick, step: int = 6, view: str
     # Height from the strips' data aspect (equal axes): no space wasted between rows.
     data_w = (n_poses - 1) * spacing + (hi[0] - lo[0]) + 0.1
     data_h = (hi[1] - lo[1]) + 0.1
-    fig = style.new_figure(style.PAGE_WIDTH, len(rows) * ((style.PAGE_WIDTH - 0.7) * data_h / data_w + 0.42) + 0.3)
+    fig = style.new_figure(
+        style.PAGE_WIDTH, len(rows) * ((style.PAGE_WIDTH - 0.7) * data_h / data_w + 0.42) + 0.3
+    )
     axes = fig.subplots(len(rows), 1, squeeze=False)[:, 0]
     for ax, (label, positions) in zip(axes, rows):
         draw_filmstrip(ax, stick, np.asarray(positions), step=step, spacing=spacing, view=view)
         ax.set_ylim(lo[1] - 0.05, hi[1] + 0.05)
-        ax.set_xlim(lo[0] - 0.05, (len(range(0, positions.shape[0], step)) - 1) * spacing + hi[0] + 0.05)
+        ax.set_xlim(
+            lo[0] - 0.05, (len(range(0, positions.shape[0], step)) - 1) * spacing + hi[0] + 0.05
+        )
         ax.set_title(label.replace("\n", ", "), loc="left", fontsize=7, pad=2)
         ax.set_ylabel(HEIGHT_LABEL)
         ax.set_xlabel(f"frame (a pose every {step} frames; side view, facing right)")
@@ -335,9 +476,16 @@ def fig8(rows: Sequence[tuple[str, np.ndarray]], stick, step: int = 6, view: str
 # ---------------------------------------------------------------------------- Fig 9
 
 
-def fig9(truth: Mapping[str, np.ndarray], steps: Mapping[str, np.ndarray], missing_segments: Mapping[str, Sequence[int]],
-         stick, step_labels: Sequence[str] | None = None, view: str = "oblique",
-         case_labels: Mapping[str, str] | None = None, frame_labels: Sequence[str] | None = None) -> Figure:
+def fig9(
+    truth: Mapping[str, np.ndarray],
+    steps: Mapping[str, np.ndarray],
+    missing_segments: Mapping[str, Sequence[int]],
+    stick,
+    step_labels: Sequence[str] | None = None,
+    view: str = "oblique",
+    case_labels: Mapping[str, str] | None = None,
+    frame_labels: Sequence[str] | None = None,
+) -> Figure:
     """Missing-joint reconstruction, one row per case (e.g. right leg, left arm), one
     column per imputation step (step 0 = the initial fill).
 
@@ -347,12 +495,20 @@ def fig9(truth: Mapping[str, np.ndarray], steps: Mapping[str, np.ndarray], missi
     dashed = ground truth, solid = reconstruction; observed joints are grey/black.
     """
     cases = list(steps)
-    truth = {c: np.asarray(truth[c])[None] if np.asarray(truth[c]).ndim == 2 else np.asarray(truth[c]) for c in cases}
-    steps = {c: np.asarray(steps[c])[:, None] if np.asarray(steps[c]).ndim == 3 else np.asarray(steps[c]) for c in cases}
+    truth = {
+        c: np.asarray(truth[c])[None] if np.asarray(truth[c]).ndim == 2 else np.asarray(truth[c])
+        for c in cases
+    }
+    steps = {
+        c: np.asarray(steps[c])[:, None] if np.asarray(steps[c]).ndim == 3 else np.asarray(steps[c])
+        for c in cases
+    }
     n_steps = max(steps[c].shape[0] for c in cases)
     n_frames = max(steps[c].shape[1] for c in cases)
     labels = list(step_labels) if step_labels is not None else [f"step {k}" for k in range(n_steps)]
-    everything = np.concatenate([np.concatenate([steps[c].reshape(-1, *steps[c].shape[-2:]), truth[c]]) for c in cases])
+    everything = np.concatenate(
+        [np.concatenate([steps[c].reshape(-1, *steps[c].shape[-2:]), truth[c]]) for c in cases]
+    )
     lo, hi = pose_extent(everything, view)
     spacing = float(hi[0] - lo[0]) * 1.05
     # Height from the panels' data aspect (equal axes), so that no space is wasted.
@@ -362,7 +518,9 @@ def fig9(truth: Mapping[str, np.ndarray], steps: Mapping[str, np.ndarray], missi
     fig = style.new_figure(style.PAGE_WIDTH, len(cases) * (panel_w * data_h / data_w + 0.45) + 0.5)
     axes = fig.subplots(len(cases), n_steps, squeeze=False, sharex=True, sharey=True)
     for r, case in enumerate(cases):
-        colors = stick.segment_colors(None, {k: style.MISSING_COLOR for k in missing_segments[case]})
+        colors = stick.segment_colors(
+            None, {k: style.MISSING_COLOR for k in missing_segments[case]}
+        )
         for s in range(n_steps):
             ax = axes[r, s]
             if s >= steps[case].shape[0]:
@@ -370,23 +528,51 @@ def fig9(truth: Mapping[str, np.ndarray], steps: Mapping[str, np.ndarray], missi
                 continue
             for f in range(steps[case].shape[1]):
                 off = (f * spacing, 0.0)
-                draw_pose(ax, truth[case][f], stick.segments, view=view, offset=off, color=style.MISSING_COLOR,
-                          linestyle="--", linewidth=0.9, only=missing_segments[case], zorder=3)
-                draw_pose(ax, steps[case][s, f], stick.segments, view=view, offset=off, color=colors, linewidth=0.9)
+                draw_pose(
+                    ax,
+                    truth[case][f],
+                    stick.segments,
+                    view=view,
+                    offset=off,
+                    color=style.MISSING_COLOR,
+                    linestyle="--",
+                    linewidth=0.9,
+                    only=missing_segments[case],
+                    zorder=3,
+                )
+                draw_pose(
+                    ax,
+                    steps[case][s, f],
+                    stick.segments,
+                    view=view,
+                    offset=off,
+                    color=colors,
+                    linewidth=0.9,
+                )
             ax.set_aspect("equal")
             ax.set_xlim(lo[0] - 0.05, hi[0] + (n_frames - 1) * spacing + 0.05)
             ax.set_ylim(lo[1] - 0.05, hi[1] + 0.05)
             if frame_labels is not None and n_frames > 1:
-                ax.set_xticks([f * spacing + (lo[0] + hi[0]) / 2 for f in range(n_frames)], list(frame_labels))
+                ax.set_xticks(
+                    [f * spacing + (lo[0] + hi[0]) / 2 for f in range(n_frames)], list(frame_labels)
+                )
             if r == 0:
                 ax.set_title(labels[s])
             if s == 0:
                 ax.set_ylabel(f"{(case_labels or {}).get(case, case)}\n{HEIGHT_LABEL}")
             if r == len(cases) - 1:
-                ax.set_xlabel("frame of the test sequence" if frame_labels is not None and n_frames > 1 else "horizontal (m)")
-    handles = [Line2D([], [], color=style.MISSING_COLOR, linestyle="--", label="missing limb, ground truth"),
-               Line2D([], [], color=style.MISSING_COLOR, label="missing limb, reconstruction"),
-               Line2D([], [], color=style.POSE_COLOR, label="observed joints")]
+                ax.set_xlabel(
+                    "frame of the test sequence"
+                    if frame_labels is not None and n_frames > 1
+                    else "horizontal (m)"
+                )
+    handles = [
+        Line2D(
+            [], [], color=style.MISSING_COLOR, linestyle="--", label="missing limb, ground truth"
+        ),
+        Line2D([], [], color=style.MISSING_COLOR, label="missing limb, reconstruction"),
+        Line2D([], [], color=style.POSE_COLOR, label="observed joints"),
+    ]
     fig.legend(handles=handles, loc="outside lower center", ncol=3, frameon=False)
     return fig
 
@@ -394,7 +580,9 @@ def fig9(truth: Mapping[str, np.ndarray], steps: Mapping[str, np.ndarray], missi
 # ---------------------------------------------------------------------------- Fig 10
 
 
-def fig10(truth_deg: np.ndarray, filled_deg: np.ndarray, n_observed: int, labels: Sequence[str]) -> Figure:
+def fig10(
+    truth_deg: np.ndarray, filled_deg: np.ndarray, n_observed: int, labels: Sequence[str]
+) -> Figure:
     """Missing section: truth_deg, filled_deg (T, m) angles in degrees (e.g. right hip and
     knee pitch); the first ``n_observed`` frames are the demonstration (solid red), the
     rest the missing section's truth (dotted red) and the AE-DMP fill (blue)."""
@@ -405,13 +593,38 @@ def fig10(truth_deg: np.ndarray, filled_deg: np.ndarray, n_observed: int, labels
     obs = slice(0, n_observed)
     miss = slice(max(n_observed - 1, 0), None)  # joined to the demo's last frame
     for k, ax in enumerate(axes):
-        ax.plot(frames[obs], truth_deg[obs, k], color=style.TRUTH_COLOR, linestyle="-", label="demonstration")
-        ax.plot(frames[miss], truth_deg[miss, k], color=style.TRUTH_COLOR, linestyle=":", label="truth (missing)")
-        ax.plot(frames[miss], filled_deg[miss, k], color=style.PREDICTION_COLOR, linestyle="-", label="filled by AE-DMP")
+        ax.plot(
+            frames[obs],
+            truth_deg[obs, k],
+            color=style.TRUTH_COLOR,
+            linestyle="-",
+            label="demonstration",
+        )
+        ax.plot(
+            frames[miss],
+            truth_deg[miss, k],
+            color=style.TRUTH_COLOR,
+            linestyle=":",
+            label="truth (missing)",
+        )
+        ax.plot(
+            frames[miss],
+            filled_deg[miss, k],
+            color=style.PREDICTION_COLOR,
+            linestyle="-",
+            label="filled by AE-DMP",
+        )
         ax.axvline(n_observed - 0.5, color="0.6", linewidth=0.5)
         ax.set_ylabel(f"{labels[k]} (deg)")
-    axes[0].legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=3, fontsize=6, frameon=False,
-                   handlelength=1.6, columnspacing=1.0)
+    axes[0].legend(
+        loc="lower center",
+        bbox_to_anchor=(0.5, 1.0),
+        ncol=3,
+        fontsize=6,
+        frameon=False,
+        handlelength=1.6,
+        columnspacing=1.0,
+    )
     axes[-1].set_xlabel(FRAME_LABEL)
     axes[-1].set_xlim(frames[0], frames[-1])
     return fig
@@ -433,8 +646,13 @@ def goal_selection(offset_grid: np.ndarray, shown: str = "cross") -> np.ndarray:
     raise ValueError(f"unknown goal selection {shown!r} (all, cross, diagonal)")
 
 
-def fig11(demo: np.ndarray, rollouts: np.ndarray, goals: np.ndarray, units: Sequence[int],
-          demo_rollout: np.ndarray | None = None) -> Figure:
+def fig11(
+    demo: np.ndarray,
+    rollouts: np.ndarray,
+    goals: np.ndarray,
+    units: Sequence[int],
+    demo_rollout: np.ndarray | None = None,
+) -> Figure:
     """Goal change in the plane of two latent units: demonstration (solid), rollouts
     towards shifted goals (dashed), the goals (black circles). demo (T, k) the encoder's
     latent trajectory, rollouts (G, T, k), goals (G, k); ``demo_rollout`` (T, k), the DMP
@@ -444,19 +662,73 @@ def fig11(demo: np.ndarray, rollouts: np.ndarray, goals: np.ndarray, units: Sequ
     fig = style.new_figure(style.COLUMN_WIDTH, 3.4)
     ax = fig.subplots()
     for g, roll in enumerate(np.asarray(rollouts)):
-        ax.plot(roll[:, a], roll[:, b], color=style.PREDICTION_COLOR, linestyle="--", linewidth=0.8, alpha=0.8,
-                label="generalised (shifted goal)" if g == 0 else None)
-        ax.plot(roll[-1, a], roll[-1, b], marker=".", color=style.PREDICTION_COLOR, markersize=3, linestyle="none")
-    ax.plot(demo[:, a], demo[:, b], color=style.TRUTH_COLOR, linestyle="-", linewidth=1.4, label="demonstration", zorder=3)
+        ax.plot(
+            roll[:, a],
+            roll[:, b],
+            color=style.PREDICTION_COLOR,
+            linestyle="--",
+            linewidth=0.8,
+            alpha=0.8,
+            label="generalised (shifted goal)" if g == 0 else None,
+        )
+        ax.plot(
+            roll[-1, a],
+            roll[-1, b],
+            marker=".",
+            color=style.PREDICTION_COLOR,
+            markersize=3,
+            linestyle="none",
+        )
+    ax.plot(
+        demo[:, a],
+        demo[:, b],
+        color=style.TRUTH_COLOR,
+        linestyle="-",
+        linewidth=1.4,
+        label="demonstration",
+        zorder=3,
+    )
     if demo_rollout is not None:
         demo_rollout = _as_2d(demo_rollout)
-        ax.plot(demo_rollout[:, a], demo_rollout[:, b], color="0.3", linestyle="-", linewidth=0.7,
-                label="DMP rollout, original goal", zorder=3)
-    ax.plot(demo[0, a], demo[0, b], marker="s", color="0.3", linestyle="none", markersize=4, label="common start", zorder=4)
+        ax.plot(
+            demo_rollout[:, a],
+            demo_rollout[:, b],
+            color="0.3",
+            linestyle="-",
+            linewidth=0.7,
+            label="DMP rollout, original goal",
+            zorder=3,
+        )
+    ax.plot(
+        demo[0, a],
+        demo[0, b],
+        marker="s",
+        color="0.3",
+        linestyle="none",
+        markersize=4,
+        label="common start",
+        zorder=4,
+    )
     goals = np.asarray(goals)
-    ax.plot(goals[:, a], goals[:, b], linestyle="none", marker="o", markersize=6, markerfacecolor="none",
-            markeredgecolor=style.GOAL_COLOR, markeredgewidth=1.0, label="shifted goals", zorder=4)
+    ax.plot(
+        goals[:, a],
+        goals[:, b],
+        linestyle="none",
+        marker="o",
+        markersize=6,
+        markerfacecolor="none",
+        markeredgecolor=style.GOAL_COLOR,
+        markeredgewidth=1.0,
+        label="shifted goals",
+        zorder=4,
+    )
     ax.set_xlabel(unit_label(a))
     ax.set_ylabel(unit_label(b))
-    fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncol=2, fontsize=6, frameon=False)
+    fig.legend(
+        *ax.get_legend_handles_labels(),
+        loc="outside lower center",
+        ncol=2,
+        fontsize=6,
+        frameon=False,
+    )
     return fig

@@ -24,8 +24,8 @@ colour is forced.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -97,15 +97,21 @@ class StickModel:
         if self.base is not None:
             self.base = np.asarray(self.base, dtype=np.float64)
             if self.base.shape != (len(self.channels),):
-                raise ValueError(f"base frame has shape {self.base.shape}, expected ({len(self.channels)},)")
+                raise ValueError(
+                    f"base frame has shape {self.base.shape}, expected ({len(self.channels)},)"
+                )
 
     @classmethod
-    def from_asf(cls, path, base: np.ndarray | None = None, base_channels: Sequence[str] | None = None) -> "StickModel":
+    def from_asf(
+        cls, path, base: np.ndarray | None = None, base_channels: Sequence[str] | None = None
+    ) -> StickModel:
         """Parse an ASF; ``base`` may be given in ``base_channels`` order (e.g. a dataset's
         ``all_channels``) and is reordered to the skeleton's layout."""
         skeleton = parse_asf(path)
         if base is not None and base_channels is not None:
-            base = embed_channels(np.asarray(base), list(base_channels), list(channel_layout(skeleton)))
+            base = embed_channels(
+                np.asarray(base), list(base_channels), list(channel_layout(skeleton))
+            )
         return cls(skeleton, base)
 
     def full_frames(self, values_rad: np.ndarray, subset: Sequence[str]) -> np.ndarray:
@@ -120,7 +126,9 @@ class StickModel:
         frames[..., root] = 0.0
         return frames
 
-    def positions(self, values_rad: np.ndarray, subset: Sequence[str], metres: bool = True) -> np.ndarray:
+    def positions(
+        self, values_rad: np.ndarray, subset: Sequence[str], metres: bool = True
+    ) -> np.ndarray:
         """Joint positions (..., J, 3) of frames given on ``subset`` channels (radians)."""
         pos = forward_kinematics(self.skeleton, self.channels, self.full_frames(values_rad, subset))
         return pos * self.metres_per_unit if metres else pos
@@ -143,7 +151,9 @@ class StickModel:
                         changed = True
         return [k for k, bone in enumerate(self.bones) if bone in chosen]
 
-    def segment_colors(self, color: str | None = None, highlight: Mapping[int, str] | None = None) -> list[str]:
+    def segment_colors(
+        self, color: str | None = None, highlight: Mapping[int, str] | None = None
+    ) -> list[str]:
         """Per-segment colours: ``color`` for every segment, else shades by body side;
         ``highlight`` overrides single segments (index -> colour)."""
         if color is not None:
@@ -190,8 +200,15 @@ def draw_pose(
     for k in keep:
         a, b = segments[k]
         (line,) = ax.plot(
-            xy[[a, b], 0], xy[[a, b], 1], color=colors[k], linestyle=styles[k], linewidth=linewidth,
-            alpha=alpha, zorder=zorder, solid_capstyle="round", label=label if not lines else None,
+            xy[[a, b], 0],
+            xy[[a, b], 1],
+            color=colors[k],
+            linestyle=styles[k],
+            linewidth=linewidth,
+            alpha=alpha,
+            zorder=zorder,
+            solid_capstyle="round",
+            label=label if not lines else None,
         )
         lines.append(line)
     return lines
@@ -224,16 +241,37 @@ def draw_filmstrip(
     the frame indices drawn; the x axis gets one tick per pose labelled with its frame.
     """
     frames = np.arange(0, positions.shape[0], step)
-    lo, hi = pose_extent(positions[frames] if truth is None else np.concatenate([positions[frames], truth[frames]]), view)
+    lo, hi = pose_extent(
+        positions[frames] if truth is None else np.concatenate([positions[frames], truth[frames]]),
+        view,
+    )
     if spacing is None:
         spacing = float(hi[0] - lo[0]) * 1.15 + 1e-9
     colors = model.segment_colors(color, highlight)
     for k, t in enumerate(frames):
         off = (k * spacing, y_offset)
         if truth is not None:
-            draw_pose(ax, truth[t], model.segments, view=view, offset=off, color=model.segment_colors(None, highlight),
-                      linestyle="--", linewidth=linewidth * 0.8, alpha=0.6, zorder=1.5)
-        draw_pose(ax, positions[t], model.segments, view=view, offset=off, color=colors, linewidth=linewidth)
+            draw_pose(
+                ax,
+                truth[t],
+                model.segments,
+                view=view,
+                offset=off,
+                color=model.segment_colors(None, highlight),
+                linestyle="--",
+                linewidth=linewidth * 0.8,
+                alpha=0.6,
+                zorder=1.5,
+            )
+        draw_pose(
+            ax,
+            positions[t],
+            model.segments,
+            view=view,
+            offset=off,
+            color=colors,
+            linewidth=linewidth,
+        )
     ax.set_xticks(frames / step * spacing)
     ax.set_xticklabels([str(int(t)) for t in frames])
     ax.set_aspect("equal", adjustable="box")

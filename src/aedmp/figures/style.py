@@ -76,7 +76,9 @@ def new_figure(width: float = COLUMN_WIDTH, height: float = 2.4, **kwargs) -> Fi
     return plt.figure(figsize=(width, height), **kwargs)
 
 
-def save_figure(fig: Figure, stem: str | os.PathLike, dpi: int = DEFAULT_DPI, close: bool = True) -> tuple[Path, Path]:
+def save_figure(
+    fig: Figure, stem: str | os.PathLike, dpi: int = DEFAULT_DPI, close: bool = True
+) -> tuple[Path, Path]:
     """Write ``stem.png`` and ``stem.pdf`` (each atomically, metadata fixed); return the paths.
 
     ``stem`` may carry a ``.png``/``.pdf`` suffix, which is dropped.

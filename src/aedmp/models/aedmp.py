@@ -24,8 +24,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from aedmp.models.dmp_layer import LatentDMPLayer
 from aedmp.models.autoencoder import TiedDenoisingAutoencoder
+from aedmp.models.dmp_layer import LatentDMPLayer
 
 
 class AEDMP(nn.Module):
@@ -53,7 +53,9 @@ class AEDMP(nn.Module):
         self.dmp = dmp
         self.lambda_forcing = float(lambda_forcing)
         self.eta_sparse = float(eta_sparse)
-        self.forcing_weights = nn.Parameter(torch.zeros(n_demos, autoencoder.latent_dim, dmp.n_kernels))
+        self.forcing_weights = nn.Parameter(
+            torch.zeros(n_demos, autoencoder.latent_dim, dmp.n_kernels)
+        )
 
     @torch.no_grad()
     def init_forcing_weights(self, x: torch.Tensor) -> None:
@@ -70,7 +72,9 @@ class AEDMP(nn.Module):
             x = self.autoencoder.corrupt(x, generator)
         return self.autoencoder.encode(x)
 
-    def forward(self, x: torch.Tensor, demo_index: torch.Tensor, generator: torch.Generator | None = None):
+    def forward(
+        self, x: torch.Tensor, demo_index: torch.Tensor, generator: torch.Generator | None = None
+    ):
         """Returns (z̃ (B,T,d), ỹ (B,T,k), y (B,T,k), f_t (B,T,k), f_s (B,T,k))."""
         y = self.latent(x, generator)
         w = self.forcing_weights[demo_index]
@@ -80,7 +84,9 @@ class AEDMP(nn.Module):
         f_fitted = self.dmp.forcing(w, y0, goal)
         return self.autoencoder.decode(y_rollout), y_rollout, y, f_target, f_fitted
 
-    def loss_terms(self, x: torch.Tensor, demo_index: torch.Tensor, generator: torch.Generator | None = None) -> dict:
+    def loss_terms(
+        self, x: torch.Tensor, demo_index: torch.Tensor, generator: torch.Generator | None = None
+    ) -> dict:
         """Each term of eq. 9/10 as a per-demonstration mean (sums over frames and units)."""
         z, y_rollout, _, f_t, f_s = self(x, demo_index, generator)
         n = x.shape[0]
@@ -90,7 +96,9 @@ class AEDMP(nn.Module):
             "sparsity": y_rollout.abs().sum() / n,
         }
         terms["total"] = (
-            terms["reconstruction"] + self.lambda_forcing * terms["forcing"] + self.eta_sparse * terms["sparsity"]
+            terms["reconstruction"]
+            + self.lambda_forcing * terms["forcing"]
+            + self.eta_sparse * terms["sparsity"]
         )
         return terms
 
@@ -101,11 +109,19 @@ class AEDMP(nn.Module):
         self.eval()
         z, y_rollout, y, f_t, f_s = self(x, demo_index)
         self.train(was_training)
-        return {"reconstruction": z, "latent_rollout": y_rollout, "latent": y, "forcing_targets": f_t, "forcing": f_s}
+        return {
+            "reconstruction": z,
+            "latent_rollout": y_rollout,
+            "latent": y,
+            "forcing_targets": f_t,
+            "forcing": f_s,
+        }
 
 
 @torch.no_grad()
-def non_integrated_reconstruction(autoencoder: TiedDenoisingAutoencoder, dmp: LatentDMPLayer, x: torch.Tensor) -> dict:
+def non_integrated_reconstruction(
+    autoencoder: TiedDenoisingAutoencoder, dmp: LatentDMPLayer, x: torch.Tensor
+) -> dict:
     """The non-integrated model: a DMP fitted (least squares) in the latent space of an
     autoencoder trained alone, its rollout decoded. x (B, T, d)."""
     was_training = autoencoder.training

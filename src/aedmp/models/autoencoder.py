@@ -18,7 +18,7 @@ scaling here is applied where W_1 multiplies the input and never in the decoder.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import torch
 from torch import nn
@@ -37,7 +37,9 @@ class TiedDenoisingAutoencoder(nn.Module):
     ``eval()`` applies the (1 − p) scaling of the first layer's weights.
     """
 
-    def __init__(self, n_inputs: int = 50, hidden: Sequence[int] = (36, 20, 5), masking_p: float = 0.1):
+    def __init__(
+        self, n_inputs: int = 50, hidden: Sequence[int] = (36, 20, 5), masking_p: float = 0.1
+    ):
         super().__init__()
         if not 0.0 <= masking_p < 1.0:
             raise ValueError(f"masking_p must be in [0, 1), got {masking_p}")
@@ -67,7 +69,10 @@ class TiedDenoisingAutoencoder(nn.Module):
         """Masking noise: each entry of ``x`` (…, d) set to 0 with probability p."""
         if self.masking_p == 0.0:
             return x
-        keep = torch.rand(x.shape, generator=generator, device=x.device, dtype=x.dtype) >= self.masking_p
+        keep = (
+            torch.rand(x.shape, generator=generator, device=x.device, dtype=x.dtype)
+            >= self.masking_p
+        )
         return x * keep
 
     def encode(self, x: torch.Tensor) -> torch.Tensor:

@@ -22,7 +22,14 @@ class LatentDMPLayer(nn.Module):
     Holds no trainable parameters: AE-DMP owns the per-demonstration weights.
     """
 
-    def __init__(self, n_steps: int, n_kernels: int = 20, alpha_z: float = 25.0, forcing: str = "paper", ridge: float = 0.0):
+    def __init__(
+        self,
+        n_steps: int,
+        n_kernels: int = 20,
+        alpha_z: float = 25.0,
+        forcing: str = "paper",
+        ridge: float = 0.0,
+    ):
         super().__init__()
         self.n_steps = int(n_steps)
         self.n_kernels = int(n_kernels)
@@ -38,7 +45,9 @@ class LatentDMPLayer(nn.Module):
         s = dmp_core.phase(self.n_steps, self.dt, self.tau, self.alpha_s, dtype=torch.float64)
         self.register_buffer("centres", centres, persistent=False)
         self.register_buffer("widths", widths, persistent=False)
-        self.register_buffer("design", dmp_core.design_matrix(s, centres, widths, forcing), persistent=False)
+        self.register_buffer(
+            "design", dmp_core.design_matrix(s, centres, widths, forcing), persistent=False
+        )
 
     def _amplitude(self, y0: torch.Tensor, goal: torch.Tensor):
         return dmp_core.forcing_amplitude(goal, y0, self.forcing_form)
@@ -54,21 +63,42 @@ class LatentDMPLayer(nn.Module):
     def fit_weights(self, y: torch.Tensor) -> torch.Tensor:
         """Least-squares weights (eq. 8) of trajectories y (B, T, k): (B, k, K)."""
         amplitude = self._amplitude(y[..., 0, :], y[..., -1, :])
-        return dmp_core.fit_forcing_weights(self.forcing_targets(y), self.design.to(y.dtype), amplitude, self.ridge)
+        return dmp_core.fit_forcing_weights(
+            self.forcing_targets(y), self.design.to(y.dtype), amplitude, self.ridge
+        )
 
-    def forcing(self, w: torch.Tensor, y0: torch.Tensor | None = None, goal: torch.Tensor | None = None) -> torch.Tensor:
+    def forcing(
+        self, w: torch.Tensor, y0: torch.Tensor | None = None, goal: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """f_s = f(s; w) at the frames (eq. 4): (B, T, k). y0/goal only for ``"standard"``."""
         amplitude = None if self.forcing_form == "paper" else self._amplitude(y0, goal)
         return dmp_core.forcing_term(w, self.design.to(w.dtype), amplitude)
 
-    def rollout(self, w: torch.Tensor, y0: torch.Tensor, goal: torch.Tensor, v0: torch.Tensor | None = None,
-                n_steps: int | None = None, tau: float | None = None) -> torch.Tensor:
+    def rollout(
+        self,
+        w: torch.Tensor,
+        y0: torch.Tensor,
+        goal: torch.Tensor,
+        v0: torch.Tensor | None = None,
+        n_steps: int | None = None,
+        tau: float | None = None,
+    ) -> torch.Tensor:
         """Integrate from y0 (B, k) with ẏ(0) = v0 towards goal (B, k): (B, n_steps, k)."""
         tau = self.tau if tau is None else float(tau)
         if v0 is not None and tau != self.tau:
             v0 = v0 * (self.tau / tau)  # keep the scaled velocity τẏ, as aedmp.dmp.DMP.predict
         return dmp_core.rollout(
-            w, y0, goal, self.n_steps if n_steps is None else int(n_steps), self.dt, tau,
-            alpha_z=self.alpha_z, beta_z=self.beta_z, alpha_s=self.alpha_s,
-            centres=self.centres, widths=self.widths, forcing=self.forcing_form, initial_velocity=v0,
+            w,
+            y0,
+            goal,
+            self.n_steps if n_steps is None else int(n_steps),
+            self.dt,
+            tau,
+            alpha_z=self.alpha_z,
+            beta_z=self.beta_z,
+            alpha_s=self.alpha_s,
+            centres=self.centres,
+            widths=self.widths,
+            forcing=self.forcing_form,
+            initial_velocity=v0,
         )

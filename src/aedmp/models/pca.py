@@ -18,12 +18,14 @@ class PCA:
     def __init__(self, n_components: int = 5):
         self.n_components = int(n_components)
 
-    def fit(self, x: np.ndarray) -> "PCA":
+    def fit(self, x: np.ndarray) -> PCA:
         x = np.asarray(x, dtype=np.float64)
         if x.ndim != 2:
             raise ValueError(f"PCA.fit expects (n_samples, d), got shape {x.shape}")
         if not 1 <= self.n_components <= min(x.shape):
-            raise ValueError(f"n_components={self.n_components} must be in [1, {min(x.shape)}] for data of shape {x.shape}")
+            raise ValueError(
+                f"n_components={self.n_components} must be in [1, {min(x.shape)}] for data of shape {x.shape}"
+            )
         self.mean_ = x.mean(axis=0)
         _, singular, vt = np.linalg.svd(x - self.mean_, full_matrices=False)
         # Fix the sign of each component (largest |loading| positive) so results are

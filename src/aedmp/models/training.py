@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import logging
 import random
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import torch
@@ -69,7 +69,12 @@ class History:
     epochs: list[dict] = field(default_factory=list)
 
     def append(self, epoch: int, terms: dict) -> None:
-        self.epochs.append({"epoch": epoch, **{k: float(v.detach() if hasattr(v, "detach") else v) for k, v in terms.items()}})
+        self.epochs.append(
+            {
+                "epoch": epoch,
+                **{k: float(v.detach() if hasattr(v, "detach") else v) for k, v in terms.items()},
+            }
+        )
 
 
 def pretrain_autoencoder(
@@ -133,7 +138,9 @@ def finetune_aedmp(
     index = torch.arange(sequences.shape[0], device=sequences.device)
     history = History()
     for epoch in _progress(range(epochs), "finetune"):
-        terms = model.loss_terms(sequences, index, generator=None if sequences.is_cuda else generator)
+        terms = model.loss_terms(
+            sequences, index, generator=None if sequences.is_cuda else generator
+        )
         opt.zero_grad(set_to_none=True)
         terms["total"].backward()
         opt.step()
@@ -159,7 +166,9 @@ def load_checkpoint(path: str | Path) -> dict:
 # ---------------------------------------------------------------- whole training runs
 
 
-def train_autoencoder_run(sequences, *, hidden, masking_p, epochs, lr, batch, optimizer, seed, device="auto") -> tuple[dict, History]:
+def train_autoencoder_run(
+    sequences, *, hidden, masking_p, epochs, lr, batch, optimizer, seed, device="auto"
+) -> tuple[dict, History]:
     """Pre-train a denoising autoencoder on every frame of ``sequences`` (N, T, d) numpy.
 
     Returns (checkpoint dict, history). The checkpoint holds the ``state_dict`` and the
@@ -167,7 +176,9 @@ def train_autoencoder_run(sequences, *, hidden, masking_p, epochs, lr, batch, op
     """
     dev = resolve_device(device)
     gen = seed_everything(seed)
-    frames = torch.as_tensor(sequences, dtype=torch.float64).reshape(-1, sequences.shape[-1]).to(dev)
+    frames = (
+        torch.as_tensor(sequences, dtype=torch.float64).reshape(-1, sequences.shape[-1]).to(dev)
+    )
     model = TiedDenoisingAutoencoder(frames.shape[-1], hidden, masking_p).double()
     # Initialise from the seeded generator, not the global one, so runs are reproducible.
     with torch.no_grad():
@@ -177,14 +188,28 @@ def train_autoencoder_run(sequences, *, hidden, masking_p, epochs, lr, batch, op
     model.to(dev)
 
     def report(epoch: int, terms: dict) -> None:
-        log.info("pretrain epoch %d/%d reconstruction %.6g", epoch + 1, epochs, terms["reconstruction"])
+        log.info(
+            "pretrain epoch %d/%d reconstruction %.6g", epoch + 1, epochs, terms["reconstruction"]
+        )
 
-    history = pretrain_autoencoder(model, frames, epochs=epochs, lr=lr, batch_size=batch, optimizer=optimizer,
-                                   generator=gen, on_epoch=report)
+    history = pretrain_autoencoder(
+        model,
+        frames,
+        epochs=epochs,
+        lr=lr,
+        batch_size=batch,
+        optimizer=optimizer,
+        generator=gen,
+        on_epoch=report,
+    )
     checkpoint = {
         "kind": "autoencoder",
         "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
-        "init": {"n_inputs": int(frames.shape[-1]), "hidden": [int(h) for h in hidden], "masking_p": float(masking_p)},
+        "init": {
+            "n_inputs": int(frames.shape[-1]),
+            "hidden": [int(h) for h in hidden],
+            "masking_p": float(masking_p),
+        },
         "seed": int(seed),
         "device": str(dev),
     }
@@ -199,8 +224,22 @@ def autoencoder_from_checkpoint(checkpoint: dict) -> TiedDenoisingAutoencoder:
     return model
 
 
-def train_aedmp_run(sequences, ae_checkpoint: dict, *, lambda_forcing, eta_sparse, n_kernels, alpha_z, forcing, ridge,
-                    epochs, lr, optimizer, seed, device="auto") -> tuple[dict, History]:
+def train_aedmp_run(
+    sequences,
+    ae_checkpoint: dict,
+    *,
+    lambda_forcing,
+    eta_sparse,
+    n_kernels,
+    alpha_z,
+    forcing,
+    ridge,
+    epochs,
+    lr,
+    optimizer,
+    seed,
+    device="auto",
+) -> tuple[dict, History]:
     """DMP pre-training (least squares in the pre-trained latent space), then joint
     training of encoder, decoder and per-demonstration weights by eq. 9 (+ eq. 10)."""
     from aedmp.models.dmp_layer import LatentDMPLayer
@@ -214,20 +253,37 @@ def train_aedmp_run(sequences, ae_checkpoint: dict, *, lambda_forcing, eta_spars
     model.init_forcing_weights(x)
 
     def report(epoch: int, terms: dict) -> None:
-        log.info("finetune epoch %d/%d total %.6g reconstruction %.6g forcing %.6g sparsity %.6g", epoch + 1, epochs,
-                 terms["total"], terms["reconstruction"], terms["forcing"], terms["sparsity"])
+        log.info(
+            "finetune epoch %d/%d total %.6g reconstruction %.6g forcing %.6g sparsity %.6g",
+            epoch + 1,
+            epochs,
+            terms["total"],
+            terms["reconstruction"],
+            terms["forcing"],
+            terms["sparsity"],
+        )
 
     with torch.no_grad():
-        history0 = {k: float(v) for k, v in model.eval().loss_terms(x, torch.arange(x.shape[0], device=dev)).items()}
+        history0 = {
+            k: float(v)
+            for k, v in model.eval().loss_terms(x, torch.arange(x.shape[0], device=dev)).items()
+        }
     log.info("after DMP pre-training (eval mode): %s", history0)
 
-    history = finetune_aedmp(model, x, epochs=epochs, lr=lr, optimizer=optimizer, generator=gen, on_epoch=report)
+    history = finetune_aedmp(
+        model, x, epochs=epochs, lr=lr, optimizer=optimizer, generator=gen, on_epoch=report
+    )
     checkpoint = {
         "kind": "aedmp",
         "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
         "autoencoder_init": ae_checkpoint["init"],
-        "dmp_init": {"n_steps": int(x.shape[1]), "n_kernels": int(n_kernels), "alpha_z": float(alpha_z),
-                     "forcing": forcing, "ridge": float(ridge)},
+        "dmp_init": {
+            "n_steps": int(x.shape[1]),
+            "n_kernels": int(n_kernels),
+            "alpha_z": float(alpha_z),
+            "forcing": forcing,
+            "ridge": float(ridge),
+        },
         "n_demos": int(x.shape[0]),
         "lambda_forcing": float(lambda_forcing),
         "eta_sparse": float(eta_sparse),
@@ -244,7 +300,13 @@ def aedmp_from_checkpoint(checkpoint: dict) -> AEDMP:
     init = checkpoint["autoencoder_init"]
     autoencoder = TiedDenoisingAutoencoder(init["n_inputs"], init["hidden"], init["masking_p"])
     layer = LatentDMPLayer(**checkpoint["dmp_init"])
-    model = AEDMP(autoencoder, checkpoint["n_demos"], layer, checkpoint["lambda_forcing"], checkpoint["eta_sparse"]).double()
+    model = AEDMP(
+        autoencoder,
+        checkpoint["n_demos"],
+        layer,
+        checkpoint["lambda_forcing"],
+        checkpoint["eta_sparse"],
+    ).double()
     model.load_state_dict(checkpoint["state_dict"])
     model.eval()
     return model

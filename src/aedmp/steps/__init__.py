@@ -11,10 +11,10 @@ from __future__ import annotations
 import contextlib
 import logging
 import time
+from collections.abc import Callable
 from pathlib import Path
 from types import SimpleNamespace
-from typing import Any, Callable
-
+from typing import Any
 
 log = logging.getLogger("aedmp")
 
@@ -38,7 +38,11 @@ def run_step(smk: Any, step: Callable[[SimpleNamespace], None]) -> None:
         step(job)
         return
     log_path.parent.mkdir(parents=True, exist_ok=True)
-    with open(log_path, "w", buffering=1) as fh, contextlib.redirect_stdout(fh), contextlib.redirect_stderr(fh):
+    with (
+        open(log_path, "w", buffering=1) as fh,
+        contextlib.redirect_stdout(fh),
+        contextlib.redirect_stderr(fh),
+    ):
         handler = logging.StreamHandler(fh)
         handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
         root = logging.getLogger()
@@ -57,8 +61,6 @@ def run_step(smk: Any, step: Callable[[SimpleNamespace], None]) -> None:
 
 def params_of(job: SimpleNamespace) -> dict:
     return dict(job.params.items())
-
-
 
 
 def save_arrays(path: str, arrays: dict) -> None:

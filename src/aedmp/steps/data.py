@@ -21,14 +21,19 @@ def download_trial(job: SimpleNamespace) -> None:
     subject, _ = split_trial_id(job.wildcards.trial)
     folder = Path(p["resources_dir"]) / "subjects" / subject_dir_name(subject)
     status = download_trial_to(
-        subject, job.wildcards.trial,
+        subject,
+        job.wildcards.trial,
         amc_out=folder / f"{job.wildcards.trial}.amc",
         asf_out=folder / asf_file_name(subject),
         status_out=job.output.status,
         # The rule's params carry the already-resolved source and skip flag (so that a
         # change of either reruns the download); don't let the environment apply twice.
-        source=p["source"], manifest_path=p["manifest"], skip_unavailable=p["skip_unavailable"],
-        timeout=p["timeout_s"], retries=p["retries"], env={},
+        source=p["source"],
+        manifest_path=p["manifest"],
+        skip_unavailable=p["skip_unavailable"],
+        timeout=p["timeout_s"],
+        retries=p["retries"],
+        env={},
     )
     log.info("trial %s: %s", job.wildcards.trial, status.get("status"))
 
@@ -72,18 +77,23 @@ def preprocess_dataset(job: SimpleNamespace) -> None:
         start_frame=p["start_frame"],
         segments_per_trial=p["segments_per_trial"],
     )
-    dataset = build_dataset(job.wildcards.dataset, triples, settings, p["variance_threshold"], skipped)
-    log.info("dataset %s: %d sequences x %d frames x %d channels; dropped %s; skipped %s",
-             dataset.name, *dataset.sequences.shape, list(dataset.meta["dropped_low_variance_channels"]),
-             [s["trial"] for s in skipped])
+    dataset = build_dataset(
+        job.wildcards.dataset, triples, settings, p["variance_threshold"], skipped
+    )
+    log.info(
+        "dataset %s: %d sequences x %d frames x %d channels; dropped %s; skipped %s",
+        dataset.name,
+        *dataset.sequences.shape,
+        list(dataset.meta["dropped_low_variance_channels"]),
+        [s["trial"] for s in skipped],
+    )
     save_dataset(dataset, job.output.npz, job.output.meta)
-
-
 
 
 def calibrate_segmentation(job: SimpleNamespace) -> None:
     from aedmp.atomic import write_text_atomic
-    from aedmp.experiments.calibration import calibrate_segmentation as calibrate, calibration_markdown
+    from aedmp.experiments.calibration import calibrate_segmentation as calibrate
+    from aedmp.experiments.calibration import calibration_markdown
 
     p = params_of(job)
     trials = {}
@@ -91,12 +101,25 @@ def calibrate_segmentation(job: SimpleNamespace) -> None:
         entry = json.loads(Path(status_path).read_text())
         if entry["status"] == "ok":
             trials[movement] = (entry["trial"], entry["asf"], entry["amc"])
-    result = calibrate(trials, p["candidates"], frames=p["frames"], n_kernels=p["n_kernels"], alpha_z=p["alpha_z"],
-                       forcing=p["forcing"], ridge=p["ridge"], variance_threshold=p["variance_threshold"])
+    result = calibrate(
+        trials,
+        p["candidates"],
+        frames=p["frames"],
+        n_kernels=p["n_kernels"],
+        alpha_z=p["alpha_z"],
+        forcing=p["forcing"],
+        ridge=p["ridge"],
+        variance_threshold=p["variance_threshold"],
+    )
     result["configured"] = p["configured"]
     result["configured_is_closest"] = bool(result["closest"]) and all(
-        result["closest"].get(k) == v for k, v in p["configured"].items() if k in result["closest"])
+        result["closest"].get(k) == v for k, v in p["configured"].items() if k in result["closest"]
+    )
     if not result["configured_is_closest"]:
-        log.warning("configured protocol %s is not the closest to the paper's DMP row (%s)", p["configured"], result["closest"])
+        log.warning(
+            "configured protocol %s is not the closest to the paper's DMP row (%s)",
+            p["configured"],
+            result["closest"],
+        )
     write_text_atomic(job.output.md, calibration_markdown(result, p["configured"]))
     write_json_atomic(job.output.json, result)

@@ -44,7 +44,9 @@ def asf_of_status(status_path) -> Path:
     """The subject's ASF path recorded by ``download_trial`` in a trial's status file."""
     status = json.loads(Path(status_path).read_text())
     if status.get("status") != "ok":
-        raise ValueError(f"{status_path}: trial {status.get('trial')} is {status.get('status')}, no skeleton to draw")
+        raise ValueError(
+            f"{status_path}: trial {status.get('trial')} is {status.get('status')}, no skeleton to draw"
+        )
     return Path(status["asf"])
 
 
@@ -56,7 +58,9 @@ def stick_for(status_path, dataset=None):
     if dataset is None:
         return StickModel.from_asf(asf_of_status(status_path))
     base = dataset.full_radians.reshape(-1, dataset.full_radians.shape[-1]).mean(axis=0)
-    return StickModel.from_asf(asf_of_status(status_path), base=base, base_channels=dataset.all_channels)
+    return StickModel.from_asf(
+        asf_of_status(status_path), base=base, base_channels=dataset.all_channels
+    )
 
 
 # ---------------------------------------------------------------------------- Fig 3-6
@@ -74,7 +78,9 @@ def fig3(job: SimpleNamespace) -> None:
     model = aedmp_from_checkpoint(load_checkpoint(job.input.model))
     x = torch.as_tensor(dataset.sequences, dtype=torch.float64)
     if model.forcing_weights.shape[0] != x.shape[0]:
-        raise ValueError(f"model has {model.forcing_weights.shape[0]} demonstrations, dataset {x.shape[0]} sequences")
+        raise ValueError(
+            f"model has {model.forcing_weights.shape[0]} demonstrations, dataset {x.shape[0]} sequences"
+        )
     with torch.no_grad():
         rollouts = model.reconstruct(x, torch.arange(x.shape[0]))["latent_rollout"].numpy()
     units = [int(u) for u in paper_figures.units_by_variance(rollouts)[:2]]
@@ -84,9 +90,19 @@ def fig3(job: SimpleNamespace) -> None:
     stick = stick_for(job.input.status, dataset)
     positions = stick.positions(dataset.to_radians(decoded), dataset.channels)
     eval_index = int(dataset.sequences_of(p["eval_trial"])[0])
-    log.info("Fig 3: units %s (1-based %s), grid %s x %s", units, [u + 1 for u in units], grid_a, grid_b)
-    fig = paper_figures.fig3(rollouts, units, grid_a, grid_b, positions, stick, highlight_sequence=rollouts[eval_index],
-                             view=p["view"])
+    log.info(
+        "Fig 3: units %s (1-based %s), grid %s x %s", units, [u + 1 for u in units], grid_a, grid_b
+    )
+    fig = paper_figures.fig3(
+        rollouts,
+        units,
+        grid_a,
+        grid_b,
+        positions,
+        stick,
+        highlight_sequence=rollouts[eval_index],
+        view=p["view"],
+    )
     _save(job, fig, p["dpi"])
 
 
@@ -95,7 +111,9 @@ def fig4(job: SimpleNamespace) -> None:
 
     p = params_of(job)
     runs = {"aedmp_nolambda": _npz(job.input.nolambda), "aedmp": _npz(job.input.aedmp)}
-    fig = paper_figures.fig4({k: v["latent"] for k, v in runs.items()}, {k: v["latent_rollout"] for k, v in runs.items()})
+    fig = paper_figures.fig4(
+        {k: v["latent"] for k, v in runs.items()}, {k: v["latent_rollout"] for k, v in runs.items()}
+    )
     _save(job, fig, p["dpi"])
 
 
@@ -104,19 +122,30 @@ def fig5(job: SimpleNamespace) -> None:
 
     p = params_of(job)
     runs = {"aedmp": _npz(job.input.aedmp), "noninteg": _npz(job.input.noninteg)}
-    fig, numbers = paper_figures.fig5({k: v["latent"] for k, v in runs.items()},
-                                      {k: v["latent_rollout"] for k, v in runs.items()}, dt=p["dt"])
+    fig, numbers = paper_figures.fig5(
+        {k: v["latent"] for k, v in runs.items()},
+        {k: v["latent_rollout"] for k, v in runs.items()},
+        dt=p["dt"],
+    )
     _save(job, fig, p["dpi"])
     summary = {
         "claim": "Fig 5: the integrated AE-DMP's latent trajectory of kicking is smoother than the non-integrated model's",
         "measure": "mean squared jerk (third finite difference / dt^3, squared, averaged) of the encoder latent (T, k)",
-        "dt": p["dt"], "dataset": p["dataset"], "seed": p["seed"],
-        "aedmp": numbers["aedmp"], "noninteg": numbers["noninteg"],
-        "ratio_noninteg_over_aedmp": numbers["noninteg"]["mean_squared_jerk"] / numbers["aedmp"]["mean_squared_jerk"],
-        "aedmp_smoother": numbers["aedmp"]["mean_squared_jerk"] < numbers["noninteg"]["mean_squared_jerk"],
+        "dt": p["dt"],
+        "dataset": p["dataset"],
+        "seed": p["seed"],
+        "aedmp": numbers["aedmp"],
+        "noninteg": numbers["noninteg"],
+        "ratio_noninteg_over_aedmp": numbers["noninteg"]["mean_squared_jerk"]
+        / numbers["aedmp"]["mean_squared_jerk"],
+        "aedmp_smoother": numbers["aedmp"]["mean_squared_jerk"]
+        < numbers["noninteg"]["mean_squared_jerk"],
     }
-    log.info("Fig 5 smoothness: AE-DMP %.4g, non-integrated %.4g", numbers["aedmp"]["mean_squared_jerk"],
-             numbers["noninteg"]["mean_squared_jerk"])
+    log.info(
+        "Fig 5 smoothness: AE-DMP %.4g, non-integrated %.4g",
+        numbers["aedmp"]["mean_squared_jerk"],
+        numbers["noninteg"]["mean_squared_jerk"],
+    )
     write_json_atomic(job.output.smoothness, summary)
 
 
@@ -149,15 +178,21 @@ def fig7(job: SimpleNamespace) -> None:
 
     p = params_of(job)
     g = _npz(job.input.generation)
-    kinds = paper_figures.pick_unit_kinds(_strings(g["unit_classes"]), g["activity_walking"], g["activity_jogging"])
+    kinds = paper_figures.pick_unit_kinds(
+        _strings(g["unit_classes"]), g["activity_walking"], g["activity_jogging"]
+    )
     log.info("Fig 7 units: %s (classes %s)", kinds, _strings(g["unit_classes"]))
-    fig = paper_figures.fig7(g["latent_walking"], g["latent_jogging"], kinds, threshold=p["active_threshold"])
+    fig = paper_figures.fig7(
+        g["latent_walking"], g["latent_jogging"], kinds, threshold=p["active_threshold"]
+    )
     _save(job, fig, p["dpi"])
 
 
 def _source_walk_index(g: dict) -> int:
     """Position of the generation's source sequence among the walking sequences."""
-    matches = [i for i, s in enumerate(g["walking_truth_rad"]) if np.array_equal(s, g["source_truth_rad"])]
+    matches = [
+        i for i, s in enumerate(g["walking_truth_rad"]) if np.array_equal(s, g["source_truth_rad"])
+    ]
     if not matches:
         raise ValueError("the source sequence is not among generation.npz's walking sequences")
     return matches[0]
@@ -180,8 +215,10 @@ def fig8(job: SimpleNamespace) -> None:
 
     p = params_of(job)
     g, stick, channels, walk, jog, source = _generation_poses(job)
-    rows = [(f"jogging ({_strings(g['jogging_trials'])[0]})", jog),
-            (f"walking ({_strings(g['walking_trials'])[walk]})", source)]
+    rows = [
+        (f"jogging ({_strings(g['jogging_trials'])[0]})", jog),
+        (f"walking ({_strings(g['walking_trials'])[walk]})", source),
+    ]
     unit = int(g["generating_unit"])
     for alpha, full in zip(g["alphas"], g["generated_full_rad"]):
         if alpha <= 0 and not p["include_alpha0"]:
@@ -209,8 +246,16 @@ def fig9(job: SimpleNamespace) -> None:
     n_steps = steps[cases[0]].shape[0]
     step_labels = ["initial (channel mean)"] + [f"step {k}" for k in range(1, n_steps)]
     frame_labels = [str(int(f)) for f in np.asarray(z["figure_frames"]).ravel()]
-    fig = paper_figures.fig9(truth, steps, missing, stick, step_labels=step_labels, view=p["view"], case_labels=labels,
-                             frame_labels=frame_labels)
+    fig = paper_figures.fig9(
+        truth,
+        steps,
+        missing,
+        stick,
+        step_labels=step_labels,
+        view=p["view"],
+        case_labels=labels,
+        frame_labels=frame_labels,
+    )
     _save(job, fig, p["dpi"])
 
 
@@ -238,8 +283,13 @@ def fig11(job: SimpleNamespace) -> None:
     z = _npz(job.input.goal_change)
     units = [int(u) for u in np.asarray(z["units"]).ravel()[:2]]
     shown = paper_figures.goal_selection(z["offset_grid"], p["goals_shown"])
-    fig = paper_figures.fig11(z["demo_latent"], z["rollouts"][shown], z["goals"][shown], units,
-                              demo_rollout=z["demo_rollout"] if "demo_rollout" in z else None)
+    fig = paper_figures.fig11(
+        z["demo_latent"],
+        z["rollouts"][shown],
+        z["goals"][shown],
+        units,
+        demo_rollout=z["demo_rollout"] if "demo_rollout" in z else None,
+    )
     _save(job, fig, p["dpi"])
 
 
@@ -265,11 +315,25 @@ def anim_walk_reconstruction(job: SimpleNamespace) -> None:
     z = _npz(job.input.predictions)
     truth = stick.positions(z["truth_rad"][0], dataset.channels)
     recon = stick.positions(z["prediction_rad"][0], dataset.channels)
-    animate_tracks(job.output.gif, stick, [
-        {"positions": truth, "label": "recorded (ground truth)", "color": style.TRUTH_COLOR, "linestyle": "--",
-         "linewidth": 1.0, "zorder": 3},
-        {"positions": recon, "label": "AE-DMP reconstruction"},
-    ], fps=p["fps"], dpi=p["dpi"], view=p["view"], title=f"walking {p['eval_trial']}, seed {p['seed']}")
+    animate_tracks(
+        job.output.gif,
+        stick,
+        [
+            {
+                "positions": truth,
+                "label": "recorded (ground truth)",
+                "color": style.TRUTH_COLOR,
+                "linestyle": "--",
+                "linewidth": 1.0,
+                "zorder": 3,
+            },
+            {"positions": recon, "label": "AE-DMP reconstruction"},
+        ],
+        fps=p["fps"],
+        dpi=p["dpi"],
+        view=p["view"],
+        title=f"walking {p['eval_trial']}, seed {p['seed']}",
+    )
 
 
 def anim_slow_jog(job: SimpleNamespace) -> None:
@@ -280,12 +344,25 @@ def anim_slow_jog(job: SimpleNamespace) -> None:
     g, stick, channels, _, jog, source = _generation_poses(job)
     gen = stick.positions(g["generated_full_rad"][-1], channels)
     gap = _gap([source, gen, jog], p["view"])
-    animate_tracks(job.output.gif, stick, [
-        {"positions": source, "label": "walking (source)", "offset": (-gap, 0.0)},
-        {"positions": gen, "label": "generated slow jog", "color": style.PREDICTION_COLOR},
-        {"positions": jog, "label": "jogging (training)", "offset": (gap, 0.0), "color": "0.45"},
-    ], fps=p["fps"], dpi=p["dpi"], view=p["view"], height=3.0,
-        title=f"unit {int(g['generating_unit']) + 1} at the jogging level")
+    animate_tracks(
+        job.output.gif,
+        stick,
+        [
+            {"positions": source, "label": "walking (source)", "offset": (-gap, 0.0)},
+            {"positions": gen, "label": "generated slow jog", "color": style.PREDICTION_COLOR},
+            {
+                "positions": jog,
+                "label": "jogging (training)",
+                "offset": (gap, 0.0),
+                "color": "0.45",
+            },
+        ],
+        fps=p["fps"],
+        dpi=p["dpi"],
+        view=p["view"],
+        height=3.0,
+        title=f"unit {int(g['generating_unit']) + 1} at the jogging level",
+    )
 
 
 def anim_punch_goal_shift(job: SimpleNamespace) -> None:
@@ -312,7 +389,21 @@ def anim_punch_goal_shift(job: SimpleNamespace) -> None:
     tracks.append({"positions": demo, "label": "demonstration", "color": style.TRUTH_COLOR})
     for k, (i, pos) in enumerate(zip(picks, poses[1:]), start=1):
         d = grid[i]
-        tracks.append({"positions": pos, "offset": (k * gap, 0.0), "color": style.PREDICTION_COLOR if k == 1 else "0.3",
-                       "label": f"goal shifted by ({d[0]:+.2f}, {d[1]:+.2f}) in units {units[0]}, {units[1]}"})
-    animate_tracks(job.output.gif, stick, tracks, fps=p["fps"], dpi=p["dpi"], view=p["view"],
-                   height=3.0, title="punching, shifted latent goals")
+        tracks.append(
+            {
+                "positions": pos,
+                "offset": (k * gap, 0.0),
+                "color": style.PREDICTION_COLOR if k == 1 else "0.3",
+                "label": f"goal shifted by ({d[0]:+.2f}, {d[1]:+.2f}) in units {units[0]}, {units[1]}",
+            }
+        )
+    animate_tracks(
+        job.output.gif,
+        stick,
+        tracks,
+        fps=p["fps"],
+        dpi=p["dpi"],
+        view=p["view"],
+        height=3.0,
+        title="punching, shifted latent goals",
+    )

@@ -21,9 +21,13 @@ def provenance(job: SimpleNamespace) -> None:
     from aedmp.report import build_provenance
 
     p = params_of(job)
-    bench = sorted(Path(p["benchmark_dir"]).rglob("*.tsv")) if Path(p["benchmark_dir"]).is_dir() else []
+    bench = (
+        sorted(Path(p["benchmark_dir"]).rglob("*.tsv")) if Path(p["benchmark_dir"]).is_dir() else []
+    )
     # The workflow runs from the repository root: its git state is the code that ran.
-    prov = build_provenance(repo=Path.cwd(), config=p["config"], status_files=job.input.status, benchmark_files=bench)
+    prov = build_provenance(
+        repo=Path.cwd(), config=p["config"], status_files=job.input.status, benchmark_files=bench
+    )
     write_json_atomic(job.output[0], prov)
 
 
@@ -36,9 +40,16 @@ def report_markdown(job: SimpleNamespace) -> None:
         m = _load(path)
         metrics[(m["dataset"], m["model"])] = m
     text = build_report(
-        availability=_load(job.input.availability), table1_metrics=metrics, movements=p["movements"],
-        walking_iiib=_load(job.input.walking_iiib), imputation=_load(job.input.imputation),
-        missing_section=_load(job.input.missing_section), generation=_load(job.input.generation),
-        goal_change=_load(job.input.goal_change), fig5=_load(job.input.fig5), provenance=_load(job.input.provenance),
-        figures=[str(f) for f in job.input.figures])
+        availability=_load(job.input.availability),
+        table1_metrics=metrics,
+        movements=p["movements"],
+        walking_iiib=_load(job.input.walking_iiib),
+        imputation=_load(job.input.imputation),
+        missing_section=_load(job.input.missing_section),
+        generation=_load(job.input.generation),
+        goal_change=_load(job.input.goal_change),
+        fig5=_load(job.input.fig5),
+        provenance=_load(job.input.provenance),
+        figures=[str(f) for f in job.input.figures],
+    )
     write_text_atomic(job.output[0], text)

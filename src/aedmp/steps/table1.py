@@ -31,9 +31,18 @@ def _write_baseline(job: SimpleNamespace, model: str, seed_note: str, evaluate) 
     p = params_of(job)
     dataset = load_dataset(job.input.data)
     summary, arrays = evaluate(dataset, p)
-    summary.update({"model": model, "dataset": dataset.name, "eval_trial": p["eval_trial"], "seeds": [],
-                    "seed_note": seed_note, "settings": p,
-                    "trials_used": dataset.meta.get("trials_used"), "trials_skipped": dataset.meta.get("trials_skipped")})
+    summary.update(
+        {
+            "model": model,
+            "dataset": dataset.name,
+            "eval_trial": p["eval_trial"],
+            "seeds": [],
+            "seed_note": seed_note,
+            "settings": p,
+            "trials_used": dataset.meta.get("trials_used"),
+            "trials_skipped": dataset.meta.get("trials_skipped"),
+        }
+    )
     log.info("%s %s: MSE %.3g ± %.3g rad^2", model, dataset.name, summary["mse"], summary["sd"])
     save_arrays(job.output.predictions, arrays)
     write_json_atomic(job.output.metrics, summary)
@@ -42,16 +51,29 @@ def _write_baseline(job: SimpleNamespace, model: str, seed_note: str, evaluate) 
 def baseline_dmp(job: SimpleNamespace) -> None:
     from aedmp.experiments.table1 import evaluate_joint_dmp
 
-    _write_baseline(job, "dmp", "deterministic (no random draws)",
-                    lambda dataset, p: evaluate_joint_dmp(dataset, p["eval_trial"], **_dmp_kwargs(p)))
+    _write_baseline(
+        job,
+        "dmp",
+        "deterministic (no random draws)",
+        lambda dataset, p: evaluate_joint_dmp(dataset, p["eval_trial"], **_dmp_kwargs(p)),
+    )
 
 
 def baseline_pca_dmp(job: SimpleNamespace) -> None:
     from aedmp.experiments.table1 import evaluate_pca_dmp
 
-    _write_baseline(job, "pca_dmp", "deterministic (SVD, sign-fixed)",
-                    lambda dataset, p: evaluate_pca_dmp(dataset, p["eval_trial"], n_components=p["n_components"],
-                                                        reference=_reference_dataset(job), **_dmp_kwargs(p)))
+    _write_baseline(
+        job,
+        "pca_dmp",
+        "deterministic (SVD, sign-fixed)",
+        lambda dataset, p: evaluate_pca_dmp(
+            dataset,
+            p["eval_trial"],
+            n_components=p["n_components"],
+            reference=_reference_dataset(job),
+            **_dmp_kwargs(p),
+        ),
+    )
 
 
 def aggregate_seeds(job: SimpleNamespace) -> None:
@@ -77,13 +99,19 @@ def table1(job: SimpleNamespace) -> None:
     write_text_atomic(job.output.md, rows_to_markdown(rows))
     write_text_atomic(job.output.tex, rows_to_latex(rows))
     walk = metrics.get(("walking", "aedmp"))
-    write_json_atomic(job.output.walking, {
-        "claim": "III-B: AE-DMP on walking, MSE in joint space",
-        "paper_mse": paper.WALKING_IIIB[0], "paper_sd": paper.WALKING_IIIB[1],
-        "mse": walk["mse"] if walk else None, "sd": walk["sd"] if walk else None,
-        "seed_spread": walk.get("seed_spread") if walk else None, "seeds": walk.get("seeds") if walk else [],
-        "eval_trial": walk.get("eval_trial") if walk else None,
-    })
+    write_json_atomic(
+        job.output.walking,
+        {
+            "claim": "III-B: AE-DMP on walking, MSE in joint space",
+            "paper_mse": paper.WALKING_IIIB[0],
+            "paper_sd": paper.WALKING_IIIB[1],
+            "mse": walk["mse"] if walk else None,
+            "sd": walk["sd"] if walk else None,
+            "seed_spread": walk.get("seed_spread") if walk else None,
+            "seeds": walk.get("seeds") if walk else [],
+            "eval_trial": walk.get("eval_trial") if walk else None,
+        },
+    )
 
 
 # ---------------------------------------------------------------------------- training
@@ -100,10 +128,20 @@ def pretrain_autoencoder(job: SimpleNamespace) -> None:
     p = params_of(job)
     dataset = load_dataset(job.input.data)
     checkpoint, history = train_autoencoder_run(
-        dataset.sequences, hidden=p["hidden"], masking_p=p["masking_p"], epochs=p["epochs"], lr=p["lr"],
-        batch=p["batch"], optimizer=p["optimizer"], seed=p["seed"], device=p["device"])
+        dataset.sequences,
+        hidden=p["hidden"],
+        masking_p=p["masking_p"],
+        epochs=p["epochs"],
+        lr=p["lr"],
+        batch=p["batch"],
+        optimizer=p["optimizer"],
+        seed=p["seed"],
+        device=p["device"],
+    )
     # History first, checkpoint last: the checkpoint is what downstream rules consume.
-    _write_history(job.output.history, history, {"dataset": dataset.name, "seed": p["seed"], "settings": p})
+    _write_history(
+        job.output.history, history, {"dataset": dataset.name, "seed": p["seed"], "settings": p}
+    )
     save_checkpoint(job.output.model, checkpoint)
 
 
@@ -114,11 +152,24 @@ def train_aedmp(job: SimpleNamespace) -> None:
     p = params_of(job)
     dataset = load_dataset(job.input.data)
     checkpoint, history = train_aedmp_run(
-        dataset.sequences, load_checkpoint(job.input.autoencoder), lambda_forcing=p["lambda_forcing"],
-        eta_sparse=p["eta_sparse"], n_kernels=p["n_kernels"], alpha_z=p["alpha_z"], forcing=p["forcing"],
-        ridge=p["ridge"], epochs=p["epochs"], lr=p["lr"], optimizer=p["optimizer"], seed=p["seed"], device=p["device"])
+        dataset.sequences,
+        load_checkpoint(job.input.autoencoder),
+        lambda_forcing=p["lambda_forcing"],
+        eta_sparse=p["eta_sparse"],
+        n_kernels=p["n_kernels"],
+        alpha_z=p["alpha_z"],
+        forcing=p["forcing"],
+        ridge=p["ridge"],
+        epochs=p["epochs"],
+        lr=p["lr"],
+        optimizer=p["optimizer"],
+        seed=p["seed"],
+        device=p["device"],
+    )
     checkpoint["sequence_trials"] = list(dataset.sequence_trials)
-    _write_history(job.output.history, history, {"dataset": dataset.name, "seed": p["seed"], "settings": p})
+    _write_history(
+        job.output.history, history, {"dataset": dataset.name, "seed": p["seed"], "settings": p}
+    )
     save_checkpoint(job.output.model, checkpoint)
 
 
@@ -130,12 +181,34 @@ def evaluate_learned_model(job: SimpleNamespace) -> None:
     p = params_of(job)
     dataset = load_dataset(job.input.data)
     aedmp_ckpt = load_checkpoint(job.input.model) if "model" in job.input.keys() else None
-    summary, arrays = evaluate(dataset, p["eval_trial"], p["model"], load_checkpoint(job.input.autoencoder), aedmp_ckpt,
-                               reference=_reference_dataset(job), **_dmp_kwargs(p))
-    summary.update({"model": p["model"], "dataset": dataset.name, "eval_trial": p["eval_trial"], "seed": p["seed"],
-                    "protocol": p["protocol"],
-                    "settings": p, "trials_used": dataset.meta.get("trials_used"),
-                    "trials_skipped": dataset.meta.get("trials_skipped")})
-    log.info("%s %s seed %d: MSE %.3g ± %.3g rad^2", p["model"], dataset.name, p["seed"], summary["mse"], summary["sd"])
+    summary, arrays = evaluate(
+        dataset,
+        p["eval_trial"],
+        p["model"],
+        load_checkpoint(job.input.autoencoder),
+        aedmp_ckpt,
+        reference=_reference_dataset(job),
+        **_dmp_kwargs(p),
+    )
+    summary.update(
+        {
+            "model": p["model"],
+            "dataset": dataset.name,
+            "eval_trial": p["eval_trial"],
+            "seed": p["seed"],
+            "protocol": p["protocol"],
+            "settings": p,
+            "trials_used": dataset.meta.get("trials_used"),
+            "trials_skipped": dataset.meta.get("trials_skipped"),
+        }
+    )
+    log.info(
+        "%s %s seed %d: MSE %.3g ± %.3g rad^2",
+        p["model"],
+        dataset.name,
+        p["seed"],
+        summary["mse"],
+        summary["sd"],
+    )
     save_arrays(job.output.predictions, arrays)
     write_json_atomic(job.output.metrics, summary)
