@@ -49,6 +49,7 @@ from aedmp.atomic import write_json_atomic
 from aedmp.data.preprocess import load_dataset
 from aedmp.experiments.table1 import evaluate_learned_model
 from aedmp.models.training import aedmp_from_checkpoint, train_aedmp_run, train_autoencoder_run
+from aedmp.settings import AutoencoderSettings, DMPSettings, FinetuneSettings, PretrainSettings
 
 REPO = Path(__file__).resolve().parents[1]
 DATASET = "walking"
@@ -130,28 +131,13 @@ def resolve(path: str | None, default: str) -> Path:
     return p if p.is_absolute() else Path.cwd() / p
 
 
-def dmp_kwargs(config: dict) -> dict:
-    d = config["dmp"]
-    return {
-        "n_kernels": int(d["n_kernels"]),
-        "alpha_z": float(d["alpha_z"]),
-        "forcing": d["forcing"],
-        "ridge": float(d["ridge"]),
-    }
-
-
 def pretrain(dataset, config, p, epochs, seed, device):
-    tr = config["training"]
+    training = {**config["training"], "pretrain_epochs": epochs, "device": device}
     return train_autoencoder_run(
         dataset.sequences,
-        hidden=config["autoencoder"]["hidden"],
-        masking_p=p,
-        epochs=epochs,
-        lr=float(tr["pretrain_lr"]),
-        batch=int(tr["pretrain_batch"]),
-        optimizer=tr["optimizer"],
+        AutoencoderSettings(hidden=config["autoencoder"]["hidden"], masking_p=p),
+        PretrainSettings.from_training_config(training),
         seed=seed,
-        device=device,
     )[0]
 
 
@@ -165,23 +151,25 @@ def mse_all_demos(dataset, aedmp_ckpt) -> float:
 
 
 def run_point(dataset, eval_trial, config, ae_ckpt, p, lam, lr, epochs, seed, device) -> dict:
-    tr = config["training"]
-    dk = dmp_kwargs(config)
+    training = {
+        **config["training"],
+        "finetune_epochs": epochs,
+        "finetune_lr": lr,
+        "device": device,
+    }
+    dmp = DMPSettings.from_mapping(config["dmp"])
     t0 = time.perf_counter()
     ckpt, history = train_aedmp_run(
         dataset.sequences,
         ae_ckpt,
+        dmp,
+        FinetuneSettings.from_training_config(training),
         lambda_forcing=lam,
         eta_sparse=0.0,
-        epochs=epochs,
-        lr=lr,
-        optimizer=tr["optimizer"],
         seed=seed,
-        device=device,
-        **dk,
     )
     train_s = time.perf_counter() - t0
-    summary, _ = evaluate_learned_model(dataset, eval_trial, "aedmp", ae_ckpt, ckpt, **dk)
+    summary, _ = evaluate_learned_model(dataset, eval_trial, "aedmp", ae_ckpt, ckpt, dmp)
     final = history.epochs[-1] if history.epochs else {}
     return {
         "masking_p": p,
@@ -200,7 +188,7 @@ def run_point(dataset, eval_trial, config, ae_ckpt, p, lam, lr, epochs, seed, de
 
 def noninteg_mse(dataset, eval_trial, config, ae_ckpt) -> float:
     summary, _ = evaluate_learned_model(
-        dataset, eval_trial, "noninteg", ae_ckpt, None, **dmp_kwargs(config)
+        dataset, eval_trial, "noninteg", ae_ckpt, None, DMPSettings.from_mapping(config["dmp"])
     )
     return summary["mse"]
 
@@ -274,7 +262,7 @@ def main(argv=None) -> int:
             "optimizer": tr["optimizer"],
             "hidden": config["autoencoder"]["hidden"],
             "eta_sparse": 0.0,
-            **dmp_kwargs(config),
+            **DMPSettings.from_mapping(config["dmp"]).as_dict(),
         },
         "config": str(config_path),
         "config_defaults_at_run": {

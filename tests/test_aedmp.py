@@ -16,6 +16,7 @@ from aedmp.models.training import (
     seed_everything,
     train_autoencoder_run,
 )
+from aedmp.settings import AutoencoderSettings, DMPSettings, PretrainSettings
 
 T, D, K, ALPHA_Z = 70, 50, 20, 25.0
 HIDDEN = (36, 20, 5)
@@ -38,20 +39,15 @@ def ae_ckpt(walking):
     torch.set_num_threads(1)
     ckpt, _ = train_autoencoder_run(
         walking.sequences[:3],
-        hidden=list(HIDDEN),
-        masking_p=0.1,
-        epochs=200,
-        lr=1e-2,
-        batch=4096,
-        optimizer="adam",
+        AutoencoderSettings(hidden=HIDDEN, masking_p=0.1),
+        PretrainSettings(epochs=200, lr=1e-2, batch=4096, device="cpu"),
         seed=0,
-        device="cpu",
     )
     return ckpt
 
 
 def make_model(ae_ckpt, n_demos=3, lam=1e-7, eta=0.0, ridge=1e-6) -> AEDMP:
-    layer = LatentDMPLayer(T, K, ALPHA_Z, "paper", ridge)
+    layer = LatentDMPLayer(T, DMPSettings(n_kernels=K, alpha_z=ALPHA_Z, ridge=ridge))
     return AEDMP(autoencoder_from_checkpoint(ae_ckpt), n_demos, layer, lam, eta).double()
 
 
@@ -262,7 +258,7 @@ def test_reconstruct_is_eval_mode_and_restores_mode(ae_ckpt, x3):
 
 def test_non_integrated_equals_decoded_latent_dmp(ae_ckpt, x3):
     ae = autoencoder_from_checkpoint(ae_ckpt)
-    layer = LatentDMPLayer(T, K, ALPHA_Z, "paper", 1e-6)
+    layer = LatentDMPLayer(T, DMPSettings(n_kernels=K, alpha_z=ALPHA_Z, ridge=1e-6))
     out = non_integrated_reconstruction(ae, layer, x3)
     # independently: encode (eval mode), fit + roll out the estimator DMP in latent space, decode
     ae.eval()

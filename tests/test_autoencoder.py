@@ -19,6 +19,7 @@ from aedmp.models.training import (
     save_checkpoint,
     train_autoencoder_run,
 )
+from aedmp.settings import AutoencoderSettings, PretrainSettings
 
 HIDDEN = (36, 20, 5)
 
@@ -246,14 +247,9 @@ def test_output_in_unit_interval():
 def tiny_run(sequences, seed, epochs=5):
     return train_autoencoder_run(
         sequences,
-        hidden=list(HIDDEN),
-        masking_p=0.1,
-        epochs=epochs,
-        lr=1e-2,
-        batch=64,
-        optimizer="adam",
+        AutoencoderSettings(hidden=HIDDEN, masking_p=0.1),
+        PretrainSettings(epochs=epochs, lr=1e-2, batch=64, device="cpu"),
         seed=seed,
-        device="cpu",
     )
 
 
@@ -348,17 +344,13 @@ def walking(walking_dataset):
 def test_tiny_training_on_walking_beats_untrained(walking):
     torch.set_num_threads(1)
     seqs = walking.sequences
-    kw = dict(
-        hidden=list(HIDDEN),
-        masking_p=0.1,
-        lr=1e-2,
-        batch=4096,
-        optimizer="adam",
-        seed=0,
-        device="cpu",
+    ae = AutoencoderSettings(hidden=HIDDEN, masking_p=0.1)
+    untrained, _ = train_autoencoder_run(
+        seqs, ae, PretrainSettings(epochs=0, lr=1e-2, batch=4096, device="cpu"), seed=0
     )
-    untrained, _ = train_autoencoder_run(seqs, epochs=0, **kw)
-    trained, history = train_autoencoder_run(seqs, epochs=300, **kw)
+    trained, history = train_autoencoder_run(
+        seqs, ae, PretrainSettings(epochs=300, lr=1e-2, batch=4096, device="cpu"), seed=0
+    )
     x = torch.as_tensor(seqs)
 
     def mse_rad(ckpt):

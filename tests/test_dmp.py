@@ -3,7 +3,8 @@
 Independent references: closed-form derivatives of polynomials and sines, a plain
 numpy RK4 that steps each channel on its own, normal equations / ``numpy.linalg.lstsq``
 for the regression, exact invariances of the ODE (time scaling, spatial scaling), and
-``movement_primitives.dmp.DMP`` (test-only dependency) as an oracle.
+``movement_primitives.dmp.DMP`` (test-only dependency) as an oracle. The estimator is tested
+without regularisation (``ridge=0.0``), the minimum-norm least squares the references solve.
 """
 
 from __future__ import annotations
@@ -295,7 +296,7 @@ def test_reproduction_error_falls_with_n_kernels(forcing):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # cyclic channel, standard form
         for n_kernels in (5, 10, 20, 40):
-            model = DMP(n_kernels=n_kernels, forcing=forcing).fit(y, dt=2.0 / 399)
+            model = DMP(ridge=0.0, n_kernels=n_kernels, forcing=forcing).fit(y, dt=2.0 / 399)
             errors.append(rms(model.predict() - y))
             residuals.append(rms(model.forcing_ - model.forcing_targets_))
     assert all(coarse > 2.5 * fine for coarse, fine in zip(errors[:-1], errors[1:])), errors
@@ -305,17 +306,19 @@ def test_reproduction_error_falls_with_n_kernels(forcing):
 
 def test_paper_setting_reproduces_a_70_frame_demo():
     y = moving_demo(70)
-    model = DMP().fit(y)  # 20 kernels, normalised time
+    model = DMP(ridge=0.0).fit(y)  # 20 kernels, normalised time
     assert model.weights_.shape == (1, 3, 20) and model.tau_ == 1.0
     assert rms(model.predict() - y) < 5e-4
     # starting from rest instead of the demo's velocity is visibly worse here
-    assert rms(DMP(initial_velocity="zero").fit(y).predict() - y) > 10 * rms(model.predict() - y)
+    assert rms(DMP(ridge=0.0, initial_velocity="zero").fit(y).predict() - y) > 10 * rms(
+        model.predict() - y
+    )
 
 
 @pytest.mark.parametrize("forcing", ["paper", "standard"])
 def test_rollout_ends_at_goal(forcing):
     y = resting_demo(70, n_demos=2)
-    model = DMP(forcing=forcing).fit(y, dt=0.02)
+    model = DMP(ridge=0.0, forcing=forcing).fit(y, dt=0.02)
     assert np.abs(model.predict()[:, -1] - y[:, -1]).max() < 1e-3
     # Long after the movement (s ~ 1e-10) the standard form has reached g; the paper's
     # eq. 4 has no phase factor, so its forcing tends to f(s=0) and the rest point is
@@ -335,7 +338,7 @@ def test_rollout_ends_at_goal(forcing):
 @pytest.mark.parametrize("forcing", ["paper", "standard"])
 def test_changed_goal_moves_the_end_point(forcing):
     y = resting_demo(70, n_demos=2)
-    model = DMP(forcing=forcing, initial_velocity="zero").fit(y, dt=0.02)
+    model = DMP(ridge=0.0, forcing=forcing, initial_velocity="zero").fit(y, dt=0.02)
     new_goal = y[:, -1] + np.array([[0.5, -0.3], [-0.4, 0.2]])
     moved = model.predict(goal=new_goal)
     assert np.abs(moved[:, -1] - new_goal).max() < 2e-3
@@ -349,7 +352,7 @@ def test_changed_goal_moves_the_end_point(forcing):
 
 def test_changed_start():
     y = resting_demo(70)
-    model = DMP().fit(y, dt=0.02)
+    model = DMP(ridge=0.0).fit(y, dt=0.02)
     start = y[:, 0] + np.array([[0.2, -0.1]])
     moved = model.predict(y0=start)
     np.testing.assert_allclose(moved[:, 0], start)
@@ -359,7 +362,7 @@ def test_changed_start():
 @pytest.mark.parametrize("forcing", ["paper", "standard"])
 def test_tau_two_is_half_speed(forcing):
     y = moving_demo(70)[:, :, :2]  # moving at both ends: the initial velocity must scale too
-    model = DMP(forcing=forcing).fit(y)
+    model = DMP(ridge=0.0, forcing=forcing).fit(y)
     normal = model.predict()
     slow = model.predict(tau=2.0)
     assert slow.shape == (1, 139, 2)
@@ -371,10 +374,10 @@ def test_tau_two_is_half_speed(forcing):
 def test_batch_equals_one_by_one():
     ys = np.concatenate([resting_demo(50, n_demos=2), moving_demo(50)[:, :, :2]])
     for forcing in ("paper", "standard"):
-        batch = DMP(forcing=forcing, n_kernels=12).fit(ys)
+        batch = DMP(ridge=0.0, forcing=forcing, n_kernels=12).fit(ys)
         predicted = batch.predict(tau=1.3, goal=ys[:, -1] + 0.1)
         for b in range(len(ys)):
-            single = DMP(forcing=forcing, n_kernels=12).fit(ys[b : b + 1])
+            single = DMP(ridge=0.0, forcing=forcing, n_kernels=12).fit(ys[b : b + 1])
             np.testing.assert_allclose(batch.weights_[b], single.weights_[0], rtol=1e-10, atol=1e-9)
             np.testing.assert_allclose(batch.forcing_[b], single.forcing_[0], rtol=1e-10, atol=1e-9)
             np.testing.assert_allclose(
@@ -383,16 +386,16 @@ def test_batch_equals_one_by_one():
                 rtol=1e-10,
                 atol=1e-12,
             )
-        unbatched = DMP(forcing=forcing, n_kernels=12).fit(ys[1])
+        unbatched = DMP(ridge=0.0, forcing=forcing, n_kernels=12).fit(ys[1])
         assert unbatched.weights_.shape == (2, 12)
         np.testing.assert_allclose(unbatched.predict(), batch.predict()[1], atol=1e-12)
 
 
 def test_numpy_and_torch_io_and_dtype():
     y = resting_demo(40)
-    as_numpy = DMP().fit(y).predict()
+    as_numpy = DMP(ridge=0.0).fit(y).predict()
     assert isinstance(as_numpy, np.ndarray)
-    model = DMP().fit(torch.tensor(y, dtype=torch.float32))
+    model = DMP(ridge=0.0).fit(torch.tensor(y, dtype=torch.float32))
     as_torch = model.predict()
     assert isinstance(as_torch, torch.Tensor) and as_torch.dtype == torch.float32
     assert isinstance(model.weights_, torch.Tensor) and isinstance(
@@ -404,8 +407,8 @@ def test_numpy_and_torch_io_and_dtype():
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")
 def test_cuda_matches_cpu():
     y = torch.tensor(resting_demo(70, n_demos=3))
-    cpu = DMP(forcing="standard").fit(y).predict(tau=1.5)
-    gpu_model = DMP(forcing="standard").fit(y.cuda())
+    cpu = DMP(ridge=0.0, forcing="standard").fit(y).predict(tau=1.5)
+    gpu_model = DMP(ridge=0.0, forcing="standard").fit(y.cuda())
     gpu = gpu_model.predict(tau=1.5)
     assert gpu.device.type == "cuda" and gpu_model.weights_.device.type == "cuda"
     np.testing.assert_allclose(gpu.cpu().numpy(), cpu.numpy(), atol=1e-9)
@@ -419,8 +422,8 @@ def test_cuda_matches_cpu():
 def test_standard_form_on_cyclic_channel_is_guarded():
     y = moving_demo(70)  # channel 2 has g == y0 exactly
     with pytest.warns(RuntimeWarning, match="amplitude_floor"):
-        standard = DMP(forcing="standard").fit(y)
-    paper = DMP(forcing="paper").fit(y)
+        standard = DMP(ridge=0.0, forcing="standard").fit(y)
+    paper = DMP(ridge=0.0, forcing="paper").fit(y)
     assert np.isfinite(standard.weights_).all()
     amplitude = forcing_amplitude(torch.tensor(y[:, -1]), torch.tensor(y[:, 0]), "standard", 1e-2)
     assert abs(amplitude[0, 2].item()) == 1e-2  # g - y0 = sin(2 pi) ~ -2e-16
@@ -599,7 +602,11 @@ def test_oracle_fit_and_rollout_end_to_end():
         y = resting_demo(n_frames)[0]
         _, model = _oracle(y, t, 20)
         reference = _euler_richardson(model, t[1] - t[0])
-        ours = DMP(forcing="standard", initial_velocity="zero").fit(y, dt=t[1] - t[0]).predict()
+        ours = (
+            DMP(ridge=0.0, forcing="standard", initial_velocity="zero")
+            .fit(y, dt=t[1] - t[0])
+            .predict()
+        )
         gaps.append(np.abs(ours - reference).max())
     assert gaps[0] < 2e-3  # movement range ~1.1
     assert gaps[0] / gaps[1] > 3.5, gaps

@@ -16,6 +16,7 @@ from aedmp.models.aedmp import AEDMP
 from aedmp.models.autoencoder import TiedDenoisingAutoencoder
 from aedmp.models.dmp_layer import LatentDMPLayer
 from aedmp.models.pca import PCA
+from aedmp.settings import AutoencoderSettings, DMPSettings, PretrainSettings
 
 CASE_CHANNELS = [*imputation.CASES["right_leg"], *imputation.CASES["left_arm"]]
 
@@ -172,10 +173,10 @@ def test_missing_section_nearest_shifted_reproduces_a_translated_demonstration()
     delta = np.array([0.2, -0.1])
     test = demos[1] + delta
     fill = missing_section.fill_joint_dmp(
-        demos, test[:8], 30, n_kernels=10, alpha_z=25.0, forcing="paper", ridge=0.0
+        demos, test[:8], 30, DMPSettings(n_kernels=10, alpha_z=25.0, forcing="paper", ridge=0.0)
     )
     assert fill["nearest"] == 1
-    layer = LatentDMPLayer(30, 10, 25.0, "paper", 0.0)
+    layer = LatentDMPLayer(30, DMPSettings(n_kernels=10, alpha_z=25.0, ridge=0.0))
     y = torch.as_tensor(demos[1:2])
     w = layer.fit_weights(y)
     own = layer.rollout(w, y[:, 0], y[:, -1], layer.initial_velocity(y))[0].numpy()
@@ -187,7 +188,7 @@ def test_missing_section_nearest_shifted_reproduces_a_translated_demonstration()
 
 
 def test_missing_section_goal_modes():
-    layer = LatentDMPLayer(20, 5)
+    layer = LatentDMPLayer(20, DMPSettings(n_kernels=5))
     demos = torch.as_tensor(np.random.default_rng(7).normal(size=(3, 20, 2)))
     w = layer.fit_weights(demos)
     obs = demos[2, :6] + 1.0
@@ -303,14 +304,9 @@ def test_cli_export_amc(walk35, mirror, tmp_path):
     save_dataset(ds, tmp_path / "d.npz", tmp_path / "d.json")
     ckpt, _ = train_autoencoder_run(
         ds.sequences,
-        hidden=[8, 3],
-        masking_p=0.1,
-        epochs=3,
-        lr=1e-2,
-        batch=64,
-        optimizer="adam",
+        AutoencoderSettings(hidden=(8, 3), masking_p=0.1),
+        PretrainSettings(epochs=3, lr=1e-2, batch=64, device="cpu"),
         seed=0,
-        device="cpu",
     )
     save_checkpoint(tmp_path / "ae.pt", ckpt)
     out = tmp_path / "gen.amc"
@@ -348,7 +344,7 @@ def test_cli_export_amc(walk35, mirror, tmp_path):
 def test_goal_change_end_points_move_with_the_offset():
     torch.manual_seed(1)
     ae = TiedDenoisingAutoencoder(6, (5, 3), masking_p=0.1).double().eval()
-    layer = LatentDMPLayer(25, 8)
+    layer = LatentDMPLayer(25, DMPSettings(n_kernels=8))
     model = AEDMP(ae, 1, layer).double()
     t = np.linspace(0, 1, 25)
     x = np.stack([0.5 * np.sin(2 * np.pi * (t + k / 6)) for k in range(6)], -1)

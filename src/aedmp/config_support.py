@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -26,19 +27,75 @@ def resolve_skip_unavailable(config_value: bool, env: Mapping[str, str] = os.env
     return skip_unavailable_from_env(config_value, env)
 
 
-def source_modules(*modules: str) -> list[str]:
-    """Paths of aedmp source files, given as dotted module names relative to the package
-    (``"dmp"``, ``"data.preprocess"``) or sub-packages (``"models"`` → every file in it).
-    ``atomic`` and ``steps/__init__`` are always included since every step runs through them."""
-    paths: set[Path] = {PACKAGE_DIR / "atomic.py", PACKAGE_DIR / "steps" / "__init__.py"}
-    for module in modules:
-        rel = Path(*module.split("."))
-        file = PACKAGE_DIR / rel.with_suffix(".py")
-        folder = PACKAGE_DIR / rel
-        if file.is_file():
-            paths.add(file)
-        elif folder.is_dir():
-            paths.update(p for p in folder.rglob("*.py"))
+def _module_file(module: str) -> Path | None:
+    """Source file of an ``aedmp`` module (``aedmp.models.training``), None if not one."""
+    parts = module.split(".")
+    if parts[0] != "aedmp":
+        return None
+    base = PACKAGE_DIR.joinpath(*parts[1:])
+    for candidate in (base.with_suffix(".py"), base / "__init__.py"):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _imported_modules(module: str) -> set[str]:
+    """Every ``aedmp`` module that ``module`` imports, at module level or inside functions,
+    relative imports included, with the packages Python runs on the way (``aedmp``,
+    ``aedmp.models``, ...)."""
+    path = _module_file(module)
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            names = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package.split(".")[: len(package.split(".")) - (node.level - 1)]
+                base = ".".join([*anchor, *([base] if base else [])])
+            # ``from aedmp.experiments import paper``: ``paper`` may be a module itself.
+            names = [base, *(f"{base}.{alias.name}" for alias in node.names)]
         else:
-            raise FileNotFoundError(f"aedmp module {module!r} not found under {PACKAGE_DIR}")
-    return sorted(str(p) for p in paths)
+            continue
+        for name in names:
+            parts = name.split(".")
+            for depth in range(1, len(parts) + 1):
+                prefix = ".".join(parts[:depth])
+                if _module_file(prefix) is not None:
+                    found.add(prefix)
+    return found
+
+
+def module_sources(module: str) -> list[str]:
+    """Source files of ``module`` and of every ``aedmp`` module it imports, transitively.
+
+    Parameters
+    ----------
+    module : str
+        Dotted name, e.g. ``"aedmp.steps.training"``.
+
+    Returns
+    -------
+    list of str
+        Sorted absolute paths; declared as a rule's ``code`` input they make an edit of any
+        module the step can run rerun the rule (Snakemake does not track imports).
+    """
+    start = _module_file(module)
+    if start is None:
+        raise FileNotFoundError(f"aedmp module {module!r} not found under {PACKAGE_DIR}")
+    seen = {module, *(".".join(module.split(".")[:d]) for d in range(1, module.count(".") + 1))}
+    queue = list(seen)
+    while queue:
+        for name in _imported_modules(queue.pop()) - seen:
+            seen.add(name)
+            queue.append(name)
+    return sorted(str(_module_file(name)) for name in seen)
+
+
+def step_sources(rule: str) -> list[str]:
+    """:func:`module_sources` of the step module registered for ``rule`` (plus the step
+    dispatcher's package, through which every step runs)."""
+    from aedmp.steps import step_module
+
+    return module_sources(step_module(rule))

@@ -132,6 +132,14 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from aedmp.settings import (
+    DEFAULT_ALPHA_Z,
+    DEFAULT_N_KERNELS,
+    FORCING_FORMS,
+    DMPSettings,
+    ForcingForm,
+)
+
 __all__ = [
     "DEFAULT_ALPHA_S",
     "DEFAULT_ALPHA_Z",
@@ -140,6 +148,7 @@ __all__ = [
     "DEFAULT_N_KERNELS",
     "DEFAULT_SUBSTEPS",
     "DMP",
+    "DMPSettings",
     "FORCING_FORMS",
     "basis_functions",
     "derivative_matrices",
@@ -155,20 +164,10 @@ __all__ = [
     "rollout",
 ]
 
-DEFAULT_N_KERNELS = 20
-DEFAULT_ALPHA_Z = 25.0
 DEFAULT_ALPHA_S = math.log(100.0)  # s(t_end) = 0.01 at tau = t_end
 DEFAULT_KERNEL_OVERLAP = 0.8
 DEFAULT_SUBSTEPS = 4
 DEFAULT_AMPLITUDE_FLOOR = 1e-2
-FORCING_FORMS = ("paper", "standard")
-
-ForcingForm = Literal["paper", "standard"]
-
-
-# --------------------------------------------------------------------------------------
-# canonical system and kernels
-# --------------------------------------------------------------------------------------
 
 
 def phase(
@@ -221,10 +220,14 @@ def kernel_widths(centres: Tensor, overlap: float = DEFAULT_KERNEL_OVERLAP) -> T
 def basis_functions(s: Tensor, centres: Tensor, widths: Tensor) -> Tensor:
     """Normalised Gaussian kernels ``Psi_i(s) / sum_j Psi_j(s)``, shape ``(T, K)``.
 
-    Args:
-        s: phase values, shape ``(T,)``.
-        centres: ``c_i``, shape ``(K,)``.
-        widths: ``sigma_i``, shape ``(K,)``.
+    Parameters
+    ----------
+    s
+        phase values, shape ``(T,)``.
+    centres
+        ``c_i``, shape ``(K,)``.
+    widths
+        ``sigma_i``, shape ``(K,)``.
 
     Computed as a softmax of ``-(s - c_i)^2 / (2 sigma_i^2)`` over the kernels, which is
     the same ratio but cannot underflow to 0/0 far from every centre.
@@ -320,11 +323,15 @@ def derivative_matrices(
 def derivatives(y: Tensor, dt: float) -> tuple[Tensor, Tensor]:
     """First and second time derivatives along the frame axis, each shaped like ``y``.
 
-    Args:
-        y: trajectory, shape ``(..., T, D)`` with ``T >= 4``.
-        dt: frame spacing in seconds.
+    Parameters
+    ----------
+    y
+        trajectory, shape ``(..., T, D)`` with ``T >= 4``.
+    dt
+        frame spacing in seconds.
 
-    Returns:
+    Returns
+    -------
         ``(yd, ydd)`` with the scheme of :func:`derivative_matrices`.
     """
     first, second = derivative_matrices(y.shape[-2], dt, dtype=y.dtype, device=y.device)
@@ -343,11 +350,16 @@ def forcing_targets(
 
     ``f_t = tau^2 ydd - alpha_z (beta_z (g - y) - tau yd)``.
 
-    Args:
-        y: demonstration, shape ``(B, T, D)``.
-        dt: frame spacing (s); tau: time constant (s), normally ``(T - 1) * dt``.
-        alpha_z, beta_z: gains; ``beta_z=None`` means ``alpha_z / 4``.
-        goal: shape ``(B, D)``; ``None`` means the last frame ``y[:, -1]``.
+    Parameters
+    ----------
+    y
+        demonstration, shape ``(B, T, D)``.
+    dt
+        frame spacing (s); tau: time constant (s), normally ``(T - 1) * dt``.
+    alpha_z, beta_z
+        gains; ``beta_z=None`` means ``alpha_z / 4``.
+    goal
+        shape ``(B, D)``; ``None`` means the last frame ``y[:, -1]``.
     """
     beta_z = alpha_z / 4.0 if beta_z is None else beta_z
     goal = y[..., -1, :] if goal is None else goal
@@ -370,13 +382,19 @@ def fit_forcing_weights(
     Per demonstration ``b`` and channel ``d``:
     ``w[b, d] = argmin_w ||f_t[b, :, d] - a[b, d] * design @ w||^2 + ridge * ||w||^2``.
 
-    Args:
-        f_t: forcing targets, shape ``(B, T, D)``.
-        design: ``X`` from :func:`design_matrix`, shape ``(T, K)`` (shared by all).
-        amplitude: ``a``, shape ``(B, D)``, or ``None`` (``a = 1``, the paper's form).
-        ridge: Tikhonov coefficient ``>= 0``.
-        rcond: with ``ridge == 0``, singular values of ``X`` below ``rcond * max`` are
-            dropped (minimum-norm solution); default ``max(T, K) * eps(float64)``.
+    Parameters
+    ----------
+    f_t
+        forcing targets, shape ``(B, T, D)``.
+    design
+        ``X`` from :func:`design_matrix`, shape ``(T, K)`` (shared by all).
+    amplitude
+        ``a``, shape ``(B, D)``, or ``None`` (``a = 1``, the paper's form).
+    ridge
+        Tikhonov coefficient ``>= 0``.
+    rcond
+        with ``ridge == 0``, singular values of ``X`` below ``rcond * max`` are
+        dropped (minimum-norm solution); default ``max(T, K) * eps(float64)``.
 
     ``X = U S V^T`` is decomposed once in float64; the solution
     ``w = V diag(a s / (a^2 s^2 + ridge)) U^T f_t`` is linear in ``f_t`` and
@@ -414,10 +432,14 @@ def fit_forcing_weights(
 def forcing_term(w: Tensor, design: Tensor, amplitude: Tensor | None = None) -> Tensor:
     """Forcing ``f = a * design @ w`` at the design's frames, shape ``(B, T, D)``.
 
-    Args:
-        w: weights, shape ``(B, D, K)``.
-        design: from :func:`design_matrix`, shape ``(T, K)``.
-        amplitude: shape ``(B, D)`` (``"standard"`` form) or ``None`` (``"paper"``).
+    Parameters
+    ----------
+    w
+        weights, shape ``(B, D, K)``.
+    design
+        from :func:`design_matrix`, shape ``(T, K)``.
+    amplitude
+        shape ``(B, D)`` (``"standard"`` form) or ``None`` (``"paper"``).
     """
     if amplitude is not None:
         w = w * amplitude[..., None]
@@ -537,18 +559,26 @@ def rollout(
 
     RK4 with ``substeps`` steps per frame interval (see the module docstring).
 
-    Args:
-        w: forcing weights, shape ``(B, D, K)``.
-        y0: start position, shape ``(B, D)``; goal: attractor ``g``, shape ``(B, D)``.
-        n_steps: number of output frames (the first one is ``y0``).
-        dt: frame spacing (s); tau: time constant (s) -- ``2 * tau_fit`` is half speed.
-        alpha_z, beta_z (``None``: ``alpha_z / 4``), alpha_s: DMP constants.
-        centres, widths: kernels, shape ``(K,)``; ``None``: the defaults for ``K``
-            (:func:`kernel_centres`, :func:`kernel_widths` with overlap 0.8).  They are
-            constants of the integrator (no gradient flows into them).
-        forcing: ``"paper"`` or ``"standard"`` (amplitude ``g - y0`` from these
-            ``goal``/``y0``, floored by ``amplitude_floor``).
-        initial_velocity: ``yd(0)``, shape ``(B, D)``; ``None``: zero.
+    Parameters
+    ----------
+    w
+        forcing weights, shape ``(B, D, K)``.
+    y0
+        start position, shape ``(B, D)``; goal: attractor ``g``, shape ``(B, D)``.
+    n_steps
+        number of output frames (the first one is ``y0``).
+    dt
+        frame spacing (s); tau: time constant (s) -- ``2 * tau_fit`` is half speed.
+    alpha_z, beta_z (``None``: ``alpha_z / 4``), alpha_s: DMP constants.
+    centres, widths
+        kernels, shape ``(K,)``; ``None``: the defaults for ``K``
+        (:func:`kernel_centres`, :func:`kernel_widths` with overlap 0.8).  They are
+        constants of the integrator (no gradient flows into them).
+    forcing
+        ``"paper"`` or ``"standard"`` (amplitude ``g - y0`` from these
+        ``goal``/``y0``, floored by ``amplitude_floor``).
+    initial_velocity
+        ``yd(0)``, shape ``(B, D)``; ``None``: zero.
 
     Differentiable with respect to ``w``, ``y0``, ``goal`` and ``initial_velocity``.
     """
@@ -612,17 +642,27 @@ class DMP:
     :meth:`predict` results are numpy arrays if ``Y`` was one, torch tensors otherwise
     (same dtype and device as ``Y``).
 
-    Args:
-        n_kernels: ``K`` kernels per channel.
-        alpha_z, beta_z: transformation-system gains (``beta_z=None``: ``alpha_z / 4``).
-        alpha_s: canonical decay (``None``: ``ln 100``, ``s(t_end) = 0.01``).
-        forcing: ``"paper"`` (eq. 4, default) or ``"standard"`` (``s (g - y0)`` factor).
-        ridge: Tikhonov coefficient of the weight regression.
-        substeps: RK4 steps per frame interval in :meth:`predict`.
-        kernel_overlap: value of kernel ``i`` at centre ``i + 1``.
-        initial_velocity: ``"demo"`` (start with the demonstration's estimated initial
-            velocity, consistent with the forcing targets) or ``"zero"``.
-        amplitude_floor: floor on ``|g - y0|`` for the ``"standard"`` form.
+    Parameters
+    ----------
+    n_kernels
+        ``K`` kernels per channel.
+    alpha_z, beta_z
+        transformation-system gains (``beta_z=None``: ``alpha_z / 4``).
+    alpha_s
+        canonical decay (``None``: ``ln 100``, ``s(t_end) = 0.01``).
+    forcing
+        ``"paper"`` (eq. 4, default) or ``"standard"`` (``s (g - y0)`` factor).
+    ridge
+        Tikhonov coefficient of the weight regression.
+    substeps
+        RK4 steps per frame interval in :meth:`predict`.
+    kernel_overlap
+        value of kernel ``i`` at centre ``i + 1``.
+    initial_velocity
+        ``"demo"`` (start with the demonstration's estimated initial
+        velocity, consistent with the forcing targets) or ``"zero"``.
+    amplitude_floor
+        floor on ``|g - y0|`` for the ``"standard"`` form.
 
     Fitted attributes: ``weights_`` (B, D, K), ``y0_`` (B, D), ``goal_`` (B, D), ``v0_``
     (B, D), ``tau_`` and ``dt_`` (s), ``n_steps_``, ``alpha_s_``, ``beta_z_``,
@@ -639,7 +679,7 @@ class DMP:
         beta_z: float | None = None,
         alpha_s: float | None = None,
         forcing: ForcingForm = "paper",
-        ridge: float = 0.0,
+        ridge: float = DMPSettings.ridge,
         substeps: int = DEFAULT_SUBSTEPS,
         kernel_overlap: float = DEFAULT_KERNEL_OVERLAP,
         initial_velocity: Literal["demo", "zero"] = "demo",
@@ -663,9 +703,12 @@ class DMP:
     def fit(self, Y: np.ndarray | Tensor, dt: float | None = None) -> DMP:
         """Fit one DMP per demonstration and channel.
 
-        Args:
-            Y: demonstrations, shape ``(B, T, D)`` or ``(T, D)``; numpy or torch.
-            dt: frame spacing (s); ``None``: normalised time, ``dt = 1 / (T - 1)``.
+        Parameters
+        ----------
+        Y
+            demonstrations, shape ``(B, T, D)`` or ``(T, D)``; numpy or torch.
+        dt
+            frame spacing (s); ``None``: normalised time, ``dt = 1 / (T - 1)``.
         """
         _check_forcing(self.forcing)
         if self.initial_velocity not in ("demo", "zero"):
@@ -725,11 +768,15 @@ class DMP:
     ) -> np.ndarray | Tensor:
         """Roll out the fitted DMPs on the grid ``t_n = n * dt_``, shape ``(B, n_steps, D)``.
 
-        Args:
-            n_steps: output frames; ``None``: the whole movement at this ``tau``,
-                ``round((n_steps_ - 1) * tau / tau_) + 1``.
-            tau: time constant (s); ``None``: ``tau_``.  ``2 * tau_`` is half speed.
-            goal, y0: new attractor / start, shape ``(B, D)`` or ``(D,)``; ``None``: fitted.
+        Parameters
+        ----------
+        n_steps
+            output frames; ``None``: the whole movement at this ``tau``,
+            ``round((n_steps_ - 1) * tau / tau_) + 1``.
+        tau
+            time constant (s); ``None``: ``tau_``.  ``2 * tau_`` is half speed.
+        goal, y0
+            new attractor / start, shape ``(B, D)`` or ``(D,)``; ``None``: fitted.
         """
         if not hasattr(self, "weights_"):
             raise RuntimeError("DMP is not fitted; call fit first")

@@ -22,6 +22,7 @@ from importlib import metadata
 from pathlib import Path
 
 from aedmp.experiments import paper
+from aedmp.experiments.imputation import CASES
 
 VERDICT_FACTOR = 2.0
 PACKAGES = [
@@ -268,10 +269,8 @@ def iiib_section(walk: dict) -> list[str]:
     ]
 
 
-TABLE2_JOINTS = {
-    "right_leg": ["hip pitch", "hip yaw", "hip roll", "knee pitch"],
-    "left_arm": ["shoulder pitch", "shoulder yaw", "shoulder roll", "elbow pitch"],
-}
+#: Table II's joints per case, in the paper's order (the names of ``imputation.CASES``).
+TABLE2_JOINTS = {case: list(names.values()) for case, names in CASES.items()}
 
 
 def table2_section(imputation: dict) -> list[str]:

@@ -5,16 +5,13 @@
 rule baseline_dmp:
     input:
         data="results/data/{dataset}.npz",
-        code=code("steps.table1", "dmp", "experiments.table1", "experiments.metrics", "data.preprocess"),
+        code=step_code("baseline_dmp"),
     output:
         metrics="results/metrics/dmp/{dataset}.json",
         predictions="results/predictions/dmp/{dataset}.npz",
     params:
         eval_trial=lambda w: DATASETS[w.dataset]["eval_trial"],
-        n_kernels=config["dmp"]["n_kernels"],
-        alpha_z=config["dmp"]["alpha_z"],
-        forcing=config["dmp"]["forcing"],
-        ridge=config["dmp"]["ridge"],
+        dmp=DMP_SETTINGS,
     conda:
         CONDA_ENV
     log:
@@ -22,24 +19,21 @@ rule baseline_dmp:
     benchmark:
         "results/benchmarks/baselines/dmp_{dataset}.tsv"
     script:
-        "../scripts/baseline_dmp.py"
+        "../scripts/step.py"
 
 
 rule baseline_pca_dmp:
     input:
         unpack(reference_input),
         data="results/data/{dataset}.npz",
-        code=code("steps.table1", "dmp", "models.pca", "experiments.table1", "experiments.metrics", "data.preprocess"),
+        code=step_code("baseline_pca_dmp"),
     output:
         metrics="results/metrics/pca_dmp/{dataset}.json",
         predictions="results/predictions/pca_dmp/{dataset}.npz",
     params:
         eval_trial=lambda w: DATASETS[w.dataset]["eval_trial"],
         n_components=config["pca"]["n_components"],
-        n_kernels=config["dmp"]["n_kernels"],
-        alpha_z=config["dmp"]["alpha_z"],
-        forcing=config["dmp"]["forcing"],
-        ridge=config["dmp"]["ridge"],
+        dmp=DMP_SETTINGS,
     conda:
         CONDA_ENV
     log:
@@ -47,4 +41,4 @@ rule baseline_pca_dmp:
     benchmark:
         "results/benchmarks/baselines/pca_dmp_{dataset}.tsv"
     script:
-        "../scripts/baseline_pca_dmp.py"
+        "../scripts/step.py"

@@ -8,7 +8,7 @@ CALIBRATION_MOVEMENTS = [m for m in ["walking", "balance", "kicking", "punching"
 rule calibrate_segmentation:
     input:
         status=[f"{RESOURCES}/status/{DATASETS[m]['eval_trial']}.json" for m in CALIBRATION_MOVEMENTS],
-        code=code("steps.data", "experiments.calibration", "experiments.paper", "data.preprocess", "dmp"),
+        code=step_code("calibrate_segmentation"),
     output:
         json="results/calibration/segmentation.json",
         md="results/calibration/segmentation.md",
@@ -18,13 +18,10 @@ rule calibrate_segmentation:
         configured={k: config["preprocess"][k] for k in ("segmentation", "window_frames")},
         frames=config["preprocess"]["frames"],
         variance_threshold=config["preprocess"]["variance_threshold"],
-        n_kernels=config["dmp"]["n_kernels"],
-        alpha_z=config["dmp"]["alpha_z"],
-        forcing=config["dmp"]["forcing"],
-        ridge=config["dmp"]["ridge"],
+        dmp=DMP_SETTINGS,
     conda:
         CONDA_ENV
     log:
         "logs/calibrate_segmentation.log",
     script:
-        "../scripts/calibrate_segmentation.py"
+        "../scripts/step.py"

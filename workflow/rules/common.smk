@@ -6,8 +6,9 @@ from pathlib import Path
 from aedmp.config_support import (
     resolve_data_source,
     resolve_skip_unavailable,
-    source_modules,
+    step_sources,
 )
+from aedmp.settings import AutoencoderSettings, DMPSettings, FinetuneSettings, PretrainSettings
 
 DATA_SOURCE = resolve_data_source(config["data"]["source"], os.environ)
 SKIP_UNAVAILABLE = resolve_skip_unavailable(config["data"]["skip_unavailable"], os.environ)
@@ -16,6 +17,14 @@ RESOURCES = "resources/cmu"
 CONDA_ENV = "../envs/aedmp.yaml"
 SEEDS = [int(s) for s in config["training"]["seeds"]]
 DATASETS = config["datasets"]
+TRAINING = config["training"]
+# One settings value per concern (aedmp.settings), built once from the validated config
+# and handed to the rules' params as plain dicts; a stage gets only the keys it reads, so
+# a change reruns exactly the jobs that depend on it.
+DMP_SETTINGS = DMPSettings.from_mapping(config["dmp"]).as_dict()
+AUTOENCODER_SETTINGS = AutoencoderSettings.from_mapping(config["autoencoder"]).as_dict()
+PRETRAIN_SETTINGS = PretrainSettings.from_training_config(TRAINING).as_dict()
+FINETUNE_SETTINGS = FinetuneSettings.from_training_config(TRAINING).as_dict()
 
 
 def available_datasets():
@@ -36,16 +45,11 @@ def trial_status_files(wildcards):
     return [f"{RESOURCES}/status/{t}.json" for t in DATASETS[wildcards.dataset]["trials"]]
 
 
-# The network models and what they import (the DMP core); PCA is listed where it is used.
-NETWORK_MODULES = ("models.autoencoder", "models.aedmp", "models.dmp_layer", "models.training", "dmp")
-
-
-def code(*modules):
-    """Source files of the aedmp modules a rule runs, declared as inputs so that editing
-    one reruns the rules that use it (Snakemake does not track imported modules)."""
-    return source_modules(*modules)
-
-
+def step_code(rule):
+    """Source files of every aedmp module the rule's step imports (found by walking the
+    imports, so the list cannot drift), declared as inputs so that editing one reruns the
+    rules that use it (Snakemake does not track imported modules)."""
+    return step_sources(rule)
 
 
 # from Snakefile

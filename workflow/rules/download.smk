@@ -15,7 +15,7 @@ rule download_trial:
         resources_dir=lambda w, output: str(Path(output.status).parent.parent),
     input:
         manifest=config["data"]["manifest"],
-        code=code("steps.data", "data.download", "data.manifest", "data.asf", "data.amc", "data.errors"),
+        code=step_code("download_trial"),
     conda:
         CONDA_ENV
     log:
@@ -27,13 +27,14 @@ rule download_trial:
     resources:
         downloads=1,
     script:
-        "../scripts/download_trial.py"
+        "../scripts/step.py"
 
 
 checkpoint data_availability:
     """Which trials each dataset got; decides which datasets later stages build."""
     input:
         status=sorted({f"{RESOURCES}/status/{t}.json" for d in DATASETS.values() for t in d["trials"]}),
+        code=step_code("data_availability"),
     output:
         "results/data/availability.json",
     params:
@@ -43,4 +44,4 @@ checkpoint data_availability:
     log:
         "logs/data_availability.log",
     script:
-        "../scripts/data_availability.py"
+        "../scripts/step.py"

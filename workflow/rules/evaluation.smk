@@ -8,7 +8,7 @@ TABLE1_MODELS = ["aedmp", "noninteg", "dmp", "pca_dmp"]
 rule evaluate_learned_model:
     input:
         unpack(model_inputs),
-        code=code("steps.table1", *NETWORK_MODULES, "experiments.table1", "experiments.metrics", "data.preprocess"),
+        code=step_code("evaluate_learned_model"),
     output:
         metrics="results/metrics/{model}/{dataset}_seed{seed}.json",
         predictions="results/predictions/{model}/{dataset}_seed{seed}.npz",
@@ -17,10 +17,7 @@ rule evaluate_learned_model:
         seed=lambda w: int(w.seed),
         protocol=config["table1_protocol"],
         eval_trial=lambda w: DATASETS[w.dataset]["eval_trial"],
-        n_kernels=DMP["n_kernels"],
-        alpha_z=DMP["alpha_z"],
-        forcing=DMP["forcing"],
-        ridge=DMP["ridge"],
+        dmp=DMP_SETTINGS,
     wildcard_constraints:
         model="aedmp|aedmp_nolambda|noninteg",
         seed=r"\d+",
@@ -29,13 +26,13 @@ rule evaluate_learned_model:
     log:
         "logs/evaluation/{model}_{dataset}_seed{seed}.log",
     script:
-        "../scripts/evaluate_learned_model.py"
+        "../scripts/step.py"
 
 
 rule aggregate_seeds:
     input:
         metrics=expand("results/metrics/{{model}}/{{dataset}}_seed{seed}.json", seed=SEEDS),
-        code=code("steps.table1", "experiments.table1"),
+        code=step_code("aggregate_seeds"),
     output:
         "results/metrics/{model}/{dataset}.json",
     params:
@@ -47,13 +44,13 @@ rule aggregate_seeds:
     log:
         "logs/evaluation/aggregate_{model}_{dataset}.log",
     script:
-        "../scripts/aggregate_seeds.py"
+        "../scripts/step.py"
 
 
 rule table1:
     input:
         unpack(table1_inputs),
-        code=code("steps.table1", "experiments.table1", "experiments.paper"),
+        code=step_code("table1"),
     output:
         csv="results/tables/table1.csv",
         md="results/tables/table1.md",
@@ -69,4 +66,4 @@ rule table1:
     log:
         "logs/evaluation/table1.log",
     script:
-        "../scripts/table1.py"
+        "../scripts/step.py"

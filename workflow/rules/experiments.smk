@@ -20,7 +20,7 @@ GOAL_CHANGE_DATASET = "punching"  # III-F: the paper's punching movement
 rule heldout_split:
     input:
         data="results/data/{dataset}.npz",
-        code=code("steps.experiments", "experiments.imputation", "data.preprocess", "models.pca"),
+        code=step_code("heldout_split"),
     output:
         train="results/experiments/heldout/{dataset}/train.npz",
         train_meta="results/experiments/heldout/{dataset}/train.json",
@@ -33,13 +33,13 @@ rule heldout_split:
     log:
         "logs/experiments/heldout_split_{dataset}.log",
     script:
-        "../scripts/heldout_split.py"
+        "../scripts/step.py"
 
 
 use rule pretrain_autoencoder as heldout_autoencoder with:
     input:
         data="results/experiments/heldout/{dataset}/train.npz",
-        code=code("steps.table1", *NETWORK_MODULES, "data.preprocess"),
+        code=step_code("heldout_autoencoder"),
     output:
         model="results/experiments/heldout/{dataset}/ae_seed{seed}.pt",
         history="results/experiments/heldout/{dataset}/ae_seed{seed}.history.json",
@@ -55,7 +55,7 @@ use rule train_aedmp as heldout_aedmp with:
     input:
         data="results/experiments/heldout/{dataset}/train.npz",
         autoencoder="results/experiments/heldout/{dataset}/ae_seed{seed}.pt",
-        code=code("steps.table1", *NETWORK_MODULES, "data.preprocess"),
+        code=step_code("heldout_aedmp"),
     output:
         model="results/experiments/heldout/{dataset}/{variant}_seed{seed}.pt",
         history="results/experiments/heldout/{dataset}/{variant}_seed{seed}.history.json",
@@ -76,8 +76,7 @@ rule imputation:
         test=f"{HELDOUT}/test.npz",
         autoencoders=expand(f"{HELDOUT}/ae_seed{{seed}}.pt", seed=SEEDS),
         status=status_file(IMPUTATION["test_trials"][0]),
-        code=code("steps.experiments", "experiments.imputation", "experiments.paper", *NETWORK_MODULES, "models.pca", "data.preprocess",
-                  "data.asf", "data.skeleton"),
+        code=step_code("imputation"),
     output:
         metrics="results/metrics/imputation.json",
         csv="results/tables/table2.csv",
@@ -99,7 +98,7 @@ rule imputation:
     benchmark:
         "results/benchmarks/experiments/imputation.tsv"
     script:
-        "../scripts/imputation.py"
+        "../scripts/step.py"
 
 
 rule missing_section:
@@ -107,8 +106,7 @@ rule missing_section:
         train=f"{HELDOUT}/train.npz",
         test=f"{HELDOUT}/test.npz",
         models=expand(f"{HELDOUT}/aedmp_seed{{seed}}.pt", seed=SEEDS),
-        code=code("steps.experiments", "experiments.missing_section", "experiments.metrics", "experiments.paper",
-                  "models", "dmp", "data.preprocess"),
+        code=step_code("missing_section"),
     output:
         metrics="results/metrics/missing_section.json",
         arrays="results/experiments/missing_section.npz",
@@ -118,10 +116,7 @@ rule missing_section:
         test_trials=IMPUTATION["test_trials"],
         n_observed=EXPERIMENTS["missing_section_observed"],
         method=EXPERIMENTS["missing_section_method"],
-        n_kernels=DMP["n_kernels"],
-        alpha_z=DMP["alpha_z"],
-        forcing=DMP["forcing"],
-        ridge=DMP["ridge"],
+        dmp=DMP_SETTINGS,
     conda:
         CONDA_ENV
     log:
@@ -129,7 +124,7 @@ rule missing_section:
     benchmark:
         "results/benchmarks/experiments/missing_section.tsv"
     script:
-        "../scripts/missing_section.py"
+        "../scripts/step.py"
 
 
 rule generation:
@@ -137,8 +132,7 @@ rule generation:
         data=f"results/data/{GENERATION_DATASET}.npz",
         models=expand(f"results/models/{GENERATION_DATASET}/sparse_seed{{seed}}.pt", seed=SEEDS),
         status=status_file(EXPERIMENTS["generation_source_trial"]),
-        code=code("steps.experiments", "experiments.generation", "experiments.amc_export", *NETWORK_MODULES,
-                  "data.preprocess", "data.amc", "data.asf"),
+        code=step_code("generation"),
     output:
         metrics="results/metrics/generation.json",
         arrays="results/experiments/generation.npz",
@@ -161,15 +155,14 @@ rule generation:
     benchmark:
         "results/benchmarks/experiments/generation.tsv"
     script:
-        "../scripts/generation.py"
+        "../scripts/step.py"
 
 
 rule goal_change:
     input:
         data=f"results/data/{GOAL_CHANGE_DATASET}.npz",
         models=expand(f"results/models/{GOAL_CHANGE_DATASET}/aedmp_seed{{seed}}.pt", seed=SEEDS),
-        code=code("steps.experiments", "experiments.goal_change", "experiments.generation", "experiments.metrics",
-                  "models", "dmp", "data.preprocess"),
+        code=step_code("goal_change"),
     output:
         metrics="results/metrics/goal_change.json",
         arrays="results/experiments/goal_change.npz",
@@ -185,4 +178,4 @@ rule goal_change:
     benchmark:
         "results/benchmarks/experiments/goal_change.tsv"
     script:
-        "../scripts/goal_change.py"
+        "../scripts/step.py"

@@ -20,8 +20,7 @@ rule fig3:
         data="results/data/walking.npz",
         model=f"results/models/walking/aedmp_seed{FIG_SEED}.pt",
         status=eval_status("walking"),
-        code=code("steps.figures", "figures", *NETWORK_MODULES, "data.preprocess", "data.skeleton", "data.asf",
-                  "data.amc"),
+        code=step_code("fig3"),
     output:
         **figure_outputs("fig3"),
     params:
@@ -35,14 +34,14 @@ rule fig3:
     log:
         "logs/figures/fig3.log",
     script:
-        "../scripts/figure_fig3.py"
+        "../scripts/step.py"
 
 
 rule fig4:
     input:
         nolambda=f"results/predictions/aedmp_nolambda/walking_seed{FIG_SEED}.npz",
         aedmp=f"results/predictions/aedmp/walking_seed{FIG_SEED}.npz",
-        code=code("steps.figures", "figures", "experiments.metrics"),
+        code=step_code("fig4"),
     output:
         **figure_outputs("fig4"),
     params:
@@ -54,14 +53,14 @@ rule fig4:
     log:
         "logs/figures/fig4.log",
     script:
-        "../scripts/figure_fig4.py"
+        "../scripts/step.py"
 
 
 rule fig5:
     input:
         aedmp=f"results/predictions/aedmp/kicking_seed{FIG_SEED}.npz",
         noninteg=f"results/predictions/noninteg/kicking_seed{FIG_SEED}.npz",
-        code=code("steps.figures", "figures", "experiments.metrics"),
+        code=step_code("fig5"),
     output:
         **figure_outputs("fig5"),
         smoothness="results/metrics/fig5_smoothness.json",
@@ -75,7 +74,7 @@ rule fig5:
     log:
         "logs/figures/fig5.log",
     script:
-        "../scripts/figure_fig5.py"
+        "../scripts/step.py"
 
 
 FIG6_MODELS = ["aedmp", "noninteg", "dmp", "pca_dmp"]
@@ -85,7 +84,7 @@ rule fig6:
     input:
         metrics=lambda w: [f"results/metrics/{m}/{d}.json" for m in FIG6_MODELS for d in fig6_movements()],
         sidecars=lambda w: [f"results/data/{d}.json" for d in fig6_movements()],
-        code=code("steps.figures", "figures", "experiments.metrics"),
+        code=step_code("fig6"),
     output:
         **figure_outputs("fig6"),
     params:
@@ -97,7 +96,7 @@ rule fig6:
     log:
         "logs/figures/fig6.log",
     script:
-        "../scripts/figure_fig6.py"
+        "../scripts/step.py"
 
 
 # Figs 7-11 read the experiment stage's outputs (results/experiments/*.npz).
@@ -107,7 +106,7 @@ EXPERIMENTS = config.get("experiments", {})
 rule fig7:
     input:
         generation="results/experiments/generation.npz",
-        code=code("steps.figures", "figures", "experiments.metrics"),
+        code=step_code("fig7"),
     output:
         **figure_outputs("fig7"),
     params:
@@ -118,14 +117,14 @@ rule fig7:
     log:
         "logs/figures/fig7.log",
     script:
-        "../scripts/figure_fig7.py"
+        "../scripts/step.py"
 
 
 rule fig8:
     input:
         generation="results/experiments/generation.npz",
         status=eval_status("walking_jogging"),
-        code=code("steps.figures", "figures", "experiments.metrics", "data.skeleton", "data.asf", "data.amc"),
+        code=step_code("fig8"),
     output:
         **figure_outputs("fig8"),
     params:
@@ -138,14 +137,14 @@ rule fig8:
     log:
         "logs/figures/fig8.log",
     script:
-        "../scripts/figure_fig8.py"
+        "../scripts/step.py"
 
 
 rule fig9:
     input:
         imputation="results/experiments/imputation_steps.npz",
         status=eval_status("walking"),
-        code=code("steps.figures", "figures", "experiments.metrics", "data.skeleton", "data.asf", "data.amc"),
+        code=step_code("fig9"),
     output:
         **figure_outputs("fig9"),
     params:
@@ -157,13 +156,13 @@ rule fig9:
     log:
         "logs/figures/fig9.log",
     script:
-        "../scripts/figure_fig9.py"
+        "../scripts/step.py"
 
 
 rule fig10:
     input:
         missing_section="results/experiments/missing_section.npz",
-        code=code("steps.figures", "figures", "experiments.metrics"),
+        code=step_code("fig10"),
     output:
         **figure_outputs("fig10"),
     params:
@@ -176,13 +175,13 @@ rule fig10:
     log:
         "logs/figures/fig10.log",
     script:
-        "../scripts/figure_fig10.py"
+        "../scripts/step.py"
 
 
 rule fig11:
     input:
         goal_change="results/experiments/goal_change.npz",
-        code=code("steps.figures", "figures", "experiments.metrics"),
+        code=step_code("fig11"),
     output:
         **figure_outputs("fig11"),
     params:
@@ -193,7 +192,7 @@ rule fig11:
     log:
         "logs/figures/fig11.log",
     script:
-        "../scripts/figure_fig11.py"
+        "../scripts/step.py"
 
 
 # Animations (GIF, matplotlib's PillowWriter), in the report beside the figures.
@@ -206,8 +205,7 @@ rule anim_walk_reconstruction:
         data="results/data/walking.npz",
         predictions=f"results/predictions/aedmp/walking_seed{FIG_SEED}.npz",
         status=eval_status("walking"),
-        code=code("steps.figures", "figures", "experiments.metrics", "data.preprocess", "data.skeleton", "data.asf",
-                  "data.amc"),
+        code=step_code("anim_walk_reconstruction"),
     output:
         gif=gif_output("anim_walk_reconstruction"),
     params:
@@ -221,14 +219,14 @@ rule anim_walk_reconstruction:
     log:
         "logs/figures/anim_walk_reconstruction.log",
     script:
-        "../scripts/figure_anim_walk_reconstruction.py"
+        "../scripts/step.py"
 
 
 rule anim_slow_jog:
     input:
         generation="results/experiments/generation.npz",
         status=eval_status("walking_jogging"),
-        code=code("steps.figures", "figures", "experiments.metrics", "data.skeleton", "data.asf", "data.amc"),
+        code=step_code("anim_slow_jog"),
     output:
         gif=gif_output("anim_slow_jog"),
     params:
@@ -240,7 +238,7 @@ rule anim_slow_jog:
     log:
         "logs/figures/anim_slow_jog.log",
     script:
-        "../scripts/figure_anim_slow_jog.py"
+        "../scripts/step.py"
 
 
 rule anim_punch_goal_shift:
@@ -248,8 +246,7 @@ rule anim_punch_goal_shift:
         data="results/data/punching.npz",
         goal_change="results/experiments/goal_change.npz",
         status=eval_status("punching"),
-        code=code("steps.figures", "figures", "experiments.metrics", "data.preprocess", "data.skeleton", "data.asf",
-                  "data.amc"),
+        code=step_code("anim_punch_goal_shift"),
     output:
         gif=gif_output("anim_punch_goal_shift"),
     params:
@@ -261,7 +258,7 @@ rule anim_punch_goal_shift:
     log:
         "logs/figures/anim_punch_goal_shift.log",
     script:
-        "../scripts/figure_anim_punch_goal_shift.py"
+        "../scripts/step.py"
 
 
 # Everything this stage draws (for rule all).

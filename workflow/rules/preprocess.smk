@@ -4,7 +4,7 @@
 rule preprocess_dataset:
     input:
         status=trial_status_files,
-        code=code("steps.data", "data"),
+        code=step_code("preprocess_dataset"),
     output:
         npz="results/data/{dataset}.npz",
         meta="results/data/{dataset}.json",
@@ -23,4 +23,4 @@ rule preprocess_dataset:
     benchmark:
         "results/benchmarks/preprocess/{dataset}.tsv"
     script:
-        "../scripts/preprocess_dataset.py"
+        "../scripts/step.py"

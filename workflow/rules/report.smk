@@ -10,7 +10,7 @@ rule provenance:
     input:
         status=sorted({f"{RESOURCES}/status/{t}.json" for d in DATASETS.values() for t in d["trials"]}),
         outputs=[*FIGURES, *ANIMATIONS, *EXPERIMENT_METRICS.values(), "results/tables/table1.csv", "results/tables/table2.csv"],
-        code=code("report"),
+        code=step_code("provenance"),
     output:
         report("results/provenance.json", caption="../report/provenance.rst", category="Provenance"),
     params:
@@ -21,13 +21,13 @@ rule provenance:
     log:
         "logs/report/provenance.log",
     script:
-        "../scripts/provenance.py"
+        "../scripts/step.py"
 
 
 rule report_markdown:
     input:
         unpack(report_inputs),
-        code=code("report", "steps.report", "experiments.paper"),
+        code=step_code("report_markdown"),
     output:
         report("results/REPORT.md", caption="../report/report_md.rst", category="Report"),
     params:
@@ -37,4 +37,4 @@ rule report_markdown:
     log:
         "logs/report/report_markdown.log",
     script:
-        "../scripts/report_markdown.py"
+        "../scripts/step.py"

@@ -2,9 +2,6 @@
 # dataset and seed. Variants: aedmp (eq. 9), aedmp_nolambda (eq. 9 with lambda = 0, the
 # ablation of Fig 4a) and sparse (eq. 9 + eq. 10).
 
-TRAINING = config["training"]
-AE = config["autoencoder"]
-DMP = config["dmp"]
 VARIANT_LAMBDA = {"aedmp": TRAINING["lambda_forcing"], "aedmp_nolambda": 0.0, "sparse": TRAINING["lambda_forcing"]}
 VARIANT_ETA = {"aedmp": 0.0, "aedmp_nolambda": 0.0, "sparse": TRAINING["eta_sparse"]}
 
@@ -12,19 +9,14 @@ VARIANT_ETA = {"aedmp": 0.0, "aedmp_nolambda": 0.0, "sparse": TRAINING["eta_spar
 rule pretrain_autoencoder:
     input:
         data="results/data/{dataset}.npz",
-        code=code("steps.table1", *NETWORK_MODULES, "data.preprocess"),
+        code=step_code("pretrain_autoencoder"),
     output:
         model="results/models/{dataset}/ae_seed{seed}.pt",
         history="results/models/{dataset}/ae_seed{seed}.history.json",
     params:
         seed=lambda w: int(w.seed),
-        hidden=AE["hidden"],
-        masking_p=AE["masking_p"],
-        epochs=TRAINING["pretrain_epochs"],
-        lr=TRAINING["pretrain_lr"],
-        batch=TRAINING["pretrain_batch"],
-        optimizer=TRAINING["optimizer"],
-        device=TRAINING["device"],
+        autoencoder=AUTOENCODER_SETTINGS,
+        training=PRETRAIN_SETTINGS,
     wildcard_constraints:
         seed=r"\d+",
     conda:
@@ -36,14 +28,14 @@ rule pretrain_autoencoder:
     resources:
         gpu=1 if TRAINING["device"] == "cuda" else 0,
     script:
-        "../scripts/pretrain_autoencoder.py"
+        "../scripts/step.py"
 
 
 rule train_aedmp:
     input:
         data="results/data/{dataset}.npz",
         autoencoder="results/models/{dataset}/ae_seed{seed}.pt",
-        code=code("steps.table1", *NETWORK_MODULES, "data.preprocess"),
+        code=step_code("train_aedmp"),
     output:
         model="results/models/{dataset}/{variant}_seed{seed}.pt",
         history="results/models/{dataset}/{variant}_seed{seed}.history.json",
@@ -51,14 +43,8 @@ rule train_aedmp:
         seed=lambda w: int(w.seed),
         lambda_forcing=lambda w: VARIANT_LAMBDA[w.variant],
         eta_sparse=lambda w: VARIANT_ETA[w.variant],
-        n_kernels=DMP["n_kernels"],
-        alpha_z=DMP["alpha_z"],
-        forcing=DMP["forcing"],
-        ridge=DMP["ridge"],
-        epochs=TRAINING["finetune_epochs"],
-        lr=TRAINING["finetune_lr"],
-        optimizer=TRAINING["optimizer"],
-        device=TRAINING["device"],
+        dmp=DMP_SETTINGS,
+        training=FINETUNE_SETTINGS,
     wildcard_constraints:
         variant="aedmp|aedmp_nolambda|sparse",
         seed=r"\d+",
@@ -71,4 +57,4 @@ rule train_aedmp:
     resources:
         gpu=1 if TRAINING["device"] == "cuda" else 0,
     script:
-        "../scripts/train_aedmp.py"
+        "../scripts/step.py"

@@ -22,7 +22,7 @@ from aedmp.data.preprocess import (
     segment_trial,
     select_channels,
 )
-from aedmp.dmp import DMP
+from aedmp.dmp import DMP, DMPSettings
 from aedmp.experiments import paper
 
 
@@ -30,11 +30,8 @@ def dmp_error_for_protocol(
     frames_rad: np.ndarray,
     channels: Sequence[str],
     settings: SegmentationSettings,
+    dmp: DMPSettings,
     *,
-    n_kernels: int,
-    alpha_z: float,
-    forcing: str,
-    ridge: float,
     variance_threshold: float,
 ) -> float:
     """MSE (rad²) of a per-channel DMP on the first sequence the protocol cuts from a trial."""
@@ -42,19 +39,16 @@ def dmp_error_for_protocol(
     kept, _ = select_channels(seq, channels, variance_threshold)
     cols = [list(channels).index(c) for c in kept]
     x = seq[:, :, cols]
-    pred = DMP(n_kernels=n_kernels, alpha_z=alpha_z, forcing=forcing, ridge=ridge).fit(x).predict()
+    pred = DMP(**dmp.as_dict()).fit(x).predict()
     return float(((pred - x) ** 2).mean())
 
 
 def calibrate_segmentation(
     trials: Mapping[str, tuple[str, str, str]],
     candidates: Sequence[dict],
+    dmp: DMPSettings,
     *,
     frames: int,
-    n_kernels: int,
-    alpha_z: float,
-    forcing: str,
-    ridge: float,
     variance_threshold: float,
 ) -> dict:
     """trials: movement -> (trial id, asf path, amc path); candidates: dicts with
@@ -76,10 +70,7 @@ def calibrate_segmentation(
                     frames_rad,
                     channels,
                     settings,
-                    n_kernels=n_kernels,
-                    alpha_z=alpha_z,
-                    forcing=forcing,
-                    ridge=ridge,
+                    dmp,
                     variance_threshold=variance_threshold,
                 )
             except ValueError as exc:  # trial shorter than the window

@@ -42,7 +42,6 @@ import numpy as np
 
 HIP_CHANNELS = ("rfemur.rx", "lfemur.rx")
 POSTURE_CHANNELS = ("rtibia.rx", "ltibia.rx", "rradius.rx", "lradius.rx")
-UNIT_CLASSES = ("both", "jogging_only", "walking_only", "neither")
 
 
 def unit_activity(latent: np.ndarray) -> np.ndarray:

@@ -518,12 +518,6 @@ TABLE2_COLUMNS = [
     "paper_mse",
     "paper_sd",
 ]
-METHOD_LABELS = {
-    "dae": "DAE imputation (ours)",
-    "mean": "channel mean",
-    "pca_lstsq": "PCA, least squares",
-    "pca_iterative": "PCA, iterative",
-}
 
 
 def table2_rows(metrics: Mapping) -> list[dict]:

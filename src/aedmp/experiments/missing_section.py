@@ -60,6 +60,7 @@ import numpy as np
 import torch
 
 from aedmp.data.preprocess import Dataset
+from aedmp.dmp import DMPSettings
 from aedmp.experiments import paper
 from aedmp.experiments.metrics import error_summary
 from aedmp.models.dmp_layer import LatentDMPLayer
@@ -149,14 +150,10 @@ def fill_joint_dmp(
     train_x: np.ndarray,
     observed_x: np.ndarray,
     n_frames: int,
-    *,
-    n_kernels: int,
-    alpha_z: float,
-    forcing: str,
-    ridge: float,
+    dmp: DMPSettings,
 ) -> dict:
     """Joint-space DMP continuation with the ``nearest_shifted`` recipe (module docstring)."""
-    layer = LatentDMPLayer(n_frames, n_kernels, alpha_z, forcing, ridge)
+    layer = LatentDMPLayer(n_frames, dmp)
     demos = torch.as_tensor(train_x, dtype=torch.float64)
     with torch.no_grad():
         weights = layer.fit_weights(demos)
@@ -203,13 +200,10 @@ def run_missing_section(
     train: Dataset,
     test: Dataset,
     models: Mapping[int, object],
+    dmp: DMPSettings,
     *,
     n_obs: int,
     method: str,
-    n_kernels: int,
-    alpha_z: float,
-    forcing: str,
-    ridge: float,
 ) -> tuple[dict, dict]:
     """Every test sequence, every seed's AE-DMP (``models``: seed -> AEDMP trained on the
     sequences of ``train``, in that order: its forcing weights are indexed by them), baselines."""
@@ -269,10 +263,7 @@ def run_missing_section(
                     train.sequences,
                     observed[s],
                     n_frames,
-                    n_kernels=n_kernels,
-                    alpha_z=alpha_z,
-                    forcing=forcing,
-                    ridge=ridge,
+                    dmp,
                 )["decoded"]
                 for s in range(truth.shape[0])
             ]

@@ -36,7 +36,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from aedmp.data.preprocess import Dataset
-from aedmp.dmp import DMP
+from aedmp.dmp import DMP, DMPSettings
 from aedmp.experiments import paper
 from aedmp.experiments.metrics import error_summary
 
@@ -46,20 +46,16 @@ def sequence_dt(n_frames: int) -> float:
     return 1.0 / (n_frames - 1)
 
 
-def fit_rollout_dmp(
-    sequences: np.ndarray, n_kernels: int, alpha_z: float, forcing: str, ridge: float
-) -> np.ndarray:
+def fit_rollout_dmp(sequences: np.ndarray, dmp: DMPSettings) -> np.ndarray:
     """One DMP per sequence and channel: fit to (N, T, D) and roll out (N, T, D)."""
-    dmp = DMP(n_kernels=n_kernels, alpha_z=alpha_z, forcing=forcing, ridge=ridge)
-    return dmp.fit(sequences, sequence_dt(sequences.shape[1])).predict()
+    estimator = DMP(**dmp.as_dict())
+    return estimator.fit(sequences, sequence_dt(sequences.shape[1])).predict()
 
 
-def evaluate_joint_dmp(
-    dataset: Dataset, eval_trial: str, *, n_kernels: int, alpha_z: float, forcing: str, ridge: float
-) -> tuple[dict, dict]:
+def evaluate_joint_dmp(dataset: Dataset, eval_trial: str, dmp: DMPSettings) -> tuple[dict, dict]:
     """The plain DMP baseline: a DMP per channel of the normalised joint-space sequence."""
     idx = dataset.sequences_of(eval_trial)
-    pred_norm = fit_rollout_dmp(dataset.sequences[idx], n_kernels, alpha_z, forcing, ridge)
+    pred_norm = fit_rollout_dmp(dataset.sequences[idx], dmp)
     truth = dataset.radians[idx]
     pred = dataset.to_radians(pred_norm)
     return error_summary(truth, pred, dataset.channels), {
@@ -71,12 +67,9 @@ def evaluate_joint_dmp(
 def evaluate_pca_dmp(
     dataset: Dataset,
     eval_trial: str,
+    dmp: DMPSettings,
     *,
     n_components: int,
-    n_kernels: int,
-    alpha_z: float,
-    forcing: str,
-    ridge: float,
     reference: Dataset | None = None,
 ) -> tuple[dict, dict]:
     """PCA-DMP: PCA fitted on every frame of the dataset (or of ``reference``, the
@@ -89,7 +82,7 @@ def evaluate_pca_dmp(
     pca = PCA(n_components).fit(frames)
     idx = dataset.sequences_of(eval_trial)
     scores = pca.transform(space.to_normalised(dataset.radians[idx]))
-    pred_scores = fit_rollout_dmp(scores, n_kernels, alpha_z, forcing, ridge)
+    pred_scores = fit_rollout_dmp(scores, dmp)
     pred = space.to_radians(pca.inverse_transform(pred_scores))
     truth = dataset.radians[idx]
     summary = error_summary(truth, pred, dataset.channels)
@@ -108,11 +101,8 @@ def evaluate_learned_model(
     model: str,
     ae_checkpoint: dict,
     aedmp_checkpoint: dict | None,
+    dmp: DMPSettings,
     *,
-    n_kernels: int,
-    alpha_z: float,
-    forcing: str,
-    ridge: float,
     reference: Dataset | None = None,
 ) -> tuple[dict, dict]:
     """AE-DMP (``aedmp``, ``aedmp_nolambda``: the trained model's own rollout of the
@@ -133,7 +123,7 @@ def evaluate_learned_model(
     x = torch.as_tensor(space.to_normalised(dataset.radians[idx]), dtype=torch.float64)
     if model == "noninteg":
         autoencoder = autoencoder_from_checkpoint(ae_checkpoint)
-        layer = LatentDMPLayer(x.shape[1], n_kernels, alpha_z, forcing, ridge)
+        layer = LatentDMPLayer(x.shape[1], dmp)
         out = non_integrated_reconstruction(autoencoder, layer, x)
     elif aedmp_checkpoint is None:
         raise ValueError(f"model {model!r} needs its AE-DMP checkpoint")

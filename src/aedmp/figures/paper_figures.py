@@ -25,20 +25,26 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from aedmp.experiments import paper
 from aedmp.experiments.metrics import mean_squared_jerk
 from aedmp.figures import style
-from aedmp.figures.stick import DEFAULT_VIEW, draw_filmstrip, draw_pose, pose_extent
+from aedmp.figures.stick import (
+    DEFAULT_VIEW,
+    VIEW_DESCRIPTIONS,
+    draw_filmstrip,
+    draw_pose,
+    pose_extent,
+)
 
 LATENT_UNIT = "(dimensionless)"
-FRAME_LABEL = "frame (70-frame sequence)"
+
+
+def frame_label(n_frames: int) -> str:
+    """x-axis label of a plot over the frames of one ``n_frames``-frame sequence."""
+    return f"frame ({n_frames}-frame sequence)"
+
+
 HEIGHT_LABEL = "height rel. pelvis (m)"
-MODEL_LABELS = {
-    "aedmp": "AE-DMP",
-    "aedmp_nolambda": "AE-DMP, λ = 0",
-    "noninteg": "non-integrated",
-    "dmp": "DMP",
-    "pca_dmp": "PCA-DMP",
-}
 MOVEMENT_LABELS = {
     "walking": "walking",
     "balance": "balance",
@@ -90,7 +96,7 @@ def _latent_panel(
     ax.text(
         0.98, 0.04, f"MSE {mse:.2e}", transform=ax.transAxes, ha="right", va="bottom", fontsize=6.5
     )
-    ax.set_xlabel(FRAME_LABEL)
+    ax.set_xlabel(frame_label(latent.shape[0]))
     ax.set_ylabel(unit_label(unit, two_lines=True))
     ax.set_xlim(frames[0], frames[-1])
     if legend:
@@ -207,7 +213,7 @@ def fig3(
     right.set_xlabel(unit_label(a))
     right.set_ylabel(unit_label(b))
     right.set_title(
-        f"decoded poses (side view, facing right; 1 grid cell = {1 / scale:.2f} m)", fontsize=7
+        f"decoded poses ({VIEW_DESCRIPTIONS[view]}; 1 grid cell = {1 / scale:.2f} m)", fontsize=7
     )
     style.panel_label(right, "(b)")
     return fig
@@ -268,7 +274,7 @@ def fig5(
         ax = axes[k]
         _latent_panel(ax, latent, rollout, unit, legend=(k == 0))
         ax.set_title(
-            f"({'ab'[k]}) {MODEL_LABELS.get(variant, variant)}: unit {unit + 1} (its least smooth unit)\n"
+            f"({'ab'[k]}) {paper.MODEL_LABELS.get(variant, variant)}: unit {unit + 1} (its least smooth unit)\n"
             f"mean squared jerk of the encoder latent:\n"
             f"{smooth['mean_squared_jerk']:.3g} (all units), {smooth['per_unit'][unit]:.3g} (this unit)",
             fontsize=6.5,
@@ -308,7 +314,7 @@ def fig6(
             matrix, cmap=cmap, vmin=0.0, vmax=1.0, aspect="auto", interpolation="nearest"
         )
         ax.set_yticks(range(len(movements)), [MOVEMENT_LABELS.get(m, m) for m in movements])
-        ax.set_ylabel(MODEL_LABELS.get(model, model), rotation=0, ha="right", va="center")
+        ax.set_ylabel(paper.MODEL_LABELS.get(model, model), rotation=0, ha="right", va="center")
         ax.set_xticks(np.arange(-0.5, len(channels), 1), minor=True)
         ax.set_yticks(np.arange(-0.5, len(movements), 1), minor=True)
         ax.grid(which="minor", color="0.8", linewidth=0.3)
@@ -435,7 +441,7 @@ def fig7(
         fontsize=6,
         frameon=False,
     )
-    axes[-1].set_xlabel(FRAME_LABEL)
+    axes[-1].set_xlabel(frame_label(len(frames)))
     axes[-1].set_xlim(frames[0], frames[-1])
     return fig
 
@@ -467,7 +473,7 @@ def fig8(
         )
         ax.set_title(label.replace("\n", ", "), loc="left", fontsize=7, pad=2)
         ax.set_ylabel(HEIGHT_LABEL)
-        ax.set_xlabel(f"frame (a pose every {step} frames; side view, facing right)")
+        ax.set_xlabel(f"frame (a pose every {step} frames; {VIEW_DESCRIPTIONS[view]})")
     for ax in axes[:-1]:
         ax.set_xlabel("")
     return fig
@@ -625,7 +631,7 @@ def fig10(
         handlelength=1.6,
         columnspacing=1.0,
     )
-    axes[-1].set_xlabel(FRAME_LABEL)
+    axes[-1].set_xlabel(frame_label(len(frames)))
     axes[-1].set_xlim(frames[0], frames[-1])
     return fig
 

@@ -41,6 +41,12 @@ VIEWS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] 
     "oblique": ((np.sin(np.deg2rad(30.0)), 0.0, np.cos(np.deg2rad(30.0))), (0.0, 1.0, 0.0)),
 }
 DEFAULT_VIEW = "side"
+#: How a view reads in a caption (the subject faces +z, its right side towards the viewer).
+VIEW_DESCRIPTIONS = {
+    "side": "side view, facing right",
+    "front": "front view",
+    "oblique": "oblique view, turned 30°",
+}
 LEFT_SHADE = "0.6"
 RIGHT_SHADE = "0.05"
 CENTRE_SHADE = "0.25"

@@ -26,6 +26,7 @@ from torch import nn
 
 from aedmp.models.autoencoder import TiedDenoisingAutoencoder
 from aedmp.models.dmp_layer import LatentDMPLayer
+from aedmp.settings import DEFAULT_LAMBDA_FORCING
 
 
 class AEDMP(nn.Module):
@@ -45,7 +46,7 @@ class AEDMP(nn.Module):
         autoencoder: TiedDenoisingAutoencoder,
         n_demos: int,
         dmp: LatentDMPLayer,
-        lambda_forcing: float = 1e-3,
+        lambda_forcing: float = DEFAULT_LAMBDA_FORCING,
         eta_sparse: float = 0.0,
     ):
         super().__init__()

@@ -23,6 +23,8 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
+from aedmp.settings import AutoencoderSettings
+
 
 class TiedDenoisingAutoencoder(nn.Module):
     """Denoising autoencoder ``n_inputs → hidden[0] → … → hidden[-1]`` with tied decoder.
@@ -38,7 +40,10 @@ class TiedDenoisingAutoencoder(nn.Module):
     """
 
     def __init__(
-        self, n_inputs: int = 50, hidden: Sequence[int] = (36, 20, 5), masking_p: float = 0.1
+        self,
+        n_inputs: int = 50,
+        hidden: Sequence[int] = AutoencoderSettings.hidden,
+        masking_p: float = AutoencoderSettings.masking_p,
     ):
         super().__init__()
         if not 0.0 <= masking_p < 1.0:

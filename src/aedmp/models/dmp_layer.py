@@ -17,27 +17,28 @@ from aedmp import dmp as dmp_core
 class LatentDMPLayer(nn.Module):
     """DMP over a (B, T, k) latent trajectory on a unit-duration grid of ``n_steps`` frames.
 
-    Parameters: ``n_steps`` (T), ``n_kernels`` (K), ``alpha_z`` (β_z = α_z/4), ``forcing``
-    (``"paper"`` = eq. 4, or ``"standard"``), ``ridge`` (of the least-squares fit, eq. 8).
+    Parameters
+    ----------
+    n_steps : int
+        ``T``, frames of the grid.
+    settings : aedmp.dmp.DMPSettings
+        Kernels ``K``, ``alpha_z`` (``beta_z = alpha_z / 4``), forcing form (``"paper"`` =
+        eq. 4, or ``"standard"``) and the ridge of the least-squares fit (eq. 8).
+
     Holds no trainable parameters: AE-DMP owns the per-demonstration weights.
     """
 
-    def __init__(
-        self,
-        n_steps: int,
-        n_kernels: int = 20,
-        alpha_z: float = 25.0,
-        forcing: str = "paper",
-        ridge: float = 0.0,
-    ):
+    def __init__(self, n_steps: int, settings: dmp_core.DMPSettings | None = None):
         super().__init__()
+        settings = dmp_core.DMPSettings() if settings is None else settings
+        self.settings = settings
         self.n_steps = int(n_steps)
-        self.n_kernels = int(n_kernels)
-        self.alpha_z = float(alpha_z)
+        self.n_kernels = settings.n_kernels
+        self.alpha_z = settings.alpha_z
         self.beta_z = self.alpha_z / 4.0
         self.alpha_s = dmp_core.DEFAULT_ALPHA_S
-        self.forcing_form = forcing
-        self.ridge = float(ridge)
+        self.forcing_form = settings.forcing
+        self.ridge = settings.ridge
         self.dt = 1.0 / (self.n_steps - 1)
         self.tau = 1.0
         centres = dmp_core.kernel_centres(self.n_kernels, self.alpha_s)
@@ -46,7 +47,7 @@ class LatentDMPLayer(nn.Module):
         self.register_buffer("centres", centres, persistent=False)
         self.register_buffer("widths", widths, persistent=False)
         self.register_buffer(
-            "design", dmp_core.design_matrix(s, centres, widths, forcing), persistent=False
+            "design", dmp_core.design_matrix(s, centres, widths, settings.forcing), persistent=False
         )
 
     def _amplitude(self, y0: torch.Tensor, goal: torch.Tensor):

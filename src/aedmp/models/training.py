@@ -21,6 +21,12 @@ import torch
 from aedmp.atomic import atomic_path
 from aedmp.models.aedmp import AEDMP
 from aedmp.models.autoencoder import TiedDenoisingAutoencoder, reconstruction_loss
+from aedmp.settings import (
+    AutoencoderSettings,
+    DMPSettings,
+    FinetuneSettings,
+    PretrainSettings,
+)
 
 log = logging.getLogger(__name__)
 
@@ -167,25 +173,30 @@ def load_checkpoint(path: str | Path) -> dict:
 
 
 def train_autoencoder_run(
-    sequences, *, hidden, masking_p, epochs, lr, batch, optimizer, seed, device="auto"
+    sequences, settings: AutoencoderSettings, training: PretrainSettings, *, seed: int
 ) -> tuple[dict, History]:
     """Pre-train a denoising autoencoder on every frame of ``sequences`` (N, T, d) numpy.
 
-    Returns (checkpoint dict, history). The checkpoint holds the ``state_dict`` and the
-    constructor arguments, so :func:`autoencoder_from_checkpoint` rebuilds the model.
+    Returns
+    -------
+    checkpoint : dict
+        The ``state_dict`` and the constructor arguments, so
+        :func:`autoencoder_from_checkpoint` rebuilds the model.
+    history : History
     """
-    dev = resolve_device(device)
+    dev = resolve_device(training.device)
     gen = seed_everything(seed)
     frames = (
         torch.as_tensor(sequences, dtype=torch.float64).reshape(-1, sequences.shape[-1]).to(dev)
     )
-    model = TiedDenoisingAutoencoder(frames.shape[-1], hidden, masking_p).double()
+    model = TiedDenoisingAutoencoder(frames.shape[-1], settings.hidden, settings.masking_p).double()
     # Initialise from the seeded generator, not the global one, so runs are reproducible.
     with torch.no_grad():
         for w in model.weights:
             bound = torch.nn.init.calculate_gain("tanh") * (6.0 / (w.shape[0] + w.shape[1])) ** 0.5
             w.copy_(torch.rand(w.shape, generator=gen, dtype=w.dtype) * 2 * bound - bound)
     model.to(dev)
+    epochs = training.epochs
 
     def report(epoch: int, terms: dict) -> None:
         log.info(
@@ -196,9 +207,9 @@ def train_autoencoder_run(
         model,
         frames,
         epochs=epochs,
-        lr=lr,
-        batch_size=batch,
-        optimizer=optimizer,
+        lr=training.lr,
+        batch_size=training.batch,
+        optimizer=training.optimizer,
         generator=gen,
         on_epoch=report,
     )
@@ -207,8 +218,8 @@ def train_autoencoder_run(
         "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
         "init": {
             "n_inputs": int(frames.shape[-1]),
-            "hidden": [int(h) for h in hidden],
-            "masking_p": float(masking_p),
+            "hidden": list(settings.hidden),
+            "masking_p": settings.masking_p,
         },
         "seed": int(seed),
         "device": str(dev),
@@ -227,28 +238,35 @@ def autoencoder_from_checkpoint(checkpoint: dict) -> TiedDenoisingAutoencoder:
 def train_aedmp_run(
     sequences,
     ae_checkpoint: dict,
+    dmp: DMPSettings,
+    training: FinetuneSettings,
     *,
-    lambda_forcing,
-    eta_sparse,
-    n_kernels,
-    alpha_z,
-    forcing,
-    ridge,
-    epochs,
-    lr,
-    optimizer,
-    seed,
-    device="auto",
+    lambda_forcing: float,
+    eta_sparse: float,
+    seed: int,
 ) -> tuple[dict, History]:
     """DMP pre-training (least squares in the pre-trained latent space), then joint
-    training of encoder, decoder and per-demonstration weights by eq. 9 (+ eq. 10)."""
+    training of encoder, decoder and per-demonstration weights by eq. 9 (+ eq. 10).
+
+    Parameters
+    ----------
+    sequences : numpy.ndarray, shape (N, T, d)
+        Normalised demonstrations.
+    ae_checkpoint : dict
+        The pre-trained autoencoder (:func:`train_autoencoder_run`).
+    dmp, training : DMPSettings, FinetuneSettings
+    lambda_forcing, eta_sparse : float
+        λ of eq. 9 and η of eq. 10 (0: plain AE-DMP).
+    seed : int
+    """
     from aedmp.models.dmp_layer import LatentDMPLayer
 
-    dev = resolve_device(device)
+    dev = resolve_device(training.device)
     gen = seed_everything(seed)
+    epochs = training.epochs
     x = torch.as_tensor(sequences, dtype=torch.float64).to(dev)
     autoencoder = autoencoder_from_checkpoint(ae_checkpoint).to(dev)
-    layer = LatentDMPLayer(x.shape[1], n_kernels, alpha_z, forcing, ridge).to(dev)
+    layer = LatentDMPLayer(x.shape[1], dmp).to(dev)
     model = AEDMP(autoencoder, x.shape[0], layer, lambda_forcing, eta_sparse).double().to(dev)
     model.init_forcing_weights(x)
 
@@ -271,19 +289,20 @@ def train_aedmp_run(
     log.info("after DMP pre-training (eval mode): %s", history0)
 
     history = finetune_aedmp(
-        model, x, epochs=epochs, lr=lr, optimizer=optimizer, generator=gen, on_epoch=report
+        model,
+        x,
+        epochs=epochs,
+        lr=training.lr,
+        optimizer=training.optimizer,
+        generator=gen,
+        on_epoch=report,
     )
     checkpoint = {
         "kind": "aedmp",
         "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
         "autoencoder_init": ae_checkpoint["init"],
-        "dmp_init": {
-            "n_steps": int(x.shape[1]),
-            "n_kernels": int(n_kernels),
-            "alpha_z": float(alpha_z),
-            "forcing": forcing,
-            "ridge": float(ridge),
-        },
+        "n_steps": int(x.shape[1]),
+        "dmp": dmp.as_dict(),
         "n_demos": int(x.shape[0]),
         "lambda_forcing": float(lambda_forcing),
         "eta_sparse": float(eta_sparse),
@@ -299,7 +318,7 @@ def aedmp_from_checkpoint(checkpoint: dict) -> AEDMP:
 
     init = checkpoint["autoencoder_init"]
     autoencoder = TiedDenoisingAutoencoder(init["n_inputs"], init["hidden"], init["masking_p"])
-    layer = LatentDMPLayer(**checkpoint["dmp_init"])
+    layer = LatentDMPLayer(checkpoint["n_steps"], DMPSettings.from_mapping(checkpoint["dmp"]))
     model = AEDMP(
         autoencoder,
         checkpoint["n_demos"],

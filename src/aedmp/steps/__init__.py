@@ -1,14 +1,18 @@
 """The body of every Snakemake rule: thin functions from (inputs, outputs, params) to files.
 
-Each rule's script in ``workflow/scripts/`` is two lines that hand the ``snakemake``
-object to :func:`run_step` with one of the step functions of this package's modules
-(``data``, ``table1``, ...). Steps read only what the rule declares, take every setting
-from ``params`` and write every output atomically.
+Every rule runs ``workflow/scripts/step.py``, which hands the ``snakemake`` object to
+:func:`run_rule`; :data:`STEPS` maps the rule's name to its step function, one module
+per stage as the rule files (``download``, ``preprocess``, ``calibrate``, ``baselines``,
+``training``, ``evaluation``, ``experiments``, ``figures``, ``report``). Steps read only
+what the rule declares, take every setting from ``params`` and write every output
+atomically. Step modules import their heavy dependencies inside the functions, so a job
+loads only what its step needs.
 """
 
 from __future__ import annotations
 
 import contextlib
+import importlib
 import logging
 import time
 from collections.abc import Callable
@@ -17,6 +21,53 @@ from types import SimpleNamespace
 from typing import Any
 
 log = logging.getLogger("aedmp")
+
+#: Rule name → ``"module:function"`` of its step (modules relative to this package).
+#: ``heldout_*`` are the ``use rule`` copies of the training rules for III-D/III-E.
+STEPS: dict[str, str] = {
+    "download_trial": "download:download_trial",
+    "data_availability": "download:data_availability",
+    "preprocess_dataset": "preprocess:preprocess_dataset",
+    "calibrate_segmentation": "calibrate:calibrate_segmentation",
+    "baseline_dmp": "baselines:baseline_dmp",
+    "baseline_pca_dmp": "baselines:baseline_pca_dmp",
+    "pretrain_autoencoder": "training:pretrain_autoencoder",
+    "train_aedmp": "training:train_aedmp",
+    "evaluate_learned_model": "evaluation:evaluate_learned_model",
+    "aggregate_seeds": "evaluation:aggregate_seeds",
+    "table1": "evaluation:table1",
+    "heldout_split": "experiments:heldout_split",
+    "heldout_autoencoder": "training:pretrain_autoencoder",
+    "heldout_aedmp": "training:train_aedmp",
+    "imputation": "experiments:imputation",
+    "missing_section": "experiments:missing_section",
+    "generation": "experiments:generation",
+    "goal_change": "experiments:goal_change",
+    **{f"fig{n}": f"figures:fig{n}" for n in range(3, 12)},
+    "anim_walk_reconstruction": "figures:anim_walk_reconstruction",
+    "anim_slow_jog": "figures:anim_slow_jog",
+    "anim_punch_goal_shift": "figures:anim_punch_goal_shift",
+    "provenance": "report:provenance",
+    "report_markdown": "report:report_markdown",
+}
+
+
+def step_module(rule: str) -> str:
+    """Dotted name of the module holding ``rule``'s step (``aedmp.steps.training``)."""
+    if rule not in STEPS:
+        raise KeyError(f"no step registered for rule {rule!r} (see aedmp.steps.STEPS)")
+    return f"{__name__}.{STEPS[rule].split(':')[0]}"
+
+
+def step_function(rule: str) -> Callable[[SimpleNamespace], None]:
+    """The step function of ``rule``, imported on demand."""
+    module = importlib.import_module(step_module(rule))
+    return getattr(module, STEPS[rule].split(":")[1])
+
+
+def run_rule(smk: Any) -> None:
+    """Entry point of ``workflow/scripts/step.py``: run the step registered for ``smk.rule``."""
+    run_step(smk, step_function(smk.rule))
 
 
 def run_step(smk: Any, step: Callable[[SimpleNamespace], None]) -> None:
@@ -60,7 +111,15 @@ def run_step(smk: Any, step: Callable[[SimpleNamespace], None]) -> None:
 
 
 def params_of(job: SimpleNamespace) -> dict:
+    """The rule's ``params`` as a plain ``dict``."""
     return dict(job.params.items())
+
+
+def reference_dataset(job: SimpleNamespace):
+    """The walking dataset under the ``walking_model`` protocol (input ``reference``), else None."""
+    from aedmp.data.preprocess import load_dataset
+
+    return load_dataset(job.input.reference) if "reference" in job.input.keys() else None
 
 
 def save_arrays(path: str, arrays: dict) -> None:

@@ -38,7 +38,8 @@ def _model_settings(checkpoint: dict) -> dict:
         "seed",
         "init",
         "autoencoder_init",
-        "dmp_init",
+        "n_steps",
+        "dmp",
         "n_demos",
         "lambda_forcing",
         "eta_sparse",
@@ -143,6 +144,7 @@ def imputation(job: SimpleNamespace) -> None:
 
 def missing_section(job: SimpleNamespace) -> None:
     from aedmp.data.preprocess import load_dataset
+    from aedmp.dmp import DMPSettings
     from aedmp.experiments.missing_section import run_missing_section
     from aedmp.models.training import aedmp_from_checkpoint, load_checkpoint
 
@@ -162,12 +164,9 @@ def missing_section(job: SimpleNamespace) -> None:
         train,
         test,
         models,
+        DMPSettings.from_mapping(p["dmp"]),
         n_obs=p["n_observed"],
         method=p["method"],
-        n_kernels=p["n_kernels"],
-        alpha_z=p["alpha_z"],
-        forcing=p["forcing"],
-        ridge=p["ridge"],
     )
     metrics.update(
         {

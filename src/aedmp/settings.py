@@ -1,0 +1,197 @@
+"""Settings objects: every model's hyper-parameters as one frozen value per concern.
+
+Each class mirrors one part of ``config/config.yaml`` (``dmp``, ``autoencoder``, the
+``training.pretrain_*`` and ``training.finetune_*`` keys). The workflow builds them once
+from the validated config, passes them through ``params:`` as plain dicts
+(:meth:`as_dict`), and the steps rebuild them; checkpoints store the same dicts. The
+defaults are the configuration schema's (``workflow/schemas/config.schema.yaml``); a test
+keeps the two equal. Standard library only: the workflow imports this at parse time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, fields
+from typing import Any, Literal
+
+FORCING_FORMS = ("paper", "standard")
+ForcingForm = Literal["paper", "standard"]
+DEFAULT_N_KERNELS = 20
+DEFAULT_ALPHA_Z = 25.0
+
+
+@dataclass(frozen=True)
+class DMPSettings:
+    """The DMP settings every model shares (config key ``dmp``), as one value.
+
+    The defaults are the configuration schema's (``workflow/schemas/config.schema.yaml``;
+    a test keeps them equal).
+
+    Parameters
+    ----------
+    n_kernels : int
+        ``K`` kernels per channel (paper III-B: 20).
+    alpha_z : float
+        Gain of the transformation system; ``beta_z = alpha_z / 4`` (critical damping).
+    forcing : {"paper", "standard"}
+        Eq. 4 as written, or with the ``s (g - y0)`` factor.
+    ridge : float
+        Tikhonov coefficient of the least-squares weight fit (eq. 8).
+    """
+
+    n_kernels: int = DEFAULT_N_KERNELS
+    alpha_z: float = DEFAULT_ALPHA_Z
+    forcing: ForcingForm = "paper"
+    ridge: float = 1e-6
+
+    def __post_init__(self) -> None:
+        if self.forcing not in FORCING_FORMS:
+            raise ValueError(f"dmp.forcing must be one of {FORCING_FORMS}, got {self.forcing!r}")
+        if int(self.n_kernels) < 2:
+            raise ValueError(f"dmp.n_kernels must be at least 2, got {self.n_kernels}")
+        object.__setattr__(self, "n_kernels", int(self.n_kernels))
+        object.__setattr__(self, "alpha_z", float(self.alpha_z))
+        object.__setattr__(self, "ridge", float(self.ridge))
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> DMPSettings:
+        """Build from the config's ``dmp`` mapping; an unknown key is an error naming it."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"unknown DMP setting(s) {unknown}; expected {sorted(known)}")
+        return cls(**dict(values))
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain ``dict`` (for params, JSON metrics and checkpoints)."""
+        return asdict(self)
+
+
+# --------------------------------------------------------------------------------------
+# canonical system and kernels
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class AutoencoderSettings:
+    """The autoencoder's architecture and noise (config key ``autoencoder``), as one value.
+
+    Defaults are the configuration schema's (a test keeps them equal).
+
+    Parameters
+    ----------
+    hidden : tuple of int
+        Encoder layer sizes (paper III-B: 36, 20, 5); the decoder mirrors them.
+    masking_p : float
+        Probability ``p`` that an input joint is set to 0 during training (eq. 2).
+    """
+
+    hidden: tuple[int, ...] = (36, 20, 5)
+    masking_p: float = 0.2
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
+        object.__setattr__(self, "masking_p", float(self.masking_p))
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> AutoencoderSettings:
+        """Build from the config's ``autoencoder`` mapping."""
+        return cls(hidden=tuple(values["hidden"]), masking_p=values["masking_p"])
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain ``dict`` (lists, not tuples: what JSON and Snakemake params hold)."""
+        return {"hidden": list(self.hidden), "masking_p": self.masking_p}
+
+
+class _FromTrainingConfig:
+    """Build a settings dataclass from the config's ``training`` mapping, whose keys carry
+    the stage as a prefix (``pretrain_epochs`` → ``epochs``); shared keys have none."""
+
+    PREFIX = ""
+    SHARED = ("optimizer", "device")
+
+    @classmethod
+    def config_keys(cls) -> dict[str, str]:
+        """Field name → key in the config's ``training`` mapping."""
+        return {
+            f.name: f.name if f.name in cls.SHARED else f"{cls.PREFIX}{f.name}" for f in fields(cls)
+        }
+
+    @classmethod
+    def from_training_config(cls, training: Mapping[str, Any]):
+        """The fields of this stage, read from ``training``; a missing key is an error."""
+        keys = cls.config_keys()
+        missing = sorted(key for key in keys.values() if key not in training)
+        if missing:
+            raise ValueError(f"training settings lack {missing} (needed by {cls.__name__})")
+        return cls(**{name: training[key] for name, key in keys.items()})
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]):
+        """Rebuild from :meth:`as_dict`'s output; an unknown key is an error naming it."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"unknown {cls.__name__} field(s) {unknown}; expected {sorted(known)}")
+        return cls(**dict(values))
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain ``dict`` (for params, JSON histories and checkpoints)."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class PretrainSettings(_FromTrainingConfig):
+    """Denoising-autoencoder pre-training (eq. 2); config keys ``training.pretrain_*``.
+
+    Parameters
+    ----------
+    epochs : int
+        Passes over every frame; the learning rate is cosine-annealed to 0 over them.
+    lr : float
+        Initial learning rate.
+    batch : int
+        Frames per minibatch (4096: every frame of a dataset at once).
+    optimizer : {"adam", "sgd"}
+    device : {"auto", "cpu", "cuda"}
+    """
+
+    PREFIX = "pretrain_"
+    epochs: int = 3000
+    lr: float = 1e-2
+    batch: int = 4096
+    optimizer: str = "adam"
+    device: str = "auto"
+
+
+@dataclass(frozen=True)
+class FinetuneSettings(_FromTrainingConfig):
+    """Joint AE-DMP training (eq. 9); config keys ``training.finetune_*``.
+
+    Parameters
+    ----------
+    epochs : int
+        Full-batch updates (every demonstration in each), cosine-annealed learning rate.
+    lr : float
+        Initial learning rate.
+    optimizer : {"adam", "sgd"}
+    device : {"auto", "cpu", "cuda"}
+    """
+
+    PREFIX = "finetune_"
+    epochs: int = 2000
+    lr: float = 1e-3
+    optimizer: str = "adam"
+    device: str = "auto"
+
+
+#: λ of eq. 9 and η of eq. 10 (config ``training.lambda_forcing`` / ``training.eta_sparse``).
+DEFAULT_LAMBDA_FORCING = 1e-8
+DEFAULT_ETA_SPARSE = 1.0
+
+__all__ = [
+    "AutoencoderSettings",
+    "DMPSettings",
+    "FinetuneSettings",
+    "PretrainSettings",
+]

@@ -1,0 +1,43 @@
+"""Workflow steps of stage 2: trials to normalised datasets (rule ``preprocess_dataset``)."""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from types import SimpleNamespace
+
+from aedmp.steps import params_of
+
+log = logging.getLogger("aedmp")
+
+
+def preprocess_dataset(job: SimpleNamespace) -> None:
+    from aedmp.data.preprocess import SegmentationSettings, build_dataset, save_dataset
+
+    p = params_of(job)
+    triples, skipped = [], []
+    for trial, status_path in zip(p["trials"], job.input.status):
+        entry = json.loads(Path(status_path).read_text())
+        if entry["status"] != "ok":
+            skipped.append({"trial": trial, "reason": entry.get("reason", entry["status"])})
+            continue
+        triples.append((trial, Path(entry["asf"]), Path(entry["amc"])))
+    settings = SegmentationSettings(
+        frames=p["frames"],
+        segmentation=p["segmentation"],
+        window_frames=p["window_frames"],
+        start_frame=p["start_frame"],
+        segments_per_trial=p["segments_per_trial"],
+    )
+    dataset = build_dataset(
+        job.wildcards.dataset, triples, settings, p["variance_threshold"], skipped
+    )
+    log.info(
+        "dataset %s: %d sequences x %d frames x %d channels; dropped %s; skipped %s",
+        dataset.name,
+        *dataset.sequences.shape,
+        list(dataset.meta["dropped_low_variance_channels"]),
+        [s["trial"] for s in skipped],
+    )
+    save_dataset(dataset, job.output.npz, job.output.meta)

@@ -1,0 +1,84 @@
+"""The step registry and the code inputs: every rule runs a registered step, and its
+``code`` input lists exactly the aedmp modules that step can import."""
+
+from __future__ import annotations
+
+import modulefinder
+import re
+from pathlib import Path
+
+import pytest
+
+from aedmp.config_support import PACKAGE_DIR, module_sources, step_sources
+from aedmp.steps import STEPS, step_function, step_module
+
+RULES_DIR = Path(__file__).resolve().parents[1] / "workflow" / "rules"
+RULE_HEADER = re.compile(r"^(?:rule|checkpoint) (\w+):|^use rule \w+ as (\w+) with:", re.M)
+
+
+def rule_blocks() -> dict[str, str]:
+    """Rule name → the text of its block, from every rule file."""
+    blocks = {}
+    for path in sorted(RULES_DIR.glob("*.smk")):
+        text = path.read_text()
+        headers = list(RULE_HEADER.finditer(text))
+        for here, after in zip(headers, [*headers[1:], None]):
+            name = here.group(1) or here.group(2)
+            blocks[name] = text[here.start() : after.start() if after else len(text)]
+    return blocks
+
+
+BLOCKS = rule_blocks()
+# `use rule ... with:` blocks inherit their parent's script.
+STEP_RULES = sorted(
+    name for name, block in BLOCKS.items() if "script:" in block or block.startswith("use rule")
+)
+
+
+def test_every_rule_with_a_script_runs_the_dispatcher_and_is_registered():
+    assert set(STEP_RULES) == set(STEPS), set(STEP_RULES) ^ set(STEPS)
+    for name in STEP_RULES:
+        block = BLOCKS[name]
+        assert '"../scripts/step.py"' in block or block.startswith("use rule"), name
+    assert sorted(p.name for p in (RULES_DIR.parent / "scripts").iterdir()) == ["step.py"]
+
+
+@pytest.mark.parametrize("rule", sorted(STEPS))
+def test_registered_step_exists(rule):
+    assert callable(step_function(rule))
+
+
+def test_unknown_rule_is_named():
+    with pytest.raises(KeyError, match="no step registered for rule 'nope'"):
+        step_module("nope")
+
+
+@pytest.mark.parametrize("rule", STEP_RULES)
+def test_rule_declares_its_own_step_code(rule):
+    # `use rule ... with:` rules inherit their parent's input unless they override it; ours
+    # override it, so every block must name its own rule.
+    assert f'code=step_code("{rule}")' in BLOCKS[rule], rule
+
+
+def _modulefinder_sources(module: str) -> set[str]:
+    """An independent count: Python's modulefinder scans the byte code (function-level
+    imports included) of the step module and everything it imports."""
+    finder = modulefinder.ModuleFinder(path=[str(PACKAGE_DIR.parent)], excludes=["torch"])
+    finder.import_hook(module, fromlist=["*"])
+    return {
+        str(Path(m.__file__).resolve())
+        for name, m in finder.modules.items()
+        if (name == "aedmp" or name.startswith("aedmp.")) and m.__file__
+    }
+
+
+@pytest.mark.parametrize("module", sorted({step_module(r) for r in STEPS}))
+def test_code_inputs_equal_the_modules_the_step_imports(module):
+    assert set(module_sources(module)) == _modulefinder_sources(module)
+
+
+def test_editing_a_module_reaches_exactly_the_steps_that_import_it():
+    pca = str(PACKAGE_DIR / "models" / "pca.py")
+    users = {rule for rule in STEPS if pca in step_sources(rule)}
+    assert {"baseline_pca_dmp", "imputation"} <= users
+    assert not {"download_trial", "preprocess_dataset", "pretrain_autoencoder"} & users
