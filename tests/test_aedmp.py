@@ -12,8 +12,7 @@ from aedmp.models.aedmp import AEDMP, non_integrated_reconstruction
 from aedmp.models.dmp_layer import LatentDMPLayer
 from aedmp.models.training import (
     autoencoder_from_checkpoint,
-    finetune_aedmp,
-    seed_everything,
+    finetune_aedmps,
     train_autoencoder_run,
 )
 from aedmp.settings import AutoencoderSettings, DMPSettings, PretrainSettings
@@ -209,7 +208,7 @@ def test_init_forcing_weights_is_least_squares(ae_ckpt, x3):
 def _finetune(ae_ckpt, x, lam, eta, epochs=40, lr=1e-3):
     model = make_model(ae_ckpt, n_demos=x.shape[0], lam=lam, eta=eta)
     model.init_forcing_weights(x)
-    history = finetune_aedmp(model, x, epochs=epochs, lr=lr, generator=seed_everything(0))
+    (history,) = finetune_aedmps([model], x, epochs=epochs, lr=lr)
     return model, history
 
 

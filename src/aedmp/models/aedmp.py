@@ -89,7 +89,11 @@ class AEDMP(nn.Module):
         self, x: torch.Tensor, demo_index: torch.Tensor, generator: torch.Generator | None = None
     ) -> dict:
         """Each term of eq. 9/10 as a per-demonstration mean (sums over frames and units)."""
-        z, y_rollout, _, f_t, f_s = self(x, demo_index, generator)
+        return self.loss_terms_of(x, self(x, demo_index, generator))
+
+    def loss_terms_of(self, x: torch.Tensor, outputs: tuple) -> dict:
+        """:meth:`loss_terms` from the outputs of :meth:`forward` on ``x``."""
+        z, y_rollout, _, f_t, f_s = outputs
         n = x.shape[0]
         terms = {
             "reconstruction": ((x - z) ** 2).sum() / n,

@@ -96,10 +96,20 @@ class TiedDenoisingAutoencoder(nn.Module):
             g = torch.tanh(g @ w + b)
         return g
 
-    def forward(self, x: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-        """Reconstruction z of x; masking noise is applied to the input in train mode."""
+    def forward(
+        self,
+        x: torch.Tensor,
+        generator: torch.Generator | None = None,
+        keep: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """Reconstruction z of x; masking noise is applied to the input in train mode.
+
+        ``keep`` (same shape as x, boolean) is a masking pattern drawn beforehand (the
+        batched training draws each model's noise itself); without it the noise is drawn
+        here from ``generator``.
+        """
         if self.training:
-            x = self.corrupt(x, generator)
+            x = x * keep if keep is not None else self.corrupt(x, generator)
         return self.decode(self.encode(x))
 
 

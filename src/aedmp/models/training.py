@@ -9,14 +9,16 @@ counts) floating-point sums may associate differently and results differ in the 
 
 from __future__ import annotations
 
+import copy
 import logging
 import random
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
+from torch import nn
 
 from aedmp.atomic import atomic_path
 from aedmp.models.aedmp import AEDMP
@@ -83,79 +85,158 @@ class History:
         )
 
 
-def pretrain_autoencoder(
-    model: TiedDenoisingAutoencoder,
+def _stack(models: Sequence[nn.Module]) -> tuple[nn.Module, dict]:
+    """A template copy of ``models[0]`` and the models' parameters stacked along a new
+    leading axis (one slice per model), ready for :func:`torch.func.vmap`. Buffers (the DMP
+    layer's kernels and design matrix) follow from the shared settings, so every model has
+    the same ones and the template's serve all."""
+    params = {
+        name: torch.stack([dict(m.named_parameters())[name].detach() for m in models])
+        for name, _ in models[0].named_parameters()
+    }
+    for value in params.values():
+        value.requires_grad_(True)
+    return copy.deepcopy(models[0]), params
+
+
+def _unstack_into(models: Sequence[nn.Module], params: dict) -> None:
+    """Copy slice ``s`` of every stacked parameter back into ``models[s]``."""
+    with torch.no_grad():
+        for s, model in enumerate(models):
+            for name, value in model.named_parameters():
+                value.copy_(params[name][s])
+
+
+def pretrain_autoencoders(
+    models: Sequence[TiedDenoisingAutoencoder],
     frames: torch.Tensor,
     *,
     epochs: int,
     lr: float,
     batch_size: int,
     optimizer: str = "adam",
-    generator: torch.Generator,
-    on_epoch: Callable[[int, dict], None] | None = None,
-) -> History:
-    """Denoising pre-training (eq. 2) on frames (n, d): minibatches of shuffled frames,
-    learning rate annealed from ``lr`` to 0 on a cosine schedule over the epochs."""
-    model.train()
-    opt = make_optimizer(optimizer, model.parameters(), lr)
+    generators: Sequence[torch.Generator],
+    on_epoch: Callable[[int, int, dict], None] | None = None,
+) -> list[History]:
+    """Denoising pre-training (eq. 2) of several models of one architecture on the same
+    frames (n, d), all in one batched computation.
+
+    Each model ``s`` draws its own shuffling and masking noise from ``generators[s]``, in
+    the order a model trained alone draws them, and the summed loss gives each model its
+    own gradient; Adam and SGD act elementwise, so every model follows the trajectory it
+    would follow alone (up to floating-point summation order in the batched products).
+    Minibatches of shuffled frames; the learning rate is cosine-annealed from ``lr`` to 0.
+
+    Parameters
+    ----------
+    models : sequence of TiedDenoisingAutoencoder
+        Initialised models with the same architecture and masking probability.
+    frames : torch.Tensor, shape (n, d)
+    generators : sequence of torch.Generator
+        One per model.
+    on_epoch : callable, optional
+        ``on_epoch(model_index, epoch, terms)`` after every epoch.
+
+    Returns
+    -------
+    list of History
+        One per model; the models hold their trained parameters, in eval mode.
+    """
+    for model in models:
+        model.train()
+    template, params = _stack(models)
+    masking_p = models[0].masking_p
+    opt = make_optimizer(optimizer, params.values(), lr)
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(epochs, 1))
-    history = History()
+
+    def batch_loss(p, target, keep):
+        z = torch.func.functional_call(template, p, (target,), {"keep": keep})
+        return reconstruction_loss(target, z)
+
+    losses = torch.func.vmap(batch_loss)
+    histories = [History() for _ in models]
     n = frames.shape[0]
     for epoch in _progress(range(epochs), "pretrain"):
-        order = torch.randperm(n, generator=generator).to(frames.device)
-        total = 0.0
+        orders = [torch.randperm(n, generator=g).to(frames.device) for g in generators]
+        totals = torch.zeros(len(models), dtype=torch.float64)
         for start in range(0, n, batch_size):
-            batch = frames[order[start : start + batch_size]]
-            noisy = model.corrupt(batch, generator=None if batch.is_cuda else generator)
-            loss = reconstruction_loss(batch, model.decode(model.encode(noisy)))
+            batch = torch.stack([frames[order[start : start + batch_size]] for order in orders])
+            keep = torch.stack(
+                [
+                    torch.rand(batch.shape[1:], generator=g, dtype=batch.dtype) >= masking_p
+                    for g in generators
+                ]
+            ).to(batch.device)
+            loss = losses(params, batch, keep)
             opt.zero_grad(set_to_none=True)
-            loss.backward()
+            loss.sum().backward()
             opt.step()
-            total += float(loss.detach()) * batch.shape[0]
+            totals += loss.detach().cpu() * batch.shape[1]
         schedule.step()
-        terms = {"reconstruction": total / n}
-        history.append(epoch, terms)
-        if on_epoch:
-            on_epoch(epoch, terms)
-    model.eval()
-    return history
+        for s, history in enumerate(histories):
+            terms = {"reconstruction": float(totals[s]) / n}
+            history.append(epoch, terms)
+            if on_epoch:
+                on_epoch(s, epoch, terms)
+    _unstack_into(models, params)
+    for model in models:
+        model.eval()
+    return histories
 
 
-def finetune_aedmp(
-    model: AEDMP,
+def finetune_aedmps(
+    models: Sequence[AEDMP],
     sequences: torch.Tensor,
     *,
     epochs: int,
     lr: float,
     optimizer: str = "adam",
-    generator: torch.Generator,
-    on_epoch: Callable[[int, dict], None] | None = None,
-) -> History:
-    """Joint training by eq. 9 (+ eq. 10 when η > 0) on whole sequences (N, T, d): every
-    update uses the whole batch of demonstrations, as the paper ("a whole sequence batch").
+    on_epoch: Callable[[int, int, dict], None] | None = None,
+) -> list[History]:
+    """Joint training by eq. 9 (+ eq. 10 when η > 0) of several AE-DMPs (same architecture,
+    λ and η) on the same whole sequences (N, T, d), in one batched computation: every update
+    uses the whole batch of demonstrations, as the paper ("a whole sequence batch").
 
     Eq. 9 compares x with z̃ — no corruption: the autoencoder runs as at test time (no
     masking noise, first layer scaled by 1 − p) so that the start, goal and initial
-    velocity the DMP layer reads from the encoder are those it is evaluated with."""
-    model.train()
-    model.autoencoder.eval()
-    opt = make_optimizer(optimizer, model.parameters(), lr)
+    velocity the DMP layer reads from the encoder are those it is evaluated with. So this
+    stage draws nothing at random. Each model gets its own gradient and optimiser state
+    (see :func:`pretrain_autoencoders`).
+
+    Returns
+    -------
+    list of History
+        One per model; the models hold their trained parameters, in eval mode.
+    """
+    for model in models:
+        model.train()
+        model.autoencoder.eval()
+    template, params = _stack(models)
+    opt = make_optimizer(optimizer, params.values(), lr)
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(epochs, 1))
     index = torch.arange(sequences.shape[0], device=sequences.device)
-    history = History()
+
+    def model_terms(p):
+        outputs = torch.func.functional_call(template, p, (sequences, index))
+        return template.loss_terms_of(sequences, outputs)
+
+    batched_terms = torch.func.vmap(model_terms)
+    histories = [History() for _ in models]
     for epoch in _progress(range(epochs), "finetune"):
-        terms = model.loss_terms(
-            sequences, index, generator=None if sequences.is_cuda else generator
-        )
+        terms = batched_terms(params)
         opt.zero_grad(set_to_none=True)
-        terms["total"].backward()
+        terms["total"].sum().backward()
         opt.step()
         schedule.step()
-        history.append(epoch, terms)
-        if on_epoch:
-            on_epoch(epoch, {k: float(v) for k, v in terms.items()})
-    model.eval()
-    return history
+        for s, history in enumerate(histories):
+            mine = {k: float(v[s].detach()) for k, v in terms.items()}
+            history.append(epoch, mine)
+            if on_epoch:
+                on_epoch(s, epoch, mine)
+    _unstack_into(models, params)
+    for model in models:
+        model.eval()
+    return histories
 
 
 def save_checkpoint(path: str | Path, state: dict) -> None:
@@ -172,59 +253,88 @@ def load_checkpoint(path: str | Path) -> dict:
 # ---------------------------------------------------------------- whole training runs
 
 
-def train_autoencoder_run(
-    sequences, settings: AutoencoderSettings, training: PretrainSettings, *, seed: int
-) -> tuple[dict, History]:
-    """Pre-train a denoising autoencoder on every frame of ``sequences`` (N, T, d) numpy.
+def _generator(seed: int) -> torch.Generator:
+    gen = torch.Generator()
+    gen.manual_seed(int(seed))
+    return gen
+
+
+def train_autoencoder_runs(
+    sequences, settings: AutoencoderSettings, training: PretrainSettings, *, seeds: Sequence[int]
+) -> list[tuple[dict, History]]:
+    """Pre-train one denoising autoencoder per seed on every frame of ``sequences``
+    (N, T, d) numpy, all seeds in one batched computation (:func:`pretrain_autoencoders`).
+
+    Each seed's initialisation, shuffling and masking noise come from its own generator,
+    so a seed gives the same model whichever seeds it is trained with.
 
     Returns
     -------
-    checkpoint : dict
-        The ``state_dict`` and the constructor arguments, so
-        :func:`autoencoder_from_checkpoint` rebuilds the model.
-    history : History
+    list of (checkpoint, history)
+        One per seed, in order. A checkpoint holds the ``state_dict`` and the constructor
+        arguments, so :func:`autoencoder_from_checkpoint` rebuilds the model.
     """
     dev = resolve_device(training.device)
-    gen = seed_everything(seed)
+    seed_everything(seeds[0])
+    generators = [_generator(seed) for seed in seeds]
     frames = (
         torch.as_tensor(sequences, dtype=torch.float64).reshape(-1, sequences.shape[-1]).to(dev)
     )
-    model = TiedDenoisingAutoencoder(frames.shape[-1], settings.hidden, settings.masking_p).double()
-    # Initialise from the seeded generator, not the global one, so runs are reproducible.
-    with torch.no_grad():
-        for w in model.weights:
-            bound = torch.nn.init.calculate_gain("tanh") * (6.0 / (w.shape[0] + w.shape[1])) ** 0.5
-            w.copy_(torch.rand(w.shape, generator=gen, dtype=w.dtype) * 2 * bound - bound)
-    model.to(dev)
+    models = []
+    for gen in generators:
+        model = TiedDenoisingAutoencoder(
+            frames.shape[-1], settings.hidden, settings.masking_p
+        ).double()
+        # Initialise from the seeded generator, not the global one, so runs are reproducible.
+        with torch.no_grad():
+            for w in model.weights:
+                gain = torch.nn.init.calculate_gain("tanh")
+                bound = gain * (6.0 / (w.shape[0] + w.shape[1])) ** 0.5
+                w.copy_(torch.rand(w.shape, generator=gen, dtype=w.dtype) * 2 * bound - bound)
+        models.append(model.to(dev))
     epochs = training.epochs
 
-    def report(epoch: int, terms: dict) -> None:
+    def report(index: int, epoch: int, terms: dict) -> None:
         log.info(
-            "pretrain epoch %d/%d reconstruction %.6g", epoch + 1, epochs, terms["reconstruction"]
+            "pretrain seed %d epoch %d/%d reconstruction %.6g",
+            seeds[index],
+            epoch + 1,
+            epochs,
+            terms["reconstruction"],
         )
 
-    history = pretrain_autoencoder(
-        model,
+    histories = pretrain_autoencoders(
+        models,
         frames,
         epochs=epochs,
         lr=training.lr,
         batch_size=training.batch,
         optimizer=training.optimizer,
-        generator=gen,
+        generators=generators,
         on_epoch=report,
     )
-    checkpoint = {
-        "kind": "autoencoder",
-        "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
-        "init": {
-            "n_inputs": int(frames.shape[-1]),
-            "hidden": list(settings.hidden),
-            "masking_p": settings.masking_p,
-        },
-        "seed": int(seed),
-        "device": str(dev),
-    }
-    return checkpoint, history
+    runs = []
+    for seed, model, history in zip(seeds, models, histories):
+        checkpoint = {
+            "kind": "autoencoder",
+            "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
+            "init": {
+                "n_inputs": int(frames.shape[-1]),
+                "hidden": list(settings.hidden),
+                "masking_p": settings.masking_p,
+            },
+            "seed": int(seed),
+            "device": str(dev),
+        }
+        runs.append((checkpoint, history))
+    return runs
+
+
+def train_autoencoder_run(
+    sequences, settings: AutoencoderSettings, training: PretrainSettings, *, seed: int
+) -> tuple[dict, History]:
+    """One seed of :func:`train_autoencoder_runs`."""
+    return train_autoencoder_runs(sequences, settings, training, seeds=[seed])[0]
 
 
 def autoencoder_from_checkpoint(checkpoint: dict) -> TiedDenoisingAutoencoder:
@@ -233,6 +343,95 @@ def autoencoder_from_checkpoint(checkpoint: dict) -> TiedDenoisingAutoencoder:
     model.load_state_dict(checkpoint["state_dict"])
     model.eval()
     return model
+
+
+def train_aedmp_runs(
+    sequences,
+    ae_checkpoints: Sequence[dict],
+    dmp: DMPSettings,
+    training: FinetuneSettings,
+    *,
+    lambda_forcing: float,
+    eta_sparse: float,
+    seeds: Sequence[int],
+) -> list[tuple[dict, History]]:
+    """For each seed: DMP pre-training (least squares in the latent space of that seed's
+    pre-trained autoencoder), then joint training of encoder, decoder and
+    per-demonstration weights by eq. 9 (+ eq. 10); all seeds in one batched computation
+    (:func:`finetune_aedmps`).
+
+    Parameters
+    ----------
+    sequences : numpy.ndarray, shape (N, T, d)
+        Normalised demonstrations.
+    ae_checkpoints : sequence of dict
+        The pre-trained autoencoders (:func:`train_autoencoder_runs`), one per seed.
+    dmp, training : DMPSettings, FinetuneSettings
+    lambda_forcing, eta_sparse : float
+        λ of eq. 9 and η of eq. 10 (0: plain AE-DMP).
+    seeds : sequence of int
+
+    Returns
+    -------
+    list of (checkpoint, history)
+        One per seed, in order.
+    """
+    from aedmp.models.dmp_layer import LatentDMPLayer
+
+    if len(ae_checkpoints) != len(seeds):
+        raise ValueError(f"{len(ae_checkpoints)} autoencoders for seeds {list(seeds)}")
+    dev = resolve_device(training.device)
+    seed_everything(seeds[0])
+    epochs = training.epochs
+    x = torch.as_tensor(sequences, dtype=torch.float64).to(dev)
+    index = torch.arange(x.shape[0], device=dev)
+    models, before = [], []
+    for seed, ae_checkpoint in zip(seeds, ae_checkpoints):
+        autoencoder = autoencoder_from_checkpoint(ae_checkpoint).to(dev)
+        layer = LatentDMPLayer(x.shape[1], dmp).to(dev)
+        model = AEDMP(autoencoder, x.shape[0], layer, lambda_forcing, eta_sparse).double().to(dev)
+        model.init_forcing_weights(x)
+        with torch.no_grad():
+            terms = {k: float(v) for k, v in model.eval().loss_terms(x, index).items()}
+        log.info("seed %d after DMP pre-training (eval mode): %s", seed, terms)
+        models.append(model)
+        before.append(terms)
+
+    def report(i: int, epoch: int, terms: dict) -> None:
+        log.info(
+            "finetune seed %d epoch %d/%d total %.6g reconstruction %.6g forcing %.6g "
+            "sparsity %.6g",
+            seeds[i],
+            epoch + 1,
+            epochs,
+            terms["total"],
+            terms["reconstruction"],
+            terms["forcing"],
+            terms["sparsity"],
+        )
+
+    histories = finetune_aedmps(
+        models, x, epochs=epochs, lr=training.lr, optimizer=training.optimizer, on_epoch=report
+    )
+    runs = []
+    for seed, ae_checkpoint, model, history, history0 in zip(
+        seeds, ae_checkpoints, models, histories, before
+    ):
+        checkpoint = {
+            "kind": "aedmp",
+            "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
+            "autoencoder_init": ae_checkpoint["init"],
+            "n_steps": int(x.shape[1]),
+            "dmp": dmp.as_dict(),
+            "n_demos": int(x.shape[0]),
+            "lambda_forcing": float(lambda_forcing),
+            "eta_sparse": float(eta_sparse),
+            "seed": int(seed),
+            "device": str(dev),
+            "loss_after_dmp_pretraining": history0,
+        }
+        runs.append((checkpoint, history))
+    return runs
 
 
 def train_aedmp_run(
@@ -245,72 +444,16 @@ def train_aedmp_run(
     eta_sparse: float,
     seed: int,
 ) -> tuple[dict, History]:
-    """DMP pre-training (least squares in the pre-trained latent space), then joint
-    training of encoder, decoder and per-demonstration weights by eq. 9 (+ eq. 10).
-
-    Parameters
-    ----------
-    sequences : numpy.ndarray, shape (N, T, d)
-        Normalised demonstrations.
-    ae_checkpoint : dict
-        The pre-trained autoencoder (:func:`train_autoencoder_run`).
-    dmp, training : DMPSettings, FinetuneSettings
-    lambda_forcing, eta_sparse : float
-        λ of eq. 9 and η of eq. 10 (0: plain AE-DMP).
-    seed : int
-    """
-    from aedmp.models.dmp_layer import LatentDMPLayer
-
-    dev = resolve_device(training.device)
-    gen = seed_everything(seed)
-    epochs = training.epochs
-    x = torch.as_tensor(sequences, dtype=torch.float64).to(dev)
-    autoencoder = autoencoder_from_checkpoint(ae_checkpoint).to(dev)
-    layer = LatentDMPLayer(x.shape[1], dmp).to(dev)
-    model = AEDMP(autoencoder, x.shape[0], layer, lambda_forcing, eta_sparse).double().to(dev)
-    model.init_forcing_weights(x)
-
-    def report(epoch: int, terms: dict) -> None:
-        log.info(
-            "finetune epoch %d/%d total %.6g reconstruction %.6g forcing %.6g sparsity %.6g",
-            epoch + 1,
-            epochs,
-            terms["total"],
-            terms["reconstruction"],
-            terms["forcing"],
-            terms["sparsity"],
-        )
-
-    with torch.no_grad():
-        history0 = {
-            k: float(v)
-            for k, v in model.eval().loss_terms(x, torch.arange(x.shape[0], device=dev)).items()
-        }
-    log.info("after DMP pre-training (eval mode): %s", history0)
-
-    history = finetune_aedmp(
-        model,
-        x,
-        epochs=epochs,
-        lr=training.lr,
-        optimizer=training.optimizer,
-        generator=gen,
-        on_epoch=report,
-    )
-    checkpoint = {
-        "kind": "aedmp",
-        "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
-        "autoencoder_init": ae_checkpoint["init"],
-        "n_steps": int(x.shape[1]),
-        "dmp": dmp.as_dict(),
-        "n_demos": int(x.shape[0]),
-        "lambda_forcing": float(lambda_forcing),
-        "eta_sparse": float(eta_sparse),
-        "seed": int(seed),
-        "device": str(dev),
-        "loss_after_dmp_pretraining": history0,
-    }
-    return checkpoint, history
+    """One seed of :func:`train_aedmp_runs`."""
+    return train_aedmp_runs(
+        sequences,
+        [ae_checkpoint],
+        dmp,
+        training,
+        lambda_forcing=lambda_forcing,
+        eta_sparse=eta_sparse,
+        seeds=[seed],
+    )[0]
 
 
 def aedmp_from_checkpoint(checkpoint: dict) -> AEDMP:
