@@ -1,9 +1,11 @@
-# One-command entry points. Both create .venv from environment.txt (Python 3.11) and
-# install the package when missing, so they work on a fresh clone.
+# One-command entry points. Each creates .venv (Python 3.11) and installs the package with
+# its [workflow,test] extras, constrained by the lock environment.txt, when missing, so they
+# work on a fresh clone.
 #
 #   make reproduce                               # whole paper, data from CMU's site
 #   make reproduce MIRROR=../shared/cmu-mocap    # data from a local mirror (or base URL)
 #   make test                                    # the test suite
+#   make lint                                    # ruff format --check and ruff check
 
 PYTHON ?= python3.11
 VENV ?= .venv
@@ -16,13 +18,12 @@ ifneq ($(strip $(MIRROR)),)
 RUN_ENV := AEDMP_DATA_MIRROR=$(abspath $(MIRROR)) AEDMP_SKIP_UNAVAILABLE=1
 endif
 
-.PHONY: reproduce test report dry-run clean-results
+.PHONY: reproduce test lint dry-run clean-results
 
 $(BIN)/.aedmp-installed: environment.txt pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) (Python 3.11) on PATH, or set PYTHON=..."; exit 1; }
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --upgrade-strategy only-if-needed -r environment.txt
-	$(BIN)/python -m pip install --no-deps -e .
+	$(BIN)/python -m pip install -c environment.txt -e '.[workflow,test]'
 	touch $@
 
 reproduce: $(BIN)/.aedmp-installed
@@ -31,6 +32,10 @@ reproduce: $(BIN)/.aedmp-installed
 
 test: $(BIN)/.aedmp-installed
 	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/python -m pytest -q
+
+lint: $(BIN)/.aedmp-installed
+	$(BIN)/ruff format --check .
+	$(BIN)/ruff check .
 
 dry-run: $(BIN)/.aedmp-installed
 	$(RUN_ENV) PATH="$(abspath $(BIN)):$$PATH" $(BIN)/snakemake -n

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import pytest
 
+from aedmp.data import download
 from aedmp.data.download import (
     CMU_SOURCE,
     DownloadError,
@@ -28,8 +29,6 @@ from aedmp.data.download import (
     TrialUnavailable,
     UnverifiedDownloadWarning,
     download_trial_to,
-    fetch_dataset_trials,
-    fetch_trial,
     parse_source,
     resolve_source,
     skip_unavailable_from_env,
@@ -361,22 +360,53 @@ def test_skip_unavailable_from_env():
 # ----------------------------------------------------------------------------- fetching
 
 
+def fetch(dest: Path, source, manifest, trial: str = "35_01", **options) -> dict:
+    """:func:`download_trial_to` into CMU's layout under ``dest`` (status in ``dest/status``)."""
+    subject = trial.split("_")[0]
+    folder = dest / "subjects" / subject
+    return download_trial_to(
+        int(subject),
+        trial,
+        amc_out=folder / f"{trial}.amc",
+        asf_out=folder / f"{subject}.asf",
+        status_out=dest / "status" / f"{trial}.json",
+        source=source,
+        manifest_path=manifest,
+        **{**FAST, **options},
+    )
+
+
 def test_fetch_from_local_folder_mirror(tmp_path, mirror, manifest):
     dest = tmp_path / "cmu"
-    result = fetch_trial(35, "35_01", dest, str(mirror), manifest, **FAST)
-    assert result.amc_path == dest / "subjects/35/35_01.amc"
-    assert result.amc_path.read_bytes() == (mirror / "subjects/35/35_01.amc").read_bytes()
-    assert result.asf_path.read_bytes() == (mirror / "subjects/35/35.asf").read_bytes()
-    assert (result.frames, result.verified_by_hash) == (358, True)
-    assert files_under(dest) == [result.asf_path, result.amc_path]
+    status = fetch(dest, str(mirror), manifest)
+    amc, asf, status_file = (
+        dest / "subjects/35/35_01.amc",
+        dest / "subjects/35/35.asf",
+        dest / "status/35_01.json",
+    )
+    assert (status["amc"], status["asf"]) == (str(amc), str(asf))
+    assert amc.read_bytes() == (mirror / "subjects/35/35_01.amc").read_bytes()
+    assert asf.read_bytes() == (mirror / "subjects/35/35.asf").read_bytes()
+    assert (status["status"], status["frames"]) == ("ok", 358)
+    assert status["validated_by"] == "canonical_sha256, frames and parse"
+    assert status["fetched_from"] == {
+        "amc": str(mirror / "subjects/35/35_01.amc"),
+        "asf": str(mirror / "subjects/35/35.asf"),
+    }
+    assert json.loads(status_file.read_text()) == status
+    assert files_under(dest) == [status_file, asf, amc]  # no temporary left behind
     # file:// URLs and a trial given by number name the same files.
-    again = fetch_trial("35", 1, tmp_path / "other", mirror.as_uri(), manifest, **FAST)
-    assert again.amc_canonical_sha256 == manifest[35, "35_01"].canonical_sha256
+    other = tmp_path / "other"
+    again = download_trial_to(
+        "35", 1, other / "a.amc", other / "a.asf", other / "s.json", mirror.as_uri(), manifest
+    )
+    assert again["amc_canonical_sha256"] == manifest[35, "35_01"].canonical_sha256
+    assert again["trial"] == "35_01"
 
 
 def test_local_mirror_missing_trial_is_unavailable(tmp_path, mirror, manifest):
     with pytest.raises(TrialUnavailable) as caught:
-        fetch_trial(35, "35_14", tmp_path, str(mirror), manifest, **FAST)
+        fetch(tmp_path, str(mirror), manifest, "35_14")
     assert caught.value.trial == "35_14"
     assert caught.value.looked_at == str(mirror / "subjects/35/35_14.amc")
     assert "35_14" in str(caught.value) and str(mirror) in str(caught.value)
@@ -385,19 +415,23 @@ def test_local_mirror_missing_trial_is_unavailable(tmp_path, mirror, manifest):
 
 def test_fetch_over_http(tmp_path, serve, mirror, manifest, capsys):
     server = serve()
-    result = fetch_trial(35, "35_01", tmp_path, server.url, manifest, **{**FAST, "progress": True})
+    status = fetch(tmp_path, server.url, manifest, progress=True)
     assert server.requests == [ASF_35, AMC_35_01]
-    assert result.amc_location == server.url + AMC_35_01
-    assert result.amc_path.read_bytes() == (mirror / "subjects/35/35_01.amc").read_bytes()
-    assert result.downloaded == ("35.asf", "35_01.amc")
+    assert status["fetched_from"] == {"amc": server.url + AMC_35_01, "asf": server.url + ASF_35}
+    assert Path(status["amc"]).read_bytes() == (mirror / "subjects/35/35_01.amc").read_bytes()
     assert "35_01.amc" in capsys.readouterr().err  # progress goes to stderr
+
+
+def test_no_progress_prints_nothing(tmp_path, serve, manifest, capsys):
+    fetch(tmp_path, serve().url, manifest, progress=False)
+    assert capsys.readouterr().err == ""
 
 
 def test_lf_copy_validates_against_crlf_manifest_hash(tmp_path, serve, manifest):
     server = serve(lambda path, nth, data: ("ok", data.replace(b"\r\n", b"\n")))
-    result = fetch_trial(35, "35_01", tmp_path, server.url, manifest, **FAST)
-    assert b"\r" not in result.amc_path.read_bytes()
-    assert result.verified_by_hash
+    status = fetch(tmp_path, server.url, manifest)
+    assert b"\r" not in Path(status["amc"]).read_bytes()
+    assert status["validated_by"] == "canonical_sha256, frames and parse"
 
 
 @pytest.mark.parametrize("failure", ["drop", "status:503"])
@@ -406,9 +440,34 @@ def test_transient_failures_are_retried(tmp_path, serve, mirror, manifest, failu
         return (failure, data) if path == AMC_35_01 and nth <= 2 else ("ok", data)
 
     server = serve(flaky)
-    result = fetch_trial(35, "35_01", tmp_path, server.url, manifest, **FAST)
+    status = fetch(tmp_path, server.url, manifest)
     assert server.count(AMC_35_01) == 3
-    assert result.amc_path.read_bytes() == (mirror / "subjects/35/35_01.amc").read_bytes()
+    assert Path(status["amc"]).read_bytes() == (mirror / "subjects/35/35_01.amc").read_bytes()
+
+
+def test_retries_back_off_exponentially(tmp_path, serve, manifest, monkeypatch):
+    slept: list[float] = []
+    monkeypatch.setattr(download.time, "sleep", slept.append)
+    server = serve(lambda path, nth, data: ("status:503", b""))
+    with pytest.raises(DownloadError, match="HTTP 503"):
+        fetch(tmp_path, server.url, manifest, retries=3, backoff=0.5)
+    assert slept == [0.5, 1.0, 2.0]
+    assert server.count(ASF_35) == 4 and files_under(tmp_path) == []
+
+
+def test_local_folder_is_read_once(tmp_path, mirror, manifest, monkeypatch):
+    # A local file that does not validate is not retried: rereading cannot change it.
+    folder = tmp_path / "mirror/subjects/35"
+    folder.mkdir(parents=True)
+    (folder / "35.asf").write_bytes((mirror / "subjects/35/35.asf").read_bytes())
+    (folder / "35_01.amc").write_bytes(
+        change_one_value((mirror / "subjects/35/35_01.amc").read_bytes())
+    )
+    monkeypatch.setattr(download.time, "sleep", lambda s: pytest.fail("slept before a retry"))
+    with pytest.raises(DownloadError, match="canonical sha256 mismatch") as caught:
+        fetch(tmp_path / "cmu", str(tmp_path / "mirror"), manifest)
+    assert "attempts" not in str(caught.value)
+    assert files_under(tmp_path / "cmu") == []
 
 
 def test_connection_always_dropped_leaves_nothing(tmp_path, serve, manifest):
@@ -416,7 +475,7 @@ def test_connection_always_dropped_leaves_nothing(tmp_path, serve, manifest):
     server = serve(lambda path, nth, data: ("drop", data) if path == AMC_35_01 else ("ok", data))
     dest = tmp_path / "cmu"
     with pytest.raises(DownloadError) as caught:
-        fetch_trial(35, "35_01", dest, server.url, manifest, **FAST)
+        fetch(dest, server.url, manifest)
     assert not isinstance(caught.value, TrialUnavailable)
     message = str(caught.value)
     assert server.url + AMC_35_01 in message
@@ -431,7 +490,7 @@ def test_corrupted_body_is_rejected_with_expected_and_got_hash(tmp_path, serve, 
     )
     dest = tmp_path / "cmu"
     with pytest.raises(DownloadError) as caught:
-        fetch_trial(35, "35_01", dest, server.url, manifest, **FAST)
+        fetch(dest, server.url, manifest)
     message = str(caught.value)
     assert caught.value.url == server.url + AMC_35_01 and caught.value.url in message
     assert "canonical sha256 mismatch" in message
@@ -446,24 +505,14 @@ def test_wrong_frame_count_is_rejected(tmp_path, serve, manifest):
     lying = {**manifest, (35, "35_01"): ManifestEntry(35, "35_01", "amc", "walk", 359, None, False)}
     server = serve()
     with pytest.raises(DownloadError, match="frame count mismatch: expected 359, got 358"):
-        fetch_trial(35, "35_01", tmp_path, server.url, lying, **FAST)
+        fetch(tmp_path, server.url, lying)
     assert entry.frames == 358 and files_under(tmp_path) == []
 
 
 def test_stalled_server_times_out(tmp_path, serve, manifest):
     server = serve(lambda path, nth, data: ("stall", data))
     with pytest.raises(DownloadError, match="timed out") as caught:
-        fetch_trial(
-            35,
-            "35_01",
-            tmp_path,
-            server.url,
-            manifest,
-            timeout=0.2,
-            retries=1,
-            backoff=0.001,
-            progress=False,
-        )
+        fetch(tmp_path, server.url, manifest, timeout=0.2, retries=1)
     assert server.url + ASF_35 in str(caught.value)
     assert files_under(tmp_path) == []
 
@@ -471,141 +520,68 @@ def test_stalled_server_times_out(tmp_path, serve, manifest):
 def test_http_404_is_trial_unavailable(tmp_path, serve, manifest):
     server = serve()
     with pytest.raises(TrialUnavailable) as caught:
-        fetch_trial(35, "35_14", tmp_path, server.url, manifest, **FAST)
+        fetch(tmp_path, server.url, manifest, "35_14")
     url = server.url + "/subjects/35/35_14.amc"
     assert caught.value.trial == "35_14" and caught.value.looked_at == url
     assert "35_14" in str(caught.value) and url in str(caught.value) and "404" in str(caught.value)
     assert server.count("/subjects/35/35_14.amc") == 1  # not retried
-    assert files_under(tmp_path) == []
+    assert files_under(tmp_path) == []  # no status either: the job fails
 
 
 def test_other_client_errors_are_not_retried(tmp_path, serve, manifest):
     server = serve(lambda path, nth, data: ("status:403", b""))
     with pytest.raises(DownloadError, match="HTTP 403") as caught:
-        fetch_trial(35, "35_01", tmp_path, server.url, manifest, **FAST)
+        fetch(tmp_path, server.url, manifest)
     assert not isinstance(caught.value, TrialUnavailable)
     assert server.count(ASF_35) == 1
 
 
-def test_skip_unavailable_in_dataset_fetch(tmp_path, serve, manifest):
+@pytest.mark.parametrize("by", ["config", "env"])
+def test_skipped_trial_writes_only_status(tmp_path, serve, manifest_file, monkeypatch, by):
     server = serve()
-    dest = tmp_path / "cmu"
-    with pytest.warns(TrialSkippedWarning, match="35_14"):
-        fetched, skipped = fetch_dataset_trials(
-            ["35_01", "35_14", (35, "17")],
-            dest,
-            server.url,
-            manifest,
-            skip_unavailable=True,
-            **FAST,
-        )
-    assert [r.trial for r in fetched] == ["35_01", "35_17"]
-    assert [(s.trial, s.looked_at) for s in skipped] == [
-        ("35_14", server.url + "/subjects/35/35_14.amc")
-    ]
-    assert not (dest / "subjects/35/35_14.amc").exists()
-    with pytest.raises(TrialUnavailable, match="35_14"):
-        fetch_dataset_trials(["35_14"], tmp_path / "strict", server.url, manifest, **FAST)
-
-
-def test_download_trial_to_writes_status(tmp_path, serve, manifest_file, manifest):
-    server = serve()
-    folder = tmp_path / "subjects/35"
-    status_path = tmp_path / "status/35_01.json"
-    status = download_trial_to(
-        35,
-        "35_01",
-        folder / "35_01.amc",
-        folder / "35.asf",
-        status_path,
-        server.url,
-        manifest_file,
-        False,
-        **FAST,
-    )
-    assert json.loads(status_path.read_text()) == status
-    assert status["status"] == "ok" and status["trial"] == "35_01" and status["frames"] == 358
-    assert status["amc_canonical_sha256"] == manifest[35, "35_01"].canonical_sha256
-    assert status["validated_by"] == "canonical_sha256, frames and parse"
-    assert Path(status["amc"]).is_file()
-
-
-def test_download_trial_to_skipped_trial_writes_only_status(
-    tmp_path, serve, manifest_file, monkeypatch
-):
-    server = serve()
-    monkeypatch.setenv("AEDMP_SKIP_UNAVAILABLE", "1")  # enables skipping although config says no
-    folder = tmp_path / "subjects/12"
-    status_path = tmp_path / "status/12_04.json"
+    if by == "env":
+        monkeypatch.setenv("AEDMP_SKIP_UNAVAILABLE", "1")  # enables skipping, config says no
     with pytest.warns(TrialSkippedWarning, match="12_04"):
-        status = download_trial_to(
-            12,
-            "12_04",
-            folder / "12_04.amc",
-            folder / "12.asf",
-            status_path,
-            server.url,
-            manifest_file,
-            False,
-            **FAST,
+        status = fetch(
+            tmp_path, server.url, manifest_file, "12_04", skip_unavailable=by == "config"
         )
-    assert json.loads(status_path.read_text()) == status
-    assert status["status"] == "unavailable" and status["trial"] == "12_04"
-    assert (
-        status["looked_at"] == server.url + "/subjects/12/12_04.amc" and "404" in status["reason"]
-    )
-    assert files_under(tmp_path) == [status_path]  # no AMC, and not even the (available) ASF
-
-
-def test_download_trial_to_without_skip_raises_and_writes_no_status(tmp_path, serve, manifest_file):
-    server = serve()
     status_path = tmp_path / "status/12_04.json"
-    with pytest.raises(TrialUnavailable):
-        download_trial_to(
-            12,
-            "12_04",
-            tmp_path / "12_04.amc",
-            tmp_path / "12.asf",
-            status_path,
-            server.url,
-            manifest_file,
-            False,
-            **FAST,
-        )
-    assert files_under(tmp_path) == []
+    assert json.loads(status_path.read_text()) == status
+    assert status == {
+        "trial": "12_04",
+        "subject": 12,
+        "status": "unavailable",
+        "looked_at": server.url + "/subjects/12/12_04.amc",
+        "reason": "HTTP 404 Not Found",
+    }
+    assert files_under(tmp_path) == [status_path]  # no AMC, and not even the (available) ASF
 
 
 def test_env_mirror_overrides_configured_source(tmp_path, serve, manifest_file, monkeypatch):
     server = serve()
     monkeypatch.setenv("AEDMP_DATA_MIRROR", server.url)
     unreachable = "http://127.0.0.1:9/not-a-mirror"  # discard port: nothing listens
-    status = download_trial_to(
-        35,
-        "35_01",
-        tmp_path / "35_01.amc",
-        tmp_path / "35.asf",
-        tmp_path / "status.json",
-        unreachable,
-        manifest_file,
-        False,
-        **FAST,
-    )
+    status = fetch(tmp_path, unreachable, manifest_file)
     assert status["fetched_from"]["amc"] == server.url + AMC_35_01
     assert server.requests == [ASF_35, AMC_35_01]
+    # env={} (what the workflow's step passes: its params are resolved already) ignores it.
+    with pytest.raises(DownloadError, match="network error"):
+        fetch(tmp_path / "b", unreachable, manifest_file, env={}, retries=0)
 
 
 def test_existing_valid_file_is_not_downloaded_again(tmp_path, serve, manifest):
     server = serve()
-    first = fetch_trial(35, "35_01", tmp_path, server.url, manifest, **FAST)
+    first = fetch(tmp_path, server.url, manifest)
     assert len(server.requests) == 2
-    second = fetch_trial(35, "35_01", tmp_path, server.url, manifest, **FAST)
-    assert len(server.requests) == 2 and second.downloaded == ()
-    assert second.amc_canonical_sha256 == first.amc_canonical_sha256 and second.frames == 358
+    second = fetch(tmp_path, server.url, manifest)
+    assert len(server.requests) == 2
+    assert second == first and second["frames"] == 358
     # An existing file with the wrong content is replaced (and only it is fetched).
-    first.amc_path.write_bytes(change_one_value(first.amc_path.read_bytes()))
-    third = fetch_trial(35, "35_01", tmp_path, server.url, manifest, **FAST)
-    assert server.requests[2:] == [AMC_35_01] and third.downloaded == ("35_01.amc",)
-    assert canonical_sha256(first.amc_path.read_bytes()) == manifest[35, "35_01"].canonical_sha256
+    amc = Path(first["amc"])
+    amc.write_bytes(change_one_value(amc.read_bytes()))
+    fetch(tmp_path, server.url, manifest)
+    assert server.requests[2:] == [AMC_35_01]
+    assert canonical_sha256(amc.read_bytes()) == manifest[35, "35_01"].canonical_sha256
 
 
 def test_unknown_hash_is_validated_by_parsing_with_a_warning(tmp_path, serve, manifest):
@@ -615,9 +591,8 @@ def test_unknown_hash_is_validated_by_parsing_with_a_warning(tmp_path, serve, ma
     }
     server = serve()
     with pytest.warns(UnverifiedDownloadWarning, match="parsing only"):
-        result = fetch_trial(35, "35_01", tmp_path, server.url, unknown, **FAST)
-    assert not result.verified_by_hash and result.frames == 358
-    assert result.status()["validated_by"] == "parse only"
+        status = fetch(tmp_path, server.url, unknown)
+    assert status["validated_by"] == "parse only" and status["frames"] == 358
     # Parsing still rejects a body that is not an AMC of this skeleton.
     broken = serve(
         lambda path, nth, data: (
@@ -628,5 +603,5 @@ def test_unknown_hash_is_validated_by_parsing_with_a_warning(tmp_path, serve, ma
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UnverifiedDownloadWarning)
         with pytest.raises(DownloadError, match="does not parse"):
-            fetch_trial(35, "35_01", tmp_path / "b", broken.url, unknown, **FAST)
+            fetch(tmp_path / "b", broken.url, unknown)
     assert files_under(tmp_path / "b") == []

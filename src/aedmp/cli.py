@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 from aedmp.atomic import atomic_path
 from aedmp.data.errors import ParseError
@@ -157,8 +158,114 @@ def add_export_amc(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(handler=run_export_amc)
 
 
+def run_download(args: argparse.Namespace) -> int:
+    """Fetch one CMU trial into ``--dest-root`` in CMU's layout and write its status JSON.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options of :func:`add_download`.
+
+    Returns
+    -------
+    int
+        :data:`EXIT_OK`, also for a trial skipped as unavailable; :data:`EXIT_BAD_INPUT`
+        with a one-line message on stderr when the download fails (nothing is written).
+    """
+    import os
+
+    from aedmp.data.download import MIRROR_ENV_VAR, DownloadError, download_trial_to
+    from aedmp.data.manifest import asf_file_name, split_trial_id, subject_dir_name
+
+    env = dict(os.environ)
+    if args.source is not None:
+        env.pop(MIRROR_ENV_VAR, None)  # a source given on the command line wins
+    try:
+        subject, trial_id = split_trial_id(args.trial)
+        folder = args.dest_root / "subjects" / subject_dir_name(subject)
+        status = download_trial_to(
+            subject,
+            trial_id,
+            amc_out=folder / f"{trial_id}.amc",
+            asf_out=folder / asf_file_name(subject),
+            status_out=args.status_out,
+            source=args.source,
+            manifest_path=args.manifest,
+            skip_unavailable=args.skip_unavailable,
+            timeout=args.timeout,
+            retries=args.retries,
+            progress=not args.no_progress,
+            env=env,
+        )
+    except (DownloadError, ValueError) as exc:  # ValueError: a bad trial id or source
+        print(f"aedmp {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(f"{trial_id}: {status['status']}", file=sys.stderr)
+    return EXIT_OK
+
+
+def add_download(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``aedmp download``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``aedmp`` parser's subcommands.
+    """
+    from aedmp.data.download import CMU_BASE_URL, DEFAULT_DEST_ROOT
+
+    parser = subparsers.add_parser(
+        "download",
+        help="fetch one CMU trial (AMC + subject ASF), validate it, write its status JSON",
+        description="Fetch TRIAL's AMC and its subject's ASF into DEST_ROOT/subjects/NN/, "
+        "validated against the manifest (canonical hash, frame count) and by parsing, and "
+        "write the status JSON last. Nothing is written when the download fails; an "
+        "unavailable trial fails too, unless --skip-unavailable (or "
+        "AEDMP_SKIP_UNAVAILABLE=1), which writes an 'unavailable' status instead.",
+    )
+    parser.add_argument("trial", metavar="TRIAL", help="CMU trial id, e.g. 35_01")
+    parser.add_argument(
+        "--status-out", required=True, type=Path, metavar="STATUS.json", help="status file"
+    )
+    parser.add_argument(
+        "--dest-root",
+        type=Path,
+        default=DEFAULT_DEST_ROOT,
+        help=f"CMU-layout folder for the AMC and ASF (default: {DEFAULT_DEST_ROOT})",
+    )
+    parser.add_argument(
+        "--source",
+        default=None,
+        help="folder, file:// or http(s) mirror URL "
+        f"(default: $AEDMP_DATA_MIRROR if set, else {CMU_BASE_URL})",
+    )
+    parser.add_argument(
+        "--manifest",
+        type=Path,
+        default=Path("config/manifest.tsv"),
+        help="manifest of hashes and frame counts (default: config/manifest.tsv)",
+    )
+    parser.add_argument(
+        "--skip-unavailable",
+        action="store_true",
+        help="write an 'unavailable' status instead of failing when the source lacks TRIAL",
+    )
+    parser.add_argument(
+        "--timeout", type=float, default=30, help="socket timeout in seconds (default 30)"
+    )
+    parser.add_argument(
+        "--retries", type=int, default=4, help="further attempts per file (default 4)"
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    parser.set_defaults(handler=run_download)
+
+
 #: Registration of subcommands: each adds its parser and sets ``handler``.
-SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_convert, add_export_amc]
+SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
+    add_convert,
+    add_export_amc,
+    add_download,
+]
 
 
 def build_parser() -> argparse.ArgumentParser:

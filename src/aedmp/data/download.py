@@ -39,39 +39,23 @@ absent from a local mirror, is not retried: it raises :class:`TrialUnavailable`,
 names the trial and where it looked. With ``skip_unavailable`` (configuration, or
 ``AEDMP_SKIP_UNAVAILABLE=1``) such trials are skipped with a :class:`TrialSkippedWarning`.
 
-Snakemake
----------
+Workflow
+--------
 Snakemake requires every declared output of a job to exist afterwards, and a skipped trial
-has no AMC. So the download rule declares one output per trial, a status JSON
-``resources/cmu/status/{trial}.json``, and :func:`download_trial_to` writes the AMC and ASF
-beside it under ``resources/cmu/subjects/<NN>/`` (undeclared; the ASF is shared by the
-subject's trials, which is safe because each writer renames a complete, validated file
-into place) and the status file last, atomically::
-
-    rule download_trial:
-        input: manifest="config/manifest.tsv"
-        output: "resources/cmu/status/{trial}.json"
-        run:
-            from aedmp.data.download import download_trial_to
-            subject = wildcards.trial.split("_")[0]  # "35" of "35_01", padded like CMU's
-            folder = f"resources/cmu/subjects/{subject}"
-            download_trial_to(
-                subject, wildcards.trial,
-                amc_out=f"{folder}/{wildcards.trial}.amc", asf_out=f"{folder}/{subject}.asf",
-                status_out=output[0], source=config["data"]["source"],
-                manifest_path=input.manifest,
-                skip_unavailable=config["data"]["skip_unavailable"])
-
-(``source``/``skip_unavailable`` are configuration values here; a caller that has already
-applied the environment passes ``env={}``), or the same from a shell rule:
-``python -m aedmp.data.download TRIAL --status-out ...``.
-Downstream rules take the status files as input and use the ``amc``/``asf`` paths of those
-whose ``status`` is ``"ok"``.
+has no AMC. So the rule ``download_trial`` (``workflow/rules/download.smk``) declares one
+output per trial, the status JSON ``resources/cmu/status/{trial}.json``; its step
+(:func:`aedmp.steps.data.download_trial`) calls :func:`download_trial_to`, which writes the
+AMC and ASF under ``resources/cmu/subjects/<NN>/`` (undeclared; the ASF is shared by the
+subject's trials, which is safe because each writer renames a complete, validated file into
+place) and the status file last, atomically. The rule's params carry the source and skip
+flag already resolved against the environment, so that a change of either reruns the
+download, and the step passes ``env={}``. Downstream rules take the status files as input
+and use the ``amc``/``asf`` paths of those whose ``status`` is ``"ok"``. The same from a
+shell: ``aedmp download TRIAL --status-out ...`` (:mod:`aedmp.cli`).
 """
 
 from __future__ import annotations
 
-import argparse
 import http.client
 import os
 import sys
@@ -80,8 +64,8 @@ import urllib.error
 import urllib.parse
 import urllib.request
 import warnings
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -95,7 +79,6 @@ from aedmp.data.manifest import (
     canonical_sha256,
     load_manifest,
     normalise_trial_id,
-    split_trial_id,
     subject_dir_name,
 )
 
@@ -114,7 +97,22 @@ _FALSE_WORDS = frozenset({"", "0", "false", "no", "off"})
 
 
 class DownloadError(RuntimeError):
-    """A file could not be fetched or did not validate; ``url`` says which."""
+    """A file could not be fetched or did not validate.
+
+    Parameters
+    ----------
+    url : str
+        The URL or path of the file.
+    message : str
+        What went wrong (the last error, after any retries).
+
+    Attributes
+    ----------
+    url : str
+        As given.
+    detail : str
+        ``message``; ``str(error)`` is ``"{url}: {message}"``.
+    """
 
     def __init__(self, url: str, message: str) -> None:
         super().__init__(f"{url}: {message}")
@@ -123,7 +121,17 @@ class DownloadError(RuntimeError):
 
 
 class TrialUnavailable(DownloadError):
-    """The source does not have the trial (HTTP 404/410, or the file is absent)."""
+    """The source does not have the trial (HTTP 404/410, or the file is absent).
+
+    Parameters
+    ----------
+    trial : str
+        The trial id, e.g. ``"35_14"``.
+    looked_at : str
+        The URL or path that was missing.
+    reason : str
+        The source's answer, e.g. ``"HTTP 404 Not Found"`` or ``"no such file"``.
+    """
 
     def __init__(self, trial: str, looked_at: str, reason: str) -> None:
         super().__init__(looked_at, f"trial {trial} is unavailable there ({reason})")
@@ -153,13 +161,21 @@ class _RetryableError(Exception):
 
 @dataclass(frozen=True)
 class Source:
-    """Where files come from: a local folder or an http(s) base URL, both in CMU's layout."""
+    """Where files come from: a local folder or an http(s) base URL, both in CMU's layout.
 
-    location: str  # folder path, or base URL without a trailing slash
+    Attributes
+    ----------
+    location : str
+        Absolute folder path, or base URL without a trailing slash.
+    is_local : bool
+        True for a folder.
+    """
+
+    location: str
     is_local: bool
 
     def locate(self, relative_path: str) -> str:
-        """The path or URL of ``subjects/...`` in this source."""
+        """The path or URL of ``relative_path`` (``subjects/...``) in this source."""
         if self.is_local:
             return str(Path(self.location) / relative_path)
         return f"{self.location}/{urllib.parse.quote(relative_path)}"
@@ -174,9 +190,23 @@ CMU_SOURCE = Source(CMU_BASE_URL, is_local=False)
 def parse_source(value: str | os.PathLike | Source | None) -> Source:
     """Turn a source setting into a :class:`Source` (no environment lookup).
 
-    ``None``, ``""`` or ``"cmu"`` mean CMU's site; ``http://``/``https://`` a mirror URL;
-    ``file://`` or anything else a local folder, which must exist (a missing folder would
-    otherwise make every trial look unavailable, and with skipping, vanish silently).
+    Parameters
+    ----------
+    value : str, path-like, Source or None
+        ``None``, ``""`` or ``"cmu"``: CMU's site; ``http://``/``https://``: a mirror URL;
+        ``file://`` or anything else: a local folder.
+
+    Returns
+    -------
+    Source
+
+    Raises
+    ------
+    DownloadError
+        A local folder that does not exist (it would otherwise make every trial look
+        unavailable and, with skipping, vanish silently).
+    ValueError
+        A URL scheme other than ``file``, ``http`` and ``https``.
     """
     if isinstance(value, Source):
         return value
@@ -202,7 +232,19 @@ def parse_source(value: str | os.PathLike | Source | None) -> Source:
 def resolve_source(
     config_value: str | os.PathLike | None, env: Mapping[str, str] = os.environ
 ) -> Source:
-    """The source to use: ``$AEDMP_DATA_MIRROR`` if set and non-empty, else ``config_value``."""
+    """The source to use: ``$AEDMP_DATA_MIRROR`` if set and non-empty, else ``config_value``.
+
+    Parameters
+    ----------
+    config_value : str, path-like or None
+        The configured source, as for :func:`parse_source`.
+    env : mapping, default ``os.environ``
+        The environment to read ``AEDMP_DATA_MIRROR`` from.
+
+    Returns
+    -------
+    Source
+    """
     override = env.get(MIRROR_ENV_VAR, "").strip()
     return parse_source(override or config_value)
 
@@ -221,160 +263,36 @@ def _as_bool(value: Any, what: str) -> bool:
 
 
 def skip_unavailable_from_env(config_value: Any, env: Mapping[str, str] = os.environ) -> bool:
-    """The config's ``skip_unavailable``, switched on (never off) by ``AEDMP_SKIP_UNAVAILABLE=1``."""
+    """The configured ``skip_unavailable``, switched on (never off) by the environment.
+
+    Parameters
+    ----------
+    config_value : bool, str or None
+        The configuration value (``1``/``0``, ``true``/``false``, ``yes``/``no`` as text).
+    env : mapping, default ``os.environ``
+        ``AEDMP_SKIP_UNAVAILABLE=1`` there enables skipping.
+
+    Returns
+    -------
+    bool
+
+    Raises
+    ------
+    ValueError
+        A value that is not a boolean word.
+    """
     from_env = _as_bool(env.get(SKIP_UNAVAILABLE_ENV_VAR), f"${SKIP_UNAVAILABLE_ENV_VAR}")
     return from_env or _as_bool(config_value, "skip_unavailable")
 
 
-# ----------------------------------------------------------------------------- results
-
-
-@dataclass(frozen=True)
-class FetchResult:
-    """A trial that is in place and valid."""
-
-    subject: int
-    trial: str
-    amc_path: Path
-    asf_path: Path
-    amc_location: str  # URL or path it was fetched from
-    asf_location: str
-    frames: int
-    amc_canonical_sha256: str
-    asf_canonical_sha256: str
-    verified_by_hash: bool  # False: the manifest knew no hash, validated by parsing only
-    downloaded: tuple[str, ...] = field(default=())  # file names transferred this time
-
-    def status(self) -> dict[str, Any]:
-        """The status-file content for this trial."""
-        return {
-            "trial": self.trial,
-            "subject": self.subject,
-            "status": "ok",
-            "amc": str(self.amc_path),
-            "asf": str(self.asf_path),
-            "frames": self.frames,
-            "amc_canonical_sha256": self.amc_canonical_sha256,
-            "asf_canonical_sha256": self.asf_canonical_sha256,
-            "validated_by": "canonical_sha256, frames and parse"
-            if self.verified_by_hash
-            else "parse only",
-            "fetched_from": {"amc": self.amc_location, "asf": self.asf_location},
-        }
-
-
-@dataclass(frozen=True)
-class SkippedTrial:
-    """A trial the source does not have, skipped with ``skip_unavailable``."""
-
-    subject: int
-    trial: str
-    looked_at: str
-    reason: str
-
-    def status(self) -> dict[str, Any]:
-        return {
-            "trial": self.trial,
-            "subject": self.subject,
-            "status": "unavailable",
-            "looked_at": self.looked_at,
-            "reason": self.reason,
-        }
+# ----------------------------------------------------------------------------- fetching
 
 
 @dataclass(frozen=True)
 class _ValidatedFile:
     data: bytes
     canonical_sha256: str
-    parsed: Any  # Skeleton or Motion
-
-
-# ----------------------------------------------------------------------------- fetching
-
-
-def fetch_trial(
-    subject: int | str,
-    trial: int | str,
-    dest_root: str | os.PathLike = DEFAULT_DEST_ROOT,
-    source: Source | str | os.PathLike | None = None,
-    manifest: Manifest | str | os.PathLike | None = None,
-    *,
-    timeout: float = 30,
-    retries: int = 4,
-    backoff: float = 1.0,
-    progress: bool = True,
-) -> FetchResult:
-    """Fetch a trial's AMC and its subject's ASF into ``dest_root/subjects/NN/``.
-
-    ``trial`` is ``"35_01"``, ``"01"`` or 1. ``source`` is a :class:`Source` or a setting for
-    :func:`parse_source` (``None``: CMU's site; use :func:`resolve_source` to honour
-    ``$AEDMP_DATA_MIRROR``). ``manifest`` is a loaded manifest, a path to one, or ``None``
-    (validate by parsing only). ``timeout`` is the socket timeout in seconds for each
-    connect and read; ``retries`` the number of further attempts per file.
-    Raises :class:`TrialUnavailable` or :class:`DownloadError`; writes nothing then.
-    """
-    subject_number, trial_id = normalise_trial_id(subject, trial)
-    folder = Path(dest_root) / "subjects" / subject_dir_name(subject_number)
-    return _fetch_trial_to(
-        subject_number,
-        trial_id,
-        amc_path=folder / f"{trial_id}.amc",
-        asf_path=folder / asf_file_name(subject_number),
-        source=parse_source(source),
-        manifest=_as_manifest(manifest),
-        timeout=timeout,
-        retries=retries,
-        backoff=backoff,
-        progress=progress,
-    )
-
-
-def fetch_dataset_trials(
-    trials: Iterable[str | tuple[int | str, int | str]],
-    dest_root: str | os.PathLike = DEFAULT_DEST_ROOT,
-    source: Source | str | os.PathLike | None = None,
-    manifest: Manifest | str | os.PathLike | None = None,
-    *,
-    skip_unavailable: bool = False,
-    timeout: float = 30,
-    retries: int = 4,
-    backoff: float = 1.0,
-    progress: bool = True,
-) -> tuple[list[FetchResult], list[SkippedTrial]]:
-    """Fetch several trials (``"35_01"`` or ``(35, "01")``); return ``(fetched, skipped)``.
-
-    Without ``skip_unavailable`` the first unavailable trial raises :class:`TrialUnavailable`
-    (trials fetched before it stay in place: each is complete and valid). With it, each
-    unavailable trial is skipped with a :class:`TrialSkippedWarning` and nothing is written
-    for it. Any other failure raises :class:`DownloadError`.
-    """
-    resolved_source = parse_source(source)
-    loaded_manifest = _as_manifest(manifest)
-    fetched: list[FetchResult] = []
-    skipped: list[SkippedTrial] = []
-    for item in trials:
-        subject, trial_id = (
-            split_trial_id(item) if isinstance(item, str) else normalise_trial_id(*item)
-        )
-        try:
-            fetched.append(
-                fetch_trial(
-                    subject,
-                    trial_id,
-                    dest_root,
-                    resolved_source,
-                    loaded_manifest,
-                    timeout=timeout,
-                    retries=retries,
-                    backoff=backoff,
-                    progress=progress,
-                )
-            )
-        except TrialUnavailable as exc:
-            if not skip_unavailable:
-                raise
-            skipped.append(_skip(subject, trial_id, exc))
-    return fetched, skipped
+    parsed: Any  # Skeleton or Motion; None for a file reused from disk
 
 
 def download_trial_to(
@@ -383,8 +301,8 @@ def download_trial_to(
     amc_out: str | os.PathLike,
     asf_out: str | os.PathLike,
     status_out: str | os.PathLike,
-    source: str | os.PathLike | None,
-    manifest_path: str | os.PathLike | None,
+    source: str | os.PathLike | Source | None,
+    manifest_path: Manifest | str | os.PathLike | None,
     skip_unavailable: Any = False,
     *,
     timeout: float = 30,
@@ -393,22 +311,60 @@ def download_trial_to(
     progress: bool = True,
     env: Mapping[str, str] = os.environ,
 ) -> dict[str, Any]:
-    """Snakemake entry: fetch one trial to explicit paths, then write its status JSON.
+    """Fetch one trial's AMC and its subject's ASF to the given paths, then write its status.
 
-    ``source`` and ``skip_unavailable`` are *configuration values*: ``$AEDMP_DATA_MIRROR``
-    overrides the source and ``$AEDMP_SKIP_UNAVAILABLE=1`` enables skipping. The status file
-    (written last, atomically) holds ``{"trial", "status": "ok", "amc", "asf", "frames",
-    hashes, ...}`` or, for a skipped trial, ``{"trial", "status": "unavailable", "looked_at",
-    "reason"}`` and then no AMC or ASF is written. Returns the status. Without skipping, an
-    unavailable trial raises :class:`TrialUnavailable` and no status file is written, so the
-    job fails.
+    Parameters
+    ----------
+    subject : int or str
+        Subject number, e.g. ``35``.
+    trial : int or str
+        ``"35_01"``, ``"01"`` or ``1``.
+    amc_out, asf_out : path-like
+        Where the AMC and the subject's ASF go (folders are created).
+    status_out : path-like
+        The status JSON, written last and atomically.
+    source : str, path-like, Source or None
+        The configured source (see :func:`parse_source`); ``$AEDMP_DATA_MIRROR`` in ``env``
+        overrides it.
+    manifest_path : path-like, manifest or None
+        The manifest file (or an already loaded manifest); ``None`` validates by parsing
+        only.
+    skip_unavailable : bool or str, default False
+        The configured flag; ``$AEDMP_SKIP_UNAVAILABLE=1`` in ``env`` switches it on.
+    timeout : float, default 30
+        Socket timeout in seconds for each connect and read.
+    retries : int, default 4
+        Further attempts per file after a retryable failure (not for a local folder).
+    backoff : float, default 1.0
+        Seconds before the first retry; doubled for each further one.
+    progress : bool, default True
+        Show the download progress on stderr.
+    env : mapping, default ``os.environ``
+        The environment; pass ``{}`` where ``source``/``skip_unavailable`` are already
+        resolved against it.
+
+    Returns
+    -------
+    dict
+        The status written: ``{"trial", "subject", "status": "ok", "amc", "asf", "frames",
+        "amc_canonical_sha256", "asf_canonical_sha256", "validated_by", "fetched_from"}``,
+        or for a skipped trial ``{"trial", "subject", "status": "unavailable",
+        "looked_at", "reason"}``, and then no AMC or ASF is written.
+
+    Raises
+    ------
+    TrialUnavailable
+        The source lacks the trial and skipping is off; no file is written, so the job
+        fails.
+    DownloadError
+        Any other failure, after the retries; no file is written.
     """
     subject_number, trial_id = normalise_trial_id(subject, trial)
     resolved_source = resolve_source(source, env)
     skip = skip_unavailable_from_env(skip_unavailable, env)
     manifest = _as_manifest(manifest_path)
     try:
-        result = _fetch_trial_to(
+        status = _fetch_trial_to(
             subject_number,
             trial_id,
             amc_path=Path(amc_out),
@@ -420,25 +376,27 @@ def download_trial_to(
             backoff=backoff,
             progress=progress,
         )
-        status = result.status()
     except TrialUnavailable as exc:
         if not skip:
             raise
-        status = _skip(subject_number, trial_id, exc).status()
+        warnings.warn(
+            f"skipping trial {trial_id}: unavailable at {exc.looked_at} ({exc.reason})",
+            TrialSkippedWarning,
+            stacklevel=2,
+        )
+        status = {
+            "trial": trial_id,
+            "subject": subject_number,
+            "status": "unavailable",
+            "looked_at": exc.looked_at,
+            "reason": exc.reason,
+        }
     write_json_atomic(status_out, status)
     return status
 
 
-def _skip(subject: int, trial_id: str, exc: TrialUnavailable) -> SkippedTrial:
-    warnings.warn(
-        f"skipping trial {trial_id}: unavailable at {exc.looked_at} ({exc.reason})",
-        TrialSkippedWarning,
-        stacklevel=3,
-    )
-    return SkippedTrial(subject, trial_id, exc.looked_at, exc.reason)
-
-
 def _as_manifest(manifest: Manifest | str | os.PathLike | None) -> Manifest:
+    """A loaded manifest, loaded from a path, or empty for ``None``."""
     if manifest is None:
         return {}
     if isinstance(manifest, Mapping):
@@ -458,7 +416,8 @@ def _fetch_trial_to(
     retries: int,
     backoff: float,
     progress: bool,
-) -> FetchResult:
+) -> dict[str, Any]:
+    """Validate both files in memory, write them, return the ``"ok"`` status."""
     # Imported here: the parsers are only needed once something is fetched.
     from aedmp.data.amc import parse_amc_text
     from aedmp.data.asf import parse_asf_text
@@ -481,7 +440,6 @@ def _fetch_trial_to(
     # Everything is validated in memory first, and written only once both files are good.
     asf_kept = _reusable_bytes(asf_path, asf_entry)
     amc_kept = _reusable_bytes(amc_path, amc_entry)
-    downloaded: list[str] = []
 
     if asf_kept is not None:
         asf = _ValidatedFile(asf_kept, asf_entry.canonical_sha256, None)
@@ -495,7 +453,6 @@ def _fetch_trial_to(
             attempts,
             backoff,
         )
-        downloaded.append(asf_path.name)
         if asf_entry is None or asf_entry.canonical_sha256 is None:
             warn_unverified(asf_location, asf_entry)
 
@@ -518,7 +475,6 @@ def _fetch_trial_to(
             backoff,
         )
         frames = amc.parsed.n_frames
-        downloaded.append(amc_path.name)
         if amc_entry is None or amc_entry.canonical_sha256 is None:
             warn_unverified(amc_location, amc_entry)
 
@@ -526,21 +482,21 @@ def _fetch_trial_to(
         write_bytes_atomic(asf_path, asf.data)
     if amc_kept is None:
         write_bytes_atomic(amc_path, amc.data)
-    return FetchResult(
-        subject=subject,
-        trial=trial_id,
-        amc_path=amc_path,
-        asf_path=asf_path,
-        amc_location=amc_location,
-        asf_location=asf_location,
-        frames=frames,
-        amc_canonical_sha256=amc.canonical_sha256,
-        asf_canonical_sha256=asf.canonical_sha256,
-        verified_by_hash=bool(
-            asf_entry and asf_entry.canonical_sha256 and amc_entry and amc_entry.canonical_sha256
-        ),
-        downloaded=tuple(downloaded),
+    verified_by_hash = bool(
+        asf_entry and asf_entry.canonical_sha256 and amc_entry and amc_entry.canonical_sha256
     )
+    return {
+        "trial": trial_id,
+        "subject": subject,
+        "status": "ok",
+        "amc": str(amc_path),
+        "asf": str(asf_path),
+        "frames": frames,
+        "amc_canonical_sha256": amc.canonical_sha256,
+        "asf_canonical_sha256": asf.canonical_sha256,
+        "validated_by": "canonical_sha256, frames and parse" if verified_by_hash else "parse only",
+        "fetched_from": {"amc": amc_location, "asf": asf_location},
+    }
 
 
 def _reusable_bytes(path: Path, entry: ManifestEntry | None) -> bytes | None:
@@ -589,6 +545,7 @@ def _fetch_validated(
 def _validate(
     data: bytes, location: str, parse: Callable[[str], Any], entry: ManifestEntry | None
 ) -> _ValidatedFile:
+    """Decode, hash and parse ``data``; raise _RetryableError naming every mismatch."""
     try:
         text = decode_text(data, location)
     except ParseError as exc:
@@ -622,6 +579,7 @@ def _validate(
 
 
 def _retrieve(source: Source, location: str, timeout: float, progress: bool) -> bytes:
+    """The bytes at ``location``: read from a local folder, or fetched over http(s)."""
     if source.is_local:
         path = Path(location)
         if not path.is_file():
@@ -634,22 +592,30 @@ def _retrieve(source: Source, location: str, timeout: float, progress: bool) -> 
 
 
 def _http_get(url: str, timeout: float, progress: bool) -> bytes:
-    """GET ``url``; raise _NotFound (404/410), _RetryableError or DownloadError."""
+    """GET ``url`` (with a progress bar on stderr); raise _NotFound (404/410),
+    _RetryableError or DownloadError."""
+    from tqdm import tqdm  # imported here: the Snakefile imports this module at parse time
+
     request = urllib.request.Request(url, headers={"User-Agent": USER_AGENT})
     try:
         with urllib.request.urlopen(request, timeout=timeout) as response:
             length_header = response.headers.get("Content-Length")
             expected = int(length_header) if length_header and length_header.isdigit() else None
-            meter = _ProgressMeter(url.rsplit("/", 1)[-1], expected, progress)
             chunks: list[bytes] = []
             received = 0
-            try:
+            with tqdm(
+                total=expected,
+                unit="B",
+                unit_scale=True,
+                desc=url.rsplit("/", 1)[-1],
+                file=sys.stderr,
+                leave=False,
+                disable=not progress,
+            ) as bar:
                 while chunk := response.read(_CHUNK_BYTES):
                     chunks.append(chunk)
                     received += len(chunk)
-                    meter.update(received)
-            finally:
-                meter.close()
+                    bar.update(len(chunk))
     except urllib.error.HTTPError as exc:
         exc.close()
         status = f"HTTP {exc.code} {exc.reason}"
@@ -670,104 +636,3 @@ def _http_get(url: str, timeout: float, progress: bool) -> bytes:
     if expected is not None and received != expected:
         raise _RetryableError(f"truncated body: got {received} of {expected} bytes")
     return b"".join(chunks)
-
-
-class _ProgressMeter:
-    """Bytes and percent on stderr: a tqdm bar if tqdm is installed, else a few lines."""
-
-    def __init__(self, label: str, total: int | None, enabled: bool) -> None:
-        self._label, self._total, self._enabled = label, total, enabled
-        self._bar = None
-        self._next_percent = 25
-        self._received = 0
-        if not enabled:
-            return
-        try:
-            from tqdm import tqdm
-        except ImportError:
-            return
-        self._bar = tqdm(
-            total=total, unit="B", unit_scale=True, desc=label, file=sys.stderr, leave=False
-        )
-
-    def update(self, received: int) -> None:
-        if not self._enabled:
-            return
-        if self._bar is not None:
-            self._bar.update(received - self._received)
-        elif self._total:
-            percent = 100 * received // self._total
-            if percent >= self._next_percent:
-                print(
-                    f"{self._label}: {received}/{self._total} bytes ({percent}%)", file=sys.stderr
-                )
-                self._next_percent = (percent // 25 + 1) * 25
-        self._received = received
-
-    def close(self) -> None:
-        if self._bar is not None:
-            self._bar.close()
-        elif self._enabled and not self._total:
-            print(f"{self._label}: {self._received} bytes", file=sys.stderr)
-
-
-# ----------------------------------------------------------------------------- CLI
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m aedmp.data.download",
-        description="Fetch one CMU trial (AMC + subject ASF), validate it, write its status JSON.",
-    )
-    parser.add_argument("trial", help="CMU trial id, e.g. 35_01")
-    parser.add_argument("--status-out", required=True, type=Path)
-    parser.add_argument(
-        "--dest-root",
-        type=Path,
-        default=DEFAULT_DEST_ROOT,
-        help="CMU-layout folder for the AMC/ASF (default: resources/cmu)",
-    )
-    parser.add_argument(
-        "--source",
-        default=None,
-        help=f"folder, file:// or http(s) mirror URL (default: {CMU_BASE_URL}; "
-        f"${MIRROR_ENV_VAR} overrides)",
-    )
-    parser.add_argument("--manifest", type=Path, default=Path("config/manifest.tsv"))
-    parser.add_argument(
-        "--skip-unavailable",
-        action="store_true",
-        help=f"write an 'unavailable' status instead of failing (or ${SKIP_UNAVAILABLE_ENV_VAR}=1)",
-    )
-    parser.add_argument("--timeout", type=float, default=30)
-    parser.add_argument("--retries", type=int, default=4)
-    parser.add_argument("--backoff", type=float, default=1.0)
-    parser.add_argument("--no-progress", action="store_true")
-    args = parser.parse_args(argv)
-
-    subject, trial_id = split_trial_id(args.trial)
-    folder = args.dest_root / "subjects" / subject_dir_name(subject)
-    try:
-        status = download_trial_to(
-            subject,
-            trial_id,
-            amc_out=folder / f"{trial_id}.amc",
-            asf_out=folder / asf_file_name(subject),
-            status_out=args.status_out,
-            source=args.source,
-            manifest_path=args.manifest,
-            skip_unavailable=args.skip_unavailable,
-            timeout=args.timeout,
-            retries=args.retries,
-            backoff=args.backoff,
-            progress=not args.no_progress,
-        )
-    except DownloadError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    print(f"{trial_id}: {status['status']}", file=sys.stderr)
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
