@@ -215,7 +215,7 @@ def test_hand_made_defect_reports_file_and_line(
 
 def test_truncated_last_frame_and_empty_file(amc35_text: str, skeleton35) -> None:
     lines = amc35_text.split("\r\n")
-    cut = "\r\n".join(lines[:20])  # frame 1 stops after line 20 (lhumerus)
+    cut = "\r\n".join(lines[:20]) + "\r\n"  # frame 1 stops after line 20 (lhumerus)
     with pytest.raises(ParseError) as info:
         parse_amc_text(cut, skeleton35, source="cut.amc")
     assert info.value.line == 21 and info.value.got is None
@@ -223,13 +223,15 @@ def test_truncated_last_frame_and_empty_file(amc35_text: str, skeleton35) -> Non
         str(info.value)
         == "cut.amc:21: expected a line for bone 'lfemur' in frame 1, got end of input"
     )
-    cut = "\r\n".join(lines[: HEADER_LINES + LINES_PER_FRAME + 20])  # frame 2 stops after lhand
+    cut = (
+        "\r\n".join(lines[: HEADER_LINES + LINES_PER_FRAME + 20]) + "\r\n"
+    )  # frame 2 stops after lhand
     with pytest.raises(
         ParseError, match=r"^<string>:54: expected a line for bone 'lfingers' in frame 2"
     ):
         parse_amc_text(cut, skeleton35)
     with pytest.raises(ParseError, match="at least one frame"):
-        parse_amc_text("\r\n".join(lines[:HEADER_LINES]), skeleton35)
+        parse_amc_text("\r\n".join(lines[:HEADER_LINES]) + "\r\n", skeleton35)
 
 
 def test_missing_file_is_an_oserror(tmp_path: Path, skeleton35) -> None:

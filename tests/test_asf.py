@@ -165,16 +165,16 @@ def test_hand_made_defect_reports_file_and_line(
 
 def test_missing_section_and_unterminated_blocks(asf35_text: str) -> None:
     lines = asf35_text.split("\r\n")
-    without_hierarchy = "\r\n".join(lines[: lines.index(":hierarchy")])
+    without_hierarchy = "\r\n".join(lines[: lines.index(":hierarchy")]) + "\r\n"
     with pytest.raises(
         ParseError, match=r"^<string>: expected a :hierarchy section, got end of input$"
     ):
         parse_asf_text(without_hierarchy)
     with pytest.raises(ParseError) as info:
-        parse_asf_text("\r\n".join(lines[:-2]))  # hierarchy 'end' (and the final '') cut off
+        parse_asf_text("\r\n".join(lines[:-2]) + "\r\n")  # hierarchy 'end' cut off
     assert "'end' closing the hierarchy block begun at line 313" in info.value.expected
     assert info.value.got is None
-    cut_in_bone = "\r\n".join(lines[:31])  # inside lfemur's block
+    cut_in_bone = "\r\n".join(lines[:31]) + "\r\n"  # inside lfemur's block
     with pytest.raises(ParseError) as info:
         parse_asf_text(cut_in_bone, source="cut.asf")
     assert "closing the bone block begun at line 25" in info.value.expected

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import math
 import os
-from collections.abc import Mapping
+import re
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import aedmp
 
@@ -42,3 +45,140 @@ def source_modules(*modules: str) -> list[str]:
         else:
             raise FileNotFoundError(f"aedmp module {module!r} not found under {PACKAGE_DIR}")
     return sorted(str(p) for p in paths)
+
+
+# ----------------------------------------------------------------------------- config checks
+
+#: A dataset name: it becomes part of output paths (``results/data/NAME.npz``).
+DATASET_NAME_RE = re.compile(r"[a-z][a-z0-9_]*")
+#: A CMU trial id ``SS_TT``: subject without leading zero, two-digit trial number.
+TRIAL_ID_RE = re.compile(r"[1-9][0-9]*_[0-9]{2}")
+#: Datasets the rule files refer to by name, and what for.
+WORKFLOW_DATASETS = {
+    "walking": "Figs 3-5, the III-C generation's source and the walking_model protocol",
+    "jogging": "the III-C generation (its trials are the jogging sequences)",
+    "walking_jogging": "the III-C generation (one model on walking and jogging)",
+    "punching": "the III-F goal change",
+}
+
+
+class ConfigError(ValueError):
+    """A configuration that passed the schema but cannot be run; one line per problem,
+    each starting with the key (``datasets.walking.eval_trial: ...``)."""
+
+    def __init__(self, problems: Sequence[str]) -> None:
+        self.problems = list(problems)
+        super().__init__("invalid configuration:\n" + "\n".join(self.problems))
+
+
+def check_config_references(config: Mapping[str, Any]) -> None:
+    """Check what the schema cannot: names, exact trial ids, finite numbers, cross-references.
+
+    ``config`` is the workflow configuration after schema validation (defaults filled).
+    Checked: dataset names match ``[a-z][a-z0-9_]*`` and trial ids ``[1-9][0-9]*_[0-9]{2}``
+    exactly (the schema's ``$`` also accepts a final newline); every number is finite; the
+    datasets of :data:`WORKFLOW_DATASETS` exist; each ``eval_trial`` is one of its dataset's
+    ``trials``; ``table1_movements`` and ``imputation.dataset`` name datasets;
+    ``imputation.test_trials`` are trials of that dataset and leave at least one for
+    training; ``experiments.generation_source_trial`` is a walking trial of the generation
+    dataset; frame indices are within ``preprocess.frames``.
+
+    Raises
+    ------
+    ConfigError
+        Listing every problem found, each naming its key.
+    """
+    problems: list[str] = []
+    problems += _non_finite_numbers(config, "")
+    datasets = config["datasets"]
+    for name, spec in datasets.items():
+        key = f"datasets.{name}"
+        if not (isinstance(name, str) and DATASET_NAME_RE.fullmatch(name)):
+            problems.append(f"datasets: name {name!r} is not [a-z][a-z0-9_]* (it names files)")
+        for index, trial in enumerate(spec["trials"]):
+            problems += _trial_id_problems(f"{key}.trials[{index}]", trial)
+        problems += _trial_id_problems(f"{key}.eval_trial", spec["eval_trial"])
+        if spec["eval_trial"] not in spec["trials"]:
+            problems.append(f"{key}.eval_trial: {spec['eval_trial']!r} is not among {key}.trials")
+    for name, use in WORKFLOW_DATASETS.items():
+        if name not in datasets:
+            problems.append(f"datasets: no dataset {name!r}, which the workflow needs for {use}")
+
+    known = ", ".join(map(repr, datasets))
+    movements = config["table1_movements"]
+    for index, movement in enumerate(movements):
+        if movement not in datasets:
+            problems.append(f"table1_movements[{index}]: {movement!r} is not a dataset ({known})")
+        elif movements.index(movement) != index:
+            problems.append(f"table1_movements[{index}]: {movement!r} listed twice")
+
+    imputation = config["imputation"]
+    held_out_of = imputation["dataset"]
+    if held_out_of not in datasets:
+        problems.append(f"imputation.dataset: {held_out_of!r} is not a dataset ({known})")
+    else:
+        trials = datasets[held_out_of]["trials"]
+        for index, trial in enumerate(imputation["test_trials"]):
+            problems += _trial_id_problems(f"imputation.test_trials[{index}]", trial)
+            if trial not in trials:
+                problems.append(
+                    f"imputation.test_trials[{index}]: {trial!r} is not among "
+                    f"datasets.{held_out_of}.trials"
+                )
+        if set(trials) <= set(imputation["test_trials"]):
+            problems.append(
+                f"imputation.test_trials: holds out every trial of datasets.{held_out_of}, "
+                "leaving none to train on"
+            )
+    frames = config["preprocess"]["frames"]
+    for index, frame in enumerate(imputation["figure_frames"]):
+        if frame >= frames:
+            problems.append(
+                f"imputation.figure_frames[{index}]: {frame} is not a frame index "
+                f"below preprocess.frames ({frames})"
+            )
+
+    experiments = config["experiments"]
+    source = experiments["generation_source_trial"]
+    problems += _trial_id_problems("experiments.generation_source_trial", source)
+    for name in ("walking", "walking_jogging"):
+        if name in datasets and source not in datasets[name]["trials"]:
+            problems.append(
+                f"experiments.generation_source_trial: {source!r} is not among "
+                f"datasets.{name}.trials"
+            )
+    if experiments["missing_section_observed"] >= frames:
+        problems.append(
+            f"experiments.missing_section_observed: {experiments['missing_section_observed']} "
+            f"leaves no frame of the {frames} (preprocess.frames) to fill"
+        )
+    low, high = experiments["stride_band_hz"]
+    if not low < high:
+        problems.append(f"experiments.stride_band_hz: [{low}, {high}] is not [low, high]")
+    if problems:
+        raise ConfigError(problems)
+
+
+def _trial_id_problems(key: str, trial: Any) -> list[str]:
+    if isinstance(trial, str) and TRIAL_ID_RE.fullmatch(trial):
+        return []
+    return [f"{key}: {trial!r} is not a CMU trial id SS_TT like '35_01' (no leading zero)"]
+
+
+def _non_finite_numbers(value: Any, key: str) -> list[str]:
+    """``key: ...`` for every NaN or infinite float in a nested config value."""
+    if isinstance(value, float):
+        return [] if math.isfinite(value) else [f"{key}: {value} is not a finite number"]
+    if isinstance(value, Mapping):
+        return [
+            problem
+            for name, item in value.items()
+            for problem in _non_finite_numbers(item, f"{key}.{name}" if key else str(name))
+        ]
+    if isinstance(value, list | tuple):
+        return [
+            problem
+            for index, item in enumerate(value)
+            for problem in _non_finite_numbers(item, f"{key}[{index}]")
+        ]
+    return []

@@ -4,10 +4,15 @@ import os
 from pathlib import Path
 
 from aedmp.config_support import (
+    check_config_references,
     resolve_data_source,
     resolve_skip_unavailable,
     source_modules,
 )
+
+# What the schema cannot say (exact ids and names, finite numbers, cross-references),
+# checked before any job is planned; the error names every offending key.
+check_config_references(config)
 
 DATA_SOURCE = resolve_data_source(config["data"]["source"], os.environ)
 SKIP_UNAVAILABLE = resolve_skip_unavailable(config["data"]["skip_unavailable"], os.environ)

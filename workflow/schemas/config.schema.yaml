@@ -6,8 +6,12 @@ required: [data, datasets, table1_movements, preprocess, dmp, pca, autoencoder, 
 
 $defs:
   trial_id:
+    description: >-
+      CMU trial id SS_TT, no leading zero in the subject. JSON Schema's `$` also matches
+      before a final newline in Python; aedmp.config_support.check_config_references
+      re-checks every id exactly (and every cross-reference) right after validation.
     type: string
-    pattern: "^[0-9]{1,3}_[0-9]{2}$"
+    pattern: "^[1-9][0-9]*_[0-9]{2}$"
   positive_int:
     type: integer
     minimum: 1
@@ -25,6 +29,7 @@ properties:
   datasets:
     type: object
     minProperties: 1
+    propertyNames: {pattern: "^[a-z][a-z0-9_]*$"}  # names become file names
     additionalProperties:
       type: object
       additionalProperties: false

@@ -31,6 +31,10 @@ bones without dofs (``lhipjoint``, ``rhipjoint`` in CMU) must not appear. Any de
 raises :class:`~aedmp.data.errors.ParseError` with the line number. The angle unit is
 taken from ``:DEGREES``/``:RADIANS`` and falls back to the ASF's ``:units angle``.
 CMU files are sampled at 120 frames per second, the default ``frame_rate``.
+
+A file cut short is an error: inside a line by the missing terminator of its last line
+(:func:`~aedmp.data.errors.check_line_structure`), at a frame boundary by
+``expected_frames``, the manifest's frame count, which callers pass where they know it.
 """
 
 from __future__ import annotations
@@ -42,7 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .asf import ROOT, Skeleton
-from .errors import NUMBER_LIST_RE, ParseError, parse_float, read_text
+from .errors import NUMBER_LIST_RE, ParseError, check_line_structure, parse_float, read_text
 
 #: Frame rate of the CMU database (frames per second).
 CMU_FRAME_RATE = 120.0
@@ -120,16 +124,39 @@ def channel_layout(skeleton: Skeleton, bone_order: Sequence[str] | None = None) 
 
 
 def parse_amc(
-    path: str | os.PathLike, skeleton: Skeleton, frame_rate: float = CMU_FRAME_RATE
+    path: str | os.PathLike,
+    skeleton: Skeleton,
+    frame_rate: float = CMU_FRAME_RATE,
+    *,
+    expected_frames: int | None = None,
 ) -> Motion:
-    """Parse the AMC file at ``path``. Raises ParseError (bad content) or OSError (I/O)."""
-    return parse_amc_text(read_text(path), skeleton, source=str(path), frame_rate=frame_rate)
+    """Parse the AMC file at ``path``. Raises ParseError (bad content) or OSError (I/O).
+
+    ``expected_frames`` (the manifest's count for the trial, where known) makes any other
+    frame count a ParseError: a file cut at a frame boundary is otherwise a valid AMC.
+    """
+    return parse_amc_text(
+        read_text(path),
+        skeleton,
+        source=str(path),
+        frame_rate=frame_rate,
+        expected_frames=expected_frames,
+    )
 
 
 def parse_amc_text(
-    text: str, skeleton: Skeleton, source: str = "<string>", frame_rate: float = CMU_FRAME_RATE
+    text: str,
+    skeleton: Skeleton,
+    source: str = "<string>",
+    frame_rate: float = CMU_FRAME_RATE,
+    *,
+    expected_frames: int | None = None,
 ) -> Motion:
-    """Parse AMC content given as a string; ``source`` names it in error messages."""
+    """Parse AMC content given as a string; ``source`` names it in error messages.
+
+    See :func:`parse_amc` for ``expected_frames``.
+    """
+    check_line_structure(text, source)
     lines = text.split("\n")
     n_lines = len(lines)
 
@@ -250,6 +277,13 @@ def parse_amc_text(
         raise ParseError(source, None, "at least one frame", None)
     # A frame cut short by the end of the file is reported where its next line belongs.
     close_frame(last_content_line + 1, None)
+    if expected_frames is not None and frame_number != expected_frames:
+        raise ParseError(
+            source,
+            None,
+            f"{expected_frames} frames (the manifest's count for this trial; fewer: truncated?)",
+            f"{frame_number} frames",
+        )
 
     assert bone_order is not None  # set by the first close_frame
     channels = channel_layout(skeleton, bone_order)

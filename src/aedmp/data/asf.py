@@ -31,7 +31,8 @@ give exactly one limit pair per dof, bone dofs must be rotations (``rx``, ``ry``
 ``rz``: the only ones CMU uses and :mod:`aedmp.data.skeleton` implements), and every
 bone must hang below ``root`` in the hierarchy. Optional Acclaim bone fields
 ``bodymass``/``cofmass`` are checked and dropped; a ``:skin`` section is skipped like
-``:documentation``. LF and CRLF line ends and trailing whitespace are all accepted.
+``:documentation``. LF and CRLF line ends and trailing whitespace are all accepted; the
+last line must be terminated too (see :func:`~aedmp.data.errors.check_line_structure`).
 """
 
 from __future__ import annotations
@@ -44,7 +45,14 @@ from typing import Any
 
 import numpy as np
 
-from .errors import NUMBER_PATTERN, ParseError, parse_float, parse_int, read_text
+from .errors import (
+    NUMBER_PATTERN,
+    ParseError,
+    check_line_structure,
+    parse_float,
+    parse_int,
+    read_text,
+)
 
 ANGLE_UNITS = ("deg", "rad")
 #: Rotational dofs a bone may have (about its local X, Y, Z axes).
@@ -151,6 +159,7 @@ def parse_asf(path: str | os.PathLike) -> Skeleton:
 
 def parse_asf_text(text: str, source: str = "<string>") -> Skeleton:
     """Parse ASF content given as a string; ``source`` names it in error messages."""
+    check_line_structure(text, source)
     return _AsfParser(text, source).parse()
 
 

@@ -9,11 +9,18 @@ Numbers are read with one grammar for both formats: optional sign, ASCII digits 
 optional decimal point, optional exponent (``-7.62852e-016``, ``.5``, ``20``). Python's
 ``float`` is deliberately not the judge: it also accepts ``nan``, ``inf``, ``1_0`` and
 non-ASCII digits, none of which belong in a mocap file.
+
+Both readers first check the text's layout (:func:`check_line_structure`): every line,
+the last one included, ends with LF (CRLF is LF preceded by a CR); a last line without
+a terminator means the file was cut short. A byte-order mark and CR-only (classic Mac)
+line ends are reported as such rather than as a confusing first-line error.
 """
 
 from __future__ import annotations
 
 import re
+
+from aedmp.atomic import require_regular_file
 
 #: One decimal number, ASCII only (no ``nan``/``inf``, no ``_`` separators).
 NUMBER_PATTERN = r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
@@ -82,8 +89,45 @@ def decode_text(data: bytes, path: str) -> str:
         raise ParseError(path, line, "UTF-8 text", bad) from None
 
 
+def check_line_structure(text: str, path: str) -> None:
+    """Raise :class:`ParseError` unless ``text`` is LF- or CRLF-terminated lines.
+
+    Rejected, each with a message that says what it is: a leading byte-order mark, CR-only
+    line ends, and a non-empty last line without its terminator (a truncated file: CMU's
+    files end with a line terminator). The empty text passes (the parsers report it).
+    """
+    if text.startswith("\ufeff"):
+        raise ParseError(
+            path,
+            1,
+            "plain ASCII text without a byte-order mark (the file starts with a BOM)",
+            text[0],
+        )
+    if "\r" in text and "\n" not in text:
+        raise ParseError(
+            path,
+            None,
+            "LF or CRLF line ends",
+            "CR-only line ends (classic Mac text): convert to LF",
+        )
+    if text and not text.endswith("\n"):
+        last_line = text[text.rfind("\n") + 1 :]
+        raise ParseError(
+            path,
+            text.count("\n") + 1,
+            "a line terminator at the end of the last line (file ends inside a line: truncated?)",
+            last_line.strip() or last_line,
+        )
+
+
 def read_text(path) -> str:
-    """Read a whole input file as text; OSErrors (missing file, ...) propagate unchanged."""
+    """Read a whole input file as text.
+
+    A path that is not a regular file (FIFO, device, directory) raises
+    :class:`~aedmp.atomic.NotARegularFileError` without being opened; other OSErrors
+    (missing file, ...) propagate unchanged.
+    """
+    require_regular_file(path)
     with open(path, "rb") as handle:
         data = handle.read()
     return decode_text(data, str(path))

@@ -25,7 +25,7 @@ Steps, in order:
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -75,11 +75,15 @@ def unwrap_angles(frames_rad: np.ndarray, channels: Sequence[str]) -> np.ndarray
 
 
 def load_trial_radians(
-    asf_path: str | Path, amc_path: str | Path
+    asf_path: str | Path, amc_path: str | Path, expected_frames: int | None = None
 ) -> tuple[np.ndarray, tuple[str, ...]]:
-    """Parse one trial; return its frames (T, 62) in radians, unwrapped, and channel names."""
+    """Parse one trial; return its frames (T, 62) in radians, unwrapped, and channel names.
+
+    ``expected_frames``: the trial's frame count from the manifest (where known); any other
+    count raises :class:`~aedmp.data.errors.ParseError`.
+    """
     skeleton = parse_asf(asf_path)
-    motion = parse_amc(amc_path, skeleton)
+    motion = parse_amc(amc_path, skeleton, expected_frames=expected_frames)
     return unwrap_angles(motion.radians(), motion.channels), tuple(motion.channels)
 
 
@@ -211,8 +215,14 @@ def build_dataset(
     settings: SegmentationSettings,
     variance_threshold: float,
     skipped: Sequence[dict] = (),
+    expected_frames: Mapping[str, int] | None = None,
 ) -> Dataset:
-    """Build a dataset from ``(trial_id, asf_path, amc_path)`` triples (all present on disk)."""
+    """Build a dataset from ``(trial_id, asf_path, amc_path)`` triples (all present on disk).
+
+    ``expected_frames``: trial id -> frame count the trial's AMC must have (the manifest's,
+    as recorded in the download status); trials not in it are not checked.
+    """
+    expected_frames = expected_frames or {}
     if not trials:
         raise ValueError(
             f"dataset {name!r}: no trial available (skipped: {[s.get('trial') for s in skipped]})"
@@ -220,7 +230,7 @@ def build_dataset(
     segments, seq_trials, frames_before = [], [], {}
     layout: tuple[str, ...] | None = None
     for trial_id, asf_path, amc_path in trials:
-        frames, channels = load_trial_radians(asf_path, amc_path)
+        frames, channels = load_trial_radians(asf_path, amc_path, expected_frames.get(trial_id))
         if layout is None:
             layout = channels
         elif channels != layout:

@@ -47,7 +47,7 @@ def dmp_error_for_protocol(
 
 
 def calibrate_segmentation(
-    trials: Mapping[str, tuple[str, str, str]],
+    trials: Mapping[str, tuple[str, str, str, int | None]],
     candidates: Sequence[dict],
     *,
     frames: int,
@@ -57,10 +57,13 @@ def calibrate_segmentation(
     ridge: float,
     variance_threshold: float,
 ) -> dict:
-    """trials: movement -> (trial id, asf path, amc path); candidates: dicts with
+    """trials: movement -> (trial id, asf path, amc path, expected frame count or None, as
+    recorded in the trial's download status); candidates: dicts with
     ``segmentation`` and ``window_frames``. Returns every protocol's errors, its distance
     to the paper's DMP row and the closest protocol."""
-    loaded = {m: (t, *load_trial_radians(asf, amc)) for m, (t, asf, amc) in trials.items()}
+    loaded = {
+        m: (t, *load_trial_radians(asf, amc, frames)) for m, (t, asf, amc, frames) in trials.items()
+    }
     results = []
     for cand in candidates:
         settings = SegmentationSettings(

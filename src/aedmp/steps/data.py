@@ -63,13 +63,16 @@ def preprocess_dataset(job: SimpleNamespace) -> None:
     from aedmp.data.preprocess import SegmentationSettings, build_dataset, save_dataset
 
     p = params_of(job)
-    triples, skipped = [], []
+    triples, skipped, expected_frames = [], [], {}
     for trial, status_path in zip(p["trials"], job.input.status):
         entry = json.loads(Path(status_path).read_text())
         if entry["status"] != "ok":
             skipped.append({"trial": trial, "reason": entry.get("reason", entry["status"])})
             continue
         triples.append((trial, Path(entry["asf"]), Path(entry["amc"])))
+        # The count the download checked against the manifest: a file changed since
+        # (cut at a frame boundary, say) is refused rather than silently shorter.
+        expected_frames[trial] = entry["frames"]
     settings = SegmentationSettings(
         frames=p["frames"],
         segmentation=p["segmentation"],
@@ -78,7 +81,12 @@ def preprocess_dataset(job: SimpleNamespace) -> None:
         segments_per_trial=p["segments_per_trial"],
     )
     dataset = build_dataset(
-        job.wildcards.dataset, triples, settings, p["variance_threshold"], skipped
+        job.wildcards.dataset,
+        triples,
+        settings,
+        p["variance_threshold"],
+        skipped,
+        expected_frames=expected_frames,
     )
     log.info(
         "dataset %s: %d sequences x %d frames x %d channels; dropped %s; skipped %s",
@@ -100,7 +108,7 @@ def calibrate_segmentation(job: SimpleNamespace) -> None:
     for movement, status_path in zip(p["movements"], job.input.status):
         entry = json.loads(Path(status_path).read_text())
         if entry["status"] == "ok":
-            trials[movement] = (entry["trial"], entry["asf"], entry["amc"])
+            trials[movement] = (entry["trial"], entry["asf"], entry["amc"], entry["frames"])
     result = calibrate(
         trials,
         p["candidates"],
