@@ -5,9 +5,11 @@ Adding a subcommand takes one function and one registration: write
 sets ``handler=`` (a callable ``(args) -> int`` exit status) with ``set_defaults``, then
 append it to :data:`SUBCOMMANDS`.
 
-Exit status: 0 on success, 2 on bad input (unparsable files, missing files) as well as
-on usage errors (argparse's convention); the message goes to stderr and no partial
-output is left behind.
+Exit status: 0 on success, 2 on bad input (unparsable files, missing files, files that
+are not regular files, a checkpoint or dataset that is not one) as well as on usage errors
+(argparse's convention); the one-line message goes to stderr and no partial output is
+left behind. An output path that exists and is not a regular file (a device, FIFO,
+directory or symbolic link) is never replaced.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import sys
 from collections.abc import Callable, Sequence
 
 from aedmp.atomic import atomic_path
-from aedmp.data.errors import ParseError
+from aedmp.data.errors import InputFileError, ParseError
 
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
@@ -35,14 +37,41 @@ def run_convert(args: argparse.Namespace) -> int:
     from aedmp.data.amc import parse_amc
     from aedmp.data.asf import parse_asf
 
+    expected_frames = None if args.manifest is None else _manifest_frames(args.manifest, args.amc)
     skeleton = parse_asf(args.asf)
-    motion = parse_amc(args.amc, skeleton)
+    motion = parse_amc(args.amc, skeleton, expected_frames=expected_frames)
     with atomic_path(args.output) as tmp:
         with open(tmp, "w", encoding="utf-8", newline="\n") as handle:
             handle.write(",".join(motion.channels) + "\n")
             for row in motion.frames.tolist():
                 handle.write(_format_row(row) + "\n")
     return EXIT_OK
+
+
+def _manifest_frames(manifest_path: str, amc_path: str) -> int:
+    """The manifest's frame count for the trial the AMC file is named after (``35_01.amc``).
+
+    Raises ParseError when the manifest has no frame count for that trial.
+    """
+    from pathlib import Path
+
+    from aedmp.data.manifest import load_manifest, split_trial_id
+
+    manifest = load_manifest(manifest_path)
+    stem = Path(amc_path).stem
+    try:
+        entry = manifest.get(split_trial_id(stem))
+    except ValueError:
+        entry = None
+    if entry is None or entry.frames is None:
+        raise ParseError(
+            manifest_path,
+            None,
+            f"a frame count for trial {stem!r} (--manifest checks a file named after its "
+            "CMU trial, e.g. 35_01.amc)",
+            None if entry is None else "'-' (unknown)",
+        )
+    return entry.frames
 
 
 def add_convert(subparsers: argparse._SubParsersAction) -> None:
@@ -56,6 +85,12 @@ def add_convert(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("amc", metavar="TRIAL.amc", help="AMC motion file")
     parser.add_argument(
         "--asf", required=True, metavar="SUBJECT.asf", help="the subject's ASF skeleton file"
+    )
+    parser.add_argument(
+        "--manifest",
+        metavar="MANIFEST.tsv",
+        help="check the frame count against this manifest (config/manifest.tsv), which must "
+        "know the trial the AMC file is named after: catches a file cut at a frame boundary",
     )
     parser.add_argument(
         "-o", "--output", required=True, metavar="OUT.csv", help="CSV file to write (atomically)"
@@ -174,7 +209,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.handler(args)
-    except ParseError as exc:
+    except (ParseError, InputFileError) as exc:
         print(f"aedmp {args.command}: error: {exc}", file=sys.stderr)
     except OSError as exc:
         # Missing/unreadable input or unwritable output; strerror plus the file name.

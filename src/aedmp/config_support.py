@@ -97,9 +97,9 @@ def check_config_references(config: Mapping[str, Any]) -> None:
             problems.append(f"datasets: name {name!r} is not [a-z][a-z0-9_]* (it names files)")
         for index, trial in enumerate(spec["trials"]):
             problems += _trial_id_problems(f"{key}.trials[{index}]", trial)
-        problems += _trial_id_problems(f"{key}.eval_trial", spec["eval_trial"])
-        if spec["eval_trial"] not in spec["trials"]:
-            problems.append(f"{key}.eval_trial: {spec['eval_trial']!r} is not among {key}.trials")
+        problems += _trial_reference_problems(
+            f"{key}.eval_trial", spec["eval_trial"], spec["trials"], f"{key}.trials"
+        )
     for name, use in WORKFLOW_DATASETS.items():
         if name not in datasets:
             problems.append(f"datasets: no dataset {name!r}, which the workflow needs for {use}")
@@ -119,12 +119,9 @@ def check_config_references(config: Mapping[str, Any]) -> None:
     else:
         trials = datasets[held_out_of]["trials"]
         for index, trial in enumerate(imputation["test_trials"]):
-            problems += _trial_id_problems(f"imputation.test_trials[{index}]", trial)
-            if trial not in trials:
-                problems.append(
-                    f"imputation.test_trials[{index}]: {trial!r} is not among "
-                    f"datasets.{held_out_of}.trials"
-                )
+            problems += _trial_reference_problems(
+                f"imputation.test_trials[{index}]", trial, trials, f"datasets.{held_out_of}.trials"
+            )
         if set(trials) <= set(imputation["test_trials"]):
             problems.append(
                 f"imputation.test_trials: holds out every trial of datasets.{held_out_of}, "
@@ -140,12 +137,13 @@ def check_config_references(config: Mapping[str, Any]) -> None:
 
     experiments = config["experiments"]
     source = experiments["generation_source_trial"]
-    problems += _trial_id_problems("experiments.generation_source_trial", source)
     for name in ("walking", "walking_jogging"):
-        if name in datasets and source not in datasets[name]["trials"]:
-            problems.append(
-                f"experiments.generation_source_trial: {source!r} is not among "
-                f"datasets.{name}.trials"
+        if name in datasets:
+            problems += _trial_reference_problems(
+                "experiments.generation_source_trial",
+                source,
+                datasets[name]["trials"],
+                f"datasets.{name}.trials",
             )
     if experiments["missing_section_observed"] >= frames:
         problems.append(
@@ -156,13 +154,23 @@ def check_config_references(config: Mapping[str, Any]) -> None:
     if not low < high:
         problems.append(f"experiments.stride_band_hz: [{low}, {high}] is not [low, high]")
     if problems:
-        raise ConfigError(problems)
+        raise ConfigError(list(dict.fromkeys(problems)))  # a bad id checked twice, once
 
 
 def _trial_id_problems(key: str, trial: Any) -> list[str]:
     if isinstance(trial, str) and TRIAL_ID_RE.fullmatch(trial):
         return []
     return [f"{key}: {trial!r} is not a CMU trial id SS_TT like '35_01' (no leading zero)"]
+
+
+def _trial_reference_problems(
+    key: str, trial: Any, trials: Sequence[str], trials_key: str
+) -> list[str]:
+    """The problem with ``trial`` as an id, else with it not being one of ``trials``."""
+    problems = _trial_id_problems(key, trial)
+    if not problems and trial not in trials:
+        problems.append(f"{key}: {trial!r} is not among {trials_key}")
+    return problems
 
 
 def _non_finite_numbers(value: Any, key: str) -> list[str]:

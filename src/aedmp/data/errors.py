@@ -1,4 +1,5 @@
-"""Errors raised by the ASF/AMC readers, and the strict number syntax they share.
+"""Errors raised by the ASF/AMC readers (and other input readers), and the strict number
+syntax the ASF/AMC readers share.
 
 Every defect in an input file is reported as :class:`ParseError`, which names the file,
 the 1-based line number (``None`` when the problem is not tied to one line, e.g. a
@@ -59,6 +60,16 @@ class ParseError(ValueError):
         # The default exception pickling calls cls(*self.args) with the formatted
         # message only; rebuild from the structured fields instead (multiprocessing).
         return (type(self), (self.path, self.line, self.expected, self.got))
+
+
+class InputFileError(ValueError):
+    """A file that was read but is not what it should be (a checkpoint, a dataset).
+
+    The message is one line: ``PATH: not an aedmp ... (why)``. Subclassed where such
+    files are read (:class:`aedmp.models.training.CheckpointError`,
+    :class:`aedmp.data.preprocess.DatasetFileError`), so that the command line can report
+    them without importing those modules.
+    """
 
 
 def parse_float(token: str, *, path: str, line: int, expected: str) -> float:

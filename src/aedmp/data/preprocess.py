@@ -31,9 +31,10 @@ from pathlib import Path
 
 import numpy as np
 
-from aedmp.atomic import atomic_path, write_json_atomic
+from aedmp.atomic import atomic_path, require_regular_file, write_json_atomic
 from aedmp.data.amc import parse_amc
 from aedmp.data.asf import parse_asf
+from aedmp.data.errors import InputFileError
 
 ROOT_PREFIX = "root."
 CMU_FRAME_RATE_HZ = 120.0
@@ -306,13 +307,69 @@ def save_dataset(dataset: Dataset, npz_path: str | Path, json_path: str | Path) 
     write_json_atomic(json_path, dataset.meta)
 
 
+class DatasetFileError(InputFileError):
+    """A file that is not a dataset written by :func:`save_dataset`; names the file and why."""
+
+
+#: The arrays of a dataset file: name -> (dtype kinds allowed, shape as named dimensions).
+DATASET_ARRAYS = {
+    "sequences": ("f", ("N", "F", "D")),
+    "radians": ("f", ("N", "F", "D")),
+    "full_radians": ("f", ("N", "F", "C")),
+    "sequence_trials": ("U", ("N",)),
+    "channels": ("U", ("D",)),
+    "all_channels": ("U", ("C",)),
+    "offset": ("f", ("D",)),
+    "scale": ("f", ("D",)),
+}
+
+
 def load_dataset(npz_path: str | Path) -> Dataset:
-    """Load a dataset written by :func:`save_dataset` (its sidecar is read if present)."""
+    """Load a dataset written by :func:`save_dataset` (its sidecar is read if present).
+
+    Raises
+    ------
+    DatasetFileError
+        One line, ``PATH: not an aedmp dataset (why)``: not an ``.npz``, an array missing
+        or of the wrong type or shape (see :data:`DATASET_ARRAYS`), a sidecar that is not
+        a JSON object.
+    OSError
+        Missing or unreadable file; :class:`~aedmp.atomic.NotARegularFileError` for a
+        FIFO, device or directory (never opened).
+    """
     npz_path = Path(npz_path)
-    with np.load(npz_path, allow_pickle=False) as z:
-        arrays = {k: z[k] for k in z.files}
+    require_regular_file(npz_path)
+
+    def refused(reason: str) -> DatasetFileError:
+        return DatasetFileError(f"{npz_path}: not an aedmp dataset ({reason})")
+
+    try:
+        with np.load(npz_path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except OSError:
+        raise
+    except Exception:  # np.load fails on a damaged file with ValueError, BadZipFile, ...
+        raise refused("not a NumPy .npz archive of plain arrays") from None
+    sizes: dict[str, int] = {}
+    for name, (kinds, dims) in DATASET_ARRAYS.items():
+        if name not in arrays:
+            raise refused(f"no array {name!r}")
+        array = arrays[name]
+        if array.dtype.kind not in kinds or array.ndim != len(dims):
+            raise refused(f"array {name!r} is {array.dtype} of shape {array.shape}")
+        for dim, size in zip(dims, array.shape):
+            if sizes.setdefault(dim, size) != size:
+                raise refused(f"array {name!r} has {dim} = {size}, other arrays {sizes[dim]}")
     sidecar = npz_path.with_suffix(".json")
-    meta = json.loads(sidecar.read_text()) if sidecar.exists() else {}
+    meta = {}
+    if sidecar.exists():
+        require_regular_file(sidecar)
+        try:
+            meta = json.loads(sidecar.read_text(encoding="utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise refused(f"sidecar {sidecar}: not JSON ({exc})") from None
+        if not isinstance(meta, dict):
+            raise refused(f"sidecar {sidecar}: not a JSON object")
     return Dataset(
         name=meta.get("dataset", npz_path.stem),
         sequences=arrays["sequences"],

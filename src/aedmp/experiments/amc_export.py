@@ -149,6 +149,12 @@ def model_trial_motion(
     i = int(idx[segment])
     x = torch.as_tensor(dataset.sequences[i : i + 1], dtype=torch.float64)
     kind = checkpoint.get("kind")
+    init = checkpoint.get("autoencoder_init" if kind == "aedmp" else "init", {})
+    if init.get("n_inputs", len(dataset.channels)) != len(dataset.channels):
+        raise ValueError(
+            f"the {kind} model has {init['n_inputs']} input channels, the dataset "
+            f"{dataset.name!r} {len(dataset.channels)}: it was trained on another dataset"
+        )
     with torch.no_grad():
         if kind == "aedmp":
             trained = checkpoint.get("sequence_trials")
