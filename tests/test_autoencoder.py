@@ -13,6 +13,7 @@ import torch
 
 from aedmp.models.autoencoder import TiedDenoisingAutoencoder, reconstruction_loss
 from aedmp.models.training import (
+    CheckpointError,
     autoencoder_from_checkpoint,
     load_checkpoint,
     resolve_device,
@@ -294,12 +295,10 @@ class _NotATensor:
 def test_load_checkpoint_is_weights_only(tmp_path):
     path = tmp_path / "evil.pt"
     torch.save({"obj": _NotATensor()}, path)
-    with pytest.raises(Exception) as err:
+    with pytest.raises(CheckpointError) as err:
         load_checkpoint(path)
-    assert (
-        "weights_only" in str(err.value)
-        or "Unsupported" in str(err.value)
-        or "global" in str(err.value).lower()
+    assert str(err.value) == (
+        f"{path}: not an aedmp checkpoint (it holds objects other than tensors and plain values)"
     )
 
 
@@ -322,7 +321,7 @@ def test_interrupted_save_leaves_no_file(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         save_checkpoint(path, {"a": torch.zeros(3)})
     monkeypatch.undo()
-    assert torch.equal(load_checkpoint(path)["a"], torch.ones(3))
+    assert torch.equal(torch.load(path, weights_only=True)["a"], torch.ones(3))
     assert list(tmp_path.iterdir()) == [path]
 
 
