@@ -189,7 +189,9 @@ def _cleanup_on_signals() -> Iterator[None]:
     with _handlers_lock:
         if _handler_users == 0:
             for signum in CLEANUP_SIGNALS:
-                _previous_handlers[signum] = signal.signal(signum, _on_cleanup_signal)
+                # None: a handler set outside Python, which could not be restored; keep it.
+                if signal.getsignal(signum) is not None:
+                    _previous_handlers[signum] = signal.signal(signum, _on_cleanup_signal)
         _handler_users += 1
     try:
         yield
@@ -197,9 +199,9 @@ def _cleanup_on_signals() -> Iterator[None]:
         with _handlers_lock:
             _handler_users -= 1
             if _handler_users == 0:
-                for signum in CLEANUP_SIGNALS:
+                for signum, previous in _previous_handlers.items():
                     if signal.getsignal(signum) is _on_cleanup_signal:
-                        signal.signal(signum, _previous_handlers[signum])
+                        signal.signal(signum, previous)
                 _previous_handlers.clear()
 
 
