@@ -154,10 +154,14 @@ def test_lock_pins_exactly_the_declared_dependencies(groups, lock):
         assert release(lock[dist]) >= release(bound.group(1)), (dist, lock[dist], requirement)
 
 
-def test_lock_keeps_torch_the_cpu_build(lock):
-    assert lock["torch"].endswith("+cpu")
+def test_installed_torch_is_the_locked_cpu_build(lock):
+    import torch
+
+    assert release(metadata.version("torch")) == release(lock["torch"])
+    assert torch.version.cuda is None, "a CUDA build of torch was installed"
 
 
 def test_installed_versions_are_the_lock(lock):
-    installed = {dist: metadata.version(dist) for dist in lock}
+    # A local version label (torch's "+cpu") is the build, not another release.
+    installed = {dist: metadata.version(dist).split("+")[0] for dist in lock}
     assert installed == lock

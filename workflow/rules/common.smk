@@ -4,11 +4,16 @@ import os
 from pathlib import Path
 
 from aedmp.config_support import (
+    check_config_references,
     resolve_data_source,
     resolve_skip_unavailable,
     step_sources,
 )
 from aedmp.settings import AutoencoderSettings, DMPSettings, FinetuneSettings, PretrainSettings
+
+# What the schema cannot say (exact ids and names, finite numbers, cross-references),
+# checked before any job is planned; the error names every offending key.
+check_config_references(config)
 
 DATA_SOURCE = resolve_data_source(config["data"]["source"], os.environ)
 SKIP_UNAVAILABLE = resolve_skip_unavailable(config["data"]["skip_unavailable"], os.environ)

@@ -24,7 +24,7 @@ def calibrate_segmentation(job: SimpleNamespace) -> None:
     for movement, status_path in zip(p["movements"], job.input.status):
         entry = json.loads(Path(status_path).read_text())
         if entry["status"] == "ok":
-            trials[movement] = (entry["trial"], entry["asf"], entry["amc"])
+            trials[movement] = (entry["trial"], entry["asf"], entry["amc"], entry["frames"])
     result = calibrate(
         trials,
         p["candidates"],
