@@ -18,7 +18,7 @@ ifneq ($(strip $(MIRROR)),)
 RUN_ENV := AEDMP_DATA_MIRROR=$(abspath $(MIRROR)) AEDMP_SKIP_UNAVAILABLE=1
 endif
 
-.PHONY: reproduce test lint dry-run clean-results
+.PHONY: reproduce test lint readme dry-run clean-results
 
 $(BIN)/.aedmp-installed: environment.txt pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) (Python 3.11) on PATH, or set PYTHON=..."; exit 1; }
@@ -42,3 +42,7 @@ dry-run: $(BIN)/.aedmp-installed
 
 clean-results:
 	rm -rf results/data results/metrics results/models results/tables results/figures results/calibration logs results/benchmarks
+
+# The README's results summary, regenerated from results/REPORT.md (after `make reproduce`).
+readme: $(BIN)/.aedmp-installed
+	$(BIN)/aedmp update-readme --report results/REPORT.md --readme README.md

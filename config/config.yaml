@@ -61,6 +61,18 @@ table1_movements: [walking, balance, kicking, taichi, punching]
 # movement in their latent space; PCA fitted on walking).
 table1_protocol: per_movement
 
+# The protocol study (workflow/rules/protocols.smk): Table I under every reading of III-B
+# (results/tables/table1_protocols.*), with the same hyper-parameters for all, and the
+# capacity curve of AE-DMP (results/tables/capacity.csv).
+protocol_study:
+  readings: [per_movement, walking_model, one_sequence]
+  walking_model:
+    reference: walking        # the dataset whose models serve every movement
+  capacity:
+    dataset: walking
+    n_train: [1, 2, 4, 8, all]   # the first n trials of the dataset (all = every trial)
+    latent: [5, 10]              # size of the autoencoder's last layer
+
 preprocess:
   # Frames per sequence after segmentation/scaling (paper: 70).
   frames: 70

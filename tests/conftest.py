@@ -46,3 +46,17 @@ def walking_dataset(mirror):
         if int(p.stem[3:]) <= 16
     ]
     return build_dataset("walking", trials, SegmentationSettings(), variance_threshold=1e-10)
+
+
+@pytest.fixture(scope="session")
+def ci_runs(tmp_path_factory, mirror):
+    """Two independent full runs of the whole DAG with the ``ci`` profile, in two copies of
+    the workflow; returns their work directories (shared by the end-to-end tests)."""
+    from workflow_support import copy_workflow, run_snakemake
+
+    dirs = []
+    for name in ("run_a", "run_b"):
+        wd = copy_workflow(tmp_path_factory.mktemp(name) / "wf")
+        run_snakemake(wd, "--workflow-profile", "profiles/ci", mirror=mirror, timeout=1800)
+        dirs.append(wd)
+    return dirs

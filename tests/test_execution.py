@@ -27,17 +27,6 @@ pytestmark = pytest.mark.e2e
 CI = ("--workflow-profile", "profiles/ci")
 
 
-@pytest.fixture(scope="module")
-def ci_runs(tmp_path_factory, mirror):
-    """Two independent full runs of the ci profile; returns their work directories."""
-    dirs = []
-    for name in ("run_a", "run_b"):
-        wd = copy_workflow(tmp_path_factory.mktemp(name) / "wf")
-        run_snakemake(wd, *CI, mirror=mirror, timeout=1800)
-        dirs.append(wd)
-    return dirs
-
-
 def scheduled_jobs(proc: subprocess.CompletedProcess) -> dict[str, int]:
     """Parse the 'Job stats' table of a dry run into {rule: count}."""
     out = proc.stdout + proc.stderr

@@ -295,11 +295,40 @@ def add_download(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(handler=run_download)
 
 
+def run_update_readme(args: argparse.Namespace) -> int:
+    """Replace the README's generated results block by the report's summary sections."""
+
+    from aedmp.atomic import write_text_atomic
+    from aedmp.report import report_sections, splice_readme
+
+    report = Path(args.report).read_text(encoding="utf-8")
+    readme = Path(args.readme)
+    try:
+        text = splice_readme(readme.read_text(encoding="utf-8"), report_sections(report))
+    except ValueError as exc:
+        raise InputFileError(f"{readme}: {exc}") from None
+    write_text_atomic(readme, text)
+    return EXIT_OK
+
+
+def add_update_readme(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "update-readme",
+        help="regenerate the README's results summary from results/REPORT.md",
+        description="Copy the Table I, reading-study, capacity and III-E sections of the "
+        "generated report into the README, between its results markers.",
+    )
+    parser.add_argument("--report", default="results/REPORT.md", help="the generated report")
+    parser.add_argument("--readme", default="README.md", help="the README to update")
+    parser.set_defaults(handler=run_update_readme)
+
+
 #: Registration of subcommands: each adds its parser and sets ``handler``.
 SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     add_convert,
     add_export_amc,
     add_download,
+    add_update_readme,
 ]
 
 

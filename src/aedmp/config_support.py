@@ -169,6 +169,14 @@ def check_config_references(config: Mapping[str, Any]) -> None:
         elif movements.index(movement) != index:
             problems.append(f"table1_movements[{index}]: {movement!r} listed twice")
 
+    study = config.get("protocol_study", {})
+    for key, name in (
+        ("protocol_study.walking_model.reference", study.get("walking_model", {}).get("reference")),
+        ("protocol_study.capacity.dataset", study.get("capacity", {}).get("dataset")),
+    ):
+        if name is not None and name not in datasets:
+            problems.append(f"{key}: {name!r} is not a dataset ({known})")
+
     imputation = config["imputation"]
     held_out_of = imputation["dataset"]
     if held_out_of not in datasets:

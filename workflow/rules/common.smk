@@ -1,6 +1,7 @@
 # Shared helpers: data source, trial lists, seeds, source-module inputs.
 
 import os
+import re
 from pathlib import Path
 
 from aedmp.config_support import (
@@ -46,6 +47,15 @@ def available_datasets():
     return [name for name, entry in availability["datasets"].items() if entry["evaluable"]]
 
 
+def dataset_trials_used(dataset):
+    """The trials of `dataset` the data source provided (read from the availability checkpoint)."""
+    import json
+
+    path = checkpoints.data_availability.get().output[0]
+    with open(path) as fh:
+        return json.load(fh)["datasets"][dataset]["trials_used"]
+
+
 def trial_status_files(wildcards):
     return [f"{RESOURCES}/status/{t}.json" for t in DATASETS[wildcards.dataset]["trials"]]
 
@@ -61,7 +71,8 @@ def step_code(rule):
 def all_targets(wildcards):
     """Everything the paper reports, for the datasets the data source provided."""
     return [*rules.table1.output, *rules.report_markdown.output, *FIGURE_TARGETS, *rules.imputation.output,
-            *rules.missing_section.output, *rules.generation.output, *rules.goal_change.output]
+            *rules.missing_section.output, *rules.generation.output, *rules.goal_change.output,
+            *rules.table1_protocols.output, *rules.capacity.output, *rules.fig_protocols.output]
 
 
 # from workflow/rules/preprocess.smk
@@ -140,8 +151,30 @@ def report_inputs(wildcards):
         "fig5": "results/metrics/fig5_smoothness.json",
         "provenance": "results/provenance.json",
         "figures": FIGURES,
+        "protocols": "results/metrics/table1_protocols.json",
+        "capacity": "results/metrics/capacity.json",
         **EXPERIMENT_METRICS,
     }
+
+
+# What a model is trained on (training.smk): a dataset, optionally a subset of it
+# (`__one_sequence`: its evaluation trial alone; `__first{n}`: its first n trials) and
+# another latent size (`__latent{k}`).
+TRAINSET_PATTERN = "(?:" + "|".join(sorted(DATASETS)) + r")(?:__one_sequence|__first\d+)?(?:__latent\d+)?"
+
+
+def trainset_data(trainset):
+    """The dataset file a training set reads (its latent-size suffix is a model setting)."""
+    return f"results/data/{re.sub(r'__latent[0-9]+$', '', trainset)}.npz"
+
+
+def trainset_autoencoder(trainset):
+    """The autoencoder settings of a training set: the config's, with the latent size of a
+    `__latent{k}` suffix as the last layer."""
+    match = re.search(r"__latent([0-9]+)$", trainset)
+    if not match:
+        return AUTOENCODER_SETTINGS
+    return {**AUTOENCODER_SETTINGS, "hidden": [*AUTOENCODER_SETTINGS["hidden"][:-1], int(match.group(1))]}
 
 
 wildcard_constraints:

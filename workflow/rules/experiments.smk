@@ -41,33 +41,39 @@ use rule pretrain_autoencoder as heldout_autoencoder with:
         data="results/experiments/heldout/{dataset}/train.npz",
         code=step_code("heldout_autoencoder"),
     output:
-        model="results/experiments/heldout/{dataset}/ae_seed{seed}.pt",
-        history="results/experiments/heldout/{dataset}/ae_seed{seed}.history.json",
+        models=expand("results/experiments/heldout/{{dataset}}/ae_seed{seed}.pt", seed=SEEDS),
+        histories=expand("results/experiments/heldout/{{dataset}}/ae_seed{seed}.history.json", seed=SEEDS),
+    params:
+        seeds=SEEDS,
+        autoencoder=AUTOENCODER_SETTINGS,
+        training=PRETRAIN_SETTINGS,
+    wildcard_constraints:
+        dataset="|".join(sorted(DATASETS)),
     conda:
         CONDA_ENV
     log:
-        "logs/experiments/heldout_ae_{dataset}_seed{seed}.log",
+        "logs/experiments/heldout_ae_{dataset}.log",
     benchmark:
-        "results/benchmarks/experiments/heldout_ae_{dataset}_seed{seed}.tsv"
+        "results/benchmarks/experiments/heldout_ae_{dataset}.tsv"
 
 
 use rule train_aedmp as heldout_aedmp with:
     input:
         data="results/experiments/heldout/{dataset}/train.npz",
-        autoencoder="results/experiments/heldout/{dataset}/ae_seed{seed}.pt",
+        autoencoders=expand("results/experiments/heldout/{{dataset}}/ae_seed{seed}.pt", seed=SEEDS),
         code=step_code("heldout_aedmp"),
     output:
-        model="results/experiments/heldout/{dataset}/{variant}_seed{seed}.pt",
-        history="results/experiments/heldout/{dataset}/{variant}_seed{seed}.history.json",
+        models=expand("results/experiments/heldout/{{dataset}}/{{variant}}_seed{seed}.pt", seed=SEEDS),
+        histories=expand("results/experiments/heldout/{{dataset}}/{{variant}}_seed{seed}.history.json", seed=SEEDS),
     wildcard_constraints:
+        dataset="|".join(sorted(DATASETS)),
         variant="aedmp",
-        seed=r"\d+",
     conda:
         CONDA_ENV
     log:
-        "logs/experiments/heldout_{variant}_{dataset}_seed{seed}.log",
+        "logs/experiments/heldout_{variant}_{dataset}.log",
     benchmark:
-        "results/benchmarks/experiments/heldout_{variant}_{dataset}_seed{seed}.tsv"
+        "results/benchmarks/experiments/heldout_{variant}_{dataset}.tsv"
 
 
 rule imputation:
@@ -123,6 +129,33 @@ rule missing_section:
         "logs/experiments/missing_section.log",
     benchmark:
         "results/benchmarks/experiments/missing_section.tsv"
+    script:
+        "../scripts/step.py"
+
+
+rule missing_section_in_sample:
+    """III-E under the paper's "we train the model as III-B": the filled sequence is one of
+    the training demonstrations (the walking models of Table I, trained on every walking
+    trial), beside the same baselines."""
+    input:
+        train=f"results/data/{IMPUTATION['dataset']}.npz",
+        models=expand(f"results/models/{IMPUTATION['dataset']}/aedmp_seed{{seed}}.pt", seed=SEEDS),
+        code=step_code("missing_section_in_sample"),
+    output:
+        metrics="results/metrics/missing_section_in_sample.json",
+        arrays="results/experiments/missing_section_in_sample.npz",
+    params:
+        seeds=SEEDS,
+        dataset=IMPUTATION["dataset"],
+        test_trials=IMPUTATION["test_trials"],
+        n_observed=EXPERIMENTS["missing_section_observed"],
+        method=EXPERIMENTS["missing_section_method"],
+        dmp=DMP_SETTINGS,
+        in_sample=True,
+    conda:
+        CONDA_ENV
+    log:
+        "logs/experiments/missing_section_in_sample.log",
     script:
         "../scripts/step.py"
 

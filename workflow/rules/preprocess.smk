@@ -24,3 +24,26 @@ rule preprocess_dataset:
         "results/benchmarks/preprocess/{dataset}.tsv"
     script:
         "../scripts/step.py"
+
+
+rule derive_training_set:
+    """A subset of a dataset that models are trained on: `one_sequence` = the evaluation
+    trial alone (Table I's one_sequence reading), `first{n}` = the first n trials (the
+    capacity curve). The normalisation is refitted on the subset."""
+    input:
+        data="results/data/{dataset}.npz",
+        code=step_code("derive_training_set"),
+    output:
+        npz="results/data/{dataset}__{subset}.npz",
+        meta="results/data/{dataset}__{subset}.json",
+    params:
+        subset=lambda w: w.subset,
+        eval_trial=lambda w: DATASETS[w.dataset]["eval_trial"],
+    wildcard_constraints:
+        subset=r"one_sequence|first\d+",
+    conda:
+        CONDA_ENV
+    log:
+        "logs/preprocess/{dataset}__{subset}.log",
+    script:
+        "../scripts/step.py"

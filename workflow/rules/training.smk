@@ -1,6 +1,12 @@
-# Stage 5: autoencoder pre-training (eq. 2), then joint AE-DMP training (eq. 9), per
-# dataset and seed. Variants: aedmp (eq. 9), aedmp_nolambda (eq. 9 with lambda = 0, the
-# ablation of Fig 4a) and sparse (eq. 9 + eq. 10).
+# Stage 5: autoencoder pre-training (eq. 2), then joint AE-DMP training (eq. 9). One job
+# trains every seed of one configuration as one batched model (aedmp.models.training;
+# each seed's model equals the one it would give alone). Variants: aedmp (eq. 9),
+# aedmp_nolambda (eq. 9 with lambda = 0, the ablation of Fig 4a) and sparse (eq. 9 +
+# eq. 10).
+#
+# {trainset} is what the models are trained on: a dataset (results/data/{dataset}.npz), a
+# subset of one (`{dataset}__one_sequence`, `{dataset}__first{n}`, see preprocess.smk),
+# optionally with another latent size (`...__latent{k}`: the autoencoder's last layer).
 
 VARIANT_LAMBDA = {"aedmp": TRAINING["lambda_forcing"], "aedmp_nolambda": 0.0, "sparse": TRAINING["lambda_forcing"]}
 VARIANT_ETA = {"aedmp": 0.0, "aedmp_nolambda": 0.0, "sparse": TRAINING["eta_sparse"]}
@@ -8,23 +14,23 @@ VARIANT_ETA = {"aedmp": 0.0, "aedmp_nolambda": 0.0, "sparse": TRAINING["eta_spar
 
 rule pretrain_autoencoder:
     input:
-        data="results/data/{dataset}.npz",
+        data=lambda w: trainset_data(w.trainset),
         code=step_code("pretrain_autoencoder"),
     output:
-        model="results/models/{dataset}/ae_seed{seed}.pt",
-        history="results/models/{dataset}/ae_seed{seed}.history.json",
+        models=expand("results/models/{{trainset}}/ae_seed{seed}.pt", seed=SEEDS),
+        histories=expand("results/models/{{trainset}}/ae_seed{seed}.history.json", seed=SEEDS),
     params:
-        seed=lambda w: int(w.seed),
-        autoencoder=AUTOENCODER_SETTINGS,
+        seeds=SEEDS,
+        autoencoder=lambda w: trainset_autoencoder(w.trainset),
         training=PRETRAIN_SETTINGS,
     wildcard_constraints:
-        seed=r"\d+",
+        trainset=TRAINSET_PATTERN,
     conda:
         CONDA_ENV
     log:
-        "logs/training/ae_{dataset}_seed{seed}.log",
+        "logs/training/ae_{trainset}.log",
     benchmark:
-        "results/benchmarks/training/ae_{dataset}_seed{seed}.tsv"
+        "results/benchmarks/training/ae_{trainset}.tsv"
     resources:
         gpu=1 if TRAINING["device"] == "cuda" else 0,
     script:
@@ -33,27 +39,27 @@ rule pretrain_autoencoder:
 
 rule train_aedmp:
     input:
-        data="results/data/{dataset}.npz",
-        autoencoder="results/models/{dataset}/ae_seed{seed}.pt",
+        data=lambda w: trainset_data(w.trainset),
+        autoencoders=expand("results/models/{{trainset}}/ae_seed{seed}.pt", seed=SEEDS),
         code=step_code("train_aedmp"),
     output:
-        model="results/models/{dataset}/{variant}_seed{seed}.pt",
-        history="results/models/{dataset}/{variant}_seed{seed}.history.json",
+        models=expand("results/models/{{trainset}}/{{variant}}_seed{seed}.pt", seed=SEEDS),
+        histories=expand("results/models/{{trainset}}/{{variant}}_seed{seed}.history.json", seed=SEEDS),
     params:
-        seed=lambda w: int(w.seed),
+        seeds=SEEDS,
         lambda_forcing=lambda w: VARIANT_LAMBDA[w.variant],
         eta_sparse=lambda w: VARIANT_ETA[w.variant],
         dmp=DMP_SETTINGS,
         training=FINETUNE_SETTINGS,
     wildcard_constraints:
+        trainset=TRAINSET_PATTERN,
         variant="aedmp|aedmp_nolambda|sparse",
-        seed=r"\d+",
     conda:
         CONDA_ENV
     log:
-        "logs/training/{variant}_{dataset}_seed{seed}.log",
+        "logs/training/{variant}_{trainset}.log",
     benchmark:
-        "results/benchmarks/training/{variant}_{dataset}_seed{seed}.tsv"
+        "results/benchmarks/training/{variant}_{trainset}.tsv"
     resources:
         gpu=1 if TRAINING["device"] == "cuda" else 0,
     script:

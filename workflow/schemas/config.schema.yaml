@@ -50,7 +50,43 @@ properties:
             window_frames: {type: integer, minimum: 8}
             start_frame: {type: integer, minimum: 0}
             segments_per_trial: {$ref: "#/$defs/positive_int"}
-  table1_protocol: {enum: [per_movement, walking_model], default: per_movement}
+  table1_protocol: {enum: [per_movement, walking_model, one_sequence], default: per_movement}
+  protocol_study:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      readings:
+        type: array
+        items: {enum: [per_movement, walking_model, one_sequence]}
+        uniqueItems: true
+        minItems: 1
+        default: [per_movement, walking_model, one_sequence]
+      walking_model:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          reference: {type: string, default: walking}
+      capacity:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          dataset: {type: string, default: walking}
+          n_train:
+            type: array
+            minItems: 1
+            items:
+              anyOf:
+                - {$ref: "#/$defs/positive_int"}
+                - {const: all}
+            default: [1, 2, 4, 8, all]
+          latent:
+            type: array
+            minItems: 1
+            items: {$ref: "#/$defs/positive_int"}
+            default: [5, 10]
   table1_movements:
     type: array
     items: {type: string}

@@ -289,6 +289,57 @@ def build_dataset(
     )
 
 
+def sequence_ids(dataset: Dataset) -> list[list]:
+    """``[trial, segment]`` of every sequence: the trial it was cut from and which of that
+    trial's segments it is (0 = the first window)."""
+    seen: dict[str, int] = {}
+    ids = []
+    for trial in dataset.sequence_trials:
+        ids.append([trial, seen.get(trial, 0)])
+        seen[trial] = seen.get(trial, 0) + 1
+    return ids
+
+
+def select_trials(dataset: Dataset, trials: Sequence[str], name: str) -> Dataset:
+    """The sequences of ``trials`` (in that order) as a dataset of their own.
+
+    The normalisation map is refitted on the selected sequences: a model trained on them
+    sees nothing of the others (paper III-A normalises the training data). The channel
+    selection of ``dataset`` is kept, so every subset has the same channels.
+
+    Raises
+    ------
+    KeyError
+        Naming a trial that ``dataset`` lacks.
+    """
+    missing = [t for t in trials if t not in dataset.sequence_trials]
+    if missing:
+        raise KeyError(f"dataset {dataset.name!r} has no sequences of trials {missing}")
+    index = np.concatenate([dataset.sequences_of(t) for t in trials])
+    radians = dataset.radians[index]
+    normaliser = Normaliser().fit(radians)
+    subset = Dataset(
+        name=name,
+        sequences=normaliser.transform(radians),
+        radians=radians,
+        full_radians=dataset.full_radians[index],
+        sequence_trials=[dataset.sequence_trials[i] for i in index],
+        channels=list(dataset.channels),
+        all_channels=list(dataset.all_channels),
+        offset=normaliser.offset_,
+        scale=normaliser.scale_,
+        meta={},
+    )
+    subset.meta = {
+        **{k: v for k, v in dataset.meta.items() if k not in ("trials_used", "name")},
+        "name": name,
+        "source_dataset": dataset.name,
+        "trials_used": list(dict.fromkeys(subset.sequence_trials)),
+        "train_sequences": sequence_ids(subset),
+    }
+    return subset
+
+
 def save_dataset(dataset: Dataset, npz_path: str | Path, json_path: str | Path) -> None:
     """Write the arrays (npz) and the sidecar (JSON), each atomically."""
     with atomic_path(npz_path) as tmp:

@@ -204,12 +204,23 @@ def run_missing_section(
     *,
     n_obs: int,
     method: str,
+    in_sample: bool = False,
 ) -> tuple[dict, dict]:
     """Every test sequence, every seed's AE-DMP (``models``: seed -> AEDMP trained on the
-    sequences of ``train``, in that order: its forcing weights are indexed by them), baselines."""
+    sequences of ``train``, in that order: its forcing weights are indexed by them), baselines.
+
+    ``in_sample=False`` (held out): no test trial may be in ``train``. ``in_sample=True``
+    (the paper's "we train the model as III-B"): every test trial must be one of the
+    training demonstrations, whose own weights the nearest-demonstration rule can then find.
+    """
     overlap = set(train.sequence_trials) & set(test.sequence_trials)
-    if overlap:
+    if not in_sample and overlap:
         raise ValueError(f"test trials {sorted(overlap)} are also in the training data")
+    if in_sample and set(test.sequence_trials) - overlap:
+        raise ValueError(
+            f"in sample: test trials {sorted(set(test.sequence_trials) - overlap)} are not "
+            "training demonstrations"
+        )
     n_frames = test.sequences.shape[1]
     if not 4 <= n_obs < n_frames:
         raise ValueError(f"n_obs must be in [4, {n_frames - 1}], got {n_obs}")

@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import importlib
 import logging
+import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -28,6 +29,7 @@ STEPS: dict[str, str] = {
     "download_trial": "download:download_trial",
     "data_availability": "download:data_availability",
     "preprocess_dataset": "preprocess:preprocess_dataset",
+    "derive_training_set": "preprocess:derive_training_set",
     "calibrate_segmentation": "calibrate:calibrate_segmentation",
     "baseline_dmp": "baselines:baseline_dmp",
     "baseline_pca_dmp": "baselines:baseline_pca_dmp",
@@ -36,11 +38,16 @@ STEPS: dict[str, str] = {
     "evaluate_learned_model": "evaluation:evaluate_learned_model",
     "aggregate_seeds": "evaluation:aggregate_seeds",
     "table1": "evaluation:table1",
+    "evaluate_reading": "protocols:evaluate_reading",
+    "table1_protocols": "protocols:table1_protocols",
+    "capacity": "protocols:capacity",
+    "fig_protocols": "protocols:fig_protocols",
     "heldout_split": "experiments:heldout_split",
     "heldout_autoencoder": "training:pretrain_autoencoder",
     "heldout_aedmp": "training:train_aedmp",
     "imputation": "experiments:imputation",
     "missing_section": "experiments:missing_section",
+    "missing_section_in_sample": "experiments:missing_section",
     "generation": "experiments:generation",
     "goal_change": "experiments:goal_change",
     **{f"fig{n}": f"figures:fig{n}" for n in range(3, 12)},
@@ -66,7 +73,14 @@ def step_function(rule: str) -> Callable[[SimpleNamespace], None]:
 
 
 def run_rule(smk: Any) -> None:
-    """Entry point of ``workflow/scripts/step.py``: run the step registered for ``smk.rule``."""
+    """Entry point of ``workflow/scripts/step.py``: run the step registered for ``smk.rule``.
+
+    The job's compute libraries (torch, numpy's BLAS) get the rule's ``threads``, unless the
+    environment says otherwise: with ``--cores N`` Snakemake runs up to N one-thread jobs at
+    once, and each one spawning a thread per core would oversubscribe the machine.
+    """
+    for variable in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        os.environ.setdefault(variable, str(max(int(smk.threads), 1)))
     run_step(smk, step_function(smk.rule))
 
 

@@ -149,7 +149,21 @@ def missing_section(job: SimpleNamespace) -> None:
     from aedmp.models.training import aedmp_from_checkpoint, load_checkpoint
 
     p = params_of(job)
-    train, test = load_dataset(job.input.train), load_dataset(job.input.test)
+    train = load_dataset(job.input.train)
+    in_sample = bool(p.get("in_sample", False))
+    if in_sample:
+        # The test sequences are training demonstrations, in the training normalisation.
+        from aedmp.data.preprocess import Normaliser
+        from aedmp.experiments.imputation import subset_dataset
+
+        normaliser = Normaliser()
+        normaliser.offset_, normaliser.scale_ = train.offset, train.scale
+        index = [i for t in p["test_trials"] for i in train.sequences_of(t)]
+        test = subset_dataset(
+            train, index, f"{train.name}_in_sample", normaliser, {"test_trials": p["test_trials"]}
+        )
+    else:
+        test = load_dataset(job.input.test)
     files = _seed_files(job.input.models, p["seeds"])
     models, settings = {}, {}
     for s, f in files.items():
@@ -167,16 +181,20 @@ def missing_section(job: SimpleNamespace) -> None:
         DMPSettings.from_mapping(p["dmp"]),
         n_obs=p["n_observed"],
         method=p["method"],
+        in_sample=in_sample,
     )
     metrics.update(
         {
             "experiment": "III-E missing section (Fig 10)",
+            "reading": "in_sample" if in_sample else "held_out",
             "seeds": list(files),
             "figure_seed": next(iter(files)),
             "settings": p,
             "train_trials": train.meta.get("train_trials"),
             "test_trials": test.meta.get("test_trials"),
-            "test_data_note": "the test trials are held out of the AE-DMP's training data",
+            "test_data_note": "the test trials are training demonstrations of the AE-DMP (in sample)"
+            if in_sample
+            else "the test trials are held out of the AE-DMP's training data",
             "dmp_setup": "y0, v0 from the encoded observed frames; forcing weights and goal from the training "
             "demonstration nearest in latent space over the observed window (see method / aedmp_variants)",
             "models": {str(s): f for s, f in files.items()},

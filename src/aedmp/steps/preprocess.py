@@ -49,3 +49,24 @@ def preprocess_dataset(job: SimpleNamespace) -> None:
         [s["trial"] for s in skipped],
     )
     save_dataset(dataset, job.output.npz, job.output.meta)
+
+
+def derive_training_set(job: SimpleNamespace) -> None:
+    """A subset of a dataset (``one_sequence`` or ``first{n}``), normalised on itself."""
+    from aedmp.data.preprocess import load_dataset, save_dataset, select_trials
+
+    p = params_of(job)
+    dataset = load_dataset(job.input.data)
+    trials = list(dict.fromkeys(dataset.sequence_trials))
+    if p["subset"] == "one_sequence":
+        chosen = [p["eval_trial"]]
+    else:
+        count = int(p["subset"].removeprefix("first"))
+        if not 1 <= count <= len(trials):
+            raise ValueError(
+                f"subset {p['subset']!r}: dataset {dataset.name!r} has {len(trials)} trials"
+            )
+        chosen = trials[:count]
+    subset = select_trials(dataset, chosen, f"{dataset.name}__{p['subset']}")
+    log.info("%s: trials %s", subset.name, chosen)
+    save_dataset(subset, job.output.npz, job.output.meta)

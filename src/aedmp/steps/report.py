@@ -32,7 +32,7 @@ def provenance(job: SimpleNamespace) -> None:
 
 
 def report_markdown(job: SimpleNamespace) -> None:
-    from aedmp.report import build_report
+    from aedmp.report import STUDY_SECTIONS, build_report
 
     p = params_of(job)
     metrics = {}
@@ -51,5 +51,6 @@ def report_markdown(job: SimpleNamespace) -> None:
         fig5=_load(job.input.fig5),
         provenance=_load(job.input.provenance),
         figures=[str(f) for f in job.input.figures],
+        studies={key: _load(job.input[key]) for key in STUDY_SECTIONS if key in job.input.keys()},
     )
     write_text_atomic(job.output[0], text)

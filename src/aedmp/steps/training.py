@@ -11,53 +11,54 @@ from aedmp.steps import params_of
 log = logging.getLogger("aedmp")
 
 
-def _write_history(path: str, history, extra: dict) -> None:
-    write_json_atomic(path, {**extra, "epochs": history.epochs})
+def _write_runs(job: SimpleNamespace, runs, dataset, p: dict) -> None:
+    """Each seed's history, then its checkpoint (what downstream rules consume) last."""
+    from aedmp.models.training import save_checkpoint
+
+    models, histories = list(job.output.models), list(job.output.histories)
+    if not len(models) == len(histories) == len(runs) == len(p["seeds"]):
+        raise ValueError(f"{len(runs)} runs for outputs {models}")
+    for (checkpoint, history), seed, model_path, history_path in zip(
+        runs, p["seeds"], models, histories
+    ):
+        checkpoint["sequence_trials"] = list(dataset.sequence_trials)
+        record = {"dataset": dataset.name, "seed": seed, "settings": p, "epochs": history.epochs}
+        write_json_atomic(history_path, record)
+        save_checkpoint(model_path, checkpoint)
 
 
 def pretrain_autoencoder(job: SimpleNamespace) -> None:
+    """Every seed's denoising autoencoder (eq. 2) on the training set, in one batch."""
     from aedmp.data.preprocess import load_dataset
-    from aedmp.models.autoencoder import AutoencoderSettings
-    from aedmp.models.training import PretrainSettings, save_checkpoint, train_autoencoder_run
+    from aedmp.models.training import train_autoencoder_runs
+    from aedmp.settings import AutoencoderSettings, PretrainSettings
 
     p = params_of(job)
     dataset = load_dataset(job.input.data)
-    checkpoint, history = train_autoencoder_run(
+    runs = train_autoencoder_runs(
         dataset.sequences,
         AutoencoderSettings.from_mapping(p["autoencoder"]),
         PretrainSettings.from_mapping(p["training"]),
-        seed=p["seed"],
+        seeds=p["seeds"],
     )
-    # History first, checkpoint last: the checkpoint is what downstream rules consume.
-    _write_history(
-        job.output.history, history, {"dataset": dataset.name, "seed": p["seed"], "settings": p}
-    )
-    save_checkpoint(job.output.model, checkpoint)
+    _write_runs(job, runs, dataset, p)
 
 
 def train_aedmp(job: SimpleNamespace) -> None:
+    """Every seed's AE-DMP (eq. 9, eq. 10 for the sparse variant), in one batch."""
     from aedmp.data.preprocess import load_dataset
-    from aedmp.dmp import DMPSettings
-    from aedmp.models.training import (
-        FinetuneSettings,
-        load_checkpoint,
-        save_checkpoint,
-        train_aedmp_run,
-    )
+    from aedmp.models.training import load_checkpoint, train_aedmp_runs
+    from aedmp.settings import DMPSettings, FinetuneSettings
 
     p = params_of(job)
     dataset = load_dataset(job.input.data)
-    checkpoint, history = train_aedmp_run(
+    runs = train_aedmp_runs(
         dataset.sequences,
-        load_checkpoint(job.input.autoencoder),
+        [load_checkpoint(path) for path in job.input.autoencoders],
         DMPSettings.from_mapping(p["dmp"]),
         FinetuneSettings.from_mapping(p["training"]),
         lambda_forcing=p["lambda_forcing"],
         eta_sparse=p["eta_sparse"],
-        seed=p["seed"],
+        seeds=p["seeds"],
     )
-    checkpoint["sequence_trials"] = list(dataset.sequence_trials)
-    _write_history(
-        job.output.history, history, {"dataset": dataset.name, "seed": p["seed"], "settings": p}
-    )
-    save_checkpoint(job.output.model, checkpoint)
+    _write_runs(job, runs, dataset, p)

@@ -1,0 +1,167 @@
+"""Workflow steps of stage 6b: the protocol and capacity study (rules in protocols.smk)."""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from types import SimpleNamespace
+
+from aedmp.atomic import write_json_atomic
+from aedmp.steps import params_of
+
+log = logging.getLogger("aedmp")
+
+
+def _seed_checkpoints(paths, seeds) -> dict[int, dict]:
+    from aedmp.models.training import load_checkpoint
+
+    paths = list(paths)
+    if len(paths) != len(seeds):
+        raise ValueError(f"{len(paths)} model files for seeds {seeds}")
+    return {int(s): load_checkpoint(path) for s, path in zip(seeds, paths)}
+
+
+def evaluate_reading(job: SimpleNamespace) -> None:
+    """Every Table I model of one movement under one reading of III-B."""
+    from aedmp.data.preprocess import load_dataset
+    from aedmp.experiments.protocols import evaluate_reading as evaluate
+    from aedmp.settings import DMPSettings
+
+    p = params_of(job)
+    dataset, train_set = load_dataset(job.input.data), load_dataset(job.input.train_set)
+    checkpoints = {
+        "ae": _seed_checkpoints(job.input.autoencoders, p["seeds"]),
+        "aedmp": _seed_checkpoints(job.input.aedmp, p["seeds"]),
+        "aedmp_nolambda": _seed_checkpoints(job.input.aedmp_nolambda, p["seeds"]),
+    }
+    result = evaluate(
+        p["reading"],
+        dataset,
+        p["eval_trial"],
+        train_set,
+        checkpoints,
+        DMPSettings.from_mapping(p["dmp"]),
+        n_components=p["n_components"],
+    )
+    result.update({"trainset": p["trainset"], "settings": p})
+    log.info(
+        "%s %s: %s",
+        p["reading"],
+        dataset.name,
+        {m: f"{v['mse']:.3g}" for m, v in result["models"].items()},
+    )
+    write_json_atomic(job.output[0], result)
+
+
+def table1_protocols(job: SimpleNamespace) -> None:
+    """``table1_protocols.csv``/``.md`` and the per-reading summary the report reads."""
+    from aedmp.atomic import write_text_atomic
+    from aedmp.experiments.protocols import (
+        protocol_rows,
+        reading_summary,
+        rows_to_csv,
+        rows_to_markdown,
+    )
+
+    p = params_of(job)
+    results = {}
+    for path in job.input.results:
+        result = json.loads(Path(path).read_text())
+        results[(result["reading"], result["dataset"])] = result
+    rows = protocol_rows(results, p["readings"], p["movements"])
+    summaries = [reading_summary(rows, reading) for reading in p["readings"]]
+    write_text_atomic(job.output.csv, rows_to_csv(rows))
+    write_text_atomic(job.output.md, rows_to_markdown(rows, summaries))
+    write_json_atomic(
+        job.output.summary,
+        {"selected": p["selected"], "rows": rows, "summaries": summaries, "settings": p},
+    )
+
+
+def _capacity_point(data_path, ae_paths, aedmp_paths, seeds) -> dict:
+    """AE-DMP and autoencoder-alone MSE (rad²) on their own training sequences, per seed."""
+    import numpy as np
+    import torch
+
+    from aedmp.data.preprocess import load_dataset, sequence_ids
+    from aedmp.models.training import aedmp_from_checkpoint, autoencoder_from_checkpoint
+
+    dataset = load_dataset(data_path)
+    x = torch.as_tensor(dataset.sequences, dtype=torch.float64)
+    aes, aedmps = _seed_checkpoints(ae_paths, seeds), _seed_checkpoints(aedmp_paths, seeds)
+    per_model: dict[str, list[float]] = {"aedmp": [], "autoencoder": []}
+    for seed in seeds:
+        with torch.no_grad():
+            z_ae = autoencoder_from_checkpoint(aes[seed])(x).numpy()
+        z_dmp = aedmp_from_checkpoint(aedmps[seed]).reconstruct(x, torch.arange(x.shape[0]))
+        for model, z in (("autoencoder", z_ae), ("aedmp", z_dmp["reconstruction"].numpy())):
+            per_model[model].append(float(((dataset.to_radians(z) - dataset.radians) ** 2).mean()))
+    return {
+        "n_sequences": int(x.shape[0]),
+        "train_sequences": sequence_ids(dataset),
+        "models": {
+            model: {
+                "mse": float(np.mean(v)),
+                "seed_spread": float(np.std(v, ddof=1)) if len(v) > 1 else 0.0,
+                "per_seed_mse": v,
+            }
+            for model, v in per_model.items()
+        },
+    }
+
+
+def capacity(job: SimpleNamespace) -> None:
+    """``capacity.csv`` (latent, n_train, model, mse, seed_spread), its JSON and figure."""
+    from aedmp.atomic import write_text_atomic
+    from aedmp.experiments import paper
+    from aedmp.figures.study import capacity_figure
+    from aedmp.figures.style import save_figure
+
+    p = params_of(job)
+    seeds, n_seeds = p["seeds"], len(p["seeds"])
+    ae_paths, aedmp_paths = list(job.input.autoencoders), list(job.input.aedmp)
+    results, points = [], []
+    for k, (latent, n_train) in enumerate(p["points"]):
+        window = slice(k * n_seeds, (k + 1) * n_seeds)
+        result = {
+            "latent": latent,
+            "n_train": n_train,
+            "seeds": seeds,
+            **_capacity_point(job.input.data[k], ae_paths[window], aedmp_paths[window], seeds),
+        }
+        results.append(result)
+        for model, m in result["models"].items():
+            points.append(
+                {
+                    "latent": latent,
+                    "n_train": n_train,
+                    "n_sequences": result["n_sequences"],
+                    "model": model,
+                    "mse": m["mse"],
+                    "seed_spread": m["seed_spread"],
+                }
+            )
+        log.info("capacity latent %d, %s sequences: %s", latent, n_train, result["models"])
+    lines = ["latent,n_train,n_sequences,model,mse,seed_spread"]
+    lines += [
+        f"{q['latent']},{q['n_train']},{q['n_sequences']},{q['model']},{q['mse']:.3g},"
+        f"{q['seed_spread']:.3g}"
+        for q in points
+    ]
+    write_text_atomic(job.output.csv, "\n".join(lines) + "\n")
+    write_json_atomic(job.output.json, {"dataset": p["dataset"], "points": results, "settings": p})
+    walking = paper.TABLE1[p["dataset"]]
+    reference = {"AE-DMP": walking["aedmp"][0], "non-integrated": walking["noninteg"][0]}
+    n_all = max(q["n_sequences"] for q in points)
+    save_figure(capacity_figure(points, reference, n_all), job.output.png, dpi=p["dpi"])
+
+
+def fig_protocols(job: SimpleNamespace) -> None:
+    """Ours under every reading against the paper, per movement and model."""
+    from aedmp.figures.study import protocols_figure
+    from aedmp.figures.style import save_figure
+
+    p = params_of(job)
+    summary = json.loads(Path(job.input.summary).read_text())
+    save_figure(protocols_figure(summary["rows"]), job.output.png, dpi=p["dpi"])

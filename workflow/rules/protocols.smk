@@ -1,0 +1,135 @@
+# Stage 6b: the protocol and capacity study (which reading of III-B reproduces Table I).
+# Every reading of aedmp.experiments.protocols for every movement of Table I, with the same
+# hyper-parameters for all; the capacity curve of AE-DMP on walking (training sequences x
+# latent size); III-E in sample. Readings are independent jobs, so changing one
+# reading's setting reruns only that reading's jobs.
+
+STUDY = config["protocol_study"]
+READINGS = STUDY["readings"]
+WALKING_REFERENCE = STUDY["walking_model"]["reference"]
+CAPACITY = STUDY["capacity"]
+
+
+def reading_trainset(reading, dataset):
+    """What a reading's models of `dataset` are trained on (a training.smk trainset). A
+    dataset whose only available trial is the evaluated one is its own one-sequence set."""
+    if reading == "walking_model":
+        return WALKING_REFERENCE
+    if reading == "one_sequence" and dataset_trials_used(dataset) != [DATASETS[dataset]["eval_trial"]]:
+        return f"{dataset}__one_sequence"
+    return dataset
+
+
+def reading_inputs(wildcards):
+    trainset = reading_trainset(wildcards.reading, wildcards.dataset)
+    models = f"results/models/{trainset}"
+    return {
+        "data": f"results/data/{wildcards.dataset}.npz",
+        "train_set": trainset_data(trainset),
+        "autoencoders": expand(f"{models}/ae_seed{{seed}}.pt", seed=SEEDS),
+        "aedmp": expand(f"{models}/aedmp_seed{{seed}}.pt", seed=SEEDS),
+        "aedmp_nolambda": expand(f"{models}/aedmp_nolambda_seed{{seed}}.pt", seed=SEEDS),
+    }
+
+
+def protocol_results(wildcards):
+    available = available_datasets()
+    return [
+        f"results/protocols/{reading}/{d}.json"
+        for reading in READINGS
+        for d in config["table1_movements"]
+        if d in available
+    ]
+
+
+def capacity_trainset(latent, n_train):
+    base = CAPACITY["dataset"] if n_train == "all" else f"{CAPACITY['dataset']}__first{n_train}"
+    return base if int(latent) == AUTOENCODER_SETTINGS["hidden"][-1] else f"{base}__latent{latent}"
+
+
+rule evaluate_reading:
+    input:
+        unpack(reading_inputs),
+        code=step_code("evaluate_reading"),
+    output:
+        "results/protocols/{reading}/{dataset}.json",
+    params:
+        reading=lambda w: w.reading,
+        trainset=lambda w: reading_trainset(w.reading, w.dataset),
+        eval_trial=lambda w: DATASETS[w.dataset]["eval_trial"],
+        seeds=SEEDS,
+        dmp=DMP_SETTINGS,
+        n_components=config["pca"]["n_components"],
+    wildcard_constraints:
+        reading="|".join(READINGS),
+    conda:
+        CONDA_ENV
+    log:
+        "logs/protocols/{reading}_{dataset}.log",
+    script:
+        "../scripts/step.py"
+
+
+rule table1_protocols:
+    input:
+        results=protocol_results,
+        code=step_code("table1_protocols"),
+    output:
+        csv="results/tables/table1_protocols.csv",
+        md="results/tables/table1_protocols.md",
+        summary="results/metrics/table1_protocols.json",
+    params:
+        readings=READINGS,
+        selected=config["table1_protocol"],
+        movements=config["table1_movements"],
+    conda:
+        CONDA_ENV
+    log:
+        "logs/protocols/table1_protocols.log",
+    script:
+        "../scripts/step.py"
+
+
+def capacity_points():
+    return [(int(latent), n) for latent in CAPACITY["latent"] for n in CAPACITY["n_train"]]
+
+
+rule capacity:
+    """AE-DMP and the autoencoder alone, each on its own training sequences, for every
+    (latent size, number of training sequences) point; one job reads every model."""
+    input:
+        data=[trainset_data(capacity_trainset(latent, n)) for latent, n in capacity_points()],
+        autoencoders=[f"results/models/{capacity_trainset(latent, n)}/ae_seed{s}.pt" for latent, n in capacity_points() for s in SEEDS],
+        aedmp=[f"results/models/{capacity_trainset(latent, n)}/aedmp_seed{s}.pt" for latent, n in capacity_points() for s in SEEDS],
+        code=step_code("capacity"),
+    output:
+        csv="results/tables/capacity.csv",
+        json="results/metrics/capacity.json",
+        **figure_outputs("capacity"),
+    params:
+        points=[[latent, str(n)] for latent, n in capacity_points()],
+        dataset=CAPACITY["dataset"],
+        seeds=SEEDS,
+        dpi=200,
+    conda:
+        CONDA_ENV
+    log:
+        "logs/protocols/capacity.log",
+    script:
+        "../scripts/step.py"
+
+
+rule fig_protocols:
+    input:
+        summary="results/metrics/table1_protocols.json",
+        code=step_code("fig_protocols"),
+    output:
+        **figure_outputs("protocols"),
+    params:
+        dpi=200,
+    conda:
+        CONDA_ENV
+    log:
+        "logs/figures/protocols.log",
+    script:
+        "../scripts/step.py"
