@@ -54,12 +54,16 @@ datasets:
 
 # Movements of Table I, in the paper's column order (each must be a dataset above).
 table1_movements: [walking, balance, kicking, taichi, punching]
-# What the Table I models of a movement are trained on (III-B is ambiguous; see
-# src/aedmp/experiments/table1.py): per_movement = each movement's own dataset (its
-# evaluated sequence is one of the demonstrations: Table I's "model error");
-# walking_model = the walking models serve every movement (a DMP is fitted to the
-# movement in their latent space; PCA fitted on walking).
-table1_protocol: per_movement
+# What the Table I models of a movement are trained on (III-B does not say it outright; see
+# src/aedmp/experiments/protocols.py and README "Which reading of III-B"):
+#   one_sequence  = every model of a movement fitted on its evaluated sequence alone;
+#   per_movement  = each movement's own dataset (every trial the data has);
+#   walking_model = the walking models serve every movement.
+# Chosen by the paper's text, not by the scores: III-B trains the walking model on 21
+# sequences and reports its error (3.8e-4) separately; "after that, additional results of
+# 5 subjects with 1 sequence for every movement are evaluated" (Table I, whose walking
+# AE-DMP, 3.3e-4, is therefore another model). Every reading is computed anyway.
+table1_protocol: one_sequence
 
 # The protocol study (workflow/rules/protocols.smk): Table I under every reading of III-B
 # (results/tables/table1_protocols.*), with the same hyper-parameters for all, and the

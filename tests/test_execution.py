@@ -223,3 +223,24 @@ def test_html_report_renders_in_headless_chromium(ci_runs, mirror, tmp_path):
     # The rendered page lists the figures (their file names appear in the result list).
     for fig in ("fig3.png", "fig6.png", "fig11.png", "table1"):
         assert fig in dom, f"{fig} not in the rendered report"
+
+
+def test_changing_one_readings_setting_reruns_only_that_reading(ci_runs, mirror):
+    wd = ci_runs[1]
+    path = wd / "config" / "config.yaml"
+    original = path.read_text()
+    cfg = yaml.safe_load(original)
+    cfg["protocol_study"]["walking_model"]["reference"] = "jogging"
+    try:
+        path.write_text(yaml.safe_dump(cfg, sort_keys=False))
+        out = run_snakemake(wd, *CI, "-n", mirror=mirror)
+    finally:
+        path.write_text(original)
+    jobs = scheduled_jobs(out)
+    # the walking_model reading of each of the 4 movements, and the jogging models it needs
+    assert jobs.get("evaluate_reading") == 4, jobs
+    assert jobs.get("pretrain_autoencoder") == 1 and jobs.get("train_aedmp") == 2, jobs
+    assert {"table1_protocols", "fig_protocols", "report_markdown"} <= set(jobs)
+    rerun = re.findall(r"output: results/protocols/(\w+)/\w+\.json", out.stdout + out.stderr)
+    assert sorted(rerun) == ["walking_model"] * 4, rerun
+    assert not {"table1", "evaluate_learned_model", "baseline_dmp", "capacity"} & set(jobs)

@@ -120,10 +120,12 @@ def test_the_joint_space_dmp_is_the_same_under_every_reading(ci_runs):
 @pytest.mark.e2e
 def test_selected_reading_equals_table1(ci_runs):
     wd = ci_runs[0]
+    selected = json.loads((wd / "results/metrics/table1_protocols.json").read_text())["selected"]
+    assert selected == "one_sequence"  # the config's default, chosen by the paper's text
     protocols = {
         (r["movement"], r["model"]): float(r["mse"])
         for r in _csv(wd / "results/tables/table1_protocols.csv")
-        if r["protocol"] == "per_movement"
+        if r["protocol"] == selected
     }
     table1 = [r for r in _csv(wd / "results/tables/table1.csv") if r["mse"]]
     assert len(table1) == 16
@@ -168,3 +170,41 @@ def test_capacity_curve_covers_every_point(ci_runs):
     assert "## Which reading reproduces the paper" in report
     assert "## Capacity" in report
     assert "missing section, in sample" in report
+
+
+def test_readme_block_is_the_reports_sections_and_splices_between_markers(tmp_path):
+    from aedmp.cli import main
+    from aedmp.report import README_BEGIN, README_END, report_sections
+
+    report = "\n".join(
+        [
+            "# report",
+            "## Provenance",
+            "commit abc",
+            "## Table I: model error",
+            "| a | b |",
+            "### Orderings",
+            "x",
+            "## Which reading reproduces the paper",
+            "one_sequence",
+            "## Figures",
+            "- fig",
+        ]
+    )
+    block = report_sections(report)
+    assert block == (
+        "### Table I: model error\n| a | b |\n#### Orderings\nx\n"
+        "### Which reading reproduces the paper\none_sequence\n"
+    )
+    (tmp_path / "REPORT.md").write_text(report)
+    readme = tmp_path / "README.md"
+    readme.write_text(f"intro\n{README_BEGIN}\nstale\n{README_END}\nrest\n")
+    args = ["update-readme", "--report", str(tmp_path / "REPORT.md"), "--readme", str(readme)]
+    assert main(args) == 0
+    text = readme.read_text()
+    assert "stale" not in text and "one_sequence" in text and "commit abc" not in text
+    assert text.startswith("intro\n") and text.endswith(f"{README_END}\nrest\n")
+    assert main(args) == 0 and readme.read_text() == text  # idempotent
+    readme.write_text("no markers\n")
+    assert main(args) == 2
+    assert readme.read_text() == "no markers\n"

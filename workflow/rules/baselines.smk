@@ -25,7 +25,7 @@ rule baseline_dmp:
 rule baseline_pca_dmp:
     input:
         unpack(reference_input),
-        data="results/data/{dataset}.npz",
+        data=evaluated_data,
         code=step_code("baseline_pca_dmp"),
     output:
         metrics="results/metrics/pca_dmp/{dataset}.json",

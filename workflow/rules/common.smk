@@ -81,22 +81,42 @@ def segmentation_setting(dataset, key):
     return DATASETS[dataset].get("preprocess", {}).get(key, config["preprocess"][key])
 
 
-# from workflow/rules/evaluation.smk
+# from workflow/rules/evaluation.smk and protocols.smk
+def reading_trainset(reading, dataset):
+    """What a reading of III-B trains `dataset`'s models on (a training.smk trainset): the
+    dataset itself (per_movement), the walking_model reference, or the evaluation trial
+    alone (one_sequence; a dataset whose only available trial is that one is its own)."""
+    if reading == "walking_model":
+        return config["protocol_study"]["walking_model"]["reference"]
+    if reading == "one_sequence" and dataset_trials_used(dataset) != [DATASETS[dataset]["eval_trial"]]:
+        return f"{dataset}__one_sequence"
+    return dataset
+
+
 def trained_on(dataset):
-    """The dataset whose models serve ``dataset`` in Table I (see experiments.table1)."""
-    return "walking" if config["table1_protocol"] == "walking_model" else dataset
+    """The trainset whose models serve ``dataset`` in Table I (config `table1_protocol`)."""
+    return reading_trainset(config["table1_protocol"], dataset)
+
+
+def evaluated_data(wildcards):
+    """The dataset file Table I evaluates `dataset` in: its own, or under one_sequence the
+    one-sequence set (normalised on itself)."""
+    if config["table1_protocol"] == "one_sequence":
+        return trainset_data(trained_on(wildcards.dataset))
+    return f"results/data/{wildcards.dataset}.npz"
 
 
 def reference_input(wildcards):
-    """Under the walking_model protocol, the walking dataset (its normalisation and frames)."""
-    if trained_on(wildcards.dataset) == wildcards.dataset:
+    """Under the walking_model protocol, the reference dataset (its normalisation and frames)."""
+    trainset = trained_on(wildcards.dataset)
+    if config["table1_protocol"] != "walking_model" or trainset == wildcards.dataset:
         return {}
-    return {"reference": f"results/data/{trained_on(wildcards.dataset)}.npz"}
+    return {"reference": trainset_data(trainset)}
 
 
 def model_inputs(wildcards):
     d, s, t = wildcards.dataset, wildcards.seed, trained_on(wildcards.dataset)
-    files = {"data": f"results/data/{d}.npz", "autoencoder": f"results/models/{t}/ae_seed{s}.pt",
+    files = {"data": evaluated_data(wildcards), "autoencoder": f"results/models/{t}/ae_seed{s}.pt",
              **reference_input(wildcards)}
     if wildcards.model != "noninteg":
         files["model"] = f"results/models/{t}/{wildcards.model}_seed{s}.pt"

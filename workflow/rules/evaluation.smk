@@ -50,6 +50,8 @@ rule aggregate_seeds:
 rule table1:
     input:
         unpack(table1_inputs),
+        # III-B's own walking number is the model trained on every walking sequence.
+        iiib="results/protocols/per_movement/walking.json",
         code=step_code("table1"),
     output:
         csv="results/tables/table1.csv",

@@ -6,18 +6,7 @@
 
 STUDY = config["protocol_study"]
 READINGS = STUDY["readings"]
-WALKING_REFERENCE = STUDY["walking_model"]["reference"]
 CAPACITY = STUDY["capacity"]
-
-
-def reading_trainset(reading, dataset):
-    """What a reading's models of `dataset` are trained on (a training.smk trainset). A
-    dataset whose only available trial is the evaluated one is its own one-sequence set."""
-    if reading == "walking_model":
-        return WALKING_REFERENCE
-    if reading == "one_sequence" and dataset_trials_used(dataset) != [DATASETS[dataset]["eval_trial"]]:
-        return f"{dataset}__one_sequence"
-    return dataset
 
 
 def reading_inputs(wildcards):
@@ -61,7 +50,7 @@ rule evaluate_reading:
         dmp=DMP_SETTINGS,
         n_components=config["pca"]["n_components"],
     wildcard_constraints:
-        reading="|".join(READINGS),
+        reading="per_movement|walking_model|one_sequence",
     conda:
         CONDA_ENV
     log:

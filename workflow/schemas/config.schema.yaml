@@ -50,7 +50,7 @@ properties:
             window_frames: {type: integer, minimum: 8}
             start_frame: {type: integer, minimum: 0}
             segments_per_trial: {$ref: "#/$defs/positive_int"}
-  table1_protocol: {enum: [per_movement, walking_model, one_sequence], default: per_movement}
+  table1_protocol: {enum: [per_movement, walking_model, one_sequence], default: one_sequence}
   protocol_study:
     type: object
     additionalProperties: false

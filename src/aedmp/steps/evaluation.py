@@ -77,17 +77,19 @@ def table1(job: SimpleNamespace) -> None:
     write_text_atomic(job.output.csv, rows_to_csv(rows))
     write_text_atomic(job.output.md, rows_to_markdown(rows))
     write_text_atomic(job.output.tex, rows_to_latex(rows))
-    walk = metrics.get(("walking", "aedmp"))
+    # III-B's walking number: the AE-DMP trained on every walking sequence (per_movement).
+    walk = json.loads(Path(job.input.iiib).read_text())["models"]["aedmp"]
     write_json_atomic(
         job.output.walking,
         {
-            "claim": "III-B: AE-DMP on walking, MSE in joint space",
+            "claim": "III-B: AE-DMP on walking (trained on every walking sequence), MSE in joint space",
             "paper_mse": paper.WALKING_IIIB[0],
             "paper_sd": paper.WALKING_IIIB[1],
-            "mse": walk["mse"] if walk else None,
-            "sd": walk["sd"] if walk else None,
-            "seed_spread": walk.get("seed_spread") if walk else None,
-            "seeds": walk.get("seeds") if walk else [],
-            "eval_trial": walk.get("eval_trial") if walk else None,
+            "mse": walk["mse"],
+            "sd": walk["sd"],
+            "seed_spread": walk["seed_spread"],
+            "seeds": walk["seeds"],
+            "eval_trial": json.loads(Path(job.input.iiib).read_text())["eval_trial"],
+            "train_sequences": walk["train_sequences"],
         },
     )
