@@ -97,7 +97,7 @@ def test_training_settings_read_their_stage_keys_only():
 
 
 def test_bad_dmp_settings_are_named():
-    with pytest.raises(ValueError, match="unknown DMP setting.*'kernels'"):
+    with pytest.raises(ValueError, match="unknown DMPSettings field.*'kernels'"):
         DMPSettings.from_mapping({"kernels": 20})
     with pytest.raises(ValueError, match="dmp.forcing"):
         DMPSettings(forcing="sideways")

@@ -20,8 +20,26 @@ DEFAULT_N_KERNELS = 20
 DEFAULT_ALPHA_Z = 25.0
 
 
+class _Settings:
+    """Shared by the settings dataclasses: to and from the plain dicts of params, JSON
+    metrics and checkpoints."""
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]):
+        """Build from a mapping of field values; an unknown key is an error naming it."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"unknown {cls.__name__} field(s) {unknown}; expected {sorted(known)}")
+        return cls(**dict(values))
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain ``dict``; tuples become lists (what JSON and Snakemake params hold)."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+
 @dataclass(frozen=True)
-class DMPSettings:
+class DMPSettings(_Settings):
     """The DMP settings every model shares (config key ``dmp``), as one value.
 
     The defaults are the configuration schema's (``workflow/schemas/config.schema.yaml``;
@@ -53,27 +71,9 @@ class DMPSettings:
         object.__setattr__(self, "alpha_z", float(self.alpha_z))
         object.__setattr__(self, "ridge", float(self.ridge))
 
-    @classmethod
-    def from_mapping(cls, values: Mapping[str, Any]) -> DMPSettings:
-        """Build from the config's ``dmp`` mapping; an unknown key is an error naming it."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ValueError(f"unknown DMP setting(s) {unknown}; expected {sorted(known)}")
-        return cls(**dict(values))
-
-    def as_dict(self) -> dict[str, Any]:
-        """Plain ``dict`` (for params, JSON metrics and checkpoints)."""
-        return asdict(self)
-
-
-# --------------------------------------------------------------------------------------
-# canonical system and kernels
-# --------------------------------------------------------------------------------------
-
 
 @dataclass(frozen=True)
-class AutoencoderSettings:
+class AutoencoderSettings(_Settings):
     """The autoencoder's architecture and noise (config key ``autoencoder``), as one value.
 
     Defaults are the configuration schema's (a test keeps them equal).
@@ -93,17 +93,8 @@ class AutoencoderSettings:
         object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
         object.__setattr__(self, "masking_p", float(self.masking_p))
 
-    @classmethod
-    def from_mapping(cls, values: Mapping[str, Any]) -> AutoencoderSettings:
-        """Build from the config's ``autoencoder`` mapping."""
-        return cls(hidden=tuple(values["hidden"]), masking_p=values["masking_p"])
 
-    def as_dict(self) -> dict[str, Any]:
-        """Plain ``dict`` (lists, not tuples: what JSON and Snakemake params hold)."""
-        return {"hidden": list(self.hidden), "masking_p": self.masking_p}
-
-
-class _FromTrainingConfig:
+class _FromTrainingConfig(_Settings):
     """Build a settings dataclass from the config's ``training`` mapping, whose keys carry
     the stage as a prefix (``pretrain_epochs`` → ``epochs``); shared keys have none."""
 
@@ -125,19 +116,6 @@ class _FromTrainingConfig:
         if missing:
             raise ValueError(f"training settings lack {missing} (needed by {cls.__name__})")
         return cls(**{name: training[key] for name, key in keys.items()})
-
-    @classmethod
-    def from_mapping(cls, values: Mapping[str, Any]):
-        """Rebuild from :meth:`as_dict`'s output; an unknown key is an error naming it."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ValueError(f"unknown {cls.__name__} field(s) {unknown}; expected {sorted(known)}")
-        return cls(**dict(values))
-
-    def as_dict(self) -> dict[str, Any]:
-        """Plain ``dict`` (for params, JSON histories and checkpoints)."""
-        return asdict(self)
 
 
 @dataclass(frozen=True)

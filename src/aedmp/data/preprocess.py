@@ -300,6 +300,26 @@ def sequence_ids(dataset: Dataset) -> list[list]:
     return ids
 
 
+def take_sequences(
+    dataset: Dataset, indices: Sequence[int], name: str, normaliser: Normaliser, meta: dict
+) -> Dataset:
+    """The sequences ``indices`` of ``dataset`` as a dataset normalised with ``normaliser``."""
+    idx = np.asarray(indices, dtype=int)
+    radians = dataset.radians[idx]
+    return Dataset(
+        name=name,
+        sequences=normaliser.transform(radians),
+        radians=radians,
+        full_radians=dataset.full_radians[idx],
+        sequence_trials=[dataset.sequence_trials[i] for i in idx],
+        channels=list(dataset.channels),
+        all_channels=list(dataset.all_channels),
+        offset=normaliser.offset_,
+        scale=normaliser.scale_,
+        meta=meta,
+    )
+
+
 def select_trials(dataset: Dataset, trials: Sequence[str], name: str) -> Dataset:
     """The sequences of ``trials`` (in that order) as a dataset of their own.
 
@@ -316,20 +336,7 @@ def select_trials(dataset: Dataset, trials: Sequence[str], name: str) -> Dataset
     if missing:
         raise KeyError(f"dataset {dataset.name!r} has no sequences of trials {missing}")
     index = np.concatenate([dataset.sequences_of(t) for t in trials])
-    radians = dataset.radians[index]
-    normaliser = Normaliser().fit(radians)
-    subset = Dataset(
-        name=name,
-        sequences=normaliser.transform(radians),
-        radians=radians,
-        full_radians=dataset.full_radians[index],
-        sequence_trials=[dataset.sequence_trials[i] for i in index],
-        channels=list(dataset.channels),
-        all_channels=list(dataset.all_channels),
-        offset=normaliser.offset_,
-        scale=normaliser.scale_,
-        meta={},
-    )
+    subset = take_sequences(dataset, index, name, Normaliser().fit(dataset.radians[index]), {})
     subset.meta = {
         **{k: v for k, v in dataset.meta.items() if k not in ("trials_used", "name")},
         "name": name,

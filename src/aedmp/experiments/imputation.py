@@ -67,7 +67,7 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
-from aedmp.data.preprocess import Dataset, Normaliser
+from aedmp.data.preprocess import Dataset, Normaliser, take_sequences
 from aedmp.experiments import paper
 from aedmp.models.pca import PCA
 
@@ -98,26 +98,6 @@ Reconstructor = Callable[[np.ndarray], np.ndarray]
 
 
 # ----------------------------------------------------------------------------- test split
-
-
-def subset_dataset(
-    dataset: Dataset, indices: Sequence[int], name: str, normaliser: Normaliser, meta: dict
-) -> Dataset:
-    """The sequences ``indices`` of ``dataset``, normalised with ``normaliser``."""
-    idx = np.asarray(indices, dtype=int)
-    radians = dataset.radians[idx]
-    return Dataset(
-        name=name,
-        sequences=normaliser.transform(radians),
-        radians=radians,
-        full_radians=dataset.full_radians[idx],
-        sequence_trials=[dataset.sequence_trials[i] for i in idx],
-        channels=list(dataset.channels),
-        all_channels=list(dataset.all_channels),
-        offset=normaliser.offset_,
-        scale=normaliser.scale_,
-        meta=meta,
-    )
 
 
 def heldout_split(dataset: Dataset, test_trials: Sequence[str]) -> tuple[Dataset, Dataset]:
@@ -157,7 +137,7 @@ def heldout_split(dataset: Dataset, test_trials: Sequence[str]) -> tuple[Dataset
         "angle_unit": "rad",
         "note": "held-out split by trial: no sequence of a test trial is in the training part",
     }
-    train = subset_dataset(
+    train = take_sequences(
         dataset,
         train_idx,
         f"{dataset.name}_train",
@@ -171,7 +151,7 @@ def heldout_split(dataset: Dataset, test_trials: Sequence[str]) -> tuple[Dataset
             "n_sequences": int(train_idx.size),
         },
     )
-    test = subset_dataset(
+    test = take_sequences(
         dataset,
         test_idx,
         f"{dataset.name}_test",

@@ -45,14 +45,6 @@ def frame_label(n_frames: int) -> str:
 
 
 HEIGHT_LABEL = "height rel. pelvis (m)"
-MOVEMENT_LABELS = {
-    "walking": "walking",
-    "balance": "balance",
-    "kicking": "kicking",
-    "taichi": "tai chi",
-    "punching": "punching",
-    "jogging": "jogging",
-}
 
 
 def unit_label(unit: int, prefix: str = "hidden unit", two_lines: bool = False) -> str:
@@ -313,7 +305,7 @@ def fig6(
         image = ax.imshow(
             matrix, cmap=cmap, vmin=0.0, vmax=1.0, aspect="auto", interpolation="nearest"
         )
-        ax.set_yticks(range(len(movements)), [MOVEMENT_LABELS.get(m, m) for m in movements])
+        ax.set_yticks(range(len(movements)), [paper.MOVEMENT_LABELS.get(m, m) for m in movements])
         ax.set_ylabel(paper.MODEL_LABELS.get(model, model), rotation=0, ha="right", va="center")
         ax.set_xticks(np.arange(-0.5, len(channels), 1), minor=True)
         ax.set_yticks(np.arange(-0.5, len(movements), 1), minor=True)

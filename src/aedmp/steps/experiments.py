@@ -153,13 +153,12 @@ def missing_section(job: SimpleNamespace) -> None:
     in_sample = bool(p.get("in_sample", False))
     if in_sample:
         # The test sequences are training demonstrations, in the training normalisation.
-        from aedmp.data.preprocess import Normaliser
-        from aedmp.experiments.imputation import subset_dataset
+        from aedmp.data.preprocess import Normaliser, take_sequences
 
         normaliser = Normaliser()
         normaliser.offset_, normaliser.scale_ = train.offset, train.scale
         index = [i for t in p["test_trials"] for i in train.sequences_of(t)]
-        test = subset_dataset(
+        test = take_sequences(
             train, index, f"{train.name}_in_sample", normaliser, {"test_trials": p["test_trials"]}
         )
     else:
