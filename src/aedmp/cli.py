@@ -295,11 +295,391 @@ def add_download(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(handler=run_download)
 
 
+# ----------------------------------------------------------------------------- own data
+# fit / reconstruct / impute / goal / info: thin layers over aedmp.api (which see).
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def _finite_float(text: str) -> float:
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def _frame_ranges(text: str) -> list[tuple[int, int]]:
+    """``FIRST:LAST[,FIRST:LAST...]`` in AMC frame numbers (1-based, inclusive) → 0-based
+    half-open ``(start, stop)`` pairs."""
+    ranges = []
+    for part in text.split(","):
+        first, sep, last = part.strip().partition(":")
+        if not (sep and first.isdigit() and last.isdigit()) or not 1 <= int(first) <= int(last):
+            raise argparse.ArgumentTypeError(
+                f"expected FIRST:LAST with AMC frame numbers 1 <= FIRST <= LAST, got {part!r}"
+            )
+        ranges.append((int(first) - 1, int(last)))
+    return ranges
+
+
+def _add_recording_arguments(parser: argparse.ArgumentParser, output: bool = True) -> None:
+    """IN.amc, --model, --asf, --fps and -o of every command that works on a recording."""
+    parser.add_argument("amc", metavar="IN.amc", help="the recording (AMC motion file)")
+    parser.add_argument("--model", required=True, metavar="M", help="model file (aedmp fit)")
+    parser.add_argument(
+        "--asf",
+        metavar="S.asf",
+        help="the recording's ASF skeleton (default: the model's training skeleton)",
+    )
+    parser.add_argument(
+        "--fps",
+        type=_positive_float,
+        metavar="HZ",
+        help="the recording's frames per second (default: the model's training rate)",
+    )
+    if output:
+        parser.add_argument(
+            "-o",
+            "--output",
+            required=True,
+            metavar="OUT.amc",
+            help="AMC file to write (atomically)",
+        )
+
+
+def _load_recording(args: argparse.Namespace):
+    from aedmp.api import load_model
+
+    model = load_model(args.model)
+    return model, model.read_motion(args.amc, asf=args.asf, frame_rate=args.fps)
+
+
+def _write_recording(args: argparse.Namespace, model, motion, what: str) -> None:
+    window = round(model.window_frames * motion.frame_rate / model.frame_rate_)
+    model.write_motion(
+        motion,
+        args.output,
+        asf=args.asf,
+        comments=[
+            f"aedmp {args.command}: {what}",
+            f"model {Path(args.model).name}; recording {args.amc}, {motion.n_frames} frames at "
+            f"{motion.frame_rate:g} Hz, windows of {window} frames; root and non-modelled "
+            "channels are the recording's",
+        ],
+    )
+
+
+def run_fit(args: argparse.Namespace) -> int:
+    """Train a model on the given trials and write the model file."""
+    from aedmp.api import AEDMPModel
+
+    given = {"frames": args.frames, "window_frames": args.window}
+    model = AEDMPModel(
+        **{name: value for name, value in given.items() if value is not None},
+        windows_per_trial=args.windows_per_trial,
+        latent=args.latent,
+        pretrain_epochs=args.pretrain_epochs,
+        finetune_epochs=args.finetune_epochs,
+        seed=args.seed,
+        device=args.device,
+    )
+    if not args.quiet:
+        print(
+            f"aedmp fit: {len(args.amc)} trial(s); pre-training {args.pretrain_epochs} epochs, "
+            f"AE-DMP {args.finetune_epochs} epochs",
+            file=sys.stderr,
+        )
+    rate = {} if args.fps is None else {"frame_rate": args.fps}
+    model.fit(args.amc, asf=args.asf, progress=not args.quiet, **rate)
+    model.save(args.output)
+    if not args.quiet:
+        losses = model.info_["final_losses"]
+        print(
+            f"aedmp fit: wrote {args.output}: {len(model.channels_)} channels, "
+            f"{model.train_sequences_.shape[0]} windows of {model.window_frames} frames; final "
+            f"reconstruction loss {losses['pretrain']['reconstruction']:.4g} (autoencoder), "
+            f"{losses['finetune']['reconstruction']:.4g} (AE-DMP)",
+            file=sys.stderr,
+        )
+    return EXIT_OK
+
+
+def add_fit(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``aedmp fit``."""
+    # aedmp.settings is standard library only; aedmp.api (torch) is imported by the handler.
+    from aedmp.settings import AutoencoderSettings, FinetuneSettings, PretrainSettings
+
+    parser = subparsers.add_parser(
+        "fit",
+        help="train the denoising autoencoder and the AE-DMP on your trials; write one model file",
+        description="Preprocess TRIAL.amc... as the paper (III-A: radians, unwrapped, windows "
+        "resampled to a fixed number of frames, root and near-constant channels dropped, "
+        "normalised), train the denoising autoencoder (eq. 2) and the AE-DMP (eq. 9) with the "
+        "project's settings, and write one model file holding both networks, the "
+        "normalisation, the channels, the skeleton, the settings, the training trials and the "
+        "software versions. Every non-overlapping window of a trial is a demonstration.",
+    )
+    parser.add_argument("amc", nargs="+", metavar="TRIAL.amc", help="training trials (AMC)")
+    parser.add_argument("--asf", required=True, metavar="S.asf", help="their ASF skeleton file")
+    parser.add_argument(
+        "-o", "--output", required=True, metavar="M", help="model file to write (atomically)"
+    )
+    parser.add_argument(
+        "--frames",
+        type=_positive_int,
+        help="frames per window after resampling (default 70, the paper's)",
+    )
+    parser.add_argument(
+        "--window",
+        type=_positive_int,
+        help="recording frames per window (default 210 = 1.75 s at 120 Hz, the workflow's)",
+    )
+    parser.add_argument(
+        "--windows-per-trial",
+        type=_positive_int,
+        default=None,
+        metavar="N",
+        help="at most N windows from the start of each trial (default: every window that fits)",
+    )
+    parser.add_argument(
+        "--latent",
+        type=_positive_int,
+        default=AutoencoderSettings().hidden[-1],
+        help=f"latent units (default {AutoencoderSettings().hidden[-1]})",
+    )
+    parser.add_argument(
+        "--pretrain-epochs",
+        type=_positive_int,
+        default=PretrainSettings().epochs,
+        metavar="N",
+        help=f"denoising-autoencoder epochs (default {PretrainSettings().epochs})",
+    )
+    parser.add_argument(
+        "--finetune-epochs",
+        type=_positive_int,
+        default=FinetuneSettings().epochs,
+        metavar="N",
+        help=f"AE-DMP epochs (default {FinetuneSettings().epochs})",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of every draw (default 0)")
+    parser.add_argument(
+        "--device",
+        choices=("auto", "cpu", "cuda"),
+        default="auto",
+        help="where to train (default auto: CUDA if present)",
+    )
+    parser.add_argument(
+        "--fps",
+        type=_positive_float,
+        metavar="HZ",
+        help="the trials' frames per second (default 120, CMU's)",
+    )
+    parser.add_argument("--quiet", action="store_true", help="nothing on stderr but errors")
+    parser.set_defaults(handler=run_fit)
+
+
+def run_reconstruct(args: argparse.Namespace) -> int:
+    """Write the model's version of a recording."""
+    model, motion = _load_recording(args)
+    _write_recording(args, model, model.reconstruct(motion), "the AE-DMP's version of every window")
+    return EXIT_OK
+
+
+def add_reconstruct(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``aedmp reconstruct``."""
+    parser = subparsers.add_parser(
+        "reconstruct",
+        help="write the model's version of a recording (every window) as AMC",
+        description="Every window of IN.amc encoded, a DMP fitted in the latent space, rolled "
+        "out and decoded; root and non-modelled channels are the recording's own.",
+    )
+    _add_recording_arguments(parser)
+    parser.set_defaults(handler=run_reconstruct)
+
+
+def run_impute(args: argparse.Namespace) -> int:
+    """Fill missing joints and/or gaps of frames of a recording."""
+    if not args.missing and not args.missing_frames:
+        print(
+            f"aedmp {args.command}: error: give --missing and/or --missing-frames",
+            file=sys.stderr,
+        )
+        return EXIT_BAD_INPUT
+    missing = [name for name in (args.missing or "").split(",") if name.strip()]
+    model, motion = _load_recording(args)
+    steps = {} if args.steps is None else {"steps": args.steps}
+    filled = model.impute(motion, missing=missing, gaps=args.missing_frames or (), **steps)
+    what = []
+    if missing:
+        what.append(f"{', '.join(missing)} imputed by the denoising chain (III-D)")
+    if args.missing_frames:
+        spans = ", ".join(f"{a + 1}-{b}" for a, b in args.missing_frames)
+        what.append(f"frames {spans} filled by the AE-DMP (III-E)")
+    _write_recording(args, model, filled, "; ".join(what))
+    return EXIT_OK
+
+
+def add_impute(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``aedmp impute``."""
+    parser = subparsers.add_parser(
+        "impute",
+        help="fill missing joints (--missing) or a gap of frames (--missing-frames) of a recording",
+        description="--missing: the named bones (or bone.dof channels) are missing in every "
+        "frame and are imputed frame by frame by the denoising autoencoder (III-D: start at "
+        "the training mean, --steps passes, the observed joints never change). "
+        "--missing-frames FIRST:LAST: those frames (AMC frame numbers, inclusive) are missing "
+        "entirely; the modelled channels are filled by the AE-DMP from the frames before the "
+        "gap (III-E), the root and other channels interpolated linearly across it; every other "
+        "frame is written unchanged. The missing values in IN.amc are ignored.",
+    )
+    _add_recording_arguments(parser)
+    parser.add_argument(
+        "--missing", metavar="BONE,...", help="missing bones or channels, e.g. rfemur,rtibia"
+    )
+    parser.add_argument(
+        "--missing-frames",
+        type=_frame_ranges,
+        metavar="FIRST:LAST[,...]",
+        help="missing frames, AMC frame numbers (1-based, inclusive), e.g. 120:180",
+    )
+    parser.add_argument(
+        "--steps",
+        type=_positive_int,
+        help="denoising passes for --missing (default 4, the paper's k)",
+    )
+    parser.set_defaults(handler=run_impute)
+
+
+def run_goal(args: argparse.Namespace) -> int:
+    """Steer a recording's last window to another recording's final pose."""
+    model, motion = _load_recording(args)
+    other = model.read_motion(args.goal_from, asf=args.goal_asf or args.asf, frame_rate=args.fps)
+    steered = model.steer(motion, other, args.fraction)
+    _write_recording(
+        args,
+        model,
+        steered,
+        f"last window's DMP goal moved {args.fraction:g} of the way to the final pose of "
+        f"{args.goal_from} (III-F)",
+    )
+    return EXIT_OK
+
+
+def add_goal(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``aedmp goal``."""
+    parser = subparsers.add_parser(
+        "goal",
+        help="steer a recording's movement to another recording's final pose (III-F)",
+        description="The model's version of IN.amc (as aedmp reconstruct) with the last "
+        "window's latent DMP goal moved towards the encoded final pose of OTHER.amc: "
+        "--fraction 0 gives the reconstruction, 1 the other pose as goal.",
+    )
+    _add_recording_arguments(parser)
+    parser.add_argument(
+        "--goal-from",
+        required=True,
+        metavar="OTHER.amc",
+        help="recording whose final pose to reach",
+    )
+    parser.add_argument(
+        "--goal-asf", metavar="S.asf", help="OTHER.amc's ASF skeleton (default: as --asf)"
+    )
+    parser.add_argument(
+        "--fraction",
+        type=_finite_float,
+        default=1.0,
+        help="how far to move the goal: 0 = unchanged, 1 = the other pose (default 1)",
+    )
+    parser.set_defaults(handler=run_goal)
+
+
+def run_info(args: argparse.Namespace) -> int:
+    """Print what a model file holds."""
+    import json
+
+    from aedmp.api import load_model
+
+    info = load_model(args.model).describe()
+    if args.json:
+        print(json.dumps(info, indent=2, sort_keys=True))
+        return EXIT_OK
+    seg, settings = info["segmentation"], info["settings"]
+    ae, dmp = settings["autoencoder"], settings["dmp"]
+    dropped = info["dropped_channels"]
+    soft = info["software"]
+    rate = info["frame_rate_hz"]
+    lines = [
+        f"{args.model}: aedmp model file, format version {info['format_version']} "
+        f"(aedmp {soft['aedmp']}, torch {soft['torch']}, numpy {soft['numpy']}, "
+        f"Python {soft['python']})",
+        f"skeleton: {info['skeleton']['name']} from {info['skeleton']['file']}; {rate:g} Hz",
+        f"windows: {seg['window_frames']} frames ({seg['window_frames'] / rate:.2f} s) "
+        f"resampled to {seg['frames']}",
+        f"channels: {len(info['channels'])} modelled; not modelled: "
+        f"{', '.join(dropped['root'] + list(dropped['low_variance']))}",
+        f"denoising autoencoder: {len(info['channels'])}-{'-'.join(map(str, ae['hidden']))}, "
+        f"masking p {ae['masking_p']:g}, {settings['pretrain']['epochs']} epochs, final "
+        f"reconstruction loss {info['final_losses']['pretrain']['reconstruction']:.4g}",
+        f"AE-DMP: {dmp['n_kernels']} kernels, alpha_z {dmp['alpha_z']:g}, forcing "
+        f"{dmp['forcing']}, lambda {settings['lambda_forcing']:g}, "
+        f"{settings['finetune']['epochs']} epochs, final reconstruction loss "
+        f"{info['final_losses']['finetune']['reconstruction']:.4g}; seed {settings['seed']}",
+        f"training: {info['n_sequences']} windows from {len(info['training_trials'])} trials: "
+        + ", ".join(
+            f"{t['trial']} ({t['frames']} frames, {t['windows']} windows)"
+            for t in info["training_trials"]
+        ),
+    ]
+    print("\n".join(lines))
+    return EXIT_OK
+
+
+def add_info(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``aedmp info``."""
+    parser = subparsers.add_parser(
+        "info",
+        help="what a model file holds",
+        description="Print a model file's skeleton, channels, settings, training trials, "
+        "losses and software versions.",
+    )
+    parser.add_argument("model", metavar="M", help="model file (aedmp fit)")
+    parser.add_argument("--json", action="store_true", help="everything, as JSON")
+    parser.set_defaults(handler=run_info)
+
+
 #: Registration of subcommands: each adds its parser and sets ``handler``.
 SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     add_convert,
     add_export_amc,
     add_download,
+    add_fit,
+    add_reconstruct,
+    add_impute,
+    add_goal,
+    add_info,
 ]
 
 
