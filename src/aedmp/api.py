@@ -47,6 +47,7 @@ messages naming the file and what was expected; both are
 
 from __future__ import annotations
 
+import io
 import math
 import os
 import pickle
@@ -61,7 +62,7 @@ import torch
 
 from aedmp import __version__
 from aedmp.atomic import atomic_path, require_regular_file
-from aedmp.data.amc import Motion, parse_amc
+from aedmp.data.amc import Motion, channel_layout, parse_amc
 from aedmp.data.asf import parse_asf, parse_asf_text
 from aedmp.data.errors import InputFileError, ParseError, read_text
 from aedmp.data.preprocess import (
@@ -73,7 +74,6 @@ from aedmp.data.preprocess import (
     select_channels,
     unwrap_angles,
 )
-from aedmp.experiments.amc_export import amc_text, to_amc_units
 from aedmp.experiments.imputation import autoencoder_reconstructor, impute_iterative
 from aedmp.experiments.missing_section import fill_aedmp
 from aedmp.models.training import (
@@ -93,6 +93,10 @@ from aedmp.settings import (
 #: ``format`` entry of a model file, and the one format version this code reads.
 FORMAT = "aedmp-model"
 FORMAT_VERSION = 1
+#: Decimals of the values the model writes (1e-6 degrees in CMU files).
+DECIMALS = 6
+#: First bytes of a zip archive, the container ``torch.save`` writes.
+ZIP_MAGIC = b"PK\x03\x04"
 #: The workflow's defaults (config ``preprocess``): a 210-frame (1.75 s) window → 70 frames.
 DEFAULT_FRAMES = 70
 DEFAULT_WINDOW_FRAMES = 210
@@ -475,14 +479,18 @@ class AEDMPModel:
         asf: str | os.PathLike | None = None,
         comments: Sequence[str] = (),
     ) -> None:
-        """Write ``motion`` as an AMC file (degrees), atomically; ``asf``: the skeleton it
-        was parsed against (default: the model's)."""
+        """Write ``motion`` as an AMC file in its own angle unit, atomically.
+
+        ``asf``: the skeleton it was parsed against (default: the model's). Every value is
+        written as the shortest text that reads back as the same float64, so the frames
+        and channels an operation leaves alone are the recording's exactly (CMU files have
+        6 significant digits, e.g. ``-0.0942617`` and ``1.18525e-014``, which fixed-point
+        text would round); the values the model computes are rounded to 1e-6 (degrees or
+        radians) where they are made.
+        """
         skeleton = self.skeleton_ if asf is None else parse_asf(asf)
-        frames = motion.frames
-        if motion.angle_unit == "rad":
-            frames = to_amc_units(frames, motion.channels)
         with atomic_path(path) as tmp:
-            tmp.write_text(amc_text(frames, motion.channels, skeleton, comments), encoding="utf-8")
+            tmp.write_text(_amc_text(motion, skeleton, comments), encoding="utf-8")
 
     def reconstruct(self, motion: Motion) -> Motion:
         """The AE-DMP's version of every window of ``motion`` (module docstring).
@@ -747,7 +755,8 @@ def load_model(path: str | os.PathLike) -> AEDMPModel:
     Raises
     ------
     ModelFileError
-        One line, ``PATH: not an aedmp model file (why)``: not a PyTorch file, truncated,
+        One line, ``PATH: not an aedmp model file (why)``: not a PyTorch file, damaged or
+        truncated,
         objects other than tensors and plain values, another kind of file (e.g. a
         workflow checkpoint), another format version, entries missing or inconsistent.
     OSError
@@ -759,18 +768,20 @@ def load_model(path: str | os.PathLike) -> AEDMPModel:
     def refused(reason: str) -> ModelFileError:
         return ModelFileError(f"{path}: not an aedmp model file ({reason})")
 
+    with open(path, "rb") as handle:
+        data = handle.read()
+    if not data.startswith(ZIP_MAGIC):  # torch.save writes a zip archive
+        raise refused("not a PyTorch file")
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            state = torch.load(path, map_location="cpu", weights_only=True)
-    except OSError:
-        raise
+            state = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as exc:
         if "Weights only load failed" in str(exc):
             raise refused("it holds objects other than tensors and plain values") from None
-        raise refused("not a PyTorch file, or truncated") from None
-    except Exception:  # a damaged or truncated file: RuntimeError, EOFError, KeyError, ...
-        raise refused("not a PyTorch file, or truncated") from None
+        raise refused("a damaged or truncated PyTorch file") from None
+    except Exception:  # a damaged or truncated archive: RuntimeError, OSError, EOFError, ...
+        raise refused("a damaged or truncated PyTorch file") from None
     if not isinstance(state, dict):
         raise refused(f"it holds a {type(state).__name__}, not a dict")
     if state.get("format") != FORMAT:
@@ -855,12 +866,33 @@ def _wrap(rad: np.ndarray, unwrapped: np.ndarray) -> np.ndarray:
 
 
 def _file_units(values_rad: np.ndarray, motion: Motion) -> np.ndarray:
-    """Radians (…, C) in ``motion``'s layout → its file units (angles in its angle unit)."""
+    """Radians (…, C) in ``motion``'s layout → its file units (angles in its angle unit),
+    rounded to :data:`DECIMALS` decimals."""
     out = np.array(values_rad, dtype=np.float64, copy=True)
     if motion.angle_unit == "deg":
         mask = motion.angle_channel_mask
         out[..., mask] = np.rad2deg(out[..., mask])
-    return out
+    return np.round(out, DECIMALS)
+
+
+def _amc_text(motion: Motion, skeleton, comments: Sequence[str]) -> str:
+    """AMC text of ``motion``: comments, header, then per frame its number and one line per
+    bone in ``motion``'s bone order, values by ``repr`` (exact round trip)."""
+    if channel_layout(skeleton, motion.bone_order) != motion.channels:
+        raise RecordingError(
+            f"{motion.source}: channels {motion.channels} are not {skeleton.source}'s layout"
+        )
+    bones = [channel.split(".", 1)[0] for channel in motion.channels]
+    spans = [
+        (bone, bones.index(bone), len(bones) - bones[::-1].index(bone))
+        for bone in motion.bone_order
+    ]
+    lines = [f"# {c}" for c in comments]
+    lines += [":FULLY-SPECIFIED", ":DEGREES" if motion.angle_unit == "deg" else ":RADIANS"]
+    for number, row in enumerate(motion.frames.tolist(), start=1):
+        lines.append(str(number))
+        lines += [f"{bone} " + " ".join(map(repr, row[a:b])) for bone, a, b in spans]
+    return "\n".join(lines) + "\n"
 
 
 def _with_gaps(
