@@ -649,7 +649,8 @@ def run_info(args: argparse.Namespace) -> int:
         f"{info['final_losses']['finetune']['reconstruction']:.4g}; seed {settings['seed']}",
         f"training: {info['n_sequences']} windows from {len(info['training_trials'])} trials: "
         + ", ".join(
-            f"{t['trial']} ({t['frames']} frames, {t['windows']} windows)"
+            f"{t['trial']} ({t['frames']} frames, {t['windows']} window"
+            + ("s)" if t["windows"] != 1 else ")")
             for t in info["training_trials"]
         ),
     ]
