@@ -197,6 +197,38 @@ def trainset_autoencoder(trainset):
     return {**AUTOENCODER_SETTINGS, "hidden": [*AUTOENCODER_SETTINGS["hidden"][:-1], int(match.group(1))]}
 
 
+# from workflow/rules/protocols.smk
+def reading_inputs(wildcards):
+    trainset = reading_trainset(wildcards.reading, wildcards.dataset)
+    models = f"results/models/{trainset}"
+    return {
+        "data": f"results/data/{wildcards.dataset}.npz",
+        "train_set": trainset_data(trainset),
+        "autoencoders": expand(f"{models}/ae_seed{{seed}}.pt", seed=SEEDS),
+        "aedmp": expand(f"{models}/aedmp_seed{{seed}}.pt", seed=SEEDS),
+        "aedmp_nolambda": expand(f"{models}/aedmp_nolambda_seed{{seed}}.pt", seed=SEEDS),
+    }
+
+
+def protocol_results(wildcards):
+    available = available_datasets()
+    return [
+        f"results/protocols/{reading}/{d}.json"
+        for reading in READINGS
+        for d in config["table1_movements"]
+        if d in available
+    ]
+
+
+def capacity_trainset(latent, n_train):
+    base = CAPACITY["dataset"] if n_train == "all" else f"{CAPACITY['dataset']}__first{n_train}"
+    return base if int(latent) == AUTOENCODER_SETTINGS["hidden"][-1] else f"{base}__latent{latent}"
+
+
+def capacity_points():
+    return [(int(latent), n) for latent in CAPACITY["latent"] for n in CAPACITY["n_train"]]
+
+
 wildcard_constraints:
     dataset="|".join(sorted(DATASETS)),
     seed=r"\d+",

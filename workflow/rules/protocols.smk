@@ -1,39 +1,12 @@
 # Stage 6b: the protocol and capacity study (which reading of III-B reproduces Table I).
 # Every reading of aedmp.experiments.protocols for every movement of Table I, with the same
 # hyper-parameters for all; the capacity curve of AE-DMP on walking (training sequences x
-# latent size); III-E in sample. Readings are independent jobs, so changing one
+# latent size); III-E in sample is in experiments.smk. Readings are independent jobs, so changing one
 # reading's setting reruns only that reading's jobs.
 
 STUDY = config["protocol_study"]
 READINGS = STUDY["readings"]
 CAPACITY = STUDY["capacity"]
-
-
-def reading_inputs(wildcards):
-    trainset = reading_trainset(wildcards.reading, wildcards.dataset)
-    models = f"results/models/{trainset}"
-    return {
-        "data": f"results/data/{wildcards.dataset}.npz",
-        "train_set": trainset_data(trainset),
-        "autoencoders": expand(f"{models}/ae_seed{{seed}}.pt", seed=SEEDS),
-        "aedmp": expand(f"{models}/aedmp_seed{{seed}}.pt", seed=SEEDS),
-        "aedmp_nolambda": expand(f"{models}/aedmp_nolambda_seed{{seed}}.pt", seed=SEEDS),
-    }
-
-
-def protocol_results(wildcards):
-    available = available_datasets()
-    return [
-        f"results/protocols/{reading}/{d}.json"
-        for reading in READINGS
-        for d in config["table1_movements"]
-        if d in available
-    ]
-
-
-def capacity_trainset(latent, n_train):
-    base = CAPACITY["dataset"] if n_train == "all" else f"{CAPACITY['dataset']}__first{n_train}"
-    return base if int(latent) == AUTOENCODER_SETTINGS["hidden"][-1] else f"{base}__latent{latent}"
 
 
 rule evaluate_reading:
@@ -77,10 +50,6 @@ rule table1_protocols:
         "logs/protocols/table1_protocols.log",
     script:
         "../scripts/step.py"
-
-
-def capacity_points():
-    return [(int(latent), n) for latent in CAPACITY["latent"] for n in CAPACITY["n_train"]]
 
 
 rule capacity:
