@@ -1,31 +1,61 @@
-"""Shared fixtures: the real CMU mirror beside the repository (``../shared/cmu-mocap``)."""
+"""Shared fixtures: real CMU files, and the local ci run that several test files compare with.
+
+Where the CMU files come from, first match wins:
+
+1. ``AEDMP_DATA_MIRROR``: a folder with CMU's layout;
+2. ``../shared/cmu-mocap`` beside the repository (the reference mirror);
+3. otherwise (a fresh clone) the trials the tests use, fetched once from
+   ``AEDMP_DATA_MIRROR`` if that is an http(s) URL, else from the config's ``data.source``
+   (CMU's site), into ``resources/cmu``, the workflow's download cache
+   (:mod:`data_support`). Offline, the session stops with one line saying what to set.
+"""
 
 from __future__ import annotations
 
 import os
+import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+import yaml
+
+from data_support import TestDataUnavailable, fetch_test_data
+from workflow_support import copy_workflow, run_snakemake
 
 REPO = Path(__file__).resolve().parents[1]
-
-
-def _mirror() -> Path:
-    env = os.environ.get("AEDMP_DATA_MIRROR")
-    if env and not env.startswith(("http://", "https://")):
-        return Path(env).resolve()
-    return (REPO / ".." / "shared" / "cmu-mocap").resolve()
-
-
-MIRROR = _mirror()
+BESIDE = (REPO / ".." / "shared" / "cmu-mocap").resolve()
+CACHE = REPO / "resources" / "cmu"  # the workflow's download cache (download.smk)
 
 
 @pytest.fixture(scope="session")
 def mirror() -> Path:
     """Folder with CMU's layout ``subjects/NN/NN.asf`` and ``subjects/NN/NN_TT.amc``."""
-    if not (MIRROR / "subjects").is_dir():
-        pytest.fail(f"CMU mirror not found at {MIRROR}; set AEDMP_DATA_MIRROR")
-    return MIRROR
+    env = os.environ.get("AEDMP_DATA_MIRROR", "").strip()
+    if env and not env.startswith(("http://", "https://")):
+        folder = Path(env).resolve()
+        if not (folder / "subjects").is_dir():
+            pytest.exit(f"AEDMP_DATA_MIRROR={env}: no subjects/ folder there", returncode=4)
+        return folder
+    if (BESIDE / "subjects").is_dir():
+        return BESIDE
+    source = env or yaml.safe_load((REPO / "config" / "config.yaml").read_text())["data"]["source"]
+    try:
+        return fetch_test_data(CACHE, source, REPO / "config" / "manifest.tsv")
+    except TestDataUnavailable as exc:
+        pytest.exit(str(exc), returncode=4)
+
+
+@pytest.fixture(scope="session")
+def reference_mirror(mirror) -> Path:
+    """The reference mirror itself, with its records INDEX.txt (CMU's trial descriptions)
+    and SOURCES.tsv (where each file came from); a fetched cache has neither."""
+    if not ((mirror / "INDEX.txt").is_file() and (mirror / "SOURCES.tsv").is_file()):
+        pytest.skip(
+            f"{mirror} has no INDEX.txt/SOURCES.tsv (files fetched from CMU's site): "
+            "set AEDMP_DATA_MIRROR to the reference mirror to run this test"
+        )
+    return mirror
 
 
 @pytest.fixture(scope="session")
@@ -46,3 +76,23 @@ def walking_dataset(mirror):
         if int(p.stem[3:]) <= 16
     ]
     return build_dataset("walking", trials, SegmentationSettings(), variance_threshold=1e-10)
+
+
+@dataclass(frozen=True)
+class LocalRun:
+    workdir: Path  # the workflow copy it ran in
+    wall_s: float  # its wall time
+    output: Path  # Snakemake's stdout and stderr
+
+
+@pytest.fixture(scope="session")
+def ci_local_run(tmp_path_factory, mirror) -> LocalRun:
+    """One full local run of the ci profile (tiny training, real data), made once per session
+    for the tests that compare with it (test_execution.py, test_slurm.py)."""
+    wd = copy_workflow(tmp_path_factory.mktemp("run_a") / "wf")
+    start = time.monotonic()
+    proc = run_snakemake(wd, "--workflow-profile", "profiles/ci", mirror=mirror, timeout=1800)
+    wall = time.monotonic() - start
+    output = wd.parent / "snakemake.out"
+    output.write_text(proc.stdout + proc.stderr)
+    return LocalRun(wd, wall, output)

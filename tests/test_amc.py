@@ -50,7 +50,8 @@ def _reference_parse(text: str) -> dict[str, list[list[float]]]:
     return values
 
 
-def test_every_trial_parses_with_sources_frame_count(mirror: Path, skeletons) -> None:
+def test_every_trial_parses_with_sources_frame_count(reference_mirror: Path, skeletons) -> None:
+    mirror = reference_mirror
     counts = _frame_counts(mirror)
     assert len(counts) == 41
     for relative, frames in counts.items():

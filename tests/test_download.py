@@ -66,8 +66,12 @@ MISSING_FROM_MIRROR = {
 
 
 @pytest.fixture(scope="session")
-def manifest_entries(mirror: Path) -> list[ManifestEntry]:
-    return build_manifest(mirror, mirror / "INDEX.txt")
+def manifest_entries(mirror: Path, repo: Path) -> list[ManifestEntry]:
+    """Built from the reference mirror; files fetched from CMU's site (a fresh clone, see
+    conftest) have no INDEX.txt to build from, and are checked against the committed one."""
+    if (mirror / "INDEX.txt").is_file():
+        return build_manifest(mirror, mirror / "INDEX.txt")
+    return list(load_manifest(repo / "config" / "manifest.tsv").values())
 
 
 @pytest.fixture(scope="session")
@@ -244,7 +248,8 @@ def test_manifest_rows_are_the_default_config_files(manifest):
     assert manifest[74, "74_03"].description == "kick"
 
 
-def test_manifest_knows_frames_and_hashes_of_mirror_files(manifest, mirror):
+def test_manifest_knows_frames_and_hashes_of_mirror_files(manifest, reference_mirror):
+    mirror = reference_mirror
     entry = manifest[35, "35_01"]
     assert (entry.kind, entry.frames, entry.available_in_reference_mirror) == ("amc", 358, True)
     assert entry.canonical_sha256 == canonical_sha256(
@@ -274,16 +279,18 @@ def test_manifest_marks_missing_trials(manifest, mirror):
     assert manifest[12, "asf"].available_in_reference_mirror  # 12.asf is there, 12_04 is not
 
 
-def test_committed_manifest_matches_the_mirror(repo, manifest):
+def test_committed_manifest_matches_the_mirror(repo, manifest, reference_mirror):
     assert load_manifest(repo / "config" / "manifest.tsv") == manifest
 
 
-def test_trial_missing_from_index_is_rejected(mirror):
+def test_trial_missing_from_index_is_rejected(reference_mirror):
+    mirror = reference_mirror
     with pytest.raises(ValueError, match="35_99"):
         build_manifest(mirror, mirror / "INDEX.txt", {"walking": ("35_99",)})
 
 
-def test_read_trial_index(mirror):
+def test_read_trial_index(reference_mirror):
+    mirror = reference_mirror
     index = read_trial_index(mirror / "INDEX.txt")
     assert index["35_27"] == "navigate around obstacles" and index["143_23"] == "Punching"
 

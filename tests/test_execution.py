@@ -28,14 +28,12 @@ CI = ("--workflow-profile", "profiles/ci")
 
 
 @pytest.fixture(scope="module")
-def ci_runs(tmp_path_factory, mirror):
-    """Two independent full runs of the ci profile; returns their work directories."""
-    dirs = []
-    for name in ("run_a", "run_b"):
-        wd = copy_workflow(tmp_path_factory.mktemp(name) / "wf")
-        run_snakemake(wd, *CI, mirror=mirror, timeout=1800)
-        dirs.append(wd)
-    return dirs
+def ci_runs(ci_local_run, tmp_path_factory, mirror):
+    """Two independent full runs of the ci profile (the first one shared with test_slurm.py,
+    see conftest); returns their work directories."""
+    wd = copy_workflow(tmp_path_factory.mktemp("run_b") / "wf")
+    run_snakemake(wd, *CI, mirror=mirror, timeout=1800)
+    return [ci_local_run.workdir, wd]
 
 
 def scheduled_jobs(proc: subprocess.CompletedProcess) -> dict[str, int]:

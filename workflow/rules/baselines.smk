@@ -3,6 +3,8 @@
 
 
 rule baseline_dmp:
+    group:
+        "baselines"
     input:
         data="results/data/{dataset}.npz",
         code=code("steps.table1", "dmp", "experiments.table1", "experiments.metrics", "data.preprocess"),
@@ -26,6 +28,8 @@ rule baseline_dmp:
 
 
 rule baseline_pca_dmp:
+    group:
+        "baselines"
     input:
         unpack(reference_input),
         data="results/data/{dataset}.npz",

@@ -4,6 +4,8 @@
 
 
 rule download_trial:
+    group:
+        "download"
     output:
         status=f"{RESOURCES}/status/{{trial}}.json",
     params:

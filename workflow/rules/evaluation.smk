@@ -6,6 +6,8 @@ TABLE1_MODELS = ["aedmp", "noninteg", "dmp", "pca_dmp"]
 
 
 rule evaluate_learned_model:
+    group:
+        "evaluation"
     input:
         unpack(model_inputs),
         code=code("steps.table1", *NETWORK_MODULES, "experiments.table1", "experiments.metrics", "data.preprocess"),
@@ -33,6 +35,8 @@ rule evaluate_learned_model:
 
 
 rule aggregate_seeds:
+    group:
+        "evaluation"
     input:
         metrics=expand("results/metrics/{{model}}/{{dataset}}_seed{seed}.json", seed=SEEDS),
         code=code("steps.table1", "experiments.table1"),
@@ -51,6 +55,8 @@ rule aggregate_seeds:
 
 
 rule table1:
+    group:
+        "report"
     input:
         unpack(table1_inputs),
         code=code("steps.table1", "experiments.table1", "experiments.paper"),

@@ -16,6 +16,8 @@ FRAMES = int(config["preprocess"]["frames"])
 
 
 rule fig3:
+    group:
+        "figures"
     input:
         data="results/data/walking.npz",
         model=f"results/models/walking/aedmp_seed{FIG_SEED}.pt",
@@ -39,6 +41,8 @@ rule fig3:
 
 
 rule fig4:
+    group:
+        "figures"
     input:
         nolambda=f"results/predictions/aedmp_nolambda/walking_seed{FIG_SEED}.npz",
         aedmp=f"results/predictions/aedmp/walking_seed{FIG_SEED}.npz",
@@ -58,6 +62,8 @@ rule fig4:
 
 
 rule fig5:
+    group:
+        "figures"
     input:
         aedmp=f"results/predictions/aedmp/kicking_seed{FIG_SEED}.npz",
         noninteg=f"results/predictions/noninteg/kicking_seed{FIG_SEED}.npz",
@@ -82,6 +88,8 @@ FIG6_MODELS = ["aedmp", "noninteg", "dmp", "pca_dmp"]
 
 
 rule fig6:
+    group:
+        "figures"
     input:
         metrics=lambda w: [f"results/metrics/{m}/{d}.json" for m in FIG6_MODELS for d in fig6_movements()],
         sidecars=lambda w: [f"results/data/{d}.json" for d in fig6_movements()],
@@ -105,6 +113,8 @@ EXPERIMENTS = config.get("experiments", {})
 
 
 rule fig7:
+    group:
+        "figures"
     input:
         generation="results/experiments/generation.npz",
         code=code("steps.figures", "figures", "experiments.metrics"),
@@ -122,6 +132,8 @@ rule fig7:
 
 
 rule fig8:
+    group:
+        "figures"
     input:
         generation="results/experiments/generation.npz",
         status=eval_status("walking_jogging"),
@@ -142,6 +154,8 @@ rule fig8:
 
 
 rule fig9:
+    group:
+        "figures"
     input:
         imputation="results/experiments/imputation_steps.npz",
         status=eval_status("walking"),
@@ -161,6 +175,8 @@ rule fig9:
 
 
 rule fig10:
+    group:
+        "figures"
     input:
         missing_section="results/experiments/missing_section.npz",
         code=code("steps.figures", "figures", "experiments.metrics"),
@@ -180,6 +196,8 @@ rule fig10:
 
 
 rule fig11:
+    group:
+        "figures"
     input:
         goal_change="results/experiments/goal_change.npz",
         code=code("steps.figures", "figures", "experiments.metrics"),
@@ -202,6 +220,8 @@ ANIM_DPI = 100
 
 
 rule anim_walk_reconstruction:
+    group:
+        "figures"
     input:
         data="results/data/walking.npz",
         predictions=f"results/predictions/aedmp/walking_seed{FIG_SEED}.npz",
@@ -225,6 +245,8 @@ rule anim_walk_reconstruction:
 
 
 rule anim_slow_jog:
+    group:
+        "figures"
     input:
         generation="results/experiments/generation.npz",
         status=eval_status("walking_jogging"),
@@ -244,6 +266,8 @@ rule anim_slow_jog:
 
 
 rule anim_punch_goal_shift:
+    group:
+        "figures"
     input:
         data="results/data/punching.npz",
         goal_change="results/experiments/goal_change.npz",

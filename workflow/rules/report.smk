@@ -7,6 +7,8 @@ EXPERIMENT_METRICS = {name: f"results/metrics/{name}.json" for name in ("imputat
 
 
 rule provenance:
+    group:
+        "report"
     input:
         status=sorted({f"{RESOURCES}/status/{t}.json" for d in DATASETS.values() for t in d["trials"]}),
         outputs=[*FIGURES, *ANIMATIONS, *EXPERIMENT_METRICS.values(), "results/tables/table1.csv", "results/tables/table2.csv"],
@@ -25,6 +27,8 @@ rule provenance:
 
 
 rule report_markdown:
+    group:
+        "report"
     input:
         unpack(report_inputs),
         code=code("report", "steps.report", "experiments.paper"),

@@ -1,18 +1,58 @@
-# SLURM profile (snakemake-executor-plugin-slurm). On a cluster's login node:
-#   snakemake --workflow-profile profiles/slurm
-# Set your account/partition below or with --default-resources slurm_account=... .
+# SLURM profile (snakemake-executor-plugin-slurm 2.8). On a cluster's login node:
+#
+#   snakemake --workflow-profile profiles/slurm \
+#       --default-resources slurm_partition=<partition> slurm_account=<account>
+#
+# Partition and account: not set here, so that the profile works unedited on any cluster.
+# Without them the plugin submits to the cluster's default partition (the one `sinfo`
+# marks with *) and guesses the account from your recent jobs (through `sacct`; where
+# that fails, e.g. without accounting, it submits without -A, which such clusters accept).
+# Give either on the command line as above; the profile sets no default-resources, so the
+# command line's do not displace any (Snakemake fills mem_mb/disk_mb defaults itself).
+#
 # GPU training: set `training.device: cuda` in the config; the training rules then ask
 # for gpu=1 (the plugin maps it to --gpus).
 executor: slurm
 jobs: 50
 latency-wait: 60
 rerun-incomplete: true
+# A job that fails or is cancelled (scancel, node failure, preemption) is resubmitted once.
 retries: 1
-default-resources:
-  slurm_partition: "normal"
-  runtime: 20          # minutes
-  mem_mb: 4000
-  cpus_per_task: 1
+
+# Job status from `squeue`, not the plugin's default `sacct`: sacct needs the accounting
+# database (slurmdbd); without one it answers "accounting storage is disabled" and the
+# run waits forever. squeue asks the controller, which works with and without slurmdbd.
+# Trade-off: the controller forgets a finished job MinJobAge seconds after it ends
+# (slurm.conf; default 300 s), so every job must be polled within that time. The plugin's
+# polling interval starts at slurm-init-seconds-before-status-checks and grows by 10 s per
+# poll in which nothing finished, up to 180 s: MinJobAge must be >= 180 s (the default
+# 300 s is fine). The plugin also falls back to sacct when MinJobAge is below 3x the
+# initial interval. And squeue gives no failure reason (look in the job's SLURM log).
+slurm-status-command: squeue
+slurm-init-seconds-before-status-checks: 20
+
+# Job groups (set with `group:` in workflow/rules/*.smk): many small jobs go to SLURM as
+# one job. Inside a group job the plugin runs the members one after the other, so a group
+# asks for one CPU (`cores: 1`, the most CPUs a group job requests) and the summed
+# runtime, and the big groups are split into a few SLURM jobs that run side by side. The
+# numbers are how many unconnected parts of the DAG one group job may take:
+#   download    42 trial downloads, 21 per job                        -> 2 jobs
+#   baselines   DMP and PCA-DMP rows of Table I                       -> 1 job
+#   evaluation  per-seed evaluations + their aggregation, 5 models/datasets per job
+#   figures     figures and animations, 6 per job                     -> 2 jobs
+#   report      Table I, provenance and REPORT.md                     -> 1 job
+# Training and the experiments stay one SLURM job per rule and wildcards (the long jobs).
+# Preprocessing is not grouped: its jobs may still run when the data_availability
+# checkpoint finishes, and Snakemake 9.27 then fails to re-plan the running group job
+# (KeyError in DAG.update_ready).
+# ci config: 105 jobs -> 32 SLURM jobs.
+cores: 1
+group-components:
+  download: 21
+  baselines: 1000
+  evaluation: 5
+  figures: 6
+  report: 1000
 set-resources:
   pretrain_autoencoder:
     runtime: 60
