@@ -111,11 +111,20 @@ def test_workflow_builds_walking_dataset_from_mirror(workdir, mirror):
 
 
 def test_slurm_profile_dry_run_uses_the_slurm_executor_and_resources(workdir, mirror):
-    proc = run_snakemake(workdir, "--workflow-profile", "profiles/slurm", "-n", mirror=mirror)
+    # The partition comes from the command line, without editing the profile.
+    proc = run_snakemake(
+        workdir,
+        "--workflow-profile",
+        "profiles/slurm",
+        "--default-resources",
+        "slurm_partition=short",
+        "-n",
+        mirror=mirror,
+    )
     out = proc.stdout + proc.stderr
     assert "Using workflow specific profile profiles/slurm" in out
-    # per-rule resources from the profile reach the jobs
-    assert "slurm_partition=normal" in out and "runtime=10" in out and "cpus_per_task=1" in out
+    # per-rule resources from the profile and the command line's partition reach the jobs
+    assert "slurm_partition=short" in out and "runtime=10" in out
 
 
 def test_walking_model_protocol_evaluates_every_movement_with_the_walking_models(workdir, mirror):

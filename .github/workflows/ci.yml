@@ -1,0 +1,22 @@
+# The README's test command (`make test`), through the same script as this project's CI:
+# .ci/run installs the Debian packages (Python 3.11, chromium, slurm-wlm, munge), builds
+# .venv and runs `make test`. Debian 12 as on the project's CI machines; as root, as there.
+name: ci
+on:
+  push:
+  pull_request:
+
+jobs:
+  test:
+    runs-on: ubuntu-latest
+    container: debian:bookworm
+    timeout-minutes: 60
+    steps:
+      - uses: actions/checkout@v4
+      # No CMU mirror on GitHub: the test session fetches the trials it uses from CMU's
+      # site into resources/cmu (validated against config/manifest.tsv); keep them.
+      - uses: actions/cache@v4
+        with:
+          path: resources/cmu
+          key: cmu-trials-${{ hashFiles('config/manifest.tsv') }}
+      - run: bash .ci/run
