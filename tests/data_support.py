@@ -30,7 +30,8 @@ class TestDataUnavailable(RuntimeError):
 
 
 def test_trials(manifest: Manifest) -> list[str]:
-    """The trials the tests use: the manifest's AMC rows present in the reference mirror."""
+    """The trials the tests use: the manifest's AMC rows present in the reference mirror
+    (the few parser cases on other mirror files skip without them, saying so)."""
     return sorted(
         {e.trial for e in manifest.values() if e.kind == "amc" and e.available_in_reference_mirror}
     )

@@ -75,6 +75,11 @@ def test_every_trial_parses_with_sources_frame_count(reference_mirror: Path, ske
 @pytest.mark.parametrize("trial", ["35/35_01", "49/49_06", "143/143_23"])  # CRLF, LF, LF
 def test_values_match_a_naive_reader(mirror: Path, skeletons, trial: str) -> None:
     path = mirror / f"subjects/{trial}.amc"
+    if not path.exists() and not (mirror / "SOURCES.tsv").exists():
+        pytest.skip(
+            f"{path.name} is not among the trials fetched from CMU's site for the tests; "
+            "set AEDMP_DATA_MIRROR to the reference mirror to run this case"
+        )
     skeleton = skeletons[path.parent.name]
     motion = parse_amc(path, skeleton)
     reference = _reference_parse(path.read_text())

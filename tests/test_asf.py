@@ -26,7 +26,13 @@ def asf35_text(mirror: Path) -> str:
 
 @pytest.mark.parametrize("subject", SUBJECTS)
 def test_every_cmu_skeleton_parses(mirror: Path, subject: str) -> None:
-    skeleton = parse_asf(mirror / f"subjects/{subject}/{subject}.asf")
+    path = mirror / f"subjects/{subject}/{subject}.asf"
+    if not path.exists() and not (mirror / "SOURCES.tsv").exists():
+        pytest.skip(
+            f"{path.name}: no trial of subject {subject} is fetched from CMU's site for the "
+            "tests; set AEDMP_DATA_MIRROR to the reference mirror to run this case"
+        )
+    skeleton = parse_asf(path)
     assert skeleton.name == "VICON"
     assert skeleton.version == "1.10"
     assert skeleton.units == {"mass": 1.0, "length": 0.45, "angle": "deg"}

@@ -538,8 +538,10 @@ def test_download_trial_to_writes_status(tmp_path, serve, manifest_file, manifes
 
 
 def test_download_trial_to_skipped_trial_writes_only_status(
-    tmp_path, serve, manifest_file, monkeypatch
+    tmp_path, serve, manifest_file, monkeypatch, reference_mirror
 ):
+    # The reference mirror has 12.asf but not 12_04.amc (files fetched for the tests have
+    # neither).
     server = serve()
     monkeypatch.setenv("AEDMP_SKIP_UNAVAILABLE", "1")  # enables skipping although config says no
     folder = tmp_path / "subjects/12"

@@ -58,6 +58,10 @@ def slurm_args(logdir: Path) -> tuple[str, ...]:
     return (
         "--workflow-profile",
         "profiles/slurm",
+        # The ci config, as the local run's profile (profiles/ci) sets it.
+        "--configfile",
+        "config/config.yaml",
+        "config/ci.yaml",
         "--default-resources",
         f"slurm_partition={PARTITION}",
         "--slurm-keep-successful-logs",

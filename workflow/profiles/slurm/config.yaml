@@ -33,25 +33,25 @@ slurm-init-seconds-before-status-checks: 20
 
 # Job groups (set with `group:` in workflow/rules/*.smk): many small jobs go to SLURM as
 # one job. Inside a group job the plugin runs the members one after the other, so a group
-# asks for one CPU (`cores: 1`, the most CPUs a group job requests) and the summed
-# runtime, and the big groups are split into a few SLURM jobs that run side by side. The
-# numbers are how many unconnected parts of the DAG one group job may take:
-#   download    42 trial downloads, 21 per job                        -> 2 jobs
-#   baselines   DMP and PCA-DMP rows of Table I                       -> 1 job
-#   evaluation  per-seed evaluations + their aggregation, 5 models/datasets per job
-#   figures     figures and animations, 6 per job                     -> 2 jobs
-#   report      Table I, provenance and REPORT.md                     -> 1 job
-# Training and the experiments stay one SLURM job per rule and wildcards (the long jobs).
-# Preprocessing is not grouped: its jobs may still run when the data_availability
-# checkpoint finishes, and Snakemake 9.27 then fails to re-plan the running group job
-# (KeyError in DAG.update_ready).
-# ci config: 105 jobs -> 32 SLURM jobs.
+# job asks for one CPU (`cores: 1`: the most CPUs a group job requests) and the members'
+# summed runtime. group-components: how many unconnected parts of the DAG one group job
+# may take; 1000 = all. (Smaller numbers do not split a group here: Snakemake 9.27 merges
+# the chunks again at every DAG update, e.g. after the data_availability checkpoint.)
+#   download    the trial downloads
+#   baselines   DMP and PCA-DMP rows of Table I
+#   evaluation  per-seed evaluations and their aggregation over seeds
+#   figures     figures and animations
+#   report      Table I, provenance and REPORT.md
+# Training and the experiments stay one SLURM job per rule and wildcards (the long jobs,
+# which run side by side). Preprocessing is not grouped: its jobs may still run when the
+# data_availability checkpoint finishes, and Snakemake 9.27 then fails to re-plan the
+# running group job (KeyError in DAG.update_ready).
 cores: 1
 group-components:
-  download: 21
+  download: 1000
   baselines: 1000
-  evaluation: 5
-  figures: 6
+  evaluation: 1000
+  figures: 1000
   report: 1000
 set-resources:
   pretrain_autoencoder:
