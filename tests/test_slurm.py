@@ -6,7 +6,9 @@ no accounting, like many small clusters). The whole ci-config workflow runs thro
 copy of the workflow; its tables and metrics must be byte-identical to the local ci run
 (:func:`conftest.ci_local_run`, shared with test_execution.py). A training job killed by
 ``scancel`` mid-way must be resubmitted, and the rerun's result must equal an
-uninterrupted run's.
+uninterrupted run's. The SLURM and local wall times go to ``timing.json`` in the test's tmp
+dir and to stdout (recorded in the README, not asserted: on a shared 2-core machine they
+depend on what else runs).
 
 Only the polling is tuned for a test cluster on the command line (status checks every
 second instead of the profile's cluster-friendly 20 s); everything else is the profile's.
@@ -31,7 +33,6 @@ from workflow_support import copy_workflow, run_snakemake
 pytestmark = [pytest.mark.slurm, pytest.mark.e2e]
 
 JOBS_BEFORE_GROUPING = 103  # SLURM jobs of the ci-config run without job groups (issue 13)
-MAX_WALL_RATIO = 2.0  # SLURM wall time / local wall time, same config, same machine
 
 SUBMITTED = re.compile(
     r"Job (\S+) has been submitted with SLURM jobid (\d+) \(log: (\S+)\)\.", re.M
@@ -149,11 +150,6 @@ def test_tables_and_metrics_are_byte_identical_to_the_local_run(slurm_run, ci_lo
     for path in files:
         rel = path.relative_to(local)
         assert (wd / rel).read_bytes() == path.read_bytes(), rel
-
-
-def test_slurm_wall_time_is_at_most_twice_the_local_one(slurm_run):
-    timing = slurm_run["timing"]
-    assert timing["ratio"] <= MAX_WALL_RATIO, timing
 
 
 def test_scancelled_job_is_resubmitted_and_the_rerun_matches(slurm_run, slurm, mirror):
