@@ -18,7 +18,7 @@ ifneq ($(strip $(MIRROR)),)
 RUN_ENV := AEDMP_DATA_MIRROR=$(abspath $(MIRROR)) AEDMP_SKIP_UNAVAILABLE=1
 endif
 
-.PHONY: reproduce test lint readme dry-run clean-results
+.PHONY: reproduce test test-slurm lint readme dry-run clean-results
 
 $(BIN)/.aedmp-installed: environment.txt pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) (Python 3.11) on PATH, or set PYTHON=..."; exit 1; }
@@ -31,7 +31,12 @@ reproduce: $(BIN)/.aedmp-installed
 	$(RUN_ENV) PATH="$(abspath $(BIN)):$$PATH" $(BIN)/snakemake --cores 1 --report results/report.html
 
 test: $(BIN)/.aedmp-installed
-	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/python -m pytest -q
+	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/python -m pytest -q -m "not slurm"
+
+# The workflow through sbatch on a single-node SLURM cluster started on this host
+# (tests/test_slurm.py; .ci/run installs slurm-wlm and munge and runs it after `make test`).
+test-slurm: $(BIN)/.aedmp-installed
+	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/python -m pytest -q -m slurm
 
 lint: $(BIN)/.aedmp-installed
 	$(BIN)/ruff format --check .

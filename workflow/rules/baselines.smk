@@ -3,6 +3,8 @@
 
 
 rule baseline_dmp:
+    group:
+        "baselines"
     input:
         data="results/data/{dataset}.npz",
         code=step_code("baseline_dmp"),
@@ -23,6 +25,8 @@ rule baseline_dmp:
 
 
 rule baseline_pca_dmp:
+    group:
+        "baselines"
     input:
         unpack(reference_input),
         data=evaluated_data,

@@ -6,6 +6,8 @@ TABLE1_MODELS = ["aedmp", "noninteg", "dmp", "pca_dmp"]
 
 
 rule evaluate_learned_model:
+    group:
+        "evaluation"
     input:
         unpack(model_inputs),
         code=step_code("evaluate_learned_model"),
@@ -30,6 +32,8 @@ rule evaluate_learned_model:
 
 
 rule aggregate_seeds:
+    group:
+        "evaluation"
     input:
         metrics=expand("results/metrics/{{model}}/{{dataset}}_seed{seed}.json", seed=SEEDS),
         code=step_code("aggregate_seeds"),
@@ -48,6 +52,8 @@ rule aggregate_seeds:
 
 
 rule table1:
+    group:
+        "report"
     input:
         unpack(table1_inputs),
         # III-B's own walking number is the model trained on every walking sequence.

@@ -16,6 +16,8 @@ FRAMES = int(config["preprocess"]["frames"])
 
 
 rule fig3:
+    group:
+        "figures"
     input:
         data="results/data/walking.npz",
         model=f"results/models/walking/aedmp_seed{FIG_SEED}.pt",
@@ -38,6 +40,8 @@ rule fig3:
 
 
 rule fig4:
+    group:
+        "figures"
     input:
         nolambda=f"results/predictions/aedmp_nolambda/walking_seed{FIG_SEED}.npz",
         aedmp=f"results/predictions/aedmp/walking_seed{FIG_SEED}.npz",
@@ -57,6 +61,8 @@ rule fig4:
 
 
 rule fig5:
+    group:
+        "figures"
     input:
         aedmp=f"results/predictions/aedmp/kicking_seed{FIG_SEED}.npz",
         noninteg=f"results/predictions/noninteg/kicking_seed{FIG_SEED}.npz",
@@ -81,6 +87,8 @@ FIG6_MODELS = ["aedmp", "noninteg", "dmp", "pca_dmp"]
 
 
 rule fig6:
+    group:
+        "figures"
     input:
         metrics=lambda w: [f"results/metrics/{m}/{d}.json" for m in FIG6_MODELS for d in fig6_movements()],
         sidecars=lambda w: [f"results/data/{d}.json" for d in fig6_movements()],
@@ -104,6 +112,8 @@ EXPERIMENTS = config.get("experiments", {})
 
 
 rule fig7:
+    group:
+        "figures"
     input:
         generation="results/experiments/generation.npz",
         code=step_code("fig7"),
@@ -121,6 +131,8 @@ rule fig7:
 
 
 rule fig8:
+    group:
+        "figures"
     input:
         generation="results/experiments/generation.npz",
         status=eval_status("walking_jogging"),
@@ -141,6 +153,8 @@ rule fig8:
 
 
 rule fig9:
+    group:
+        "figures"
     input:
         imputation="results/experiments/imputation_steps.npz",
         status=eval_status("walking"),
@@ -160,6 +174,8 @@ rule fig9:
 
 
 rule fig10:
+    group:
+        "figures"
     input:
         missing_section="results/experiments/missing_section.npz",
         code=step_code("fig10"),
@@ -179,6 +195,8 @@ rule fig10:
 
 
 rule fig11:
+    group:
+        "figures"
     input:
         goal_change="results/experiments/goal_change.npz",
         code=step_code("fig11"),
@@ -201,6 +219,8 @@ ANIM_DPI = 100
 
 
 rule anim_walk_reconstruction:
+    group:
+        "figures"
     input:
         data="results/data/walking.npz",
         predictions=f"results/predictions/aedmp/walking_seed{FIG_SEED}.npz",
@@ -223,6 +243,8 @@ rule anim_walk_reconstruction:
 
 
 rule anim_slow_jog:
+    group:
+        "figures"
     input:
         generation="results/experiments/generation.npz",
         status=eval_status("walking_jogging"),
@@ -242,6 +264,8 @@ rule anim_slow_jog:
 
 
 rule anim_punch_goal_shift:
+    group:
+        "figures"
     input:
         data="results/data/punching.npz",
         goal_change="results/experiments/goal_change.npz",
