@@ -10,6 +10,8 @@ CAPACITY = STUDY["capacity"]
 
 
 rule evaluate_reading:
+    group:
+        "evaluation"
     input:
         unpack(reading_inputs),
         code=step_code("evaluate_reading"),
@@ -33,6 +35,8 @@ rule evaluate_reading:
 
 
 rule table1_protocols:
+    group:
+        "report"
     input:
         results=protocol_results,
         code=step_code("table1_protocols"),
@@ -55,6 +59,8 @@ rule table1_protocols:
 rule capacity:
     """AE-DMP and the autoencoder alone, each on its own training sequences, for every
     (latent size, number of training sequences) point; one job reads every model."""
+    group:
+        "evaluation"
     input:
         data=[trainset_data(capacity_trainset(latent, n)) for latent, n in capacity_points()],
         autoencoders=[f"results/models/{capacity_trainset(latent, n)}/ae_seed{s}.pt" for latent, n in capacity_points() for s in SEEDS],
@@ -78,6 +84,8 @@ rule capacity:
 
 
 rule fig_protocols:
+    group:
+        "report"
     input:
         summary="results/metrics/table1_protocols.json",
         code=step_code("fig_protocols"),

@@ -54,14 +54,16 @@ group-components:
   figures: 1000
   report: 1000
 set-resources:
+  # One CPU: a training job runs its rule's threads (1), which is what aedmp.steps gives
+  # torch; all seeds of a configuration are one batched job, so jobs run side by side.
   pretrain_autoencoder:
     runtime: 60
     mem_mb: 8000
-    cpus_per_task: 2
+    cpus_per_task: 1
   train_aedmp:
     runtime: 60
     mem_mb: 8000
-    cpus_per_task: 2
+    cpus_per_task: 1
   download_trial:
     runtime: 10
     mem_mb: 1000
