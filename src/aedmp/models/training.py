@@ -134,7 +134,9 @@ def pretrain_autoencoders(
     ----------
     models : sequence of TiedDenoisingAutoencoder
         Initialised models with the same architecture and masking probability.
-    frames : torch.Tensor, shape (n, d)
+    frames : torch.Tensor, shape (n, d), or (M, n, d)
+        The frames every model is trained on, or one set of ``n`` frames per model (the
+        folds of a leave-one-out study: each model its own data of the same shape).
     generators : sequence of torch.Generator
         One per model.
     on_epoch : callable, optional
@@ -158,12 +160,20 @@ def pretrain_autoencoders(
 
     losses = torch.func.vmap(batch_loss)
     histories = [History() for _ in models]
-    n = frames.shape[0]
+    per_model = frames.ndim == 3
+    if per_model and frames.shape[0] != len(models):
+        raise ValueError(f"{frames.shape[0]} frame sets for {len(models)} models")
+    n = frames.shape[-2]
     for epoch in _progress(range(epochs), "pretrain"):
         orders = [torch.randperm(n, generator=g).to(frames.device) for g in generators]
         totals = torch.zeros(len(models), dtype=torch.float64)
         for start in range(0, n, batch_size):
-            batch = torch.stack([frames[order[start : start + batch_size]] for order in orders])
+            batch = torch.stack(
+                [
+                    (frames[s] if per_model else frames)[order[start : start + batch_size]]
+                    for s, order in enumerate(orders)
+                ]
+            )
             keep = torch.stack(
                 [
                     torch.rand(batch.shape[1:], generator=g, dtype=batch.dtype) >= masking_p
@@ -197,7 +207,8 @@ def finetune_aedmps(
     on_epoch: Callable[[int, int, dict], None] | None = None,
 ) -> list[History]:
     """Joint training by eq. 9 (+ eq. 10 when η > 0) of several AE-DMPs (same architecture,
-    λ and η) on the same whole sequences (N, T, d), in one batched computation: every update
+    λ and η) on the same whole sequences (N, T, d) -- or on one set of N sequences per model,
+    (M, N, T, d) -- in one batched computation: every update
     uses the whole batch of demonstrations, as the paper ("a whole sequence batch").
 
     Eq. 9 compares x with z̃ — no corruption: the autoencoder runs as at test time (no
@@ -217,13 +228,22 @@ def finetune_aedmps(
     template, params = _stack(models)
     opt = make_optimizer(optimizer, params.values(), lr)
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(epochs, 1))
-    index = torch.arange(sequences.shape[0], device=sequences.device)
+    per_model = sequences.ndim == 4
+    if per_model and sequences.shape[0] != len(models):
+        raise ValueError(f"{sequences.shape[0]} sequence sets for {len(models)} models")
+    index = torch.arange(sequences.shape[-3], device=sequences.device)
 
-    def model_terms(p):
-        outputs = torch.func.functional_call(template, p, (sequences, index))
-        return template.loss_terms_of(sequences, outputs)
+    def model_terms(p, x):
+        outputs = torch.func.functional_call(template, p, (x, index))
+        return template.loss_terms_of(x, outputs)
 
-    batched_terms = torch.func.vmap(model_terms)
+    if per_model:
+        vmapped = torch.func.vmap(model_terms)
+
+        def batched_terms(p):
+            return vmapped(p, sequences)
+    else:
+        batched_terms = torch.func.vmap(lambda p: model_terms(p, sequences))
     histories = [History() for _ in models]
     for epoch in _progress(range(epochs), "finetune"):
         terms = batched_terms(params)
@@ -323,17 +343,48 @@ def train_autoencoder_runs(
         One per seed, in order. A checkpoint holds the ``state_dict`` and the constructor
         arguments, so :func:`autoencoder_from_checkpoint` rebuilds the model.
     """
+    return train_autoencoder_folds([sequences], settings, training, seeds=seeds)[0]
+
+
+def _equal_shapes(fold_sequences) -> None:
+    shapes = {tuple(np.shape(x)) for x in fold_sequences}
+    if len(shapes) != 1:
+        raise ValueError(f"folds trained as one batch need data of one shape, got {sorted(shapes)}")
+
+
+def train_autoencoder_folds(
+    fold_sequences,
+    settings: AutoencoderSettings,
+    training: PretrainSettings,
+    *,
+    seeds: Sequence[int],
+) -> list[list[tuple[dict, History]]]:
+    """:func:`train_autoencoder_runs` for several training sets of one shape (the folds of a
+    leave-one-out study, each (N, T, d)): every (fold, seed) model in ONE batched
+    computation, each on its own fold's frames. Model (f, s) draws from seed ``s``'s
+    generator as when fold ``f`` is trained alone, so it equals that model (up to the
+    summation order of the batched products; tests/test_generalisation.py).
+
+    Returns
+    -------
+    list (per fold) of list (per seed) of (checkpoint, history)
+    """
+    if not len(fold_sequences):
+        raise ValueError("no training set")
+    _equal_shapes(fold_sequences)
     dev = resolve_device(training.device)
     seed_everything(seeds[0])
-    generators = [_generator(seed) for seed in seeds]
+    generators = [_generator(seed) for _ in fold_sequences for seed in seeds]
+    d = np.shape(fold_sequences[0])[-1]
+    per_fold = [
+        torch.as_tensor(np.asarray(x), dtype=torch.float64).reshape(-1, d) for x in fold_sequences
+    ]
     frames = (
-        torch.as_tensor(sequences, dtype=torch.float64).reshape(-1, sequences.shape[-1]).to(dev)
-    )
+        per_fold[0] if len(per_fold) == 1 else torch.stack([f for f in per_fold for _ in seeds])
+    ).to(dev)
     models = []
     for gen in generators:
-        model = TiedDenoisingAutoencoder(
-            frames.shape[-1], settings.hidden, settings.masking_p
-        ).double()
+        model = TiedDenoisingAutoencoder(d, settings.hidden, settings.masking_p).double()
         # Initialise from the seeded generator, not the global one, so runs are reproducible.
         with torch.no_grad():
             for w in model.weights:
@@ -345,8 +396,9 @@ def train_autoencoder_runs(
 
     def report(index: int, epoch: int, terms: dict) -> None:
         log.info(
-            "pretrain seed %d epoch %d/%d reconstruction %.6g",
-            seeds[index],
+            "pretrain fold %d seed %d epoch %d/%d reconstruction %.6g",
+            index // len(seeds),
+            seeds[index % len(seeds)],
             epoch + 1,
             epochs,
             terms["reconstruction"],
@@ -363,20 +415,20 @@ def train_autoencoder_runs(
         on_epoch=report,
     )
     runs = []
-    for seed, model, history in zip(seeds, models, histories):
+    for index, (model, history) in enumerate(zip(models, histories)):
         checkpoint = {
             "kind": "autoencoder",
             "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
             "init": {
-                "n_inputs": int(frames.shape[-1]),
+                "n_inputs": int(d),
                 "hidden": list(settings.hidden),
                 "masking_p": settings.masking_p,
             },
-            "seed": int(seed),
+            "seed": int(seeds[index % len(seeds)]),
             "device": str(dev),
         }
         runs.append((checkpoint, history))
-    return runs
+    return [runs[f * len(seeds) : (f + 1) * len(seeds)] for f in range(len(fold_sequences))]
 
 
 def train_autoencoder_run(
@@ -425,32 +477,70 @@ def train_aedmp_runs(
     list of (checkpoint, history)
         One per seed, in order.
     """
+    return train_aedmp_folds(
+        [sequences],
+        [ae_checkpoints],
+        dmp,
+        training,
+        lambda_forcing=lambda_forcing,
+        eta_sparse=eta_sparse,
+        seeds=seeds,
+    )[0]
+
+
+def train_aedmp_folds(
+    fold_sequences,
+    fold_ae_checkpoints: Sequence[Sequence[dict]],
+    dmp: DMPSettings,
+    training: FinetuneSettings,
+    *,
+    lambda_forcing: float,
+    eta_sparse: float,
+    seeds: Sequence[int],
+) -> list[list[tuple[dict, History]]]:
+    """:func:`train_aedmp_runs` for several training sets of one shape (N, T, d) (the folds
+    of a leave-one-out study), every (fold, seed) model in one batched computation, each on
+    its own fold's sequences; ``fold_ae_checkpoints[f][s]`` is fold f's autoencoder of seed s.
+
+    Returns
+    -------
+    list (per fold) of list (per seed) of (checkpoint, history)
+    """
     from aedmp.models.dmp_layer import LatentDMPLayer
 
-    if len(ae_checkpoints) != len(seeds):
-        raise ValueError(f"{len(ae_checkpoints)} autoencoders for seeds {list(seeds)}")
+    if len(fold_ae_checkpoints) != len(fold_sequences):
+        raise ValueError(
+            f"{len(fold_ae_checkpoints)} autoencoder sets for {len(fold_sequences)} folds"
+        )
+    for ae_checkpoints in fold_ae_checkpoints:
+        if len(ae_checkpoints) != len(seeds):
+            raise ValueError(f"{len(ae_checkpoints)} autoencoders for seeds {list(seeds)}")
+    _equal_shapes(fold_sequences)
     dev = resolve_device(training.device)
     seed_everything(seeds[0])
     epochs = training.epochs
-    x = torch.as_tensor(sequences, dtype=torch.float64).to(dev)
-    index = torch.arange(x.shape[0], device=dev)
+    xs = [torch.as_tensor(np.asarray(x), dtype=torch.float64).to(dev) for x in fold_sequences]
+    n_demos, n_steps = xs[0].shape[0], xs[0].shape[1]
+    index = torch.arange(n_demos, device=dev)
     models, before = [], []
-    for seed, ae_checkpoint in zip(seeds, ae_checkpoints):
-        autoencoder = autoencoder_from_checkpoint(ae_checkpoint).to(dev)
-        layer = LatentDMPLayer(x.shape[1], dmp).to(dev)
-        model = AEDMP(autoencoder, x.shape[0], layer, lambda_forcing, eta_sparse).double().to(dev)
-        model.init_forcing_weights(x)
-        with torch.no_grad():
-            terms = {k: float(v) for k, v in model.eval().loss_terms(x, index).items()}
-        log.info("seed %d after DMP pre-training (eval mode): %s", seed, terms)
-        models.append(model)
-        before.append(terms)
+    for fold, (x, ae_checkpoints) in enumerate(zip(xs, fold_ae_checkpoints)):
+        for seed, ae_checkpoint in zip(seeds, ae_checkpoints):
+            autoencoder = autoencoder_from_checkpoint(ae_checkpoint).to(dev)
+            layer = LatentDMPLayer(n_steps, dmp).to(dev)
+            model = AEDMP(autoencoder, n_demos, layer, lambda_forcing, eta_sparse).double().to(dev)
+            model.init_forcing_weights(x)
+            with torch.no_grad():
+                terms = {k: float(v) for k, v in model.eval().loss_terms(x, index).items()}
+            log.info("fold %d seed %d after DMP pre-training (eval mode): %s", fold, seed, terms)
+            models.append(model)
+            before.append(terms)
 
     def report(i: int, epoch: int, terms: dict) -> None:
         log.info(
-            "finetune seed %d epoch %d/%d total %.6g reconstruction %.6g forcing %.6g "
+            "finetune fold %d seed %d epoch %d/%d total %.6g reconstruction %.6g forcing %.6g "
             "sparsity %.6g",
-            seeds[i],
+            i // len(seeds),
+            seeds[i % len(seeds)],
             epoch + 1,
             epochs,
             terms["total"],
@@ -459,28 +549,30 @@ def train_aedmp_runs(
             terms["sparsity"],
         )
 
+    data = xs[0] if len(xs) == 1 else torch.stack([x for x in xs for _ in seeds])
     histories = finetune_aedmps(
-        models, x, epochs=epochs, lr=training.lr, optimizer=training.optimizer, on_epoch=report
+        models, data, epochs=epochs, lr=training.lr, optimizer=training.optimizer, on_epoch=report
     )
     runs = []
-    for seed, ae_checkpoint, model, history, history0 in zip(
-        seeds, ae_checkpoints, models, histories, before
+    ae_flat = [c for checkpoints in fold_ae_checkpoints for c in checkpoints]
+    for i, (ae_checkpoint, model, history, history0) in enumerate(
+        zip(ae_flat, models, histories, before)
     ):
         checkpoint = {
             "kind": "aedmp",
             "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
             "autoencoder_init": ae_checkpoint["init"],
-            "n_steps": int(x.shape[1]),
+            "n_steps": int(n_steps),
             "dmp": dmp.as_dict(),
-            "n_demos": int(x.shape[0]),
+            "n_demos": int(n_demos),
             "lambda_forcing": float(lambda_forcing),
             "eta_sparse": float(eta_sparse),
-            "seed": int(seed),
+            "seed": int(seeds[i % len(seeds)]),
             "device": str(dev),
             "loss_after_dmp_pretraining": history0,
         }
         runs.append((checkpoint, history))
-    return runs
+    return [runs[f * len(seeds) : (f + 1) * len(seeds)] for f in range(len(xs))]
 
 
 def train_aedmp_run(
