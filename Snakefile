@@ -5,7 +5,7 @@
 #
 # Stages, one rule file each: download -> preprocess -> calibrate -> baselines (DMP,
 # PCA-DMP) -> training (AE pre-training, AE-DMP joint fine-tuning) -> evaluation (Table I)
-# -> experiments (III-C..F) -> figures -> report.
+# -> protocol study -> generalisation (issue 11) -> experiments (III-C..F) -> figures -> report.
 
 from snakemake.utils import min_version, validate
 
@@ -26,6 +26,7 @@ include: "workflow/rules/baselines.smk"
 include: "workflow/rules/training.smk"
 include: "workflow/rules/evaluation.smk"
 include: "workflow/rules/protocols.smk"
+include: "workflow/rules/generalisation.smk"
 include: "workflow/rules/experiments.smk"
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/report.smk"

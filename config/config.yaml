@@ -73,6 +73,31 @@ protocol_study:
     n_train: [1, 2, 4, 8, all]   # the first n trials of the dataset (all = every trial)
     latent: [5, 10]              # size of the autoencoder's last layer
 
+# Does AE-DMP generalise better than a DMP in joint space? (workflow/rules/generalisation.smk,
+# results/tables/heldout.csv, goal_generalisation.csv, missing_section_unseen.csv). Same
+# model hyper-parameters as Table I; nothing here was tuned on a held-out trial.
+generalisation:
+  movements: [walking, kicking]  # leave-one-trial-out over every trial the data has
+  # batched = every fold of a movement trained as one vmapped job (fast); per_fold = one job
+  # per fold through the training rules (every training seed; for a cluster)
+  fold_training: batched
+  # Fold models are trained with the first n of training.seeds: the spread reported is over
+  # folds. 1 keeps the stage within the time budget of `make reproduce` (README).
+  fold_seeds: 1
+  fractions: [0.0, 0.25, 0.5, 0.75, 1.0]  # goal changes: fraction of the way to the other demonstration's final pose
+  contact_cm: 3.0          # a toe within this height of the floor is in contact (foot skating)
+  # Gradient-descent fits through a frozen decoder (Adam in whitened coordinates, cosine
+  # annealed, best iterate kept): AE-DMP's refinement of a held-out sequence ...
+  refine_steps: 300
+  refine_lr: 0.05
+  # ... and the MAP fill of an unseen trial's missing section: prior strengths beta (plus
+  # infinity = the prior mean) and covariance shrinkages (1 = diagonal) chosen by
+  # leave-one-out cross-validation on the fold's training trials only.
+  map_steps: 300
+  map_lr: 0.05
+  map_strengths: [0.0, 0.01, 0.1, 1.0, 10.0, 100.0]
+  map_shrinkages: [1.0]
+
 preprocess:
   # Frames per sequence after segmentation/scaling (paper: 70).
   frames: 70

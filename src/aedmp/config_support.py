@@ -177,6 +177,16 @@ def check_config_references(config: Mapping[str, Any]) -> None:
         if name is not None and name not in datasets:
             problems.append(f"{key}: {name!r} is not a dataset ({known})")
 
+    for index, movement in enumerate(config.get("generalisation", {}).get("movements", [])):
+        if movement not in datasets:
+            problems.append(
+                f"generalisation.movements[{index}]: {movement!r} is not a dataset ({known})"
+            )
+        elif len(datasets[movement]["trials"]) < 2:
+            problems.append(
+                f"generalisation.movements[{index}]: {movement!r} has one trial; leave-one-out needs 2+"
+            )
+
     imputation = config["imputation"]
     held_out_of = imputation["dataset"]
     if held_out_of not in datasets:

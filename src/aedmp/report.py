@@ -447,11 +447,114 @@ def capacity_section(capacity: dict) -> list[str]:
     return lines + [""]
 
 
+def generalisation_section(gen: dict) -> list[str]:
+    """Does AE-DMP generalise better? One verdict per measure, from the generalisation tables."""
+    v = gen.get("verdicts", {})
+    labels = {
+        "dmp": "joint-space DMP",
+        "pca_dmp": "PCA-DMP",
+        "noninteg": "non-integrated",
+        "noninteg_refined": "non-integrated + refinement",
+    }
+    lines = [
+        "## Does AE-DMP generalise better?",
+        "",
+        "Leave one trial out (`results/tables/heldout.csv`): every model of a fold trained on the "
+        f"other trials only (fold seeds {gen.get('fold_seeds')}); the spread is over folds. "
+        "Verdicts compare AE-DMP with each model fold by fold: *holds* = lower mean and lower in a "
+        "majority of folds, *fails* = the opposite, *mixed* otherwise.",
+        "",
+        "| movement | model | held-out MSE ± SD over folds (rad²) | AE-DMP lower? (folds) |",
+        "|---|---|---|---|",
+    ]
+    for movement, models in gen.get("heldout", {}).items():
+        for model, s in models.items():
+            verdict = v.get("heldout", {}).get(movement, {}).get(model)
+            word = (
+                f"{verdict['verdict']} ({verdict['folds_lower']}/{verdict['n_folds']})"
+                if verdict
+                else ""
+            )
+            lines.append(
+                f"| {movement} | {labels.get(model, 'AE-DMP' if model == 'aedmp' else model)} | "
+                f"{fmt(s['mse'])} ± {fmt(s['sd_over_folds'])} | {word} |"
+            )
+    lines += [
+        "",
+        "Goal changes at fraction 1 (`results/tables/goal_generalisation.csv`): AE-DMP against each model, lower is better.",
+        "",
+    ]
+    lines += [
+        "| movement | measure | AE-DMP | "
+        + " | ".join(labels[m] for m in ("dmp", "pca_dmp", "noninteg"))
+        + " |",
+        "|---|---|---|---|---|---|",
+    ]
+    from aedmp.experiments.generalisation import GOAL_MEASURES
+
+    names = dict(GOAL_MEASURES)
+    for movement, measures in v.get("goal", {}).items():
+        for measure, per in measures.items():
+            ours = next(iter(per.values()))["ours"] if per else None
+            cells = [
+                f"{per[m]['theirs']:.3g} (**{per[m]['verdict']}**)" if m in per else "–"
+                for m in ("dmp", "pca_dmp", "noninteg")
+            ]
+            lines.append(
+                f"| {movement} | {names[measure]} | {ours:.3g} | " + " | ".join(cells) + " |"
+            )
+    demo = {
+        m: next((r for r in rows if r["model"] == "demonstration"), None)
+        for m, rows in gen.get("goal", {}).items()
+    }
+    for movement, r in demo.items():
+        if r:
+            lines.append(
+                f"\nThe {movement} demonstrations themselves: skating {r['skating_cm_s']:.3g} cm/s, "
+                f"mean squared jerk {r['msj']:.3g}, no penetration, zero distance to the training poses."
+            )
+    lines += [
+        "",
+        "Missing section of an unseen trial (first 10 frames observed, 60 filled; "
+        "`results/tables/missing_section_unseen.csv`): AE-DMP's MAP fill against every method, per fold.",
+        "",
+        "| movement | method | MSE ± SD over folds (rad²) | MAP fill lower? (folds) |",
+        "|---|---|---|---|",
+    ]
+    for movement, methods in gen.get("missing", {}).items():
+        vm = v.get("missing", {}).get(movement, {})
+        for method, s in sorted(methods.items(), key=lambda kv: kv[1]["mse"]):
+            verdict = vm.get("vs", {}).get(method)
+            word = (
+                f"{verdict['verdict']} ({verdict['folds_lower']}/{verdict['n_folds']})"
+                if verdict
+                else "(ours)"
+            )
+            lines.append(
+                f"| {movement} | {method.replace('_', ' ')} | {fmt(s['mse'])} ± {fmt(s['sd_over_folds'])} | {word} |"
+            )
+        if vm:
+            lines.append(
+                f"\nTarget (AE-DMP MAP fill below every baseline on {movement}): "
+                f"**{'holds' if vm['below_every_baseline'] else 'fails'}**; best method: {vm['best_method'].replace('_', ' ')}."
+            )
+    strengths = gen.get("missing_strengths", {})
+    for movement, per in strengths.items():
+        chosen = per.get("aedmp_map", {})
+        if chosen:
+            lines.append(
+                f"\nPrior strengths chosen by cross-validation on the training trials ({movement}, AE-DMP): "
+                + ", ".join(f"{f}: {b}" for f, b in chosen.items())
+            )
+    return lines + [""]
+
+
 #: The studies of this reproduction beyond the paper: metrics key -> section builder.
 STUDY_SECTIONS = {
     "missing_section_in_sample": missing_section_section,
     "protocols": protocols_section,
     "capacity": capacity_section,
+    "generalisation": generalisation_section,
 }
 
 
@@ -501,6 +604,7 @@ README_SECTIONS = (
     "## Which reading reproduces the paper",
     "## Capacity",
     "## Section III-E",
+    "## Does AE-DMP generalise better?",
 )
 README_BEGIN = "<!-- results: generated by `make readme` from results/REPORT.md; do not edit -->"
 README_END = "<!-- end of generated results -->"

@@ -72,7 +72,8 @@ def all_targets(wildcards):
     """Everything the paper reports, for the datasets the data source provided."""
     return [*rules.table1.output, *rules.report_markdown.output, *FIGURE_TARGETS, *rules.imputation.output,
             *rules.missing_section.output, *rules.generation.output, *rules.goal_change.output,
-            *rules.table1_protocols.output, *rules.capacity.output, *rules.fig_protocols.output]
+            *rules.table1_protocols.output, *rules.capacity.output, *rules.fig_protocols.output,
+            *rules.generalisation_tables.output, *rules.fig_generalisation.output]
 
 
 # from workflow/rules/preprocess.smk
@@ -153,14 +154,16 @@ def report_inputs(wildcards):
         "figures": FIGURES,
         "protocols": "results/metrics/table1_protocols.json",
         "capacity": "results/metrics/capacity.json",
+        "generalisation": "results/metrics/generalisation.json",
         **EXPERIMENT_METRICS,
     }
 
 
 # What a model is trained on (training.smk): a dataset, optionally a subset of it
-# (`__one_sequence`: its evaluation trial alone; `__first{n}`: its first n trials) and
-# another latent size (`__latent{k}`).
-TRAINSET_PATTERN = "(?:" + "|".join(sorted(DATASETS)) + r")(?:__one_sequence|__first\d+)?(?:__latent\d+)?"
+# (`__one_sequence`: its evaluation trial alone; `__first{n}`: its first n trials;
+# `__loo{trial}`: every trial but one, a generalisation fold) and another latent size
+# (`__latent{k}`).
+TRAINSET_PATTERN = "(?:" + "|".join(sorted(DATASETS)) + r")(?:__one_sequence|__first\d+|__loo\d+_\d+)?(?:__latent\d+)?"
 
 
 def trainset_data(trainset):

@@ -29,7 +29,8 @@ rule preprocess_dataset:
 rule derive_training_set:
     """A subset of a dataset that models are trained on: `one_sequence` = the evaluation
     trial alone (Table I's one_sequence reading), `first{n}` = the first n trials (the
-    capacity curve). The normalisation is refitted on the subset."""
+    capacity curve), `loo{trial}` = every trial but that one (a leave-one-out fold of the
+    generalisation stage). The normalisation is refitted on the subset."""
     input:
         data="results/data/{dataset}.npz",
         code=step_code("derive_training_set"),
@@ -40,7 +41,7 @@ rule derive_training_set:
         subset=lambda w: w.subset,
         eval_trial=lambda w: DATASETS[w.dataset]["eval_trial"],
     wildcard_constraints:
-        subset=r"one_sequence|first\d+",
+        subset=r"one_sequence|first\d+|loo\d+_\d+",
     conda:
         CONDA_ENV
     log:

@@ -87,6 +87,38 @@ properties:
             minItems: 1
             items: {$ref: "#/$defs/positive_int"}
             default: [5, 10]
+  generalisation:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      movements:
+        type: array
+        items: {type: string}
+        uniqueItems: true
+        default: [walking, kicking]
+      fold_training: {enum: [batched, per_fold], default: batched}
+      fold_seeds: {type: integer, minimum: 1, default: 1}
+      fractions:
+        type: array
+        minItems: 1
+        items: {type: number, minimum: 0, maximum: 1}
+        default: [0.0, 0.25, 0.5, 0.75, 1.0]
+      contact_cm: {type: number, exclusiveMinimum: 0, default: 3.0}
+      refine_steps: {type: integer, minimum: 0, default: 300}
+      refine_lr: {type: number, exclusiveMinimum: 0, default: 0.05}
+      map_steps: {type: integer, minimum: 0, default: 300}
+      map_lr: {type: number, exclusiveMinimum: 0, default: 0.05}
+      map_strengths:
+        type: array
+        minItems: 1
+        items: {type: number, minimum: 0}
+        default: [0.0, 0.01, 0.1, 1.0, 10.0, 100.0]
+      map_shrinkages:
+        type: array
+        minItems: 1
+        items: {type: number, minimum: 0, maximum: 1}
+        default: [1.0]
   table1_movements:
     type: array
     items: {type: string}

@@ -52,14 +52,23 @@ def preprocess_dataset(job: SimpleNamespace) -> None:
 
 
 def derive_training_set(job: SimpleNamespace) -> None:
-    """A subset of a dataset (``one_sequence`` or ``first{n}``), normalised on itself."""
+    """A subset of a dataset (``one_sequence``, ``first{n}``, or ``loo{trial}``: every trial
+    but one, a leave-one-out fold), normalised on itself."""
     from aedmp.data.preprocess import load_dataset, save_dataset, select_trials
 
     p = params_of(job)
     dataset = load_dataset(job.input.data)
     trials = list(dict.fromkeys(dataset.sequence_trials))
+    held_out = None
     if p["subset"] == "one_sequence":
         chosen = [p["eval_trial"]]
+    elif p["subset"].startswith("loo"):
+        held_out = p["subset"].removeprefix("loo")
+        if held_out not in trials:
+            raise ValueError(f"subset {p['subset']!r}: dataset {dataset.name!r} has no trial {held_out}")
+        chosen = [t for t in trials if t != held_out]
+        if not chosen:
+            raise ValueError(f"subset {p['subset']!r}: no trial left for training")
     else:
         count = int(p["subset"].removeprefix("first"))
         if not 1 <= count <= len(trials):
@@ -68,5 +77,7 @@ def derive_training_set(job: SimpleNamespace) -> None:
             )
         chosen = trials[:count]
     subset = select_trials(dataset, chosen, f"{dataset.name}__{p['subset']}")
+    if held_out is not None:
+        subset.meta["held_out_trial"] = held_out
     log.info("%s: trials %s", subset.name, chosen)
     save_dataset(subset, job.output.npz, job.output.meta)

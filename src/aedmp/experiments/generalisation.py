@@ -1,0 +1,1085 @@
+r"""Does AE-DMP generalise better than a DMP in joint space? (issue 11)
+
+The paper claims that DMPs "generalise well" in AE-DMP's latent space and "do not
+generalise well" in joint space. Three measurements turn the claim into numbers, every
+model side by side, nothing tuned on a held-out trial.
+
+1. Held-out representation (leave one trial out)
+------------------------------------------------
+Fold ``h`` of a movement: every model is trained on the movement's other trials only
+(normalisation included: :func:`aedmp.data.preprocess.select_trials`), then represents the
+held-out sequence ``x`` (normalised with the fold's map) by its own fitting procedure:
+
+* ``dmp``: a DMP per joint channel, least squares (eq. 8). Needs no training set: the
+  flexible reference.
+* ``pca_dmp``: PCA of the fold's training frames; a least-squares DMP per component of
+  ``x``'s scores; back through the PCA.
+* ``noninteg``: the fold's autoencoder (trained alone); least-squares DMP of ``x``'s
+  encoding; decoded.
+* ``aedmp``: the fold's jointly trained AE-DMP, encoder and decoder frozen: ``x``'s
+  encoding gives least-squares weights ``w``, start ``y0 = y[0]``, goal ``g = y[T-1]``
+  (and ``v0``, kept), then ``w, y0, g`` are refined by gradient descent (Adam,
+  ``refine_steps`` at ``refine_lr``) on the joint-space error ``‖x − g_θ'(ỹ(w, y0, g))‖²``
+  through the frozen decoder.
+* ``noninteg_refined`` (ablation): the same refinement with the non-integrated
+  autoencoder, so that what the refinement buys can be told from what joint training buys.
+
+Every refinement runs in whitened coordinates ``p = p_LS + σ_p u`` (``u`` starts at 0),
+``σ_p`` the spread of that parameter over the training demonstrations (the model's own
+weights for AE-DMP; the latent SD over the training frames for ``y0`` and ``g``), so one
+learning rate suits weights of size ~100 and latent positions of size ~1.
+
+Error: MSE (rad²) of the representation against ``x`` over all frames and joints; per fold
+the mean over the fold models' seeds (``generalisation.fold_seeds``); per model and
+movement the mean ± SD over folds.
+
+2. Goal changes that stay human
+-------------------------------
+The models of Table I (trained on every demonstration of the movement) do the same task:
+from demonstration ``i``'s start reach the final pose of demonstration ``j = i + 1 (mod
+N)``, and intermediate goals, fractions ``a`` of the way. Joint-space DMP: the goal
+``(1 − a) x_i[T−1] + a x_j[T−1]``; PCA-DMP / non-integrated / AE-DMP: the same
+interpolation between the latent goal of ``i`` and the projection / encoding of
+``x_j[T−1]``. Start, initial velocity and weights are demonstration ``i``'s (the
+least-squares ones; AE-DMP's own trained ones). Measures of each generated movement:
+
+* goal error: RMS over joints (rad) of the last frame minus the target pose
+  ``(1 − a) x_i[T−1] + a x_j[T−1]`` (at ``a = 1`` the other demonstration's final pose);
+* distance to the nearest training pose: per frame, the smallest RMS-over-joints distance
+  (rad) to any frame of any training demonstration; mean over frames (0 for a training
+  demonstration itself);
+* out of range: the fraction of (frame, joint) values outside the range ``[min, max]``
+  that joint takes over the training frames (0 for a training demonstration);
+* foot penetration: forward kinematics of the generated joints on the source
+  demonstration's root trajectory (the root is not modelled); the floor is the lowest toe
+  height (``ltoes``/``rtoes`` end points) over every frame of every demonstration;
+  penetration = mean over frames of how far the lower toe is below the floor, in cm
+  (ASF length units × 2.54 / 0.45), and the fraction of frames below it;
+* foot skating: mean horizontal speed (cm/s) of a toe over the frame pairs in which it is
+  in contact (both frames within ``contact_cm`` of the floor);
+* mean squared jerk of the joint trajectory (rad/s³)² (:func:`mean_squared_jerk`).
+
+3. Missing section of an unseen trial, done properly (MAP)
+---------------------------------------------------------
+In every fold the held-out trial's first ``n_obs`` frames are observed and the other
+``T − n_obs`` filled. The unseen trial's DMP weights ``w`` and goal offset ``δ = g − y0``
+(``y0``, ``v0`` from the encoded observation) are the MAP estimate under a Gaussian prior
+over the training demonstrations' weights and goal offsets (diagonal: per-parameter mean
+and SD over the demonstrations; with the paper's forcing the DMP translates with
+``(y0, g)``, so the offset, not the absolute goal, is what the demonstrations share):
+
+    minimise  Σ_{t < n_obs} ‖x_t − dec(ỹ_t(w, y0 + δ))‖²  +  β Σ_p ((p − μ_p) / σ_p)²
+
+(whitened as above, started at the prior mean; ``map_steps`` Adam steps). ``β = ∞`` is
+the prior mean's rollout (:func:`map_fill` returns it exactly). ``β`` is chosen per fold
+and model from ``map_strengths`` ∪ {∞} by leave-one-out cross-validation on the fold's
+training trials only: each training demonstration in turn is the "unseen" one, its prior
+from the others, the error of its filled frames averaged. (The fold's networks have seen
+those demonstrations, so the validation errors are optimistic; the prior never contains
+the demonstration being filled.) ``aedmp_map`` uses the frozen AE-DMP decoder and its own
+trained weights; ``pca_map`` the same in the fold's PCA space (least-squares weights of
+the training scores). Beside them: the III-E recipes (``aedmp_nearest_shifted``, ...) and
+baselines (hold last pose, joint-space DMP continuation, nearest training copy) of
+:mod:`aedmp.experiments.missing_section`, on the same folds.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from aedmp.data.preprocess import Dataset, Normaliser
+from aedmp.dmp import DMPSettings
+from aedmp.experiments.metrics import mean_squared_jerk
+from aedmp.models.dmp_layer import LatentDMPLayer
+
+HELDOUT_MODELS = ("dmp", "pca_dmp", "noninteg", "noninteg_refined", "aedmp")
+GOAL_MODELS = ("dmp", "pca_dmp", "noninteg", "aedmp")
+MISSING_METHODS = (
+    "aedmp_map",
+    "pca_map",
+    "aedmp_nearest_shifted",
+    "aedmp_nearest_absolute",
+    "aedmp_mean",
+    "hold_last_pose",
+    "joint_dmp",
+    "nearest_copy",
+)
+#: The models a baseline of the missing-section comparison is (every method but ours).
+MISSING_BASELINES = tuple(m for m in MISSING_METHODS if m != "aedmp_map")
+TOE_JOINTS = ("ltoes", "rtoes")
+INCH_CM = 2.54
+
+
+@dataclass(frozen=True)
+class FitSettings:
+    """Gradient-descent fits through a frozen decoder (config ``generalisation``)."""
+
+    refine_steps: int = 300
+    refine_lr: float = 0.05
+    map_steps: int = 300
+    map_lr: float = 0.05
+    map_strengths: tuple[float, ...] = (0.0, 0.01, 0.1, 1.0, 10.0, 100.0)
+    map_shrinkages: tuple[float, ...] = (1.0,)
+
+    @classmethod
+    def from_mapping(cls, m: Mapping) -> FitSettings:
+        return cls(
+            refine_steps=int(m.get("refine_steps", cls.refine_steps)),
+            refine_lr=float(m.get("refine_lr", cls.refine_lr)),
+            map_steps=int(m.get("map_steps", cls.map_steps)),
+            map_lr=float(m.get("map_lr", cls.map_lr)),
+            map_strengths=tuple(float(b) for b in m.get("map_strengths", cls.map_strengths)),
+            map_shrinkages=tuple(float(r) for r in m.get("map_shrinkages", cls.map_shrinkages)),
+        )
+
+
+# ----------------------------------------------------------------------------- decoders
+
+
+def stacked_decoder(autoencoders: Sequence) -> Callable[[torch.Tensor], torch.Tensor]:
+    """The decoders of M autoencoders as one batched map ``(M, ..., k) -> (M, ..., d)``
+    (the tied decoder of :class:`TiedDenoisingAutoencoder`, frozen)."""
+    n_layers = len(autoencoders[0].weights)
+    weights = [
+        torch.stack([ae.weights[i].detach() for ae in autoencoders]) for i in range(n_layers)
+    ]
+    biases = [
+        torch.stack([ae.decoder_biases[i].detach() for ae in autoencoders]) for i in range(n_layers)
+    ]
+
+    def decode(y: torch.Tensor) -> torch.Tensor:
+        g = y.reshape(y.shape[0], -1, y.shape[-1])  # (M, rows, k): one batched product per layer
+        for w, b in zip(reversed(weights), reversed(biases)):
+            g = torch.tanh(torch.baddbmm(b[:, None, :], g, w))
+        return g.reshape(*y.shape[:-1], g.shape[-1])
+
+    return decode
+
+
+def linear_decoder(components: np.ndarray, means: np.ndarray) -> Callable:
+    """PCA back-projections of M models, ``scores (M, ..., k) -> (M, ..., d)``;
+    ``components`` (M, k, d), ``means`` (M, d)."""
+    c = torch.as_tensor(np.asarray(components), dtype=torch.float64)
+    mu = torch.as_tensor(np.asarray(means), dtype=torch.float64)
+
+    def decode(y: torch.Tensor) -> torch.Tensor:
+        g = torch.baddbmm(mu[:, None, :], y.reshape(y.shape[0], -1, y.shape[-1]), c)
+        return g.reshape(*y.shape[:-1], g.shape[-1])
+
+    return decode
+
+
+# ------------------------------------------------------------------ fits through a decoder
+
+
+def fit_through_decoder(
+    decode: Callable,
+    layer: LatentDMPLayer,
+    target: torch.Tensor,
+    n_fit: int,
+    base: Mapping[str, torch.Tensor],
+    scale: Mapping[str, torch.Tensor],
+    free: Sequence[str],
+    *,
+    strength: torch.Tensor | None = None,
+    steps: int,
+    lr: float,
+    unpack: Callable[[torch.Tensor], dict] | None = None,
+) -> dict:
+    """Fit the free DMP parameters of M × B independent problems to ``target`` frames
+    ``0 .. n_fit-1`` through a frozen ``decode``.
+
+    ``base``: ``w`` (M, B, k, K), ``y0``, ``goal``, ``v0`` (M, B, k); a free parameter is
+    ``base + scale * u`` with ``u`` (same shape) starting at 0. ``target`` (M, B, T, d)
+    normalised. ``strength`` (M, B): β of the prior term ``β Σ u²`` (None: no prior); a
+    problem with ``β = ∞`` keeps ``u = 0`` (the prior mean). Adam on the summed loss:
+    each problem gets its own gradient and Adam acts elementwise, so the problems stay
+    independent. Returns the fitted parameters, the decoded rollout (M, B, T, d) and the
+    data term (M, B) before and after.
+
+    ``unpack`` (with ``free = ("theta",)`` and ``base["theta"]`` a zero (M, B, P) tensor):
+    the parameters are ``base[name] + unpack(u)[name]`` instead (a correlated prior:
+    ``unpack`` applies its square-root covariance).
+    """
+    m, b = target.shape[:2]
+    if strength is None:
+        strength = torch.zeros(m, b, dtype=target.dtype)
+    strength = torch.as_tensor(strength, dtype=target.dtype).expand(m, b)
+    active = torch.isfinite(strength).to(target.dtype)
+    weight = torch.where(torch.isfinite(strength), strength, torch.zeros_like(strength))
+    u = {name: torch.zeros_like(base[name], requires_grad=True) for name in free}
+
+    def gate(name: str, value: torch.Tensor) -> torch.Tensor:
+        return active.reshape(m, b, *([1] * (value.ndim - 2))) * value
+
+    def current() -> dict:
+        p = dict(base)
+        if unpack is not None:
+            for name, delta in unpack(gate("theta", u["theta"])).items():
+                p[name] = base[name] + delta
+            return p
+        for name in free:
+            p[name] = base[name] + scale[name] * gate(name, u[name])
+        return p
+
+    def terms(p: Mapping, every_frame: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+        roll = layer.rollout(p["w"], p["y0"], p["goal"], p["v0"])
+        z = decode(roll if every_frame else roll[:, :, :n_fit])  # only fitted frames decoded
+        data = ((target[:, :, :n_fit] - z[:, :, :n_fit]) ** 2).sum(dim=(-1, -2))
+        prior = (
+            sum((gate(name, u[name]) ** 2).reshape(m, b, -1).sum(-1) for name in free)
+            if free
+            else torch.zeros(m, b, dtype=target.dtype)
+        )
+        return data, prior, z
+
+    with torch.no_grad():
+        data0, prior0, _ = terms(current())
+        best_loss = data0 + weight * prior0
+        best_u = {name: value.detach().clone() for name, value in u.items()}
+    if free and steps > 0 and bool(active.any()):
+        opt = torch.optim.Adam(list(u.values()), lr=lr)
+        schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=int(steps))
+        for _ in range(int(steps)):
+            data, prior, _ = terms(current())
+            per_problem = data + weight * prior
+            with torch.no_grad():  # keep every problem's best iterate (Adam may overshoot)
+                better = per_problem < best_loss
+                best_loss = torch.where(better, per_problem, best_loss)
+                for name, value in u.items():
+                    mask = better.reshape(m, b, *([1] * (value.ndim - 2)))
+                    best_u[name] = torch.where(mask, value.detach(), best_u[name])
+            opt.zero_grad(set_to_none=True)
+            per_problem.sum().backward()
+            opt.step()
+            schedule.step()
+        with torch.no_grad():
+            data, prior, _ = terms(current())
+            better = data + weight * prior < best_loss
+            for name, value in u.items():
+                mask = better.reshape(m, b, *([1] * (value.ndim - 2)))
+                best_u[name] = torch.where(mask, value.detach(), best_u[name])
+    with torch.no_grad():
+        for name in free:
+            u[name].copy_(best_u[name])
+        p = {k: v.detach() for k, v in current().items()}
+        data1, _, z = terms(p, every_frame=True)
+    return {"params": p, "decoded": z.detach(), "data_before": data0, "data_after": data1}
+
+
+def _spread(x: torch.Tensor, dim: int = 0) -> torch.Tensor:
+    """SD over ``dim`` (ddof 1 where there are 2+ samples), floored so that no whitened
+    coordinate is infinite: at least 1e-6 of the largest SD (and 1e-12)."""
+    sd = x.std(dim=dim, unbiased=x.shape[dim] > 1) if x.shape[dim] > 1 else torch.zeros_like(x[0])
+    floor = max(float(sd.max()) * 1e-6, 1e-12) if sd.numel() else 1e-12
+    return sd.clamp_min(floor)
+
+
+# ------------------------------------------------------------------------------ spaces
+
+
+@dataclass
+class LatentModel:
+    """One fold model's DMP space: encoder (numpy/torch frames -> latent), batched decoder
+    index, and the training demonstrations' latent trajectories and DMP weights."""
+
+    encode: Callable[[torch.Tensor], torch.Tensor]
+    train_latent: torch.Tensor  # (N, T, k)
+    train_weights: torch.Tensor  # (N, k, K)
+
+
+def autoencoder_model(ae, train_x: np.ndarray, layer: LatentDMPLayer, weights=None) -> LatentModel:
+    ae.eval()
+    with torch.no_grad():
+        y = ae.encode(torch.as_tensor(train_x, dtype=torch.float64))
+        w = layer.fit_weights(y) if weights is None else torch.as_tensor(weights).detach()
+    return LatentModel(lambda x: ae.encode(torch.as_tensor(x, dtype=torch.float64)), y, w)
+
+
+def pca_model(pca, train_x: np.ndarray, layer: LatentDMPLayer) -> LatentModel:
+    def encode(x):
+        return torch.as_tensor(pca.transform(np.asarray(x)), dtype=torch.float64)
+
+    y = encode(train_x)
+    with torch.no_grad():
+        w = layer.fit_weights(y)
+    return LatentModel(encode, y, w)
+
+
+def refine_representation(
+    models: Sequence[LatentModel],
+    decode: Callable,
+    layer: LatentDMPLayer,
+    x: np.ndarray,
+    settings: FitSettings,
+    *,
+    refine: bool = True,
+) -> dict:
+    """Represent sequences ``x`` (M, S, T, d) (normalised; model m's own ``x[m]``) in each
+    model's latent DMP space: least squares on the encoding, then (``refine``) gradient
+    descent on the joint-space error through the frozen decoder (module docstring, 1).
+    Returns ``decoded`` (M, S, T, d) and the squared error before and after (M, S)."""
+    xt = torch.as_tensor(np.asarray(x), dtype=torch.float64)
+    with torch.no_grad():
+        ys = torch.stack([mdl.encode(xt[k]) for k, mdl in enumerate(models)])  # (M, S, T, k)
+        w = layer.fit_weights(ys)
+        v0 = layer.initial_velocity(ys)
+    base = {"w": w, "y0": ys[:, :, 0], "goal": ys[:, :, -1], "v0": v0}
+    latent_sd = torch.stack(
+        [_spread(mdl.train_latent.reshape(-1, mdl.train_latent.shape[-1])) for mdl in models]
+    )[:, None]
+    weight_sd = torch.stack([_spread(mdl.train_weights) for mdl in models])[:, None]
+    scale = {"w": weight_sd, "y0": latent_sd, "goal": latent_sd}
+    out = fit_through_decoder(
+        decode,
+        layer,
+        xt,
+        xt.shape[2],
+        base,
+        scale,
+        ("w", "y0", "goal") if refine else (),
+        steps=settings.refine_steps,
+        lr=settings.refine_lr,
+    )
+    return out
+
+
+# ------------------------------------------------------------------------------ MAP fill
+
+
+def gaussian_prior(weights: torch.Tensor, latent: torch.Tensor, shrinkage: float = 1.0) -> dict:
+    """Gaussian over the demonstrations' forcing weights (N, k, K) and goal offsets
+    ``y[T-1] − y[0]`` of their latent trajectories (N, T, k), as one vector of P = kK + k
+    parameters: its mean (P,) and a square root ``A`` (P, P) of the covariance
+    ``(1 − ρ) S + ρ diag(S)`` (S the sample covariance, ρ = ``shrinkage``: 1 = diagonal,
+    0 = the demonstrations' span only), so that ``θ = mean + A u`` with ``u ~ N(0, I)``."""
+    offsets = latent[:, -1] - latent[:, 0]
+    theta = torch.cat([weights.reshape(weights.shape[0], -1), offsets], dim=1)  # (N, P)
+    mean = theta.mean(0)
+    sd = _spread(theta)
+    if shrinkage >= 1.0 or theta.shape[0] < 2:
+        root = torch.diag(sd)
+    else:
+        centred = (theta - mean) / sd  # correlation form: shrink towards the identity
+        corr = centred.T @ centred / (theta.shape[0] - 1)
+        corr = (1.0 - shrinkage) * corr + shrinkage * torch.eye(corr.shape[0], dtype=corr.dtype)
+        values, vectors = torch.linalg.eigh(corr)
+        values = values.clamp_min(float(values.max()) * 1e-12)
+        root = sd[:, None] * (vectors * values.sqrt())
+    return {"mean": mean, "root": root, "n_weights": weights.shape[1] * weights.shape[2]}
+
+
+def map_fill(
+    decode: Callable,
+    layer: LatentDMPLayer,
+    observed_latent: torch.Tensor,
+    observed_x: torch.Tensor,
+    prior: Mapping[str, torch.Tensor],
+    strength: torch.Tensor,
+    n_frames: int,
+    settings: FitSettings,
+) -> dict:
+    """MAP fill of M × B problems (module docstring, 3).
+
+    ``observed_latent`` (M, B, n, k) the encoded observed frames, ``observed_x`` (M, B, n,
+    d) those frames (normalised), ``prior``: ``mean`` (M, B, P) and ``root`` (M, B, P, P)
+    of :func:`gaussian_prior`, ``strength`` (M, B) β (∞ = the prior mean's rollout).
+    Returns ``decoded`` (M, B, n_frames, d) and the parameters.
+    """
+    n = observed_latent.shape[-2]
+    if n < 4:
+        raise ValueError(f"need at least 4 observed frames for the initial velocity, got {n}")
+    if n >= n_frames:
+        raise ValueError(f"{n} observed frames leave nothing to fill in {n_frames}")
+    y0 = observed_latent[..., 0, :]
+    v0 = layer.initial_velocity(observed_latent)
+    k, n_kernels = y0.shape[-1], layer.n_kernels
+    mean, root = prior["mean"], prior["root"]  # (M, B, P), (M, B, P, P)
+
+    def unpack(u: torch.Tensor, with_mean: bool = True) -> dict:
+        theta = (root @ u[..., None])[..., 0] + (mean if with_mean else 0.0)
+        return {
+            "w": theta[..., : k * n_kernels].reshape(*theta.shape[:-1], k, n_kernels),
+            "goal": theta[..., k * n_kernels :],
+        }
+
+    start = unpack(torch.zeros_like(mean))
+    base = {"w": start["w"], "y0": y0, "goal": y0 + start["goal"], "v0": v0}
+    base["theta"] = torch.zeros_like(mean)
+    pad = torch.zeros(
+        *observed_x.shape[:2], n_frames - n, observed_x.shape[-1], dtype=observed_x.dtype
+    )
+    target = torch.cat([observed_x, pad], dim=2)
+    grid = LatentDMPLayer(n_frames, layer.settings) if n_frames != layer.n_steps else layer
+    return fit_through_decoder(
+        decode,
+        grid,
+        target,
+        n,
+        base,
+        {},
+        ("theta",),
+        strength=strength,
+        steps=settings.map_steps,
+        lr=settings.map_lr,
+        unpack=lambda u: unpack(u, with_mean=False),
+    )
+
+
+def map_cross_validation(
+    models: Sequence[LatentModel],
+    decode: Callable,
+    layer: LatentDMPLayer,
+    train_x: np.ndarray,
+    scale_rad: np.ndarray,
+    n_obs: int,
+    settings: FitSettings,
+) -> dict:
+    """The prior per model, by leave-one-out on the training demonstrations ``train_x``
+    (M, N, T, d) (model m's own, normalised; ``scale_rad`` (M, d) maps errors to radians):
+    each demonstration in turn is filled from its first ``n_obs`` frames with the prior of
+    the others, for every candidate (shrinkage ρ, strength β) of ``map_shrinkages`` ×
+    (``map_strengths`` ∪ {∞}). Returns the candidates, the mean validation MSE (rad²) per
+    model and candidate (M, C) and the chosen candidate per model."""
+    strengths = [*settings.map_strengths, math.inf]
+    x = torch.as_tensor(np.asarray(train_x), dtype=torch.float64)
+    n_demo, n_frames = x.shape[1], x.shape[2]
+    if n_demo < 2:
+        raise ValueError("cross-validation needs at least 2 training demonstrations")
+    m, g = len(models), len(strengths)
+    scale = torch.as_tensor(np.asarray(scale_rad), dtype=torch.float64)[:, None, None]
+    observed_latent = torch.stack([mdl.train_latent[:, :n_obs] for mdl in models]).repeat(
+        1, g, 1, 1
+    )
+    observed_x = x[:, :, :n_obs].repeat(1, g, 1, 1)
+    # problems: strength-major, then demonstration: index = s * N + i
+    strength = (
+        torch.tensor(strengths, dtype=torch.float64).repeat_interleave(n_demo)[None].expand(m, -1)
+    )
+    candidates, curves = [], []
+    for shrinkage in settings.map_shrinkages:
+        priors = []
+        for mdl in models:
+            per_demo = [
+                gaussian_prior(
+                    mdl.train_weights[[j for j in range(n_demo) if j != i]],
+                    mdl.train_latent[[j for j in range(n_demo) if j != i]],
+                    shrinkage,
+                )
+                for i in range(n_demo)
+            ]
+            priors.append({k: torch.stack([p[k] for p in per_demo]) for k in ("mean", "root")})
+        prior = {
+            k: torch.stack([p[k] for p in priors]).repeat(1, g, *([1] * (priors[0][k].ndim - 1)))
+            for k in ("mean", "root")
+        }
+        out = map_fill(
+            decode, layer, observed_latent, observed_x, prior, strength, n_frames, settings
+        )
+        err = (((out["decoded"] - x.repeat(1, g, 1, 1)) * scale) ** 2)[:, :, n_obs:]
+        curves.append(err.mean(dim=(-1, -2)).reshape(m, g, n_demo).mean(-1))
+        candidates += [(float(shrinkage), float(b)) for b in strengths]
+    curve = torch.cat(curves, dim=1)
+    chosen = [candidates[int(k)] for k in curve.argmin(-1)]
+    return {"candidates": candidates, "validation_mse": curve.numpy(), "chosen": chosen}
+
+
+# --------------------------------------------------------------------- plausibility measures
+
+
+def nearest_pose_distance(frames_rad: np.ndarray, train_frames_rad: np.ndarray) -> np.ndarray:
+    """Per frame of ``frames_rad`` (T, d): the smallest RMS-over-joints distance (rad) to
+    any row of ``train_frames_rad`` (n, d). Shape (T,)."""
+    a = np.asarray(frames_rad, dtype=np.float64)
+    b = np.asarray(train_frames_rad, dtype=np.float64)
+    out = np.empty(a.shape[0])
+    for start in range(0, a.shape[0], 16):  # exact differences (a frame equal to a pose gives 0)
+        chunk = a[start : start + 16]
+        out[start : start + 16] = ((chunk[:, None] - b[None]) ** 2).mean(-1).min(1)
+    return np.sqrt(out)
+
+
+def channel_range(train_frames_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per joint (d,): the smallest and largest value over the training frames (n, d)."""
+    x = np.asarray(train_frames_rad, dtype=np.float64)
+    return x.min(axis=0), x.max(axis=0)
+
+
+def outside_range(frames_rad: np.ndarray, low: np.ndarray, high: np.ndarray) -> dict:
+    """Fraction of (frame, joint) values of (T, d) outside ``[low, high]``, overall and per
+    joint (d,)."""
+    x = np.asarray(frames_rad, dtype=np.float64)
+    out = (x < low) | (x > high)
+    return {"fraction": float(out.mean()), "per_channel": out.mean(axis=0)}
+
+
+def cm_per_unit(skeleton) -> float:
+    """Centimetres per ASF length unit (CMU ``length 0.45``: 1/0.45 inch)."""
+    return INCH_CM / float(skeleton.units.get("length", 1.0))
+
+
+def toe_positions(skeleton, all_channels: Sequence[str], full_frames_rad: np.ndarray) -> np.ndarray:
+    """World positions (..., 2, 3) of the left and right toe end points (ASF units; y up)."""
+    from aedmp.data.amc import channel_layout
+    from aedmp.data.skeleton import embed_channels, forward_kinematics, joint_names
+
+    layout = list(channel_layout(skeleton))
+    frames = embed_channels(np.asarray(full_frames_rad), list(all_channels), layout)
+    positions = forward_kinematics(skeleton, layout, frames)
+    names = joint_names(skeleton)
+    return positions[..., [names.index(j) for j in TOE_JOINTS], :]
+
+
+def floor_height(toes: np.ndarray) -> float:
+    """The floor: the lowest toe height (y) over every frame given (..., 2, 3)."""
+    return float(np.asarray(toes)[..., 1].min())
+
+
+def foot_contact_measures(
+    toes: np.ndarray, floor: float, *, cm_per_unit: float, contact_cm: float, dt: float
+) -> dict:
+    """Penetration and skating of one movement's toes (T, 2, 3) (ASF units).
+
+    ``penetration_cm``: mean over frames of ``max(0, floor − lower toe height)`` in cm;
+    ``below_floor_fraction``: frames whose lower toe is below the floor; ``skating_cm_s``:
+    mean horizontal (x, z) speed of a toe over the frame pairs where it is within
+    ``contact_cm`` of the floor in both frames (0 when never in contact)."""
+    toes = np.asarray(toes, dtype=np.float64)
+    height_cm = (toes[..., 1] - floor) * cm_per_unit  # (T, 2)
+    depth = np.clip(-height_cm.min(axis=1), 0.0, None)
+    contact = height_cm < contact_cm
+    both = contact[1:] & contact[:-1]  # (T-1, 2)
+    step = np.linalg.norm(np.diff(toes[..., [0, 2]], axis=0), axis=-1) * cm_per_unit / dt
+    return {
+        "penetration_cm": float(depth.mean()),
+        "penetration_max_cm": float(depth.max()),
+        "below_floor_fraction": float((depth > 0).mean()),
+        "skating_cm_s": float(step[both].mean()) if both.any() else 0.0,
+        "contact_fraction": float(both.mean()),
+    }
+
+
+@dataclass
+class PlausibilityReference:
+    """What a generated movement of one dataset is compared with: the training frames
+    (rad, d channels), their channel ranges, the floor, the skeleton and the frame layout."""
+
+    train_frames: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+    floor: float
+    skeleton: object
+    channels: list
+    all_channels: list
+    cm_per_unit: float
+    contact_cm: float
+    dt: float
+
+    @classmethod
+    def of(cls, dataset: Dataset, skeleton, *, contact_cm: float, dt: float):
+        frames = dataset.radians.reshape(-1, dataset.radians.shape[-1])
+        low, high = channel_range(frames)
+        toes = toe_positions(skeleton, dataset.all_channels, dataset.full_radians)
+        return cls(
+            frames,
+            low,
+            high,
+            floor_height(toes),
+            skeleton,
+            list(dataset.channels),
+            list(dataset.all_channels),
+            cm_per_unit(skeleton),
+            float(contact_cm),
+            float(dt),
+        )
+
+    def full_frames(self, joints_rad: np.ndarray, source_full: np.ndarray) -> np.ndarray:
+        """The modelled joints (T, d) put into a source movement's full frames (T, 62)."""
+        full = np.array(source_full, dtype=np.float64, copy=True)
+        full[:, [self.all_channels.index(c) for c in self.channels]] = joints_rad
+        return full
+
+    def measure(self, joints_rad: np.ndarray, source_full: np.ndarray) -> dict:
+        """Every plausibility measure of one movement (T, d) on a source's root (T, 62)."""
+        toes = toe_positions(
+            self.skeleton, self.all_channels, self.full_frames(joints_rad, source_full)
+        )
+        return {
+            "nearest_pose_rad": float(nearest_pose_distance(joints_rad, self.train_frames).mean()),
+            "outside_range_fraction": outside_range(joints_rad, self.low, self.high)["fraction"],
+            **foot_contact_measures(
+                toes,
+                self.floor,
+                cm_per_unit=self.cm_per_unit,
+                contact_cm=self.contact_cm,
+                dt=self.dt,
+            ),
+            "msj": mean_squared_jerk(joints_rad, self.dt),
+        }
+
+
+# --------------------------------------------------------------------------- experiments
+
+
+def fold_test_set(full: Dataset, fold: Dataset, trial: str) -> Dataset:
+    """The held-out trial's sequences of ``full`` in the fold's normalisation."""
+    from aedmp.experiments.imputation import subset_dataset
+
+    if trial in fold.sequence_trials:
+        raise ValueError(f"fold {fold.name!r} trains on its held-out trial {trial}")
+    normaliser = Normaliser()
+    normaliser.offset_, normaliser.scale_ = fold.offset, fold.scale
+    return subset_dataset(
+        full,
+        full.sequences_of(trial),
+        f"{full.name}_heldout_{trial}",
+        normaliser,
+        {"test_trials": [trial]},
+    )
+
+
+def _mse_rad(test: Dataset, pred_norm: np.ndarray, frames: slice = slice(None)) -> float:
+    truth = test.radians[:, frames]
+    pred = test.to_radians(np.asarray(pred_norm))[..., frames, :]
+    return float(((truth - pred) ** 2).mean())
+
+
+def _fold_tests(full: Dataset, folds: Mapping[str, Dataset]) -> dict[str, Dataset]:
+    tests = {h: fold_test_set(full, fold, h) for h, fold in folds.items()}
+    shapes = {t.sequences.shape for t in tests.values()} | {
+        (f.sequences.shape[0] + t.sequences.shape[0], *t.sequences.shape[1:])
+        for f, t in zip(folds.values(), tests.values())
+    }
+    if (
+        len({t.sequences.shape for t in tests.values()}) != 1
+        or len({f.sequences.shape for f in folds.values()}) != 1
+    ):
+        raise ValueError(f"folds of unequal shapes cannot be batched: {sorted(shapes)}")
+    return tests
+
+
+def heldout_folds(
+    full: Dataset,
+    folds: Mapping[str, Dataset],
+    autoencoders: Mapping[str, Sequence],
+    aedmps: Mapping[str, Sequence],
+    dmp: DMPSettings,
+    n_components: int,
+    settings: FitSettings,
+) -> dict:
+    """Part 1 for every fold (held-out trial -> its fold's training set, the fold's
+    autoencoders and AE-DMPs, one per seed): fold -> model -> {mse (mean over seeds),
+    per_seed, ...}. The gradient-descent refinements of every (fold, seed) run as one batch."""
+    from aedmp.experiments.table1 import fit_rollout_dmp
+    from aedmp.models.pca import PCA
+
+    tests = _fold_tests(full, folds)
+    names = list(folds)
+    n_frames = next(iter(tests.values())).sequences.shape[1]
+    layer = LatentDMPLayer(n_frames, dmp)
+    out: dict[str, dict] = {h: {} for h in names}
+    for h in names:
+        test, fold = tests[h], folds[h]
+        out[h]["dmp"] = {"per_seed": [_mse_rad(test, fit_rollout_dmp(test.sequences, dmp))]}
+        pca = PCA(n_components).fit(fold.sequences.reshape(-1, fold.sequences.shape[-1]))
+        rep = refine_representation(
+            [pca_model(pca, fold.sequences, layer)],
+            linear_decoder(pca.components_[None], pca.mean_[None]),
+            layer,
+            test.sequences[None],
+            settings,
+            refine=False,
+        )
+        out[h]["pca_dmp"] = {"per_seed": [_mse_rad(test, rep["decoded"][0].numpy())]}
+    for name, refine in (("noninteg", False), ("noninteg_refined", True), ("aedmp", True)):
+        owners, nets, models = [], [], []
+        for h in names:
+            if name == "aedmp":
+                fold_nets = [m.autoencoder for m in aedmps[h]]
+                fold_weights = [m.forcing_weights for m in aedmps[h]]
+            else:
+                fold_nets, fold_weights = list(autoencoders[h]), [None] * len(autoencoders[h])
+            for ae, w in zip(fold_nets, fold_weights):
+                owners.append(h)
+                nets.append(ae)
+                models.append(autoencoder_model(ae, folds[h].sequences, layer, w))
+        x = np.stack([tests[h].sequences for h in owners])
+        rep = refine_representation(
+            models, stacked_decoder(nets), layer, x, settings, refine=refine
+        )
+        for h in names:
+            rows = [k for k, owner in enumerate(owners) if owner == h]
+            out[h][name] = {
+                "per_seed": [_mse_rad(tests[h], rep["decoded"][k].numpy()) for k in rows],
+                "normalised_sse_before": [float(rep["data_before"][k].mean()) for k in rows],
+                "normalised_sse_after": [float(rep["data_after"][k].mean()) for k in rows],
+            }
+    for per_model in out.values():
+        for entry in per_model.values():
+            entry["mse"] = float(np.mean(entry["per_seed"]))
+    return out
+
+
+def missing_folds(
+    full: Dataset,
+    folds: Mapping[str, Dataset],
+    aedmps: Mapping[str, Mapping[int, object]],
+    dmp: DMPSettings,
+    n_components: int,
+    n_obs: int,
+    settings: FitSettings,
+) -> dict:
+    """Part 3 for every fold: fold -> method -> {mse over the filled frames (rad²), per
+    seed; for the MAP fills the cross-validated strength and validation curve}. The MAP
+    fits (validation and test) of every (fold, seed) run as one batch per model family."""
+    from aedmp.experiments.missing_section import run_missing_section
+    from aedmp.models.pca import PCA
+
+    tests = _fold_tests(full, folds)
+    names = list(folds)
+    n_frames = next(iter(tests.values())).sequences.shape[1]
+    layer = LatentDMPLayer(n_frames, dmp)
+    out: dict[str, dict] = {h: {} for h in names}
+    for h in names:
+        seeds = list(aedmps[h])
+        metrics, _ = run_missing_section(
+            folds[h], tests[h], aedmps[h], dmp, n_obs=n_obs, method="nearest_shifted"
+        )
+        for m in ("nearest_shifted", "nearest_absolute", "mean"):
+            out[h][f"aedmp_{m}"] = {
+                "per_seed": [metrics["aedmp_per_seed"][str(s)][m]["mse"] for s in seeds]
+            }
+        for name, b in metrics["baselines"].items():
+            out[h][name] = {"per_seed": [b["mse"]]}
+    pcas = {
+        h: PCA(n_components).fit(f.sequences.reshape(-1, f.sequences.shape[-1]))
+        for h, f in folds.items()
+    }
+    families = {}
+    owners = [h for h in names for _ in aedmps[h]]
+    families["aedmp_map"] = (
+        owners,
+        [
+            autoencoder_model(m.autoencoder, folds[h].sequences, layer, m.forcing_weights)
+            for h in names
+            for m in aedmps[h].values()
+        ],
+        stacked_decoder([m.autoencoder for h in names for m in aedmps[h].values()]),
+    )
+    families["pca_map"] = (
+        names,
+        [pca_model(pcas[h], folds[h].sequences, layer) for h in names],
+        linear_decoder(
+            np.stack([pcas[h].components_ for h in names]), np.stack([pcas[h].mean_ for h in names])
+        ),
+    )
+    for name, (own, models, decode) in families.items():
+        train_x = np.stack([folds[h].sequences for h in own])
+        scales = np.stack([folds[h].scale for h in own])
+        cv = map_cross_validation(models, decode, layer, train_x, scales, n_obs, settings)
+        x = torch.as_tensor(np.stack([tests[h].sequences for h in own]), dtype=torch.float64)
+        m, s = x.shape[:2]
+        with torch.no_grad():
+            observed_latent = torch.stack(
+                [mdl.encode(x[k, :, :n_obs]) for k, mdl in enumerate(models)]
+            )
+        priors = [
+            gaussian_prior(mdl.train_weights, mdl.train_latent, cv["chosen"][k][0])
+            for k, mdl in enumerate(models)
+        ]
+        prior = {
+            key: torch.stack([p[key] for p in priors])[:, None].expand(m, s, *priors[0][key].shape)
+            for key in ("mean", "root")
+        }
+        strength = torch.tensor([c[1] for c in cv["chosen"]], dtype=torch.float64)[:, None].expand(
+            m, s
+        )
+        fill = map_fill(
+            decode, layer, observed_latent, x[:, :, :n_obs], prior, strength, n_frames, settings
+        )
+        for h in names:
+            rows = [k for k, owner in enumerate(own) if owner == h]
+            filled = [
+                np.concatenate(
+                    [tests[h].sequences[:, :n_obs], fill["decoded"][k].numpy()[:, n_obs:]], axis=1
+                )
+                for k in rows
+            ]
+            out[h][name] = {
+                "per_seed": [_mse_rad(tests[h], f, slice(n_obs, None)) for f in filled],
+                "shrinkage": [cv["chosen"][k][0] for k in rows],
+                "strength": [cv["chosen"][k][1] for k in rows],
+                "validation_candidates": [list(c) for c in cv["candidates"]],
+                "validation_mse": [cv["validation_mse"][k].tolist() for k in rows],
+            }
+    for per_method in out.values():
+        for entry in per_method.values():
+            entry["mse"] = float(np.mean(entry["per_seed"]))
+    return out
+
+
+def goal_pairs(n: int) -> list[tuple[int, int]]:
+    """Source -> target demonstration pairs: each demonstration to the next (cyclic)."""
+    return [(i, (i + 1) % n) for i in range(n)] if n > 1 else []
+
+
+def goal_movements(
+    dataset: Dataset,
+    autoencoders: Sequence,
+    aedmps: Sequence,
+    dmp: DMPSettings,
+    n_components: int,
+    fractions: Sequence[float],
+) -> dict:
+    """Part 2's movements: model -> array (S, P, F, T, d) normalised, with S seeds (1 for
+    the models without seeds), P pairs (:func:`goal_pairs`), F fractions; and the target
+    poses (P, F, d) normalised."""
+    from aedmp.models.pca import PCA
+
+    x = torch.as_tensor(dataset.sequences, dtype=torch.float64)
+    n, n_frames = x.shape[0], x.shape[1]
+    pairs = goal_pairs(n)
+    src = [i for i, _ in pairs]
+    dst = [j for _, j in pairs]
+    a = torch.tensor(list(fractions), dtype=torch.float64)
+    layer = LatentDMPLayer(n_frames, dmp)
+
+    def interpolated(goal_src, goal_dst):  # (P, k) -> (P, F, k)
+        return goal_src[:, None] + a[None, :, None] * (goal_dst - goal_src)[:, None]
+
+    def roll(y, w):  # y (N, T, k) latent, w (N, k, K) -> (P, F, T, k)
+        v0 = layer.initial_velocity(y)
+        goals = interpolated(y[src, -1], y[dst, -1])
+        f = len(fractions)
+        return layer.rollout(
+            w[src][:, None].expand(-1, f, -1, -1),
+            y[src, 0][:, None].expand(-1, f, -1),
+            goals,
+            v0[src][:, None].expand(-1, f, -1),
+        )
+
+    out = {}
+    with torch.no_grad():
+        out["dmp"] = roll(x, layer.fit_weights(x))[None].numpy()
+        pca = PCA(n_components).fit(dataset.sequences.reshape(-1, x.shape[-1]))
+        scores = torch.as_tensor(pca.transform(dataset.sequences), dtype=torch.float64)
+        out["pca_dmp"] = pca.inverse_transform(roll(scores, layer.fit_weights(scores)).numpy())[
+            None
+        ]
+        for name, nets, weights in (
+            ("noninteg", list(autoencoders), None),
+            (
+                "aedmp",
+                [m.autoencoder for m in aedmps],
+                [m.forcing_weights.detach() for m in aedmps],
+            ),
+        ):
+            per_seed = []
+            for s, ae in enumerate(nets):
+                ae.eval()
+                y = ae.encode(x)
+                w = layer.fit_weights(y) if weights is None else weights[s]
+                per_seed.append(ae.decode(roll(y, w)).numpy())
+            out[name] = np.stack(per_seed)
+        targets = interpolated(x[src, -1], x[dst, -1]).numpy()
+    return {"movements": out, "targets": targets, "pairs": pairs}
+
+
+def run_goal_generalisation(
+    dataset: Dataset,
+    autoencoders: Sequence,
+    aedmps: Sequence,
+    dmp: DMPSettings,
+    *,
+    n_components: int,
+    fractions: Sequence[float],
+    reference: PlausibilityReference,
+) -> tuple[list[dict], dict]:
+    """Part 2 for one movement: one row per (model, seed, pair, fraction) with every
+    measure, plus the demonstrations' own measures (model ``demonstration``, fraction
+    ``None``); and the arrays of the stick-figure panel."""
+    result = goal_movements(dataset, autoencoders, aedmps, dmp, n_components, fractions)
+    rows = []
+    trials = dataset.sequence_trials
+    for i in range(dataset.sequences.shape[0]):
+        rows.append(
+            {
+                "model": "demonstration",
+                "seed": None,
+                "source": trials[i],
+                "target": trials[i],
+                "fraction": None,
+                "goal_error_rad": 0.0,
+                **reference.measure(dataset.radians[i], dataset.full_radians[i]),
+            }
+        )
+    targets_rad = dataset.to_radians(result["targets"])
+    for model, movements in result["movements"].items():
+        joints = dataset.to_radians(movements)  # (S, P, F, T, d)
+        for s in range(joints.shape[0]):
+            for p, (i, j) in enumerate(result["pairs"]):
+                for f, a in enumerate(fractions):
+                    q = joints[s, p, f]
+                    rows.append(
+                        {
+                            "model": model,
+                            "seed": s,
+                            "source": trials[i],
+                            "target": trials[j],
+                            "fraction": float(a),
+                            "goal_error_rad": float(
+                                np.sqrt(((q[-1] - targets_rad[p, f]) ** 2).mean())
+                            ),
+                            **reference.measure(q, dataset.full_radians[i]),
+                        }
+                    )
+    last = len(fractions) - 1
+    panel = {
+        "pair": np.asarray([trials[k] for k in result["pairs"][0]])
+        if result["pairs"]
+        else np.asarray([]),
+        "fraction": np.asarray(fractions[last]),
+        "models": np.asarray(list(result["movements"])),
+    }
+    if result["pairs"]:
+        i, j = result["pairs"][0]
+        for model, movements in result["movements"].items():
+            panel[f"full_{model}"] = reference.full_frames(
+                dataset.to_radians(movements[0, 0, last]), dataset.full_radians[i]
+            )
+        panel["full_source"] = dataset.full_radians[i]
+        panel["full_target"] = dataset.full_radians[j]
+    return rows, panel
+
+
+def summarise_goal_rows(rows: Sequence[Mapping]) -> list[dict]:
+    """Mean of every measure per (movement, model, fraction) over pairs and seeds."""
+    measures = [
+        k for k in rows[0] if k not in ("movement", "model", "seed", "source", "target", "fraction")
+    ]
+    groups: dict[tuple, list] = {}
+    for r in rows:
+        groups.setdefault((r.get("movement"), r["model"], r["fraction"]), []).append(r)
+    out = []
+    for (movement, model, fraction), rs in groups.items():
+        out.append(
+            {
+                "movement": movement,
+                "model": model,
+                "fraction": fraction,
+                "n": len(rs),
+                **{k: float(np.mean([r[k] for r in rs])) for k in measures},
+            }
+        )
+    return out
+
+
+def fold_summary(per_fold: Mapping[str, Mapping[str, Mapping]]) -> dict:
+    """model -> mean ± SD over folds of the per-fold MSE, and the folds' values."""
+    models = list(next(iter(per_fold.values())))
+    out = {}
+    for model in models:
+        values = np.array([per_fold[f][model]["mse"] for f in per_fold])
+        out[model] = {
+            "mse": float(values.mean()),
+            "sd_over_folds": float(values.std(ddof=1)) if values.size > 1 else 0.0,
+            "n_folds": int(values.size),
+            "per_fold": {f: float(per_fold[f][model]["mse"]) for f in per_fold},
+        }
+    return out
+
+
+# ------------------------------------------------------------------------------ verdicts
+
+#: Part 2's measures, lower = more plausible / more accurate (name, label).
+GOAL_MEASURES = (
+    ("goal_error_rad", "goal error (rad, RMS over joints)"),
+    ("nearest_pose_rad", "distance to the nearest training pose (rad)"),
+    ("outside_range_fraction", "fraction of angles outside the training range"),
+    ("penetration_cm", "foot penetration below the floor (cm)"),
+    ("skating_cm_s", "foot skating (cm/s)"),
+    ("msj", "mean squared jerk ((rad/s³)²)"),
+)
+
+
+def paired_verdict(ours: Mapping[str, float], theirs: Mapping[str, float]) -> dict:
+    """Is ``ours`` lower than ``theirs`` over the same folds (fold -> value)? ``holds`` when
+    the mean and a majority of folds say so, ``fails`` when both say the opposite, else
+    ``mixed``."""
+    folds = [f for f in ours if f in theirs]
+    lower = sum(ours[f] < theirs[f] for f in folds)
+    mean_ours = float(np.mean([ours[f] for f in folds]))
+    mean_theirs = float(np.mean([theirs[f] for f in folds]))
+    if mean_ours < mean_theirs and 2 * lower > len(folds):
+        word = "holds"
+    elif mean_ours > mean_theirs and 2 * lower < len(folds):
+        word = "fails"
+    else:
+        word = "mixed"
+    return {
+        "verdict": word,
+        "folds_lower": lower,
+        "n_folds": len(folds),
+        "ours": mean_ours,
+        "theirs": mean_theirs,
+    }
+
+
+def verdicts(summary: Mapping) -> dict:
+    """One verdict per measure, computed from the tables' summary (module docstring)."""
+    out: dict = {"heldout": {}, "goal": {}, "missing": {}}
+    for movement, models in summary.get("heldout", {}).items():
+        if "aedmp" not in models:
+            continue
+        ours = models["aedmp"]["per_fold"]
+        out["heldout"][movement] = {
+            other: paired_verdict(ours, models[other]["per_fold"])
+            for other in models
+            if other != "aedmp"
+        }
+    for movement, rows in summary.get("goal", {}).items():
+        at_one = {
+            r["model"]: r
+            for r in rows
+            if r["fraction"] is not None
+            and r["fraction"] == max(x["fraction"] for x in rows if x["fraction"] is not None)
+        }
+        if "aedmp" not in at_one:
+            continue
+        out["goal"][movement] = {
+            measure: {
+                other: {
+                    "verdict": "holds"
+                    if at_one["aedmp"][measure] < at_one[other][measure]
+                    else "fails",
+                    "ours": at_one["aedmp"][measure],
+                    "theirs": at_one[other][measure],
+                }
+                for other in at_one
+                if other != "aedmp"
+            }
+            for measure, _ in GOAL_MEASURES
+        }
+    for movement, methods in summary.get("missing", {}).items():
+        if "aedmp_map" not in methods:
+            continue
+        ours = methods["aedmp_map"]["per_fold"]
+        per = {
+            other: paired_verdict(ours, methods[other]["per_fold"])
+            for other in methods
+            if other != "aedmp_map"
+        }
+        best = min(methods, key=lambda k: methods[k]["mse"])
+        out["missing"][movement] = {
+            "vs": per,
+            "below_every_baseline": all(
+                methods["aedmp_map"]["mse"] < methods[b]["mse"] for b in methods if b != "aedmp_map"
+            ),
+            "best_method": best,
+        }
+    return out

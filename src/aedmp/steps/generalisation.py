@@ -1,0 +1,411 @@
+"""Workflow steps of the generalisation stage (issue 11): leave-one-trial-out training of
+every fold of a movement as one batched job, held-out representation, goal changes that
+stay human, the MAP fill of an unseen trial's missing section, tables and figures."""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from pathlib import Path
+from types import SimpleNamespace
+
+from aedmp.atomic import write_json_atomic
+from aedmp.steps import params_of, save_arrays
+
+log = logging.getLogger("aedmp")
+
+BUNDLE_KIND = "fold_bundle"
+
+
+def _jsonable(value):
+    """inf -> "inf" (strict JSON has no infinity), recursively."""
+    if isinstance(value, float) and math.isinf(value):
+        return "inf" if value > 0 else "-inf"
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    return value
+
+
+def _held_out_trial(fold) -> str:
+    """The trial a fold training set leaves out (recorded by ``derive_training_set``)."""
+    trial = fold.meta.get("held_out_trial")
+    if not trial:
+        raise ValueError(f"{fold.name!r} is not a leave-one-out training set (no held_out_trial)")
+    return trial
+
+
+def _folds(paths):
+    from aedmp.data.preprocess import load_dataset
+
+    folds = {}
+    for path in paths:
+        fold = load_dataset(path)
+        trial = _held_out_trial(fold)
+        if trial in fold.sequence_trials:
+            raise ValueError(f"{path}: fold of {trial} trains on {trial}")
+        folds[trial] = fold
+    return folds
+
+
+def _save_bundle(path, folds, runs, p) -> None:
+    from aedmp.models.training import save_checkpoint
+
+    bundle = {"kind": BUNDLE_KIND, "seeds": list(p["seeds"]), "folds": {}}
+    for (trial, fold), fold_runs in zip(folds.items(), runs):
+        checkpoints = []
+        for checkpoint, _ in fold_runs:
+            checkpoint["sequence_trials"] = list(fold.sequence_trials)
+            checkpoints.append(checkpoint)
+        bundle["folds"][trial] = {
+            "train_sequences": fold.meta.get("train_sequences"),
+            "checkpoints": checkpoints,
+        }
+    save_checkpoint(path, bundle)
+
+
+def _write_histories(path, folds, runs, p) -> None:
+    write_json_atomic(
+        path,
+        {
+            "settings": p,
+            "folds": {
+                trial: {
+                    str(seed): history.epochs[-1] if history.epochs else None
+                    for seed, (_, history) in zip(p["seeds"], fold_runs)
+                }
+                for trial, fold_runs in zip(folds, runs)
+            },
+            "note": "last epoch's loss terms of every (fold, seed) model",
+        },
+    )
+
+
+def load_bundle(path) -> dict:
+    """A fold bundle: ``{"seeds": [...], "folds": {trial: {"train_sequences", "checkpoints"}}}``."""
+    import torch
+
+    from aedmp.atomic import require_regular_file
+    from aedmp.models.training import CheckpointError
+
+    require_regular_file(path)
+    bundle = torch.load(path, map_location="cpu", weights_only=True)
+    if not isinstance(bundle, dict) or bundle.get("kind") != BUNDLE_KIND:
+        raise CheckpointError(f"{path}: not an aedmp fold bundle")
+    return bundle
+
+
+def train_folds_autoencoder(job: SimpleNamespace) -> None:
+    """Every fold's (and seed's) denoising autoencoder as one batched model."""
+    from aedmp.models.training import train_autoencoder_folds
+    from aedmp.settings import AutoencoderSettings, PretrainSettings
+
+    p = params_of(job)
+    folds = _folds(job.input.data)
+    runs = train_autoencoder_folds(
+        [f.sequences for f in folds.values()],
+        AutoencoderSettings.from_mapping(p["autoencoder"]),
+        PretrainSettings.from_mapping(p["training"]),
+        seeds=p["seeds"],
+    )
+    _write_histories(job.output.histories, folds, runs, p)
+    _save_bundle(job.output.models, folds, runs, p)
+
+
+def train_folds_aedmp(job: SimpleNamespace) -> None:
+    """Every fold's AE-DMP (eq. 9) as one batched model, from the fold autoencoders."""
+    from aedmp.models.training import train_aedmp_folds
+    from aedmp.settings import DMPSettings, FinetuneSettings
+
+    p = params_of(job)
+    folds = _folds(job.input.data)
+    bundle = load_bundle(job.input.autoencoders)
+    runs = train_aedmp_folds(
+        [f.sequences for f in folds.values()],
+        [bundle["folds"][trial]["checkpoints"] for trial in folds],
+        DMPSettings.from_mapping(p["dmp"]),
+        FinetuneSettings.from_mapping(p["training"]),
+        lambda_forcing=p["lambda_forcing"],
+        eta_sparse=p["eta_sparse"],
+        seeds=p["seeds"],
+    )
+    _write_histories(job.output.histories, folds, runs, p)
+    _save_bundle(job.output.models, folds, runs, p)
+
+
+def _fold_models(job: SimpleNamespace, folds, seeds):
+    """trial -> (autoencoders, AE-DMPs), one per seed, from the bundles (batched training)
+    or from the per-fold checkpoints of the training rules (fold-major, seed-minor)."""
+    from aedmp.models.training import (
+        aedmp_from_checkpoint,
+        autoencoder_from_checkpoint,
+        load_checkpoint,
+    )
+
+    if "ae_bundle" in job.input.keys():
+        ae_bundle, aedmp_bundle = (
+            load_bundle(job.input.ae_bundle),
+            load_bundle(job.input.aedmp_bundle),
+        )
+        ckpts = {
+            t: (
+                dict(zip(ae_bundle["seeds"], ae_bundle["folds"][t]["checkpoints"])),
+                dict(zip(aedmp_bundle["seeds"], aedmp_bundle["folds"][t]["checkpoints"])),
+            )
+            for t in folds
+        }
+    else:
+        ae_files, aedmp_files = list(job.input.ae_models), list(job.input.aedmp_models)
+        n = len(seeds)
+        ckpts = {
+            t: (
+                dict(zip(seeds, map(load_checkpoint, ae_files[k * n : (k + 1) * n]))),
+                dict(zip(seeds, map(load_checkpoint, aedmp_files[k * n : (k + 1) * n]))),
+            )
+            for k, t in enumerate(folds)
+        }
+    models = {}
+    for trial, (ae, aedmp) in ckpts.items():
+        for c in aedmp.values():
+            if list(c["sequence_trials"]) != list(folds[trial].sequence_trials):
+                raise ValueError(f"fold {trial}: AE-DMP not trained on the fold's sequences")
+        models[trial] = (
+            [autoencoder_from_checkpoint(ae[s]) for s in seeds],
+            {s: aedmp_from_checkpoint(aedmp[s]) for s in seeds},
+        )
+    return models
+
+
+def _fold_record(folds) -> dict:
+    return {
+        t: {"train_sequences": f.meta.get("train_sequences"), "n_train": len(f.sequence_trials)}
+        for t, f in folds.items()
+    }
+
+
+def heldout_representation(job: SimpleNamespace) -> None:
+    from aedmp.data.preprocess import load_dataset
+    from aedmp.dmp import DMPSettings
+    from aedmp.experiments.generalisation import FitSettings, fold_summary, heldout_folds
+
+    p = params_of(job)
+    full = load_dataset(job.input.data)
+    folds = _folds(job.input.folds)
+    models = _fold_models(job, folds, p["seeds"])
+    per_fold = heldout_folds(
+        full,
+        folds,
+        {t: m[0] for t, m in models.items()},
+        {t: list(m[1].values()) for t, m in models.items()},
+        DMPSettings.from_mapping(p["dmp"]),
+        p["n_components"],
+        FitSettings.from_mapping(p["fit"]),
+    )
+    summary = fold_summary(per_fold)
+    for model, s in summary.items():
+        log.info(
+            "%s held out %s: %.3g ± %.3g rad^2", full.name, model, s["mse"], s["sd_over_folds"]
+        )
+    write_json_atomic(
+        job.output[0],
+        _jsonable(
+            {
+                "movement": full.name,
+                "seeds": p["seeds"],
+                "settings": p,
+                "folds": _fold_record(folds),
+                "per_fold": per_fold,
+                "summary": summary,
+                "unit": "rad^2 (MSE over every frame and joint of the held-out sequence)",
+            }
+        ),
+    )
+
+
+def unseen_missing_section(job: SimpleNamespace) -> None:
+    from aedmp.data.preprocess import load_dataset
+    from aedmp.dmp import DMPSettings
+    from aedmp.experiments.generalisation import FitSettings, fold_summary, missing_folds
+
+    p = params_of(job)
+    full = load_dataset(job.input.data)
+    folds = _folds(job.input.folds)
+    models = _fold_models(job, folds, p["seeds"])
+    per_fold = missing_folds(
+        full,
+        folds,
+        {t: m[1] for t, m in models.items()},
+        DMPSettings.from_mapping(p["dmp"]),
+        p["n_components"],
+        p["n_observed"],
+        FitSettings.from_mapping(p["fit"]),
+    )
+    summary = fold_summary(per_fold)
+    for method, s in summary.items():
+        log.info(
+            "%s missing %s: %.3g ± %.3g rad^2", full.name, method, s["mse"], s["sd_over_folds"]
+        )
+    write_json_atomic(
+        job.output[0],
+        _jsonable(
+            {
+                "movement": full.name,
+                "seeds": p["seeds"],
+                "settings": p,
+                "folds": _fold_record(folds),
+                "per_fold": per_fold,
+                "summary": summary,
+                "unit": "rad^2 (MSE over the filled frames and every joint)",
+            }
+        ),
+    )
+
+
+def _asf_of(status_path: str) -> str:
+    entry = json.loads(Path(status_path).read_text())
+    if entry.get("status") != "ok":
+        raise FileNotFoundError(f"trial {entry.get('trial')} is unavailable")
+    return entry["asf"]
+
+
+def goal_generalisation(job: SimpleNamespace) -> None:
+    from aedmp.data.asf import parse_asf
+    from aedmp.data.preprocess import load_dataset
+    from aedmp.dmp import DMPSettings
+    from aedmp.experiments.generalisation import (
+        PlausibilityReference,
+        run_goal_generalisation,
+        summarise_goal_rows,
+    )
+    from aedmp.experiments.generation import sequence_dt_seconds
+    from aedmp.models.training import (
+        aedmp_from_checkpoint,
+        autoencoder_from_checkpoint,
+        load_checkpoint,
+    )
+
+    p = params_of(job)
+    dataset = load_dataset(job.input.data)
+    skeleton = parse_asf(_asf_of(job.input.status))
+    reference = PlausibilityReference.of(
+        dataset, skeleton, contact_cm=p["contact_cm"], dt=sequence_dt_seconds(dataset)
+    )
+    aedmps = []
+    for path in job.input.aedmp:
+        ckpt = load_checkpoint(path)
+        if list(ckpt.get("sequence_trials", dataset.sequence_trials)) != list(
+            dataset.sequence_trials
+        ):
+            raise ValueError(f"{path} was not trained on {dataset.name!r}'s sequences")
+        aedmps.append(aedmp_from_checkpoint(ckpt))
+    autoencoders = [autoencoder_from_checkpoint(load_checkpoint(f)) for f in job.input.autoencoders]
+    rows, panel = run_goal_generalisation(
+        dataset,
+        autoencoders,
+        aedmps,
+        DMPSettings.from_mapping(p["dmp"]),
+        n_components=p["n_components"],
+        fractions=p["fractions"],
+        reference=reference,
+    )
+    for r in rows:
+        r["movement"] = dataset.name
+        if r["seed"] is not None:
+            r["seed"] = p["seeds"][r["seed"]]
+    panel.update(
+        {
+            "channels": dataset.channels,
+            "all_channels": dataset.all_channels,
+            "floor": reference.floor,
+        }
+    )
+    save_arrays(job.output.arrays, panel)
+    write_json_atomic(
+        job.output.metrics,
+        {
+            "movement": dataset.name,
+            "seeds": p["seeds"],
+            "settings": p,
+            "floor_asf_units": reference.floor,
+            "cm_per_asf_unit": reference.cm_per_unit,
+            "rows": rows,
+            "summary": summarise_goal_rows(rows),
+        },
+    )
+
+
+def generalisation_tables(job: SimpleNamespace) -> None:
+    """heldout.csv, goal_generalisation.csv, missing_section_unseen.csv and the summary the
+    report and the figures read."""
+    from aedmp.atomic import write_text_atomic
+    from aedmp.experiments.generalisation import verdicts
+
+    p = params_of(job)
+    heldout = [json.loads(Path(f).read_text()) for f in job.input.heldout]
+    missing = [json.loads(Path(f).read_text()) for f in job.input.missing]
+    goal = [json.loads(Path(f).read_text()) for f in job.input.goal]
+    lines = ["movement,model,fold,mse"]
+    for h in heldout:
+        for fold, models in h["per_fold"].items():
+            lines += [f"{h['movement']},{m},{fold},{v['mse']:.6g}" for m, v in models.items()]
+    write_text_atomic(job.output.heldout, "\n".join(lines) + "\n")
+    lines = ["movement,method,fold,mse"]
+    for h in missing:
+        for fold, methods in h["per_fold"].items():
+            lines += [f"{h['movement']},{m},{fold},{v['mse']:.6g}" for m, v in methods.items()]
+    write_text_atomic(job.output.missing, "\n".join(lines) + "\n")
+    measures = [
+        "goal_error_rad",
+        "nearest_pose_rad",
+        "outside_range_fraction",
+        "penetration_cm",
+        "below_floor_fraction",
+        "skating_cm_s",
+        "msj",
+    ]
+    lines = ["movement,model,fraction,n," + ",".join(measures)]
+    for g in goal:
+        for r in g["summary"]:
+            fraction = "" if r["fraction"] is None else f"{r['fraction']:g}"
+            lines.append(
+                f"{g['movement']},{r['model']},{fraction},{r['n']},"
+                + ",".join(f"{r[k]:.6g}" for k in measures)
+            )
+    write_text_atomic(job.output.goal, "\n".join(lines) + "\n")
+    summary = {
+        "heldout": {h["movement"]: h["summary"] for h in heldout},
+        "missing": {h["movement"]: h["summary"] for h in missing},
+        "missing_strengths": {
+            h["movement"]: {
+                m: {
+                    f: v.get("strength")
+                    for f, v in ((f, h["per_fold"][f][m]) for f in h["per_fold"])
+                }
+                for m in ("aedmp_map", "pca_map")
+            }
+            for h in missing
+        },
+        "goal": {g["movement"]: g["summary"] for g in goal},
+        "floor": {g["movement"]: g["floor_asf_units"] for g in goal},
+        "fold_seeds": p["seeds"],
+        "settings": p,
+    }
+    summary["verdicts"] = verdicts(summary)
+    write_json_atomic(job.output.summary, _jsonable(summary))
+
+
+def fig_generalisation(job: SimpleNamespace) -> None:
+    from aedmp.figures.generalisation import goal_figure, goal_sticks_figure, heldout_figure
+    from aedmp.figures.style import save_figure
+
+    p = params_of(job)
+    summary = json.loads(Path(job.input.summary).read_text())
+    save_figure(goal_figure(summary), job.output.goal_png, dpi=p["dpi"])
+    save_figure(
+        goal_sticks_figure(list(job.input.arrays), [_asf_of(s) for s in job.input.status]),
+        job.output.sticks_png,
+        dpi=p["dpi"],
+    )
+    save_figure(heldout_figure(summary), job.output.heldout_png, dpi=p["dpi"])

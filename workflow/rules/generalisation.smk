@@ -1,0 +1,210 @@
+# Stage 6c: does AE-DMP generalise better than a DMP in joint space? (issue 11;
+# aedmp.experiments.generalisation)
+#
+#   1. held-out representation: leave one trial out of each movement; every model of a
+#      fold is trained on the other trials only (derive_training_set `{dataset}__loo{trial}`:
+#      normalisation refitted on them) and represents the held-out sequence;
+#   2. goal changes that stay human (the Table I models of the movement);
+#   3. the missing section of an unseen trial by a MAP fit (the fold models).
+#
+# Fold training (generalisation.fold_training): `batched` = every fold (and fold seed) of a
+# movement trained as ONE vmapped job (train_folds_autoencoder / train_folds_aedmp: all folds
+# have N-1 sequences of 70 frames), the cost-effective default; `per_fold` = one job per fold
+# through the training rules of training.smk (trainset `{dataset}__loo{trial}`, every seed),
+# independent jobs for a cluster. Same hyper-parameters as Table I either way.
+
+GENERALISATION = config["generalisation"]
+FOLD_SEEDS = SEEDS[: GENERALISATION["fold_seeds"]]
+GEN_DIR = "results/generalisation"
+FIT_SETTINGS = {k: GENERALISATION[k] for k in ("refine_steps", "refine_lr", "map_steps", "map_lr", "map_strengths", "map_shrinkages")}
+
+
+def generalisation_movements():
+    available = available_datasets()
+    return [d for d in GENERALISATION["movements"] if d in available]
+
+
+def fold_datasets(wildcards):
+    """The fold training sets of a movement: one per trial the data source provided."""
+    return [f"results/data/{wildcards.dataset}__loo{t}.npz" for t in dataset_trials_used(wildcards.dataset)]
+
+
+def fold_model_inputs(wildcards):
+    if GENERALISATION["fold_training"] == "batched":
+        return {
+            "ae_bundle": f"{GEN_DIR}/models/{wildcards.dataset}/ae_folds.pt",
+            "aedmp_bundle": f"{GEN_DIR}/models/{wildcards.dataset}/aedmp_folds.pt",
+        }
+    trials = dataset_trials_used(wildcards.dataset)
+    return {
+        "ae_models": [f"results/models/{wildcards.dataset}__loo{t}/ae_seed{s}.pt" for t in trials for s in FOLD_SEEDS],
+        "aedmp_models": [f"results/models/{wildcards.dataset}__loo{t}/aedmp_seed{s}.pt" for t in trials for s in FOLD_SEEDS],
+    }
+
+
+rule train_folds_autoencoder:
+    input:
+        data=fold_datasets,
+        code=step_code("train_folds_autoencoder"),
+    output:
+        models=f"{GEN_DIR}/models/{{dataset}}/ae_folds.pt",
+        histories=f"{GEN_DIR}/models/{{dataset}}/ae_folds.history.json",
+    params:
+        seeds=FOLD_SEEDS,
+        autoencoder=AUTOENCODER_SETTINGS,
+        training=PRETRAIN_SETTINGS,
+    conda:
+        CONDA_ENV
+    log:
+        "logs/generalisation/ae_folds_{dataset}.log",
+    benchmark:
+        "results/benchmarks/generalisation/ae_folds_{dataset}.tsv"
+    resources:
+        gpu=1 if TRAINING["device"] == "cuda" else 0,
+    script:
+        "../scripts/step.py"
+
+
+rule train_folds_aedmp:
+    input:
+        data=fold_datasets,
+        autoencoders=f"{GEN_DIR}/models/{{dataset}}/ae_folds.pt",
+        code=step_code("train_folds_aedmp"),
+    output:
+        models=f"{GEN_DIR}/models/{{dataset}}/aedmp_folds.pt",
+        histories=f"{GEN_DIR}/models/{{dataset}}/aedmp_folds.history.json",
+    params:
+        seeds=FOLD_SEEDS,
+        lambda_forcing=TRAINING["lambda_forcing"],
+        eta_sparse=0.0,
+        dmp=DMP_SETTINGS,
+        training=FINETUNE_SETTINGS,
+    conda:
+        CONDA_ENV
+    log:
+        "logs/generalisation/aedmp_folds_{dataset}.log",
+    benchmark:
+        "results/benchmarks/generalisation/aedmp_folds_{dataset}.tsv"
+    resources:
+        gpu=1 if TRAINING["device"] == "cuda" else 0,
+    script:
+        "../scripts/step.py"
+
+
+rule heldout_representation:
+    input:
+        unpack(fold_model_inputs),
+        data="results/data/{dataset}.npz",
+        folds=fold_datasets,
+        code=step_code("heldout_representation"),
+    output:
+        f"{GEN_DIR}/heldout_{{dataset}}.json",
+    params:
+        seeds=FOLD_SEEDS,
+        dmp=DMP_SETTINGS,
+        n_components=config["pca"]["n_components"],
+        fit=FIT_SETTINGS,
+    conda:
+        CONDA_ENV
+    log:
+        "logs/generalisation/heldout_{dataset}.log",
+    benchmark:
+        "results/benchmarks/generalisation/heldout_{dataset}.tsv"
+    script:
+        "../scripts/step.py"
+
+
+rule unseen_missing_section:
+    input:
+        unpack(fold_model_inputs),
+        data="results/data/{dataset}.npz",
+        folds=fold_datasets,
+        code=step_code("unseen_missing_section"),
+    output:
+        f"{GEN_DIR}/missing_{{dataset}}.json",
+    params:
+        seeds=FOLD_SEEDS,
+        dmp=DMP_SETTINGS,
+        n_components=config["pca"]["n_components"],
+        n_observed=config["experiments"]["missing_section_observed"],
+        fit=FIT_SETTINGS,
+    conda:
+        CONDA_ENV
+    log:
+        "logs/generalisation/missing_{dataset}.log",
+    benchmark:
+        "results/benchmarks/generalisation/missing_{dataset}.tsv"
+    script:
+        "../scripts/step.py"
+
+
+rule goal_generalisation:
+    input:
+        data="results/data/{dataset}.npz",
+        autoencoders=expand("results/models/{{dataset}}/ae_seed{seed}.pt", seed=SEEDS),
+        aedmp=expand("results/models/{{dataset}}/aedmp_seed{seed}.pt", seed=SEEDS),
+        status=lambda w: eval_status(w.dataset),
+        code=step_code("goal_generalisation"),
+    output:
+        metrics=f"{GEN_DIR}/goal_{{dataset}}.json",
+        arrays=f"{GEN_DIR}/goal_{{dataset}}.npz",
+    params:
+        seeds=SEEDS,
+        dmp=DMP_SETTINGS,
+        n_components=config["pca"]["n_components"],
+        fractions=GENERALISATION["fractions"],
+        contact_cm=GENERALISATION["contact_cm"],
+    conda:
+        CONDA_ENV
+    log:
+        "logs/generalisation/goal_{dataset}.log",
+    benchmark:
+        "results/benchmarks/generalisation/goal_{dataset}.tsv"
+    script:
+        "../scripts/step.py"
+
+
+rule generalisation_tables:
+    input:
+        heldout=lambda w: [f"{GEN_DIR}/heldout_{d}.json" for d in generalisation_movements()],
+        missing=lambda w: [f"{GEN_DIR}/missing_{d}.json" for d in generalisation_movements()],
+        goal=lambda w: [f"{GEN_DIR}/goal_{d}.json" for d in generalisation_movements()],
+        code=step_code("generalisation_tables"),
+    output:
+        heldout=report("results/tables/heldout.csv", caption="../report/heldout_table.rst", category="Generalisation"),
+        missing="results/tables/missing_section_unseen.csv",
+        goal=report("results/tables/goal_generalisation.csv", caption="../report/goal_generalisation_table.rst", category="Generalisation"),
+        summary="results/metrics/generalisation.json",
+    params:
+        seeds=FOLD_SEEDS,
+        fold_training=GENERALISATION["fold_training"],
+        movements=GENERALISATION["movements"],
+    conda:
+        CONDA_ENV
+    log:
+        "logs/generalisation/tables.log",
+    script:
+        "../scripts/step.py"
+
+
+rule fig_generalisation:
+    input:
+        summary="results/metrics/generalisation.json",
+        arrays=lambda w: [f"{GEN_DIR}/goal_{d}.npz" for d in generalisation_movements()],
+        status=lambda w: [eval_status(d) for d in generalisation_movements()],
+        code=step_code("fig_generalisation"),
+    output:
+        goal_png=report("results/figures/goal_generalisation.png", caption="../report/goal_generalisation.rst", category="Generalisation"),
+        goal_pdf="results/figures/goal_generalisation.pdf",
+        sticks_png=report("results/figures/goal_sticks.png", caption="../report/goal_sticks.rst", category="Generalisation"),
+        sticks_pdf="results/figures/goal_sticks.pdf",
+        heldout_png=report("results/figures/heldout.png", caption="../report/heldout.rst", category="Generalisation"),
+        heldout_pdf="results/figures/heldout.pdf",
+    params:
+        dpi=200,
+    conda:
+        CONDA_ENV
+    log:
+        "logs/figures/generalisation.log",
+    script:
+        "../scripts/step.py"
