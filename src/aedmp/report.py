@@ -518,11 +518,13 @@ def generalisation_section(gen: dict) -> list[str]:
         "Missing section of an unseen trial (first 10 frames observed, 60 filled; "
         "`results/tables/missing_section_unseen.csv`): AE-DMP's MAP fill against every method, per fold.",
         "",
-        "| movement | method | MSE ± SD over folds (rad²) | MAP fill lower? (folds) |",
-        "|---|---|---|---|",
     ]
     for movement, methods in gen.get("missing", {}).items():
         vm = v.get("missing", {}).get(movement, {})
+        lines += [
+            f"| {movement}: method | MSE ± SD over folds (rad²) | MAP fill lower? (folds) |",
+            "|---|---|---|",
+        ]
         for method, s in sorted(methods.items(), key=lambda kv: kv[1]["mse"]):
             verdict = vm.get("vs", {}).get(method)
             word = (
@@ -531,13 +533,31 @@ def generalisation_section(gen: dict) -> list[str]:
                 else "(ours)"
             )
             lines.append(
-                f"| {movement} | {method.replace('_', ' ')} | {fmt(s['mse'])} ± {fmt(s['sd_over_folds'])} | {word} |"
+                f"| {method.replace('_', ' ')} | {fmt(s['mse'])} ± {fmt(s['sd_over_folds'])} | {word} |"
             )
         if vm:
-            lines.append(
-                f"\nTarget (AE-DMP MAP fill below every baseline on {movement}): "
-                f"**{'holds' if vm['below_every_baseline'] else 'fails'}**; best method: {vm['best_method'].replace('_', ' ')}."
-            )
+            lines += [
+                "",
+                f"Target (AE-DMP MAP fill below every baseline on {movement}): "
+                f"**{'holds' if vm['below_every_baseline'] else 'fails'}**; best method: "
+                f"{vm['best_method'].replace('_', ' ')} ({fmt(methods[vm['best_method']]['mse'])}).",
+            ]
+            nearest = methods.get("aedmp_nearest_absolute", {}).get("mse")
+            if (
+                not vm["below_every_baseline"]
+                and "aedmp_mean" in methods
+                and nearest is not None
+                and nearest < 0.5 * methods["aedmp_mean"]["mse"]
+            ):
+                lines.append(
+                    "Measured reason: the Gaussian prior is one mode over demonstrations that start at "
+                    f"different phases of the movement; its mean's recipe (aedmp mean, "
+                    f"{fmt(methods['aedmp_mean']['mse'])}) is far from the phase-matched nearest "
+                    "demonstration's (aedmp nearest absolute, "
+                    f"{fmt(nearest)}), and 10 observed "
+                    "frames (a seventh of the movement) leave most forcing weights to the prior."
+                )
+        lines.append("")
     strengths = gen.get("missing_strengths", {})
     for movement, per in strengths.items():
         chosen = per.get("aedmp_map", {})
