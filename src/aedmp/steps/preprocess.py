@@ -65,7 +65,9 @@ def derive_training_set(job: SimpleNamespace) -> None:
     elif p["subset"].startswith("loo"):
         held_out = p["subset"].removeprefix("loo")
         if held_out not in trials:
-            raise ValueError(f"subset {p['subset']!r}: dataset {dataset.name!r} has no trial {held_out}")
+            raise ValueError(
+                f"subset {p['subset']!r}: dataset {dataset.name!r} has no trial {held_out}"
+            )
         chosen = [t for t in trials if t != held_out]
         if not chosen:
             raise ValueError(f"subset {p['subset']!r}: no trial left for training")
