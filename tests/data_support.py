@@ -14,8 +14,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from aedmp.data.download import DownloadError, fetch_dataset_trials
-from aedmp.data.manifest import Manifest, load_manifest
+from aedmp.data.download import DownloadError, download_trial_to
+from aedmp.data.manifest import (
+    Manifest,
+    asf_file_name,
+    load_manifest,
+    split_trial_id,
+    subject_dir_name,
+)
 
 TEST_DATA_HINT = (
     "set AEDMP_DATA_MIRROR to a folder with CMU's layout (subjects/NN/NN.asf, "
@@ -46,15 +52,22 @@ def fetch_test_data(
     """Fetch (or find in place) the tests' trials under ``dest``; return ``dest``."""
     manifest = load_manifest(manifest_path)
     try:
-        fetch_dataset_trials(
-            test_trials(manifest),
-            dest,
-            source,
-            manifest,
-            timeout=timeout,
-            retries=retries,
-            progress=False,
-        )
+        for trial in test_trials(manifest):
+            subject, trial_id = split_trial_id(trial)
+            folder = dest / "subjects" / subject_dir_name(subject)
+            download_trial_to(
+                subject,
+                trial_id,
+                amc_out=folder / f"{trial_id}.amc",
+                asf_out=folder / asf_file_name(subject),
+                status_out=dest / "status" / f"{trial_id}.json",
+                source=source,
+                manifest_path=manifest,
+                timeout=timeout,
+                retries=retries,
+                progress=False,
+                env={},  # the source is already resolved by the caller
+            )
     except DownloadError as exc:
         detail = " ".join(str(exc).split())
         raise TestDataUnavailable(

@@ -18,9 +18,12 @@ __all__ = ["__version__", *_API_NAMES]
 
 def __getattr__(name: str):
     if name in _API_NAMES:
-        from aedmp import api
+        # By name, not an import statement: the API is no dependency of the package's other
+        # modules, and the workflow's code inputs (found by walking import statements,
+        # aedmp.config_support.module_sources) must not make every rule depend on it.
+        import importlib
 
-        return getattr(api, name)
+        return getattr(importlib.import_module("aedmp.api"), name)
     raise AttributeError(f"module 'aedmp' has no attribute {name!r}")
 
 

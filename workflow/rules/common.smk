@@ -72,7 +72,8 @@ def all_targets(wildcards):
     """Everything the paper reports, for the datasets the data source provided."""
     return [*rules.table1.output, *rules.report_markdown.output, *FIGURE_TARGETS, *rules.imputation.output,
             *rules.missing_section.output, *rules.generation.output, *rules.goal_change.output,
-            *rules.table1_protocols.output, *rules.capacity.output, *rules.fig_protocols.output]
+            *rules.table1_protocols.output, *rules.capacity.output, *rules.fig_protocols.output,
+            *rules.generalisation_tables.output, *rules.fig_generalisation.output]
 
 
 # from workflow/rules/preprocess.smk
@@ -173,14 +174,16 @@ def report_inputs(wildcards):
         "figures": FIGURES,
         "protocols": "results/metrics/table1_protocols.json",
         "capacity": "results/metrics/capacity.json",
+        "generalisation": "results/metrics/generalisation.json",
         **EXPERIMENT_METRICS,
     }
 
 
 # What a model is trained on (training.smk): a dataset, optionally a subset of it
-# (`__one_sequence`: its evaluation trial alone; `__first{n}`: its first n trials) and
-# another latent size (`__latent{k}`).
-TRAINSET_PATTERN = "(?:" + "|".join(sorted(DATASETS)) + r")(?:__one_sequence|__first\d+)?(?:__latent\d+)?"
+# (`__one_sequence`: its evaluation trial alone; `__first{n}`: its first n trials;
+# `__loo{trial}`: every trial but one, a generalisation fold) and another latent size
+# (`__latent{k}`).
+TRAINSET_PATTERN = "(?:" + "|".join(sorted(DATASETS)) + r")(?:__one_sequence|__first\d+|__loo\d+_\d+)?(?:__latent\d+)?"
 
 
 def trainset_data(trainset):
@@ -227,6 +230,30 @@ def capacity_trainset(latent, n_train):
 
 def capacity_points():
     return [(int(latent), n) for latent in CAPACITY["latent"] for n in CAPACITY["n_train"]]
+
+
+# from workflow/rules/generalisation.smk
+def generalisation_movements():
+    available = available_datasets()
+    return [d for d in GENERALISATION["movements"] if d in available]
+
+
+def fold_datasets(wildcards):
+    """The fold training sets of a movement: one per trial the data source provided."""
+    return [f"results/data/{wildcards.dataset}__loo{t}.npz" for t in dataset_trials_used(wildcards.dataset)]
+
+
+def fold_model_inputs(wildcards):
+    if GENERALISATION["fold_training"] == "batched":
+        return {
+            "ae_bundle": f"{GEN_DIR}/models/{wildcards.dataset}/ae_folds.pt",
+            "aedmp_bundle": f"{GEN_DIR}/models/{wildcards.dataset}/aedmp_folds.pt",
+        }
+    trials = dataset_trials_used(wildcards.dataset)
+    return {
+        "ae_models": [f"results/models/{wildcards.dataset}__loo{t}/ae_seed{s}.pt" for t in trials for s in FOLD_SEEDS],
+        "aedmp_models": [f"results/models/{wildcards.dataset}__loo{t}/aedmp_seed{s}.pt" for t in trials for s in FOLD_SEEDS],
+    }
 
 
 wildcard_constraints:
