@@ -4,3 +4,7 @@ training:
   seeds: [0]
   pretrain_epochs: 150
   finetune_epochs: 40
+vaedmp:
+  pretrain_epochs: 100
+  finetune_epochs: 30
+  fill_samples: 50

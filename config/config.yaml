@@ -148,3 +148,19 @@ experiments:
   stride_band_hz: [0.5, 3.0]    # III-C: frequency band searched for the stride (hip flexion) frequency
   amc_source_rate: true         # III-C: write generated AMC files resampled to CMU's 120 Hz (real speed)
   goal_offsets: [-0.3, -0.15, 0.0, 0.15, 0.3]   # III-F: latent goal shifts (normalised latent units), a 2-D grid
+
+# VAE-DMP (workflow/rules/vaedmp.smk, aedmp.models.vaedmp): the probabilistic AE-DMP of the
+# paper's conclusion, trained for every Table I training set, with a movement prior, samples
+# and the uncertainty of III-E. beta, lambda_forcing and pretrain_lr chosen on walking
+# training data by benchmarks/search_vaedmp.py; epochs capped by the stage's cost budget.
+vaedmp:
+  beta: 1.0e-3             # weight of KL(q(y|x) || N(0, I)), summed over frames and units
+  lambda_forcing: 1.0e-8   # lambda of the forcing residual (as eq. 9)
+  pretrain_epochs: 1000    # plain-VAE pre-training on every frame (full batch)
+  pretrain_lr: 1.0e-2
+  finetune_epochs: 600     # joint training, whole sequences per update
+  finetune_lr: 1.0e-3
+  n_samples: 8             # movements drawn from each model's movement prior
+  sample_seed: 0           # seed of those draws and of the Monte-Carlo III-E fill
+  fill_samples: 200        # Monte-Carlo draws of the III-E predictive distribution
+  band: 0.9                # central probability of the reported predictive band

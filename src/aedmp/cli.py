@@ -323,12 +323,85 @@ def add_update_readme(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(handler=run_update_readme)
 
 
+def run_sample(args: argparse.Namespace) -> int:
+    """Draw movements from a model's Gaussian movement prior and write them as AMC files."""
+    from aedmp.data.asf import parse_asf
+    from aedmp.data.preprocess import load_dataset
+    from aedmp.dmp import DMPSettings
+    from aedmp.experiments.vaedmp import parameter_space, sample_movements, write_sample_amc
+    from aedmp.models.training import load_checkpoint
+
+    if args.n < 1:
+        print(f"aedmp {args.command}: error: -n must be at least 1", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    skeleton = parse_asf(args.asf)
+    dataset = load_dataset(args.data)
+    checkpoint = load_checkpoint(args.model)
+    kind = checkpoint["kind"]
+    try:
+        if kind == "autoencoder":
+            raise ValueError("an autoencoder has no DMP weights: give a vaedmp or aedmp model")
+        space = parameter_space(kind, checkpoint, dataset, DMPSettings(**checkpoint["dmp"]))
+        samples = dataset.to_radians(sample_movements(space, args.n, args.seed))
+        args.output_dir.mkdir(parents=True, exist_ok=True)
+        paths = [args.output_dir / f"{args.prefix}{k}.amc" for k in range(args.n)]
+        write_sample_amc(
+            paths,
+            samples,
+            dataset,
+            skeleton,
+            source_rate=args.source_rate,
+            note=f"{kind} movement prior of {args.model} on {args.data}, seed {args.seed}",
+        )
+    except ValueError as exc:
+        print(f"aedmp {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    for path in paths:
+        print(path)
+    return EXIT_OK
+
+
+def add_sample(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "sample",
+        help="draw new movements from a VAE-DMP's (or AE-DMP's) movement prior as AMC files",
+        description="Fit a Gaussian to the training demonstrations' DMP parameters (forcing "
+        "weights, start, initial velocity, goal) in the model's latent space, draw N of them, "
+        "roll each out and decode it, and write OUTPUT_DIR/PREFIX{k}.amc (angles in degrees; the "
+        "root and channels the model does not cover at the training frames' mean). DATA must be "
+        "the dataset the model was trained on.",
+    )
+    parser.add_argument(
+        "--model", required=True, metavar="M.pt", help="VAE-DMP or AE-DMP checkpoint"
+    )
+    parser.add_argument("--data", required=True, metavar="D.npz", help="its training dataset")
+    parser.add_argument(
+        "--asf", required=True, metavar="S.asf", help="the subject's ASF skeleton file"
+    )
+    parser.add_argument("-n", type=int, default=5, help="movements to draw (default 5)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
+    parser.add_argument("--prefix", default="vaedmp_sample_", help="file name prefix")
+    parser.add_argument(
+        "--source-rate", action="store_true", help="resample to the source's 120 Hz"
+    )
+    parser.add_argument(
+        "-o",
+        "--output-dir",
+        required=True,
+        type=Path,
+        metavar="DIR",
+        help="folder for the AMC files",
+    )
+    parser.set_defaults(handler=run_sample)
+
+
 #: Registration of subcommands: each adds its parser and sets ``handler``.
 SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     add_convert,
     add_export_amc,
     add_download,
     add_update_readme,
+    add_sample,
 ]
 
 

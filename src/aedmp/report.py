@@ -447,11 +447,86 @@ def capacity_section(capacity: dict) -> list[str]:
     return lines + [""]
 
 
+def vaedmp_section(summary: dict) -> list[str]:
+    """VAE-DMP (aedmp.models.vaedmp) against AE-DMP: Table I under every reading, samples
+    of the Gaussian movement prior, and III-E with its predictive band."""
+    lines = [
+        "## VAE-DMP: the probabilistic AE-DMP of the paper's conclusion",
+        "",
+        "Our construction (`aedmp.models.vaedmp`; config `vaedmp`): AE-DMP with a Gaussian latent, "
+        "loss = decoded-rollout reconstruction + β KL + λ forcing residual. Table I error (rad²) of "
+        "VAE-DMP beside AE-DMP and the joint-space DMP, every reading "
+        "(`results/tables/table1_protocols.csv`):",
+        "",
+        "| reading | movement | AE-DMP | VAE-DMP | VAE-DMP / AE-DMP | DMP |",
+        "|---|---|---|---|---|---|",
+    ]
+    cells = {(r["protocol"], r["movement"], r["model"]): r for r in summary["table1"]}
+    ratios = []
+    for reading, movement in dict.fromkeys(
+        (r["protocol"], r["movement"]) for r in summary["table1"]
+    ):
+        a, v = cells.get((reading, movement, "aedmp")), cells.get((reading, movement, "vaedmp"))
+        d = cells.get((reading, movement, "dmp"))
+        if not (a and v):
+            continue
+        ratio = v["mse"] / a["mse"] if a["mse"] > 0 else math.nan
+        ratios.append(ratio)
+        lines.append(
+            f"| {reading} | {movement} | {fmt(a['mse'])} | {fmt(v['mse'])} | {ratio:.2f} | "
+            f"{fmt(d['mse']) if d else '–'} |"
+        )
+    if ratios:
+        finite = [r for r in ratios if math.isfinite(r)]
+        lines += [
+            "",
+            f"VAE-DMP's error is below AE-DMP's in {sum(r < 1 for r in finite)} of {len(finite)} cells; "
+            f"median ratio {sorted(finite)[len(finite) // 2]:.2f}.",
+        ]
+    samples = summary["samples"]
+    lines += [
+        "",
+        f"Movements from a Gaussian prior over the {samples['dataset']} demonstrations' DMP parameters "
+        f"(weights, start, initial velocity, goal), {samples['n_samples']} draws per model and seed "
+        "(`results/metrics/vaedmp_samples.json`, VAE-DMP's as `results/generated/vaedmp_sample_*.amc`):",
+        "",
+        "| samples of | nearest training pose (rad, RMS) | foot penetration (mm, mean) | frames "
+        "penetrating | mean squared jerk | diversity (rad, RMS between samples) |",
+        "|---|---|---|---|---|---|",
+    ]
+    rows = [("training sequences", samples["training"])] + [
+        (paper.MODEL_LABELS.get(k, k.replace("_", " ")), m) for k, m in samples["models"].items()
+    ]
+    for label, m in rows:
+        lines.append(
+            f"| {label} | {m['nearest_pose_rad']:.3f} | {1000 * m['foot_penetration_m']:.1f} | "
+            f"{m['foot_penetration_frames']:.2f} | {m['jerk']:.3g} | {m['diversity_rad']:.3f} |"
+        )
+    ms, ae = summary["missing_section"], summary["aedmp_missing_section"]
+    per_frame = ms["coverage_per_frame"]
+    third = max(len(per_frame) // 3, 1)
+    lines += [
+        "",
+        f"III-E (held out, {ms['n_observed']} frames observed, {ms['n_filled']} filled, method "
+        f"{ms['method']}): VAE-DMP fill {fmt(ms['mse'])} ± {fmt(ms['sd'])} rad² against AE-DMP's "
+        f"{fmt(ae['mse'])} ± {fmt(ae['sd'])}. With the latent variance ({ms['n_samples']} Monte-Carlo "
+        f"draws): mean predictive spread {ms['spread_rad_mean']:.3g} rad, mean width of the "
+        f"{100 * ms['band']:.0f} % band {ms['band_width_rad_mean']:.3g} rad; the truth lies inside the "
+        f"band in **{100 * ms['coverage']:.1f} %** of the filled (frame, joint) cells (nominal "
+        f"{100 * ms['band']:.0f} %; first third of the filled frames "
+        f"{100 * sum(per_frame[:third]) / third:.1f} %, last third "
+        f"{100 * sum(per_frame[-third:]) / third:.1f} %).",
+        "",
+    ]
+    return lines
+
+
 #: The studies of this reproduction beyond the paper: metrics key -> section builder.
 STUDY_SECTIONS = {
     "missing_section_in_sample": missing_section_section,
     "protocols": protocols_section,
     "capacity": capacity_section,
+    "vaedmp": vaedmp_section,
 }
 
 

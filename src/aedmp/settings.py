@@ -189,9 +189,76 @@ class FinetuneSettings(_FromTrainingConfig):
 DEFAULT_LAMBDA_FORCING = 1e-8
 DEFAULT_ETA_SPARSE = 1.0
 
+
+@dataclass(frozen=True)
+class VAEDMPSettings:
+    """VAE-DMP (config key ``vaedmp``): the probabilistic AE-DMP of ``aedmp.models.vaedmp``.
+
+    Defaults are the configuration schema's (a test keeps them equal); β, λ and the epochs
+    were chosen on the walking training data by ``benchmarks/search_vaedmp.py``.
+
+    Parameters
+    ----------
+    beta : float
+        Weight of KL(q(y|x) ‖ N(0, I)), summed over frames and latent units.
+    lambda_forcing : float
+        λ of the forcing residual (as eq. 9).
+    pretrain_epochs, pretrain_lr : int, float
+        Plain-VAE pre-training on every frame (full batch, cosine-annealed Adam).
+    finetune_epochs, finetune_lr : int, float
+        Joint training (whole sequences per update, cosine-annealed Adam).
+    n_samples : int
+        Movements drawn from the movement prior (per model compared).
+    sample_seed : int
+        Seed of those draws and of the Monte-Carlo fill of III-E.
+    fill_samples : int
+        Monte-Carlo draws of the III-E predictive distribution.
+    band : float
+        Central probability of the predictive band whose coverage is reported.
+    """
+
+    beta: float = 1e-3
+    lambda_forcing: float = 1e-8
+    pretrain_epochs: int = 1000
+    pretrain_lr: float = 1e-2
+    finetune_epochs: int = 600
+    finetune_lr: float = 1e-3
+    n_samples: int = 8
+    sample_seed: int = 0
+    fill_samples: int = 200
+    band: float = 0.9
+
+    def __post_init__(self) -> None:
+        for name in ("beta", "lambda_forcing", "pretrain_lr", "finetune_lr", "band"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+        for name in (
+            "pretrain_epochs",
+            "finetune_epochs",
+            "n_samples",
+            "sample_seed",
+            "fill_samples",
+        ):
+            object.__setattr__(self, name, int(getattr(self, name)))
+        if not 0.0 < self.band < 1.0:
+            raise ValueError(f"vaedmp.band must lie in (0, 1), got {self.band}")
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> VAEDMPSettings:
+        """Build from the config's ``vaedmp`` mapping; an unknown key is an error naming it."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"unknown vaedmp setting(s) {unknown}; expected {sorted(known)}")
+        return cls(**dict(values))
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
 __all__ = [
     "AutoencoderSettings",
     "DMPSettings",
     "FinetuneSettings",
     "PretrainSettings",
+    "VAEDMPSettings",
 ]

@@ -72,7 +72,8 @@ def all_targets(wildcards):
     """Everything the paper reports, for the datasets the data source provided."""
     return [*rules.table1.output, *rules.report_markdown.output, *FIGURE_TARGETS, *rules.imputation.output,
             *rules.missing_section.output, *rules.generation.output, *rules.goal_change.output,
-            *rules.table1_protocols.output, *rules.capacity.output, *rules.fig_protocols.output]
+            *rules.table1_protocols.output, *rules.capacity.output, *rules.fig_protocols.output,
+            *VAEDMP_TARGETS]
 
 
 # from workflow/rules/preprocess.smk
@@ -153,6 +154,7 @@ def report_inputs(wildcards):
         "figures": FIGURES,
         "protocols": "results/metrics/table1_protocols.json",
         "capacity": "results/metrics/capacity.json",
+        "vaedmp": "results/metrics/vaedmp.json",
         **EXPERIMENT_METRICS,
     }
 

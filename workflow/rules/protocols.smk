@@ -29,6 +29,7 @@ def reading_inputs(wildcards):
         "autoencoders": expand(f"{models}/ae_seed{{seed}}.pt", seed=SEEDS),
         "aedmp": expand(f"{models}/aedmp_seed{{seed}}.pt", seed=SEEDS),
         "aedmp_nolambda": expand(f"{models}/aedmp_nolambda_seed{{seed}}.pt", seed=SEEDS),
+        "vaedmp": expand(f"{models}/vaedmp_seed{{seed}}.pt", seed=SEEDS),
     }
 
 

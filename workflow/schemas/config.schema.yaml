@@ -183,3 +183,18 @@ properties:
         items: {type: number}
         minItems: 1
         default: [-0.3, -0.15, 0.0, 0.15, 0.3]
+  vaedmp:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      beta: {type: number, minimum: 0, default: 1.0e-3}
+      lambda_forcing: {type: number, minimum: 0, default: 1.0e-8}
+      pretrain_epochs: {type: integer, minimum: 0, default: 1000}
+      pretrain_lr: {type: number, exclusiveMinimum: 0, default: 1.0e-2}
+      finetune_epochs: {type: integer, minimum: 0, default: 600}
+      finetune_lr: {type: number, exclusiveMinimum: 0, default: 1.0e-3}
+      n_samples: {type: integer, minimum: 2, default: 8}
+      sample_seed: {type: integer, minimum: 0, default: 0}
+      fill_samples: {type: integer, minimum: 2, default: 200}
+      band: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.9}

@@ -73,6 +73,7 @@ MODEL_LABELS = {
     "dmp": "DMP",
     "pca_dmp": "PCA-DMP",
     "aedmp_nolambda": "AE-DMP (λ = 0)",
+    "vaedmp": "VAE-DMP",
 }
 MOVEMENT_LABELS = {
     "walking": "walking",

@@ -71,7 +71,8 @@ def evaluate_reading(
         dataset, or the one-sequence subset of ``dataset``.
     checkpoints : mapping
         ``model -> seed -> checkpoint`` for ``"ae"`` (the pre-trained autoencoders),
-        ``"aedmp"`` and ``"aedmp_nolambda"``, trained on ``train_set``.
+        ``"aedmp"`` and ``"aedmp_nolambda"``, trained on ``train_set``; optionally
+        ``"vaedmp"`` (``aedmp.models.vaedmp``), which adds a ``vaedmp`` model.
     dmp : DMPSettings
     n_components : int
         PCA components of PCA-DMP.
@@ -119,6 +120,21 @@ def evaluate_reading(
             "seeds": combined["seeds"],
             "train_sequences": trained_on,
         }
+    if "vaedmp" in checkpoints:  # aedmp.models.vaedmp, evaluated as AE-DMP is
+        from aedmp.experiments.vaedmp import evaluate_vaedmp
+
+        per_seed = [
+            {**evaluate_vaedmp(evaluated, eval_trial, ckpt, dmp, reference=reference)[0], "seed": s}
+            for s, ckpt in sorted(checkpoints["vaedmp"].items())
+        ]
+        combined = aggregate_seeds(per_seed)
+        models["vaedmp"] = {
+            **_summary(combined),
+            "seed_spread": combined["seed_spread"],
+            "per_seed_mse": combined["per_seed_mse"],
+            "seeds": combined["seeds"],
+            "train_sequences": trained_on,
+        }
     return {
         "reading": reading,
         "dataset": dataset.name,
@@ -152,7 +168,7 @@ def protocol_rows(
     results: Mapping[tuple[str, str], Mapping],
     readings: Sequence[str],
     movements: Sequence[str],
-    models: Sequence[str] = (*TABLE1_MODELS, "aedmp_nolambda"),
+    models: Sequence[str] = (*TABLE1_MODELS, "aedmp_nolambda", "vaedmp"),
 ) -> list[dict]:
     """One row per (reading, movement, model) the data allows; ``ratio`` = ours / paper.
 

@@ -285,10 +285,16 @@ def load_checkpoint(path: str | Path) -> dict:
         raise refused("not a PyTorch file") from None
     if not isinstance(checkpoint, dict):
         raise refused(f"it holds a {type(checkpoint).__name__}, not a dict")
-    builders = {"autoencoder": autoencoder_from_checkpoint, "aedmp": aedmp_from_checkpoint}
+    from aedmp.models.vaedmp import vaedmp_from_checkpoint  # it imports this module
+
+    builders = {
+        "autoencoder": autoencoder_from_checkpoint,
+        "aedmp": aedmp_from_checkpoint,
+        "vaedmp": vaedmp_from_checkpoint,
+    }
     kind = checkpoint.get("kind")
     if kind not in builders:
-        raise refused(f"kind {kind!r} is neither 'aedmp' nor 'autoencoder'")
+        raise refused(f"kind {kind!r} is neither 'aedmp', 'autoencoder' nor 'vaedmp'")
     try:
         builders[kind](checkpoint)
     except KeyError as exc:

@@ -54,6 +54,12 @@ STEPS: dict[str, str] = {
     "anim_walk_reconstruction": "figures:anim_walk_reconstruction",
     "anim_slow_jog": "figures:anim_slow_jog",
     "anim_punch_goal_shift": "figures:anim_punch_goal_shift",
+    "train_vaedmp": "vaedmp:train_vaedmp",
+    "heldout_vaedmp": "vaedmp:train_vaedmp",
+    "vaedmp_samples": "vaedmp:vaedmp_samples",
+    "anim_vaedmp_samples": "vaedmp:anim_vaedmp_samples",
+    "vaedmp_missing_section": "vaedmp:vaedmp_missing_section",
+    "vaedmp_summary": "vaedmp:vaedmp_summary",
     "provenance": "report:provenance",
     "report_markdown": "report:report_markdown",
 }

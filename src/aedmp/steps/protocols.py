@@ -35,6 +35,8 @@ def evaluate_reading(job: SimpleNamespace) -> None:
         "aedmp": _seed_checkpoints(job.input.aedmp, p["seeds"]),
         "aedmp_nolambda": _seed_checkpoints(job.input.aedmp_nolambda, p["seeds"]),
     }
+    if "vaedmp" in job.input.keys():
+        checkpoints["vaedmp"] = _seed_checkpoints(job.input.vaedmp, p["seeds"])
     result = evaluate(
         p["reading"],
         dataset,

@@ -1,0 +1,443 @@
+"""VAE-DMP: a probabilistic AE-DMP, the "subsequent work" the paper's conclusion announces
+(Chen, Karl, van der Smagt, "Dynamic movement primitives in latent space of time-dependent
+variational autoencoders", Humanoids 2016, embed DMPs in the latent space of a VAE; no
+implementation of theirs is public, and what follows is our own construction on the
+AE-DMP of this repository, not a re-implementation of theirs).
+
+Notation
+--------
+x (B, T, d): B normalised demonstrations of T frames, d = 50 joints.
+
+Encoder (the autoencoder's hidden sizes 50-36-20, then a Gaussian latent of k = 5 units):
+h_1 = tanh(W_1 x + b_1), h_2 = tanh(W_2 h_1 + b_2),
+μ = W_3 h_2 + b_3 (linear), log σ² = W_v h_2 + b_v (linear), frame by frame:
+q(y_t | x_t) = N(μ_t, diag σ_t²).
+
+Decoder: the autoencoder's, g_2 = tanh(W_3ᵀ y + b'_3), g_1 = tanh(W_2ᵀ g_2 + b'_2),
+z = tanh(W_1ᵀ g_1 + b'_1).
+
+Tied weights (our choice). W_1, W_2 and the mean head W_3 are tied to the decoder as in
+the autoencoder (W' = Wᵀ, own biases): the mean is the point the decoder is built to read,
+so the mean path is exactly AE-DMP's tied autoencoder and the two models differ only by
+what the VAE adds. The log-variance head W_v has no counterpart in the decoder (nothing
+decodes a variance), so it is the one untied weight. Its bias starts at log σ² = −6
+(σ ≈ 0.05), so that training starts close to the deterministic autoencoder instead of
+decoding unit-variance noise. The mean is linear, not tanh: the prior N(0, I) has mass
+outside [−1, 1], and the KL term, not a squashing, keeps the latent near the origin.
+No masking noise: the VAE's corruption is its latent noise (the autoencoder's masking
+and its (1 − p) test-time scaling are not used).
+
+DMP layer (AE-DMP's, ``aedmp.models.dmp_layer``), one weight set w_i per demonstration,
+rolled out from the latent mean's start y0 = μ_0 with the mean's initial velocity towards
+the mean's goal g = μ_{T−1}: ỹ = DMP(w_i, μ_0, μ̇_0, μ_{T−1}).
+
+Decoded latent: ỹ_t + σ_t ⊙ ε_t, ε_t ~ N(0, I) — the DMP rollout of the mean carries the
+posterior's per-frame noise (reparameterisation), so that σ is paid for by the
+reconstruction and the KL term keeps it from collapsing. At evaluation ε = 0: the decoded
+DMP rollout, as AE-DMP.
+
+Loss per demonstration (summed over frames and units, averaged over demonstrations, as
+``AEDMP.loss_terms``):
+
+    Σ_t ‖x_t − dec(ỹ_t + σ_t ε_t)‖² + β Σ_t KL(q(y_t|x_t) ‖ N(0, I)) + λ Σ_t ‖f_t − f_s‖²
+
+with KL = ½ Σ_units (μ² + σ² − 1 − log σ²) (closed form), f_t the forcing targets of the
+mean trajectory μ (eq. 7; the targets of a sample would be dominated by the second
+derivative of frame-wise noise) and f_s = f(s; w_i) (eq. 4).
+
+Training: pre-training as a plain VAE on every frame (per-frame ELBO with the same β,
+``‖x − dec(μ + σε)‖² + β KL``), DMP pre-training (least-squares weights of the encoded
+means, eq. 8), then joint training of everything (encoder, decoder, variance head,
+weights) by the loss above — as AE-DMP. Every seed of one configuration is trained as one
+batched model with :func:`torch.func.vmap` (``aedmp.models.training``); each seed's
+initialisation and reparameterisation noise come from its own generator, drawn outside the
+vmapped function and passed in, so a seed gives the same model whichever seeds it is
+trained with (tests/test_vaedmp.py).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Sequence
+
+import torch
+from torch import nn
+
+from aedmp.models.dmp_layer import LatentDMPLayer
+from aedmp.models.training import (
+    History,
+    _generator,
+    _progress,
+    _stack,
+    _unstack_into,
+    make_optimizer,
+    resolve_device,
+    seed_everything,
+)
+from aedmp.settings import AutoencoderSettings, DMPSettings, VAEDMPSettings
+
+log = logging.getLogger(__name__)
+
+#: Initial bias of the log-variance head (σ ≈ 0.05 at the start of training).
+LOGVAR_INIT = -10.0
+
+
+def kl_to_standard_normal(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
+    """KL(N(μ, diag σ²) ‖ N(0, I)) per element: ½ (μ² + σ² − 1 − log σ²)."""
+    return 0.5 * (mu**2 + logvar.exp() - 1.0 - logvar)
+
+
+def reparameterise(
+    mu: torch.Tensor, logvar: torch.Tensor, eps: torch.Tensor | None
+) -> torch.Tensor:
+    """μ + σ ε (ε given, same shape as μ); ε = None → μ."""
+    return mu if eps is None else mu + (0.5 * logvar).exp() * eps
+
+
+def standard_noise(shape, generator: torch.Generator, dtype=torch.float64) -> torch.Tensor:
+    """ε ~ N(0, I) of ``shape`` from ``generator`` (on CPU: the same numbers on every device)."""
+    return torch.randn(tuple(shape), generator=generator, dtype=dtype)
+
+
+class TiedGaussianVAE(nn.Module):
+    """Gaussian-latent VAE ``n_inputs → hidden[:-1] → (μ, log σ²) of hidden[-1]`` with the
+    autoencoder's tied decoder (module docstring)."""
+
+    def __init__(self, n_inputs: int = 50, hidden: Sequence[int] = AutoencoderSettings.hidden):
+        super().__init__()
+        self.n_inputs = int(n_inputs)
+        self.hidden = tuple(int(h) for h in hidden)
+        if len(self.hidden) < 2:
+            raise ValueError(f"hidden needs a layer before the latent, got {self.hidden}")
+        sizes = (self.n_inputs, *self.hidden)
+        self.weights = nn.ParameterList(
+            [nn.Parameter(torch.empty(sizes[i + 1], sizes[i])) for i in range(len(sizes) - 1)]
+        )
+        self.encoder_biases = nn.ParameterList([nn.Parameter(torch.zeros(s)) for s in sizes[1:]])
+        self.decoder_biases = nn.ParameterList([nn.Parameter(torch.zeros(s)) for s in sizes[:-1]])
+        self.logvar_weight = nn.Parameter(torch.empty(self.hidden[-1], self.hidden[-2]))
+        self.logvar_bias = nn.Parameter(torch.full((self.hidden[-1],), LOGVAR_INIT))
+        self.reset_parameters()
+
+    @property
+    def latent_dim(self) -> int:
+        return self.hidden[-1]
+
+    def _matrices(self):
+        return [*self.weights, self.logvar_weight]
+
+    def reset_parameters(self, generator: torch.Generator | None = None) -> None:
+        """Glorot-uniform weights (tanh gain) drawn from ``generator``; biases 0, the
+        log-variance bias :data:`LOGVAR_INIT`."""
+        gain = nn.init.calculate_gain("tanh")
+        with torch.no_grad():
+            for w in self._matrices():
+                bound = gain * (6.0 / (w.shape[0] + w.shape[1])) ** 0.5
+                w.copy_(torch.rand(w.shape, generator=generator, dtype=w.dtype) * 2 * bound - bound)
+            for b in (*self.encoder_biases, *self.decoder_biases):
+                b.zero_()
+            self.logvar_bias.fill_(LOGVAR_INIT)
+
+    def encode(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(…, d) → μ, log σ² (…, k)."""
+        h = x
+        for w, b in zip(self.weights[:-1], self.encoder_biases[:-1]):
+            h = torch.tanh(h @ w.T + b)
+        mu = torch.tanh(h @ self.weights[-1].T + self.encoder_biases[-1])
+        logvar = h @ self.logvar_weight.T + self.logvar_bias
+        return mu, logvar
+
+    def decode(self, y: torch.Tensor) -> torch.Tensor:
+        """(…, k) → (…, d) through the tied decoder (W_lᵀ, own biases, tanh)."""
+        g = y
+        for w, b in zip(reversed(self.weights), reversed(self.decoder_biases)):
+            g = torch.tanh(g @ w + b)
+        return g
+
+    def forward(self, x: torch.Tensor, eps: torch.Tensor | None = None):
+        """Returns (z, μ, log σ²); z decodes μ + σ ε (μ when ``eps`` is None)."""
+        mu, logvar = self.encode(x)
+        return self.decode(reparameterise(mu, logvar, eps)), mu, logvar
+
+
+def vae_loss_terms(x: torch.Tensor, outputs: tuple, beta: float) -> dict:
+    """Per-frame ELBO terms of the pre-training: ‖x − z‖² and KL, summed over joints and
+    units, averaged over frames."""
+    z, mu, logvar = outputs
+    frames = x[..., 0].numel()
+    terms = {
+        "reconstruction": ((x - z) ** 2).sum() / frames,
+        "kl": kl_to_standard_normal(mu, logvar).sum() / frames,
+    }
+    terms["total"] = terms["reconstruction"] + beta * terms["kl"]
+    return terms
+
+
+class VAEDMP(nn.Module):
+    """The VAE with a DMP layer in its latent space (module docstring).
+
+    Parameters
+    ----------
+    vae : the (pre-trained) TiedGaussianVAE.
+    n_demos : training demonstrations (one weight set each).
+    dmp : the DMP layer.
+    beta, lambda_forcing : weights of the KL term and of the forcing residual.
+    """
+
+    def __init__(
+        self,
+        vae: TiedGaussianVAE,
+        n_demos: int,
+        dmp: LatentDMPLayer,
+        beta: float = VAEDMPSettings.beta,
+        lambda_forcing: float = VAEDMPSettings.lambda_forcing,
+    ):
+        super().__init__()
+        self.vae = vae
+        self.dmp = dmp
+        self.beta = float(beta)
+        self.lambda_forcing = float(lambda_forcing)
+        self.forcing_weights = nn.Parameter(torch.zeros(n_demos, vae.latent_dim, dmp.n_kernels))
+
+    @torch.no_grad()
+    def init_forcing_weights(self, x: torch.Tensor) -> None:
+        """DMP pre-training: least-squares weights (eq. 8) of the encoded means."""
+        self.forcing_weights.copy_(self.dmp.fit_weights(self.vae.encode(x)[0]))
+
+    def rollout_of_mean(self, mu: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
+        """DMP rollout (B, T, k) from the mean's start and velocity towards its goal."""
+        return self.dmp.rollout(w, mu[:, 0], mu[:, -1], self.dmp.initial_velocity(mu))
+
+    def forward(self, x: torch.Tensor, demo_index: torch.Tensor, eps: torch.Tensor | None = None):
+        """Returns (z̃, ỹ, μ, log σ², f_t, f_s); z̃ decodes ỹ + σ ε (ỹ when eps is None)."""
+        mu, logvar = self.vae.encode(x)
+        w = self.forcing_weights[demo_index]
+        y_rollout = self.rollout_of_mean(mu, w)
+        z = self.vae.decode(reparameterise(y_rollout, logvar, eps))
+        f_target = self.dmp.forcing_targets(mu)
+        f_fitted = self.dmp.forcing(w, mu[:, 0], mu[:, -1])
+        return z, y_rollout, mu, logvar, f_target, f_fitted
+
+    def loss_terms(
+        self, x: torch.Tensor, demo_index: torch.Tensor, eps: torch.Tensor | None = None
+    ) -> dict:
+        return self.loss_terms_of(x, self(x, demo_index, eps))
+
+    def loss_terms_of(self, x: torch.Tensor, outputs: tuple) -> dict:
+        """Each term as a per-demonstration mean (sums over frames and units)."""
+        z, _, mu, logvar, f_t, f_s = outputs
+        n = x.shape[0]
+        terms = {
+            "reconstruction": ((x - z) ** 2).sum() / n,
+            "kl": kl_to_standard_normal(mu, logvar).sum() / n,
+            "forcing": ((f_t - f_s) ** 2).sum() / n,
+        }
+        terms["total"] = (
+            terms["reconstruction"]
+            + self.beta * terms["kl"]
+            + self.lambda_forcing * terms["forcing"]
+        )
+        return terms
+
+    @torch.no_grad()
+    def reconstruct(self, x: torch.Tensor, demo_index: torch.Tensor) -> dict:
+        """Evaluation (ε = 0): the decoded DMP rollout of the mean, and the latents."""
+        z, y_rollout, mu, logvar, f_t, f_s = self(x, demo_index)
+        return {
+            "reconstruction": z,
+            "latent_rollout": y_rollout,
+            "latent": mu,
+            "latent_logvar": logvar,
+            "forcing_targets": f_t,
+            "forcing": f_s,
+        }
+
+
+# ---------------------------------------------------------------- batched training
+
+
+def pretrain_vaes(
+    models: Sequence[TiedGaussianVAE],
+    frames: torch.Tensor,
+    *,
+    epochs: int,
+    lr: float,
+    beta: float,
+    generators: Sequence[torch.Generator],
+    optimizer: str = "adam",
+    on_epoch: Callable[[int, int, dict], None] | None = None,
+) -> list[History]:
+    """Plain-VAE pre-training of several models on the same frames (n, d), full batch,
+    cosine-annealed lr, one batched computation; model ``s`` draws its noise from
+    ``generators[s]`` (outside the vmapped loss)."""
+    template, params = _stack(models)
+    opt = make_optimizer(optimizer, params.values(), lr)
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(epochs, 1))
+    k = models[0].latent_dim
+
+    def model_terms(p, eps):
+        outputs = torch.func.functional_call(template, p, (frames,), {"eps": eps})
+        return vae_loss_terms(frames, outputs, beta)
+
+    batched = torch.func.vmap(model_terms)
+    histories = [History() for _ in models]
+    for epoch in _progress(range(epochs), "vae pretrain"):
+        eps = torch.stack([standard_noise((frames.shape[0], k), g) for g in generators])
+        terms = batched(params, eps.to(frames.device))
+        opt.zero_grad(set_to_none=True)
+        terms["total"].sum().backward()
+        opt.step()
+        schedule.step()
+        for s, history in enumerate(histories):
+            mine = {name: float(v[s].detach()) for name, v in terms.items()}
+            history.append(epoch, mine)
+            if on_epoch:
+                on_epoch(s, epoch, mine)
+    _unstack_into(models, params)
+    return histories
+
+
+def finetune_vaedmps(
+    models: Sequence[VAEDMP],
+    sequences: torch.Tensor,
+    *,
+    epochs: int,
+    lr: float,
+    generators: Sequence[torch.Generator],
+    optimizer: str = "adam",
+    on_epoch: Callable[[int, int, dict], None] | None = None,
+) -> list[History]:
+    """Joint training of several VAE-DMPs on the same sequences (N, T, d), every update
+    on the whole batch of demonstrations; reparameterisation noise (N, T, k) per model and
+    epoch from ``generators[s]``, drawn outside the vmapped loss."""
+    template, params = _stack(models)
+    opt = make_optimizer(optimizer, params.values(), lr)
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(epochs, 1))
+    index = torch.arange(sequences.shape[0], device=sequences.device)
+    shape = (*sequences.shape[:2], models[0].vae.latent_dim)
+
+    def model_terms(p, eps):
+        outputs = torch.func.functional_call(template, p, (sequences, index), {"eps": eps})
+        return template.loss_terms_of(sequences, outputs)
+
+    batched = torch.func.vmap(model_terms)
+    histories = [History() for _ in models]
+    for epoch in _progress(range(epochs), "vaedmp finetune"):
+        eps = torch.stack([standard_noise(shape, g) for g in generators])
+        terms = batched(params, eps.to(sequences.device))
+        opt.zero_grad(set_to_none=True)
+        terms["total"].sum().backward()
+        opt.step()
+        schedule.step()
+        for s, history in enumerate(histories):
+            mine = {name: float(v[s].detach()) for name, v in terms.items()}
+            history.append(epoch, mine)
+            if on_epoch:
+                on_epoch(s, epoch, mine)
+    _unstack_into(models, params)
+    return histories
+
+
+def train_vaedmp_runs(
+    sequences,
+    autoencoder: AutoencoderSettings,
+    dmp: DMPSettings,
+    settings: VAEDMPSettings,
+    *,
+    seeds: Sequence[int],
+    device: str = "auto",
+    optimizer: str = "adam",
+) -> list[tuple[dict, dict]]:
+    """For each seed: plain-VAE pre-training on every frame of ``sequences`` (N, T, d)
+    numpy, DMP pre-training (least squares on the encoded means), joint training; all seeds
+    in one batched computation per stage.
+
+    Returns
+    -------
+    list of (checkpoint, histories)
+        One per seed; ``histories`` is ``{"pretrain": [...], "finetune": [...]}`` (per-epoch
+        loss terms) plus the loss after DMP pre-training.
+    """
+    dev = resolve_device(device)
+    seed_everything(seeds[0])
+    generators = [_generator(seed) for seed in seeds]
+    x = torch.as_tensor(sequences, dtype=torch.float64).to(dev)
+    frames = x.reshape(-1, x.shape[-1])
+    vaes = []
+    for gen in generators:
+        vae = TiedGaussianVAE(x.shape[-1], autoencoder.hidden).double()
+        vae.reset_parameters(gen)
+        vaes.append(vae.to(dev))
+
+    def report(stage):
+        def on_epoch(i: int, epoch: int, terms: dict) -> None:
+            if epoch == 0 or (epoch + 1) % 100 == 0:
+                log.info("%s seed %d epoch %d: %s", stage, seeds[i], epoch + 1, terms)
+
+        return on_epoch
+
+    pre = pretrain_vaes(
+        vaes,
+        frames,
+        epochs=settings.pretrain_epochs,
+        lr=settings.pretrain_lr,
+        beta=settings.beta,
+        generators=generators,
+        optimizer=optimizer,
+        on_epoch=report("vae pretrain"),
+    )
+    index = torch.arange(x.shape[0], device=dev)
+    models, before = [], []
+    for seed, vae in zip(seeds, vaes):
+        layer = LatentDMPLayer(x.shape[1], dmp).to(dev)
+        model = VAEDMP(vae, x.shape[0], layer, settings.beta, settings.lambda_forcing)
+        model = model.double().to(dev)
+        model.init_forcing_weights(x)
+        with torch.no_grad():
+            terms = {k: float(v) for k, v in model.loss_terms(x, index).items()}
+        log.info("seed %d after DMP pre-training (mean, no noise): %s", seed, terms)
+        models.append(model)
+        before.append(terms)
+    fine = finetune_vaedmps(
+        models,
+        x,
+        epochs=settings.finetune_epochs,
+        lr=settings.finetune_lr,
+        generators=generators,
+        optimizer=optimizer,
+        on_epoch=report("vaedmp finetune"),
+    )
+    runs = []
+    for seed, model, h_pre, h_fine, terms in zip(seeds, models, pre, fine, before):
+        checkpoint = {
+            "kind": "vaedmp",
+            "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
+            "vae_init": {"n_inputs": int(x.shape[-1]), "hidden": list(autoencoder.hidden)},
+            "n_steps": int(x.shape[1]),
+            "dmp": dmp.as_dict(),
+            "n_demos": int(x.shape[0]),
+            "beta": settings.beta,
+            "lambda_forcing": settings.lambda_forcing,
+            "seed": int(seed),
+            "device": str(dev),
+            "loss_after_dmp_pretraining": terms,
+        }
+        histories = {
+            "pretrain": h_pre.epochs,
+            "finetune": h_fine.epochs,
+            "loss_after_dmp_pretraining": terms,
+        }
+        runs.append((checkpoint, histories))
+    return runs
+
+
+def vaedmp_from_checkpoint(checkpoint: dict) -> VAEDMP:
+    init = checkpoint["vae_init"]
+    vae = TiedGaussianVAE(init["n_inputs"], init["hidden"])
+    layer = LatentDMPLayer(checkpoint["n_steps"], DMPSettings.from_mapping(checkpoint["dmp"]))
+    model = VAEDMP(
+        vae, checkpoint["n_demos"], layer, checkpoint["beta"], checkpoint["lambda_forcing"]
+    ).double()
+    model.load_state_dict(checkpoint["state_dict"])
+    model.eval()
+    return model

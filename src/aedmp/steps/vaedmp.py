@@ -1,0 +1,215 @@
+"""Workflow steps of the VAE-DMP stage (rules in workflow/rules/vaedmp.smk)."""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+
+from aedmp.atomic import write_json_atomic
+from aedmp.steps import params_of, save_arrays
+
+log = logging.getLogger("aedmp")
+
+
+def train_vaedmp(job: SimpleNamespace) -> None:
+    """Every seed's VAE-DMP (VAE pre-training, DMP pre-training, joint training), one batch."""
+    from aedmp.data.preprocess import load_dataset
+    from aedmp.models.training import save_checkpoint
+    from aedmp.models.vaedmp import train_vaedmp_runs
+    from aedmp.settings import AutoencoderSettings, DMPSettings, VAEDMPSettings
+
+    p = params_of(job)
+    dataset = load_dataset(job.input.data)
+    runs = train_vaedmp_runs(
+        dataset.sequences,
+        AutoencoderSettings.from_mapping(p["autoencoder"]),
+        DMPSettings.from_mapping(p["dmp"]),
+        VAEDMPSettings.from_mapping(p["vaedmp"]),
+        seeds=p["seeds"],
+        device=p["device"],
+        optimizer=p["optimizer"],
+    )
+    models, histories = list(job.output.models), list(job.output.histories)
+    if not len(models) == len(histories) == len(runs):
+        raise ValueError(f"{len(runs)} runs for outputs {models}")
+    for (checkpoint, history), seed, model_path, history_path in zip(
+        runs, p["seeds"], models, histories
+    ):
+        checkpoint["sequence_trials"] = list(dataset.sequence_trials)
+        write_json_atomic(
+            history_path, {"dataset": dataset.name, "seed": seed, "settings": p, **history}
+        )
+        save_checkpoint(model_path, checkpoint)
+
+
+def _stick(status_path, dataset):
+    from aedmp.steps.figures import stick_for
+
+    return stick_for(status_path, dataset)
+
+
+def vaedmp_samples(job: SimpleNamespace) -> None:
+    """N movements from each model's movement prior (VAE-DMP, AE-DMP, joint-space DMP),
+    their measures, the VAE-DMP samples as AMC files and the arrays of the animation."""
+    from aedmp.data.asf import parse_asf
+    from aedmp.data.preprocess import load_dataset
+    from aedmp.dmp import DMPSettings
+    from aedmp.experiments import vaedmp as ex
+    from aedmp.models.training import load_checkpoint
+    from aedmp.steps.figures import asf_of_status
+
+    p = params_of(job)
+    dataset = load_dataset(job.input.data)
+    dmp = DMPSettings.from_mapping(p["dmp"])
+    stick = _stick(job.input.status, dataset)
+    channels = dataset.channels
+    floor = ex.pelvis_floor(stick, dataset.radians, channels)
+    reference = ex.training_reference(dataset.radians, stick, channels, floor)
+    checkpoints = {
+        "vaedmp": [load_checkpoint(path) for path in job.input.vaedmp],
+        "aedmp": [load_checkpoint(path) for path in job.input.aedmp],
+    }
+    n, seed = p["n_samples"], p["sample_seed"]
+    results, first = {}, {}
+    for kind in ex.PRIOR_MODELS:
+        per_seed = []
+        for k, checkpoint in enumerate(checkpoints.get(kind, [None])):
+            space = ex.parameter_space(kind, checkpoint, dataset, dmp)
+            samples = dataset.to_radians(ex.sample_movements(space, n, seed))
+            m = ex.sample_measures(samples, dataset.radians, stick, channels, floor_m=floor)
+            m["seed"] = None if checkpoint is None else int(checkpoint["seed"])
+            m["prior_rank"] = ex.GaussianPrior(space.theta).rank
+            per_seed.append(m)
+            if k == 0:
+                first[kind] = samples
+        keys = ("nearest_pose_rad", "foot_penetration_m", "foot_penetration_frames", "jerk")
+        results[kind] = {
+            **{key: float(np.mean([m[key] for m in per_seed])) for key in (*keys, "diversity_rad")},
+            "per_seed": per_seed,
+        }
+        log.info("%s samples: %s", kind, {k: results[kind][k] for k in keys})
+    ex.write_sample_amc(
+        list(job.output.amc),
+        first["vaedmp"],
+        dataset,
+        parse_asf(asf_of_status(job.input.status)),
+        source_rate=p["amc_source_rate"],
+        note=f"VAE-DMP movement prior of {job.input.vaedmp[0]}, draw seed {seed}",
+    )
+    write_json_atomic(
+        job.output.metrics,
+        {
+            "dataset": dataset.name,
+            "n_samples": n,
+            "sample_seed": seed,
+            "floor_m": floor,
+            "training": reference,
+            "models": results,
+            "settings": p,
+        },
+    )
+    save_arrays(
+        job.output.arrays,
+        {
+            **{f"{kind}_rad": v for kind, v in first.items()},
+            "train_rad": dataset.radians,
+            "channels": np.asarray(channels),
+        },
+    )
+
+
+def anim_vaedmp_samples(job: SimpleNamespace) -> None:
+    """Three VAE-DMP samples beside an AE-DMP and a joint-space DMP sample."""
+    from aedmp.data.preprocess import load_dataset
+    from aedmp.figures import style
+    from aedmp.figures.animation import animate_tracks
+    from aedmp.steps.figures import _gap, _npz, _strings
+
+    p = params_of(job)
+    dataset = load_dataset(job.input.data)
+    stick = _stick(job.input.status, dataset)
+    z = _npz(job.input.arrays)
+    channels = _strings(z["channels"])
+    poses = [stick.positions(z["vaedmp_rad"][k], channels) for k in range(3)]
+    poses += [stick.positions(z["aedmp_rad"][0], channels)]
+    poses += [stick.positions(z["joint_dmp_rad"][0], channels)]
+    gap = _gap(poses, p["view"])
+    labels = ["VAE-DMP 1", "VAE-DMP 2", "VAE-DMP 3", "AE-DMP prior", "joint DMP prior"]
+    colors = [style.PREDICTION_COLOR] * 3 + ["0.3", "0.55"]
+    tracks = [
+        {"positions": pos, "label": label, "offset": (k * gap, 0.0), "color": color}
+        for k, (pos, label, color) in enumerate(zip(poses, labels, colors))
+    ]
+    animate_tracks(
+        job.output.gif,
+        stick,
+        tracks,
+        fps=p["fps"],
+        dpi=p["dpi"],
+        view=p["view"],
+        height=3.0,
+        title="movements drawn from the Gaussian movement prior",
+    )
+
+
+def vaedmp_missing_section(job: SimpleNamespace) -> None:
+    """III-E with VAE-DMP on the held-out split: error, predictive spread, band coverage."""
+    from aedmp.data.preprocess import load_dataset
+    from aedmp.experiments.vaedmp import run_vaedmp_missing_section
+    from aedmp.models.training import load_checkpoint
+    from aedmp.models.vaedmp import vaedmp_from_checkpoint
+
+    p = params_of(job)
+    train, test = load_dataset(job.input.train), load_dataset(job.input.test)
+    models = {
+        int(s): vaedmp_from_checkpoint(load_checkpoint(path))
+        for s, path in zip(p["seeds"], job.input.models)
+    }
+    metrics, arrays = run_vaedmp_missing_section(
+        train,
+        test,
+        models,
+        n_obs=p["n_observed"],
+        method=p["method"],
+        n_samples=p["fill_samples"],
+        seed=p["sample_seed"],
+        band=p["band"],
+    )
+    metrics["settings"] = p
+    log.info(
+        "VAE-DMP III-E: mse %.3g, coverage %.3f, spread %.3g rad",
+        metrics["mse"],
+        metrics["coverage"],
+        metrics["spread_rad_mean"],
+    )
+    write_json_atomic(job.output.metrics, metrics)
+    save_arrays(job.output.arrays, arrays)
+
+
+def vaedmp_summary(job: SimpleNamespace) -> None:
+    """What the report's VAE-DMP section reads: VAE-DMP and AE-DMP in Table I under every
+    reading, the samples' measures, III-E with uncertainty beside AE-DMP's III-E."""
+
+    def load(path):
+        return json.loads(Path(path).read_text())
+
+    p = params_of(job)
+    protocols = load(job.input.protocols)
+    rows = [r for r in protocols["rows"] if r["model"] in ("aedmp", "vaedmp", "dmp")]
+    aedmp_fill = load(job.input.aedmp_missing_section)
+    write_json_atomic(
+        job.output[0],
+        {
+            "table1": rows,
+            "samples": load(job.input.samples),
+            "missing_section": load(job.input.missing_section),
+            "aedmp_missing_section": {
+                k: aedmp_fill["aedmp"][k] for k in ("mse", "sd", "seed_spread")
+            },
+            "settings": p,
+        },
+    )

@@ -1,0 +1,167 @@
+# Stage 6c: VAE-DMP (aedmp.models.vaedmp), the probabilistic AE-DMP of the paper's
+# conclusion, judged like the rest:
+#
+#   train_vaedmp            every seed of one {trainset} as one batched model (the trainsets
+#                           Table I's readings use, the same naming as training.smk)
+#   heldout_vaedmp          the same on the III-D/III-E held-out split
+#   vaedmp_samples          Gaussian movement prior over (w, y0, v0, g) of the walking
+#                           demonstrations, for VAE-DMP, AE-DMP and the joint-space DMP;
+#                           N samples each, measured; VAE-DMP's as AMC files
+#   anim_vaedmp_samples     the animation of the samples
+#   vaedmp_missing_section  III-E with the latent variance: spread and 90 % band coverage
+#   vaedmp_summary          what the report's VAE-DMP section reads
+#
+# Table I's vaedmp rows come from evaluate_reading (protocols.smk), which reads the
+# train_vaedmp models of each reading's trainset.
+
+from aedmp.settings import VAEDMPSettings
+
+VAEDMP_SETTINGS = VAEDMPSettings.from_mapping(config["vaedmp"]).as_dict()
+VAEDMP_PRIOR_DATASET = "walking"  # the movement prior is fitted to the walking demonstrations
+VAEDMP_HELDOUT = f"results/experiments/heldout/{config['imputation']['dataset']}"
+VAEDMP_SAMPLE_AMC = [f"results/generated/vaedmp_sample_{k}.amc" for k in range(VAEDMP_SETTINGS["n_samples"])]
+
+
+rule train_vaedmp:
+    input:
+        data=lambda w: trainset_data(w.trainset),
+        code=step_code("train_vaedmp"),
+    output:
+        models=expand("results/models/{{trainset}}/vaedmp_seed{seed}.pt", seed=SEEDS),
+        histories=expand("results/models/{{trainset}}/vaedmp_seed{seed}.history.json", seed=SEEDS),
+    params:
+        seeds=SEEDS,
+        autoencoder=lambda w: trainset_autoencoder(w.trainset),
+        dmp=DMP_SETTINGS,
+        vaedmp=VAEDMP_SETTINGS,
+        device=TRAINING["device"],
+        optimizer=TRAINING["optimizer"],
+    wildcard_constraints:
+        trainset=TRAINSET_PATTERN,
+    conda:
+        CONDA_ENV
+    log:
+        "logs/training/vaedmp_{trainset}.log",
+    benchmark:
+        "results/benchmarks/training/vaedmp_{trainset}.tsv"
+    resources:
+        gpu=1 if TRAINING["device"] == "cuda" else 0,
+    script:
+        "../scripts/step.py"
+
+
+use rule train_vaedmp as heldout_vaedmp with:
+    input:
+        data="results/experiments/heldout/{dataset}/train.npz",
+        code=step_code("heldout_vaedmp"),
+    output:
+        models=expand("results/experiments/heldout/{{dataset}}/vaedmp_seed{seed}.pt", seed=SEEDS),
+        histories=expand("results/experiments/heldout/{{dataset}}/vaedmp_seed{seed}.history.json", seed=SEEDS),
+    params:
+        seeds=SEEDS,
+        autoencoder=AUTOENCODER_SETTINGS,
+        dmp=DMP_SETTINGS,
+        vaedmp=VAEDMP_SETTINGS,
+        device=TRAINING["device"],
+        optimizer=TRAINING["optimizer"],
+    wildcard_constraints:
+        dataset="|".join(sorted(DATASETS)),
+    log:
+        "logs/experiments/heldout_vaedmp_{dataset}.log",
+    benchmark:
+        "results/benchmarks/experiments/heldout_vaedmp_{dataset}.tsv"
+
+
+rule vaedmp_samples:
+    input:
+        data=f"results/data/{VAEDMP_PRIOR_DATASET}.npz",
+        vaedmp=expand(f"results/models/{VAEDMP_PRIOR_DATASET}/vaedmp_seed{{seed}}.pt", seed=SEEDS),
+        aedmp=expand(f"results/models/{VAEDMP_PRIOR_DATASET}/aedmp_seed{{seed}}.pt", seed=SEEDS),
+        status=eval_status(VAEDMP_PRIOR_DATASET),
+        code=step_code("vaedmp_samples"),
+    output:
+        metrics="results/metrics/vaedmp_samples.json",
+        arrays="results/experiments/vaedmp_samples.npz",
+        amc=VAEDMP_SAMPLE_AMC,
+    params:
+        seeds=SEEDS,
+        dmp=DMP_SETTINGS,
+        n_samples=VAEDMP_SETTINGS["n_samples"],
+        sample_seed=VAEDMP_SETTINGS["sample_seed"],
+        amc_source_rate=config["experiments"]["amc_source_rate"],
+    conda:
+        CONDA_ENV
+    log:
+        "logs/vaedmp/samples.log",
+    benchmark:
+        "results/benchmarks/vaedmp/samples.tsv"
+    script:
+        "../scripts/step.py"
+
+
+rule anim_vaedmp_samples:
+    input:
+        data=f"results/data/{VAEDMP_PRIOR_DATASET}.npz",
+        arrays="results/experiments/vaedmp_samples.npz",
+        status=eval_status(VAEDMP_PRIOR_DATASET),
+        code=step_code("anim_vaedmp_samples"),
+    output:
+        gif=gif_output("anim_vaedmp_samples"),
+    params:
+        fps=15,
+        dpi=100,
+        view="side",
+    conda:
+        CONDA_ENV
+    log:
+        "logs/vaedmp/anim_samples.log",
+    script:
+        "../scripts/step.py"
+
+
+rule vaedmp_missing_section:
+    input:
+        train=f"{VAEDMP_HELDOUT}/train.npz",
+        test=f"{VAEDMP_HELDOUT}/test.npz",
+        models=expand(f"{VAEDMP_HELDOUT}/vaedmp_seed{{seed}}.pt", seed=SEEDS),
+        code=step_code("vaedmp_missing_section"),
+    output:
+        metrics="results/metrics/vaedmp_missing_section.json",
+        arrays="results/experiments/vaedmp_missing_section.npz",
+    params:
+        seeds=SEEDS,
+        n_observed=config["experiments"]["missing_section_observed"],
+        method=config["experiments"]["missing_section_method"],
+        fill_samples=VAEDMP_SETTINGS["fill_samples"],
+        sample_seed=VAEDMP_SETTINGS["sample_seed"],
+        band=VAEDMP_SETTINGS["band"],
+    conda:
+        CONDA_ENV
+    log:
+        "logs/vaedmp/missing_section.log",
+    benchmark:
+        "results/benchmarks/vaedmp/missing_section.tsv"
+    script:
+        "../scripts/step.py"
+
+
+rule vaedmp_summary:
+    input:
+        protocols="results/metrics/table1_protocols.json",
+        samples="results/metrics/vaedmp_samples.json",
+        missing_section="results/metrics/vaedmp_missing_section.json",
+        aedmp_missing_section="results/metrics/missing_section.json",
+        code=step_code("vaedmp_summary"),
+    output:
+        "results/metrics/vaedmp.json",
+    params:
+        vaedmp=VAEDMP_SETTINGS,
+    conda:
+        CONDA_ENV
+    log:
+        "logs/vaedmp/summary.log",
+    script:
+        "../scripts/step.py"
+
+
+VAEDMP_TARGETS = ["results/metrics/vaedmp.json", "results/figures/anim_vaedmp_samples.gif", *VAEDMP_SAMPLE_AMC]
