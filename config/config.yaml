@@ -154,7 +154,7 @@ experiments:
 # and the uncertainty of III-E. beta, lambda_forcing and pretrain_lr chosen on walking
 # training data by benchmarks/search_vaedmp.py; epochs capped by the stage's cost budget.
 vaedmp:
-  beta: 1.0e-3             # weight of KL(q(y|x) || N(0, I)), summed over frames and units
+  beta: 1.0e-2             # weight of KL(q(y|x) || N(0, I)), summed over frames and units
   lambda_forcing: 1.0e-8   # lambda of the forcing residual (as eq. 9)
   pretrain_epochs: 1000    # plain-VAE pre-training on every frame (full batch)
   pretrain_lr: 1.0e-2

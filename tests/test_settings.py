@@ -19,6 +19,7 @@ from aedmp.settings import (
     DMPSettings,
     FinetuneSettings,
     PretrainSettings,
+    VAEDMPSettings,
 )
 
 SCHEMA = Path(__file__).resolve().parents[1] / "workflow" / "schemas" / "config.schema.yaml"
@@ -48,6 +49,12 @@ def test_training_settings_defaults_are_the_schemas():
         assert cls().as_dict() == expected, cls.__name__
     assert DEFAULT_LAMBDA_FORCING == training["lambda_forcing"]
     assert DEFAULT_ETA_SPARSE == training["eta_sparse"]
+
+
+def test_vaedmp_settings_defaults_are_the_schemas():
+    assert VAEDMPSettings().as_dict() == schema_defaults("vaedmp")
+    with pytest.raises(ValueError, match="unknown vaedmp setting.*'gamma'"):
+        VAEDMPSettings.from_mapping({"gamma": 1.0})
 
 
 def test_model_constructors_default_to_the_settings():

@@ -217,7 +217,7 @@ class VAEDMPSettings:
         Central probability of the predictive band whose coverage is reported.
     """
 
-    beta: float = 1e-3
+    beta: float = 1e-2
     lambda_forcing: float = 1e-8
     pretrain_epochs: int = 1000
     pretrain_lr: float = 1e-2

@@ -188,7 +188,7 @@ properties:
     additionalProperties: false
     default: {}
     properties:
-      beta: {type: number, minimum: 0, default: 1.0e-3}
+      beta: {type: number, minimum: 0, default: 1.0e-2}
       lambda_forcing: {type: number, minimum: 0, default: 1.0e-8}
       pretrain_epochs: {type: integer, minimum: 0, default: 1000}
       pretrain_lr: {type: number, exclusiveMinimum: 0, default: 1.0e-2}

@@ -1,0 +1,160 @@
+"""VAE-DMP (aedmp.models.vaedmp, aedmp.experiments.vaedmp): KL in closed form, seeded
+sampling, the DMP's point attractor, batched = alone, prior samples as readable AMC."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from aedmp.experiments import vaedmp as ex
+from aedmp.models.dmp_layer import LatentDMPLayer
+from aedmp.models.training import load_checkpoint, save_checkpoint
+from aedmp.models.vaedmp import (
+    VAEDMP,
+    TiedGaussianVAE,
+    kl_to_standard_normal,
+    reparameterise,
+    standard_noise,
+    train_vaedmp_runs,
+    vaedmp_from_checkpoint,
+)
+from aedmp.settings import AutoencoderSettings, DMPSettings, VAEDMPSettings
+
+SEEDS = (0, 1, 2)
+TINY = VAEDMPSettings(pretrain_epochs=20, finetune_epochs=8, beta=1e-3)
+
+
+@pytest.fixture(scope="module")
+def sequences(walking_dataset):
+    return walking_dataset.sequences[:3]
+
+
+@pytest.fixture(scope="module")
+def runs(sequences):
+    return train_vaedmp_runs(
+        sequences, AutoencoderSettings(), DMPSettings(), TINY, seeds=SEEDS, device="cpu"
+    )
+
+
+def test_kl_matches_the_closed_form_and_a_monte_carlo_estimate():
+    mu = torch.tensor([0.0, 0.7, -1.3], dtype=torch.float64)
+    logvar = torch.tensor([0.0, math.log(0.25), math.log(2.0)], dtype=torch.float64)
+    var = logvar.exp()
+    closed = 0.5 * (mu**2 + var - 1 - torch.log(var))
+    assert torch.allclose(kl_to_standard_normal(mu, logvar), closed, atol=0, rtol=1e-15)
+    assert float(kl_to_standard_normal(torch.zeros(3), torch.zeros(3)).sum()) == 0.0
+    # E_q[log q - log p] by sampling agrees with the closed form
+    gen = torch.Generator().manual_seed(0)
+    y = reparameterise(mu, logvar, standard_noise((200_000, 3), gen))
+    log_q = torch.distributions.Normal(mu, var.sqrt()).log_prob(y)
+    log_p = torch.distributions.Normal(0.0, 1.0).log_prob(y)
+    np.testing.assert_allclose((log_q - log_p).mean(0).numpy(), closed.numpy(), atol=0.01)
+
+
+def test_reparameterised_sampling_is_reproducible_under_a_seed():
+    mu, logvar = torch.zeros(4, 5, dtype=torch.float64), torch.full((4, 5), -2.0)
+    draw = [
+        reparameterise(
+            mu, logvar.double(), standard_noise((4, 5), torch.Generator().manual_seed(s))
+        )
+        for s in (7, 7, 8)
+    ]
+    assert torch.equal(draw[0], draw[1])
+    assert not torch.equal(draw[0], draw[2])
+    assert torch.equal(reparameterise(mu, logvar, None), mu)
+
+
+def test_zero_weights_roll_the_latent_mean_into_its_goal(sequences):
+    layer = LatentDMPLayer(sequences.shape[1], DMPSettings())
+    model = VAEDMP(TiedGaussianVAE(sequences.shape[-1]).double(), 3, layer).double()
+    x = torch.as_tensor(sequences)
+    out = model.reconstruct(x, torch.arange(3))  # forcing weights are 0 at construction
+    mu, roll = out["latent"], out["latent_rollout"]
+    assert torch.allclose(roll[:, 0], mu[:, 0])
+    # no forcing: a critically damped point attractor -- it ends at the mean's goal ...
+    assert torch.allclose(
+        roll[:, -1], mu[:, -1], atol=1e-2 * float((mu[:, -1] - mu[:, 0]).abs().max()) + 1e-3
+    )
+    # ... and the distance to the goal never grows after the start velocity has decayed
+    dist = (roll - mu[:, -1:]).norm(dim=-1)
+    assert torch.all(dist[:, 20:].diff(dim=1) <= 1e-9)
+    # and the forcing term the zero weights give is zero
+    assert torch.count_nonzero(out["forcing"]) == 0
+
+
+def test_batched_training_equals_training_alone(runs, sequences):
+    for (ckpt_b, hist_b), seed in zip(runs, SEEDS):
+        ckpt_a, hist_a = train_vaedmp_runs(
+            sequences, AutoencoderSettings(), DMPSettings(), TINY, seeds=[seed], device="cpu"
+        )[0]
+        diff = max(
+            float((ckpt_b["state_dict"][k] - ckpt_a["state_dict"][k]).abs().max())
+            for k in ckpt_a["state_dict"]
+        )
+        assert diff < 1e-10
+        for stage in ("pretrain", "finetune"):
+            np.testing.assert_allclose(
+                [e["total"] for e in hist_b[stage]], [e["total"] for e in hist_a[stage]], rtol=1e-10
+            )
+    (a, _), (b, _) = runs[:2]
+    assert (
+        float((a["state_dict"]["forcing_weights"] - b["state_dict"]["forcing_weights"]).abs().max())
+        > 1e-6
+    )
+
+
+def test_training_lowers_the_loss_and_checkpoints_round_trip(runs, sequences, tmp_path):
+    checkpoint, history = runs[0]
+    assert history["pretrain"][-1]["total"] < history["pretrain"][0]["total"]
+    assert history["finetune"][-1]["total"] < history["loss_after_dmp_pretraining"]["total"] * 1.5
+    path = tmp_path / "vaedmp.pt"
+    save_checkpoint(path, checkpoint)
+    model = vaedmp_from_checkpoint(load_checkpoint(path))
+    x = torch.as_tensor(sequences)
+    out = model.reconstruct(x, torch.arange(x.shape[0]))
+    assert out["reconstruction"].shape == x.shape
+    assert torch.isfinite(out["latent_logvar"]).all()
+
+
+def test_gaussian_prior_has_the_demonstrations_moments():
+    rng = np.random.default_rng(0)
+    points = rng.normal(size=(6, 40))
+    prior = ex.GaussianPrior(points)
+    assert prior.rank == 5
+    np.testing.assert_allclose(prior.covariance, np.cov(points, rowvar=False), atol=1e-12)
+    draws = prior.sample(20000, np.random.default_rng(1))
+    np.testing.assert_allclose(draws.mean(0), points.mean(0), atol=0.05)
+    # the draws stay on the demonstrations' affine span
+    centred = draws - points.mean(0)
+    basis = np.linalg.svd(points - points.mean(0), full_matrices=False)[2][:5]
+    assert np.abs(centred - centred @ basis.T @ basis).max() < 1e-9
+    assert np.array_equal(
+        prior.sample(3, np.random.default_rng(2)), prior.sample(3, np.random.default_rng(2))
+    )
+
+
+def test_samples_are_amc_files_the_parser_reads_back(runs, walking_dataset, mirror, tmp_path):
+    from aedmp.data.amc import parse_amc
+    from aedmp.data.asf import parse_asf
+    from aedmp.data.preprocess import select_trials
+
+    data = select_trials(walking_dataset, walking_dataset.sequence_trials[:3], "walking3")
+    checkpoint = {**runs[0][0], "sequence_trials": list(data.sequence_trials)}
+    space = ex.parameter_space("vaedmp", checkpoint, data, DMPSettings())
+    samples = data.to_radians(ex.sample_movements(space, 2, seed=0))
+    assert np.array_equal(samples, data.to_radians(ex.sample_movements(space, 2, seed=0)))
+    skeleton = parse_asf(mirror / "subjects" / "35" / "35.asf")
+    paths = [tmp_path / f"vaedmp_sample_{k}.amc" for k in range(2)]
+    ex.write_sample_amc(paths, samples, data, skeleton, source_rate=False, note="test")
+    for path, sample in zip(paths, samples):
+        motion = parse_amc(path, skeleton)
+        assert motion.frames.shape[0] == sample.shape[0]
+        cols = [list(motion.channels).index(c) for c in data.channels]
+        np.testing.assert_allclose(motion.radians()[:, cols], sample, atol=1e-6)
+    with pytest.raises(ValueError, match="trained on sequences"):
+        ex.parameter_space(
+            "vaedmp", runs[0][0] | {"sequence_trials": ["1_01"]}, data, DMPSettings()
+        )
