@@ -10,7 +10,7 @@ x (B, T, d): B normalised demonstrations of T frames, d = 50 joints.
 
 Encoder (the autoencoder's hidden sizes 50-36-20, then a Gaussian latent of k = 5 units):
 h_1 = tanh(W_1 x + b_1), h_2 = tanh(W_2 h_1 + b_2),
-μ = W_3 h_2 + b_3 (linear), log σ² = W_v h_2 + b_v (linear), frame by frame:
+μ = tanh(W_3 h_2 + b_3), log σ² = W_v h_2 + b_v (linear), frame by frame:
 q(y_t | x_t) = N(μ_t, diag σ_t²).
 
 Decoder: the autoencoder's, g_2 = tanh(W_3ᵀ y + b'_3), g_1 = tanh(W_2ᵀ g_2 + b'_2),
@@ -20,10 +20,12 @@ Tied weights (our choice). W_1, W_2 and the mean head W_3 are tied to the decode
 the autoencoder (W' = Wᵀ, own biases): the mean is the point the decoder is built to read,
 so the mean path is exactly AE-DMP's tied autoencoder and the two models differ only by
 what the VAE adds. The log-variance head W_v has no counterpart in the decoder (nothing
-decodes a variance), so it is the one untied weight. Its bias starts at log σ² = −6
-(σ ≈ 0.05), so that training starts close to the deterministic autoencoder instead of
-decoding unit-variance noise. The mean is linear, not tanh: the prior N(0, I) has mass
-outside [−1, 1], and the KL term, not a squashing, keeps the latent near the origin.
+decodes a variance), so it is the one untied weight. Its bias starts at log σ² = −10
+(σ ≈ 0.007): with a squared-error likelihood and β ≤ 1e-2 the optimal σ is of that order,
+and Adam moves the bias by about the learning rate per step, so starting at σ = 1 would
+spend the budgeted epochs decoding noise. The mean keeps the autoencoder's tanh, so the
+latent has AE-DMP's scale (λ was set for it); a linear mean reconstructed no better
+(walking, 1000 epochs: 1.35–1.40 against 1.30–1.50 per frame, seed noise).
 No masking noise: the VAE's corruption is its latent noise (the autoencoder's masking
 and its (1 − p) test-time scaling are not used).
 
@@ -78,7 +80,7 @@ from aedmp.settings import AutoencoderSettings, DMPSettings, VAEDMPSettings
 
 log = logging.getLogger(__name__)
 
-#: Initial bias of the log-variance head (σ ≈ 0.05 at the start of training).
+#: Initial bias of the log-variance head (σ ≈ 0.007 at the start of training).
 LOGVAR_INIT = -10.0
 
 
