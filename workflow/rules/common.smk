@@ -73,7 +73,8 @@ def all_targets(wildcards):
     return [*rules.table1.output, *rules.report_markdown.output, *FIGURE_TARGETS, *rules.imputation.output,
             *rules.missing_section.output, *rules.generation.output, *rules.goal_change.output,
             *rules.table1_protocols.output, *rules.capacity.output, *rules.fig_protocols.output,
-            *rules.generalisation_tables.output, *rules.fig_generalisation.output]
+            *rules.generalisation_tables.output, *rules.fig_generalisation.output,
+            *VAEDMP_TARGETS]
 
 
 # from workflow/rules/preprocess.smk
@@ -175,6 +176,7 @@ def report_inputs(wildcards):
         "protocols": "results/metrics/table1_protocols.json",
         "capacity": "results/metrics/capacity.json",
         "generalisation": "results/metrics/generalisation.json",
+        "vaedmp": "results/metrics/vaedmp.json",
         **EXPERIMENT_METRICS,
     }
 
@@ -210,6 +212,7 @@ def reading_inputs(wildcards):
         "autoencoders": expand(f"{models}/ae_seed{{seed}}.pt", seed=SEEDS),
         "aedmp": expand(f"{models}/aedmp_seed{{seed}}.pt", seed=SEEDS),
         "aedmp_nolambda": expand(f"{models}/aedmp_nolambda_seed{{seed}}.pt", seed=SEEDS),
+        "vaedmp": expand(f"{models}/vaedmp_seed{{seed}}.pt", seed=SEEDS),
     }
 
 
