@@ -1,0 +1,422 @@
+"""Experiments III-C..III-F and the calibration on real walking data, each against an
+independent computation: imputation iterated by hand through the autoencoder written out
+in numpy; the missing section's observed frames untouched and its error recomputed;
+generation's unit choice and interpolation by hand; the periodogram on a known sinusoid;
+the calibration's ranking from the paper's DMP row typed by hand; goal change units by
+numpy variance."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+import science_support as ref
+from aedmp.data.preprocess import SegmentationSettings, load_trial_radians, segment_trial
+from aedmp.experiments import calibration, generation, goal_change, imputation, missing_section
+from aedmp.models.aedmp import AEDMP
+from aedmp.models.autoencoder import TiedDenoisingAutoencoder
+from aedmp.models.dmp_layer import LatentDMPLayer
+from aedmp.settings import DMPSettings
+
+P = 0.2
+DMP = DMPSettings()
+
+
+def autoencoder(seed: int, n_inputs: int = 50, hidden=(36, 20, 5)) -> TiedDenoisingAutoencoder:
+    torch.manual_seed(seed)
+    return TiedDenoisingAutoencoder(n_inputs, hidden, P).double().eval()
+
+
+def model_on(x: np.ndarray, seed: int = 0) -> AEDMP:
+    """An AE-DMP whose forcing weights are the least-squares fit of its latent (the DMP
+    pre-training), on demonstrations x (N, T, D)."""
+    m = AEDMP(autoencoder(seed, x.shape[-1]), x.shape[0], LatentDMPLayer(x.shape[1], DMP)).double()
+    m.init_forcing_weights(torch.as_tensor(x))
+    return m.eval()
+
+
+def state_of(ae) -> dict:
+    return {k: v.detach() for k, v in ae.state_dict().items()}
+
+
+@pytest.fixture(scope="module")
+def split(walking_dataset):
+    return imputation.heldout_split(walking_dataset, ["35_13"])
+
+
+# ---------------------------------------------------------------------------- imputation
+
+
+@pytest.fixture(scope="module")
+def imputed(split):
+    train, test = split
+    aes = {0: autoencoder(0), 1: autoencoder(1)}
+    metrics, arrays = imputation.run_imputation(
+        train, test, aes, steps=3, pca_components=5, figure_frames=[0, 5]
+    )
+    return train, test, aes, metrics, arrays
+
+
+def test_run_imputation_equals_the_iteration_by_hand(imputed):
+    train, test, aes, metrics, arrays = imputed
+    x = test.sequences.reshape(-1, 50)
+    truth = test.radians.reshape(-1, 50)
+    for case, names in imputation.CASES.items():
+        cols = [test.channels.index(c) for c in names]
+        m = metrics["cases"][case]
+        assert m["channels"] == list(names) and m["n_test_frames"] == 70
+        per_seed, states = [], {}
+        for seed, ae in aes.items():
+            state = x.copy()
+            state[:, cols] = 0.0  # the training mean in normalised space
+            for _ in range(3):
+                out = ref.decode(state_of(ae), ref.encode(state_of(ae), state, P))
+                state[:, cols] = out[:, cols]
+            rad = state * test.scale + test.offset
+            states[seed] = rad
+            per_seed.append(((rad[:, cols] - truth[:, cols]) ** 2).mean(axis=0))
+            np.testing.assert_array_equal(np.delete(state, cols, 1), np.delete(x, cols, 1))
+            assert m["dae_per_seed"][str(seed)]["observed_unchanged"] is True
+        per_seed = np.array(per_seed)
+        for j, c in enumerate(names):
+            got = m["dae"]["per_joint"][c]
+            assert got["mse"] == pytest.approx(per_seed[:, j].mean(), rel=1e-8)
+            assert got["seed_spread"] == pytest.approx(per_seed[:, j].std(ddof=1), rel=1e-6)
+            assert got["per_seed_mse"] == pytest.approx(per_seed[:, j].tolist(), rel=1e-8)
+            # step 0 (the mean initialisation) is the mean imputer, by construction
+            mean_mse = (
+                (
+                    train.radians.reshape(-1, 50).mean(0)[test.channels.index(c)]
+                    - truth[:, test.channels.index(c)]
+                )
+                ** 2
+            ).mean()
+            assert got["per_step_mse"][0] == pytest.approx(mean_mse, rel=1e-8)
+            assert m["baselines"]["mean"]["per_joint"][c]["mse"] == pytest.approx(
+                mean_mse, rel=1e-8
+            )
+        assert m["dae"]["mse_mean_over_joints"] == pytest.approx(per_seed.mean(), rel=1e-8)
+        # the figure's frames are the test frames asked for
+        np.testing.assert_allclose(arrays[f"{case}_truth_rad"], truth[[0, 5]])
+        assert arrays[f"{case}_steps_rad"].shape == (4, 2, 50)
+        # and they show the first seed's states
+        np.testing.assert_allclose(arrays[f"{case}_steps_rad"][-1], states[0][[0, 5]], atol=1e-12)
+
+
+def test_run_imputation_rejects_overlap_and_pca_baselines_by_numpy(imputed, walking_dataset):
+    train, test, aes, metrics, _ = imputed
+    with pytest.raises(ValueError, match="also in the training data"):
+        imputation.run_imputation(train, train, aes, steps=1, pca_components=5, figure_frames=[0])
+    frames = train.sequences.reshape(-1, 50)
+    _, sv, _ = np.linalg.svd(frames - frames.mean(0), full_matrices=False)
+    np.testing.assert_allclose(
+        metrics["pca_explained_variance_ratio"], (sv**2 / (sv**2).sum())[:5], rtol=1e-8
+    )
+
+
+def test_table2_rows_one_per_joint_in_the_papers_order(imputed):
+    metrics = imputed[3]
+    rows = imputation.table2_rows(metrics)
+    assert [(r["case"], r["joint"]) for r in rows] == [
+        ("right_leg", "hip pitch"),
+        ("right_leg", "hip yaw"),
+        ("right_leg", "hip roll"),
+        ("right_leg", "knee pitch"),
+        ("left_arm", "shoulder pitch"),
+        ("left_arm", "shoulder yaw"),
+        ("left_arm", "shoulder roll"),
+        ("left_arm", "elbow pitch"),
+    ]
+    # the paper's Table II typed by hand (rad²)
+    paper = [1.5e-3, 1.1e-3, 0.33e-3, 5.0e-3, 0.74e-3, 0.73e-3, 0.38e-3, 2.7e-3]
+    assert [r["paper_mse"] for r in rows] == paper
+    assert rows[6]["paper_sd"] == 0.048e-3
+    for r in rows:
+        m = metrics["cases"][r["case"]]
+        assert r["dae_mse"] == m["dae"]["per_joint"][r["channel"]]["mse"]
+        assert r["mean_mse"] == m["baselines"]["mean"]["per_joint"][r["channel"]]["mse"]
+        assert (
+            r["pca_iterative_sd"]
+            == m["baselines"]["pca_iterative"]["per_joint"][r["channel"]]["sd"]
+        )
+        assert r["pca_lstsq_mse"] == m["baselines"]["pca_lstsq"]["per_joint"][r["channel"]]["mse"]
+    assert rows[0]["channel"] == "rfemur.rx" and rows[3]["channel"] == "rtibia.rx"
+    assert rows[4]["channel"] == "lhumerus.rx" and rows[7]["channel"] == "lradius.rx"
+    csv = imputation.rows_to_csv(rows).splitlines()
+    assert csv[0].split(",") == imputation.TABLE2_COLUMNS and len(csv) == 9
+
+
+# ---------------------------------------------------------------------------- missing section
+
+
+@pytest.fixture(scope="module")
+def missing(split):
+    train, test = split
+    models = {0: model_on(train.sequences, 0), 3: model_on(train.sequences, 3)}
+    m, a = missing_section.run_missing_section(
+        train, test, models, DMP, n_obs=10, method="nearest_shifted"
+    )
+    return train, test, models, m, a
+
+
+def test_fill_keeps_the_observed_frames_and_the_error_is_over_the_filled_ones(missing):
+    train, test, models, m, a = missing
+    n = 10
+    np.testing.assert_array_equal(a["filled_rad"][:, :n], a["truth_rad"][:, :n])
+    np.testing.assert_allclose(a["truth_rad"], test.radians, atol=1e-12)
+    np.testing.assert_array_equal(a["filled_rad"][:, n:], a["rollout_rad"][:, n:])
+    assert not np.allclose(a["filled_rad"][:, n:], a["truth_rad"][:, n:], atol=1e-3)
+    # the seed-0 fill by hand: encode, nearest demo over the observed window, its weights,
+    # its goal shifted by the start offset, rolled out from the observed start and velocity
+    model = models[0]
+    st = {k: v.detach() for k, v in model.autoencoder.state_dict().items()}
+    demos = ref.encode(st, train.sequences, P)
+    y_obs = ref.encode(st, test.sequences[0, :n], P)
+    d = ((demos[:, :n] - y_obs) ** 2).sum(-1).mean(-1)
+    k = int(np.argmin(d))
+    w = model.forcing_weights.detach()[k].numpy()
+    goal = demos[k, -1] + y_obs[0] - demos[k, 0]
+    v0 = ref.derivatives(y_obs, 1 / 69)[0][0]
+    roll = ref.rollout(w, y_obs[0], goal, v0, 70)
+    fill = ref.decode(st, roll) * test.scale + test.offset
+    np.testing.assert_allclose(a["filled_rad"][0, n:], fill[n:], atol=1e-5)
+    assert m["aedmp_per_seed"]["0"]["nearest_shifted"]["nearest_training_trial"] == [
+        train.sequence_trials[k]
+    ]
+    # error over frames 10..69 only, mean over seeds
+    per_seed = []
+    for s in ("0", "3"):
+        per_seed.append(m["aedmp_per_seed"][s]["nearest_shifted"]["mse"])
+    assert m["aedmp"]["mse"] == pytest.approx(np.mean(per_seed))
+    assert per_seed[0] == pytest.approx(((fill[n:] - test.radians[0, n:]) ** 2).mean(), rel=1e-4)
+    assert m["aedmp"]["seed_spread"] == pytest.approx(np.std(per_seed, ddof=1))
+    assert m["n_observed"] == 10 and m["n_filled"] == 60 and m["method"] == "nearest_shifted"
+    assert m["aedmp"]["mse"] == m["aedmp_variants"]["nearest_shifted"]["mse"]
+
+
+def test_missing_section_baselines_by_hand(missing):
+    train, test, _, m, a = missing
+    n = 10
+    truth = test.radians[0]
+    hold = np.repeat(truth[n - 1 : n], 60, 0)
+    assert m["baselines"]["hold_last_pose"]["mse"] == pytest.approx(
+        ((hold - truth[n:]) ** 2).mean(), rel=1e-10
+    )
+    np.testing.assert_allclose(a["baseline_hold_last_pose_rad"][0, n:], hold, atol=1e-12)
+    # nearest copy in joint space: nearest demo over the observed window, moved by the start offset
+    x = test.sequences[0]
+    d = ((train.sequences[:, :n] - x[:n]) ** 2).sum(-1).mean(-1)
+    demo = train.sequences[int(np.argmin(d))]
+    copy = (demo + x[0] - demo[0]) * test.scale + test.offset
+    assert m["baselines"]["nearest_copy"]["mse"] == pytest.approx(
+        ((copy[n:] - truth[n:]) ** 2).mean(), rel=1e-10
+    )
+
+
+def test_missing_section_checks_its_inputs(split, missing):
+    train, test, models = missing[0], missing[1], missing[2]
+    with pytest.raises(ValueError, match="also in the training data"):
+        missing_section.run_missing_section(train, train, models, DMP, n_obs=10, method="mean")
+    with pytest.raises(ValueError, match="n_obs must be in"):
+        missing_section.run_missing_section(train, test, models, DMP, n_obs=3, method="mean")
+    with pytest.raises(ValueError, match="not training demonstrations"):
+        missing_section.run_missing_section(
+            train, test, models, DMP, n_obs=10, method="mean", in_sample=True
+        )
+
+
+def test_in_sample_fill_of_a_training_demonstration_is_its_own_rollout(split):
+    train, _ = split
+    model = model_on(train.sequences, 0)
+    obs = train.sequences[4, :10]
+    fill = missing_section.fill_aedmp(model, train.sequences, obs, "nearest_shifted")
+    assert fill["nearest"] == 4
+    own = model.reconstruct(torch.as_tensor(train.sequences), torch.arange(len(train.sequences)))
+    np.testing.assert_allclose(fill["decoded"], own["reconstruction"][4].numpy(), atol=1e-10)
+    np.testing.assert_allclose(fill["y0"], own["latent"][4, 0].numpy(), atol=1e-12)
+
+
+# ---------------------------------------------------------------------------- generation
+
+
+def test_dominant_frequency_of_a_known_sinusoid():
+    dt = 1 / 120
+    t = np.arange(240) * dt
+    x = np.stack([0.3 * np.sin(2 * np.pi * 1.37 * t + 0.4), 0.1 * np.cos(2 * np.pi * 1.37 * t)], -1)
+    f, grid, explained = generation.dominant_frequency(x + 0.2, dt, (0.5, 3.0))
+    assert abs(f - 1.37) <= (grid[1] - grid[0])
+    assert grid[0] == 0.5 and grid[-1] == 3.0 and grid.size == 2000
+    # at the peak the model explains (almost) all the variance
+    assert explained.max() == pytest.approx(((x - x.mean(0)) ** 2).sum(), rel=1e-3)
+    f1, _, _ = generation.dominant_frequency(x[:, 0] + 5.0, dt, (0.5, 3.0), n_freq=501)
+    assert abs(f1 - 1.37) <= 2.5 / 500
+    # a second, weaker frequency does not move the peak
+    f2, _, _ = generation.dominant_frequency(
+        x + 0.05 * np.sin(2 * np.pi * 2.6 * t)[:, None], dt, (0.5, 3.0)
+    )
+    assert abs(f2 - 1.37) < 0.01
+    for band in ((0.0, 1.0), (2.0, 1.0)):
+        with pytest.raises(ValueError, match="band"):
+            generation.dominant_frequency(x, dt, band)
+
+
+@pytest.fixture(scope="module")
+def walk_jog(mirror):
+    from aedmp.data.preprocess import build_dataset
+
+    folder = mirror / "subjects" / "35"
+    trials = [
+        (t, folder / "35.asf", folder / f"{t}.amc") for t in ("35_01", "35_02", "35_17", "35_18")
+    ]
+    return build_dataset(
+        "walking_jogging", trials, SegmentationSettings(window_frames=160), variance_threshold=1e-10
+    )
+
+
+def test_run_generation_by_hand(walk_jog):
+    ds = walk_jog
+    model = model_on(ds.sequences, 2)
+    dt = generation.sequence_dt_seconds(ds)
+    assert dt == pytest.approx(159 / 120 / 69)
+    movement = ["walking", "walking", "jogging", "jogging"]
+    m, a = generation.run_generation(
+        ds, model, 1, movement, threshold=0.05, n_steps=3, dt=dt, band_hz=(0.3, 3.0)
+    )
+    out = model.reconstruct(torch.as_tensor(ds.sequences), torch.arange(4))
+    roll = out["latent_rollout"].numpy()
+    act_w = np.abs(roll[:2]).reshape(-1, 5).mean(0)
+    act_j = np.abs(roll[2:]).reshape(-1, 5).mean(0)
+    np.testing.assert_allclose(m["unit_activity"]["walking"], act_w, rtol=1e-10)
+    np.testing.assert_allclose(m["unit_activity"]["jogging"], act_j, rtol=1e-10)
+    u = m["generating_unit"]
+    jog_only = [k for k in range(5) if act_j[k] > 0.05 and act_w[k] <= 0.05]
+    if jog_only:
+        assert u == max(jog_only, key=lambda k: act_j[k] - act_w[k])
+    else:
+        assert u == int(np.argmax(act_j - act_w)) and m["generating_unit_fallback"]
+    level = roll[2:, :, u].mean()
+    assert m["level_jogging"] == pytest.approx(level) and m["level_walking"] == pytest.approx(
+        roll[:2, :, u].mean()
+    )
+    lat = a["generated_latent"]
+    np.testing.assert_allclose(lat[0], roll[1], atol=1e-12)  # α = 0: the model's own rollout
+    np.testing.assert_allclose(lat[1][:, u], 0.5 * roll[1, :, u] + 0.5 * level, atol=1e-12)
+    np.testing.assert_allclose(lat[2][:, u], level, atol=1e-12)
+    np.testing.assert_array_equal(np.delete(lat[2], u, 1), np.delete(roll[1], u, 1))
+    # α = 0 decodes to the model's reconstruction of the source sequence
+    np.testing.assert_allclose(
+        a["generated_rad"][0], ds.to_radians(out["reconstruction"][1].numpy()), atol=1e-10
+    )
+    # stride periods and postures from the truth
+    hips = [ds.channels.index(c) for c in ("rfemur.rx", "lfemur.rx")]
+    walk_periods = [
+        1 / generation.dominant_frequency(ds.radians[i][:, hips], dt, (0.3, 3.0))[0] for i in (0, 1)
+    ]
+    assert m["reference"]["walking_stride_period_s"]["mean"] == pytest.approx(np.mean(walk_periods))
+    assert 0.8 < np.mean(walk_periods) < 1.6  # a human walking stride
+    post = [ds.channels.index(c) for c in generation.POSTURE_CHANNELS]
+    p_walk = ds.radians[:2][..., post].mean(axis=(0, 1))
+    p_jog = ds.radians[2:][..., post].mean(axis=(0, 1))
+    p0 = a["generated_rad"][0][:, post].mean(0)
+    frac = (p0 - p_walk) @ (p_jog - p_walk) / ((p_jog - p_walk) @ (p_jog - p_walk))
+    assert m["steps"][0]["fraction_walk_to_jog"] == pytest.approx(frac)
+    assert [s["alpha"] for s in m["steps"]] == [0.0, 0.5, 1.0]
+    # the knees bend more jogging than walking
+    assert p_jog[:2].mean() > p_walk[:2].mean()
+    with pytest.raises(ValueError, match="not a walking sequence"):
+        generation.run_generation(
+            ds, model, 2, movement, threshold=0.05, n_steps=3, dt=dt, band_hz=(0.3, 3.0)
+        )
+
+
+# ---------------------------------------------------------------------------- calibration
+
+
+def test_calibration_ranks_protocols_by_the_papers_dmp_row(mirror):
+    folder = mirror / "subjects"
+    trials = {
+        "walking": ("35_01", folder / "35/35.asf", folder / "35/35_01.amc", None),
+        "kicking": ("74_03", folder / "74/74.asf", folder / "74/74_03.amc", None),
+    }
+    cands = [
+        {"segmentation": "window", "window_frames": 210},
+        {"segmentation": "resample"},
+        {"segmentation": "window", "window_frames": 100000},  # longer than any trial
+    ]
+    small = DMPSettings()
+    res = calibration.calibrate_segmentation(
+        trials, cands, small, frames=70, variance_threshold=1e-10
+    )
+    paper_dmp = {"walking": 5.6e-4, "kicking": 20e-4}  # Table I, typed from the paper
+    dists = []
+    for cand, r in zip(cands[:2], res["candidates"][:2]):
+        logs = []
+        for movement, (trial, asf, amc, _) in trials.items():
+            frames_rad, channels = load_trial_radians(asf, amc, None)
+            seg = segment_trial(
+                frames_rad,
+                SegmentationSettings(
+                    frames=70,
+                    segmentation=cand["segmentation"],
+                    window_frames=cand.get("window_frames", 70),
+                    start_frame=0,
+                ),
+            )[0]
+            keep = [
+                j
+                for j, c in enumerate(channels)
+                if not c.startswith("root.") and seg[:, j].var() >= 1e-10
+            ]
+            x = seg[:, keep]
+            mse = ((ref.dmp_reproduction(x) - x) ** 2).mean()
+            e = r["errors"][movement]
+            assert e["trial"] == trial and e["mse"] == pytest.approx(mse, rel=1e-3)
+            assert e["ratio"] == pytest.approx(mse / paper_dmp[movement], rel=1e-3)
+            logs.append(abs(math.log10(mse / paper_dmp[movement])))
+        assert r["mean_abs_log10_ratio"] == pytest.approx(np.mean(logs), abs=1e-3)
+        dists.append(np.mean(logs))
+    too_long = res["candidates"][2]
+    assert too_long["mean_abs_log10_ratio"] is None and too_long["errors"]["walking"]["mse"] is None
+    assert res["closest"] == cands[int(np.argmin(dists))]
+    assert res["candidates"][0]["label"] == "window 210 frames"
+    assert res["candidates"][1]["label"] == "resample"
+    md = calibration.calibration_markdown(res, {"segmentation": "window"})
+    assert "too short" in md and "(closest)" in md and md.count("(closest)") == 1
+
+
+# ---------------------------------------------------------------------------- goal change
+
+
+def test_top_variance_units_by_hand():
+    rng = np.random.default_rng(0)
+    latent = rng.normal(size=(50, 5)) * np.array([0.5, 0.1, 2.0, 0.05, 1.0])
+    assert goal_change.top_variance_units(latent) == [2, 4]
+    assert goal_change.top_variance_units(latent, 3) == [2, 4, 0]
+    assert goal_change.top_variance_units(latent[None]) == [2, 4]
+
+
+def test_goal_change_on_a_real_punch_shifts_the_two_largest_variance_units(mirror):
+    from aedmp.data.preprocess import build_dataset
+
+    folder = mirror / "subjects" / "143"
+    ds = build_dataset(
+        "punching",
+        [("143_23", folder / "143.asf", folder / "143_23.amc")],
+        SegmentationSettings(),
+        variance_threshold=1e-10,
+    )
+    model = model_on(ds.sequences, 5)
+    summary, arrays = goal_change.run_goal_change(
+        model, ds.sequences[0], 0, [-0.1, 0.0, 0.1], to_radians=ds.to_radians, dt_joint=1 / 120
+    )
+    var = ref.encode(state_of(model.autoencoder), ds.sequences[0], P).var(axis=0)
+    order = sorted(range(5), key=lambda k: -var[k])
+    assert summary["units"] == order[:2]
+    assert var[order[1]] > var[order[2]]  # the choice is not a tie
+    moved = arrays["goals"] - arrays["demo_latent"][-1]
+    np.testing.assert_allclose(moved[:, order[:2]], arrays["offset_grid"], atol=1e-12)
+    np.testing.assert_allclose(moved[:, order[2:]], 0.0, atol=1e-12)
+    np.testing.assert_allclose(summary["latent_variance"], var, rtol=1e-8)
