@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import time
 from pathlib import Path
 
 import numpy as np
@@ -126,12 +125,12 @@ def test_channel_layout_default_and_invalid_orders(skeleton35) -> None:
         channel_layout(skeleton35, ["root", *skeleton35.dof_bones, "lhipjoint"])
 
 
-def test_parse_time_of_a_long_trial(mirror: Path, skeletons) -> None:
-    path = mirror / "subjects/49/49_18.amc"  # 1102 frames
-    start = time.perf_counter()
-    motion = parse_amc(path, skeletons["49"])
-    assert time.perf_counter() - start < 0.5
-    assert motion.n_frames == 1102
+def test_a_long_trial_parses_whole(mirror: Path, skeletons) -> None:
+    # Its parse time is a benchmark (benchmarks/bench_amc_parse.py), not a test: a wall-clock
+    # bound fails on a loaded machine and proves nothing about correctness.
+    motion = parse_amc(mirror / "subjects/49/49_18.amc", skeletons["49"])
+    assert motion.n_frames == 1102 and motion.frames.shape == (1102, 62)
+    assert np.isfinite(motion.frames).all()
 
 
 def test_line_endings_and_unit_keywords(amc35_text: str, skeleton35) -> None:

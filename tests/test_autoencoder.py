@@ -183,7 +183,13 @@ def test_train_forward_applies_masking_eval_forward_does_not():
     torch.testing.assert_close(z, ref, rtol=0, atol=0)
     assert not torch.allclose(z, model.decode(model.encode(x)))
     model.eval()
-    torch.testing.assert_close(model(x), model(x), rtol=0, atol=0)
+    # eval: no noise (deterministic, not the masked output) and W_1 scaled by (1 - p), by hand
+    w, b = [p.detach() for p in model.weights], [p.detach() for p in model.encoder_biases]
+    expected = manual_decode(
+        manual_encode(x, w, b, first_scale=0.7), w, [p.detach() for p in model.decoder_biases]
+    )
+    torch.testing.assert_close(model(x, torch.Generator().manual_seed(5)), expected)
+    assert not torch.allclose(model(x), z)
 
 
 def test_invalid_masking_p_rejected():

@@ -291,7 +291,11 @@ def test_amc_export_round_trips(walk35, tmp_path):
 def test_cli_export_amc(walk35, mirror, tmp_path):
     from aedmp.cli import main
     from aedmp.data.preprocess import SegmentationSettings, build_dataset, save_dataset
-    from aedmp.models.training import save_checkpoint, train_autoencoder_run
+    from aedmp.models.training import (
+        autoencoder_from_checkpoint,
+        save_checkpoint,
+        train_autoencoder_run,
+    )
 
     skeleton, _ = walk35
     asf = mirror / "subjects/35/35.asf"
@@ -325,13 +329,26 @@ def test_cli_export_amc(walk35, mirror, tmp_path):
     ]
     assert main(args + ["--unit", "1", "--level", "0.5"]) == 0
     back = parse_amc(out, skeleton)
-    frames, _ = amc_export.model_trial_motion(ckpt, ds, "35_02", unit=1, level=0.5)
-    np.testing.assert_allclose(back.radians(), frames, atol=np.deg2rad(1e-4))
+    # the expectation by hand: the trial's sequence encoded (eval mode), unit 1 set to 0.5,
+    # decoded, mapped to radians, in the 62-channel frames of the trial (root and dropped
+    # channels from the data)
+    ae = autoencoder_from_checkpoint(ckpt)
     idx = ds.sequences_of("35_02")[0]
-    root = [ds.all_channels.index(c) for c in ds.all_channels if c.startswith("root.")]
-    np.testing.assert_allclose(back.radians()[:, root], ds.full_radians[idx][:, root], atol=1e-5)
+    with torch.no_grad():
+        y = ae.encode(torch.as_tensor(ds.sequences[idx]))
+        y[:, 1] = 0.5
+        z = ae.decode(y).numpy()
+    cols = [ds.all_channels.index(c) for c in ds.channels]
+    got = back.radians()
+    ch = list(back.channels)
+    got_cols = [ch.index(c) for c in ds.channels]
+    np.testing.assert_allclose(got[:, got_cols], z * ds.scale + ds.offset, atol=np.deg2rad(1e-4))
+    root = [ch.index(c) for c in ds.all_channels if c.startswith("root.")]
+    root_ds = [ds.all_channels.index(c) for c in ds.all_channels if c.startswith("root.")]
+    np.testing.assert_allclose(got[:, root], ds.full_radians[idx][:, root_ds], atol=1e-5)
+    assert len(cols) == 50 and back.n_frames == 20
     plain, _ = amc_export.model_trial_motion(ckpt, ds, "35_02")
-    assert not np.allclose(plain, frames)  # the unit changes the motion
+    assert not np.allclose(plain[:, cols], got[:, got_cols], atol=1e-3)  # the unit changes it
     assert main(args + ["--source-rate"]) == 0 and parse_amc(out, skeleton).n_frames == 60
     bad = [a if a != "35_02" else "35_99" for a in args[:-1]] + [str(tmp_path / "x.amc")]
     assert main(bad) == 2
@@ -355,7 +372,9 @@ def test_goal_change_end_points_move_with_the_offset():
     )
     assert arrays["rollouts"].shape == (9, 25, 3) and arrays["goals"].shape == (9, 3)
     units = summary["units"]
-    assert units == goal_change.top_variance_units(arrays["demo_latent"])
+    var = ((arrays["demo_latent"] - arrays["demo_latent"].mean(0)) ** 2).mean(0)
+    assert units == sorted(range(3), key=lambda k: -var[k])[:2]  # the two largest, by hand
+    assert min(var[units]) > max(np.delete(var, units))
     h = summary["expected_shift_ratio"]
     assert 0.999 < h <= 1.0
     zero = 4  # (0, 0) in the 3 x 3 grid
