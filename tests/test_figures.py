@@ -408,33 +408,164 @@ def fake_outputs(tmp_path_factory, stick, mirror):
     return root
 
 
-@pytest.mark.parametrize("name", ["fig7", "fig8", "fig9", "fig10", "fig11"])
-def test_figure_steps_on_fake_experiment_outputs(fake_outputs, name):
+def run_figure_step(monkeypatch, name, inputs, params, out_dir):
+    """Run a figure step and return the figure it saved (the step's own drawing code, with
+    ``_save`` recording the figure beside writing it)."""
     from aedmp.steps import figures as steps
 
-    r = fake_outputs
-    inputs = {
+    drawn = []
+    real_save = steps._save
+
+    def recording_save(job, fig, dpi):
+        drawn.append(fig)
+        real_save(job, fig, dpi)
+
+    monkeypatch.setattr(steps, "_save", recording_save)
+    out = {"png": str(out_dir / f"{name}.png"), "pdf": str(out_dir / f"{name}.pdf")}
+    getattr(steps, name)(_job(inputs, out, {**params, "dpi": 50}))
+    assert len(drawn) == 1
+    with Image.open(out["png"]) as im:
+        assert im.format == "PNG"
+    return drawn[0]
+
+
+FIG_PARAMS = {
+    "fig7": {"active_threshold": 0.1},
+    "fig8": {"frame_step": 6, "include_alpha0": False, "view": "side"},
+    "fig9": {"cases": ["right_leg", "left_arm"], "view": "oblique"},
+    "fig10": {
+        "channels": ["rfemur.rx", "rtibia.rx"],
+        "labels": ["right hip pitch", "right knee pitch"],
+        "sequence": 0,
+    },
+    "fig11": {"goals_shown": "cross"},
+}
+
+
+def fig10_lines(fig):
+    """Per panel: (demonstration, truth of the missing section, fill) lines by style."""
+    out = []
+    for ax in [a for a in fig.axes if a.lines]:
+        red = [ln for ln in ax.lines if ln.get_color() == style.TRUTH_COLOR]
+        blue = [ln for ln in ax.lines if ln.get_color() == style.PREDICTION_COLOR]
+        (demo,) = [ln for ln in red if ln.get_linestyle() == "-"]
+        (missing,) = [ln for ln in red if ln.get_linestyle() == ":"]
+        (fill,) = blue
+        out.append((demo, missing, fill))
+    return out
+
+
+def check_fig10(fig, z, params):
+    """Fig 10 plots, per channel, the observed truth (solid red), the missing truth (dotted
+    red) and the fill (blue) of the configured sequence, in degrees; the fill is not the truth."""
+    channels = [str(c) for c in z["channels"]]
+    s, n = int(params["sequence"]), int(z["n_observed"])
+    panels = fig10_lines(fig)
+    assert len(panels) == len(params["channels"])
+    for (demo, missing, fill), c in zip(panels, params["channels"]):
+        j = channels.index(c)
+        truth = np.rad2deg(z["truth_rad"][s][:, j])
+        filled = np.rad2deg(z["filled_rad"][s][:, j])
+        np.testing.assert_allclose(demo.get_xydata(), np.c_[np.arange(n), truth[:n]])
+        np.testing.assert_allclose(missing.get_ydata(), truth[n - 1 :])
+        np.testing.assert_allclose(fill.get_xdata(), np.arange(n - 1, len(truth)))
+        np.testing.assert_allclose(fill.get_ydata(), filled[n - 1 :])
+        assert not np.allclose(fill.get_ydata()[1:], truth[n:]), "Fig 10 draws the truth as fill"
+
+
+def check_fig11(fig, z, params):
+    """Fig 11 plots the rollouts and the demonstration in the plane of the npz's two units."""
+    units = [int(u) for u in z["units"]]
+    shown = pf.goal_selection(z["offset_grid"], params["goals_shown"])
+    ax = fig.axes[0]
+    dashed = [ln for ln in ax.lines if ln.get_linestyle() == "--"]
+    assert len(dashed) == len(shown)
+    for ln, g in zip(dashed, shown):
+        np.testing.assert_allclose(ln.get_xydata(), z["rollouts"][g][:, units])
+    demo = [ln for ln in ax.lines if ln.get_label() == "demonstration"]
+    np.testing.assert_allclose(demo[0].get_xydata(), z["demo_latent"][:, units])
+
+
+def check_fig7(fig, z, params):
+    """Fig 7: one panel per unit kind, each unit's walking (red) and jogging (blue) latents."""
+    kinds = pf.pick_unit_kinds(
+        [str(c) for c in z["unit_classes"]], z["activity_walking"], z["activity_jogging"]
+    )
+    axes = [a for a in fig.axes if a.get_visible() and a.lines]
+    assert len(axes) == len(kinds) == 3
+    for ax, (unit, _) in zip(axes, kinds):
+        red = [ln for ln in ax.lines if ln.get_color() == style.TRUTH_COLOR]
+        blue = [ln for ln in ax.lines if ln.get_color() == style.PREDICTION_COLOR]
+        np.testing.assert_allclose([ln.get_ydata() for ln in red], z["latent_walking"][..., unit])
+        np.testing.assert_allclose([ln.get_ydata() for ln in blue], z["latent_jogging"][..., unit])
+        assert f"unit {unit + 1}" in ax.get_title()
+
+
+CHECKS = {"fig7": check_fig7, "fig10": check_fig10, "fig11": check_fig11}
+
+
+def fake_inputs(r, name):
+    return {
         "fig7": {"generation": r / "generation.npz"},
         "fig8": {"generation": r / "generation.npz", "status": r / "status.json"},
         "fig9": {"imputation": r / "imputation_steps.npz", "status": r / "status.json"},
         "fig10": {"missing_section": r / "missing_section.npz"},
         "fig11": {"goal_change": r / "goal_change.npz"},
     }[name]
-    params = {
-        "fig7": {"active_threshold": 0.1},
-        "fig8": {"frame_step": 6, "include_alpha0": False, "view": "side"},
-        "fig9": {"cases": ["right_leg", "left_arm"], "view": "oblique"},
-        "fig10": {
-            "channels": ["rfemur.rx", "rtibia.rx"],
-            "labels": ["right hip pitch", "right knee pitch"],
-            "sequence": 0,
-        },
-        "fig11": {"goals_shown": "cross"},
-    }[name]
-    out = {"png": str(r / f"{name}.png"), "pdf": str(r / f"{name}.pdf")}
-    getattr(steps, name)(_job(inputs, out, {**params, "dpi": 50}))
-    with Image.open(out["png"]) as im:
-        assert im.size[0] > 100
+
+
+@pytest.mark.parametrize("name", ["fig7", "fig10", "fig11"])
+def test_figure_steps_plot_their_inputs_data(fake_outputs, name, monkeypatch):
+    inputs = fake_inputs(fake_outputs, name)
+    fig = run_figure_step(monkeypatch, name, inputs, FIG_PARAMS[name], fake_outputs)
+    assert_labelled(fig)
+    CHECKS[name](fig, _npz_dict(next(iter(inputs.values()))), FIG_PARAMS[name])
+
+
+def test_fig9_step_draws_truth_and_reconstruction_of_the_missing_limb(fake_outputs, monkeypatch):
+    inputs = fake_inputs(fake_outputs, "fig9")
+    fig = run_figure_step(monkeypatch, "fig9", inputs, FIG_PARAMS["fig9"], fake_outputs)
+    assert_labelled(fig)
+    z = _npz_dict(inputs["imputation"])
+    red = [ln for ax in fig.axes for ln in ax.lines if ln.get_color() == style.MISSING_COLOR]
+    assert {ln.get_linestyle() for ln in red} == {"--", "-"}
+    # the reconstruction differs from the truth, so the two red line sets differ
+    dashed = np.concatenate([ln.get_xydata() for ln in red if ln.get_linestyle() == "--"])
+    solid = np.concatenate([ln.get_xydata() for ln in red if ln.get_linestyle() == "-"])
+    assert dashed.shape == solid.shape and not np.allclose(dashed, solid)
+    assert z["right_leg_steps_full_rad"].shape[0] == 5
+
+
+def test_fig8_step_draws_every_sequence_as_a_filmstrip(fake_outputs, monkeypatch):
+    inputs = fake_inputs(fake_outputs, "fig8")
+    fig = run_figure_step(monkeypatch, "fig8", inputs, FIG_PARAMS["fig8"], fake_outputs)
+    assert_labelled(fig)
+    strips = [ax for ax in fig.axes if ax.lines]
+    # jogging, walking, the generated steps alpha > 0 (include_alpha0: false)
+    assert [ax.get_title(loc="left").split(" (")[0] for ax in strips[:2]] == ["jogging", "walking"]
+    assert len(strips) == 2 + 2
+    assert all(len(ax.lines) == 30 * 2 for ax in strips)  # 12 frames every 6: 2 poses of 30 bones
+
+
+def test_fig10_step_fails_if_it_plots_the_truth_as_the_fill(fake_outputs, monkeypatch, tmp_path):
+    # The check above is not vacuous: on a file whose fill is the truth it fails.
+    z = _npz_dict(fake_outputs / "missing_section.npz")
+    z["filled_rad"] = z["truth_rad"].copy()
+    np.savez(tmp_path / "ms.npz", **z)
+    fig = run_figure_step(
+        monkeypatch,
+        "fig10",
+        {"missing_section": tmp_path / "ms.npz"},
+        FIG_PARAMS["fig10"],
+        tmp_path,
+    )
+    with pytest.raises(AssertionError, match="draws the truth"):
+        check_fig10(fig, z, FIG_PARAMS["fig10"])
+
+
+def _npz_dict(path):
+    with np.load(path, allow_pickle=False) as z:
+        return {k: z[k] for k in z.files}
 
 
 @pytest.mark.parametrize(
