@@ -26,6 +26,7 @@ NOT_IMPORTED = {
     "snakemake-executor-plugin-slurm": "the executor of profiles/slurm",
     "pytransform3d": "movement_primitives.dmp imports it without declaring it",
     "ruff": "make lint",
+    "cosmic-ray": "benchmarks/mutation.sh (mutation score of the science code)",
 }
 
 
