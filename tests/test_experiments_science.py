@@ -195,6 +195,19 @@ def test_fill_keeps_the_observed_frames_and_the_error_is_over_the_filled_ones(mi
     assert m["aedmp"]["seed_spread"] == pytest.approx(np.std(per_seed, ddof=1))
     assert m["n_observed"] == 10 and m["n_filled"] == 60 and m["method"] == "nearest_shifted"
     assert m["aedmp"]["mse"] == m["aedmp_variants"]["nearest_shifted"]["mse"]
+    # the seam: the first filled frame against the last observed one, by hand
+    seam = [
+        np.abs(fill[n] - test.radians[0, n - 1]).mean()
+        if s == "0"
+        else m["aedmp_per_seed"][s]["nearest_shifted"]["seam_jump_rad_mean"]
+        for s in ("0", "3")
+    ]
+    assert m["aedmp_per_seed"]["0"]["nearest_shifted"]["seam_jump_rad_mean"] == pytest.approx(
+        seam[0], rel=1e-4
+    )
+    assert m["aedmp"]["seam_jump_rad_mean"] == pytest.approx(np.mean(seam), rel=1e-4)
+    hold_seam = m["baselines"]["hold_last_pose"]["seam_jump_rad_mean"]
+    assert hold_seam == pytest.approx(0.0, abs=1e-12)  # holding the pose does not jump
 
 
 def test_missing_section_baselines_by_hand(missing):
@@ -388,6 +401,22 @@ def test_calibration_ranks_protocols_by_the_papers_dmp_row(mirror):
 
 
 # ---------------------------------------------------------------------------- goal change
+
+
+def test_pca_and_export_reject_what_they_cannot_use(walking_dataset):
+    from aedmp.experiments import amc_export
+    from aedmp.models.pca import PCA
+
+    with pytest.raises(ValueError, match="expects"):
+        PCA(2).fit(np.zeros((3, 4, 5)))
+    ckpt = {
+        "kind": "autoencoder",
+        "state_dict": autoencoder(0).state_dict(),
+        "init": {"n_inputs": 50, "hidden": [36, 20, 5], "masking_p": P},
+    }
+    for unit in (5, 6, -1):
+        with pytest.raises(ValueError, match="outside the 5 latent units"):
+            amc_export.model_trial_motion(ckpt, walking_dataset, "35_01", unit=unit, level=0.5)
 
 
 def test_top_variance_units_by_hand():
