@@ -152,12 +152,12 @@ def test_killed_training_job_leaves_nothing_and_rerun_matches(tmp_path, mirror):
         stderr=subprocess.DEVNULL,
         start_new_session=True,
     )
-    log = wd / "logs/training/ae_walking_seed0.log"
+    log = wd / "logs/training/ae_walking.log"
     deadline = time.time() + 300
     while (
         time.time() < deadline
         and proc.poll() is None
-        and not (log.exists() and "pretrain epoch" in log.read_text())
+        and not (log.exists() and "pretrain seed 0 epoch" in log.read_text())
     ):
         time.sleep(0.2)
     assert proc.poll() is None, f"snakemake exited early ({proc.returncode})"

@@ -33,6 +33,7 @@ from workflow_support import copy_workflow, run_snakemake
 pytestmark = [pytest.mark.slurm, pytest.mark.e2e]
 
 JOBS_BEFORE_GROUPING = 103  # SLURM jobs of the ci-config run without job groups (issue 13)
+LOCAL_JOB = re.compile(r"^(?:local)?(?:rule|checkpoint) (?!all:)\w+:", re.M)  # a local job
 
 SUBMITTED = re.compile(
     r"Job (\S+) has been submitted with SLURM jobid (\d+) \(log: (\S+)\)\.", re.M
@@ -89,7 +90,7 @@ def slurm_run(tmp_path_factory, mirror, slurm, ci_local_run):
         wd,
         *slurm_args(root / "slurm-logs"),
         mirror=mirror,
-        timeout=900,
+        timeout=2400,
         extra_env=slurm_env(slurm),
     )
     wall = time.monotonic() - start
@@ -99,7 +100,9 @@ def slurm_run(tmp_path_factory, mirror, slurm, ci_local_run):
         "slurm_s": round(wall, 1),
         "ratio": round(wall / ci_local_run.wall_s, 2),
         "slurm_jobs": len(submitted),
-        "slurm_jobs_before_grouping": JOBS_BEFORE_GROUPING,
+        # every job of the same DAG, as the local run ran them (one SLURM job each ungrouped)
+        "jobs_without_groups": len(LOCAL_JOB.findall(ci_local_run.output.read_text())),
+        "slurm_jobs_before_grouping_issue13": JOBS_BEFORE_GROUPING,
     }
     (root / "timing.json").write_text(json.dumps(timing, indent=2) + "\n")
     print(f"\nSLURM vs local ({root / 'timing.json'}): {timing}")
@@ -132,7 +135,10 @@ def test_every_job_went_through_sbatch(slurm_run, slurm, ci_local_run):
 
 
 def test_groups_submit_at_most_a_third_of_the_jobs(slurm_run):
-    assert slurm_run["timing"]["slurm_jobs"] <= JOBS_BEFORE_GROUPING / 3, slurm_run["timing"]
+    # The DAG has grown since the issue's 103 jobs (the reading, generalisation and VAE-DMP
+    # stages): the third is of the jobs the same DAG has without groups.
+    timing = slurm_run["timing"]
+    assert timing["slurm_jobs"] <= timing["jobs_without_groups"] / 3, timing
 
 
 def result_files(wd: Path) -> list[Path]:
@@ -160,7 +166,7 @@ def test_scancelled_job_is_resubmitted_and_the_rerun_matches(slurm_run, slurm, m
     cfg = yaml.safe_load(ci.read_text())
     cfg["training"]["pretrain_epochs"] = 3000  # long enough that scancel lands mid-way
     ci.write_text(yaml.safe_dump(cfg))
-    log = wd / "logs/training/ae_walking_seed0.log"
+    log = wd / "logs/training/ae_walking.log"
     log.unlink()
     env = {
         **os.environ,
@@ -181,7 +187,7 @@ def test_scancelled_job_is_resubmitted_and_the_rerun_matches(slurm_run, slurm, m
     try:
         deadline = time.monotonic() + 300
         while time.monotonic() < deadline and proc.poll() is None:
-            if log.exists() and "pretrain epoch" in log.read_text():
+            if log.exists() and "pretrain seed 0 epoch" in log.read_text():
                 break
             time.sleep(0.2)
         assert proc.poll() is None, f"snakemake ended early:\n{proc.stdout.read()[-3000:]}"
