@@ -92,7 +92,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from aedmp.data.preprocess import Dataset, Normaliser
+from aedmp.data.preprocess import Dataset, Normaliser, take_sequences
 from aedmp.dmp import DMPSettings
 from aedmp.experiments.metrics import mean_squared_jerk
 from aedmp.models.dmp_layer import LatentDMPLayer
@@ -628,13 +628,11 @@ class PlausibilityReference:
 
 def fold_test_set(full: Dataset, fold: Dataset, trial: str) -> Dataset:
     """The held-out trial's sequences of ``full`` in the fold's normalisation."""
-    from aedmp.experiments.imputation import subset_dataset
-
     if trial in fold.sequence_trials:
         raise ValueError(f"fold {fold.name!r} trains on its held-out trial {trial}")
     normaliser = Normaliser()
     normaliser.offset_, normaliser.scale_ = fold.offset, fold.scale
-    return subset_dataset(
+    return take_sequences(
         full,
         full.sequences_of(trial),
         f"{full.name}_heldout_{trial}",
