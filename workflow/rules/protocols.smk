@@ -35,8 +35,6 @@ rule evaluate_reading:
 
 
 rule table1_protocols:
-    group:
-        "report"
     input:
         results=protocol_results,
         code=step_code("table1_protocols"),
@@ -84,8 +82,6 @@ rule capacity:
 
 
 rule fig_protocols:
-    group:
-        "report"
     input:
         summary="results/metrics/table1_protocols.json",
         code=step_code("fig_protocols"),
