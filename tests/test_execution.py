@@ -116,12 +116,9 @@ def test_changing_a_source_module_reruns_the_rules_that_use_it(ci_runs, mirror):
     finally:
         module.write_text(original)
     assert jobs.get("baseline_pca_dmp", 0) >= 1
-    assert not {
-        "download_trial",
-        "preprocess_dataset",
-        "pretrain_autoencoder",
-        "baseline_dmp",
-    } & set(jobs)
+    # Code inputs are per step module (aedmp.config_support.step_sources): baseline_dmp shares
+    # steps/baselines.py with PCA-DMP, so it reruns too; the stages that import no PCA do not.
+    assert not {"download_trial", "preprocess_dataset", "pretrain_autoencoder"} & set(jobs)
 
 
 def _snakemake_cmd(*args: str) -> list[str]:
@@ -131,7 +128,8 @@ def _snakemake_cmd(*args: str) -> list[str]:
 def test_killed_training_job_leaves_nothing_and_rerun_matches(tmp_path, mirror):
     wd = copy_workflow(tmp_path / "wf")
     target = "results/metrics/noninteg/walking_seed0.json"
-    checkpoint = wd / "results/models/walking/ae_seed0.pt"
+    # Table I's reading (one_sequence): walking's models are trained on its evaluation trial.
+    checkpoint = wd / "results/models/walking__one_sequence/ae_seed0.pt"
     run_snakemake(wd, *CI, "results/data/walking.npz", mirror=mirror)
     # Long enough pre-training that the kill lands mid-way.
     set_config(wd, "training", "pretrain_epochs", 4000)
@@ -152,7 +150,7 @@ def test_killed_training_job_leaves_nothing_and_rerun_matches(tmp_path, mirror):
         stderr=subprocess.DEVNULL,
         start_new_session=True,
     )
-    log = wd / "logs/training/ae_walking.log"
+    log = wd / "logs/training/ae_walking__one_sequence.log"
     deadline = time.time() + 300
     while (
         time.time() < deadline

@@ -98,7 +98,7 @@ def test_every_reading_fills_every_cell_the_data_allows(ci_runs):
     rows = _csv(wd / "results/tables/table1_protocols.csv")
     cells = {(r["protocol"], r["movement"], r["model"]) for r in rows}
     movements = ("walking", "balance", "kicking", "punching")  # tai chi: not in the mirror
-    models = ("aedmp", "aedmp_nolambda", "noninteg", "dmp", "pca_dmp")
+    models = ("aedmp", "aedmp_nolambda", "noninteg", "dmp", "pca_dmp", "vaedmp")
     readings = ("per_movement", "walking_model", "one_sequence")
     assert cells == {(p, mv, m) for p in readings for mv in movements for m in models}
     for r in rows:

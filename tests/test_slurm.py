@@ -166,7 +166,8 @@ def test_scancelled_job_is_resubmitted_and_the_rerun_matches(slurm_run, slurm, m
     cfg = yaml.safe_load(ci.read_text())
     cfg["training"]["pretrain_epochs"] = 3000  # long enough that scancel lands mid-way
     ci.write_text(yaml.safe_dump(cfg))
-    log = wd / "logs/training/ae_walking.log"
+    # Table I's reading (one_sequence): walking's models are trained on its evaluation trial.
+    log = wd / "logs/training/ae_walking__one_sequence.log"
     log.unlink()
     env = {
         **os.environ,
