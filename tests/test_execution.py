@@ -155,7 +155,7 @@ def test_killed_training_job_leaves_nothing_and_rerun_matches(tmp_path, mirror):
     while (
         time.time() < deadline
         and proc.poll() is None
-        and not (log.exists() and "pretrain seed 0 epoch" in log.read_text())
+        and not (log.exists() and "epoch 1/" in log.read_text())
     ):
         time.sleep(0.2)
     assert proc.poll() is None, f"snakemake exited early ({proc.returncode})"

@@ -188,7 +188,7 @@ def test_scancelled_job_is_resubmitted_and_the_rerun_matches(slurm_run, slurm, m
     try:
         deadline = time.monotonic() + 300
         while time.monotonic() < deadline and proc.poll() is None:
-            if log.exists() and "pretrain seed 0 epoch" in log.read_text():
+            if log.exists() and "epoch 1/" in log.read_text():
                 break
             time.sleep(0.2)
         assert proc.poll() is None, f"snakemake ended early:\n{proc.stdout.read()[-3000:]}"
