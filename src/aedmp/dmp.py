@@ -537,6 +537,41 @@ def _rollout_coefficients(
     return coefficients
 
 
+def rollout_coefficients(
+    n_steps: int,
+    dt: float,
+    tau: float,
+    *,
+    alpha_z: float,
+    beta_z: float,
+    alpha_s: float,
+    centres: Tensor,
+    widths: Tensor,
+    forcing: ForcingForm = "paper",
+    substeps: int = DEFAULT_SUBSTEPS,
+    dtype: torch.dtype = torch.float64,
+    device: torch.device | str | None = None,
+) -> Tensor:
+    """The rollout as a linear map, shape ``(n_steps, 3 + K)``: every rollout of
+    :func:`rollout` is ``y = C[:, 0] y0 + C[:, 1] v0 + C[:, 2] g + C[:, 3:] @ (a w)``
+    (``a`` the amplitude of the ``"standard"`` form, 1 for ``"paper"``); the columns are
+    the RK4 responses at the frames to a unit start, start velocity, goal and kernel weight.
+    """
+    coefficients = _rollout_coefficients(
+        int(n_steps),
+        float(dt),
+        float(tau),
+        float(alpha_z),
+        float(beta_z),
+        float(alpha_s),
+        tuple(float(c) for c in centres.detach().cpu().tolist()),
+        tuple(float(s) for s in widths.detach().cpu().tolist()),
+        forcing,
+        int(substeps),
+    )
+    return torch.tensor(coefficients, dtype=dtype, device=device)
+
+
 def rollout(
     w: Tensor,
     y0: Tensor,
@@ -595,19 +630,20 @@ def rollout(
         widths = kernel_widths(centres, DEFAULT_KERNEL_OVERLAP)
     if centres.shape[-1] != n_kernels or widths.shape[-1] != n_kernels:
         raise ValueError(f"weights have {n_kernels} kernels, centres/widths {centres.shape[-1]}")
-    coefficients = _rollout_coefficients(
-        int(n_steps),
-        float(dt),
-        float(tau),
-        float(alpha_z),
-        float(beta_z),
-        float(alpha_s),
-        tuple(float(c) for c in centres.detach().cpu().tolist()),
-        tuple(float(s) for s in widths.detach().cpu().tolist()),
-        forcing,
-        int(substeps),
+    coefficients = rollout_coefficients(
+        n_steps,
+        dt,
+        tau,
+        alpha_z=alpha_z,
+        beta_z=beta_z,
+        alpha_s=alpha_s,
+        centres=centres,
+        widths=widths,
+        forcing=forcing,
+        substeps=substeps,
+        dtype=w.dtype,
+        device=w.device,
     )
-    coefficients = torch.tensor(coefficients, dtype=w.dtype, device=w.device)  # (T, 3 + K)
     amplitude = forcing_amplitude(goal, y0, forcing, amplitude_floor)
     if amplitude is not None:
         w = w * amplitude[..., None]

@@ -117,11 +117,11 @@ def reference_input(wildcards):
 
 
 def model_inputs(wildcards):
-    d, s, t = wildcards.dataset, wildcards.seed, trained_on(wildcards.dataset)
-    files = {"data": evaluated_data(wildcards), "autoencoder": f"results/models/{t}/ae_seed{s}.pt",
+    t = trained_on(wildcards.dataset)
+    files = {"data": evaluated_data(wildcards), "autoencoders": [f"results/models/{t}/ae_seed{s}.pt" for s in SEEDS],
              **reference_input(wildcards)}
     if wildcards.model != "noninteg":
-        files["model"] = f"results/models/{t}/{wildcards.model}_seed{s}.pt"
+        files["models"] = [f"results/models/{t}/{wildcards.model}_seed{s}.pt" for s in SEEDS]
     return files
 
 

@@ -1,4 +1,4 @@
-# Stage 6: Table I. Each learned model is evaluated per seed on the dataset's evaluation
+# Stage 6: Table I. Each learned model is evaluated, every seed, on the dataset's evaluation
 # trial; seeds are aggregated; the table puts the paper's value beside ours.
 
 LEARNED_MODELS = ["aedmp", "aedmp_nolambda", "noninteg"]
@@ -6,47 +6,29 @@ TABLE1_MODELS = ["aedmp", "noninteg", "dmp", "pca_dmp"]
 
 
 rule evaluate_learned_model:
+    """Every seed of one learned model on one dataset, then their aggregate: one job (the
+    seeds share the data and the imports, which cost more than the evaluation itself)."""
     group:
         "evaluation"
     input:
         unpack(model_inputs),
         code=step_code("evaluate_learned_model"),
     output:
-        metrics="results/metrics/{model}/{dataset}_seed{seed}.json",
-        predictions="results/predictions/{model}/{dataset}_seed{seed}.npz",
+        metrics=expand("results/metrics/{{model}}/{{dataset}}_seed{seed}.json", seed=SEEDS),
+        predictions=expand("results/predictions/{{model}}/{{dataset}}_seed{seed}.npz", seed=SEEDS),
+        summary="results/metrics/{model}/{dataset}.json",
     params:
         model=lambda w: w.model,
-        seed=lambda w: int(w.seed),
+        seeds=SEEDS,
         protocol=config["table1_protocol"],
         eval_trial=lambda w: DATASETS[w.dataset]["eval_trial"],
         dmp=DMP_SETTINGS,
     wildcard_constraints:
         model="aedmp|aedmp_nolambda|noninteg",
-        seed=r"\d+",
     conda:
         CONDA_ENV
     log:
-        "logs/evaluation/{model}_{dataset}_seed{seed}.log",
-    script:
-        "../scripts/step.py"
-
-
-rule aggregate_seeds:
-    group:
-        "evaluation"
-    input:
-        metrics=expand("results/metrics/{{model}}/{{dataset}}_seed{seed}.json", seed=SEEDS),
-        code=step_code("aggregate_seeds"),
-    output:
-        "results/metrics/{model}/{dataset}.json",
-    params:
-        seeds=SEEDS,
-    wildcard_constraints:
-        model="aedmp|aedmp_nolambda|noninteg",
-    conda:
-        CONDA_ENV
-    log:
-        "logs/evaluation/aggregate_{model}_{dataset}.log",
+        "logs/evaluation/{model}_{dataset}.log",
     script:
         "../scripts/step.py"
 

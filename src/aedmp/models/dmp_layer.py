@@ -103,3 +103,44 @@ class LatentDMPLayer(nn.Module):
             forcing=self.forcing_form,
             initial_velocity=v0,
         )
+
+    def linear_operators(self, dtype: torch.dtype = torch.float64) -> dict[str, torch.Tensor]:
+        """The layer's maps along the frame axis, as matrices for one batched training step.
+
+        Everything AE-DMP's loss reads from a latent trajectory y (…, T, k) is linear in y
+        and in the (amplitude-scaled) weights a·w (…, k, K)::
+
+            rollout ỹ = from_y @ y + from_w @ (a·w)ᵀ      (start, ẏ(0) and goal read from y)
+            f_t       = targets @ y                         (eq. 7, goal = last frame)
+            f_s       = design @ (a·w)ᵀ                     (eq. 4)
+
+        Returns ``from_y`` (T, T), ``from_w`` (T, K), ``targets`` (T, T), ``design`` (T, K):
+        the impulse responses of :meth:`rollout`, :meth:`forcing_targets` and
+        :meth:`initial_velocity` themselves, so the matrices cannot drift from them.
+        """
+        n = self.n_steps
+        frames = torch.eye(n, dtype=torch.float64)[None]  # T "channels", one impulse each
+        coefficients = dmp_core.rollout_coefficients(
+            n,
+            self.dt,
+            self.tau,
+            alpha_z=self.alpha_z,
+            beta_z=self.beta_z,
+            alpha_s=self.alpha_s,
+            centres=self.centres,
+            widths=self.widths,
+            forcing=self.forcing_form,
+        )
+        velocity = self.initial_velocity(frames)[0]  # (T,): ẏ(0) = velocity @ y
+        from_y = (
+            coefficients[:, :1] * frames[0, 0]
+            + coefficients[:, 1:2] * velocity
+            + coefficients[:, 2:3] * frames[0, -1]
+        )
+        operators = {
+            "from_y": from_y,
+            "from_w": coefficients[:, 3:],
+            "targets": self.forcing_targets(frames)[0],
+            "design": self.design.to(torch.float64),
+        }
+        return {k: v.to(dtype=dtype, device=self.design.device) for k, v in operators.items()}

@@ -14,7 +14,7 @@ import logging
 import pickle
 import random
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -25,7 +25,7 @@ from torch import nn
 from aedmp.atomic import atomic_path, require_regular_file
 from aedmp.data.errors import InputFileError
 from aedmp.models.aedmp import AEDMP
-from aedmp.models.autoencoder import TiedDenoisingAutoencoder, reconstruction_loss
+from aedmp.models.autoencoder import TiedDenoisingAutoencoder
 from aedmp.settings import (
     AutoencoderSettings,
     DMPSettings,
@@ -110,6 +110,64 @@ def _unstack_into(models: Sequence[nn.Module], params: dict) -> None:
                 value.copy_(params[name][s])
 
 
+#: Epochs between two progress lines in a training log (the first and last always appear).
+LOG_EVERY = 100
+
+
+def _reported(epoch: int, epochs: int) -> bool:
+    return epoch == 0 or epoch == epochs - 1 or (epoch + 1) % LOG_EVERY == 0
+
+
+def _stacked_autoencoder(params: dict, prefix: str = "") -> tuple[list, list, list]:
+    """The stacked (M, …) weights, encoder biases and decoder biases of a tied autoencoder
+    held under ``prefix`` in a :func:`_stack` parameter dict, layer by layer."""
+    n_layers = sum(1 for name in params if name.startswith(f"{prefix}weights."))
+    return tuple(
+        [params[f"{prefix}{kind}.{i}"] for i in range(n_layers)]
+        for kind in ("weights", "encoder_biases", "decoder_biases")
+    )
+
+
+def _encode_stacked(weights, biases, x: torch.Tensor, first_scale: float = 1.0) -> torch.Tensor:
+    """:meth:`TiedDenoisingAutoencoder.encode` of M models at once: x (M or 1, n, d) →
+    (M, n, k); ``first_scale`` multiplies W_1 where it meets the input (1 − p at test time)."""
+    h = x
+    for layer, (w, b) in enumerate(zip(weights, biases)):
+        if layer == 0 and first_scale != 1.0:
+            w = w * first_scale
+        h = torch.tanh(h @ w.transpose(1, 2) + b[:, None, :])
+    return h
+
+
+def _decode_stacked(weights, biases, y: torch.Tensor) -> torch.Tensor:
+    """:meth:`TiedDenoisingAutoencoder.decode` of M models at once: (M, n, k) → (M, n, d)."""
+    g = y
+    for w, b in zip(reversed(weights), reversed(biases)):
+        g = torch.tanh(g @ w + b[:, None, :])
+    return g
+
+
+def _histories(rows: list[torch.Tensor], names: Sequence[str], n_models: int) -> list[History]:
+    """Per-model histories from per-epoch (len(names), M) tensors of loss terms."""
+    if not rows:
+        return [History() for _ in range(n_models)]
+    values = torch.stack(rows).tolist()  # (E, terms, M): one conversion, not one per value
+    return [
+        History(
+            [
+                {"epoch": epoch, **{name: row[j][s] for j, name in enumerate(names)}}
+                for epoch, row in enumerate(values)
+            ]
+        )
+        for s in range(n_models)
+    ]
+
+
+def _report(on_epoch, rows: list[torch.Tensor], names: Sequence[str], epoch: int) -> None:
+    for s, values in enumerate(rows[-1].T.tolist()):
+        on_epoch(s, epoch, dict(zip(names, values)))
+
+
 def pretrain_autoencoders(
     models: Sequence[TiedDenoisingAutoencoder],
     frames: torch.Tensor,
@@ -127,7 +185,9 @@ def pretrain_autoencoders(
     Each model ``s`` draws its own shuffling and masking noise from ``generators[s]``, in
     the order a model trained alone draws them, and the summed loss gives each model its
     own gradient; Adam and SGD act elementwise, so every model follows the trajectory it
-    would follow alone (up to floating-point summation order in the batched products).
+    would follow alone. The models' parameters are stacked along a leading axis and the
+    layers run as batched matrix products (one product per layer for all models, so the
+    per-operation cost of a small network is paid once, not once per model).
     Minibatches of shuffled frames; the learning rate is cosine-annealed from ``lr`` to 0.
 
     Parameters
@@ -140,7 +200,8 @@ def pretrain_autoencoders(
     generators : sequence of torch.Generator
         One per model.
     on_epoch : callable, optional
-        ``on_epoch(model_index, epoch, terms)`` after every epoch.
+        ``on_epoch(model_index, epoch, terms)`` after the first, every ``LOG_EVERY``-th
+        and the last epoch (the histories hold every epoch).
 
     Returns
     -------
@@ -149,52 +210,49 @@ def pretrain_autoencoders(
     """
     for model in models:
         model.train()
-    template, params = _stack(models)
+    _, params = _stack(models)
+    weights, enc_biases, dec_biases = _stacked_autoencoder(params)
     masking_p = models[0].masking_p
     opt = make_optimizer(optimizer, params.values(), lr)
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(epochs, 1))
-
-    def batch_loss(p, target, keep):
-        z = torch.func.functional_call(template, p, (target,), {"keep": keep})
-        return reconstruction_loss(target, z)
-
-    losses = torch.func.vmap(batch_loss)
-    histories = [History() for _ in models]
     per_model = frames.ndim == 3
     if per_model and frames.shape[0] != len(models):
         raise ValueError(f"{frames.shape[0]} frame sets for {len(models)} models")
     n = frames.shape[-2]
+    model_index = torch.arange(len(models), device=frames.device)[:, None]
+    rows: list[torch.Tensor] = []
     for epoch in _progress(range(epochs), "pretrain"):
         orders = [torch.randperm(n, generator=g).to(frames.device) for g in generators]
-        totals = torch.zeros(len(models), dtype=torch.float64)
+        totals = torch.zeros(len(models), dtype=frames.dtype, device=frames.device)
         for start in range(0, n, batch_size):
-            batch = torch.stack(
-                [
-                    (frames[s] if per_model else frames)[order[start : start + batch_size]]
-                    for s, order in enumerate(orders)
-                ]
-            )
+            picked = torch.stack([order[start : start + batch_size] for order in orders])
+            batch = frames[model_index, picked] if per_model else frames[picked]  # (M, b, d)
             keep = torch.stack(
                 [
                     torch.rand(batch.shape[1:], generator=g, dtype=batch.dtype) >= masking_p
                     for g in generators
                 ]
             ).to(batch.device)
-            loss = losses(params, batch, keep)
+            z = _decode_stacked(
+                weights, dec_biases, _encode_stacked(weights, enc_biases, batch * keep)
+            )
+            loss = ((batch - z) ** 2).sum(dim=-1).mean(dim=-1)  # eq. 1, one value per model
             opt.zero_grad(set_to_none=True)
             loss.sum().backward()
             opt.step()
-            totals += loss.detach().cpu() * batch.shape[1]
+            totals += loss.detach() * batch.shape[1]
         schedule.step()
-        for s, history in enumerate(histories):
-            terms = {"reconstruction": float(totals[s]) / n}
-            history.append(epoch, terms)
-            if on_epoch:
-                on_epoch(s, epoch, terms)
+        rows.append((totals / n)[None].cpu())
+        if on_epoch and _reported(epoch, epochs):
+            _report(on_epoch, rows, ("reconstruction",), epoch)
     _unstack_into(models, params)
     for model in models:
         model.eval()
-    return histories
+    return _histories(rows, ("reconstruction",), len(models))
+
+
+#: The loss terms of eq. 9/10, in the order the batched training records them.
+AEDMP_TERMS = ("reconstruction", "forcing", "sparsity", "total")
 
 
 def finetune_aedmps(
@@ -206,60 +264,76 @@ def finetune_aedmps(
     optimizer: str = "adam",
     on_epoch: Callable[[int, int, dict], None] | None = None,
 ) -> list[History]:
-    """Joint training by eq. 9 (+ eq. 10 when η > 0) of several AE-DMPs (same architecture,
-    λ and η) on the same whole sequences (N, T, d) -- or on one set of N sequences per model,
-    (M, N, T, d) -- in one batched computation: every update
+    """Joint training by eq. 9 (+ eq. 10 when η > 0) of several AE-DMPs (same architecture;
+    each its own λ and η) on the same whole sequences (N, T, d) -- or on one set of N
+    sequences per model, (M, N, T, d) -- in one batched computation: every update
     uses the whole batch of demonstrations, as the paper ("a whole sequence batch").
 
     Eq. 9 compares x with z̃ — no corruption: the autoencoder runs as at test time (no
     masking noise, first layer scaled by 1 − p) so that the start, goal and initial
     velocity the DMP layer reads from the encoder are those it is evaluated with. So this
     stage draws nothing at random. Each model gets its own gradient and optimiser state
-    (see :func:`pretrain_autoencoders`).
+    (see :func:`pretrain_autoencoders`). The DMP layer enters through its linear maps
+    (:meth:`LatentDMPLayer.linear_operators`), the same as :meth:`AEDMP.loss_terms` to
+    rounding (tests/test_batched_training.py).
 
     Returns
     -------
     list of History
-        One per model; the models hold their trained parameters, in eval mode.
+        One per model (terms :data:`AEDMP_TERMS`, per-demonstration means); the models
+        hold their trained parameters, in eval mode.
     """
+    from aedmp.dmp import forcing_amplitude
+
     for model in models:
         model.train()
         model.autoencoder.eval()
-    template, params = _stack(models)
+    _, params = _stack(models)
+    weights, enc_biases, dec_biases = _stacked_autoencoder(params, "autoencoder.")
+    forcing_weights = params["forcing_weights"]  # (M, N, k, K)
+    layer = models[0].dmp
+    operators = layer.linear_operators(sequences.dtype)
+    scale = 1.0 - models[0].autoencoder.masking_p
+    lambdas = torch.tensor([m.lambda_forcing for m in models], dtype=sequences.dtype)
+    etas = torch.tensor([m.eta_sparse for m in models], dtype=sequences.dtype)
     opt = make_optimizer(optimizer, params.values(), lr)
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(epochs, 1))
     per_model = sequences.ndim == 4
     if per_model and sequences.shape[0] != len(models):
         raise ValueError(f"{sequences.shape[0]} sequence sets for {len(models)} models")
-    index = torch.arange(sequences.shape[-3], device=sequences.device)
+    n_demos, n_steps, d = sequences.shape[-3:]
+    x = sequences.reshape(-1, n_demos * n_steps, d)  # (M or 1, N·T, d)
+    n_models = len(models)
 
-    def model_terms(p, x):
-        outputs = torch.func.functional_call(template, p, (x, index))
-        return template.loss_terms_of(x, outputs)
+    def loss_terms() -> torch.Tensor:
+        y = _encode_stacked(weights, enc_biases, x, scale)
+        y = y.reshape(n_models, n_demos, n_steps, -1)
+        amplitude = forcing_amplitude(y[:, :, -1], y[:, :, 0], layer.forcing_form)
+        w = forcing_weights if amplitude is None else forcing_weights * amplitude[..., None]
+        w_t = w.transpose(-1, -2)  # (M, N, K, k)
+        y_rollout = operators["from_y"] @ y + operators["from_w"] @ w_t
+        f_target, f_fitted = operators["targets"] @ y, operators["design"] @ w_t
+        z = _decode_stacked(weights, dec_biases, y_rollout.reshape(n_models, n_demos * n_steps, -1))
+        reconstruction = ((x - z) ** 2).sum(dim=(1, 2)) / n_demos
+        forcing = ((f_target - f_fitted) ** 2).sum(dim=(1, 2, 3)) / n_demos
+        sparsity = y_rollout.abs().sum(dim=(1, 2, 3)) / n_demos
+        total = reconstruction + lambdas * forcing + etas * sparsity
+        return torch.stack([reconstruction, forcing, sparsity, total])  # (4, M)
 
-    if per_model:
-        vmapped = torch.func.vmap(model_terms)
-
-        def batched_terms(p):
-            return vmapped(p, sequences)
-    else:
-        batched_terms = torch.func.vmap(lambda p: model_terms(p, sequences))
-    histories = [History() for _ in models]
+    rows: list[torch.Tensor] = []
     for epoch in _progress(range(epochs), "finetune"):
-        terms = batched_terms(params)
+        terms = loss_terms()
         opt.zero_grad(set_to_none=True)
-        terms["total"].sum().backward()
+        terms[-1].sum().backward()
         opt.step()
         schedule.step()
-        for s, history in enumerate(histories):
-            mine = {k: float(v[s].detach()) for k, v in terms.items()}
-            history.append(epoch, mine)
-            if on_epoch:
-                on_epoch(s, epoch, mine)
+        rows.append(terms.detach().cpu())
+        if on_epoch and _reported(epoch, epochs):
+            _report(on_epoch, rows, AEDMP_TERMS, epoch)
     _unstack_into(models, params)
     for model in models:
         model.eval()
-    return histories
+    return _histories(rows, AEDMP_TERMS, n_models)
 
 
 def save_checkpoint(path: str | Path, state: dict) -> None:
@@ -512,8 +586,40 @@ def train_aedmp_folds(
     -------
     list (per fold) of list (per seed) of (checkpoint, history)
     """
+    return train_aedmp_variants(
+        fold_sequences,
+        fold_ae_checkpoints,
+        dmp,
+        training,
+        penalties={"aedmp": (lambda_forcing, eta_sparse)},
+        seeds=seeds,
+    )["aedmp"]
+
+
+def train_aedmp_variants(
+    fold_sequences,
+    fold_ae_checkpoints: Sequence[Sequence[dict]],
+    dmp: DMPSettings,
+    training: FinetuneSettings,
+    *,
+    penalties: Mapping[str, tuple[float, float]],
+    seeds: Sequence[int],
+) -> dict[str, list[list[tuple[dict, History]]]]:
+    """AE-DMPs that differ only in the penalties of eq. 9/10 -- e.g. AE-DMP and its λ = 0
+    ablation -- for every fold and seed, all in one batched computation.
+
+    ``penalties`` maps a variant name to its (λ, η). Every variant starts from the same
+    pre-trained autoencoders and DMP pre-training, and each model has its own λ and η in
+    the batch, so every model equals the one trained alone with its penalties.
+
+    Returns
+    -------
+    dict: variant → list (per fold) of list (per seed) of (checkpoint, history)
+    """
     from aedmp.models.dmp_layer import LatentDMPLayer
 
+    if not penalties:
+        raise ValueError("no variant to train")
     if len(fold_ae_checkpoints) != len(fold_sequences):
         raise ValueError(
             f"{len(fold_ae_checkpoints)} autoencoder sets for {len(fold_sequences)} folds"
@@ -528,25 +634,37 @@ def train_aedmp_folds(
     xs = [torch.as_tensor(np.asarray(x), dtype=torch.float64).to(dev) for x in fold_sequences]
     n_demos, n_steps = xs[0].shape[0], xs[0].shape[1]
     index = torch.arange(n_demos, device=dev)
+    # Model order: variant, then fold, then seed.
+    slots = [
+        (variant, fold, seed, ae_checkpoint)
+        for variant in penalties
+        for fold, ae_checkpoints in enumerate(fold_ae_checkpoints)
+        for seed, ae_checkpoint in zip(seeds, ae_checkpoints)
+    ]
     models, before = [], []
-    for fold, (x, ae_checkpoints) in enumerate(zip(xs, fold_ae_checkpoints)):
-        for seed, ae_checkpoint in zip(seeds, ae_checkpoints):
-            autoencoder = autoencoder_from_checkpoint(ae_checkpoint).to(dev)
-            layer = LatentDMPLayer(n_steps, dmp).to(dev)
-            model = AEDMP(autoencoder, n_demos, layer, lambda_forcing, eta_sparse).double().to(dev)
-            model.init_forcing_weights(x)
-            with torch.no_grad():
-                terms = {k: float(v) for k, v in model.eval().loss_terms(x, index).items()}
-            log.info("fold %d seed %d after DMP pre-training (eval mode): %s", fold, seed, terms)
-            models.append(model)
-            before.append(terms)
+    for variant, fold, seed, ae_checkpoint in slots:
+        lambda_forcing, eta_sparse = penalties[variant]
+        x = xs[fold]
+        autoencoder = autoencoder_from_checkpoint(ae_checkpoint).to(dev)
+        layer = LatentDMPLayer(n_steps, dmp).to(dev)
+        model = AEDMP(autoencoder, n_demos, layer, lambda_forcing, eta_sparse).double().to(dev)
+        model.init_forcing_weights(x)
+        with torch.no_grad():
+            terms = {k: float(v) for k, v in model.eval().loss_terms(x, index).items()}
+        log.info(
+            "%s fold %d seed %d after DMP pre-training (eval mode): %s", variant, fold, seed, terms
+        )
+        models.append(model)
+        before.append(terms)
 
     def report(i: int, epoch: int, terms: dict) -> None:
+        variant, fold, seed, _ = slots[i]
         log.info(
-            "finetune fold %d seed %d epoch %d/%d total %.6g reconstruction %.6g forcing %.6g "
-            "sparsity %.6g",
-            i // len(seeds),
-            seeds[i % len(seeds)],
+            "finetune %s fold %d seed %d epoch %d/%d total %.6g reconstruction %.6g "
+            "forcing %.6g sparsity %.6g",
+            variant,
+            fold,
+            seed,
             epoch + 1,
             epochs,
             terms["total"],
@@ -555,14 +673,16 @@ def train_aedmp_folds(
             terms["sparsity"],
         )
 
-    data = xs[0] if len(xs) == 1 else torch.stack([x for x in xs for _ in seeds])
+    single = len(xs) == 1
+    data = xs[0] if single else torch.stack([xs[fold] for _, fold, _, _ in slots])
     histories = finetune_aedmps(
         models, data, epochs=epochs, lr=training.lr, optimizer=training.optimizer, on_epoch=report
     )
-    runs = []
-    ae_flat = [c for checkpoints in fold_ae_checkpoints for c in checkpoints]
-    for i, (ae_checkpoint, model, history, history0) in enumerate(
-        zip(ae_flat, models, histories, before)
+    runs: dict[str, list[list[tuple[dict, History]]]] = {
+        variant: [[] for _ in xs] for variant in penalties
+    }
+    for (variant, fold, seed, ae_checkpoint), model, history, history0 in zip(
+        slots, models, histories, before
     ):
         checkpoint = {
             "kind": "aedmp",
@@ -571,14 +691,14 @@ def train_aedmp_folds(
             "n_steps": int(n_steps),
             "dmp": dmp.as_dict(),
             "n_demos": int(n_demos),
-            "lambda_forcing": float(lambda_forcing),
-            "eta_sparse": float(eta_sparse),
-            "seed": int(seeds[i % len(seeds)]),
+            "lambda_forcing": float(model.lambda_forcing),
+            "eta_sparse": float(model.eta_sparse),
+            "seed": int(seed),
             "device": str(dev),
             "loss_after_dmp_pretraining": history0,
         }
-        runs.append((checkpoint, history))
-    return [runs[f * len(seeds) : (f + 1) * len(seeds)] for f in range(len(xs))]
+        runs[variant][fold].append((checkpoint, history))
+    return runs
 
 
 def train_aedmp_run(

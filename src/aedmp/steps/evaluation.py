@@ -1,4 +1,4 @@
-"""Workflow steps of stage 6: Table I (per-seed evaluation of the learned models, aggregation, table)."""
+"""Workflow steps of stage 6: Table I (evaluation of the learned models, every seed and their aggregate; the table)."""
 
 from __future__ import annotations
 
@@ -14,52 +14,62 @@ log = logging.getLogger("aedmp")
 
 
 def evaluate_learned_model(job: SimpleNamespace) -> None:
+    """Each seed's model on the evaluation trial (metrics and predictions per seed), then
+    the seeds' aggregate (mean, SD and spread over seeds)."""
     from aedmp.data.preprocess import load_dataset
     from aedmp.dmp import DMPSettings
+    from aedmp.experiments.table1 import aggregate_seeds
     from aedmp.experiments.table1 import evaluate_learned_model as evaluate
     from aedmp.models.training import load_checkpoint
 
     p = params_of(job)
+    seeds = p["seeds"]
     dataset = load_dataset(job.input.data)
-    aedmp_ckpt = load_checkpoint(job.input.model) if "model" in job.input.keys() else None
-    summary, arrays = evaluate(
-        dataset,
-        p["eval_trial"],
-        p["model"],
-        load_checkpoint(job.input.autoencoder),
-        aedmp_ckpt,
-        DMPSettings.from_mapping(p["dmp"]),
-        reference=reference_dataset(job),
-    )
-    summary.update(
-        {
-            "model": p["model"],
-            "dataset": dataset.name,
-            "eval_trial": p["eval_trial"],
-            "seed": p["seed"],
-            "protocol": p["protocol"],
-            "settings": p,
-            "trials_used": dataset.meta.get("trials_used"),
-            "trials_skipped": dataset.meta.get("trials_skipped"),
-        }
-    )
-    log.info(
-        "%s %s seed %d: MSE %.3g ± %.3g rad^2",
-        p["model"],
-        dataset.name,
-        p["seed"],
-        summary["mse"],
-        summary["sd"],
-    )
-    save_arrays(job.output.predictions, arrays)
-    write_json_atomic(job.output.metrics, summary)
-
-
-def aggregate_seeds(job: SimpleNamespace) -> None:
-    from aedmp.experiments.table1 import aggregate_seeds as combine
-
-    per_seed = [json.loads(Path(f).read_text()) for f in job.input.metrics]
-    write_json_atomic(job.output[0], combine(per_seed))
+    reference = reference_dataset(job)
+    autoencoders = list(job.input.autoencoders)
+    models = list(job.input.models) if "models" in job.input.keys() else [None] * len(seeds)
+    outputs = list(job.output.metrics), list(job.output.predictions)
+    if not len(autoencoders) == len(models) == len(outputs[0]) == len(outputs[1]) == len(seeds):
+        raise ValueError(
+            f"{len(autoencoders)} autoencoders and {len(models)} models for seeds {seeds}"
+        )
+    per_seed = []
+    for seed, ae_path, model_path, metrics_path, predictions_path in zip(
+        seeds, autoencoders, models, *outputs
+    ):
+        summary, arrays = evaluate(
+            dataset,
+            p["eval_trial"],
+            p["model"],
+            load_checkpoint(ae_path),
+            load_checkpoint(model_path) if model_path is not None else None,
+            DMPSettings.from_mapping(p["dmp"]),
+            reference=reference,
+        )
+        summary.update(
+            {
+                "model": p["model"],
+                "dataset": dataset.name,
+                "eval_trial": p["eval_trial"],
+                "seed": seed,
+                "protocol": p["protocol"],
+                "settings": {k: v for k, v in p.items() if k != "seeds"} | {"seed": seed},
+                "trials_used": dataset.meta.get("trials_used"),
+                "trials_skipped": dataset.meta.get("trials_skipped"),
+            }
+        )
+        log.info(
+            "%s %s seed %d: MSE %.3g ± %.3g rad^2",
+            p["model"],
+            dataset.name,
+            seed,
+            summary["mse"],
+            summary["sd"],
+        )
+        save_arrays(predictions_path, arrays)
+        write_json_atomic(metrics_path, summary)
+        per_seed.append(summary)
+    write_json_atomic(job.output.summary, aggregate_seeds(per_seed))
 
 
 def table1(job: SimpleNamespace) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+from pathlib import Path
 from types import SimpleNamespace
 
 from aedmp.atomic import write_json_atomic
@@ -12,14 +13,16 @@ log = logging.getLogger("aedmp")
 
 
 def _write_runs(job: SimpleNamespace, runs, dataset, p: dict) -> None:
-    """Each seed's history, then its checkpoint (what downstream rules consume) last."""
+    """Each seed's history, then its checkpoint (what downstream rules consume) last;
+    ``runs`` in the order of the rule's outputs (variant by variant, seed by seed)."""
     from aedmp.models.training import save_checkpoint
 
     models, histories = list(job.output.models), list(job.output.histories)
-    if not len(models) == len(histories) == len(runs) == len(p["seeds"]):
+    if not len(models) == len(histories) == len(runs) or len(runs) % len(p["seeds"]):
         raise ValueError(f"{len(runs)} runs for outputs {models}")
+    seeds = p["seeds"] * (len(runs) // len(p["seeds"]))
     for (checkpoint, history), seed, model_path, history_path in zip(
-        runs, p["seeds"], models, histories
+        runs, seeds, models, histories
     ):
         checkpoint["sequence_trials"] = list(dataset.sequence_trials)
         record = {"dataset": dataset.name, "seed": seed, "settings": p, "epochs": history.epochs}
@@ -61,4 +64,29 @@ def train_aedmp(job: SimpleNamespace) -> None:
         eta_sparse=p["eta_sparse"],
         seeds=p["seeds"],
     )
+    _write_runs(job, runs, dataset, p)
+
+
+def train_aedmp_with_ablation(job: SimpleNamespace) -> None:
+    """AE-DMP and its lambda = 0 ablation, every seed, in one batch (each its own lambda)."""
+    from aedmp.data.preprocess import load_dataset
+    from aedmp.models.training import load_checkpoint, train_aedmp_variants
+    from aedmp.settings import DMPSettings, FinetuneSettings
+
+    p = params_of(job)
+    dataset = load_dataset(job.input.data)
+    variants = train_aedmp_variants(
+        [dataset.sequences],
+        [[load_checkpoint(path) for path in job.input.autoencoders]],
+        DMPSettings.from_mapping(p["dmp"]),
+        FinetuneSettings.from_mapping(p["training"]),
+        penalties={name: tuple(values) for name, values in p["penalties"].items()},
+        seeds=p["seeds"],
+    )
+    runs, names = [], []
+    for name in p["penalties"]:
+        runs += variants[name][0]
+        names += [f"{name}_seed{seed}.pt" for seed in p["seeds"]]
+    if [Path(path).name for path in job.output.models] != names:
+        raise ValueError(f"outputs {list(job.output.models)} are not the models {names}")
     _write_runs(job, runs, dataset, p)
