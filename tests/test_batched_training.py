@@ -6,9 +6,14 @@ import numpy as np
 import pytest
 import torch
 
+from aedmp.models.aedmp import AEDMP
+from aedmp.models.dmp_layer import LatentDMPLayer
 from aedmp.models.training import (
     aedmp_from_checkpoint,
+    autoencoder_from_checkpoint,
+    finetune_aedmps,
     train_aedmp_runs,
+    train_aedmp_variants,
     train_autoencoder_runs,
 )
 from aedmp.settings import AutoencoderSettings, DMPSettings, FinetuneSettings, PretrainSettings
@@ -88,3 +93,52 @@ def test_mismatched_autoencoders_and_seeds_are_refused(autoencoders, sequences):
             eta_sparse=0.0,
             seeds=[0, 1],
         )
+
+
+def test_ablation_trained_beside_aedmp_equals_training_alone(autoencoders, sequences):
+    """AE-DMP and its lambda = 0 ablation in one batch (each its own lambda) give the models
+    each gives alone; the two variants really differ."""
+    ae_ckpts = [ckpt for ckpt, _ in autoencoders[0]]
+    dmp, fine = DMPSettings(), FinetuneSettings(epochs=12, lr=1e-3, device="cpu")
+    penalties = {"aedmp": (1e-3, 0.0), "aedmp_nolambda": (0.0, 0.0)}
+    pair = train_aedmp_variants([sequences], [ae_ckpts], dmp, fine, penalties=penalties, seeds=SEEDS)
+    assert list(pair) == list(penalties)
+    for name, (lam, eta) in penalties.items():
+        alone = train_aedmp_runs(
+            sequences, ae_ckpts, dmp, fine, lambda_forcing=lam, eta_sparse=eta, seeds=SEEDS
+        )
+        for (ckpt_p, hist_p), (ckpt_a, hist_a) in zip(pair[name][0], alone):
+            assert ckpt_p["lambda_forcing"] == ckpt_a["lambda_forcing"] == lam
+            assert _max_difference(ckpt_p["state_dict"], ckpt_a["state_dict"]) < 1e-10
+            np.testing.assert_allclose(
+                [e["total"] for e in hist_p.epochs], [e["total"] for e in hist_a.epochs], rtol=1e-10
+            )
+    with_lambda, without = pair["aedmp"][0][0][0], pair["aedmp_nolambda"][0][0][0]
+    assert _max_difference(with_lambda["state_dict"], without["state_dict"]) > 1e-8
+
+
+@pytest.mark.parametrize("forcing", ["paper", "standard"])
+def test_batched_loss_is_the_models_own_loss(autoencoders, sequences, forcing):
+    """The batched training's eq. 9/10 terms (the DMP layer as linear maps) equal
+    AEDMP.loss_terms of the same model: the first epoch's recorded terms are the loss of
+    the untrained model, for each of several models with different lambda and eta."""
+    x = torch.as_tensor(sequences)
+    index = torch.arange(x.shape[0])
+    models = []
+    for (ckpt, _), lam, eta in zip(autoencoders[0], (1e-8, 0.0, 1e-3), (0.0, 0.5, 0.1)):
+        layer = LatentDMPLayer(x.shape[1], DMPSettings(forcing=forcing))
+        model = AEDMP(autoencoder_from_checkpoint(ckpt), x.shape[0], layer, lam, eta).double()
+        model.init_forcing_weights(x)
+        with torch.no_grad():
+            # weights away from the least-squares fit, so the forcing term is not ~0
+            model.forcing_weights.add_(0.1 * torch.randn_like(model.forcing_weights))
+        models.append(model)
+    with torch.no_grad():
+        expected = [
+            {k: float(v) for k, v in m.eval().loss_terms(x, index).items()} for m in models
+        ]
+    histories = finetune_aedmps(models, x, epochs=1, lr=0.0)
+    for history, terms in zip(histories, expected):
+        for name, value in terms.items():
+            assert history.epochs[0][name] == pytest.approx(value, rel=1e-12), name
+    assert expected[0]["forcing"] > 1.0

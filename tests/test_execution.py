@@ -79,6 +79,7 @@ def test_changing_pca_components_reruns_only_pca_dmp_and_consumers(ci_runs, mirr
         "preprocess_dataset",
         "pretrain_autoencoder",
         "train_aedmp",
+        "train_aedmp_with_ablation",
         "evaluate_learned_model",
         "baseline_dmp",
         "calibrate_segmentation",
@@ -93,7 +94,8 @@ def test_changing_hidden_size_reruns_downstream_of_pretraining_only(ci_runs, mir
         jobs = scheduled_jobs(run_snakemake(wd, *CI, "-n", mirror=mirror))
     finally:
         set_config(wd, "autoencoder", "hidden", [36, 20, 5])
-    assert jobs.get("pretrain_autoencoder", 0) >= 4 and jobs.get("train_aedmp", 0) >= 4
+    aedmp_jobs = jobs.get("train_aedmp", 0) + jobs.get("train_aedmp_with_ablation", 0)
+    assert jobs.get("pretrain_autoencoder", 0) >= 4 and aedmp_jobs >= 4, jobs
     assert jobs.get("evaluate_learned_model", 0) >= 4 and "table1" in jobs
     assert not {
         "download_trial",
@@ -237,7 +239,9 @@ def test_changing_one_readings_setting_reruns_only_that_reading(ci_runs, mirror)
     jobs = scheduled_jobs(out)
     # the walking_model reading of each of the 4 movements, and the jogging models it needs
     assert jobs.get("evaluate_reading") == 4, jobs
-    assert jobs.get("pretrain_autoencoder") == 1 and jobs.get("train_aedmp") == 2, jobs
+    # (AE-DMP and its lambda = 0 ablation: one batched job)
+    assert jobs.get("pretrain_autoencoder") == 1 and jobs.get("train_aedmp_with_ablation") == 1
+    assert "train_aedmp" not in jobs, jobs
     assert {"table1_protocols", "fig_protocols", "report_markdown"} <= set(jobs)
     rerun = re.findall(r"output: results/protocols/(\w+)/\w+\.json", out.stdout + out.stderr)
     assert sorted(rerun) == ["walking_model"] * 4, rerun

@@ -95,14 +95,20 @@ class LatentDMPLayer(nn.Module):
             self.n_steps if n_steps is None else int(n_steps),
             self.dt,
             tau,
-            alpha_z=self.alpha_z,
-            beta_z=self.beta_z,
-            alpha_s=self.alpha_s,
-            centres=self.centres,
-            widths=self.widths,
-            forcing=self.forcing_form,
+            **self._integrator(),
             initial_velocity=v0,
         )
+
+    def _integrator(self) -> dict:
+        """The constants :func:`aedmp.dmp.rollout` integrates with, as keyword arguments."""
+        return {
+            "alpha_z": self.alpha_z,
+            "beta_z": self.beta_z,
+            "alpha_s": self.alpha_s,
+            "centres": self.centres,
+            "widths": self.widths,
+            "forcing": self.forcing_form,
+        }
 
     def linear_operators(self, dtype: torch.dtype = torch.float64) -> dict[str, torch.Tensor]:
         """The layer's maps along the frame axis, as matrices for one batched training step.
@@ -120,17 +126,7 @@ class LatentDMPLayer(nn.Module):
         """
         n = self.n_steps
         frames = torch.eye(n, dtype=torch.float64)[None]  # T "channels", one impulse each
-        coefficients = dmp_core.rollout_coefficients(
-            n,
-            self.dt,
-            self.tau,
-            alpha_z=self.alpha_z,
-            beta_z=self.beta_z,
-            alpha_s=self.alpha_s,
-            centres=self.centres,
-            widths=self.widths,
-            forcing=self.forcing_form,
-        )
+        coefficients = dmp_core.rollout_coefficients(n, self.dt, self.tau, **self._integrator())
         velocity = self.initial_velocity(frames)[0]  # (T,): ẏ(0) = velocity @ y
         from_y = (
             coefficients[:, :1] * frames[0, 0]

@@ -57,10 +57,12 @@ def seed_everything(seed: int) -> torch.Generator:
 
 
 def make_optimizer(name: str, params, lr: float) -> torch.optim.Optimizer:
+    # foreach: one update op for all parameters instead of one per tensor (the same
+    # arithmetic; on CPU torch would otherwise loop over the tensors in Python).
     if name == "adam":
-        return torch.optim.Adam(params, lr=lr)
+        return torch.optim.Adam(params, lr=lr, foreach=True)
     if name == "sgd":
-        return torch.optim.SGD(params, lr=lr, momentum=0.9)
+        return torch.optim.SGD(params, lr=lr, momentum=0.9, foreach=True)
     raise ValueError(f"unknown optimizer {name!r} (expected 'adam' or 'sgd')")
 
 

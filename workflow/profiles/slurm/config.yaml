@@ -39,7 +39,7 @@ slurm-init-seconds-before-status-checks: 20
 # the chunks again at every DAG update, e.g. after the data_availability checkpoint.)
 #   download    the trial downloads
 #   baselines   DMP and PCA-DMP rows of Table I
-#   evaluation  per-seed evaluations and their aggregation over seeds
+#   evaluation  the evaluations of Table I and of the protocol study
 #   figures     figures and animations
 #   report      Table I, provenance and REPORT.md
 # Training and the experiments stay one SLURM job per rule and wildcards (the long jobs,
@@ -61,6 +61,10 @@ set-resources:
     mem_mb: 8000
     cpus_per_task: 1
   train_aedmp:
+    runtime: 60
+    mem_mb: 8000
+    cpus_per_task: 1
+  train_aedmp_with_ablation:
     runtime: 60
     mem_mb: 8000
     cpus_per_task: 1
