@@ -18,6 +18,7 @@ from aedmp.models.vaedmp import (
     kl_to_standard_normal,
     reparameterise,
     standard_noise,
+    train_vaedmp_folds,
     train_vaedmp_runs,
     vaedmp_from_checkpoint,
 )
@@ -104,6 +105,43 @@ def test_batched_training_equals_training_alone(runs, sequences):
         float((a["state_dict"]["forcing_weights"] - b["state_dict"]["forcing_weights"]).abs().max())
         > 1e-6
     )
+
+
+def test_fold_batched_training_equals_each_fold_trained_alone(walking_dataset):
+    # two leave-one-out-like training sets of one shape, trained as one batch (every fold and
+    # seed), against each fold trained alone
+    folds = [walking_dataset.sequences[[0, 1, 2]], walking_dataset.sequences[[3, 4, 5]]]
+    batched = train_vaedmp_folds(
+        folds, AutoencoderSettings(), DMPSettings(), TINY, seeds=[0, 1], device="cpu"
+    )
+    assert [len(f) for f in batched] == [2, 2]
+    for k, x in enumerate(folds):
+        alone = train_vaedmp_runs(
+            x, AutoencoderSettings(), DMPSettings(), TINY, seeds=[0, 1], device="cpu"
+        )
+        for (a, hist_a), (b, hist_b), seed in zip(batched[k], alone, (0, 1)):
+            assert a["seed"] == b["seed"] == seed
+            diff = max(
+                float((a["state_dict"][n] - b["state_dict"][n]).abs().max())
+                for n in a["state_dict"]
+            )
+            assert diff < 1e-10
+            for stage in ("pretrain", "finetune"):
+                np.testing.assert_allclose(
+                    [e["total"] for e in hist_a[stage]],
+                    [e["total"] for e in hist_b[stage]],
+                    rtol=1e-10,
+                )
+    # the folds' data differ, so the same seed gives different models on the two folds
+    (a, _), (b, _) = batched[0][0], batched[1][0]
+    assert (
+        float((a["state_dict"]["vae.weights.0"] - b["state_dict"]["vae.weights.0"]).abs().max())
+        > 1e-6
+    )
+    with pytest.raises(ValueError, match="one shape"):
+        train_vaedmp_folds(
+            [folds[0], folds[1][:2]], AutoencoderSettings(), DMPSettings(), TINY, seeds=[0]
+        )
 
 
 def test_training_lowers_the_loss_and_checkpoints_round_trip(runs, sequences, tmp_path):

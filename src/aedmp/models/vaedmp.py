@@ -54,7 +54,9 @@ weights) by the loss above — as AE-DMP. Every seed of one configuration is tra
 batched model with :func:`torch.func.vmap` (``aedmp.models.training``); each seed's
 initialisation and reparameterisation noise come from its own generator, drawn outside the
 vmapped function and passed in, so a seed gives the same model whichever seeds it is
-trained with (tests/test_vaedmp.py).
+trained with (tests/test_vaedmp.py). The folds of a leave-one-out study (one training set
+per model, all of one shape) are batched the same way (:func:`train_vaedmp_folds`): each
+(fold, seed) model equals the one trained alone on its fold.
 """
 
 from __future__ import annotations
@@ -62,12 +64,14 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Sequence
 
+import numpy as np
 import torch
 from torch import nn
 
 from aedmp.models.dmp_layer import LatentDMPLayer
 from aedmp.models.training import (
     History,
+    _equal_shapes,
     _generator,
     _progress,
     _stack,
@@ -269,22 +273,32 @@ def pretrain_vaes(
     optimizer: str = "adam",
     on_epoch: Callable[[int, int, dict], None] | None = None,
 ) -> list[History]:
-    """Plain-VAE pre-training of several models on the same frames (n, d), full batch,
+    """Plain-VAE pre-training of several models on the same frames (n, d) -- or on one set
+    of n frames per model, (M, n, d) (the folds of a leave-one-out study) -- full batch,
     cosine-annealed lr, one batched computation; model ``s`` draws its noise from
     ``generators[s]`` (outside the vmapped loss)."""
+    per_model = frames.ndim == 3
+    if per_model and frames.shape[0] != len(models):
+        raise ValueError(f"{frames.shape[0]} frame sets for {len(models)} models")
     template, params = _stack(models)
     opt = make_optimizer(optimizer, params.values(), lr)
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(epochs, 1))
     k = models[0].latent_dim
 
-    def model_terms(p, eps):
-        outputs = torch.func.functional_call(template, p, (frames,), {"eps": eps})
-        return vae_loss_terms(frames, outputs, beta)
+    def model_terms(p, eps, x):
+        outputs = torch.func.functional_call(template, p, (x,), {"eps": eps})
+        return vae_loss_terms(x, outputs, beta)
 
-    batched = torch.func.vmap(model_terms)
+    if per_model:
+        vmapped = torch.func.vmap(model_terms)
+
+        def batched(p, eps):
+            return vmapped(p, eps, frames)
+    else:
+        batched = torch.func.vmap(lambda p, eps: model_terms(p, eps, frames))
     histories = [History() for _ in models]
     for epoch in _progress(range(epochs), "vae pretrain"):
-        eps = torch.stack([standard_noise((frames.shape[0], k), g) for g in generators])
+        eps = torch.stack([standard_noise((frames.shape[-2], k), g) for g in generators])
         terms = batched(params, eps.to(frames.device))
         opt.zero_grad(set_to_none=True)
         terms["total"].sum().backward()
@@ -309,20 +323,30 @@ def finetune_vaedmps(
     optimizer: str = "adam",
     on_epoch: Callable[[int, int, dict], None] | None = None,
 ) -> list[History]:
-    """Joint training of several VAE-DMPs on the same sequences (N, T, d), every update
-    on the whole batch of demonstrations; reparameterisation noise (N, T, k) per model and
-    epoch from ``generators[s]``, drawn outside the vmapped loss."""
+    """Joint training of several VAE-DMPs on the same sequences (N, T, d) -- or on one set
+    of N sequences per model, (M, N, T, d) -- every update on the whole batch of
+    demonstrations; reparameterisation noise (N, T, k) per model and epoch from
+    ``generators[s]``, drawn outside the vmapped loss."""
+    per_model = sequences.ndim == 4
+    if per_model and sequences.shape[0] != len(models):
+        raise ValueError(f"{sequences.shape[0]} sequence sets for {len(models)} models")
     template, params = _stack(models)
     opt = make_optimizer(optimizer, params.values(), lr)
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(epochs, 1))
-    index = torch.arange(sequences.shape[0], device=sequences.device)
-    shape = (*sequences.shape[:2], models[0].vae.latent_dim)
+    index = torch.arange(sequences.shape[-3], device=sequences.device)
+    shape = (*sequences.shape[-3:-1], models[0].vae.latent_dim)
 
-    def model_terms(p, eps):
-        outputs = torch.func.functional_call(template, p, (sequences, index), {"eps": eps})
-        return template.loss_terms_of(sequences, outputs)
+    def model_terms(p, eps, x):
+        outputs = torch.func.functional_call(template, p, (x, index), {"eps": eps})
+        return template.loss_terms_of(x, outputs)
 
-    batched = torch.func.vmap(model_terms)
+    if per_model:
+        vmapped = torch.func.vmap(model_terms)
+
+        def batched(p, eps):
+            return vmapped(p, eps, sequences)
+    else:
+        batched = torch.func.vmap(lambda p, eps: model_terms(p, eps, sequences))
     histories = [History() for _ in models]
     for epoch in _progress(range(epochs), "vaedmp finetune"):
         eps = torch.stack([standard_noise(shape, g) for g in generators])
@@ -360,24 +384,63 @@ def train_vaedmp_runs(
         One per seed; ``histories`` is ``{"pretrain": [...], "finetune": [...]}`` (per-epoch
         loss terms) plus the loss after DMP pre-training.
     """
+    return train_vaedmp_folds(
+        [sequences], autoencoder, dmp, settings, seeds=seeds, device=device, optimizer=optimizer
+    )[0]
+
+
+def train_vaedmp_folds(
+    fold_sequences,
+    autoencoder: AutoencoderSettings,
+    dmp: DMPSettings,
+    settings: VAEDMPSettings,
+    *,
+    seeds: Sequence[int],
+    device: str = "auto",
+    optimizer: str = "adam",
+) -> list[list[tuple[dict, dict]]]:
+    """:func:`train_vaedmp_runs` for several training sets of one shape (N, T, d) (the
+    folds of a leave-one-out study): every (fold, seed) model in ONE batched computation
+    per stage, each on its own fold's data. Model (f, s) draws its initialisation and its
+    reparameterisation noise from a fresh generator of seed ``s``, in the order a model
+    trained alone on fold f draws them, so it equals that model (up to the summation order
+    of the batched products; tests/test_vaedmp.py).
+
+    Returns
+    -------
+    list (per fold) of list (per seed) of (checkpoint, histories)
+    """
+    if not len(fold_sequences):
+        raise ValueError("no training set")
+    _equal_shapes(fold_sequences)
     dev = resolve_device(device)
     seed_everything(seeds[0])
-    generators = [_generator(seed) for seed in seeds]
-    x = torch.as_tensor(sequences, dtype=torch.float64).to(dev)
-    frames = x.reshape(-1, x.shape[-1])
+    n_seeds = len(seeds)
+    generators = [_generator(seed) for _ in fold_sequences for seed in seeds]
+    xs = [torch.as_tensor(np.asarray(x), dtype=torch.float64).to(dev) for x in fold_sequences]
+    n_demos, n_steps, d = xs[0].shape
     vaes = []
     for gen in generators:
-        vae = TiedGaussianVAE(x.shape[-1], autoencoder.hidden).double()
+        vae = TiedGaussianVAE(d, autoencoder.hidden).double()
         vae.reset_parameters(gen)
         vaes.append(vae.to(dev))
+    many = len(xs) > 1
+
+    def name(i: int) -> str:
+        return f"fold {i // n_seeds} seed {seeds[i % n_seeds]}" if many else f"seed {seeds[i]}"
 
     def report(stage):
         def on_epoch(i: int, epoch: int, terms: dict) -> None:
             if epoch == 0 or (epoch + 1) % 100 == 0:
-                log.info("%s seed %d epoch %d: %s", stage, seeds[i], epoch + 1, terms)
+                log.info("%s %s epoch %d: %s", stage, name(i), epoch + 1, terms)
 
         return on_epoch
 
+    frames = (
+        xs[0].reshape(-1, d)
+        if not many
+        else torch.stack([x.reshape(-1, d) for x in xs for _ in seeds])
+    )
     pre = pretrain_vaes(
         vaes,
         frames,
@@ -388,21 +451,22 @@ def train_vaedmp_runs(
         optimizer=optimizer,
         on_epoch=report("vae pretrain"),
     )
-    index = torch.arange(x.shape[0], device=dev)
+    index = torch.arange(n_demos, device=dev)
     models, before = [], []
-    for seed, vae in zip(seeds, vaes):
-        layer = LatentDMPLayer(x.shape[1], dmp).to(dev)
-        model = VAEDMP(vae, x.shape[0], layer, settings.beta, settings.lambda_forcing)
+    for i, vae in enumerate(vaes):
+        x = xs[i // n_seeds]
+        layer = LatentDMPLayer(n_steps, dmp).to(dev)
+        model = VAEDMP(vae, n_demos, layer, settings.beta, settings.lambda_forcing)
         model = model.double().to(dev)
         model.init_forcing_weights(x)
         with torch.no_grad():
             terms = {k: float(v) for k, v in model.loss_terms(x, index).items()}
-        log.info("seed %d after DMP pre-training (mean, no noise): %s", seed, terms)
+        log.info("%s after DMP pre-training (mean, no noise): %s", name(i), terms)
         models.append(model)
         before.append(terms)
     fine = finetune_vaedmps(
         models,
-        x,
+        xs[0] if not many else torch.stack([x for x in xs for _ in seeds]),
         epochs=settings.finetune_epochs,
         lr=settings.finetune_lr,
         generators=generators,
@@ -410,17 +474,17 @@ def train_vaedmp_runs(
         on_epoch=report("vaedmp finetune"),
     )
     runs = []
-    for seed, model, h_pre, h_fine, terms in zip(seeds, models, pre, fine, before):
+    for i, (model, h_pre, h_fine, terms) in enumerate(zip(models, pre, fine, before)):
         checkpoint = {
             "kind": "vaedmp",
             "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
-            "vae_init": {"n_inputs": int(x.shape[-1]), "hidden": list(autoencoder.hidden)},
-            "n_steps": int(x.shape[1]),
+            "vae_init": {"n_inputs": int(d), "hidden": list(autoencoder.hidden)},
+            "n_steps": int(n_steps),
             "dmp": dmp.as_dict(),
-            "n_demos": int(x.shape[0]),
+            "n_demos": int(n_demos),
             "beta": settings.beta,
             "lambda_forcing": settings.lambda_forcing,
-            "seed": int(seed),
+            "seed": int(seeds[i % n_seeds]),
             "device": str(dev),
             "loss_after_dmp_pretraining": terms,
         }
@@ -430,7 +494,7 @@ def train_vaedmp_runs(
             "loss_after_dmp_pretraining": terms,
         }
         runs.append((checkpoint, histories))
-    return runs
+    return [runs[f * n_seeds : (f + 1) * n_seeds] for f in range(len(xs))]
 
 
 def vaedmp_from_checkpoint(checkpoint: dict) -> VAEDMP:
