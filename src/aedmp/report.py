@@ -447,15 +447,131 @@ def capacity_section(capacity: dict) -> list[str]:
     return lines + [""]
 
 
+#: Model names of the generalisation tables as the report writes them.
+GENERALISATION_LABELS = {
+    "dmp": "joint-space DMP",
+    "pca_dmp": "PCA-DMP",
+    "noninteg": "non-integrated",
+    "noninteg_refined": "non-integrated + refinement",
+    "aedmp": "AE-DMP",
+    "vaedmp": "VAE-DMP",
+}
+
+
+def _ratio(ours: float | None, theirs: float | None) -> str:
+    if ours is None or not theirs:
+        return "–"
+    return f"{ours / theirs:.2f}"
+
+
+def _fold_word(verdict: Mapping | None) -> str:
+    return (
+        f"{verdict['verdict']} ({verdict['folds_lower']}/{verdict['n_folds']})" if verdict else "–"
+    )
+
+
+def vaedmp_generalisation_table(gen: Mapping) -> list[str]:
+    """VAE-DMP against AE-DMP and the joint-space DMP on the held-out folds and the goal
+    changes at fraction 1, from ``verdicts.vaedmp`` of the generalisation summary."""
+    vv = gen.get("verdicts", {}).get("vaedmp", {})
+    if not (vv.get("heldout") or vv.get("goal")):
+        return []
+    from aedmp.experiments.generalisation import GOAL_MEASURES
+
+    names = dict(GOAL_MEASURES)
+    lines = [
+        "",
+        'VAE-DMP (section "VAE-DMP") on the same folds, by the same fit (posterior-mean encoding, '
+        "least squares, refinement through the frozen decoder), and on the same goal changes at "
+        "fraction 1 (Table I's VAE-DMP models; latent goal = posterior mean of the target pose), "
+        "against AE-DMP and the joint-space DMP; lower is better. Held out: *holds* = VAE-DMP lower "
+        "in mean and in a majority of folds (folds lower / folds).",
+        "",
+        "| movement | measure | VAE-DMP | AE-DMP | VAE-DMP / AE-DMP | VAE-DMP lower than AE-DMP? "
+        "| joint-space DMP | VAE-DMP lower than the joint-space DMP? |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for movement, per in vv.get("heldout", {}).items():
+        a, d = per.get("aedmp"), per.get("dmp")
+        ours = (a or d or {}).get("ours")
+        sd = gen.get("heldout", {}).get(movement, {}).get("vaedmp", {}).get("sd_over_folds")
+        lines.append(
+            f"| {movement} | held-out MSE (rad², ± SD over folds) | {fmt(ours)} ± {fmt(sd)} | "
+            f"{fmt(a['theirs']) if a else '–'} | {_ratio(ours, a['theirs'] if a else None)} | "
+            f"{_fold_word(a)} | {fmt(d['theirs']) if d else '–'} | {_fold_word(d)} |"
+        )
+    for movement, measures in vv.get("goal", {}).items():
+        for measure, per in measures.items():
+            a, d = per.get("aedmp"), per.get("dmp")
+            ours = (a or d or {}).get("ours")
+            if ours is None:
+                continue
+            cells = [f"{ours:.3g}"]
+            cells += (
+                [f"{a['theirs']:.3g}", _ratio(ours, a["theirs"]), a["verdict"]] if a else ["–"] * 3
+            )
+            cells += [f"{d['theirs']:.3g}", d["verdict"]] if d else ["–"] * 2
+            lines.append(f"| {movement} | {names[measure]} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def vaedmp_generalisation_sentences(gen: Mapping) -> list[str]:
+    """Where VAE-DMP stands against AE-DMP and the joint-space DMP on the held-out and goal
+    measures, in sentences (``gen``: what vaedmp_summary copies from the generalisation
+    summary: ``heldout`` and ``verdicts``, VAE-DMP's own)."""
+    vv = gen.get("verdicts", {})
+    held, goal = vv.get("heldout", {}), vv.get("goal", {})
+    if not (held or goal):
+        return []
+    from aedmp.experiments.generalisation import GOAL_MEASURES
+
+    names = dict(GOAL_MEASURES)
+    parts = []
+    for movement, per in held.items():
+        a, d = per.get("aedmp"), per.get("dmp")
+        if not (a and d):
+            continue
+        parts.append(
+            f"{movement} {fmt(a['ours'])} rad², {_ratio(a['ours'], a['theirs'])}× AE-DMP's "
+            f"{fmt(a['theirs'])} (VAE-DMP lower in {a['folds_lower']} of {a['n_folds']} folds: "
+            f"**{a['verdict']}**) and {_ratio(d['ours'], d['theirs'])}× the joint-space DMP's "
+            f"{fmt(d['theirs'])} ({d['folds_lower']} of {d['n_folds']}: **{d['verdict']}**)"
+        )
+    lines = [
+        "",
+        'Generalisation (section "Does AE-DMP generalise better?", the same folds and goal changes '
+        "as AE-DMP):",
+    ]
+    if parts:
+        lines[-1] += (
+            " held out (leave one trial out, `results/tables/heldout.csv`), VAE-DMP "
+            + "; ".join(parts)
+            + "."
+        )
+    for movement, measures in goal.items():
+        lower = {
+            other: [
+                m for m, per in measures.items() if per.get(other, {}).get("verdict") == "holds"
+            ]
+            for other in ("aedmp", "dmp")
+        }
+        n = len(measures)
+        lines += [
+            "",
+            f"Goal changes at fraction 1 ({movement}, `results/tables/goal_generalisation.csv`): "
+            f"VAE-DMP lower than AE-DMP in {len(lower['aedmp'])} of {n} measures"
+            + (f" ({', '.join(names[m] for m in lower['aedmp'])})" if lower["aedmp"] else "")
+            + f", lower than the joint-space DMP in {len(lower['dmp'])} of {n}"
+            + (f" ({', '.join(names[m] for m in lower['dmp'])})" if lower["dmp"] else "")
+            + ".",
+        ]
+    return lines
+
+
 def generalisation_section(gen: dict) -> list[str]:
     """Does AE-DMP generalise better? One verdict per measure, from the generalisation tables."""
     v = gen.get("verdicts", {})
-    labels = {
-        "dmp": "joint-space DMP",
-        "pca_dmp": "PCA-DMP",
-        "noninteg": "non-integrated",
-        "noninteg_refined": "non-integrated + refinement",
-    }
+    labels = {k: GENERALISATION_LABELS[k] for k in GENERALISATION_LABELS if k != "aedmp"}
     lines = [
         "## Does AE-DMP generalise better?",
         "",
@@ -484,11 +600,10 @@ def generalisation_section(gen: dict) -> list[str]:
         "Goal changes at fraction 1 (`results/tables/goal_generalisation.csv`): AE-DMP against each model, lower is better.",
         "",
     ]
+    others = ("dmp", "pca_dmp", "noninteg", "vaedmp")
     lines += [
-        "| movement | measure | AE-DMP | "
-        + " | ".join(labels[m] for m in ("dmp", "pca_dmp", "noninteg"))
-        + " |",
-        "|---|---|---|---|---|---|",
+        "| movement | measure | AE-DMP | " + " | ".join(labels[m] for m in others) + " |",
+        "|---|---|---|" + "---|" * len(others),
     ]
     from aedmp.experiments.generalisation import GOAL_MEASURES
 
@@ -498,7 +613,7 @@ def generalisation_section(gen: dict) -> list[str]:
             ours = next(iter(per.values()))["ours"] if per else None
             cells = [
                 f"{per[m]['theirs']:.3g} (**{per[m]['verdict']}**)" if m in per else "–"
-                for m in ("dmp", "pca_dmp", "noninteg")
+                for m in others
             ]
             lines.append(
                 f"| {movement} | {names[measure]} | {ours:.3g} | " + " | ".join(cells) + " |"
@@ -513,6 +628,7 @@ def generalisation_section(gen: dict) -> list[str]:
                 f"\nThe {movement} demonstrations themselves: skating {r['skating_cm_s']:.3g} cm/s, "
                 f"mean squared jerk {r['msj']:.3g}, no penetration, zero distance to the training poses."
             )
+    lines += vaedmp_generalisation_table(gen)
     lines += [
         "",
         "Missing section of an unseen trial (first 10 frames observed, 60 filled; "
@@ -638,9 +754,9 @@ def vaedmp_section(summary: dict) -> list[str]:
         f"{100 * ms['band']:.0f} %; first third of the filled frames "
         f"{100 * sum(per_frame[:third]) / third:.1f} %, last third "
         f"{100 * sum(per_frame[-third:]) / third:.1f} %).",
-        "",
     ]
-    return lines
+    lines += vaedmp_generalisation_sentences(summary.get("generalisation", {}))
+    return lines + [""]
 
 
 #: The studies of this reproduction beyond the paper: metrics key -> section builder.

@@ -10,7 +10,7 @@ from aedmp.config_support import (
     resolve_skip_unavailable,
     step_sources,
 )
-from aedmp.settings import AutoencoderSettings, DMPSettings, FinetuneSettings, PretrainSettings
+from aedmp.settings import AutoencoderSettings, DMPSettings, FinetuneSettings, PretrainSettings, VAEDMPSettings
 
 # What the schema cannot say (exact ids and names, finite numbers, cross-references),
 # checked before any job is planned; the error names every offending key.
@@ -31,6 +31,7 @@ DMP_SETTINGS = DMPSettings.from_mapping(config["dmp"]).as_dict()
 AUTOENCODER_SETTINGS = AutoencoderSettings.from_mapping(config["autoencoder"]).as_dict()
 PRETRAIN_SETTINGS = PretrainSettings.from_training_config(TRAINING).as_dict()
 FINETUNE_SETTINGS = FinetuneSettings.from_training_config(TRAINING).as_dict()
+VAEDMP_SETTINGS = VAEDMPSettings.from_mapping(config["vaedmp"]).as_dict()
 
 
 def available_datasets():
@@ -256,6 +257,17 @@ def fold_model_inputs(wildcards):
     return {
         "ae_models": [f"results/models/{wildcards.dataset}__loo{t}/ae_seed{s}.pt" for t in trials for s in FOLD_SEEDS],
         "aedmp_models": [f"results/models/{wildcards.dataset}__loo{t}/aedmp_seed{s}.pt" for t in trials for s in FOLD_SEEDS],
+    }
+
+
+def fold_vaedmp_inputs(wildcards):
+    """The fold VAE-DMPs of a movement (held-out representation only): the bundle of
+    train_folds_vaedmp, or train_vaedmp's models of every fold trainset (per_fold)."""
+    if GENERALISATION["fold_training"] == "batched":
+        return {"vaedmp_bundle": f"{GEN_DIR}/models/{wildcards.dataset}/vaedmp_folds.pt"}
+    trials = dataset_trials_used(wildcards.dataset)
+    return {
+        "vaedmp_models": [f"results/models/{wildcards.dataset}__loo{t}/vaedmp_seed{s}.pt" for t in trials for s in FOLD_SEEDS],
     }
 
 

@@ -8,10 +8,12 @@
 #   3. the missing section of an unseen trial by a MAP fit (the fold models).
 #
 # Fold training (generalisation.fold_training): `batched` = every fold (and fold seed) of a
-# movement trained as ONE vmapped job (train_folds_autoencoder / train_folds_aedmp: all folds
-# have N-1 sequences of 70 frames), the cost-effective default; `per_fold` = one job per fold
-# through the training rules of training.smk (trainset `{dataset}__loo{trial}`, every seed),
-# independent jobs for a cluster. Same hyper-parameters as Table I either way.
+# movement trained as ONE vmapped job (train_folds_autoencoder / train_folds_aedmp /
+# train_folds_vaedmp: all folds have N-1 sequences of 70 frames), the cost-effective default;
+# `per_fold` = one job per fold through the training rules of training.smk and vaedmp.smk
+# (trainset `{dataset}__loo{trial}`, every seed), independent jobs for a cluster. Same
+# hyper-parameters as Table I either way. VAE-DMP (vaedmp.smk) is represented and sent to new
+# goals like AE-DMP.
 
 GENERALISATION = config["generalisation"]
 FOLD_SEEDS = SEEDS[: GENERALISATION["fold_seeds"]]
@@ -68,9 +70,36 @@ rule train_folds_aedmp:
         "../scripts/step.py"
 
 
+rule train_folds_vaedmp:
+    input:
+        data=fold_datasets,
+        code=step_code("train_folds_vaedmp"),
+    output:
+        models=f"{GEN_DIR}/models/{{dataset}}/vaedmp_folds.pt",
+        histories=f"{GEN_DIR}/models/{{dataset}}/vaedmp_folds.history.json",
+    params:
+        seeds=FOLD_SEEDS,
+        autoencoder=AUTOENCODER_SETTINGS,
+        dmp=DMP_SETTINGS,
+        vaedmp=VAEDMP_SETTINGS,
+        device=TRAINING["device"],
+        optimizer=TRAINING["optimizer"],
+    conda:
+        CONDA_ENV
+    log:
+        "logs/generalisation/vaedmp_folds_{dataset}.log",
+    benchmark:
+        "results/benchmarks/generalisation/vaedmp_folds_{dataset}.tsv"
+    resources:
+        gpu=1 if TRAINING["device"] == "cuda" else 0,
+    script:
+        "../scripts/step.py"
+
+
 rule heldout_representation:
     input:
         unpack(fold_model_inputs),
+        unpack(fold_vaedmp_inputs),
         data="results/data/{dataset}.npz",
         folds=fold_datasets,
         code=step_code("heldout_representation"),
@@ -120,6 +149,7 @@ rule goal_generalisation:
         data="results/data/{dataset}.npz",
         autoencoders=expand("results/models/{{dataset}}/ae_seed{seed}.pt", seed=SEEDS),
         aedmp=expand("results/models/{{dataset}}/aedmp_seed{seed}.pt", seed=SEEDS),
+        vaedmp=expand("results/models/{{dataset}}/vaedmp_seed{seed}.pt", seed=SEEDS),
         status=lambda w: eval_status(w.dataset),
         code=step_code("goal_generalisation"),
     output:

@@ -2,21 +2,23 @@
 # conclusion, judged like the rest:
 #
 #   train_vaedmp            every seed of one {trainset} as one batched model (the trainsets
-#                           Table I's readings use, the same naming as training.smk)
+#                           Table I's readings use, the same naming as training.smk; the
+#                           leave-one-out folds `{dataset}__loo{trial}` under
+#                           generalisation.fold_training: per_fold)
 #   heldout_vaedmp          the same on the III-D/III-E held-out split
 #   vaedmp_samples          Gaussian movement prior over (w, y0, v0, g) of the walking
 #                           demonstrations, for VAE-DMP, AE-DMP and the joint-space DMP;
 #                           N samples each, measured; VAE-DMP's as AMC files
 #   anim_vaedmp_samples     the animation of the samples
 #   vaedmp_missing_section  III-E with the latent variance: spread and 90 % band coverage
-#   vaedmp_summary          what the report's VAE-DMP section reads
+#   vaedmp_summary          what the report's VAE-DMP section reads (with VAE-DMP's verdicts
+#                           of the generalisation stage, generalisation.smk)
 #
 # Table I's vaedmp rows come from evaluate_reading (protocols.smk), which reads the
-# train_vaedmp models of each reading's trainset.
+# train_vaedmp models of each reading's trainset; its held-out and goal-generalisation rows
+# from generalisation.smk (train_folds_vaedmp, heldout_representation, goal_generalisation).
 
-from aedmp.settings import VAEDMPSettings
-
-VAEDMP_SETTINGS = VAEDMPSettings.from_mapping(config["vaedmp"]).as_dict()
+# VAEDMP_SETTINGS: common.smk (train_folds_vaedmp in generalisation.smk reads it too).
 VAEDMP_PRIOR_DATASET = "walking"  # the movement prior is fitted to the walking demonstrations
 VAEDMP_HELDOUT = f"results/experiments/heldout/{config['imputation']['dataset']}"
 VAEDMP_SAMPLE_AMC = [f"results/generated/vaedmp_sample_{k}.amc" for k in range(VAEDMP_SETTINGS["n_samples"])]
@@ -151,6 +153,7 @@ rule vaedmp_summary:
         samples="results/metrics/vaedmp_samples.json",
         missing_section="results/metrics/vaedmp_missing_section.json",
         aedmp_missing_section="results/metrics/missing_section.json",
+        generalisation="results/metrics/generalisation.json",
         code=step_code("vaedmp_summary"),
     output:
         "results/metrics/vaedmp.json",

@@ -23,6 +23,9 @@ held-out sequence ``x`` (normalised with the fold's map) by its own fitting proc
   through the frozen decoder.
 * ``noninteg_refined`` (ablation): the same refinement with the non-integrated
   autoencoder, so that what the refinement buys can be told from what joint training buys.
+* ``vaedmp``: the fold's VAE-DMP (:mod:`aedmp.models.vaedmp`) by AE-DMP's procedure:
+  ``x`` encoded by the posterior MEAN, least-squares ``w``, ``y0``, ``g`` of that encoding,
+  refined the same way through the frozen decoder (the model's own weights give ``σ_w``).
 
 Every refinement runs in whitened coordinates ``p = p_LS + σ_p u`` (``u`` starts at 0),
 ``σ_p`` the spread of that parameter over the training demonstrations (the model's own
@@ -40,8 +43,9 @@ from demonstration ``i``'s start reach the final pose of demonstration ``j = i +
 N)``, and intermediate goals, fractions ``a`` of the way. Joint-space DMP: the goal
 ``(1 − a) x_i[T−1] + a x_j[T−1]``; PCA-DMP / non-integrated / AE-DMP: the same
 interpolation between the latent goal of ``i`` and the projection / encoding of
-``x_j[T−1]``. Start, initial velocity and weights are demonstration ``i``'s (the
-least-squares ones; AE-DMP's own trained ones). Measures of each generated movement:
+``x_j[T−1]`` (VAE-DMP: the posterior mean of both). Start, initial velocity and weights
+are demonstration ``i``'s (the least-squares ones; AE-DMP's and VAE-DMP's own trained
+ones). Measures of each generated movement:
 
 * goal error: RMS over joints (rad) of the last frame minus the target pose
   ``(1 − a) x_i[T−1] + a x_j[T−1]`` (at ``a = 1`` the other demonstration's final pose);
@@ -97,8 +101,8 @@ from aedmp.dmp import DMPSettings
 from aedmp.experiments.metrics import mean_squared_jerk
 from aedmp.models.dmp_layer import LatentDMPLayer
 
-HELDOUT_MODELS = ("dmp", "pca_dmp", "noninteg", "noninteg_refined", "aedmp")
-GOAL_MODELS = ("dmp", "pca_dmp", "noninteg", "aedmp")
+HELDOUT_MODELS = ("dmp", "pca_dmp", "noninteg", "noninteg_refined", "aedmp", "vaedmp")
+GOAL_MODELS = ("dmp", "pca_dmp", "noninteg", "aedmp", "vaedmp")
 MISSING_METHODS = (
     "aedmp_map",
     "pca_map",
@@ -299,6 +303,19 @@ def autoencoder_model(ae, train_x: np.ndarray, layer: LatentDMPLayer, weights=No
         y = ae.encode(torch.as_tensor(train_x, dtype=torch.float64))
         w = layer.fit_weights(y) if weights is None else torch.as_tensor(weights).detach()
     return LatentModel(lambda x: ae.encode(torch.as_tensor(x, dtype=torch.float64)), y, w)
+
+
+def vae_model(vae, train_x: np.ndarray, weights) -> LatentModel:
+    """A VAE-DMP's DMP space: frames are encoded by the posterior mean (no sampling), the
+    training demonstrations' weights are the model's own."""
+    vae.eval()
+
+    def encode(x):
+        return vae.encode(torch.as_tensor(x, dtype=torch.float64))[0]
+
+    with torch.no_grad():
+        y = encode(train_x)
+    return LatentModel(encode, y, torch.as_tensor(weights).detach())
 
 
 def pca_model(pca, train_x: np.ndarray, layer: LatentDMPLayer) -> LatentModel:
@@ -669,10 +686,12 @@ def heldout_folds(
     dmp: DMPSettings,
     n_components: int,
     settings: FitSettings,
+    vaedmps: Mapping[str, Sequence] | None = None,
 ) -> dict:
     """Part 1 for every fold (held-out trial -> its fold's training set, the fold's
-    autoencoders and AE-DMPs, one per seed): fold -> model -> {mse (mean over seeds),
-    per_seed, ...}. The gradient-descent refinements of every (fold, seed) run as one batch."""
+    autoencoders, AE-DMPs and, when given, VAE-DMPs, one per seed): fold -> model -> {mse
+    (mean over seeds), per_seed, ...}. The gradient-descent refinements of every (fold,
+    seed) run as one batch per model."""
     from aedmp.experiments.table1 import fit_rollout_dmp
     from aedmp.models.pca import PCA
 
@@ -694,18 +713,28 @@ def heldout_folds(
             refine=False,
         )
         out[h]["pca_dmp"] = {"per_seed": [_mse_rad(test, rep["decoded"][0].numpy())]}
-    for name, refine in (("noninteg", False), ("noninteg_refined", True), ("aedmp", True)):
+    families = [("noninteg", False), ("noninteg_refined", True), ("aedmp", True)]
+    if vaedmps is not None:
+        families.append(("vaedmp", True))
+    for name, refine in families:
         owners, nets, models = [], [], []
         for h in names:
             if name == "aedmp":
                 fold_nets = [m.autoencoder for m in aedmps[h]]
                 fold_weights = [m.forcing_weights for m in aedmps[h]]
+            elif name == "vaedmp":
+                fold_nets = [m.vae for m in vaedmps[h]]
+                fold_weights = [m.forcing_weights for m in vaedmps[h]]
             else:
                 fold_nets, fold_weights = list(autoencoders[h]), [None] * len(autoencoders[h])
-            for ae, w in zip(fold_nets, fold_weights):
+            for net, w in zip(fold_nets, fold_weights):
                 owners.append(h)
-                nets.append(ae)
-                models.append(autoencoder_model(ae, folds[h].sequences, layer, w))
+                nets.append(net)
+                models.append(
+                    vae_model(net, folds[h].sequences, w)
+                    if name == "vaedmp"
+                    else autoencoder_model(net, folds[h].sequences, layer, w)
+                )
         x = np.stack([tests[h].sequences for h in owners])
         rep = refine_representation(
             models, stacked_decoder(nets), layer, x, settings, refine=refine
@@ -833,10 +862,12 @@ def goal_movements(
     dmp: DMPSettings,
     n_components: int,
     fractions: Sequence[float],
+    vaedmps: Sequence = (),
 ) -> dict:
     """Part 2's movements: model -> array (S, P, F, T, d) normalised, with S seeds (1 for
     the models without seeds), P pairs (:func:`goal_pairs`), F fractions; and the target
-    poses (P, F, d) normalised."""
+    poses (P, F, d) normalised. VAE-DMP (when ``vaedmps`` are given) encodes by the
+    posterior mean: its latent goal is the mean of the target pose."""
     from aedmp.models.pca import PCA
 
     x = torch.as_tensor(dataset.sequences, dtype=torch.float64)
@@ -869,20 +900,24 @@ def goal_movements(
         out["pca_dmp"] = pca.inverse_transform(roll(scores, layer.fit_weights(scores)).numpy())[
             None
         ]
-        for name, nets, weights in (
-            ("noninteg", list(autoencoders), None),
-            (
-                "aedmp",
-                [m.autoencoder for m in aedmps],
-                [m.forcing_weights.detach() for m in aedmps],
-            ),
-        ):
+        families = {
+            "noninteg": [(ae, ae.encode, None) for ae in autoencoders],
+            "aedmp": [
+                (m.autoencoder, m.autoencoder.encode, m.forcing_weights.detach()) for m in aedmps
+            ],
+        }
+        if len(vaedmps):
+            families["vaedmp"] = [
+                (m.vae, lambda frames, vae=m.vae: vae.encode(frames)[0], m.forcing_weights.detach())
+                for m in vaedmps
+            ]
+        for name, members in families.items():
             per_seed = []
-            for s, ae in enumerate(nets):
-                ae.eval()
-                y = ae.encode(x)
-                w = layer.fit_weights(y) if weights is None else weights[s]
-                per_seed.append(ae.decode(roll(y, w)).numpy())
+            for net, encode, weights in members:
+                net.eval()
+                y = encode(x)
+                w = layer.fit_weights(y) if weights is None else weights
+                per_seed.append(net.decode(roll(y, w)).numpy())
             out[name] = np.stack(per_seed)
         targets = interpolated(x[src, -1], x[dst, -1]).numpy()
     return {"movements": out, "targets": targets, "pairs": pairs}
@@ -897,11 +932,14 @@ def run_goal_generalisation(
     n_components: int,
     fractions: Sequence[float],
     reference: PlausibilityReference,
+    vaedmps: Sequence = (),
 ) -> tuple[list[dict], dict]:
     """Part 2 for one movement: one row per (model, seed, pair, fraction) with every
     measure, plus the demonstrations' own measures (model ``demonstration``, fraction
     ``None``); and the arrays of the stick-figure panel."""
-    result = goal_movements(dataset, autoencoders, aedmps, dmp, n_components, fractions)
+    result = goal_movements(
+        dataset, autoencoders, aedmps, dmp, n_components, fractions, vaedmps=vaedmps
+    )
     rows = []
     trials = dataset.sequence_trials
     for i in range(dataset.sequences.shape[0]):
@@ -1028,41 +1066,55 @@ def paired_verdict(ours: Mapping[str, float], theirs: Mapping[str, float]) -> di
     }
 
 
-def verdicts(summary: Mapping) -> dict:
-    """One verdict per measure, computed from the tables' summary (module docstring)."""
-    out: dict = {"heldout": {}, "goal": {}, "missing": {}}
-    for movement, models in summary.get("heldout", {}).items():
-        if "aedmp" not in models:
-            continue
-        ours = models["aedmp"]["per_fold"]
-        out["heldout"][movement] = {
-            other: paired_verdict(ours, models[other]["per_fold"])
-            for other in models
-            if other != "aedmp"
-        }
-    for movement, rows in summary.get("goal", {}).items():
-        at_one = {
-            r["model"]: r
-            for r in rows
-            if r["fraction"] is not None
-            and r["fraction"] == max(x["fraction"] for x in rows if x["fraction"] is not None)
-        }
-        if "aedmp" not in at_one:
-            continue
-        out["goal"][movement] = {
-            measure: {
-                other: {
-                    "verdict": "holds"
-                    if at_one["aedmp"][measure] < at_one[other][measure]
-                    else "fails",
-                    "ours": at_one["aedmp"][measure],
-                    "theirs": at_one[other][measure],
-                }
-                for other in at_one
-                if other != "aedmp"
+def _heldout_verdicts(models: Mapping, ours: str) -> dict:
+    """``ours`` against every other model of one movement's held-out summary, fold by fold."""
+    return {
+        other: paired_verdict(models[ours]["per_fold"], models[other]["per_fold"])
+        for other in models
+        if other != ours
+    }
+
+
+def _goal_at_one(rows: Sequence[Mapping]) -> dict:
+    """model -> summary row at the largest goal fraction (the other demonstration's goal)."""
+    fractions = [x["fraction"] for x in rows if x["fraction"] is not None]
+    if not fractions:
+        return {}
+    return {r["model"]: r for r in rows if r["fraction"] == max(fractions)}
+
+
+def _goal_verdicts(at_one: Mapping, ours: str) -> dict:
+    """measure -> other model -> is ``ours`` lower at the largest fraction?"""
+    return {
+        measure: {
+            other: {
+                "verdict": "holds" if at_one[ours][measure] < at_one[other][measure] else "fails",
+                "ours": at_one[ours][measure],
+                "theirs": at_one[other][measure],
             }
-            for measure, _ in GOAL_MEASURES
+            for other in at_one
+            if other != ours
         }
+        for measure, _ in GOAL_MEASURES
+    }
+
+
+def verdicts(summary: Mapping) -> dict:
+    """One verdict per measure, computed from the tables' summary (module docstring):
+    AE-DMP against every model (``heldout``, ``goal``, ``missing``), and VAE-DMP against
+    every model on the held-out and goal measures (``vaedmp``)."""
+    out: dict = {"heldout": {}, "goal": {}, "missing": {}, "vaedmp": {"heldout": {}, "goal": {}}}
+    for movement, models in summary.get("heldout", {}).items():
+        if "aedmp" in models:
+            out["heldout"][movement] = _heldout_verdicts(models, "aedmp")
+        if "vaedmp" in models:
+            out["vaedmp"]["heldout"][movement] = _heldout_verdicts(models, "vaedmp")
+    for movement, rows in summary.get("goal", {}).items():
+        at_one = _goal_at_one(rows)
+        if "aedmp" in at_one:
+            out["goal"][movement] = _goal_verdicts(at_one, "aedmp")
+        if "vaedmp" in at_one:
+            out["vaedmp"]["goal"][movement] = _goal_verdicts(at_one, "vaedmp")
     for movement, methods in summary.get("missing", {}).items():
         if "aedmp_map" not in methods:
             continue

@@ -19,9 +19,15 @@ LABELS = {
     "noninteg": "non-integrated",
     "noninteg_refined": "non-integrated + refinement",
     "aedmp": "AE-DMP",
+    "vaedmp": "VAE-DMP",
     "demonstration": "demonstrations",
 }
-COLOURS = {**MODEL_COLOURS, "noninteg_refined": "tab:red", "demonstration": "0.4"}
+COLOURS = {
+    **MODEL_COLOURS,
+    "noninteg_refined": "tab:red",
+    "vaedmp": "tab:cyan",
+    "demonstration": "0.4",
+}
 LOG_MEASURES = {"msj"}
 
 

@@ -44,6 +44,7 @@ STEPS: dict[str, str] = {
     "fig_protocols": "protocols:fig_protocols",
     "train_folds_autoencoder": "generalisation:train_folds_autoencoder",
     "train_folds_aedmp": "generalisation:train_folds_aedmp",
+    "train_folds_vaedmp": "generalisation:train_folds_vaedmp",
     "heldout_representation": "generalisation:heldout_representation",
     "unseen_missing_section": "generalisation:unseen_missing_section",
     "goal_generalisation": "generalisation:goal_generalisation",

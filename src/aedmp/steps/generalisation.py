@@ -66,6 +66,17 @@ def _save_bundle(path, folds, runs, p) -> None:
     save_checkpoint(path, bundle)
 
 
+def _last_epoch(history):
+    """The last epoch's loss terms of a training history: a :class:`History`, or VAE-DMP's
+    ``{"pretrain": [...], "finetune": [...], ...}`` (the last epoch of each stage)."""
+    if isinstance(history, dict):
+        return {
+            stage: history[stage][-1] if history.get(stage) else None
+            for stage in ("pretrain", "finetune")
+        }
+    return history.epochs[-1] if history.epochs else None
+
+
 def _write_histories(path, folds, runs, p) -> None:
     write_json_atomic(
         path,
@@ -73,7 +84,7 @@ def _write_histories(path, folds, runs, p) -> None:
             "settings": p,
             "folds": {
                 trial: {
-                    str(seed): history.epochs[-1] if history.epochs else None
+                    str(seed): _last_epoch(history)
                     for seed, (_, history) in zip(p["seeds"], fold_runs)
                 }
                 for trial, fold_runs in zip(folds, runs)
@@ -135,6 +146,55 @@ def train_folds_aedmp(job: SimpleNamespace) -> None:
     _save_bundle(job.output.models, folds, runs, p)
 
 
+def train_folds_vaedmp(job: SimpleNamespace) -> None:
+    """Every fold's (and seed's) VAE-DMP (VAE pre-training, DMP pre-training, joint
+    training) as one batched model, with the hyper-parameters of Table I's VAE-DMP."""
+    from aedmp.models.vaedmp import train_vaedmp_folds
+    from aedmp.settings import AutoencoderSettings, DMPSettings, VAEDMPSettings
+
+    p = params_of(job)
+    folds = _folds(job.input.data)
+    runs = train_vaedmp_folds(
+        [f.sequences for f in folds.values()],
+        AutoencoderSettings.from_mapping(p["autoencoder"]),
+        DMPSettings.from_mapping(p["dmp"]),
+        VAEDMPSettings.from_mapping(p["vaedmp"]),
+        seeds=p["seeds"],
+        device=p["device"],
+        optimizer=p["optimizer"],
+    )
+    _write_histories(job.output.histories, folds, runs, p)
+    _save_bundle(job.output.models, folds, runs, p)
+
+
+def _checked(trial, fold, checkpoints: dict, what: str) -> dict:
+    for c in checkpoints.values():
+        if list(c["sequence_trials"]) != list(fold.sequence_trials):
+            raise ValueError(f"fold {trial}: {what} not trained on the fold's sequences")
+    return checkpoints
+
+
+def _fold_vaedmps(job: SimpleNamespace, folds, seeds) -> dict:
+    """trial -> [VAE-DMP per seed], from the bundle (batched training) or from the per-fold
+    checkpoints of train_vaedmp (fold-major, seed-minor)."""
+    from aedmp.models.training import load_checkpoint
+    from aedmp.models.vaedmp import vaedmp_from_checkpoint
+
+    if "vaedmp_bundle" in job.input.keys():
+        bundle = load_bundle(job.input.vaedmp_bundle)
+        ckpts = {t: dict(zip(bundle["seeds"], bundle["folds"][t]["checkpoints"])) for t in folds}
+    else:
+        files, n = list(job.input.vaedmp_models), len(seeds)
+        ckpts = {
+            t: dict(zip(seeds, map(load_checkpoint, files[k * n : (k + 1) * n])))
+            for k, t in enumerate(folds)
+        }
+    return {
+        t: [vaedmp_from_checkpoint(_checked(t, folds[t], c, "VAE-DMP")[s]) for s in seeds]
+        for t, c in ckpts.items()
+    }
+
+
 def _fold_models(job: SimpleNamespace, folds, seeds):
     """trial -> (autoencoders, AE-DMPs), one per seed, from the bundles (batched training)
     or from the per-fold checkpoints of the training rules (fold-major, seed-minor)."""
@@ -168,9 +228,7 @@ def _fold_models(job: SimpleNamespace, folds, seeds):
         }
     models = {}
     for trial, (ae, aedmp) in ckpts.items():
-        for c in aedmp.values():
-            if list(c["sequence_trials"]) != list(folds[trial].sequence_trials):
-                raise ValueError(f"fold {trial}: AE-DMP not trained on the fold's sequences")
+        _checked(trial, folds[trial], aedmp, "AE-DMP")
         models[trial] = (
             [autoencoder_from_checkpoint(ae[s]) for s in seeds],
             {s: aedmp_from_checkpoint(aedmp[s]) for s in seeds},
@@ -202,6 +260,7 @@ def heldout_representation(job: SimpleNamespace) -> None:
         DMPSettings.from_mapping(p["dmp"]),
         p["n_components"],
         FitSettings.from_mapping(p["fit"]),
+        vaedmps=_fold_vaedmps(job, folds, p["seeds"]),
     )
     summary = fold_summary(per_fold)
     for model, s in summary.items():
@@ -285,6 +344,7 @@ def goal_generalisation(job: SimpleNamespace) -> None:
         autoencoder_from_checkpoint,
         load_checkpoint,
     )
+    from aedmp.models.vaedmp import vaedmp_from_checkpoint
 
     p = params_of(job)
     dataset = load_dataset(job.input.data)
@@ -292,14 +352,17 @@ def goal_generalisation(job: SimpleNamespace) -> None:
     reference = PlausibilityReference.of(
         dataset, skeleton, contact_cm=p["contact_cm"], dt=sequence_dt_seconds(dataset)
     )
-    aedmps = []
-    for path in job.input.aedmp:
+
+    def trained_on_dataset(path):
         ckpt = load_checkpoint(path)
         if list(ckpt.get("sequence_trials", dataset.sequence_trials)) != list(
             dataset.sequence_trials
         ):
             raise ValueError(f"{path} was not trained on {dataset.name!r}'s sequences")
-        aedmps.append(aedmp_from_checkpoint(ckpt))
+        return ckpt
+
+    aedmps = [aedmp_from_checkpoint(trained_on_dataset(f)) for f in job.input.aedmp]
+    vaedmps = [vaedmp_from_checkpoint(trained_on_dataset(f)) for f in job.input.vaedmp]
     autoencoders = [autoencoder_from_checkpoint(load_checkpoint(f)) for f in job.input.autoencoders]
     rows, panel = run_goal_generalisation(
         dataset,
@@ -309,6 +372,7 @@ def goal_generalisation(job: SimpleNamespace) -> None:
         n_components=p["n_components"],
         fractions=p["fractions"],
         reference=reference,
+        vaedmps=vaedmps,
     )
     for r in rows:
         r["movement"] = dataset.name

@@ -192,7 +192,8 @@ def vaedmp_missing_section(job: SimpleNamespace) -> None:
 
 def vaedmp_summary(job: SimpleNamespace) -> None:
     """What the report's VAE-DMP section reads: VAE-DMP and AE-DMP in Table I under every
-    reading, the samples' measures, III-E with uncertainty beside AE-DMP's III-E."""
+    reading, the samples' measures, III-E with uncertainty beside AE-DMP's III-E, and
+    VAE-DMP's held-out and goal-change verdicts of the generalisation stage."""
 
     def load(path):
         return json.loads(Path(path).read_text())
@@ -201,6 +202,8 @@ def vaedmp_summary(job: SimpleNamespace) -> None:
     protocols = load(job.input.protocols)
     rows = [r for r in protocols["rows"] if r["model"] in ("aedmp", "vaedmp", "dmp")]
     aedmp_fill = load(job.input.aedmp_missing_section)
+    gen = load(job.input.generalisation)
+    compared = ("vaedmp", "aedmp", "dmp")
     write_json_atomic(
         job.output[0],
         {
@@ -209,6 +212,13 @@ def vaedmp_summary(job: SimpleNamespace) -> None:
             "missing_section": load(job.input.missing_section),
             "aedmp_missing_section": {
                 k: aedmp_fill["aedmp"][k] for k in ("mse", "sd", "seed_spread")
+            },
+            "generalisation": {
+                "heldout": {
+                    movement: {m: models[m] for m in compared if m in models}
+                    for movement, models in gen["heldout"].items()
+                },
+                "verdicts": gen["verdicts"].get("vaedmp", {}),
             },
             "settings": p,
         },
