@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 from types import SimpleNamespace
 
 import numpy as np
@@ -249,3 +250,410 @@ def test_heldout_table_has_every_fold_and_model(ci_runs):
         assert trial not in {t for t, _ in meta["train_sequences"]}
     assert (wd / "results/tables/goal_generalisation.csv").exists()
     assert "## Does AE-DMP generalise better?" in (wd / "results/REPORT.md").read_text()
+
+
+@pytest.mark.e2e
+def test_vaedmp_rows_of_the_generalisation_tables(ci_runs):
+    from aedmp.steps.generalisation import load_bundle
+
+    wd = ci_runs[0]
+    cfg = json.loads((wd / "results/metrics/generalisation.json").read_text())
+    heldout = _csv(wd / "results/tables/heldout.csv")
+    goal = _csv(wd / "results/tables/goal_generalisation.csv")
+    for movement in cfg["settings"]["movements"]:
+        trials = json.loads((wd / f"results/data/{movement}.json").read_text())["trials_used"]
+        rows = {
+            r["fold"]: float(r["mse"])
+            for r in heldout
+            if r["movement"] == movement and r["model"] == "vaedmp"
+        }
+        assert set(rows) == set(trials)  # a VAE-DMP row for every fold
+        assert all(np.isfinite(v) and v > 0 for v in rows.values())
+        # each fold's VAE-DMP (one batched job per movement) never saw its held-out trial
+        bundle = load_bundle(wd / f"results/generalisation/models/{movement}/vaedmp_folds.pt")
+        assert set(bundle["folds"]) == set(trials)
+        for trial, entry in bundle["folds"].items():
+            assert trial not in {t for t, _ in entry["train_sequences"]}
+            for checkpoint in entry["checkpoints"]:
+                assert checkpoint["kind"] == "vaedmp" and trial not in checkpoint["sequence_trials"]
+        summary = cfg["heldout"][movement]["vaedmp"]
+        assert summary["n_folds"] == len(trials)
+        assert summary["mse"] == pytest.approx(np.mean(list(rows.values())), rel=1e-5)
+        verdict = cfg["verdicts"]["vaedmp"]["heldout"][movement]["aedmp"]
+        assert verdict["folds_lower"] == sum(
+            rows[r["fold"]] < float(r["mse"])
+            for r in heldout
+            if r["movement"] == movement and r["model"] == "aedmp"
+        )
+        settings = json.loads((wd / f"results/generalisation/goal_{movement}.json").read_text())
+        vaedmp_goal = [r for r in goal if r["movement"] == movement and r["model"] == "vaedmp"]
+        assert {float(r["fraction"]) for r in vaedmp_goal} == set(settings["settings"]["fractions"])
+        n_pairs = json.loads((wd / f"results/data/{movement}.json").read_text())["n_sequences"]
+        assert {int(r["n"]) for r in vaedmp_goal} == {n_pairs * len(settings["seeds"])}
+    report = (wd / "results/REPORT.md").read_text()
+    assert "| VAE-DMP lower than AE-DMP? |" in report
+    vaedmp_section = report[report.index("## VAE-DMP") :]
+    assert 'Generalisation (section "Does AE-DMP generalise better?"' in vaedmp_section
+
+
+@pytest.mark.e2e
+def test_per_fold_training_plans_one_vaedmp_job_per_fold(ci_runs, mirror):
+    import yaml
+
+    from workflow_support import run_snakemake
+
+    wd = ci_runs[1]
+    path = wd / "config" / "config.yaml"
+    original = path.read_text()
+    cfg = yaml.safe_load(original)
+    cfg["generalisation"]["fold_training"] = "per_fold"
+    try:
+        path.write_text(yaml.safe_dump(cfg, sort_keys=False))
+        proc = run_snakemake(wd, "--workflow-profile", "profiles/ci", "-n", mirror=mirror)
+    finally:
+        path.write_text(original)
+    out = proc.stdout + proc.stderr
+    n_folds = sum(
+        len(json.loads((wd / f"results/data/{m}.json").read_text())["trials_used"])
+        for m in cfg["generalisation"]["movements"]
+    )
+    planned = dict(re.findall(r"^(\w+)\s+(\d+)$", out, re.M))
+    assert int(planned.get("train_vaedmp", 0)) == n_folds, out[-3000:]
+    assert "train_folds_vaedmp" not in planned
+    assert re.search(r"wildcards: trainset=walking__loo35_01\b", out) and "vaedmp_seed0.pt" in out
+
+
+# ------------------------------------------------------------------ VAE-DMP in the stage
+
+TINY_VAEDMP = {"pretrain_epochs": 6, "finetune_epochs": 3, "beta": 1e-3}
+TINY_FIT = {
+    "refine_steps": 5,
+    "refine_lr": 0.05,
+    "map_steps": 5,
+    "map_lr": 0.05,
+    "map_strengths": [0.0],
+    "map_shrinkages": [1.0],
+}
+
+
+class _Files(SimpleNamespace):
+    """Snakemake's named inputs: attributes and ``keys()``."""
+
+    def keys(self):
+        return vars(self).keys()
+
+
+def _step_job(inputs, outputs, params):
+    return SimpleNamespace(
+        input=_Files(**inputs),
+        output=_Files(**outputs) if isinstance(outputs, dict) else list(outputs),
+        params=dict(params),
+        wildcards=SimpleNamespace(),
+        threads=1,
+        log=[],
+    )
+
+
+@pytest.fixture(scope="module")
+def fold_stage(saved_walking, walking_dataset, tmp_path_factory):
+    """The batched fold training steps and the held-out representation step on three
+    leave-one-out folds of walking (tiny epochs, one seed)."""
+    from aedmp.settings import VAEDMPSettings
+    from aedmp.steps import generalisation as steps
+
+    trials = list(dict.fromkeys(walking_dataset.sequence_trials))[:3]
+    folds = []
+    for trial in trials:
+        _derive(saved_walking, f"loo{trial}")
+        folds.append(str(saved_walking / f"walking__loo{trial}.npz"))
+    out = tmp_path_factory.mktemp("folds")
+    seeds = [0]
+
+    def bundle(name):
+        return {"models": str(out / f"{name}.pt"), "histories": str(out / f"{name}.json")}
+
+    dmp = DMPSettings().as_dict()
+    steps.train_folds_autoencoder(
+        _step_job(
+            {"data": folds},
+            bundle("ae_folds"),
+            {
+                "seeds": seeds,
+                "autoencoder": AutoencoderSettings().as_dict(),
+                "training": PretrainSettings(epochs=3, batch=150, device="cpu").as_dict(),
+            },
+        )
+    )
+    steps.train_folds_aedmp(
+        _step_job(
+            {"data": folds, "autoencoders": str(out / "ae_folds.pt")},
+            bundle("aedmp_folds"),
+            {
+                "seeds": seeds,
+                "lambda_forcing": 1e-8,
+                "eta_sparse": 0.0,
+                "dmp": dmp,
+                "training": FinetuneSettings(epochs=2, device="cpu").as_dict(),
+            },
+        )
+    )
+    vaedmp_params = {
+        "seeds": seeds,
+        "autoencoder": AutoencoderSettings().as_dict(),
+        "dmp": dmp,
+        "vaedmp": VAEDMPSettings.from_mapping(TINY_VAEDMP).as_dict(),
+        "device": "cpu",
+        "optimizer": "adam",
+    }
+    steps.train_folds_vaedmp(_step_job({"data": folds}, bundle("vaedmp_folds"), vaedmp_params))
+    heldout = out / "heldout.json"
+    steps.heldout_representation(
+        _step_job(
+            {
+                "ae_bundle": str(out / "ae_folds.pt"),
+                "aedmp_bundle": str(out / "aedmp_folds.pt"),
+                "vaedmp_bundle": str(out / "vaedmp_folds.pt"),
+                "data": str(saved_walking / "walking.npz"),
+                "folds": folds,
+            },
+            [str(heldout)],
+            {"seeds": seeds, "dmp": dmp, "n_components": 5, "fit": TINY_FIT},
+        )
+    )
+    return {
+        "trials": trials,
+        "folds": folds,
+        "out": out,
+        "heldout": json.loads(heldout.read_text()),
+        "vaedmp_params": vaedmp_params,
+    }
+
+
+def test_every_fold_vaedmp_is_trained_without_its_held_out_trial(fold_stage):
+    from aedmp.steps.generalisation import load_bundle
+
+    bundle = load_bundle(fold_stage["out"] / "vaedmp_folds.pt")
+    assert list(bundle["folds"]) == fold_stage["trials"]
+    for trial, entry in bundle["folds"].items():
+        recorded = {t for t, _ in entry["train_sequences"]}
+        assert trial not in recorded and len(recorded) == 12
+        (checkpoint,) = entry["checkpoints"]
+        assert checkpoint["kind"] == "vaedmp" and checkpoint["seed"] == 0
+        assert trial not in checkpoint["sequence_trials"]
+        assert set(checkpoint["sequence_trials"]) == recorded
+        assert checkpoint["n_demos"] == 12
+    history = json.loads((fold_stage["out"] / "vaedmp_folds.json").read_text())
+    for trial in fold_stage["trials"]:
+        last = history["folds"][trial]["0"]
+        assert last["pretrain"]["epoch"] == TINY_VAEDMP["pretrain_epochs"] - 1
+        assert last["finetune"]["epoch"] == TINY_VAEDMP["finetune_epochs"] - 1
+
+
+def test_fold_vaedmp_bundle_equals_the_model_trained_alone_on_the_fold(fold_stage):
+    from aedmp.data.preprocess import load_dataset
+    from aedmp.models.vaedmp import train_vaedmp_runs
+    from aedmp.settings import VAEDMPSettings
+    from aedmp.steps.generalisation import load_bundle
+
+    bundle = load_bundle(fold_stage["out"] / "vaedmp_folds.pt")
+    trial, path = fold_stage["trials"][1], fold_stage["folds"][1]
+    ((alone, _),) = train_vaedmp_runs(
+        load_dataset(path).sequences,
+        AutoencoderSettings(),
+        DMPSettings(),
+        VAEDMPSettings.from_mapping(TINY_VAEDMP),
+        seeds=[0],
+        device="cpu",
+    )
+    batched = bundle["folds"][trial]["checkpoints"][0]["state_dict"]
+    assert max(float((batched[k] - alone["state_dict"][k]).abs().max()) for k in batched) < 1e-10
+
+
+def test_heldout_representation_has_a_vaedmp_row_for_every_fold(fold_stage):
+    h = fold_stage["heldout"]
+    assert set(h["per_fold"]) == set(fold_stage["trials"])
+    for trial, models in h["per_fold"].items():
+        assert set(models) == set(gen.HELDOUT_MODELS)
+        v = models["vaedmp"]
+        assert np.isfinite(v["mse"]) and v["mse"] > 0
+        assert len(v["per_seed"]) == 1
+        # the refinement keeps its best iterate: never worse than the least-squares start
+        assert v["normalised_sse_after"][0] <= v["normalised_sse_before"][0] + 1e-12
+        assert trial not in {t for t, _ in h["folds"][trial]["train_sequences"]}
+    s = h["summary"]["vaedmp"]
+    assert s["n_folds"] == 3
+    assert s["mse"] == pytest.approx(
+        np.mean([h["per_fold"][t]["vaedmp"]["mse"] for t in s["per_fold"]])
+    )
+
+
+def test_heldout_vaedmp_is_refused_when_not_trained_on_the_fold(fold_stage, saved_walking):
+    from aedmp.models.training import save_checkpoint
+    from aedmp.steps.generalisation import _fold_vaedmps, _folds, load_bundle
+
+    bundle = load_bundle(fold_stage["out"] / "vaedmp_folds.pt")
+    first, second = fold_stage["trials"][:2]
+    bundle["folds"][first], bundle["folds"][second] = (
+        bundle["folds"][second],
+        bundle["folds"][first],
+    )
+    swapped = fold_stage["out"] / "swapped.pt"
+    save_checkpoint(swapped, bundle)
+    job = _step_job({"vaedmp_bundle": str(swapped)}, [], {})
+    with pytest.raises(ValueError, match=f"fold {first}: VAE-DMP not trained"):
+        _fold_vaedmps(job, _folds(fold_stage["folds"]), [0])
+
+
+def test_per_fold_vaedmp_checkpoints_give_the_same_fold_models_as_the_bundle(fold_stage):
+    # generalisation.fold_training: per_fold reads train_vaedmp's checkpoints of every fold
+    # trainset (fold-major, seed-minor) instead of the bundle
+    from aedmp.models.training import save_checkpoint
+    from aedmp.steps.generalisation import _fold_vaedmps, _folds, load_bundle
+
+    bundle = load_bundle(fold_stage["out"] / "vaedmp_folds.pt")
+    files = []
+    for trial in fold_stage["trials"]:
+        path = fold_stage["out"] / f"loo{trial}_vaedmp_seed0.pt"
+        save_checkpoint(path, bundle["folds"][trial]["checkpoints"][0])
+        files.append(str(path))
+    folds = _folds(fold_stage["folds"])
+    from_files = _fold_vaedmps(_step_job({"vaedmp_models": files}, [], {}), folds, [0])
+    from_bundle = _fold_vaedmps(
+        _step_job({"vaedmp_bundle": str(fold_stage["out"] / "vaedmp_folds.pt")}, [], {}), folds, [0]
+    )
+    assert list(from_files) == list(from_bundle) == fold_stage["trials"]
+    for trial in fold_stage["trials"]:
+        a, b = from_files[trial][0].state_dict(), from_bundle[trial][0].state_dict()
+        assert all(torch.equal(a[k], b[k]) for k in a)
+    with pytest.raises(ValueError, match="VAE-DMP not trained"):
+        _fold_vaedmps(_step_job({"vaedmp_models": files[::-1]}, [], {}), folds, [0])
+
+
+def test_vaedmp_latent_model_encodes_by_the_posterior_mean(walking_dataset):
+    from aedmp.models.vaedmp import TiedGaussianVAE
+
+    torch.manual_seed(3)
+    vae = TiedGaussianVAE(walking_dataset.sequences.shape[-1]).double()
+    weights = torch.randn(4, 5, 20, dtype=torch.float64)
+    model = gen.vae_model(vae, walking_dataset.sequences[:4], weights)
+    mu, logvar = vae.encode(torch.as_tensor(walking_dataset.sequences[:4]))
+    assert torch.equal(model.train_latent, mu.detach())
+    assert torch.equal(model.train_weights, weights)
+    assert torch.equal(
+        model.encode(walking_dataset.sequences[5]),
+        vae.encode(torch.as_tensor(walking_dataset.sequences[5]))[0],
+    )
+    # the batched frozen decoder of the refinement is the VAE's decoder
+    y = torch.rand(1, 2, 7, 5, dtype=torch.float64)
+    assert torch.allclose(gen.stacked_decoder([vae])(y)[0], vae.decode(y[0]), atol=1e-13)
+
+
+def test_goal_change_of_vaedmp_at_fraction_zero_is_its_own_reconstruction(walking_dataset):
+    from aedmp.models.aedmp import AEDMP
+    from aedmp.models.vaedmp import VAEDMP, TiedGaussianVAE
+
+    torch.manual_seed(4)
+    data = select_trials(walking_dataset, walking_dataset.sequence_trials[:4], "walking4")
+    x = torch.as_tensor(data.sequences)
+    layer = LatentDMPLayer(x.shape[1], DMPSettings())
+    ae = TiedDenoisingAutoencoder(x.shape[-1]).double().eval()
+    aedmp = AEDMP(TiedDenoisingAutoencoder(x.shape[-1]).double(), 4, layer).double().eval()
+    aedmp.init_forcing_weights(x)
+    vaedmp = VAEDMP(TiedGaussianVAE(x.shape[-1]).double(), 4, layer).double().eval()
+    vaedmp.init_forcing_weights(x)
+    out = gen.goal_movements(data, [ae], [aedmp], DMPSettings(), 5, [0.0, 1.0], vaedmps=[vaedmp])
+    moves = out["movements"]["vaedmp"]
+    assert moves.shape == (1, 4, 2, *x.shape[1:])
+    own = vaedmp.reconstruct(x, torch.arange(4))["reconstruction"].numpy()
+    src = [i for i, _ in out["pairs"]]
+    # fraction 0: the latent goal is the source's own posterior-mean goal (its reconstruction)
+    np.testing.assert_allclose(moves[0, :, 0], own[src], atol=1e-10)
+    # fraction 1: the goal is the posterior mean of the target pose, not the source's
+    assert np.abs(moves[0, :, 1] - moves[0, :, 0]).max() > 1e-6
+    mu = vaedmp.vae.encode(x)[0]
+    dst = [j for _, j in out["pairs"]]
+    roll = vaedmp.dmp.rollout(
+        vaedmp.forcing_weights[src], mu[src, 0], mu[dst, -1], vaedmp.dmp.initial_velocity(mu)[src]
+    )
+    np.testing.assert_allclose(moves[0, :, 1], vaedmp.vae.decode(roll).detach().numpy(), atol=1e-10)
+
+
+def test_vaedmp_verdicts_compare_vaedmp_with_every_model():
+    per_fold = {"a": 1.0, "b": 2.0, "c": 3.0}
+    summary = {
+        "heldout": {
+            "walking": {
+                "aedmp": {"per_fold": per_fold},
+                "vaedmp": {"per_fold": {f: v * 0.5 for f, v in per_fold.items()}},
+                "dmp": {"per_fold": {f: v * 0.25 for f, v in per_fold.items()}},
+            }
+        },
+        "goal": {
+            "walking": [
+                {
+                    "model": "demonstration",
+                    "fraction": None,
+                    **{m: 0.0 for m, _ in gen.GOAL_MEASURES},
+                },
+                *(
+                    {"model": model, "fraction": f, **{m: value + f for m, _ in gen.GOAL_MEASURES}}
+                    for model, value in (("aedmp", 1.0), ("vaedmp", 2.0), ("dmp", 3.0))
+                    for f in (0.0, 1.0)
+                ),
+            ]
+        },
+    }
+    v = gen.verdicts(summary)
+    held = v["vaedmp"]["heldout"]["walking"]
+    assert held["aedmp"]["verdict"] == "holds" and held["aedmp"]["folds_lower"] == 3
+    assert held["dmp"]["verdict"] == "fails" and held["dmp"]["folds_lower"] == 0
+    assert held["aedmp"]["ours"] == pytest.approx(1.0)
+    assert v["heldout"]["walking"]["vaedmp"]["verdict"] == "fails"
+    goal = v["vaedmp"]["goal"]["walking"]
+    assert set(goal) == {m for m, _ in gen.GOAL_MEASURES}
+    for per in goal.values():
+        assert per["aedmp"]["verdict"] == "fails" and per["dmp"]["verdict"] == "holds"
+        assert per["aedmp"]["ours"] == 3.0 and per["aedmp"]["theirs"] == 2.0
+        assert "demonstration" not in per
+    assert v["goal"]["walking"]["goal_error_rad"]["vaedmp"]["verdict"] == "holds"
+
+
+def test_report_states_where_vaedmp_stands(walking_dataset):
+    from aedmp.report import vaedmp_generalisation_sentences, vaedmp_generalisation_table
+
+    summary = {
+        "heldout": {
+            "walking": {
+                "aedmp": {"per_fold": {"a": 2.0, "b": 2.0}, "mse": 2.0, "sd_over_folds": 0.0},
+                "vaedmp": {"per_fold": {"a": 3.0, "b": 1.0}, "mse": 2.0, "sd_over_folds": 1.4},
+                "dmp": {"per_fold": {"a": 4.0, "b": 4.0}, "mse": 4.0, "sd_over_folds": 0.0},
+            }
+        },
+        "goal": {
+            "walking": [
+                {"model": m, "fraction": 1.0, **{k: val for k, _ in gen.GOAL_MEASURES}}
+                for m, val in (("aedmp", 0.5), ("vaedmp", 0.25), ("dmp", 1.0))
+            ]
+        },
+    }
+    summary["verdicts"] = gen.verdicts(summary)
+    table = "\n".join(vaedmp_generalisation_table(summary))
+    assert (
+        "| walking | held-out MSE (rad², ± SD over folds) | 2.00e+00 ± 1.40e+00 | 2.00e+00 | 1.00 | mixed (1/2) | 4.00e+00 | holds (2/2) |"
+        in table
+    )
+    assert (
+        "| walking | goal error (rad, RMS over joints) | 0.25 | 0.5 | 0.50 | holds | 1 | holds |"
+        in table
+    )
+    text = " ".join(
+        vaedmp_generalisation_sentences(
+            {"heldout": summary["heldout"], "verdicts": summary["verdicts"]["vaedmp"]}
+        )
+    )
+    assert "VAE-DMP walking 2.00e+00 rad², 1.00× AE-DMP's 2.00e+00" in text
+    assert "lower in 1 of 2 folds: **mixed**" in text
+    assert (
+        f"lower than AE-DMP in {len(gen.GOAL_MEASURES)} of {len(gen.GOAL_MEASURES)} measures"
+        in text
+    )
