@@ -657,3 +657,37 @@ def test_report_states_where_vaedmp_stands(walking_dataset):
         f"lower than AE-DMP in {len(gen.GOAL_MEASURES)} of {len(gen.GOAL_MEASURES)} measures"
         in text
     )
+
+
+def test_generalisation_figures_have_a_vaedmp_line_and_bar():
+    from aedmp.figures.generalisation import goal_figure, heldout_figure
+
+    models = ("dmp", "aedmp", "vaedmp")
+    summary = {
+        "heldout": {
+            "walking": {
+                m: {"mse": 1e-3 * (k + 1), "sd_over_folds": 1e-4} for k, m in enumerate(models)
+            }
+        },
+        "goal": {
+            "walking": [
+                {
+                    "model": m,
+                    "fraction": f,
+                    **{key: 0.1 * (k + 1) + f for key, _ in gen.GOAL_MEASURES},
+                }
+                for k, m in enumerate(models)
+                for f in (0.0, 1.0)
+            ]
+        },
+    }
+    fig = goal_figure(summary)
+    ax = fig.axes[0]
+    lines = {line.get_label(): line for line in ax.get_lines()}
+    assert "VAE-DMP" in lines
+    np.testing.assert_allclose(lines["VAE-DMP"].get_ydata(), [0.3, 1.3])
+    fig = heldout_figure(summary)
+    labels = [c.get_label() for c in fig.axes[0].containers]
+    assert "VAE-DMP" in labels
+    bar = fig.axes[0].containers[labels.index("VAE-DMP")]
+    assert bar.patches[0].get_height() == pytest.approx(3e-3)
