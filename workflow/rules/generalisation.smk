@@ -18,10 +18,15 @@
 GENERALISATION = config["generalisation"]
 FOLD_SEEDS = SEEDS[: GENERALISATION["fold_seeds"]]
 GEN_DIR = "results/generalisation"
+# The fold models of walking are the longest chain of jobs in the workflow (fold training,
+# then the fits through their decoders); started first, they run beside the many short
+# jobs instead of after them, with one core idle (measured: 200 s at the end of the run).
+FOLD_PRIORITY = 10
 FIT_SETTINGS = {k: GENERALISATION[k] for k in ("refine_steps", "refine_lr", "map_steps", "map_lr", "map_strengths", "map_shrinkages")}
 
 
 rule train_folds_autoencoder:
+    priority: FOLD_PRIORITY
     input:
         data=fold_datasets,
         code=step_code("train_folds_autoencoder"),
@@ -45,6 +50,7 @@ rule train_folds_autoencoder:
 
 
 rule train_folds_aedmp:
+    priority: FOLD_PRIORITY
     input:
         data=fold_datasets,
         autoencoders=f"{GEN_DIR}/models/{{dataset}}/ae_folds.pt",
@@ -71,6 +77,7 @@ rule train_folds_aedmp:
 
 
 rule train_folds_vaedmp:
+    priority: FOLD_PRIORITY
     input:
         data=fold_datasets,
         code=step_code("train_folds_vaedmp"),
@@ -97,6 +104,7 @@ rule train_folds_vaedmp:
 
 
 rule heldout_representation:
+    priority: FOLD_PRIORITY
     input:
         unpack(fold_model_inputs),
         unpack(fold_vaedmp_inputs),
@@ -121,6 +129,7 @@ rule heldout_representation:
 
 
 rule unseen_missing_section:
+    priority: FOLD_PRIORITY
     input:
         unpack(fold_model_inputs),
         data="results/data/{dataset}.npz",
