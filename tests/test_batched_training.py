@@ -101,7 +101,9 @@ def test_ablation_trained_beside_aedmp_equals_training_alone(autoencoders, seque
     ae_ckpts = [ckpt for ckpt, _ in autoencoders[0]]
     dmp, fine = DMPSettings(), FinetuneSettings(epochs=12, lr=1e-3, device="cpu")
     penalties = {"aedmp": (1e-3, 0.0), "aedmp_nolambda": (0.0, 0.0)}
-    pair = train_aedmp_variants([sequences], [ae_ckpts], dmp, fine, penalties=penalties, seeds=SEEDS)
+    pair = train_aedmp_variants(
+        [sequences], [ae_ckpts], dmp, fine, penalties=penalties, seeds=SEEDS
+    )
     assert list(pair) == list(penalties)
     for name, (lam, eta) in penalties.items():
         alone = train_aedmp_runs(
@@ -134,9 +136,7 @@ def test_batched_loss_is_the_models_own_loss(autoencoders, sequences, forcing):
             model.forcing_weights.add_(0.1 * torch.randn_like(model.forcing_weights))
         models.append(model)
     with torch.no_grad():
-        expected = [
-            {k: float(v) for k, v in m.eval().loss_terms(x, index).items()} for m in models
-        ]
+        expected = [{k: float(v) for k, v in m.eval().loss_terms(x, index).items()} for m in models]
     histories = finetune_aedmps(models, x, epochs=1, lr=0.0)
     for history, terms in zip(histories, expected):
         for name, value in terms.items():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import functools
 import math
 import os
 import re
@@ -42,7 +43,10 @@ def _module_file(module: str) -> Path | None:
     return None
 
 
-def _imported_modules(module: str) -> set[str]:
+# Cached for the process: Snakemake parses the workflow once per process (the main one,
+# and each job's own on a cluster), and ~50 rules walk the same few dozen modules.
+@functools.lru_cache(maxsize=None)
+def _imported_modules(module: str) -> frozenset[str]:
     """Every ``aedmp`` module that ``module`` imports, at module level or inside functions,
     relative imports included, with the packages Python runs on the way (``aedmp``,
     ``aedmp.models``, ...)."""
@@ -67,7 +71,7 @@ def _imported_modules(module: str) -> set[str]:
                 prefix = ".".join(parts[:depth])
                 if _module_file(prefix) is not None:
                     found.add(prefix)
-    return found
+    return frozenset(found)
 
 
 def module_sources(module: str) -> list[str]:
@@ -84,6 +88,11 @@ def module_sources(module: str) -> list[str]:
         Sorted absolute paths; declared as a rule's ``code`` input they make an edit of any
         module the step can run rerun the rule (Snakemake does not track imports).
     """
+    return list(_module_sources(module))
+
+
+@functools.lru_cache(maxsize=None)
+def _module_sources(module: str) -> tuple[str, ...]:
     start = _module_file(module)
     if start is None:
         raise FileNotFoundError(f"aedmp module {module!r} not found under {PACKAGE_DIR}")
@@ -93,7 +102,7 @@ def module_sources(module: str) -> list[str]:
         for name in _imported_modules(queue.pop()) - seen:
             seen.add(name)
             queue.append(name)
-    return sorted(str(_module_file(name)) for name in seen)
+    return tuple(sorted(str(_module_file(name)) for name in seen))
 
 
 def step_sources(rule: str) -> list[str]:
