@@ -228,7 +228,16 @@ def protocol_results(wildcards):
 
 
 def capacity_trainset(latent, n_train):
-    base = CAPACITY["dataset"] if n_train == "all" else f"{CAPACITY['dataset']}__first{n_train}"
+    """The training set of a capacity point. One sequence is the first trial; when that is
+    the evaluation trial, it is the one_sequence reading's training set (the same data,
+    normalised on itself), whose models Table I trains anyway."""
+    dataset = CAPACITY["dataset"]
+    if n_train == "all":
+        base = dataset
+    elif int(n_train) == 1 and DATASETS[dataset]["trials"][0] == DATASETS[dataset]["eval_trial"]:
+        base = f"{dataset}__one_sequence"
+    else:
+        base = f"{dataset}__first{n_train}"
     return base if int(latent) == AUTOENCODER_SETTINGS["hidden"][-1] else f"{base}__latent{latent}"
 
 
