@@ -3,7 +3,7 @@
 Everything lives under one folder the caller gives (a pytest tmp dir): slurm.conf, the munge
 key and socket, the controller's state, slurmd's spool, the daemons' logs. The cluster has
 no accounting (``accounting_storage/none``: ``sacct`` has nothing to ask, like many small
-clusters) and keeps finished jobs in the controller for ``MinJobAge=600`` s, so ``squeue``
+clusters) and keeps finished jobs in the controller for ``MinJobAge=3600`` s, so ``squeue``
 reports their final state. Clients find it through ``SLURM_CONF`` (see :meth:`env`).
 
 Inside a job, the SLURM executor plugin starts each rule with ``srun`` and strips every
@@ -115,7 +115,7 @@ JobAcctGatherType=jobacct_gather/none
 JobCompType=jobcomp/none
 SelectType=select/cons_tres
 SelectTypeParameters=CR_CPU
-MinJobAge=600
+MinJobAge=3600
 ReturnToService=2
 StateSaveLocation={state}
 SlurmdSpoolDir={spool}

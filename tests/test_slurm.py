@@ -126,7 +126,8 @@ def test_every_job_went_through_sbatch(slurm_run, slurm, ci_local_run):
     # Every rule the local run ran (each writes its log under logs/) ran inside a SLURM job.
     local_rules = rules_in(ci_local_run.output.read_text()) - {"all"}
     assert ran_in_slurm == local_rules, local_rules ^ ran_in_slurm
-    # And SLURM ran every submitted job to the end (MinJobAge keeps them in squeue).
+    # And SLURM ran every submitted job to the end (MinJobAge keeps them in squeue: 3600 s,
+    # longer than the whole run; with 600 s the first jobs of a 14-minute run were gone).
     states = dict(
         line.split("|")
         for line in slurm.run("squeue", "--states=all", "-h", "-o", "%i|%T").stdout.split()
