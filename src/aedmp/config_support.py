@@ -45,7 +45,7 @@ def _module_file(module: str) -> Path | None:
 
 # Cached for the process: Snakemake parses the workflow once per process (the main one,
 # and each job's own on a cluster), and ~50 rules walk the same few dozen modules.
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _imported_modules(module: str) -> frozenset[str]:
     """Every ``aedmp`` module that ``module`` imports, at module level or inside functions,
     relative imports included, with the packages Python runs on the way (``aedmp``,
@@ -91,7 +91,7 @@ def module_sources(module: str) -> list[str]:
     return list(_module_sources(module))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _module_sources(module: str) -> tuple[str, ...]:
     start = _module_file(module)
     if start is None:
