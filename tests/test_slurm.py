@@ -136,10 +136,12 @@ def test_every_job_went_through_sbatch(slurm_run, slurm, ci_local_run):
 
 
 def test_groups_submit_at_most_a_third_of_the_jobs(slurm_run):
-    # The DAG has grown since the issue's 103 jobs (the reading, generalisation and VAE-DMP
-    # stages): the third is of the jobs the same DAG has without groups.
+    # Both readings of issue 13's "a third of today's SLURM jobs": of the jobs the same DAG
+    # has without groups (it has grown since, by the reading, generalisation and VAE-DMP
+    # stages), and of the 103 SLURM jobs of the run the issue measured.
     timing = slurm_run["timing"]
     assert timing["slurm_jobs"] <= timing["jobs_without_groups"] / 3, timing
+    assert timing["slurm_jobs"] <= JOBS_BEFORE_GROUPING / 3, timing
 
 
 def result_files(wd: Path) -> list[Path]:

@@ -18,6 +18,8 @@ GOAL_CHANGE_DATASET = "punching"  # III-F: the paper's punching movement
 
 
 rule heldout_split:
+    group:
+        "training"
     input:
         data="results/data/{dataset}.npz",
         code=step_code("heldout_split"),
@@ -77,6 +79,8 @@ use rule train_aedmp as heldout_aedmp with:
 
 
 rule imputation:
+    group:
+        "experiments"
     input:
         train=f"{HELDOUT}/train.npz",
         test=f"{HELDOUT}/test.npz",
@@ -108,6 +112,8 @@ rule imputation:
 
 
 rule missing_section:
+    group:
+        "experiments"
     input:
         train=f"{HELDOUT}/train.npz",
         test=f"{HELDOUT}/test.npz",
@@ -137,6 +143,8 @@ rule missing_section_in_sample:
     """III-E under the paper's "we train the model as III-B": the filled sequence is one of
     the training demonstrations (the walking models of Table I, trained on every walking
     trial), beside the same baselines."""
+    group:
+        "experiments"
     input:
         train=f"results/data/{IMPUTATION['dataset']}.npz",
         models=expand(f"results/models/{IMPUTATION['dataset']}/aedmp_seed{{seed}}.pt", seed=SEEDS),
@@ -161,6 +169,8 @@ rule missing_section_in_sample:
 
 
 rule generation:
+    group:
+        "experiments"
     input:
         data=f"results/data/{GENERATION_DATASET}.npz",
         models=expand(f"results/models/{GENERATION_DATASET}/sparse_seed{{seed}}.pt", seed=SEEDS),
@@ -192,6 +202,8 @@ rule generation:
 
 
 rule goal_change:
+    group:
+        "experiments"
     input:
         data=f"results/data/{GOAL_CHANGE_DATASET}.npz",
         models=expand(f"results/models/{GOAL_CHANGE_DATASET}/aedmp_seed{{seed}}.pt", seed=SEEDS),

@@ -26,6 +26,8 @@ FIT_SETTINGS = {k: GENERALISATION[k] for k in ("refine_steps", "refine_lr", "map
 
 
 rule train_folds_autoencoder:
+    group:
+        "training"
     priority: FOLD_PRIORITY
     input:
         data=fold_datasets,
@@ -50,6 +52,8 @@ rule train_folds_autoencoder:
 
 
 rule train_folds_aedmp:
+    group:
+        "training"
     priority: FOLD_PRIORITY
     input:
         data=fold_datasets,
@@ -77,6 +81,8 @@ rule train_folds_aedmp:
 
 
 rule train_folds_vaedmp:
+    group:
+        "training"
     priority: FOLD_PRIORITY
     input:
         data=fold_datasets,
@@ -104,6 +110,8 @@ rule train_folds_vaedmp:
 
 
 rule heldout_representation:
+    group:
+        "experiments"
     priority: FOLD_PRIORITY
     input:
         unpack(fold_model_inputs),
@@ -129,6 +137,8 @@ rule heldout_representation:
 
 
 rule unseen_missing_section:
+    group:
+        "experiments"
     priority: FOLD_PRIORITY
     input:
         unpack(fold_model_inputs),
@@ -154,6 +164,8 @@ rule unseen_missing_section:
 
 
 rule goal_generalisation:
+    group:
+        "experiments"
     input:
         data="results/data/{dataset}.npz",
         autoencoders=expand("results/models/{{dataset}}/ae_seed{seed}.pt", seed=SEEDS),
@@ -181,6 +193,8 @@ rule goal_generalisation:
 
 
 rule generalisation_tables:
+    group:
+        "experiments"
     input:
         heldout=lambda w: [f"{GEN_DIR}/heldout_{d}.json" for d in generalisation_movements()],
         missing=lambda w: [f"{GEN_DIR}/missing_{d}.json" for d in generalisation_movements()],
@@ -204,6 +218,8 @@ rule generalisation_tables:
 
 
 rule fig_generalisation:
+    group:
+        "figures"
     input:
         summary="results/metrics/generalisation.json",
         arrays=lambda w: [f"{GEN_DIR}/goal_{d}.npz" for d in generalisation_movements()],

@@ -31,6 +31,8 @@ rule derive_training_set:
     trial alone (Table I's one_sequence reading), `first{n}` = the first n trials (the
     capacity curve), `loo{trial}` = every trial but that one (a leave-one-out fold of the
     generalisation stage). The normalisation is refitted on the subset."""
+    group:
+        "training"
     # Cheap, and what the long fold-training jobs wait for (see FOLD_PRIORITY).
     priority: 10
     input:

@@ -35,6 +35,8 @@ rule evaluate_reading:
 
 
 rule table1_protocols:
+    group:
+        "evaluation"
     input:
         results=protocol_results,
         code=step_code("table1_protocols"),
@@ -82,6 +84,8 @@ rule capacity:
 
 
 rule fig_protocols:
+    group:
+        "figures"
     input:
         summary="results/metrics/table1_protocols.json",
         code=step_code("fig_protocols"),

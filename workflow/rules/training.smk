@@ -21,6 +21,8 @@ ruleorder: train_aedmp_with_ablation > train_aedmp
 
 
 rule pretrain_autoencoder:
+    group:
+        "training"
     input:
         data=lambda w: trainset_data(w.trainset),
         code=step_code("pretrain_autoencoder"),
@@ -46,6 +48,8 @@ rule pretrain_autoencoder:
 
 
 rule train_aedmp:
+    group:
+        "training"
     input:
         data=lambda w: trainset_data(w.trainset),
         autoencoders=expand("results/models/{{trainset}}/ae_seed{seed}.pt", seed=SEEDS),
@@ -77,6 +81,8 @@ rule train_aedmp:
 rule train_aedmp_with_ablation:
     """AE-DMP (eq. 9) and its lambda = 0 ablation on one training set, every seed, as one
     batch: both start from the same autoencoders; each model has its own lambda."""
+    group:
+        "training"
     input:
         data=lambda w: trainset_data(w.trainset),
         autoencoders=expand("results/models/{{trainset}}/ae_seed{seed}.pt", seed=SEEDS),

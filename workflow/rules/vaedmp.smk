@@ -25,6 +25,8 @@ VAEDMP_SAMPLE_AMC = [f"results/generated/vaedmp_sample_{k}.amc" for k in range(V
 
 
 rule train_vaedmp:
+    group:
+        "training"
     input:
         data=lambda w: trainset_data(w.trainset),
         code=step_code("train_vaedmp"),
@@ -75,6 +77,8 @@ use rule train_vaedmp as heldout_vaedmp with:
 
 
 rule vaedmp_samples:
+    group:
+        "experiments"
     input:
         data=f"results/data/{VAEDMP_PRIOR_DATASET}.npz",
         vaedmp=expand(f"results/models/{VAEDMP_PRIOR_DATASET}/vaedmp_seed{{seed}}.pt", seed=SEEDS),
@@ -102,6 +106,8 @@ rule vaedmp_samples:
 
 
 rule anim_vaedmp_samples:
+    group:
+        "figures"
     input:
         data=f"results/data/{VAEDMP_PRIOR_DATASET}.npz",
         arrays="results/experiments/vaedmp_samples.npz",
@@ -122,6 +128,8 @@ rule anim_vaedmp_samples:
 
 
 rule vaedmp_missing_section:
+    group:
+        "experiments"
     input:
         train=f"{VAEDMP_HELDOUT}/train.npz",
         test=f"{VAEDMP_HELDOUT}/test.npz",
@@ -148,6 +156,8 @@ rule vaedmp_missing_section:
 
 
 rule vaedmp_summary:
+    group:
+        "figures"
     input:
         protocols="results/metrics/table1_protocols.json",
         samples="results/metrics/vaedmp_samples.json",

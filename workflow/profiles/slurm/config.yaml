@@ -35,22 +35,29 @@ slurm-init-seconds-before-status-checks: 20
 # one job. Inside a group job the plugin runs the members one after the other, so a group
 # job asks for one CPU (`cores: 1`: the most CPUs a group job requests) and the members'
 # summed runtime. group-components: how many unconnected parts of the DAG one group job
-# may take; 1000 = all. (Smaller numbers do not split a group here: Snakemake 9.27 merges
-# the chunks again at every DAG update, e.g. after the data_availability checkpoint.)
-#   download    the trial downloads
-#   baselines   DMP and PCA-DMP rows of Table I
-#   evaluation  the evaluations of Table I and of the protocol study
-#   figures     figures and animations
-#   report      Table I, provenance and REPORT.md
-# Training and the experiments stay one SLURM job per rule and wildcards (the long jobs,
-# which run side by side). Preprocessing is not grouped: its jobs may still run when the
-# data_availability checkpoint finishes, and Snakemake 9.27 then fails to re-plan the
-# running group job (KeyError in DAG.update_ready).
+# may take; 1000 = all, 1 (Snakemake's default, the groups not listed) = one SLURM job per
+# connected part. (Numbers between do not split a group here: Snakemake 9.27 merges the
+# chunks again at every DAG update, e.g. after the data_availability checkpoint.)
+#   download     the trial downloads                                     (one job)
+#   training     a training set's chain: its derived subset, pre-training, AE-DMP (and
+#                ablation or sparse variant), VAE-DMP; a movement's fold subsets and fold
+#                models; the III-D/E held-out split and its models     (one job per chain)
+#   baselines    DMP and PCA-DMP rows of Table I                          (one job)
+#   evaluation   the evaluations of Table I, of the protocol study and capacity (one job)
+#   experiments  III-C..III-F and the generalisation analyses          (one job)
+#   figures      figures, animations, the VAE-DMP summary               (one job)
+#   report       Table I, provenance and REPORT.md                      (one job)
+# Chains are separate SLURM jobs so that they run side by side on a cluster; the members
+# of one chain depend on each other and would run one after the other anyway. Not grouped:
+# preprocessing (its jobs may still run when the data_availability checkpoint finishes,
+# and Snakemake 9.27 then fails to re-plan a running group job: KeyError in
+# DAG.update_ready) and the checkpoint itself.
 cores: 1
 group-components:
   download: 1000
   baselines: 1000
   evaluation: 1000
+  experiments: 1000
   figures: 1000
   report: 1000
 set-resources:
