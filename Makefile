@@ -18,7 +18,7 @@ ifneq ($(strip $(MIRROR)),)
 RUN_ENV := AEDMP_DATA_MIRROR=$(abspath $(MIRROR)) AEDMP_SKIP_UNAVAILABLE=1
 endif
 
-.PHONY: reproduce test test-slurm lint readme dry-run clean-results
+.PHONY: reproduce compile test test-slurm lint readme dry-run clean-results
 
 $(BIN)/.aedmp-installed: environment.txt pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) (Python 3.11) on PATH, or set PYTHON=..."; exit 1; }
@@ -26,16 +26,22 @@ $(BIN)/.aedmp-installed: environment.txt pyproject.toml
 	$(BIN)/python -m pip install -c environment.txt -e '.[workflow,test]'
 	touch $@
 
-reproduce: $(BIN)/.aedmp-installed
+# Byte-compiled once, not by every job: where PYTHONDONTWRITEBYTECODE is set (as on this
+# project's machines) each of the workflow's ~180 jobs would otherwise compile the package's modules
+# it imports anew (measured ~0.4 s a job). Only changed modules are recompiled.
+compile: $(BIN)/.aedmp-installed
+	$(BIN)/python -m compileall -q src/aedmp
+
+reproduce: $(BIN)/.aedmp-installed compile
 	$(RUN_ENV) PATH="$(abspath $(BIN)):$$PATH" $(BIN)/snakemake --cores $(CORES)
 	$(RUN_ENV) PATH="$(abspath $(BIN)):$$PATH" $(BIN)/snakemake --cores 1 --report results/report.html
 
-test: $(BIN)/.aedmp-installed
+test: $(BIN)/.aedmp-installed compile
 	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/python -m pytest -q -m "not slurm"
 
 # The workflow through sbatch on a single-node SLURM cluster started on this host
 # (tests/test_slurm.py; .ci/run installs slurm-wlm and munge and runs it after `make test`).
-test-slurm: $(BIN)/.aedmp-installed
+test-slurm: $(BIN)/.aedmp-installed compile
 	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/python -m pytest -q -m slurm
 
 lint: $(BIN)/.aedmp-installed

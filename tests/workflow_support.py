@@ -16,9 +16,9 @@ def copy_workflow(dest: Path) -> Path:
     package source, which :func:`run_snakemake` puts first on PYTHONPATH) to dest, so a test
     can change any of it without touching the repository."""
     dest.mkdir(parents=True, exist_ok=True)
-    shutil.copytree(
-        REPO / "src", dest / "src", ignore=shutil.ignore_patterns("__pycache__", "*.egg-info")
-    )
+    # Byte code too (`make test` compiles src/): copy2 keeps the sources' mtimes, which the
+    # .pyc files are checked against, so a module a test edits is recompiled.
+    shutil.copytree(REPO / "src", dest / "src", ignore=shutil.ignore_patterns("*.egg-info"))
     shutil.copy2(REPO / "Snakefile", dest / "Snakefile")
     shutil.copytree(REPO / "workflow", dest / "workflow", symlinks=True)
     shutil.copytree(REPO / "config", dest / "config")

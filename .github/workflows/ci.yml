@@ -1,6 +1,6 @@
 # The README's test command (`make test`), through the same script as this project's CI:
 # .ci/run installs the Debian packages (Python 3.11, chromium, slurm-wlm, munge), builds
-# .venv and runs `make test`. Debian 12 as on the project's CI machines; as root, as there.
+# .venv and runs `make test`, then `make test-slurm` (the workflow on a local SLURM cluster). Debian 12 as on the project's CI machines; as root, as there.
 name: ci
 on:
   push:
@@ -10,7 +10,7 @@ jobs:
   test:
     runs-on: ubuntu-latest
     container: debian:bookworm
-    timeout-minutes: 60
+    timeout-minutes: 90
     steps:
       - uses: actions/checkout@v4
       # No CMU mirror on GitHub: the test session fetches the trials it uses from CMU's

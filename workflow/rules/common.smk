@@ -70,7 +70,16 @@ def step_code(rule):
 
 # from Snakefile
 def all_targets(wildcards):
-    """Everything the paper reports, for the datasets the data source provided."""
+    """Everything the paper reports, for the datasets the data source provided.
+
+    Asked of the availability checkpoint first, so that no job past the downloads is planned
+    before it finishes: the whole rest of the DAG appears in one update. Job groups need
+    that (profiles/slurm): Snakemake 9.27 caches a group it planned before a checkpoint, and
+    a group that gains members at the update (e.g. the capacity curve's one-sequence chain,
+    which the one_sequence reading's VAE-DMP joins) is merged without re-sorting its members,
+    so the new ones are lost and the run stops with a KeyError in DAG.update_ready.
+    """
+    checkpoints.data_availability.get()
     return [*rules.table1.output, *rules.report_markdown.output, *FIGURE_TARGETS, *rules.imputation.output,
             *rules.missing_section.output, *rules.generation.output, *rules.goal_change.output,
             *rules.table1_protocols.output, *rules.capacity.output, *rules.fig_protocols.output,

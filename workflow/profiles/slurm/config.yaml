@@ -36,8 +36,7 @@ slurm-init-seconds-before-status-checks: 20
 # job asks for one CPU (`cores: 1`: the most CPUs a group job requests) and the members'
 # summed runtime. group-components: how many unconnected parts of the DAG one group job
 # may take; 1000 = all, 1 (Snakemake's default, the groups not listed) = one SLURM job per
-# connected part. (Numbers between do not split a group here: Snakemake 9.27 merges the
-# chunks again at every DAG update, e.g. after the data_availability checkpoint.)
+# connected part (only these two are used and tested here).
 #   download     the trial downloads                                     (one job)
 #   training     a training set's chain: its derived subset, pre-training, AE-DMP (and
 #                ablation or sparse variant), VAE-DMP; a movement's fold subsets and fold
@@ -49,9 +48,9 @@ slurm-init-seconds-before-status-checks: 20
 #   report       Table I, provenance and REPORT.md                      (one job)
 # Chains are separate SLURM jobs so that they run side by side on a cluster; the members
 # of one chain depend on each other and would run one after the other anyway. Not grouped:
-# preprocessing (its jobs may still run when the data_availability checkpoint finishes,
-# and Snakemake 9.27 then fails to re-plan a running group job: KeyError in
-# DAG.update_ready) and the checkpoint itself.
+# the data_availability checkpoint and preprocessing (five jobs, one per dataset, which
+# every later chain waits for: side by side they finish soonest). Groups rely on nothing
+# past the downloads being planned before the checkpoint (all_targets in common.smk).
 cores: 1
 group-components:
   download: 1000
