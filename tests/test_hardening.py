@@ -305,12 +305,21 @@ with atomic_path(sys.argv[1]) as tmp:
 """
 
 
+def _default_signal_dispositions() -> None:
+    # A non-interactive shell starts background jobs with SIGINT ignored, and an ignored
+    # signal stays ignored across exec (Python then installs no KeyboardInterrupt handler):
+    # the writer must see SIGINT as a program started from a terminal does, however the
+    # test session itself was started.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start_writer(target: Path) -> tuple[subprocess.Popen, Path]:
     proc = subprocess.Popen(
         [sys.executable, "-c", _WRITER, str(target)],
         env={**os.environ, "PYTHONPATH": str(SRC)},
         stdout=subprocess.PIPE,
         text=True,
+        preexec_fn=_default_signal_dispositions,
     )
     tmp = Path(proc.stdout.readline().strip())
     assert tmp.parent == target.parent and tmp.read_text() == "half"
