@@ -27,8 +27,8 @@ $(BIN)/.aedmp-installed: environment.txt pyproject.toml
 	touch $@
 
 # Byte-compiled once, not by every job: where PYTHONDONTWRITEBYTECODE is set (as on this
-# project's machines) each of the workflow's ~180 jobs would otherwise compile the package's modules
-# it imports anew (measured ~0.4 s a job). Only changed modules are recompiled.
+# project's machines) each of the workflow's ~180 jobs would otherwise compile the package
+# modules it imports anew (measured ~0.4 s a job). Only changed modules are recompiled.
 compile: $(BIN)/.aedmp-installed
 	$(BIN)/python -m compileall -q src/aedmp
 

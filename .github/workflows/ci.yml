@@ -1,6 +1,7 @@
 # The README's test command (`make test`), through the same script as this project's CI:
 # .ci/run installs the Debian packages (Python 3.11, chromium, slurm-wlm, munge), builds
-# .venv and runs `make test`, then `make test-slurm` (the workflow on a local SLURM cluster). Debian 12 as on the project's CI machines; as root, as there.
+# .venv and runs `make test`, then `make test-slurm` (the workflow on a local SLURM
+# cluster). Debian 12 as on the project's CI machines; as root, as there.
 name: ci
 on:
   push:
