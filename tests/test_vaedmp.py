@@ -3,6 +3,7 @@ sampling, the DMP's point attractor, batched = alone, prior samples as readable 
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -15,11 +16,14 @@ from aedmp.models.training import load_checkpoint, save_checkpoint
 from aedmp.models.vaedmp import (
     VAEDMP,
     TiedGaussianVAE,
+    finetune_vaedmps,
     kl_to_standard_normal,
+    pretrain_vaes,
     reparameterise,
     standard_noise,
     train_vaedmp_folds,
     train_vaedmp_runs,
+    vae_loss_terms,
     vaedmp_from_checkpoint,
 )
 from aedmp.settings import AutoencoderSettings, DMPSettings, VAEDMPSettings
@@ -105,6 +109,78 @@ def test_batched_training_equals_training_alone(runs, sequences):
         float((a["state_dict"]["forcing_weights"] - b["state_dict"]["forcing_weights"]).abs().max())
         > 1e-6
     )
+
+
+def _adam_on_the_module(model, loss_of_epoch, epochs: int, lr: float) -> list[float]:
+    """The model trained by its own forward pass (no stacking): the reference the batched
+    training must reproduce, Adam and the cosine schedule as in training."""
+    opt = torch.optim.Adam(model.parameters(), lr=lr)
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=epochs)
+    totals = []
+    for _ in range(epochs):
+        loss = loss_of_epoch()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        schedule.step()
+        totals.append(float(loss.detach()))
+    return totals
+
+
+def test_batched_stages_train_the_modules_own_loss(sequences):
+    # The batched stages compute the loss from stacked parameters; every parameter the
+    # module's own forward pass uses must get its gradient (an encoder layer read from a
+    # stale copy would stay at its initial value and the two would part after one step).
+    x = torch.as_tensor(sequences)
+    n, t, d = x.shape
+    frames = x.reshape(-1, d)
+    beta, epochs, lr = 1e-2, 5, 1e-2
+
+    def fresh(seed):
+        vae = TiedGaussianVAE(d).double()
+        vae.reset_parameters(torch.Generator().manual_seed(seed))
+        return vae
+
+    def pretrain_total(vae, gen):
+        return vae_loss_terms(frames, vae(frames, standard_noise((n * t, 5), gen)), beta)["total"]
+
+    def finetune_total(model, index, gen):
+        return model.loss_terms(x, index, standard_noise((n, t, 5), gen))["total"]
+
+    batched = [fresh(s) for s in (0, 1)]
+    gens = [torch.Generator().manual_seed(s) for s in (0, 1)]
+    hist = pretrain_vaes(batched, frames, epochs=epochs, lr=lr, beta=beta, generators=gens)
+    layer = LatentDMPLayer(t, DMPSettings())
+    for s, vae_b in enumerate(batched):
+        vae_a, gen = fresh(s), torch.Generator().manual_seed(s)
+        totals = _adam_on_the_module(
+            vae_a, functools.partial(pretrain_total, vae_a, gen), epochs, lr
+        )
+        np.testing.assert_allclose([e["total"] for e in hist[s].epochs], totals, rtol=1e-12)
+        for (name, a), b in zip(vae_a.named_parameters(), vae_b.parameters()):
+            assert float((a - b).detach().abs().max()) < 1e-12, name
+            assert float((a - fresh(s).state_dict()[name]).detach().abs().max()) > 1e-4, name
+    # joint training, from the pre-trained VAEs
+    models = []
+    for vae in batched:
+        model = VAEDMP(vae, n, layer, beta, 1e-8).double()
+        model.init_forcing_weights(x)
+        models.append(model)
+    references = [
+        VAEDMP(TiedGaussianVAE(d).double(), n, layer, beta, 1e-8).double() for _ in models
+    ]
+    for ref, model in zip(references, models):
+        ref.load_state_dict(model.state_dict())
+    gens = [torch.Generator().manual_seed(10 + s) for s in (0, 1)]
+    hist = finetune_vaedmps(models, x, epochs=epochs, lr=1e-3, generators=gens)
+    for s, (ref, model) in enumerate(zip(references, models)):
+        gen, index = torch.Generator().manual_seed(10 + s), torch.arange(n)
+        totals = _adam_on_the_module(
+            ref, functools.partial(finetune_total, ref, index, gen), epochs, 1e-3
+        )
+        np.testing.assert_allclose([e["total"] for e in hist[s].epochs], totals, rtol=1e-10)
+        for (name, a), b in zip(ref.named_parameters(), model.parameters()):
+            assert float((a - b).detach().abs().max()) < 1e-10, name
 
 
 def test_fold_batched_training_equals_each_fold_trained_alone(walking_dataset):

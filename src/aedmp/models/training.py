@@ -9,7 +9,6 @@ counts) floating-point sums may associate differently and results differ in the 
 
 from __future__ import annotations
 
-import copy
 import logging
 import pickle
 import random
@@ -90,18 +89,18 @@ class History:
         )
 
 
-def _stack(models: Sequence[nn.Module]) -> tuple[nn.Module, dict]:
-    """A template copy of ``models[0]`` and the models' parameters stacked along a new
-    leading axis (one slice per model), ready for :func:`torch.func.vmap`. Buffers (the DMP
-    layer's kernels and design matrix) follow from the shared settings, so every model has
-    the same ones and the template's serve all."""
+def _stack(models: Sequence[nn.Module]) -> dict:
+    """The models' parameters stacked along a new leading axis (one slice per model), as
+    leaf tensors to optimise: the batched losses below run every layer as one batched
+    product over that axis. Buffers (the DMP layer's kernels and design matrix) follow from
+    the shared settings, so every model has the same ones and ``models[0]``'s serve all."""
     params = {
         name: torch.stack([dict(m.named_parameters())[name].detach() for m in models])
         for name, _ in models[0].named_parameters()
     }
     for value in params.values():
         value.requires_grad_(True)
-    return copy.deepcopy(models[0]), params
+    return params
 
 
 def _unstack_into(models: Sequence[nn.Module], params: dict) -> None:
@@ -212,7 +211,7 @@ def pretrain_autoencoders(
     """
     for model in models:
         model.train()
-    _, params = _stack(models)
+    params = _stack(models)
     weights, enc_biases, dec_biases = _stacked_autoencoder(params)
     masking_p = models[0].masking_p
     opt = make_optimizer(optimizer, params.values(), lr)
@@ -290,7 +289,7 @@ def finetune_aedmps(
     for model in models:
         model.train()
         model.autoencoder.eval()
-    _, params = _stack(models)
+    params = _stack(models)
     weights, enc_biases, dec_biases = _stacked_autoencoder(params, "autoencoder.")
     forcing_weights = params["forcing_weights"]  # (M, N, k, K)
     layer = models[0].dmp
@@ -298,8 +297,6 @@ def finetune_aedmps(
     scale = 1.0 - models[0].autoencoder.masking_p
     lambdas = torch.tensor([m.lambda_forcing for m in models], dtype=sequences.dtype)
     etas = torch.tensor([m.eta_sparse for m in models], dtype=sequences.dtype)
-    opt = make_optimizer(optimizer, params.values(), lr)
-    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(epochs, 1))
     per_model = sequences.ndim == 4
     if per_model and sequences.shape[0] != len(models):
         raise ValueError(f"{sequences.shape[0]} sequence sets for {len(models)} models")
@@ -322,8 +319,43 @@ def finetune_aedmps(
         total = reconstruction + lambdas * forcing + etas * sparsity
         return torch.stack([reconstruction, forcing, sparsity, total])  # (4, M)
 
+    return optimise_stacked(
+        models,
+        params,
+        loss_terms,
+        AEDMP_TERMS,
+        epochs=epochs,
+        lr=lr,
+        optimizer=optimizer,
+        desc="finetune",
+        on_epoch=on_epoch,
+    )
+
+
+def optimise_stacked(
+    models: Sequence[nn.Module],
+    params: dict,
+    loss_terms: Callable[[], torch.Tensor],
+    names: Sequence[str],
+    *,
+    epochs: int,
+    lr: float,
+    optimizer: str = "adam",
+    desc: str = "train",
+    on_epoch: Callable[[int, int, dict], None] | None = None,
+) -> list[History]:
+    """Full-batch training of M stacked models (:func:`_stack`): each epoch one update on
+    ``loss_terms()``, a (len(names), M) tensor of loss terms whose last row is the total;
+    the learning rate is cosine-annealed from ``lr`` to 0. Each model's total depends on
+    its own slice of ``params`` only, so the summed total gives each its own gradient.
+
+    Returns one :class:`History` per model; the models hold their trained parameters, in
+    eval mode.
+    """
+    opt = make_optimizer(optimizer, params.values(), lr)
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(epochs, 1))
     rows: list[torch.Tensor] = []
-    for epoch in _progress(range(epochs), "finetune"):
+    for epoch in _progress(range(epochs), desc):
         terms = loss_terms()
         opt.zero_grad(set_to_none=True)
         terms[-1].sum().backward()
@@ -331,11 +363,11 @@ def finetune_aedmps(
         schedule.step()
         rows.append(terms.detach().cpu())
         if on_epoch and _reported(epoch, epochs):
-            _report(on_epoch, rows, AEDMP_TERMS, epoch)
+            _report(on_epoch, rows, names, epoch)
     _unstack_into(models, params)
     for model in models:
         model.eval()
-    return _histories(rows, AEDMP_TERMS, n_models)
+    return _histories(rows, names, len(models))
 
 
 def save_checkpoint(path: str | Path, state: dict) -> None:

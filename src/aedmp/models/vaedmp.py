@@ -51,10 +51,10 @@ Training: pre-training as a plain VAE on every frame (per-frame ELBO with the sa
 ``‖x − dec(μ + σε)‖² + β KL``), DMP pre-training (least-squares weights of the encoded
 means, eq. 8), then joint training of everything (encoder, decoder, variance head,
 weights) by the loss above — as AE-DMP. Every seed of one configuration is trained as one
-batched model with :func:`torch.func.vmap` (``aedmp.models.training``); each seed's
-initialisation and reparameterisation noise come from its own generator, drawn outside the
-vmapped function and passed in, so a seed gives the same model whichever seeds it is
-trained with (tests/test_vaedmp.py). The folds of a leave-one-out study (one training set
+batched model: the seeds' parameters stacked along a leading axis, every layer one batched
+product (``aedmp.models.training``, as AE-DMP); each seed's initialisation and
+reparameterisation noise come from its own generator, so a seed gives the same model
+whichever seeds it is trained with (tests/test_vaedmp.py). The folds of a leave-one-out study (one training set
 per model, all of one shape) are batched the same way (:func:`train_vaedmp_folds`): each
 (fold, seed) model equals the one trained alone on its fold.
 """
@@ -71,12 +71,13 @@ from torch import nn
 from aedmp.models.dmp_layer import LatentDMPLayer
 from aedmp.models.training import (
     History,
+    _decode_stacked,
+    _encode_stacked,
     _equal_shapes,
     _generator,
-    _progress,
     _stack,
-    _unstack_into,
-    make_optimizer,
+    _stacked_autoencoder,
+    optimise_stacked,
     resolve_device,
     seed_everything,
 )
@@ -261,6 +262,27 @@ class VAEDMP(nn.Module):
 
 # ---------------------------------------------------------------- batched training
 
+#: The loss terms of the two training stages, in the order the batched training records them.
+VAE_TERMS = ("reconstruction", "kl", "total")
+VAEDMP_TERMS = ("reconstruction", "kl", "forcing", "total")
+
+
+def _encode_stacked_vae(params: dict, x: torch.Tensor, prefix: str = "") -> tuple:
+    """:meth:`TiedGaussianVAE.encode` of M models at once, from their stacked parameters
+    (:func:`~aedmp.models.training._stack`; the VAE's under ``prefix``): x (M or 1, n, d) →
+    μ, log σ² (M, n, k), with the stacked tied weights and decoder biases for the decoder."""
+    weights, enc_biases, dec_biases = _stacked_autoencoder(params, prefix)
+    h = _encode_stacked(weights[:-1], enc_biases[:-1], x)
+    mu = torch.tanh(h @ weights[-1].transpose(1, 2) + enc_biases[-1][:, None, :])
+    logvar_w, logvar_b = params[f"{prefix}logvar_weight"], params[f"{prefix}logvar_bias"]
+    logvar = h @ logvar_w.transpose(1, 2) + logvar_b[:, None, :]
+    return mu, logvar, weights, dec_biases
+
+
+def _noise(generators: Sequence[torch.Generator], shape, device) -> torch.Tensor:
+    """ε (M, *shape): model s's slice from ``generators[s]``, as a model trained alone draws it."""
+    return torch.stack([standard_noise(shape, g) for g in generators]).to(device)
+
 
 def pretrain_vaes(
     models: Sequence[TiedGaussianVAE],
@@ -275,42 +297,37 @@ def pretrain_vaes(
 ) -> list[History]:
     """Plain-VAE pre-training of several models on the same frames (n, d) -- or on one set
     of n frames per model, (M, n, d) (the folds of a leave-one-out study) -- full batch,
-    cosine-annealed lr, one batched computation; model ``s`` draws its noise from
-    ``generators[s]`` (outside the vmapped loss)."""
+    cosine-annealed lr, one batched computation (the layers as batched products over the
+    stacked parameters, as :func:`~aedmp.models.training.pretrain_autoencoders`); model
+    ``s`` draws its noise from ``generators[s]``. Terms :data:`VAE_TERMS`, per frame, as
+    :func:`vae_loss_terms`; ``on_epoch(model_index, epoch, terms)`` at the logged epochs."""
     per_model = frames.ndim == 3
     if per_model and frames.shape[0] != len(models):
         raise ValueError(f"{frames.shape[0]} frame sets for {len(models)} models")
-    template, params = _stack(models)
-    opt = make_optimizer(optimizer, params.values(), lr)
-    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(epochs, 1))
-    k = models[0].latent_dim
+    params = _stack(models)
+    x = frames if per_model else frames[None]
+    shape = (frames.shape[-2], models[0].latent_dim)
 
-    def model_terms(p, eps, x):
-        outputs = torch.func.functional_call(template, p, (x,), {"eps": eps})
-        return vae_loss_terms(x, outputs, beta)
+    def loss_terms() -> torch.Tensor:
+        eps = _noise(generators, shape, frames.device)
+        mu, logvar, weights, dec_biases = _encode_stacked_vae(params, x)
+        z = _decode_stacked(weights, dec_biases, reparameterise(mu, logvar, eps))
+        n = frames.shape[-2]
+        reconstruction = ((x - z) ** 2).sum(dim=(1, 2)) / n
+        kl = kl_to_standard_normal(mu, logvar).sum(dim=(1, 2)) / n
+        return torch.stack([reconstruction, kl, reconstruction + beta * kl])
 
-    if per_model:
-        vmapped = torch.func.vmap(model_terms)
-
-        def batched(p, eps):
-            return vmapped(p, eps, frames)
-    else:
-        batched = torch.func.vmap(lambda p, eps: model_terms(p, eps, frames))
-    histories = [History() for _ in models]
-    for epoch in _progress(range(epochs), "vae pretrain"):
-        eps = torch.stack([standard_noise((frames.shape[-2], k), g) for g in generators])
-        terms = batched(params, eps.to(frames.device))
-        opt.zero_grad(set_to_none=True)
-        terms["total"].sum().backward()
-        opt.step()
-        schedule.step()
-        for s, history in enumerate(histories):
-            mine = {name: float(v[s].detach()) for name, v in terms.items()}
-            history.append(epoch, mine)
-            if on_epoch:
-                on_epoch(s, epoch, mine)
-    _unstack_into(models, params)
-    return histories
+    return optimise_stacked(
+        models,
+        params,
+        loss_terms,
+        VAE_TERMS,
+        epochs=epochs,
+        lr=lr,
+        optimizer=optimizer,
+        desc="vae pretrain",
+        on_epoch=on_epoch,
+    )
 
 
 def finetune_vaedmps(
@@ -325,43 +342,59 @@ def finetune_vaedmps(
 ) -> list[History]:
     """Joint training of several VAE-DMPs on the same sequences (N, T, d) -- or on one set
     of N sequences per model, (M, N, T, d) -- every update on the whole batch of
-    demonstrations; reparameterisation noise (N, T, k) per model and epoch from
-    ``generators[s]``, drawn outside the vmapped loss."""
+    demonstrations, in one batched computation; reparameterisation noise (N, T, k) per
+    model and epoch from ``generators[s]``. The DMP layer enters through its linear maps
+    (:meth:`LatentDMPLayer.linear_operators`), as in AE-DMP's batched training; the terms
+    (:data:`VAEDMP_TERMS`) are :meth:`VAEDMP.loss_terms_of`'s to rounding
+    (tests/test_vaedmp.py)."""
+    from aedmp.dmp import forcing_amplitude
+
     per_model = sequences.ndim == 4
     if per_model and sequences.shape[0] != len(models):
         raise ValueError(f"{sequences.shape[0]} sequence sets for {len(models)} models")
-    template, params = _stack(models)
-    opt = make_optimizer(optimizer, params.values(), lr)
-    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(epochs, 1))
-    index = torch.arange(sequences.shape[-3], device=sequences.device)
-    shape = (*sequences.shape[-3:-1], models[0].vae.latent_dim)
+    params = _stack(models)
+    forcing_weights = params["forcing_weights"]  # (M, N, k, K)
+    layer = models[0].dmp
+    operators = layer.linear_operators(sequences.dtype)
+    betas = torch.tensor([m.beta for m in models], dtype=sequences.dtype)
+    lambdas = torch.tensor([m.lambda_forcing for m in models], dtype=sequences.dtype)
+    n_models = len(models)
+    n_demos, n_steps, d = sequences.shape[-3:]
+    x = sequences.reshape(-1, n_demos * n_steps, d)  # (M or 1, N·T, d)
+    shape = (n_demos, n_steps, models[0].vae.latent_dim)
 
-    def model_terms(p, eps, x):
-        outputs = torch.func.functional_call(template, p, (x, index), {"eps": eps})
-        return template.loss_terms_of(x, outputs)
+    def loss_terms() -> torch.Tensor:
+        eps = _noise(generators, shape, sequences.device)
+        mu, logvar, weights, dec_biases = _encode_stacked_vae(params, x, "vae.")
+        mu = mu.reshape(n_models, n_demos, n_steps, -1)
+        amplitude = forcing_amplitude(mu[:, :, -1], mu[:, :, 0], layer.forcing_form)
+        w = forcing_weights if amplitude is None else forcing_weights * amplitude[..., None]
+        w_t = w.transpose(-1, -2)  # (M, N, K, k)
+        y_rollout = operators["from_y"] @ mu + operators["from_w"] @ w_t
+        f_target, f_fitted = operators["targets"] @ mu, operators["design"] @ w_t
+        y = reparameterise(
+            y_rollout.reshape(n_models, n_demos * n_steps, -1),
+            logvar,
+            eps.reshape(n_models, n_demos * n_steps, -1),
+        )
+        z = _decode_stacked(weights, dec_biases, y)
+        reconstruction = ((x - z) ** 2).sum(dim=(1, 2)) / n_demos
+        kl = kl_to_standard_normal(mu.reshape(logvar.shape), logvar).sum(dim=(1, 2)) / n_demos
+        forcing = ((f_target - f_fitted) ** 2).sum(dim=(1, 2, 3)) / n_demos
+        total = reconstruction + betas * kl + lambdas * forcing
+        return torch.stack([reconstruction, kl, forcing, total])
 
-    if per_model:
-        vmapped = torch.func.vmap(model_terms)
-
-        def batched(p, eps):
-            return vmapped(p, eps, sequences)
-    else:
-        batched = torch.func.vmap(lambda p, eps: model_terms(p, eps, sequences))
-    histories = [History() for _ in models]
-    for epoch in _progress(range(epochs), "vaedmp finetune"):
-        eps = torch.stack([standard_noise(shape, g) for g in generators])
-        terms = batched(params, eps.to(sequences.device))
-        opt.zero_grad(set_to_none=True)
-        terms["total"].sum().backward()
-        opt.step()
-        schedule.step()
-        for s, history in enumerate(histories):
-            mine = {name: float(v[s].detach()) for name, v in terms.items()}
-            history.append(epoch, mine)
-            if on_epoch:
-                on_epoch(s, epoch, mine)
-    _unstack_into(models, params)
-    return histories
+    return optimise_stacked(
+        models,
+        params,
+        loss_terms,
+        VAEDMP_TERMS,
+        epochs=epochs,
+        lr=lr,
+        optimizer=optimizer,
+        desc="vaedmp finetune",
+        on_epoch=on_epoch,
+    )
 
 
 def train_vaedmp_runs(
@@ -431,8 +464,7 @@ def train_vaedmp_folds(
 
     def report(stage):
         def on_epoch(i: int, epoch: int, terms: dict) -> None:
-            if epoch == 0 or (epoch + 1) % 100 == 0:
-                log.info("%s %s epoch %d: %s", stage, name(i), epoch + 1, terms)
+            log.info("%s %s epoch %d: %s", stage, name(i), epoch + 1, terms)
 
         return on_epoch
 
