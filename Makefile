@@ -1,6 +1,6 @@
 # One-command entry points. Each creates .venv (Python 3.11) and installs the package with
-# its [workflow,test] extras, constrained by the lock environment.txt, when missing, so they
-# work on a fresh clone.
+# the extras it needs ([workflow]; also [test] for test, test-slurm, lint), constrained by
+# the lock environment.txt, when missing, so they work on a fresh clone.
 #
 #   make reproduce                               # whole paper, data from CMU's site
 #   make reproduce MIRROR=../shared/cmu-mocap    # data from a local mirror (or base URL)
@@ -20,10 +20,25 @@ endif
 
 .PHONY: reproduce compile test test-slurm lint readme dry-run clean-results
 
+# Two stamps: reproducing needs the [workflow] extras only; the tests, lint and the SLURM
+# check also need [test] (scipy, the reference DMP libraries, ruff, ...), installed on top.
+# pip's own byte-compilation runs file by file on one core (a third of a fresh install's
+# time, torch being ~750 MB of modules); compileall -j 0 does the same on every core. Like
+# pip, it skips what does not compile (test fixtures of some packages), hence the `|| true`.
+PIP_INSTALL = $(BIN)/python -m pip install --no-compile -c environment.txt
+SITE_COMPILE = $(BIN)/python -m compileall -q -j 0 \
+	"$$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" >/dev/null || true
+
 $(BIN)/.aedmp-installed: environment.txt pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) (Python 3.11) on PATH, or set PYTHON=..."; exit 1; }
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -c environment.txt -e '.[workflow,test]'
+	$(PIP_INSTALL) -e '.[workflow]'
+	$(SITE_COMPILE)
+	touch $@
+
+$(BIN)/.aedmp-test-installed: $(BIN)/.aedmp-installed
+	$(PIP_INSTALL) -e '.[workflow,test]'
+	$(SITE_COMPILE)
 	touch $@
 
 # Byte-compiled once, not by every job: where PYTHONDONTWRITEBYTECODE is set (as on this
@@ -36,15 +51,15 @@ reproduce: $(BIN)/.aedmp-installed compile
 	$(RUN_ENV) PATH="$(abspath $(BIN)):$$PATH" $(BIN)/snakemake --cores $(CORES)
 	$(RUN_ENV) PATH="$(abspath $(BIN)):$$PATH" $(BIN)/snakemake --cores 1 --report results/report.html
 
-test: $(BIN)/.aedmp-installed compile
+test: $(BIN)/.aedmp-test-installed compile
 	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/python -m pytest -q -m "not slurm"
 
 # The workflow through sbatch on a single-node SLURM cluster started on this host
 # (tests/test_slurm.py; .ci/run installs slurm-wlm and munge and runs it after `make test`).
-test-slurm: $(BIN)/.aedmp-installed compile
+test-slurm: $(BIN)/.aedmp-test-installed compile
 	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/python -m pytest -q -m slurm
 
-lint: $(BIN)/.aedmp-installed
+lint: $(BIN)/.aedmp-test-installed
 	$(BIN)/ruff format --check .
 	$(BIN)/ruff check .
 
