@@ -9,7 +9,13 @@ from pathlib import Path
 
 import pytest
 
-from aedmp.config_support import PACKAGE_DIR, module_sources, step_sources
+from aedmp.config_support import (
+    JOB_MALLOC_DEFAULTS,
+    PACKAGE_DIR,
+    module_sources,
+    set_job_malloc_defaults,
+    step_sources,
+)
 from aedmp.steps import STEPS, step_function, step_module
 
 RULES_DIR = Path(__file__).resolve().parents[1] / "workflow" / "rules"
@@ -82,3 +88,16 @@ def test_editing_a_module_reaches_exactly_the_steps_that_import_it():
     users = {rule for rule in STEPS if pca in step_sources(rule)}
     assert {"baseline_pca_dmp", "imputation"} <= users
     assert not {"download_trial", "preprocess_dataset", "pretrain_autoencoder"} & users
+
+
+def test_jobs_get_fixed_malloc_thresholds_unless_the_user_sets_either():
+    env = {"PATH": "/bin"}
+    assert set_job_malloc_defaults(env) == JOB_MALLOC_DEFAULTS
+    assert env == {"PATH": "/bin", **JOB_MALLOC_DEFAULTS}
+    # glibc ignores an mmap threshold above 32 MiB on 64-bit; both must be set together
+    assert int(env["MALLOC_MMAP_THRESHOLD_"]) == 32 * 1024 * 1024
+    assert int(env["MALLOC_TRIM_THRESHOLD_"]) > int(env["MALLOC_MMAP_THRESHOLD_"])
+    for name in JOB_MALLOC_DEFAULTS:
+        mine = {name: "4096"}
+        assert set_job_malloc_defaults(mine) == {}
+        assert mine == {name: "4096"}

@@ -31,6 +31,36 @@ def resolve_skip_unavailable(config_value: bool, env: Mapping[str, str] = os.env
     return skip_unavailable_from_env(config_value, env)
 
 
+#: glibc malloc settings for the workflow's jobs (see :func:`set_job_malloc_defaults`).
+JOB_MALLOC_DEFAULTS = {
+    # glibc's largest mmap threshold on 64-bit (32 MiB): every activation tensor of the
+    # batched training (≈ 1–10 MB) comes from the heap, not from a fresh mapping ...
+    "MALLOC_MMAP_THRESHOLD_": str(32 * 1024 * 1024),
+    # ... and the heap is not trimmed back to the kernel between two epochs.
+    "MALLOC_TRIM_THRESHOLD_": str(1024 * 1024 * 1024),
+}
+
+
+def set_job_malloc_defaults(env: dict = os.environ) -> dict:
+    """Give the jobs the workflow starts fixed glibc malloc thresholds, unless ``env``
+    already sets either (then both are left to the user: a trim threshold alone switches
+    glibc's adaptive mmap threshold off, which makes every large block a fresh mapping).
+
+    Why: each training epoch frees and reallocates the same activation and gradient
+    tensors of ≈ 1 MB. With glibc's adaptive defaults these go back to the kernel and are
+    faulted in again, page by page, every epoch: ≈ 300 000 minor page faults in 200 joint
+    training epochs of walking (6 models), ≈ 12 % of the time on this project's virtual
+    machines (``benchmarks/bench_malloc.py``). The thresholds change where memory comes
+    from, never the arithmetic: every number the workflow writes stays bitwise the same.
+    Jobs inherit the environment (locally, and through ``sbatch``'s default
+    ``--export=ALL`` on SLURM). Returns the variables it set.
+    """
+    if any(name in env for name in JOB_MALLOC_DEFAULTS):
+        return {}
+    env.update(JOB_MALLOC_DEFAULTS)
+    return dict(JOB_MALLOC_DEFAULTS)
+
+
 def _module_file(module: str) -> Path | None:
     """Source file of an ``aedmp`` module (``aedmp.models.training``), None if not one."""
     parts = module.split(".")

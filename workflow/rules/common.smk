@@ -8,6 +8,7 @@ from aedmp.config_support import (
     check_config_references,
     resolve_data_source,
     resolve_skip_unavailable,
+    set_job_malloc_defaults,
     step_sources,
 )
 from aedmp.settings import AutoencoderSettings, DMPSettings, FinetuneSettings, PretrainSettings, VAEDMPSettings
@@ -15,6 +16,9 @@ from aedmp.settings import AutoencoderSettings, DMPSettings, FinetuneSettings, P
 # What the schema cannot say (exact ids and names, finite numbers, cross-references),
 # checked before any job is planned; the error names every offending key.
 check_config_references(config)
+# Fixed glibc malloc thresholds for every job (inherited through the environment): the
+# training's per-epoch tensors stay in the heap instead of being faulted in anew each epoch.
+set_job_malloc_defaults(os.environ)
 
 DATA_SOURCE = resolve_data_source(config["data"]["source"], os.environ)
 SKIP_UNAVAILABLE = resolve_skip_unavailable(config["data"]["skip_unavailable"], os.environ)
