@@ -25,7 +25,8 @@ decodes a variance), so it is the one untied weight. Its bias starts at log σ²
 and Adam moves the bias by about the learning rate per step, so starting at σ = 1 would
 spend the budgeted epochs decoding noise. The mean keeps the autoencoder's tanh, so the
 latent has AE-DMP's scale (λ was set for it); a linear mean reconstructed no better
-(walking, 1000 epochs: 1.35–1.40 against 1.30–1.50 per frame, seed noise).
+(walking, 1000 epochs: 1.35–1.40 against 1.30–1.50 per frame, seed noise; measured with
+the batched training before 2026-12-17, whose first two encoder layers did not train).
 No masking noise: the VAE's corruption is its latent noise (the autoencoder's masking
 and its (1 − p) test-time scaling are not used).
 
