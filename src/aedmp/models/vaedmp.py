@@ -55,9 +55,10 @@ weights) by the loss above — as AE-DMP. Every seed of one configuration is tra
 batched model: the seeds' parameters stacked along a leading axis, every layer one batched
 product (``aedmp.models.training``, as AE-DMP); each seed's initialisation and
 reparameterisation noise come from its own generator, so a seed gives the same model
-whichever seeds it is trained with (tests/test_vaedmp.py). The folds of a leave-one-out study (one training set
-per model, all of one shape) are batched the same way (:func:`train_vaedmp_folds`): each
-(fold, seed) model equals the one trained alone on its fold.
+whichever seeds it is trained with (tests/test_vaedmp.py). The folds of a leave-one-out
+study (one training set per model, all of one shape) are batched the same way
+(:func:`train_vaedmp_folds`): each (fold, seed) model equals the one trained alone on its
+fold.
 """
 
 from __future__ import annotations
