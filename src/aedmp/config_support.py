@@ -47,10 +47,11 @@ def set_job_malloc_defaults(env: dict = os.environ) -> dict:
     glibc's adaptive mmap threshold off, which makes every large block a fresh mapping).
 
     Why: each training epoch frees and reallocates the same activation and gradient
-    tensors of ≈ 1 MB. With glibc's adaptive defaults these go back to the kernel and are
-    faulted in again, page by page, every epoch: ≈ 300 000 minor page faults in 200 joint
-    training epochs of walking (6 models), ≈ 12 % of the time on this project's virtual
-    machines (``benchmarks/bench_malloc.py``). The thresholds change where memory comes
+    tensors of ≈ 1–10 MB. With glibc's adaptive defaults these go back to the kernel and
+    are faulted in again, page by page, every epoch: ≈ 415 000 minor page faults in 300
+    joint-training epochs of walking (6 models) against ≈ 98 000 with these thresholds,
+    which made those epochs 1.11× and pre-training 1.06× faster on this project's virtual
+    machines (``benchmarks/bench_malloc.py``, ``benchmarks/results/bench_malloc.json``). The thresholds change where memory comes
     from, never the arithmetic: every number the workflow writes stays bitwise the same.
     Jobs inherit the environment (locally, and through ``sbatch``'s default
     ``--export=ALL`` on SLURM). Returns the variables it set.
