@@ -42,6 +42,21 @@ CI_TABLE1 = {
 }
 BAND = 3.0
 
+#: VAE-DMP's Table I error in the ci run (rad²; 100 + 30 epochs, seed 0) under the two
+#: readings that train on the movement itself, and its held-out error (mean over the
+#: leave-one-out folds), when the batched VAE-DMP training was fixed (2026-12-17). Same band.
+CI_VAEDMP = {
+    ("per_movement", "walking"): 0.00249,
+    ("per_movement", "balance"): 0.00245,
+    ("per_movement", "kicking"): 0.018,
+    ("per_movement", "punching"): 0.0052,
+    ("one_sequence", "walking"): 0.00146,
+    ("one_sequence", "balance"): 0.000432,
+    ("one_sequence", "kicking"): 0.0114,
+    ("one_sequence", "punching"): 0.0052,
+}
+CI_VAEDMP_HELDOUT = {"walking": 0.00281, "kicking": 0.145}
+
 #: The paper's Table I DMP row, typed from the paper (rad²).
 PAPER_DMP = {"walking": 5.6e-4, "balance": 2.7e-4, "kicking": 20e-4, "punching": 8.4e-4}
 
@@ -74,6 +89,20 @@ def test_table1_every_mse_finite_and_within_the_band_of_the_ci_run(table1):
         assert number(table1[cell]["sd"]) > 0
     # tai chi is not in the mirror: its cells say so
     assert table1[("taichi", "dmp")]["trials"] == "not run: missing 12_04"
+
+
+def test_vaedmp_errors_within_the_band_of_the_ci_run(results):
+    rows = read_csv(results / "tables/table1_protocols.csv")
+    vae = {(r["protocol"], r["movement"]): number(r["mse"]) for r in rows if r["model"] == "vaedmp"}
+    for cell, expected in CI_VAEDMP.items():
+        assert expected / BAND <= vae[cell] <= expected * BAND, (cell, vae[cell], expected)
+    folds = read_csv(results / "tables/heldout.csv")
+    for movement, expected in CI_VAEDMP_HELDOUT.items():
+        mse = [
+            number(r["mse"]) for r in folds if (r["movement"], r["model"]) == (movement, "vaedmp")
+        ]
+        assert len(mse) == {"walking": 13, "kicking": 4}[movement]
+        assert expected / BAND <= np.mean(mse) <= expected * BAND, (movement, np.mean(mse))
 
 
 def test_dmp_row_against_the_paper(table1):
