@@ -4,18 +4,51 @@
 #
 #   make reproduce                               # whole paper, data from CMU's site
 #   make reproduce MIRROR=../shared/cmu-mocap    # data from a local mirror (or base URL)
+#   make reproduce PROFILE=ci                    # the tiny ci configuration (a few minutes)
+#   make reproduce CONFIG=config/full.yaml       # every CMU trial of each movement
 #   make test                                    # the test suite
 #   make lint                                    # ruff format --check and ruff check
+#
+# TORCH_INDEX: the wheel index torch is installed from (default: PyTorch's CPU wheels);
+# TORCH_INDEX= leaves it to pip's own index (PyPI's Linux wheel is the CUDA build), or give
+# a CUDA index, e.g. TORCH_INDEX=https://download.pytorch.org/whl/cu128.
 
 PYTHON ?= python3.11
 VENV ?= .venv
 BIN := $(VENV)/bin
 CORES ?= all
 MIRROR ?=
-# A partial mirror lacks some trials: skipping them (with a record in every table and the
-# report) is what a mirror run needs; a run against CMU's site keeps the strict default.
+PROFILE ?=
+CONFIG ?=
+TORCH_INDEX ?= https://download.pytorch.org/whl/cpu
+
+# Bad arguments stop here, before anything is installed or run, with one line (exit 2).
 ifneq ($(strip $(MIRROR)),)
-RUN_ENV := AEDMP_DATA_MIRROR=$(abspath $(MIRROR)) AEDMP_SKIP_UNAVAILABLE=1
+ifeq ($(filter http://% https://%,$(MIRROR)),)
+ifeq ($(wildcard $(MIRROR)/subjects/.),)
+$(error MIRROR=$(MIRROR): no folder $(MIRROR)/subjects (expected a folder with CMU's layout, subjects/NN/NN_TT.amc, or an http(s) base URL))
+endif
+RUN_ENV := AEDMP_DATA_MIRROR=$(abspath $(MIRROR))
+else
+RUN_ENV := AEDMP_DATA_MIRROR=$(MIRROR)
+endif
+# A partial mirror lacks some trials of config/full.yaml: skipping them (with a record in
+# every table and the report) is what a mirror run needs; CMU's site keeps the strict default.
+RUN_ENV += AEDMP_SKIP_UNAVAILABLE=1
+endif
+ifneq ($(strip $(PROFILE)),)
+ifeq ($(wildcard workflow/profiles/$(PROFILE)/config.yaml),)
+$(error PROFILE=$(PROFILE): no workflow/profiles/$(PROFILE)/config.yaml (profiles: $(notdir $(wildcard workflow/profiles/*))))
+endif
+SNAKEMAKE_ARGS += --workflow-profile profiles/$(PROFILE)
+endif
+ifneq ($(strip $(CONFIG)),)
+ifeq ($(wildcard $(CONFIG)),)
+$(error CONFIG=$(CONFIG): no such file (expected a YAML file of overrides, e.g. config/full.yaml))
+endif
+# A --configfile on the command line replaces the profile's list, so the ci profile's own
+# overrides are named again (config/config.yaml is the Snakefile's and always comes first).
+SNAKEMAKE_ARGS += --configfile $(if $(filter ci,$(PROFILE)),config/ci.yaml) $(CONFIG)
 endif
 
 .PHONY: reproduce compile test test-slurm lint readme dry-run clean-results
@@ -32,6 +65,7 @@ SITE_COMPILE = $(BIN)/python -m compileall -q -j 0 \
 $(BIN)/.aedmp-installed: environment.txt pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) (Python 3.11) on PATH, or set PYTHON=..."; exit 1; }
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python tools/install_torch.py --index "$(TORCH_INDEX)" --constraints environment.txt
 	$(PIP_INSTALL) -e '.[workflow]'
 	$(SITE_COMPILE)
 	touch $@
@@ -48,8 +82,8 @@ compile: $(BIN)/.aedmp-installed
 	$(BIN)/python -m compileall -q src/aedmp
 
 reproduce: $(BIN)/.aedmp-installed compile
-	$(RUN_ENV) PATH="$(abspath $(BIN)):$$PATH" $(BIN)/snakemake --cores $(CORES)
-	$(RUN_ENV) PATH="$(abspath $(BIN)):$$PATH" $(BIN)/snakemake --cores 1 --report results/report.html
+	$(RUN_ENV) PATH="$(abspath $(BIN)):$$PATH" $(BIN)/snakemake --cores $(CORES) $(SNAKEMAKE_ARGS)
+	$(RUN_ENV) PATH="$(abspath $(BIN)):$$PATH" $(BIN)/snakemake --cores 1 $(SNAKEMAKE_ARGS) --report results/report.html
 
 test: $(BIN)/.aedmp-test-installed compile
 	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/python -m pytest -q -m "not slurm"
@@ -64,7 +98,7 @@ lint: $(BIN)/.aedmp-test-installed
 	$(BIN)/ruff check .
 
 dry-run: $(BIN)/.aedmp-installed
-	$(RUN_ENV) PATH="$(abspath $(BIN)):$$PATH" $(BIN)/snakemake -n
+	$(RUN_ENV) PATH="$(abspath $(BIN)):$$PATH" $(BIN)/snakemake -n $(SNAKEMAKE_ARGS)
 
 clean-results:
 	rm -rf results/data results/metrics results/models results/tables results/figures results/calibration logs results/benchmarks

@@ -19,22 +19,24 @@ data:
   timeout_s: 60
 
 # Datasets: name -> trials (CMU ids SS_TT) and the trial evaluated in Table I.
-# The paper trains on 21 walking and 9 jogging sequences; CMU's full sets are listed here,
-# and the mirror's gaps are handled by data.skip_unavailable.
+# Exactly the trials whose canonical hash config/manifest.tsv records (every download is
+# checked against it), so that a run from CMU's site trains on the same bytes as the runs
+# behind the README's numbers. The paper trains on 21 walking and 9 jogging sequences;
+# config/full.yaml lists every trial CMU has (23 walks, 10 jogs, tai chi 12_04), some of
+# them of unknown hash: `make reproduce CONFIG=config/full.yaml`.
 datasets:
-  walking:      # subject 35, every trial INDEX.txt calls "walk"
+  walking:      # subject 35, the "walk" trials of known hash (full: 35_01-16, 35_28-34)
     trials: ["35_01", "35_02", "35_03", "35_04", "35_05", "35_06", "35_07", "35_08", "35_09", "35_10", "35_11",
-             "35_12", "35_13", "35_14", "35_15", "35_16", "35_28", "35_29", "35_30", "35_31", "35_32", "35_33", "35_34"]
+             "35_12", "35_13"]
     eval_trial: "35_01"
-  jogging:      # subject 35, "run/jog"
-    trials: ["35_17", "35_18", "35_19", "35_20", "35_21", "35_22", "35_23", "35_24", "35_25", "35_26"]
+  jogging:      # subject 35, the "run/jog" trials of known hash (full: 35_17-26)
+    trials: ["35_17", "35_18", "35_20", "35_21", "35_22", "35_23"]
     eval_trial: "35_17"
     preprocess:
       window_frames: 160   # jog trials are 161-175 frames long: a 210-frame window won't fit
   walking_jogging:  # III-C: one model on walking and jogging together (sparse AE-DMP)
     trials: ["35_01", "35_02", "35_03", "35_04", "35_05", "35_06", "35_07", "35_08", "35_09", "35_10", "35_11",
-             "35_12", "35_13", "35_14", "35_15", "35_16", "35_28", "35_29", "35_30", "35_31", "35_32", "35_33", "35_34",
-             "35_17", "35_18", "35_19", "35_20", "35_21", "35_22", "35_23", "35_24", "35_25", "35_26"]
+             "35_12", "35_13", "35_17", "35_18", "35_20", "35_21", "35_22", "35_23"]
     eval_trial: "35_01"
     preprocess:
       window_frames: 160   # the same window for both movements, so their rhythms compare
@@ -47,13 +49,13 @@ datasets:
   punching:     # subject 143, "Punching"
     trials: ["143_23"]
     eval_trial: "143_23"
-  taichi:       # The paper's Table I names subject 120 for tai chi, but CMU's index has no
-                # tai chi for 120; "12_04" is CMU's only tai chi trial, and our mirror lacks it.
-    trials: ["12_04"]
-    eval_trial: "12_04"
+  # Tai chi: the paper's Table I names subject 120, but CMU's index has no tai chi for 120;
+  # CMU's only tai chi trial, 12_04, has no known hash, so it is in config/full.yaml only
+  # (Table I's tai chi column then says "not in this configuration").
 
-# Movements of Table I, in the paper's column order (each must be a dataset above).
-table1_movements: [walking, balance, kicking, taichi, punching]
+# Movements of Table I, in the paper's column order (each must be a dataset above). A movement
+# of the paper's Table I left out here still gets its column, marked "not in this configuration".
+table1_movements: [walking, balance, kicking, punching]
 # What the Table I models of a movement are trained on (III-B does not say it outright; see
 # src/aedmp/experiments/protocols.py and README "Which reading of III-B"):
 #   one_sequence  = every model of a movement fitted on its evaluated sequence alone;

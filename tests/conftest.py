@@ -28,6 +28,14 @@ BESIDE = (REPO / ".." / "shared" / "cmu-mocap").resolve()
 CACHE = REPO / "resources" / "cmu"  # the workflow's download cache (download.smk)
 
 
+def pytest_collection_modifyitems(config, items):
+    """Mark the tests that need the reference mirror's own records (``reference_mirror``), so
+    that a session on fetched data can run them apart against the mirror folder (.ci/run)."""
+    for item in items:
+        if "reference_mirror" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.reference_mirror)
+
+
 @pytest.fixture(scope="session")
 def mirror() -> Path:
     """Folder with CMU's layout ``subjects/NN/NN.asf`` and ``subjects/NN/NN_TT.amc``."""

@@ -87,8 +87,8 @@ def test_table1_every_mse_finite_and_within_the_band_of_the_ci_run(table1):
         assert math.isfinite(run[cell]) and run[cell] > 0, cell
         assert expected / BAND <= run[cell] <= expected * BAND, (cell, run[cell], expected)
         assert number(table1[cell]["sd"]) > 0
-    # tai chi is not in the mirror: its cells say so
-    assert table1[("taichi", "dmp")]["trials"] == "not run: missing 12_04"
+    # tai chi (12_04, unknown hash) is in config/full.yaml only: its cells say so
+    assert table1[("taichi", "dmp")]["trials"] == "not run: not in this configuration"
 
 
 def test_vaedmp_errors_within_the_band_of_the_ci_run(results):

@@ -35,8 +35,9 @@ from aedmp.data.download import (
 )
 from aedmp.data.errors import ParseError
 from aedmp.data.manifest import (
-    DEFAULT_DATASET_TRIALS,
     MANIFEST_COLUMNS,
+    MANIFEST_TRIALS,
+    PAPER_DATASET_TRIALS,
     ManifestEntry,
     build_manifest,
     canonical_sha256,
@@ -233,18 +234,56 @@ def test_canonical_hash_is_the_documented_recipe():
 # ----------------------------------------------------------------------------- manifest
 
 
-def test_manifest_rows_are_the_default_config_files(manifest):
-    expected_amc = {t for trials in DEFAULT_DATASET_TRIALS.values() for t in trials}
+def test_manifest_rows_are_the_paper_datasets_and_the_test_trials(manifest):
+    expected_amc = {t for trials in MANIFEST_TRIALS.values() for t in trials}
     assert {trial for (_, trial), e in manifest.items() if e.kind == "amc"} == expected_amc
     assert {s for (s, trial) in manifest if trial == "asf"} == {12, 35, 49, 74, 143}
     assert len(manifest) == len(expected_amc) + 5
-    walking = DEFAULT_DATASET_TRIALS["walking"]
+    walking = PAPER_DATASET_TRIALS["walking"]
     assert walking == tuple(f"35_{t:02d}" for t in [*range(1, 17), *range(28, 35)])
-    assert DEFAULT_DATASET_TRIALS["jogging"] == tuple(f"35_{t}" for t in range(17, 27))
+    assert PAPER_DATASET_TRIALS["jogging"] == tuple(f"35_{t}" for t in range(17, 27))
     assert {manifest[35, t].description for t in walking} == {"walk"}
-    assert {manifest[35, t].description for t in DEFAULT_DATASET_TRIALS["jogging"]} == {"run/jog"}
+    assert {manifest[35, t].description for t in PAPER_DATASET_TRIALS["jogging"]} == {"run/jog"}
     assert manifest[12, "12_04"].description == "tai chi"
     assert manifest[74, "74_03"].description == "kick"
+    assert manifest[49, "49_06"].description == "cartwheel"
+
+
+def _config_trials(path: Path) -> dict[str, list[str]]:
+    import yaml
+
+    return {
+        name: spec["trials"] for name, spec in yaml.safe_load(path.read_text())["datasets"].items()
+    }
+
+
+def test_every_default_config_trial_has_a_known_hash(repo, manifest):
+    """A run from CMU's site must train on the bytes the project measured: every trial of the
+    default configuration, and its subject's skeleton, has a canonical hash to check."""
+    trials = {t for ts in _config_trials(repo / "config" / "config.yaml").values() for t in ts}
+    assert len(trials) == 13 + 6 + 3 + 4 + 1
+    for trial in sorted(trials):
+        subject = int(trial.split("_")[0])
+        assert manifest[subject, trial].canonical_sha256 is not None, trial
+        assert manifest[subject, "asf"].canonical_sha256 is not None, trial
+
+
+def test_full_config_lists_the_paper_datasets(repo, manifest):
+    full = _config_trials(repo / "config" / "full.yaml")
+    for name in ("walking", "jogging", "taichi"):
+        assert tuple(full[name]) == PAPER_DATASET_TRIALS[name], name
+    assert full["walking_jogging"] == [*full["walking"], *full["jogging"]]
+    unknown = {
+        t
+        for ts in full.values()
+        for t in ts
+        if manifest[int(t.split("_")[0]), t].canonical_sha256 is None
+    }
+    assert unknown == MISSING_FROM_MIRROR
+    default = _config_trials(repo / "config" / "config.yaml")
+    # The default is the full list less exactly the trials of unknown hash, in the same order.
+    for name, trials in default.items():
+        assert trials == [t for t in full.get(name, trials) if t not in unknown], name
 
 
 def test_manifest_knows_frames_and_hashes_of_mirror_files(manifest, reference_mirror):

@@ -408,20 +408,33 @@ def _schema_accepts(config: dict) -> bool:
     return True
 
 
+def _merge(config: dict, overrides: dict) -> None:
+    """Snakemake's merge of a --configfile: mappings recursively, everything else replaced."""
+    for key, value in overrides.items():
+        if isinstance(value, dict) and isinstance(config.get(key), dict):
+            _merge(config[key], value)
+        else:
+            config[key] = value
+
+
 def test_shipped_configs_pass(validated_config: dict) -> None:
     check_config_references(validated_config)
     ci = copy.deepcopy(validated_config)
     for section, values in yaml.safe_load((REPO / "config/ci.yaml").read_text()).items():
         ci[section].update(values)
     check_config_references(ci)
+    full = copy.deepcopy(validated_config)
+    _merge(full, yaml.safe_load((REPO / "config/full.yaml").read_text()))
+    assert "taichi" in full["datasets"] and _schema_accepts(full)
+    check_config_references(full)
 
 
 @pytest.mark.parametrize(
     ("change", "key", "schema_catches"),
     [
-        (lambda c: c["datasets"].update({"../../../evil": c["datasets"]["taichi"]}), "'../../../evil'", True),
+        (lambda c: c["datasets"].update({"../../../evil": c["datasets"]["punching"]}), "'../../../evil'", True),
         (lambda c: c["datasets"]["walking"].update(eval_trial="35_27"), "datasets.walking.eval_trial", False),
-        (lambda c: c["table1_movements"].append("kiking"), "table1_movements[5]", False),
+        (lambda c: c["table1_movements"].append("kiking"), "table1_movements[4]", False),
         (lambda c: c["datasets"]["kicking"]["trials"].append("074_07"), "datasets.kicking.trials[4]", True),
         (lambda c: c["datasets"]["kicking"].update(eval_trial="74_03\n"), "datasets.kicking.eval_trial", False),
         (lambda c: c["training"].update(pretrain_lr=float("nan")), "training.pretrain_lr", False),

@@ -24,6 +24,7 @@ NOT_IMPORTED = {
     "pillow": "matplotlib's PillowWriter writes the GIFs (aedmp.figures.animation)",
     "jsonschema": "the Snakefile's validate() of the configuration",
     "snakemake-executor-plugin-slurm": "the executor of profiles/slurm",
+    "pygments": "snakemake --report (make reproduce's HTML report)",
     "pytransform3d": "movement_primitives.dmp imports it without declaring it",
     "ruff": "make lint",
     "cosmic-ray": "benchmarks/mutation.sh (mutation score of the science code)",

@@ -128,7 +128,7 @@ def test_table1_section_rows_and_verdicts_recomputed():
     gains = [ln for ln in lines if ln.startswith("Improvement of AE-DMP")]
     assert len(gains) == 1 and gains[0].endswith(": walking 2.00, kicking 1.10")
     # a movement with no trials at all names the unknown reason
-    lines = report.table1_section({}, {}, ["walking"])
+    lines = report.table1_section({}, {"walking": {}}, ["walking"])
     assert (
         "| walking | AE-DMP | 3.30e-04 ± 1.20e-03 | – | not run (trials missing from the data source: ?) |"
         in lines
@@ -165,6 +165,34 @@ def test_data_section():
     )
     assert lines[0] == "## Data used"
     assert lines[4:] == ["| walking | 35_01 35_02 | – |", "| taichi | – | 12_04 |", ""]
+
+
+def test_data_section_lists_the_hash_seen_for_trials_of_unknown_hash():
+    ok = {"status": "ok", "validated_by": "canonical_sha256, frames and parse"}
+    seen = {
+        "status": "ok",
+        "validated_by": "parse only",
+        "amc_canonical_sha256": "a" * 64,
+        "asf_canonical_sha256": "b" * 64,
+    }
+    availability = {
+        "datasets": {"walking": {"trials_used": ["35_01", "35_14"], "trials_skipped": ["35_15"]}},
+        "trials": {"35_01": ok, "35_14": seen, "35_15": {"status": "unavailable"}},
+    }
+    lines = report.data_section(availability)
+    assert f"| 35_14 | `{'a' * 64}` | `{'b' * 64}` |" in lines
+    assert not any(ln.startswith(("| 35_01 |", "| 35_15 |")) for ln in lines)
+    # every trial verified by hash: no such table
+    availability["trials"] = {"35_01": ok}
+    assert not any("unknown hash" in ln for ln in report.data_section(availability))
+
+
+def test_table1_section_says_a_movement_is_not_in_the_configuration():
+    lines = report.table1_section(t1_metrics(), {"walking": {}}, ["walking", "taichi"])
+    assert (
+        "| tai chi | AE-DMP | 3.40e-04 ± 1.70e-03 | – | not run (not in this configuration: "
+        "config/full.yaml has it) |" in lines
+    )
 
 
 # ---------------------------------------------------------------------------- Table II, III-E

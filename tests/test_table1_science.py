@@ -289,3 +289,18 @@ def test_table1_rows_carry_the_papers_numbers_and_name_missing_trials():
     assert "| DMP (paper) | 5.60e-04 ± 2.5e-03 | 2.60e-03 ± 1.3e-02 |" in md
     tex = table1.rows_to_latex(rows)
     assert "DMP (ours) & $5\\cdot 10^{-4}$ $\\pm$ $2\\cdot 10^{-3}$ & not run \\\\" in tex
+
+
+def test_table1_keeps_the_papers_columns_a_configuration_leaves_out():
+    # The default configuration has no tai chi (its only trial has no known hash).
+    columns = table1.table1_columns(["walking", "balance", "kicking", "punching"])
+    assert columns == ["walking", "balance", "kicking", "taichi", "punching"]
+    # configured order is kept for the paper's movements; others follow them
+    assert table1.table1_columns(
+        ["jogging", "punching", "walking", "balance", "kicking", "taichi"]
+    ) == ["walking", "balance", "kicking", "taichi", "punching", "jogging"]
+    availability = {"walking": {"eval_trial": "35_01", "trials_skipped": []}}
+    rows = table1.table1_rows({}, ["walking", "taichi"], ["dmp"], availability)
+    assert [r["trials"] for r in rows] == ["not run: missing ", table1.NOT_CONFIGURED]
+    assert table1.NOT_CONFIGURED == "not run: not in this configuration"
+    assert rows[1]["paper_mse"] == 2.6e-3 and math.isnan(rows[1]["mse"])

@@ -71,10 +71,13 @@ def test_unquoted_trial_ids_are_rejected(workdir, mirror):
 
 @pytest.mark.e2e
 def test_workflow_builds_walking_dataset_from_mirror(workdir, mirror):
+    # config/full.yaml: every walking trial CMU has, of which the mirror lacks ten (skipped).
     run_snakemake(
         workdir,
         "--cores",
         "2",
+        "--configfile",
+        "config/full.yaml",
         "results/data/walking.npz",
         "results/data/availability.json",
         mirror=mirror,

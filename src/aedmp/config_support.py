@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import aedmp
+from aedmp.data.errors import UserInputError
 
 PACKAGE_DIR = Path(aedmp.__file__).resolve().parent
 
@@ -159,7 +160,7 @@ WORKFLOW_DATASETS = {
 }
 
 
-class ConfigError(ValueError):
+class ConfigError(ValueError, UserInputError):
     """A configuration that passed the schema but cannot be run; one line per problem,
     each starting with the key (``datasets.walking.eval_trial: ...``)."""
 

@@ -23,6 +23,7 @@ from pathlib import Path
 
 from aedmp.experiments import paper
 from aedmp.experiments.imputation import CASES
+from aedmp.experiments.table1 import table1_columns
 
 VERDICT_FACTOR = 2.0
 PACKAGES = [
@@ -91,7 +92,9 @@ def table1_section(
             p_mse, p_sd = paper.TABLE1[movement][model]
             m = metrics.get((movement, model))
             v = verdict(m["mse"] if m else None, p_mse)
-            if not m:
+            if not m and movement not in availability:
+                v += " (not in this configuration: config/full.yaml has it)"
+            elif not m:
                 skipped = availability.get(movement, {}).get("trials_skipped", [])
                 v += f" (trials missing from the data source: {', '.join(skipped) or '?'})"
             lines.append(
@@ -150,7 +153,27 @@ def data_section(availability: Mapping) -> list[str]:
         lines.append(
             f"| {name} | {' '.join(entry['trials_used']) or '–'} | {' '.join(entry['trials_skipped']) or '–'} |"
         )
-    return lines + [""]
+    lines.append("")
+    unverified = {
+        trial: status
+        for trial, status in sorted(availability.get("trials", {}).items())
+        if status.get("status") == "ok" and status.get("validated_by") == "parse only"
+    }
+    if unverified:
+        lines += [
+            "Trials of unknown hash (config/manifest.tsv has none: validated by parsing only). "
+            "The canonical SHA-256 seen at their first download, to compare with another run:",
+            "",
+            "| trial | AMC canonical sha256 | ASF canonical sha256 |",
+            "|---|---|---|",
+            *(
+                f"| {trial} | `{status.get('amc_canonical_sha256')}` | "
+                f"`{status.get('asf_canonical_sha256')}` |"
+                for trial, status in unverified.items()
+            ),
+            "",
+        ]
+    return lines
 
 
 def versions() -> dict[str, str]:
@@ -207,6 +230,7 @@ def build_provenance(
             k: entry.get(k)
             for k in (
                 "status",
+                "validated_by",
                 "amc_canonical_sha256",
                 "asf_canonical_sha256",
                 "frames",
@@ -792,7 +816,7 @@ def build_report(
         "",
     ]
     lines += provenance_section(provenance) + data_section(availability)
-    lines += table1_section(table1_metrics, availability["datasets"], movements)
+    lines += table1_section(table1_metrics, availability["datasets"], table1_columns(movements))
     lines += iiib_section(walking_iiib)
     for section, value in (
         (fig5_section, fig5),

@@ -70,7 +70,7 @@ from pathlib import Path
 from typing import Any
 
 from aedmp.atomic import write_bytes_atomic, write_json_atomic
-from aedmp.data.errors import ParseError, decode_text
+from aedmp.data.errors import ParseError, UserInputError, decode_text
 from aedmp.data.manifest import (
     ASF_TRIAL,
     Manifest,
@@ -96,7 +96,7 @@ _FALSE_WORDS = frozenset({"", "0", "false", "no", "off"})
 # ----------------------------------------------------------------------------- errors
 
 
-class DownloadError(RuntimeError):
+class DownloadError(RuntimeError, UserInputError):
     """A file could not be fetched or did not validate.
 
     Parameters

@@ -31,7 +31,16 @@ NUMBER_LIST_RE = re.compile(rf"{NUMBER_PATTERN}(?: {NUMBER_PATTERN})*")
 INTEGER_RE = re.compile(r"[+-]?[0-9]+")
 
 
-class ParseError(ValueError):
+class UserInputError(Exception):
+    """Base of the errors caused by the data or settings a user gave, not by the code.
+
+    Their message is one line that names the file (or trial, or key) and what was expected;
+    a workflow job that fails with one reports that line and no traceback
+    (:func:`aedmp.steps.run_rule`).
+    """
+
+
+class ParseError(ValueError, UserInputError):
     """A malformed ASF or AMC input.
 
     Attributes
@@ -62,7 +71,7 @@ class ParseError(ValueError):
         return (type(self), (self.path, self.line, self.expected, self.got))
 
 
-class InputFileError(ValueError):
+class InputFileError(ValueError, UserInputError):
     """A file that was read but is not what it should be (a checkpoint, a dataset).
 
     The message is one line: ``PATH: not an aedmp ... (why)``. Subclassed where such

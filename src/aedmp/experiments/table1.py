@@ -185,6 +185,23 @@ TABLE1_COLUMNS = [
 ]
 
 
+NOT_CONFIGURED = "not run: not in this configuration"
+
+
+def table1_columns(movements: Sequence[str]) -> list[str]:
+    """Table I's columns: the configured ``movements`` and, in the paper's column order,
+    every movement of the paper's Table I that the configuration leaves out (its cells
+    then say so, instead of the column silently vanishing). Movements the paper does not
+    have keep their configured place after the paper's."""
+    order = list(paper.TABLE1)
+    configured = list(movements)
+    columns = configured + [m for m in order if m not in configured]
+    return sorted(
+        columns,
+        key=lambda m: order.index(m) if m in order else len(order) + configured.index(m),
+    )
+
+
 def table1_rows(
     metrics: Mapping[tuple[str, str], dict],
     movements: Sequence[str],
@@ -192,19 +209,23 @@ def table1_rows(
     availability: Mapping[str, dict],
 ) -> list[dict]:
     """One row per (movement, model); a movement the data source lacks gets rows with
-    empty values and its skipped trials named."""
+    empty values and its skipped trials named, one that is not a dataset of the
+    configuration (``availability`` has no entry) rows saying so."""
     rows = []
     for movement in movements:
         avail = availability.get(movement, {})
+        not_run = (
+            NOT_CONFIGURED
+            if movement not in availability
+            else "not run: missing " + " ".join(avail.get("trials_skipped", []))
+        )
         for model in models:
             p_mse, p_sd = paper.TABLE1.get(movement, {}).get(model, (math.nan, math.nan))
             m = metrics.get((movement, model))
             row = {
                 "movement": movement,
                 "subject": paper.TABLE1_SUBJECT.get(movement, ""),
-                "trials": avail.get("eval_trial", "")
-                if m
-                else "not run: missing " + " ".join(avail.get("trials_skipped", [])),
+                "trials": avail.get("eval_trial", "") if m else not_run,
                 "model": model,
                 "mse": m["mse"] if m else math.nan,
                 "sd": m["sd"] if m else math.nan,

@@ -95,7 +95,14 @@ def run_rule(smk: Any) -> None:
     """
     for variable in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ.setdefault(variable, str(max(int(smk.threads), 1)))
-    run_step(smk, step_function(smk.rule))
+    from aedmp.data.errors import UserInputError
+
+    try:
+        run_step(smk, step_function(smk.rule))
+    except UserInputError as exc:
+        # Bad data or settings, not a defect of the code: the one line that names the file
+        # and what was expected says it all (the log has the same line).
+        raise SystemExit(f"error: {' '.join(str(exc).split())}") from None
 
 
 def run_step(smk: Any, step: Callable[[SimpleNamespace], None]) -> None:
@@ -128,8 +135,13 @@ def run_step(smk: Any, step: Callable[[SimpleNamespace], None]) -> None:
         root.addHandler(handler)
         root.setLevel(logging.INFO)
         start = time.time()
+        from aedmp.data.errors import UserInputError
+
         try:
             step(job)
+        except UserInputError as exc:
+            log.error("step %s failed: %s", step.__name__, " ".join(str(exc).split()))
+            raise
         except BaseException:
             log.exception("step %s failed", step.__name__)
             raise

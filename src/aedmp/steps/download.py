@@ -14,13 +14,24 @@ log = logging.getLogger("aedmp")
 
 
 def download_trial(job: SimpleNamespace) -> None:
-    from aedmp.data.download import download_trial_to
-    from aedmp.data.manifest import asf_file_name, split_trial_id, subject_dir_name
+    from aedmp.data.download import DownloadError
+    from aedmp.data.manifest import split_trial_id, subject_dir_name
 
     p = params_of(job)
     subject, _ = split_trial_id(job.wildcards.trial)
     folder = Path(p["resources_dir"]) / "subjects" / subject_dir_name(subject)
-    status = download_trial_to(
+    try:
+        status = _download(job, p, subject, folder)
+    except DownloadError as exc:
+        raise DownloadError(exc.url, f"trial {job.wildcards.trial}: {exc.detail}") from None
+    log.info("trial %s: %s", job.wildcards.trial, status.get("status"))
+
+
+def _download(job: SimpleNamespace, p: dict, subject: int, folder: Path) -> dict:
+    from aedmp.data.download import download_trial_to
+    from aedmp.data.manifest import asf_file_name
+
+    return download_trial_to(
         subject,
         job.wildcards.trial,
         amc_out=folder / f"{job.wildcards.trial}.amc",
@@ -35,7 +46,6 @@ def download_trial(job: SimpleNamespace) -> None:
         retries=p["retries"],
         env={},
     )
-    log.info("trial %s: %s", job.wildcards.trial, status.get("status"))
 
 
 def data_availability(job: SimpleNamespace) -> None:

@@ -75,7 +75,13 @@ def evaluate_learned_model(job: SimpleNamespace) -> None:
 def table1(job: SimpleNamespace) -> None:
     from aedmp.atomic import write_text_atomic
     from aedmp.experiments import paper
-    from aedmp.experiments.table1 import rows_to_csv, rows_to_latex, rows_to_markdown, table1_rows
+    from aedmp.experiments.table1 import (
+        rows_to_csv,
+        rows_to_latex,
+        rows_to_markdown,
+        table1_columns,
+        table1_rows,
+    )
 
     p = params_of(job)
     availability = json.loads(Path(job.input.availability).read_text())["datasets"]
@@ -83,7 +89,7 @@ def table1(job: SimpleNamespace) -> None:
     for path in job.input.metrics:
         m = json.loads(Path(path).read_text())
         metrics[(m["dataset"], m["model"])] = m
-    rows = table1_rows(metrics, p["movements"], p["models"], availability)
+    rows = table1_rows(metrics, table1_columns(p["movements"]), p["models"], availability)
     write_text_atomic(job.output.csv, rows_to_csv(rows))
     write_text_atomic(job.output.md, rows_to_markdown(rows))
     write_text_atomic(job.output.tex, rows_to_latex(rows))
