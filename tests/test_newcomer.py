@@ -114,9 +114,7 @@ def test_an_index_that_does_not_answer_is_left_out_at_once(capsys) -> None:
     out, err = capsys.readouterr()
     assert code == 0 and elapsed < 5  # refused at once, not waited for
     assert err.count("\n") == 1 and f"TORCH_INDEX {index} does not answer" in err
-    command = out.split()
-    assert "--extra-index-url" not in command and command[-1].startswith("torch==")
-    assert command[:4] == [sys.executable, "-m", "pip", "install"]
+    assert out == ""  # nothing installed here: torch comes with the project, as without the step
 
 
 def test_an_index_that_answers_is_added_to_pips_own(tmp_path: Path, capsys) -> None:
@@ -144,9 +142,22 @@ def test_an_index_that_answers_is_added_to_pips_own(tmp_path: Path, capsys) -> N
         server.server_close()
     out, err = capsys.readouterr()
     assert err == ""
-    assert out.split()[-3:] == ["--extra-index-url", index, out.split()[-1]]
-    # an empty index leaves the choice to pip's own configuration
-    assert "--extra-index-url" not in install_torch.pip_command("2.13.0", Path("c.txt"), None)
+    command = out.split()
+    assert command[:7] == [
+        sys.executable,
+        "-m",
+        "pip",
+        "install",
+        "--no-compile",
+        "--no-deps",
+        "-c",
+    ]
+    pinned = install_torch.pinned_torch_version(REPO / "environment.txt")
+    assert command[-3:] == ["--extra-index-url", index, f"torch=={pinned}"]
+    # an empty index leaves torch to the project's own install, from pip's own index
+    assert install_torch.main(["--index", "", "--dry-run"]) == 0
+    out, err = capsys.readouterr()
+    assert out == "" and "TORCH_INDEX is empty" in err
 
 
 # ----------------------------------------------------------------------------- data errors

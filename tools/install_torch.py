@@ -9,12 +9,15 @@ Why a separate step: pip's default index (PyPI) serves the CUDA build of torch f
 (several GB); PyTorch's CPU wheel index serves ``X.Y.Z+cpu``. The index is added with
 ``--extra-index-url``, so pip still sees its own configured index too and, for
 ``torch==X.Y.Z``, takes the highest match, which is the index's local build
-(``X.Y.Z+cpu`` > ``X.Y.Z`` in PEP 440 order).
+(``X.Y.Z+cpu`` > ``X.Y.Z`` in PEP 440 order). torch alone is installed here (``--no-deps``):
+its dependencies come with the project's own install, which keeps this torch, so nothing is
+resolved or unpacked twice.
 
-An empty ``--index`` leaves the choice to pip's own configuration. An index that does not
-answer (offline machines, a closed network) is probed once with a short timeout and then
-left out, with one line saying so: pip would otherwise retry it for every package with
-back-off, for minutes. Only the standard library is used (nothing else is installed yet).
+An empty ``--index`` installs nothing here, and neither does an index that does not answer
+(offline machines, a closed network: it is probed once with a short timeout, and one line
+says so; pip would otherwise retry it for every package with back-off, for minutes): torch
+then comes with the project from pip's own index, exactly as without this step. Only the
+standard library is used (nothing else is installed yet).
 """
 
 from __future__ import annotations
@@ -63,12 +66,12 @@ def probe_index(index: str, timeout_s: float) -> str | None:
     return None if status < 400 else f"HTTP {status} for {url}"
 
 
-def pip_command(version: str, constraints: Path, index: str | None) -> list[str]:
-    """The pip call that installs torch ``version`` (with ``index`` added when given)."""
-    command = [sys.executable, "-m", "pip", "install", "--no-compile", "-c", str(constraints)]
-    if index:
-        command += ["--extra-index-url", index]
-    return [*command, f"torch=={version}"]
+def pip_command(version: str, constraints: Path, index: str) -> list[str]:
+    """The pip call that installs torch ``version`` alone, with ``index`` added to pip's own."""
+    return [
+        *(sys.executable, "-m", "pip", "install", "--no-compile", "--no-deps"),
+        *("-c", str(constraints), "--extra-index-url", index, f"torch=={version}"),
+    ]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -84,16 +87,21 @@ def main(argv: list[str] | None = None) -> int:
     except (OSError, ValueError) as exc:
         print(f"install_torch: {exc}", file=sys.stderr)
         return 2
-    index = args.index.strip() or None
-    if index:
-        why_not = probe_index(index, args.timeout)
-        if why_not:
-            print(
-                f"install_torch: TORCH_INDEX {index} does not answer ({why_not}); "
-                "taking torch from pip's own index (on PyPI that is the CUDA build for Linux)",
-                file=sys.stderr,
-            )
-            index = None
+    index = args.index.strip()
+    if not index:
+        print(
+            "install_torch: TORCH_INDEX is empty: torch comes with the project, from pip's own index",
+            file=sys.stderr,
+        )
+        return 0
+    why_not = probe_index(index, args.timeout)
+    if why_not:
+        print(
+            f"install_torch: TORCH_INDEX {index} does not answer ({why_not}); torch comes "
+            "with the project, from pip's own index (on PyPI that is the CUDA build for Linux)",
+            file=sys.stderr,
+        )
+        return 0
     command = pip_command(version, args.constraints, index)
     print(" ".join(command), flush=True)
     if args.dry_run:

@@ -1,7 +1,9 @@
-# The README's test command (`make test`), through the same script as this project's CI:
-# .ci/run installs the Debian packages (Python 3.11, chromium, slurm-wlm, munge), builds
-# .venv and runs `make test`, then `make test-slurm` (the workflow on a local SLURM
-# cluster). Debian 12 as on the project's CI machines; as root, as there.
+# The README's two commands, through the same script as this project's CI: .ci/run installs
+# the Debian packages (Python 3.11, chromium, slurm-wlm, munge), builds .venv (torch from
+# PyTorch's CPU wheel index, tools/install_torch.py: pip's own Linux wheel is the CUDA
+# build), runs `make reproduce PROFILE=ci` in a fresh clone (the newcomer step), `make test`
+# and `make test-slurm` (the workflow on a local SLURM cluster). Debian 12 as on the
+# project's CI machines; as root, as there.
 name: ci
 on:
   push:
