@@ -130,3 +130,16 @@ def test_usage_errors_exit_2() -> None:
     with pytest.raises(SystemExit) as info:
         main([])
     assert info.value.code == 2
+
+
+def test_version_and_python_m_aedmp() -> None:
+    import aedmp
+
+    script = str(Path(sys.executable).parent / "aedmp")
+    for command in ([script, "--version"], [sys.executable, "-m", "aedmp", "--version"]):
+        proc = subprocess.run(command, capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 0 and proc.stdout == f"aedmp {aedmp.__version__}\n", command
+    proc = subprocess.run(
+        [sys.executable, "-m", "aedmp"], capture_output=True, text=True, timeout=60
+    )
+    assert proc.returncode == 2 and "COMMAND" in proc.stderr  # usage, as the script's

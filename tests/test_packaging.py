@@ -96,7 +96,9 @@ def imported_modules(path: Path) -> set[str]:
 
 def third_party_distributions(paths: list[Path]) -> dict[str, set[Path]]:
     """``{distribution: files importing it}`` for imports outside stdlib and this project."""
-    local = {p.stem for folder in ("tests", "benchmarks") for p in (REPO / folder).glob("*.py")}
+    local = {
+        p.stem for folder in ("tests", "benchmarks", "tools") for p in (REPO / folder).glob("*.py")
+    }
     first_party = {"aedmp", *local}
     distributions = metadata.packages_distributions()
     found: dict[str, set[Path]] = {}
@@ -114,7 +116,11 @@ WORKFLOW = [
     *sorted((REPO / "workflow/rules").glob("*.smk")),
     *sorted((REPO / "workflow/scripts").glob("*.py")),
 ]
-TESTS = sorted((REPO / "tests").rglob("*.py")) + sorted((REPO / "benchmarks").rglob("*.py"))
+TESTS = [
+    *sorted((REPO / "tests").rglob("*.py")),
+    *sorted((REPO / "benchmarks").rglob("*.py")),
+    *sorted((REPO / "tools").rglob("*.py")),
+]
 
 
 def test_every_import_is_declared_in_its_group(groups):

@@ -19,6 +19,7 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+import aedmp
 from aedmp.atomic import atomic_path
 from aedmp.data.errors import InputFileError, ParseError
 
@@ -788,6 +789,7 @@ SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="aedmp", description="AE-DMP reproduction on CMU mocap")
+    parser.add_argument("--version", action="version", version=f"aedmp {aedmp.__version__}")
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for add_subcommand in SUBCOMMANDS:
         add_subcommand(subparsers)
