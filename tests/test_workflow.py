@@ -76,10 +76,10 @@ def test_workflow_builds_walking_dataset_from_mirror(workdir, mirror):
         workdir,
         "--cores",
         "2",
-        "--configfile",
-        "config/full.yaml",
         "results/data/walking.npz",
         "results/data/availability.json",
+        "--configfile",  # last: it takes every argument up to the next option
+        "config/full.yaml",
         mirror=mirror,
     )
     meta = json.loads((workdir / "results/data/walking.json").read_text())
