@@ -3,10 +3,10 @@
 Where the CMU files come from, first match wins:
 
 1. ``AEDMP_DATA_MIRROR``: a folder with CMU's layout;
-2. ``../shared/cmu-mocap`` beside the repository (the reference mirror);
-3. otherwise (a fresh clone) the trials the tests use, fetched once from
-   ``AEDMP_DATA_MIRROR`` if that is an http(s) URL, else from the config's ``data.source``
-   (CMU's site), into ``resources/cmu``, the workflow's download cache
+2. ``AEDMP_DATA_MIRROR``, an http(s) URL: the trials the tests use, fetched once from it;
+3. ``../shared/cmu-mocap`` beside the repository (the reference mirror);
+4. otherwise (a fresh clone) those trials fetched once from the config's ``data.source``
+   (CMU's site); fetched trials go into ``resources/cmu``, the workflow's download cache
    (:mod:`data_support`). Offline, the session stops with one line saying what to set.
 """
 
@@ -45,7 +45,9 @@ def mirror() -> Path:
         if not (folder / "subjects").is_dir():
             pytest.exit(f"AEDMP_DATA_MIRROR={env}: no subjects/ folder there", returncode=4)
         return folder
-    if (BESIDE / "subjects").is_dir():
+    # A URL the user set wins over the mirror beside the repository, so that a session can
+    # run as a fresh clone does (.ci/run serves the mirror over loopback HTTP).
+    if not env and (BESIDE / "subjects").is_dir():
         return BESIDE
     source = env or yaml.safe_load((REPO / "config" / "config.yaml").read_text())["data"]["source"]
     try:
