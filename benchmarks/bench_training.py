@@ -1,136 +1,127 @@
-"""Models trained per minute: the seeds of one configuration as one batched model against
-one model at a time, in the same run, on real CMU data of two sizes: one walking sequence
-(the one_sequence reading's training sets, most of the workflow's training jobs) and every
-walking sequence (13).
+"""Models trained per minute: the training engine of this tree against the trainer of an
+earlier revision (default: the last one with autograd training), in the same run, on real
+CMU walking data of two sizes: one sequence (the one_sequence reading's training sets,
+most of the workflow's training jobs) and every walking sequence of the data (13).
 
-    PYTHONPATH=src .venv/bin/python benchmarks/bench_training.py   # benchmarks/results/bench_training.json
+    .venv/bin/python benchmarks/bench_training.py   # benchmarks/results/bench_training.json
 
-Both ways run the same code path (`train_autoencoder_runs` / `train_aedmp_runs`), with
-one seed per call ("alone") or all seeds in one call ("batched"); the script also checks
-that both give the same parameters (max abs difference recorded). Epochs are fewer than the
-config's, so the run takes about a minute; per-epoch cost does not depend on the count.
-It also profiles one batched run per size (torch.profiler) and records the share of the
-time spent in the arithmetic (batched matrix products and tanh), which batching cannot
-remove: it grows with the number of models, while the per-operation overhead does not.
+Both trainers run the same calls (`train_autoencoder_runs`, `train_aedmp_runs`,
+`train_vaedmp_runs`) on the same data, 3 seeds batched, each in its own process
+(``--worker``) with one compute thread, as a workflow job runs: the baseline's from its
+source (``git archive REV src``), this tree's from ``src/``. Each stage is timed alone;
+the script records models per minute, the ratio, and how far the trained parameters and
+the final losses of the two trainers lie apart. Epochs are fewer than the config's so the
+run takes a few minutes; the per-epoch cost does not depend on the count.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
+import subprocess
 import sys
+import tarfile
+import tempfile
 import time
 from pathlib import Path
 
-import torch
-
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
-
-from aedmp.atomic import write_json_atomic  # noqa: E402
-from aedmp.data.preprocess import SegmentationSettings, build_dataset  # noqa: E402
-from aedmp.models.training import train_aedmp_runs, train_autoencoder_runs  # noqa: E402
-from aedmp.settings import (  # noqa: E402
-    DEFAULT_LAMBDA_FORCING,
-    AutoencoderSettings,
-    DMPSettings,
-    FinetuneSettings,
-    PretrainSettings,
-)
-
+#: The last revision whose trainer used autograd (today's code before the engine).
+BASELINE = "0bd87b9"
 WALKING = [f"35_{t:02d}" for t in [*range(1, 17), *range(28, 35)]]
-ARITHMETIC = ("aten::bmm", "aten::mm", "aten::tanh", "aten::tanh_backward")
+STAGES = ("pretrain (eq. 2)", "finetune (eq. 9)", "vaedmp (both stages)")
 
 
-def walking(mirror: Path, trials):
-    folder = mirror / "subjects" / "35"
-    found = [(t, folder / "35.asf", folder / f"{t}.amc") for t in trials]
+def worker(args) -> int:
+    """Train every stage once with the ``aedmp`` on sys.path; write timings and models."""
+    import torch
+
+    torch.set_num_threads(1)
+    from aedmp.data.preprocess import SegmentationSettings, build_dataset
+    from aedmp.models.training import train_aedmp_runs, train_autoencoder_runs
+    from aedmp.models.vaedmp import train_vaedmp_runs
+    from aedmp.settings import (
+        DEFAULT_LAMBDA_FORCING,
+        AutoencoderSettings,
+        DMPSettings,
+        FinetuneSettings,
+        PretrainSettings,
+        VAEDMPSettings,
+    )
+
+    folder = args.mirror / "subjects" / "35"
+    found = [(t, folder / "35.asf", folder / f"{t}.amc") for t in args.trials]
     found = [entry for entry in found if entry[2].exists()]
-    return build_dataset("walking", found, SegmentationSettings(), variance_threshold=1e-10)
-
-
-def max_difference(runs_a, runs_b) -> float:
-    return max(
-        float((a["state_dict"][k] - b["state_dict"][k]).abs().max())
-        for (a, _), (b, _) in zip(runs_a, runs_b)
-        for k in a["state_dict"]
+    data = build_dataset("walking", found, SegmentationSettings(), variance_threshold=1e-10)
+    seeds = args.seeds
+    pre = PretrainSettings(epochs=args.pretrain_epochs, device="cpu")
+    fine = FinetuneSettings(epochs=args.finetune_epochs, device="cpu")
+    vae = VAEDMPSettings(
+        pretrain_epochs=args.pretrain_epochs // 2, finetune_epochs=args.finetune_epochs // 2
     )
+    timings, models, losses = {}, {}, {}
 
+    def timed(stage, function):
+        start = time.perf_counter()
+        out = function()
+        timings[stage] = time.perf_counter() - start
+        return out
 
-def timed(function):
-    start = time.perf_counter()
-    out = function()
-    return out, time.perf_counter() - start
-
-
-def arithmetic_share(function) -> float:
-    """Fraction of the profiled CPU time of ``function()`` spent in matrix products and tanh."""
-    from torch.profiler import ProfilerActivity, profile
-
-    with profile(activities=[ProfilerActivity.CPU]) as prof:
-        function()
-    events = prof.key_averages()
-    total = sum(e.self_cpu_time_total for e in events)
-    return sum(e.self_cpu_time_total for e in events if e.key in ARITHMETIC) / total
-
-
-def bench_dataset(data, seeds, pre, fine, kw) -> dict:
-    ae = AutoencoderSettings()
-    alone_ae, t_alone_ae = timed(
-        lambda: [train_autoencoder_runs(data.sequences, ae, pre, seeds=[s])[0] for s in seeds]
+    ae_runs = timed(
+        STAGES[0],
+        lambda: train_autoencoder_runs(data.sequences, AutoencoderSettings(), pre, seeds=seeds),
     )
-    batch_ae, t_batch_ae = timed(
-        lambda: train_autoencoder_runs(data.sequences, ae, pre, seeds=seeds)
-    )
-    ckpts = [c for c, _ in batch_ae]
-    alone_ft, t_alone_ft = timed(
-        lambda: [
-            train_aedmp_runs(data.sequences, [c], DMPSettings(), fine, seeds=[s], **kw)[0]
-            for c, s in zip(ckpts, seeds)
-        ]
-    )
-    batch_ft, t_batch_ft = timed(
-        lambda: train_aedmp_runs(data.sequences, ckpts, DMPSettings(), fine, seeds=seeds, **kw)
-    )
-    short_pre = PretrainSettings(epochs=max(pre.epochs // 10, 1), device="cpu")
-    short_fine = FinetuneSettings(epochs=max(fine.epochs // 10, 1), device="cpu")
-    shares = {
-        "pretrain": arithmetic_share(
-            lambda: train_autoencoder_runs(data.sequences, ae, short_pre, seeds=seeds)
+    ckpts = [c for c, _ in ae_runs]
+    ft_runs = timed(
+        STAGES[1],
+        lambda: train_aedmp_runs(
+            data.sequences, ckpts, DMPSettings(), fine,
+            lambda_forcing=DEFAULT_LAMBDA_FORCING, eta_sparse=0.0, seeds=seeds,
         ),
-        "finetune": arithmetic_share(
-            lambda: train_aedmp_runs(
-                data.sequences, ckpts, DMPSettings(), short_fine, seeds=seeds, **kw
-            )
+    )  # fmt: skip
+    vae_runs = timed(
+        STAGES[2],
+        lambda: train_vaedmp_runs(
+            data.sequences, AutoencoderSettings(), DMPSettings(), vae, seeds=seeds
         ),
-    }
+    )
+    for stage, runs, term in zip(
+        STAGES, (ae_runs, ft_runs, vae_runs), ("reconstruction", "total", "total")
+    ):
+        models[stage] = [c["state_dict"] for c, _ in runs]
+        last = [(h.epochs if hasattr(h, "epochs") else h["finetune"])[-1][term] for _, h in runs]
+        losses[stage] = last
+    torch.save(models, args.worker / "models.pt")
+    (args.worker / "result.json").write_text(
+        json.dumps(
+            {"seconds": timings, "final_loss": losses, "sequences": int(data.sequences.shape[0])}
+        )
+    )
+    return 0
 
-    def stage(name, key, epochs, t_alone, t_batch, diff):
-        return {
-            "stage": name,
-            "epochs": epochs,
-            "models": len(seeds),
-            "alone_s": t_alone,
-            "batched_s": t_batch,
-            "alone_models_per_minute": 60 * len(seeds) / t_alone,
-            "batched_models_per_minute": 60 * len(seeds) / t_batch,
-            "speedup": t_alone / t_batch,
-            "max_abs_parameter_difference": diff,
-            "batched_arithmetic_share": shares[key],
-        }
 
+def run_worker(src: Path, out: Path, args, trials) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    command = [
+        sys.executable, __file__, "--worker", str(out), "--mirror", str(args.mirror),
+        "--pretrain-epochs", str(args.pretrain_epochs), "--finetune-epochs", str(args.finetune_epochs),
+        "--seeds", *map(str, args.seeds), "--trials", *trials,
+    ]  # fmt: skip
+    env = {**os.environ, "PYTHONPATH": str(src), "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    subprocess.run(command, check=True, env=env, cwd=out)
+    return json.loads((out / "result.json").read_text())
+
+
+def max_difference(a_path: Path, b_path: Path) -> dict:
+    import torch
+
+    a, b = torch.load(a_path, weights_only=True), torch.load(b_path, weights_only=True)
     return {
-        "sequences": int(data.sequences.shape[0]),
-        "trials": list(data.sequence_trials),
-        "stages": [
-            stage("pretrain (eq. 2)", "pretrain", pre.epochs, t_alone_ae, t_batch_ae,
-                  max_difference(alone_ae, batch_ae)),
-            stage("finetune (eq. 9)", "finetune", fine.epochs, t_alone_ft, t_batch_ft,
-                  max_difference(alone_ft, batch_ft)),
-        ],
-        "speedup_both_stages": (t_alone_ae + t_alone_ft) / (t_batch_ae + t_batch_ft),
-    }  # fmt: skip
+        stage: max(float((x[k] - y[k]).abs().max()) for x, y in zip(a[stage], b[stage]) for k in x)
+        for stage in a
+    }
 
 
 def main(argv=None) -> int:
@@ -139,35 +130,79 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--pretrain-epochs", type=int, default=600)
     ap.add_argument("--finetune-epochs", type=int, default=400)
-    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--baseline", default=BASELINE, help="git revision of the trainer to beat")
+    ap.add_argument("--trials", nargs="+", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--worker", type=Path, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--output", type=Path, default=ROOT / "benchmarks/results/bench_training.json")
     args = ap.parse_args(argv)
-    torch.set_num_threads(args.threads)
-    pre = PretrainSettings(epochs=args.pretrain_epochs, device="cpu")
-    fine = FinetuneSettings(epochs=args.finetune_epochs, device="cpu")
-    kw = dict(lambda_forcing=DEFAULT_LAMBDA_FORCING, eta_sparse=0.0)
-    datasets = {
-        "one walking sequence (35_01)": walking(args.mirror, ["35_01"]),
-        "every walking sequence": walking(args.mirror, WALKING),
-    }
+    args.mirror = args.mirror.resolve()
+    if args.worker is not None:
+        return worker(args)
+    commit = subprocess.run(
+        ["git", "-C", str(ROOT), "rev-parse", args.baseline],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout.strip()
+    datasets = {"one walking sequence (35_01)": ["35_01"], "every walking sequence": WALKING}
     result = {
-        "threads": args.threads,
-        "machine": {"python": platform.python_version(), "torch": torch.__version__,
-                    "cpu_count": os.cpu_count()},
-        "datasets": {name: bench_dataset(data, args.seeds, pre, fine, kw)
-                     for name, data in datasets.items()},
+        "baseline": commit,
+        "threads": 1,
+        "epochs": {"pretrain": args.pretrain_epochs, "finetune": args.finetune_epochs,
+                   "vaedmp": [args.pretrain_epochs // 2, args.finetune_epochs // 2]},
+        "seeds": args.seeds,
+        "machine": {"python": platform.python_version(), "cpu_count": os.cpu_count(),
+                    "processor": platform.processor() or platform.machine()},
+        "datasets": {},
     }  # fmt: skip
-    write_json_atomic(args.output, result)
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        archive = subprocess.run(
+            ["git", "-C", str(ROOT), "archive", commit, "src"], check=True, capture_output=True
+        ).stdout
+        (tmp / "baseline.tar").write_bytes(archive)
+        with tarfile.open(tmp / "baseline.tar") as tar:
+            tar.extractall(tmp / "baseline", filter="data")
+        for name, trials in datasets.items():
+            before = run_worker(tmp / "baseline" / "src", tmp / name / "before", args, trials)
+            after = run_worker(ROOT / "src", tmp / name / "after", args, trials)
+            differences = max_difference(
+                tmp / name / "before" / "models.pt", tmp / name / "after" / "models.pt"
+            )
+            stages = []
+            for stage in STAGES:
+                t0, t1 = before["seconds"][stage], after["seconds"][stage]
+                stages.append({
+                    "stage": stage,
+                    "models": len(args.seeds),
+                    "baseline_s": t0,
+                    "engine_s": t1,
+                    "baseline_models_per_minute": 60 * len(args.seeds) / t0,
+                    "engine_models_per_minute": 60 * len(args.seeds) / t1,
+                    "speedup": t0 / t1,
+                    "max_abs_parameter_difference": differences[stage],
+                    "final_loss_baseline": before["final_loss"][stage],
+                    "final_loss_engine": after["final_loss"][stage],
+                })  # fmt: skip
+            total0, total1 = sum(before["seconds"].values()), sum(after["seconds"].values())
+            result["datasets"][name] = {
+                "sequences": after["sequences"],
+                "stages": stages,
+                "speedup_all_stages": total0 / total1,
+            }
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    tmp_out = args.output.with_suffix(".json.tmp")
+    tmp_out.write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
+    tmp_out.replace(args.output)
     for name, entry in result["datasets"].items():
         print(f"{name} ({entry['sequences']} sequences):")
         for s in entry["stages"]:
             print(
-                f"  {s['stage']}: {s['alone_models_per_minute']:.1f} -> "
-                f"{s['batched_models_per_minute']:.1f} models/min ({s['speedup']:.2f}x), "
-                f"max |diff| {s['max_abs_parameter_difference']:.1e}, "
-                f"arithmetic {100 * s['batched_arithmetic_share']:.0f} % of the batched time"
+                f"  {s['stage']}: {s['baseline_models_per_minute']:.1f} -> "
+                f"{s['engine_models_per_minute']:.1f} models/min ({s['speedup']:.2f}x), "
+                f"max |parameter diff| {s['max_abs_parameter_difference']:.1e}"
             )
-        print(f"  both stages: {entry['speedup_both_stages']:.2f}x")
+        print(f"  all stages: {entry['speedup_all_stages']:.2f}x")
     print(f"written to {args.output}")
     return 0
 

@@ -140,6 +140,9 @@ autoencoder:
 
 training:
   device: auto             # auto = CUDA when present, else CPU; or "cpu" / "cuda"
+  # Floating-point type of the training arithmetic (models are stored and evaluated in
+  # float64 either way); see README "Training speed" for what float32 changes.
+  precision: float32
   seeds: [0, 1, 2]         # every model is trained once per seed; tables report the spread
   optimizer: adam
   pretrain_epochs: 3000    # denoising autoencoder pre-training (eq. 2), cosine-annealed lr

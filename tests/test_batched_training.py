@@ -29,7 +29,8 @@ def sequences(walking_dataset):
 @pytest.fixture(scope="module")
 def autoencoders(sequences):
     # 2 minibatches per epoch, so shuffling and masking noise are drawn several times.
-    pre = PretrainSettings(epochs=30, lr=1e-2, batch=150, device="cpu")
+    # float64: batched and alone then agree to rounding (in float32 to its last bit, ~1e-7)
+    pre = PretrainSettings(epochs=30, lr=1e-2, batch=150, device="cpu", precision="float64")
     ae = AutoencoderSettings(hidden=(36, 20, 5), masking_p=0.2)
     batched = train_autoencoder_runs(sequences, ae, pre, seeds=SEEDS)
     alone = [train_autoencoder_runs(sequences, ae, pre, seeds=[s])[0] for s in SEEDS]
@@ -62,7 +63,10 @@ def test_seeds_in_a_batch_stay_different(autoencoders):
 def test_batched_joint_training_equals_training_alone(autoencoders, sequences):
     ae_runs, _ = autoencoders
     ae_ckpts = [ckpt for ckpt, _ in ae_runs]
-    dmp, fine = DMPSettings(), FinetuneSettings(epochs=15, lr=1e-3, device="cpu")
+    dmp, fine = (
+        DMPSettings(),
+        FinetuneSettings(epochs=15, lr=1e-3, device="cpu", precision="float64"),
+    )
     kw = dict(lambda_forcing=1e-8, eta_sparse=0.5)
     batched = train_aedmp_runs(sequences, ae_ckpts, dmp, fine, seeds=SEEDS, **kw)
     x = torch.as_tensor(sequences)
@@ -99,7 +103,10 @@ def test_ablation_trained_beside_aedmp_equals_training_alone(autoencoders, seque
     """AE-DMP and its lambda = 0 ablation in one batch (each its own lambda) give the models
     each gives alone; the two variants really differ."""
     ae_ckpts = [ckpt for ckpt, _ in autoencoders[0]]
-    dmp, fine = DMPSettings(), FinetuneSettings(epochs=12, lr=1e-3, device="cpu")
+    dmp, fine = (
+        DMPSettings(),
+        FinetuneSettings(epochs=12, lr=1e-3, device="cpu", precision="float64"),
+    )
     penalties = {"aedmp": (1e-3, 0.0), "aedmp_nolambda": (0.0, 0.0)}
     pair = train_aedmp_variants(
         [sequences], [ae_ckpts], dmp, fine, penalties=penalties, seeds=SEEDS

@@ -73,8 +73,8 @@ def test_batched_folds_equal_each_fold_trained_alone(walking_dataset):
         select_trials(walking_dataset, trials, f"f{k}").sequences
         for k, trials in enumerate([["35_01", "35_02", "35_03"], ["35_04", "35_05", "35_06"]])
     ]
-    pre = PretrainSettings(epochs=6, lr=1e-2, batch=150, device="cpu")
-    fine = FinetuneSettings(epochs=4, device="cpu")
+    pre = PretrainSettings(epochs=6, lr=1e-2, batch=150, device="cpu", precision="float64")
+    fine = FinetuneSettings(epochs=4, device="cpu", precision="float64")
     ae = AutoencoderSettings()
     batched = train_autoencoder_folds(folds, ae, pre, seeds=[0, 1])
     joint = train_aedmp_folds(
@@ -404,6 +404,7 @@ def fold_stage(saved_walking, walking_dataset, tmp_path_factory):
         "vaedmp": VAEDMPSettings.from_mapping(TINY_VAEDMP).as_dict(),
         "device": "cpu",
         "optimizer": "adam",
+        "precision": "float64",
     }
     steps.train_folds_vaedmp(_step_job({"data": folds}, bundle("vaedmp_folds"), vaedmp_params))
     heldout = out / "heldout.json"
@@ -464,6 +465,7 @@ def test_fold_vaedmp_bundle_equals_the_model_trained_alone_on_the_fold(fold_stag
         VAEDMPSettings.from_mapping(TINY_VAEDMP),
         seeds=[0],
         device="cpu",
+        precision="float64",
     )
     batched = bundle["folds"][trial]["checkpoints"][0]["state_dict"]
     assert max(float((batched[k] - alone["state_dict"][k]).abs().max()) for k in batched) < 1e-10

@@ -85,6 +85,7 @@ def test_training_settings_read_their_stage_keys_only():
     training = {
         "optimizer": "sgd",
         "device": "cpu",
+        "precision": "float64",
         "pretrain_epochs": 7,
         "pretrain_lr": 0.5,
         "pretrain_batch": 9,
@@ -93,10 +94,10 @@ def test_training_settings_read_their_stage_keys_only():
         "seeds": [0],
     }
     assert PretrainSettings.from_training_config(training) == PretrainSettings(
-        epochs=7, lr=0.5, batch=9, optimizer="sgd", device="cpu"
+        epochs=7, lr=0.5, batch=9, optimizer="sgd", device="cpu", precision="float64"
     )
     assert FinetuneSettings.from_training_config(training) == FinetuneSettings(
-        epochs=3, lr=0.25, optimizer="sgd", device="cpu"
+        epochs=3, lr=0.25, optimizer="sgd", device="cpu", precision="float64"
     )
     del training["finetune_lr"]
     with pytest.raises(ValueError, match="finetune_lr"):

@@ -40,7 +40,13 @@ def sequences(walking_dataset):
 @pytest.fixture(scope="module")
 def runs(sequences):
     return train_vaedmp_runs(
-        sequences, AutoencoderSettings(), DMPSettings(), TINY, seeds=SEEDS, device="cpu"
+        sequences,
+        AutoencoderSettings(),
+        DMPSettings(),
+        TINY,
+        seeds=SEEDS,
+        device="cpu",
+        precision="float64",
     )
 
 
@@ -93,7 +99,13 @@ def test_zero_weights_roll_the_latent_mean_into_its_goal(sequences):
 def test_batched_training_equals_training_alone(runs, sequences):
     for (ckpt_b, hist_b), seed in zip(runs, SEEDS):
         ckpt_a, hist_a = train_vaedmp_runs(
-            sequences, AutoencoderSettings(), DMPSettings(), TINY, seeds=[seed], device="cpu"
+            sequences,
+            AutoencoderSettings(),
+            DMPSettings(),
+            TINY,
+            seeds=[seed],
+            device="cpu",
+            precision="float64",
         )[0]
         diff = max(
             float((ckpt_b["state_dict"][k] - ckpt_a["state_dict"][k]).abs().max())
@@ -188,12 +200,24 @@ def test_fold_batched_training_equals_each_fold_trained_alone(walking_dataset):
     # seed), against each fold trained alone
     folds = [walking_dataset.sequences[[0, 1, 2]], walking_dataset.sequences[[3, 4, 5]]]
     batched = train_vaedmp_folds(
-        folds, AutoencoderSettings(), DMPSettings(), TINY, seeds=[0, 1], device="cpu"
+        folds,
+        AutoencoderSettings(),
+        DMPSettings(),
+        TINY,
+        seeds=[0, 1],
+        device="cpu",
+        precision="float64",
     )
     assert [len(f) for f in batched] == [2, 2]
     for k, x in enumerate(folds):
         alone = train_vaedmp_runs(
-            x, AutoencoderSettings(), DMPSettings(), TINY, seeds=[0, 1], device="cpu"
+            x,
+            AutoencoderSettings(),
+            DMPSettings(),
+            TINY,
+            seeds=[0, 1],
+            device="cpu",
+            precision="float64",
         )
         for (a, hist_a), (b, hist_b), seed in zip(batched[k], alone, (0, 1)):
             assert a["seed"] == b["seed"] == seed

@@ -649,7 +649,8 @@ def rollout(
         w = w * amplitude[..., None]
     if initial_velocity is None:
         initial_velocity = torch.zeros_like(y0)
-    batch_shape = torch.broadcast_shapes(y0.shape, initial_velocity.shape, goal.shape, w.shape[:-1])
+    # numpy's, not torch's: torch.broadcast_shapes imports sympy (1 s) on its first call.
+    batch_shape = np.broadcast_shapes(y0.shape, initial_velocity.shape, goal.shape, w.shape[:-1])
     y0, initial_velocity, goal = (x.expand(batch_shape) for x in (y0, initial_velocity, goal))
     w = w.expand(*batch_shape, n_kernels)
     # superposition: y = C[:, 0] y0 + C[:, 1] v0 + C[:, 2] g + C[:, 3:] (a w)

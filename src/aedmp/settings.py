@@ -99,7 +99,7 @@ class _FromTrainingConfig(_Settings):
     the stage as a prefix (``pretrain_epochs`` → ``epochs``); shared keys have none."""
 
     PREFIX = ""
-    SHARED = ("optimizer", "device")
+    SHARED = ("optimizer", "device", "precision")
 
     @classmethod
     def config_keys(cls) -> dict[str, str]:
@@ -132,6 +132,9 @@ class PretrainSettings(_FromTrainingConfig):
         Frames per minibatch (4096: every frame of a dataset at once).
     optimizer : {"adam", "sgd"}
     device : {"auto", "cpu", "cuda"}
+    precision : {"float32", "float64"}
+        Floating-point type of the training arithmetic (models are stored and evaluated
+        in float64 either way).
     """
 
     PREFIX = "pretrain_"
@@ -140,6 +143,7 @@ class PretrainSettings(_FromTrainingConfig):
     batch: int = 4096
     optimizer: str = "adam"
     device: str = "auto"
+    precision: str = "float32"
 
 
 @dataclass(frozen=True)
@@ -154,6 +158,8 @@ class FinetuneSettings(_FromTrainingConfig):
         Initial learning rate.
     optimizer : {"adam", "sgd"}
     device : {"auto", "cpu", "cuda"}
+    precision : {"float32", "float64"}
+        As :class:`PretrainSettings`.
     """
 
     PREFIX = "finetune_"
@@ -161,6 +167,7 @@ class FinetuneSettings(_FromTrainingConfig):
     lr: float = 1e-3
     optimizer: str = "adam"
     device: str = "auto"
+    precision: str = "float32"
 
 
 #: λ of eq. 9 and η of eq. 10 (config ``training.lambda_forcing`` / ``training.eta_sparse``).

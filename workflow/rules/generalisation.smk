@@ -97,6 +97,7 @@ rule train_folds_vaedmp:
         vaedmp=VAEDMP_SETTINGS,
         device=TRAINING["device"],
         optimizer=TRAINING["optimizer"],
+        precision=TRAINING["precision"],
     conda:
         CONDA_ENV
     log:

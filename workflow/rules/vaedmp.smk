@@ -40,6 +40,7 @@ rule train_vaedmp:
         vaedmp=VAEDMP_SETTINGS,
         device=TRAINING["device"],
         optimizer=TRAINING["optimizer"],
+        precision=TRAINING["precision"],
     wildcard_constraints:
         trainset=TRAINSET_PATTERN,
     conda:
@@ -68,6 +69,7 @@ use rule train_vaedmp as heldout_vaedmp with:
         vaedmp=VAEDMP_SETTINGS,
         device=TRAINING["device"],
         optimizer=TRAINING["optimizer"],
+        precision=TRAINING["precision"],
     wildcard_constraints:
         dataset="|".join(sorted(DATASETS)),
     log:

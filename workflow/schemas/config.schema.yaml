@@ -161,6 +161,7 @@ properties:
     additionalProperties: false
     properties:
       device: {enum: [auto, cpu, cuda], default: auto}
+      precision: {enum: [float32, float64], default: float32}
       seeds:
         type: array
         minItems: 1

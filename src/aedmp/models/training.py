@@ -11,20 +11,27 @@ from __future__ import annotations
 
 import logging
 import pickle
-import random
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
-from torch import nn
 
 from aedmp.atomic import atomic_path, require_regular_file
 from aedmp.data.errors import InputFileError
+from aedmp.models import engine
 from aedmp.models.aedmp import AEDMP
 from aedmp.models.autoencoder import TiedDenoisingAutoencoder
+from aedmp.models.engine import (
+    AEDMP_TERMS,
+    History,
+    equal_shapes,
+    generator,
+    resolve_device,
+    seed_everything,
+)
+from aedmp.models.vaedmp import vaedmp_from_checkpoint
 from aedmp.settings import (
     AutoencoderSettings,
     DMPSettings,
@@ -33,140 +40,6 @@ from aedmp.settings import (
 )
 
 log = logging.getLogger(__name__)
-
-
-def resolve_device(name: str = "auto") -> torch.device:
-    """``auto`` → CUDA when available, else CPU; ``cpu``/``cuda`` as given."""
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if name == "cuda" and not torch.cuda.is_available():
-        raise RuntimeError("training.device is 'cuda' but no CUDA device is available")
-    return torch.device(name)
-
-
-def seed_everything(seed: int) -> torch.Generator:
-    """Seed python, numpy and torch; return a torch generator for this run's draws."""
-    random.seed(seed)
-    np.random.seed(seed % 2**32)
-    torch.manual_seed(seed)
-    torch.use_deterministic_algorithms(True, warn_only=True)
-    gen = torch.Generator()
-    gen.manual_seed(seed)
-    return gen
-
-
-def make_optimizer(name: str, params, lr: float) -> torch.optim.Optimizer:
-    # foreach: one update op for all parameters instead of one per tensor (the same
-    # arithmetic; on CPU torch would otherwise loop over the tensors in Python).
-    if name == "adam":
-        return torch.optim.Adam(params, lr=lr, foreach=True)
-    if name == "sgd":
-        return torch.optim.SGD(params, lr=lr, momentum=0.9, foreach=True)
-    raise ValueError(f"unknown optimizer {name!r} (expected 'adam' or 'sgd')")
-
-
-def _progress(iterable, desc: str):
-    try:
-        from tqdm import tqdm
-
-        return tqdm(iterable, desc=desc, mininterval=5.0, leave=False)
-    except ImportError:  # tqdm is in environment.txt; keep training usable without it
-        return iterable
-
-
-@dataclass
-class History:
-    """Per-epoch losses (each a dict of loss terms)."""
-
-    epochs: list[dict] = field(default_factory=list)
-
-    def append(self, epoch: int, terms: dict) -> None:
-        self.epochs.append(
-            {
-                "epoch": epoch,
-                **{k: float(v.detach() if hasattr(v, "detach") else v) for k, v in terms.items()},
-            }
-        )
-
-
-def _stack(models: Sequence[nn.Module]) -> dict:
-    """The models' parameters stacked along a new leading axis (one slice per model), as
-    leaf tensors to optimise: the batched losses below run every layer as one batched
-    product over that axis. Buffers (the DMP layer's kernels and design matrix) follow from
-    the shared settings, so every model has the same ones and ``models[0]``'s serve all."""
-    params = {
-        name: torch.stack([dict(m.named_parameters())[name].detach() for m in models])
-        for name, _ in models[0].named_parameters()
-    }
-    for value in params.values():
-        value.requires_grad_(True)
-    return params
-
-
-def _unstack_into(models: Sequence[nn.Module], params: dict) -> None:
-    """Copy slice ``s`` of every stacked parameter back into ``models[s]``."""
-    with torch.no_grad():
-        for s, model in enumerate(models):
-            for name, value in model.named_parameters():
-                value.copy_(params[name][s])
-
-
-#: Epochs between two progress lines in a training log (the first and last always appear).
-LOG_EVERY = 100
-
-
-def _reported(epoch: int, epochs: int) -> bool:
-    return epoch == 0 or epoch == epochs - 1 or (epoch + 1) % LOG_EVERY == 0
-
-
-def _stacked_autoencoder(params: dict, prefix: str = "") -> tuple[list, list, list]:
-    """The stacked (M, …) weights, encoder biases and decoder biases of a tied autoencoder
-    held under ``prefix`` in a :func:`_stack` parameter dict, layer by layer."""
-    n_layers = sum(1 for name in params if name.startswith(f"{prefix}weights."))
-    return tuple(
-        [params[f"{prefix}{kind}.{i}"] for i in range(n_layers)]
-        for kind in ("weights", "encoder_biases", "decoder_biases")
-    )
-
-
-def _encode_stacked(weights, biases, x: torch.Tensor, first_scale: float = 1.0) -> torch.Tensor:
-    """:meth:`TiedDenoisingAutoencoder.encode` of M models at once: x (M or 1, n, d) →
-    (M, n, k); ``first_scale`` multiplies W_1 where it meets the input (1 − p at test time)."""
-    h = x
-    for layer, (w, b) in enumerate(zip(weights, biases)):
-        if layer == 0 and first_scale != 1.0:
-            w = w * first_scale
-        h = torch.tanh(h @ w.transpose(1, 2) + b[:, None, :])
-    return h
-
-
-def _decode_stacked(weights, biases, y: torch.Tensor) -> torch.Tensor:
-    """:meth:`TiedDenoisingAutoencoder.decode` of M models at once: (M, n, k) → (M, n, d)."""
-    g = y
-    for w, b in zip(reversed(weights), reversed(biases)):
-        g = torch.tanh(g @ w + b[:, None, :])
-    return g
-
-
-def _histories(rows: list[torch.Tensor], names: Sequence[str], n_models: int) -> list[History]:
-    """Per-model histories from per-epoch (len(names), M) tensors of loss terms."""
-    if not rows:
-        return [History() for _ in range(n_models)]
-    values = torch.stack(rows).tolist()  # (E, terms, M): one conversion, not one per value
-    return [
-        History(
-            [
-                {"epoch": epoch, **{name: row[j][s] for j, name in enumerate(names)}}
-                for epoch, row in enumerate(values)
-            ]
-        )
-        for s in range(n_models)
-    ]
-
-
-def _report(on_epoch, rows: list[torch.Tensor], names: Sequence[str], epoch: int) -> None:
-    for s, values in enumerate(rows[-1].T.tolist()):
-        on_epoch(s, epoch, dict(zip(names, values)))
 
 
 def pretrain_autoencoders(
@@ -179,17 +52,15 @@ def pretrain_autoencoders(
     optimizer: str = "adam",
     generators: Sequence[torch.Generator],
     on_epoch: Callable[[int, int, dict], None] | None = None,
+    dtype: torch.dtype = torch.float64,
 ) -> list[History]:
-    """Denoising pre-training (eq. 2) of several models of one architecture on the same
-    frames (n, d), all in one batched computation.
+    """Denoising pre-training (eq. 2) of several models of one architecture, all in one
+    batched computation (:mod:`aedmp.models.engine`): minibatches of shuffled frames,
+    the learning rate cosine-annealed from ``lr`` to 0.
 
     Each model ``s`` draws its own shuffling and masking noise from ``generators[s]``, in
-    the order a model trained alone draws them, and the summed loss gives each model its
-    own gradient; Adam and SGD act elementwise, so every model follows the trajectory it
-    would follow alone. The models' parameters are stacked along a leading axis and the
-    layers run as batched matrix products (one product per layer for all models, so the
-    per-operation cost of a small network is paid once, not once per model).
-    Minibatches of shuffled frames; the learning rate is cosine-annealed from ``lr`` to 0.
+    the order a model trained alone draws them, and gets its own gradient; Adam and SGD act
+    elementwise, so every model follows the trajectory it would follow alone.
 
     Parameters
     ----------
@@ -209,51 +80,26 @@ def pretrain_autoencoders(
     list of History
         One per model; the models hold their trained parameters, in eval mode.
     """
-    for model in models:
-        model.train()
-    params = _stack(models)
-    weights, enc_biases, dec_biases = _stacked_autoencoder(params)
-    masking_p = models[0].masking_p
-    opt = make_optimizer(optimizer, params.values(), lr)
-    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(epochs, 1))
-    per_model = frames.ndim == 3
-    if per_model and frames.shape[0] != len(models):
+    if frames.ndim == 3 and frames.shape[0] != len(models):
         raise ValueError(f"{frames.shape[0]} frame sets for {len(models)} models")
-    n = frames.shape[-2]
-    model_index = torch.arange(len(models), device=frames.device)[:, None]
-    rows: list[torch.Tensor] = []
-    for epoch in _progress(range(epochs), "pretrain"):
-        orders = [torch.randperm(n, generator=g).to(frames.device) for g in generators]
-        totals = torch.zeros(len(models), dtype=frames.dtype, device=frames.device)
-        for start in range(0, n, batch_size):
-            picked = torch.stack([order[start : start + batch_size] for order in orders])
-            batch = frames[model_index, picked] if per_model else frames[picked]  # (M, b, d)
-            keep = torch.stack(
-                [
-                    torch.rand(batch.shape[1:], generator=g, dtype=batch.dtype) >= masking_p
-                    for g in generators
-                ]
-            ).to(batch.device)
-            z = _decode_stacked(
-                weights, dec_biases, _encode_stacked(weights, enc_biases, batch * keep)
-            )
-            loss = ((batch - z) ** 2).sum(dim=-1).mean(dim=-1)  # eq. 1, one value per model
-            opt.zero_grad(set_to_none=True)
-            loss.sum().backward()
-            opt.step()
-            totals += loss.detach() * batch.shape[1]
-        schedule.step()
-        rows.append((totals / n)[None].cpu())
-        if on_epoch and _reported(epoch, epochs):
-            _report(on_epoch, rows, ("reconstruction",), epoch)
-    _unstack_into(models, params)
-    for model in models:
-        model.eval()
-    return _histories(rows, ("reconstruction",), len(models))
-
-
-#: The loss terms of eq. 9/10, in the order the batched training records them.
-AEDMP_TERMS = ("reconstruction", "forcing", "sparsity", "total")
+    params = engine.stack_parameters(models, dtype)
+    updates = engine.denoising_updates(
+        params,
+        frames.to(dtype),
+        masking_p=models[0].masking_p,
+        batch_size=batch_size,
+        generators=generators,
+    )
+    return engine.optimise(
+        models,
+        params,
+        updates,
+        engine.AE_TERMS,
+        epochs=epochs,
+        lr=lr,
+        optimizer=optimizer,
+        on_epoch=on_epoch,
+    )
 
 
 def finetune_aedmps(
@@ -264,6 +110,7 @@ def finetune_aedmps(
     lr: float,
     optimizer: str = "adam",
     on_epoch: Callable[[int, int, dict], None] | None = None,
+    dtype: torch.dtype = torch.float64,
 ) -> list[History]:
     """Joint training by eq. 9 (+ eq. 10 when η > 0) of several AE-DMPs (same architecture;
     each its own λ and η) on the same whole sequences (N, T, d) -- or on one set of N
@@ -273,10 +120,9 @@ def finetune_aedmps(
     Eq. 9 compares x with z̃ — no corruption: the autoencoder runs as at test time (no
     masking noise, first layer scaled by 1 − p) so that the start, goal and initial
     velocity the DMP layer reads from the encoder are those it is evaluated with. So this
-    stage draws nothing at random. Each model gets its own gradient and optimiser state
-    (see :func:`pretrain_autoencoders`). The DMP layer enters through its linear maps
-    (:meth:`LatentDMPLayer.linear_operators`), the same as :meth:`AEDMP.loss_terms` to
-    rounding (tests/test_batched_training.py).
+    stage draws nothing at random. The DMP layer enters through its linear maps
+    (:meth:`LatentDMPLayer.linear_operators`); the gradients are those of
+    :meth:`AEDMP.loss_terms` to rounding (tests/test_engine.py).
 
     Returns
     -------
@@ -284,90 +130,28 @@ def finetune_aedmps(
         One per model (terms :data:`AEDMP_TERMS`, per-demonstration means); the models
         hold their trained parameters, in eval mode.
     """
-    from aedmp.dmp import forcing_amplitude
-
-    for model in models:
-        model.train()
-        model.autoencoder.eval()
-    params = _stack(models)
-    weights, enc_biases, dec_biases = _stacked_autoencoder(params, "autoencoder.")
-    forcing_weights = params["forcing_weights"]  # (M, N, k, K)
-    layer = models[0].dmp
-    operators = layer.linear_operators(sequences.dtype)
-    scale = 1.0 - models[0].autoencoder.masking_p
-    lambdas = torch.tensor([m.lambda_forcing for m in models], dtype=sequences.dtype)
-    etas = torch.tensor([m.eta_sparse for m in models], dtype=sequences.dtype)
-    per_model = sequences.ndim == 4
-    if per_model and sequences.shape[0] != len(models):
+    if sequences.ndim == 4 and sequences.shape[0] != len(models):
         raise ValueError(f"{sequences.shape[0]} sequence sets for {len(models)} models")
-    n_demos, n_steps, d = sequences.shape[-3:]
-    x = sequences.reshape(-1, n_demos * n_steps, d)  # (M or 1, N·T, d)
-    n_models = len(models)
-
-    def loss_terms() -> torch.Tensor:
-        y = _encode_stacked(weights, enc_biases, x, scale)
-        y = y.reshape(n_models, n_demos, n_steps, -1)
-        amplitude = forcing_amplitude(y[:, :, -1], y[:, :, 0], layer.forcing_form)
-        w = forcing_weights if amplitude is None else forcing_weights * amplitude[..., None]
-        w_t = w.transpose(-1, -2)  # (M, N, K, k)
-        y_rollout = operators["from_y"] @ y + operators["from_w"] @ w_t
-        f_target, f_fitted = operators["targets"] @ y, operators["design"] @ w_t
-        z = _decode_stacked(weights, dec_biases, y_rollout.reshape(n_models, n_demos * n_steps, -1))
-        reconstruction = ((x - z) ** 2).sum(dim=(1, 2)) / n_demos
-        forcing = ((f_target - f_fitted) ** 2).sum(dim=(1, 2, 3)) / n_demos
-        sparsity = y_rollout.abs().sum(dim=(1, 2, 3)) / n_demos
-        total = reconstruction + lambdas * forcing + etas * sparsity
-        return torch.stack([reconstruction, forcing, sparsity, total])  # (4, M)
-
-    return optimise_stacked(
+    params = engine.stack_parameters(models, dtype)
+    updates = engine.aedmp_updates(
+        params,
+        sequences.to(dtype),
+        models[0].dmp.linear_operators(dtype),
+        forcing_form=models[0].dmp.forcing_form,
+        first_scale=1.0 - models[0].autoencoder.masking_p,
+        lambdas=torch.tensor([m.lambda_forcing for m in models], dtype=dtype),
+        etas=torch.tensor([m.eta_sparse for m in models], dtype=dtype),
+    )
+    return engine.optimise(
         models,
         params,
-        loss_terms,
+        updates,
         AEDMP_TERMS,
         epochs=epochs,
         lr=lr,
         optimizer=optimizer,
-        desc="finetune",
         on_epoch=on_epoch,
     )
-
-
-def optimise_stacked(
-    models: Sequence[nn.Module],
-    params: dict,
-    loss_terms: Callable[[], torch.Tensor],
-    names: Sequence[str],
-    *,
-    epochs: int,
-    lr: float,
-    optimizer: str = "adam",
-    desc: str = "train",
-    on_epoch: Callable[[int, int, dict], None] | None = None,
-) -> list[History]:
-    """Full-batch training of M stacked models (:func:`_stack`): each epoch one update on
-    ``loss_terms()``, a (len(names), M) tensor of loss terms whose last row is the total;
-    the learning rate is cosine-annealed from ``lr`` to 0. Each model's total depends on
-    its own slice of ``params`` only, so the summed total gives each its own gradient.
-
-    Returns one :class:`History` per model; the models hold their trained parameters, in
-    eval mode.
-    """
-    opt = make_optimizer(optimizer, params.values(), lr)
-    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(epochs, 1))
-    rows: list[torch.Tensor] = []
-    for epoch in _progress(range(epochs), desc):
-        terms = loss_terms()
-        opt.zero_grad(set_to_none=True)
-        terms[-1].sum().backward()
-        opt.step()
-        schedule.step()
-        rows.append(terms.detach().cpu())
-        if on_epoch and _reported(epoch, epochs):
-            _report(on_epoch, rows, names, epoch)
-    _unstack_into(models, params)
-    for model in models:
-        model.eval()
-    return _histories(rows, names, len(models))
 
 
 def save_checkpoint(path: str | Path, state: dict) -> None:
@@ -413,8 +197,6 @@ def load_checkpoint(path: str | Path) -> dict:
         raise refused("not a PyTorch file") from None
     if not isinstance(checkpoint, dict):
         raise refused(f"it holds a {type(checkpoint).__name__}, not a dict")
-    from aedmp.models.vaedmp import vaedmp_from_checkpoint  # it imports this module
-
     builders = {
         "autoencoder": autoencoder_from_checkpoint,
         "aedmp": aedmp_from_checkpoint,
@@ -436,12 +218,6 @@ def load_checkpoint(path: str | Path) -> dict:
 # ---------------------------------------------------------------- whole training runs
 
 
-def _generator(seed: int) -> torch.Generator:
-    gen = torch.Generator()
-    gen.manual_seed(int(seed))
-    return gen
-
-
 def train_autoencoder_runs(
     sequences, settings: AutoencoderSettings, training: PretrainSettings, *, seeds: Sequence[int]
 ) -> list[tuple[dict, History]]:
@@ -458,12 +234,6 @@ def train_autoencoder_runs(
         arguments, so :func:`autoencoder_from_checkpoint` rebuilds the model.
     """
     return train_autoencoder_folds([sequences], settings, training, seeds=seeds)[0]
-
-
-def _equal_shapes(fold_sequences) -> None:
-    shapes = {tuple(np.shape(x)) for x in fold_sequences}
-    if len(shapes) != 1:
-        raise ValueError(f"folds trained as one batch need data of one shape, got {sorted(shapes)}")
 
 
 def train_autoencoder_folds(
@@ -485,10 +255,10 @@ def train_autoencoder_folds(
     """
     if not len(fold_sequences):
         raise ValueError("no training set")
-    _equal_shapes(fold_sequences)
+    equal_shapes(fold_sequences)
     dev = resolve_device(training.device)
-    seed_everything(seeds[0])
-    generators = [_generator(seed) for _ in fold_sequences for seed in seeds]
+    seed_everything(seeds[0], dev)
+    generators = [generator(seed) for _ in fold_sequences for seed in seeds]
     d = np.shape(fold_sequences[0])[-1]
     per_fold = [
         torch.as_tensor(np.asarray(x), dtype=torch.float64).reshape(-1, d) for x in fold_sequences
@@ -527,6 +297,7 @@ def train_autoencoder_folds(
         optimizer=training.optimizer,
         generators=generators,
         on_epoch=report,
+        dtype=engine.dtype_of(training.precision),
     )
     runs = []
     for index, (model, history) in enumerate(zip(models, histories)):
@@ -661,9 +432,9 @@ def train_aedmp_variants(
     for ae_checkpoints in fold_ae_checkpoints:
         if len(ae_checkpoints) != len(seeds):
             raise ValueError(f"{len(ae_checkpoints)} autoencoders for seeds {list(seeds)}")
-    _equal_shapes(fold_sequences)
+    equal_shapes(fold_sequences)
     dev = resolve_device(training.device)
-    seed_everything(seeds[0])
+    seed_everything(seeds[0], dev)
     epochs = training.epochs
     xs = [torch.as_tensor(np.asarray(x), dtype=torch.float64).to(dev) for x in fold_sequences]
     n_demos, n_steps = xs[0].shape[0], xs[0].shape[1]
@@ -710,7 +481,13 @@ def train_aedmp_variants(
     single = len(xs) == 1
     data = xs[0] if single else torch.stack([xs[fold] for _, fold, _, _ in slots])
     histories = finetune_aedmps(
-        models, data, epochs=epochs, lr=training.lr, optimizer=training.optimizer, on_epoch=report
+        models,
+        data,
+        epochs=epochs,
+        lr=training.lr,
+        optimizer=training.optimizer,
+        on_epoch=report,
+        dtype=engine.dtype_of(training.precision),
     )
     runs: dict[str, list[list[tuple[dict, History]]]] = {
         variant: [[] for _ in xs] for variant in penalties

@@ -70,20 +70,18 @@ import numpy as np
 import torch
 from torch import nn
 
+from aedmp.models import engine
 from aedmp.models.dmp_layer import LatentDMPLayer
-from aedmp.models.training import (
+from aedmp.models.engine import (
+    VAE_TERMS,
+    VAEDMP_TERMS,
     History,
-    _decode_stacked,
-    _encode_stacked,
-    _equal_shapes,
-    _generator,
-    _stack,
-    _stacked_autoencoder,
-    optimise_stacked,
+    equal_shapes,
+    generator,
     resolve_device,
     seed_everything,
 )
-from aedmp.settings import AutoencoderSettings, DMPSettings, VAEDMPSettings
+from aedmp.settings import AutoencoderSettings, DMPSettings, PretrainSettings, VAEDMPSettings
 
 log = logging.getLogger(__name__)
 
@@ -264,27 +262,6 @@ class VAEDMP(nn.Module):
 
 # ---------------------------------------------------------------- batched training
 
-#: The loss terms of the two training stages, in the order the batched training records them.
-VAE_TERMS = ("reconstruction", "kl", "total")
-VAEDMP_TERMS = ("reconstruction", "kl", "forcing", "total")
-
-
-def _encode_stacked_vae(params: dict, x: torch.Tensor, prefix: str = "") -> tuple:
-    """:meth:`TiedGaussianVAE.encode` of M models at once, from their stacked parameters
-    (:func:`~aedmp.models.training._stack`; the VAE's under ``prefix``): x (M or 1, n, d) →
-    μ, log σ² (M, n, k), with the stacked tied weights and decoder biases for the decoder."""
-    weights, enc_biases, dec_biases = _stacked_autoencoder(params, prefix)
-    h = _encode_stacked(weights[:-1], enc_biases[:-1], x)
-    mu = torch.tanh(h @ weights[-1].transpose(1, 2) + enc_biases[-1][:, None, :])
-    logvar_w, logvar_b = params[f"{prefix}logvar_weight"], params[f"{prefix}logvar_bias"]
-    logvar = h @ logvar_w.transpose(1, 2) + logvar_b[:, None, :]
-    return mu, logvar, weights, dec_biases
-
-
-def _noise(generators: Sequence[torch.Generator], shape, device) -> torch.Tensor:
-    """ε (M, *shape): model s's slice from ``generators[s]``, as a model trained alone draws it."""
-    return torch.stack([standard_noise(shape, g) for g in generators]).to(device)
-
 
 def pretrain_vaes(
     models: Sequence[TiedGaussianVAE],
@@ -296,38 +273,25 @@ def pretrain_vaes(
     generators: Sequence[torch.Generator],
     optimizer: str = "adam",
     on_epoch: Callable[[int, int, dict], None] | None = None,
+    dtype: torch.dtype = torch.float64,
 ) -> list[History]:
     """Plain-VAE pre-training of several models on the same frames (n, d) -- or on one set
     of n frames per model, (M, n, d) (the folds of a leave-one-out study) -- full batch,
-    cosine-annealed lr, one batched computation (the layers as batched products over the
-    stacked parameters, as :func:`~aedmp.models.training.pretrain_autoencoders`); model
-    ``s`` draws its noise from ``generators[s]``. Terms :data:`VAE_TERMS`, per frame, as
+    cosine-annealed lr, one batched computation (:mod:`aedmp.models.engine`); model ``s``
+    draws its noise from ``generators[s]``. Terms :data:`VAE_TERMS`, per frame, as
     :func:`vae_loss_terms`; ``on_epoch(model_index, epoch, terms)`` at the logged epochs."""
-    per_model = frames.ndim == 3
-    if per_model and frames.shape[0] != len(models):
+    if frames.ndim == 3 and frames.shape[0] != len(models):
         raise ValueError(f"{frames.shape[0]} frame sets for {len(models)} models")
-    params = _stack(models)
-    x = frames if per_model else frames[None]
-    shape = (frames.shape[-2], models[0].latent_dim)
-
-    def loss_terms() -> torch.Tensor:
-        eps = _noise(generators, shape, frames.device)
-        mu, logvar, weights, dec_biases = _encode_stacked_vae(params, x)
-        z = _decode_stacked(weights, dec_biases, reparameterise(mu, logvar, eps))
-        n = frames.shape[-2]
-        reconstruction = ((x - z) ** 2).sum(dim=(1, 2)) / n
-        kl = kl_to_standard_normal(mu, logvar).sum(dim=(1, 2)) / n
-        return torch.stack([reconstruction, kl, reconstruction + beta * kl])
-
-    return optimise_stacked(
+    params = engine.stack_parameters(models, dtype)
+    updates = engine.vae_updates(params, frames.to(dtype), beta=beta, generators=generators)
+    return engine.optimise(
         models,
         params,
-        loss_terms,
+        updates,
         VAE_TERMS,
         epochs=epochs,
         lr=lr,
         optimizer=optimizer,
-        desc="vae pretrain",
         on_epoch=on_epoch,
     )
 
@@ -341,60 +305,33 @@ def finetune_vaedmps(
     generators: Sequence[torch.Generator],
     optimizer: str = "adam",
     on_epoch: Callable[[int, int, dict], None] | None = None,
+    dtype: torch.dtype = torch.float64,
 ) -> list[History]:
     """Joint training of several VAE-DMPs on the same sequences (N, T, d) -- or on one set
     of N sequences per model, (M, N, T, d) -- every update on the whole batch of
     demonstrations, in one batched computation; reparameterisation noise (N, T, k) per
-    model and epoch from ``generators[s]``. The DMP layer enters through its linear maps
-    (:meth:`LatentDMPLayer.linear_operators`), as in AE-DMP's batched training; the terms
-    (:data:`VAEDMP_TERMS`) are :meth:`VAEDMP.loss_terms_of`'s to rounding
-    (tests/test_vaedmp.py)."""
-    from aedmp.dmp import forcing_amplitude
-
-    per_model = sequences.ndim == 4
-    if per_model and sequences.shape[0] != len(models):
+    model and epoch from ``generators[s]``. The terms (:data:`VAEDMP_TERMS`) and their
+    gradients are :meth:`VAEDMP.loss_terms_of`'s to rounding (tests/test_engine.py)."""
+    if sequences.ndim == 4 and sequences.shape[0] != len(models):
         raise ValueError(f"{sequences.shape[0]} sequence sets for {len(models)} models")
-    params = _stack(models)
-    forcing_weights = params["forcing_weights"]  # (M, N, k, K)
-    layer = models[0].dmp
-    operators = layer.linear_operators(sequences.dtype)
-    betas = torch.tensor([m.beta for m in models], dtype=sequences.dtype)
-    lambdas = torch.tensor([m.lambda_forcing for m in models], dtype=sequences.dtype)
-    n_models = len(models)
-    n_demos, n_steps, d = sequences.shape[-3:]
-    x = sequences.reshape(-1, n_demos * n_steps, d)  # (M or 1, N·T, d)
-    shape = (n_demos, n_steps, models[0].vae.latent_dim)
-
-    def loss_terms() -> torch.Tensor:
-        eps = _noise(generators, shape, sequences.device)
-        mu, logvar, weights, dec_biases = _encode_stacked_vae(params, x, "vae.")
-        mu = mu.reshape(n_models, n_demos, n_steps, -1)
-        amplitude = forcing_amplitude(mu[:, :, -1], mu[:, :, 0], layer.forcing_form)
-        w = forcing_weights if amplitude is None else forcing_weights * amplitude[..., None]
-        w_t = w.transpose(-1, -2)  # (M, N, K, k)
-        y_rollout = operators["from_y"] @ mu + operators["from_w"] @ w_t
-        f_target, f_fitted = operators["targets"] @ mu, operators["design"] @ w_t
-        y = reparameterise(
-            y_rollout.reshape(n_models, n_demos * n_steps, -1),
-            logvar,
-            eps.reshape(n_models, n_demos * n_steps, -1),
-        )
-        z = _decode_stacked(weights, dec_biases, y)
-        reconstruction = ((x - z) ** 2).sum(dim=(1, 2)) / n_demos
-        kl = kl_to_standard_normal(mu.reshape(logvar.shape), logvar).sum(dim=(1, 2)) / n_demos
-        forcing = ((f_target - f_fitted) ** 2).sum(dim=(1, 2, 3)) / n_demos
-        total = reconstruction + betas * kl + lambdas * forcing
-        return torch.stack([reconstruction, kl, forcing, total])
-
-    return optimise_stacked(
+    params = engine.stack_parameters(models, dtype)
+    updates = engine.vaedmp_updates(
+        params,
+        sequences.to(dtype),
+        models[0].dmp.linear_operators(dtype),
+        forcing_form=models[0].dmp.forcing_form,
+        betas=torch.tensor([m.beta for m in models], dtype=dtype),
+        lambdas=torch.tensor([m.lambda_forcing for m in models], dtype=dtype),
+        generators=generators,
+    )
+    return engine.optimise(
         models,
         params,
-        loss_terms,
+        updates,
         VAEDMP_TERMS,
         epochs=epochs,
         lr=lr,
         optimizer=optimizer,
-        desc="vaedmp finetune",
         on_epoch=on_epoch,
     )
 
@@ -408,6 +345,7 @@ def train_vaedmp_runs(
     seeds: Sequence[int],
     device: str = "auto",
     optimizer: str = "adam",
+    precision: str = PretrainSettings.precision,
 ) -> list[tuple[dict, dict]]:
     """For each seed: plain-VAE pre-training on every frame of ``sequences`` (N, T, d)
     numpy, DMP pre-training (least squares on the encoded means), joint training; all seeds
@@ -420,7 +358,14 @@ def train_vaedmp_runs(
         loss terms) plus the loss after DMP pre-training.
     """
     return train_vaedmp_folds(
-        [sequences], autoencoder, dmp, settings, seeds=seeds, device=device, optimizer=optimizer
+        [sequences],
+        autoencoder,
+        dmp,
+        settings,
+        seeds=seeds,
+        device=device,
+        optimizer=optimizer,
+        precision=precision,
     )[0]
 
 
@@ -433,6 +378,7 @@ def train_vaedmp_folds(
     seeds: Sequence[int],
     device: str = "auto",
     optimizer: str = "adam",
+    precision: str = PretrainSettings.precision,
 ) -> list[list[tuple[dict, dict]]]:
     """:func:`train_vaedmp_runs` for several training sets of one shape (N, T, d) (the
     folds of a leave-one-out study): every (fold, seed) model in ONE batched computation
@@ -447,11 +393,11 @@ def train_vaedmp_folds(
     """
     if not len(fold_sequences):
         raise ValueError("no training set")
-    _equal_shapes(fold_sequences)
+    equal_shapes(fold_sequences)
     dev = resolve_device(device)
-    seed_everything(seeds[0])
+    seed_everything(seeds[0], dev)
     n_seeds = len(seeds)
-    generators = [_generator(seed) for _ in fold_sequences for seed in seeds]
+    generators = [generator(seed) for _ in fold_sequences for seed in seeds]
     xs = [torch.as_tensor(np.asarray(x), dtype=torch.float64).to(dev) for x in fold_sequences]
     n_demos, n_steps, d = xs[0].shape
     vaes = []
@@ -484,6 +430,7 @@ def train_vaedmp_folds(
         generators=generators,
         optimizer=optimizer,
         on_epoch=report("vae pretrain"),
+        dtype=engine.dtype_of(precision),
     )
     index = torch.arange(n_demos, device=dev)
     models, before = [], []
@@ -506,6 +453,7 @@ def train_vaedmp_folds(
         generators=generators,
         optimizer=optimizer,
         on_epoch=report("vaedmp finetune"),
+        dtype=engine.dtype_of(precision),
     )
     runs = []
     for i, (model, h_pre, h_fine, terms) in enumerate(zip(models, pre, fine, before)):

@@ -162,6 +162,7 @@ def train_folds_vaedmp(job: SimpleNamespace) -> None:
         seeds=p["seeds"],
         device=p["device"],
         optimizer=p["optimizer"],
+        precision=p["precision"],
     )
     _write_histories(job.output.histories, folds, runs, p)
     _save_bundle(job.output.models, folds, runs, p)

@@ -32,6 +32,7 @@ def train_vaedmp(job: SimpleNamespace) -> None:
         seeds=p["seeds"],
         device=p["device"],
         optimizer=p["optimizer"],
+        precision=p["precision"],
     )
     models, histories = list(job.output.models), list(job.output.histories)
     if not len(models) == len(histories) == len(runs):

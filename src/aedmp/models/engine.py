@@ -1,0 +1,580 @@
+"""The training engine of every latent-DMP model: M models of one architecture trained as
+one batched computation, with hand-written gradients.
+
+Notation
+--------
+M models are stacked along a leading axis: every parameter is a tensor (M, …) named as in
+the models' ``named_parameters`` (``weights.0``, ``encoder_biases.0``, ``decoder_biases.0``,
+… of a tied network; ``logvar_weight``/``logvar_bias`` of a Gaussian latent;
+``forcing_weights`` (M, N, k, K) of a DMP layer; a prefix such as ``autoencoder.`` where
+the network is a sub-module).
+
+Tied network (the denoising autoencoder of eq. 1–2, the VAE of ``models.vaedmp``), layer
+sizes s_0 = d, s_1, …, s_L = k, weights W_l (s_{l+1}, s_l):
+    encoder  h_0 = x,  h_{l+1} = tanh(h_l W_lᵀ + b_l)            (the last layer: the latent)
+    decoder  g_L = y,  g_l = tanh(g_{l+1} W_l + b'_l),  z = g_0
+A Gaussian latent replaces the last encoder layer by μ = tanh(h_{L−1} W_{L−1}ᵀ + b_{L−1})
+and log σ² = h_{L−1} W_vᵀ + b_v.
+
+DMP layer (``LatentDMPLayer.linear_operators``): with a = amplitude (1 for the paper's
+forcing), w̄ = (a·w)ᵀ (M, N, K, k) and y (M, N, T, k) the latent trajectories,
+    ỹ = F_y y + F_w w̄,   f_t = F_t y,   f_s = Φ w̄        (all along the frame axis T).
+
+Why hand-written: the networks are tiny (50-36-20-5), so autograd's per-operation
+bookkeeping cost as much as the arithmetic (``benchmarks/bench_training.py``). Every stage
+below computes its loss terms and their gradients in one forward and one backward sweep
+of batched products; the update is torch's own Adam (or SGD) over the stacked tensors, the
+learning rate cosine-annealed from ``lr`` to 0. The gradients are those of the models' own
+``loss_terms`` (autograd on the modules) to rounding: tests/test_engine.py checks each
+stage against autograd.
+
+Each model's loss depends on its own slice of the parameters only, so each model follows
+the trajectory it would follow alone.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from torch import nn
+
+Tensor = torch.Tensor
+
+#: Epochs between two progress lines in a training log (the first and last always appear).
+LOG_EVERY = 100
+
+#: The loss terms each stage records, in order (the last is what is minimised).
+AE_TERMS = ("reconstruction",)
+AEDMP_TERMS = ("reconstruction", "forcing", "sparsity", "total")
+VAE_TERMS = ("reconstruction", "kl", "total")
+VAEDMP_TERMS = ("reconstruction", "kl", "forcing", "total")
+
+
+# ---------------------------------------------------------------- set-up
+
+
+def resolve_device(name: str = "auto") -> torch.device:
+    """``auto`` → CUDA when available, else CPU; ``cpu``/``cuda`` as given."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise RuntimeError("training.device is 'cuda' but no CUDA device is available")
+    return torch.device(name)
+
+
+def seed_everything(seed: int, device: torch.device | str = "cpu") -> torch.Generator:
+    """Seed python, numpy and torch; return a torch generator for this run's draws.
+
+    On CUDA torch is told to use deterministic algorithms. On CPU every operation the
+    engine runs is deterministic already, and the call would cost each training job 2–4 s
+    (it imports torch's compiler stack)."""
+    random.seed(seed)
+    np.random.seed(seed % 2**32)
+    torch.manual_seed(seed)
+    if torch.device(device).type == "cuda":
+        torch.use_deterministic_algorithms(True, warn_only=True)
+    return generator(seed)
+
+
+def generator(seed: int) -> torch.Generator:
+    """A CPU generator seeded with ``seed`` (CPU draws are the same numbers on every device)."""
+    gen = torch.Generator()
+    gen.manual_seed(int(seed))
+    return gen
+
+
+OPTIMIZERS = ("adam", "sgd")
+
+
+class StackedOptimizer:
+    """Adam (torch's defaults: β = (0.9, 0.999), ε = 1e-8) or SGD with momentum 0.9 over the
+    stacked tensors, with the learning rate cosine-annealed from ``lr`` to 0 over ``epochs``.
+
+    The same arithmetic as ``torch.optim.Adam``/``SGD(momentum=0.9)`` with ``foreach=True``
+    and ``CosineAnnealingLR`` (closed form rather than torch's recursion, equal to rounding),
+    written out because torch's optimisers import its compiler stack on their first step:
+    2.5 s of start-up in every training job, longer than most jobs' training.
+    """
+
+    def __init__(self, name: str, tensors: Sequence[Tensor], lr: float, epochs: int):
+        if name not in OPTIMIZERS:
+            raise ValueError(f"unknown optimizer {name!r} (expected 'adam' or 'sgd')")
+        self.name, self.tensors, self.base_lr = name, list(tensors), float(lr)
+        self.epochs = max(int(epochs), 1)
+        self.lr, self.steps = self.base_lr, 0
+        self.first = [torch.zeros_like(t) for t in self.tensors]
+        self.second = [torch.zeros_like(t) for t in self.tensors] if name == "adam" else None
+
+    def step(self, grads: Sequence[Tensor]) -> None:
+        """One update of every tensor from its gradient (same order as the tensors)."""
+        self.steps += 1
+        grads = list(grads)
+        if self.name == "sgd":
+            if self.steps == 1:
+                torch._foreach_copy_(self.first, grads)
+            else:
+                torch._foreach_mul_(self.first, 0.9)
+                torch._foreach_add_(self.first, grads)
+            torch._foreach_add_(self.tensors, self.first, alpha=-self.lr)
+            return
+        beta1, beta2 = 0.9, 0.999
+        torch._foreach_lerp_(self.first, grads, 1 - beta1)
+        torch._foreach_mul_(self.second, beta2)
+        torch._foreach_addcmul_(self.second, grads, grads, 1 - beta2)
+        bias1, bias2 = 1 - beta1**self.steps, 1 - beta2**self.steps
+        denominator = torch._foreach_sqrt(self.second)
+        torch._foreach_div_(denominator, bias2**0.5)
+        torch._foreach_add_(denominator, 1e-8)
+        torch._foreach_addcdiv_(self.tensors, self.first, denominator, -self.lr / bias1)
+
+    def end_epoch(self, epoch: int) -> None:
+        """The learning rate of epoch ``epoch + 1`` (cosine annealing to 0 at ``epochs``)."""
+        self.lr = self.base_lr * (1 + math.cos(math.pi * (epoch + 1) / self.epochs)) / 2
+
+
+def equal_shapes(training_sets) -> None:
+    """Training sets batched as one computation must have one shape."""
+    shapes = {tuple(np.shape(x)) for x in training_sets}
+    if len(shapes) != 1:
+        raise ValueError(f"folds trained as one batch need data of one shape, got {sorted(shapes)}")
+
+
+PRECISIONS = {"float32": torch.float32, "float64": torch.float64}
+
+
+def dtype_of(precision: str) -> torch.dtype:
+    """The torch dtype of a ``precision`` setting ("float32" or "float64")."""
+    if precision not in PRECISIONS:
+        raise ValueError(f"unknown precision {precision!r} (expected one of {sorted(PRECISIONS)})")
+    return PRECISIONS[precision]
+
+
+def stack_parameters(
+    models: Sequence[nn.Module], dtype: torch.dtype | None = None
+) -> dict[str, Tensor]:
+    """The models' parameters stacked along a new leading axis (one slice per model), in
+    ``dtype`` (default: the models' own); :func:`unstack_into` casts them back."""
+    return {
+        name: torch.stack([dict(m.named_parameters())[name].detach() for m in models])
+        .to(dtype)
+        .clone()
+        for name, _ in models[0].named_parameters()
+    }
+
+
+def unstack_into(models: Sequence[nn.Module], params: dict[str, Tensor]) -> None:
+    """Copy slice ``s`` of every stacked parameter back into ``models[s]``."""
+    with torch.no_grad():
+        for s, model in enumerate(models):
+            for name, value in model.named_parameters():
+                value.copy_(params[name][s])
+
+
+# ---------------------------------------------------------------- histories
+
+
+@dataclass
+class History:
+    """Per-epoch losses (each a dict of loss terms)."""
+
+    epochs: list[dict] = field(default_factory=list)
+
+    def append(self, epoch: int, terms: dict) -> None:
+        self.epochs.append(
+            {
+                "epoch": epoch,
+                **{k: float(v.detach() if hasattr(v, "detach") else v) for k, v in terms.items()},
+            }
+        )
+
+
+def reported(epoch: int, epochs: int) -> bool:
+    """Whether ``epoch`` gets a progress line (the first, every LOG_EVERY-th, the last)."""
+    return epoch == 0 or epoch == epochs - 1 or (epoch + 1) % LOG_EVERY == 0
+
+
+def _histories(rows: Tensor, names: Sequence[str]) -> list[History]:
+    """Per-model histories from an (E, len(names), M) tensor of loss terms."""
+    values = rows.tolist()  # one conversion, not one per value
+    return [
+        History(
+            [
+                {"epoch": epoch, **{name: row[j][s] for j, name in enumerate(names)}}
+                for epoch, row in enumerate(values)
+            ]
+        )
+        for s in range(rows.shape[-1])
+    ]
+
+
+# ---------------------------------------------------------------- the tied network
+
+
+def _tanh_grad(grad_out: Tensor, out: Tensor) -> Tensor:
+    return grad_out * (1.0 - out * out)
+
+
+class TiedNetwork:
+    """Forward and backward sweeps of M stacked tied tanh networks (module docstring).
+
+    ``params`` is a stacked parameter dict (:func:`stack_parameters`), read under ``prefix``;
+    ``gaussian`` adds the log-variance head. :meth:`encode` and :meth:`decode` keep the
+    activations that :meth:`backward_encode` and :meth:`backward_decode` need; the backward
+    sweeps add the parameter gradients into ``grads`` (a dict of the same names).
+    """
+
+    def __init__(self, params: dict[str, Tensor], prefix: str = "", gaussian: bool = False):
+        self.n_layers = sum(1 for name in params if name.startswith(f"{prefix}weights."))
+        self.names = {
+            kind: [f"{prefix}{kind}.{i}" for i in range(self.n_layers)]
+            for kind in ("weights", "encoder_biases", "decoder_biases")
+        }
+        self.params = params
+        self.gaussian = gaussian
+        self.logvar_names = (f"{prefix}logvar_weight", f"{prefix}logvar_bias")
+
+    def _p(self, kind: str, layer: int) -> Tensor:
+        return self.params[self.names[kind][layer]]
+
+    def encode(self, x: Tensor, first_scale: float = 1.0):
+        """x (M or 1, n, d) → y (M, n, k); with ``gaussian``, (μ, log σ²). ``first_scale``
+        multiplies W_1 where it meets the input (1 − p: the autoencoder at test time)."""
+        self._scale = first_scale
+        hs = [x]
+        last = self.n_layers - 1
+        for layer in range(self.n_layers):
+            if self.gaussian and layer == last:
+                break
+            w = self._p("weights", layer)
+            if layer == 0 and first_scale != 1.0:
+                w = w * first_scale
+            b = self._p("encoder_biases", layer)
+            hs.append(
+                torch.tanh(
+                    torch.baddbmm(b[:, None, :], hs[-1].expand(len(b), -1, -1), w.transpose(1, 2))
+                )
+            )
+        self._hs = hs
+        if not self.gaussian:
+            return hs[-1]
+        h = hs[-1]
+        w, b = self._p("weights", last), self._p("encoder_biases", last)
+        mu = torch.tanh(torch.baddbmm(b[:, None, :], h, w.transpose(1, 2)))
+        wv, bv = (self.params[name] for name in self.logvar_names)
+        logvar = torch.baddbmm(bv[:, None, :], h, wv.transpose(1, 2))
+        self._mu = mu
+        return mu, logvar
+
+    def decode(self, y: Tensor) -> Tensor:
+        """y (M, n, k) → z (M, n, d)."""
+        gs = [y]
+        for layer in reversed(range(self.n_layers)):
+            w, b = self._p("weights", layer), self._p("decoder_biases", layer)
+            gs.append(torch.tanh(torch.baddbmm(b[:, None, :], gs[-1], w)))
+        self._gs = gs  # gs[j] is the input of decoder layer n_layers − 1 − j
+        return gs[-1]
+
+    def backward_decode(self, grad_z: Tensor, grads: dict[str, Tensor]) -> Tensor:
+        """∂/∂y from ∂/∂z (both (M, n, ·)); the decoder's parameter gradients into ``grads``."""
+        gs = self._gs
+        grad_c = _tanh_grad(grad_z, gs[-1])
+        for j, layer in enumerate(range(self.n_layers)):
+            g_in = gs[-2 - j]
+            grads[self.names["decoder_biases"][layer]] = grad_c.sum(1)
+            grads[self.names["weights"][layer]] = g_in.transpose(1, 2) @ grad_c
+            grad_in = grad_c @ self._p("weights", layer).transpose(1, 2)
+            if layer < self.n_layers - 1:
+                grad_c = _tanh_grad(grad_in, g_in)
+        return grad_in
+
+    def backward_encode(
+        self, grad_y: Tensor, grads: dict[str, Tensor], grad_logvar: Tensor | None = None
+    ) -> None:
+        """Add the encoder's parameter gradients from ∂/∂y (∂/∂μ and ∂/∂log σ² with
+        ``gaussian``) into ``grads`` (after :meth:`backward_decode`, which sets them)."""
+        hs = self._hs
+        last = self.n_layers - 1
+        layer = last
+        if self.gaussian:
+            h = hs[-1]
+            grad_a = _tanh_grad(grad_y, self._mu)
+            wv_name, bv_name = self.logvar_names
+            grads[wv_name] = grad_logvar.transpose(1, 2) @ h
+            grads[bv_name] = grad_logvar.sum(1)
+            grads[self.names["encoder_biases"][last]] = grad_a.sum(1)
+            name = self.names["weights"][last]
+            grads[name] = torch.baddbmm(grads[name], grad_a.transpose(1, 2), h)
+            grad_h = grad_a @ self._p("weights", last) + grad_logvar @ self.params[wv_name]
+            layer = last - 1
+        else:
+            grad_h = grad_y
+        while layer >= 0:
+            out, inp = hs[layer + 1], hs[layer]
+            grad_a = _tanh_grad(grad_h, out)
+            grads[self.names["encoder_biases"][layer]] = grad_a.sum(1)
+            name = self.names["weights"][layer]
+            grad_w = grad_a.transpose(1, 2) @ inp
+            if layer == 0 and self._scale != 1.0:
+                grad_w = grad_w * self._scale
+            grads[name] = grads[name] + grad_w
+            if layer > 0:
+                grad_h = grad_a @ self._p("weights", layer)
+            layer -= 1
+
+
+# ---------------------------------------------------------------- the DMP layer
+
+
+class LinearDMP:
+    """ỹ, f_t and f_s of M stacked models' DMP layers, and their backward sweep
+    (module docstring); ``operators`` from :meth:`LatentDMPLayer.linear_operators`."""
+
+    def __init__(self, operators: dict[str, Tensor], forcing_form: str, floor: float | None = None):
+        from aedmp.dmp import DEFAULT_AMPLITUDE_FLOOR
+
+        self.ops = operators
+        self.form = forcing_form
+        self.floor = DEFAULT_AMPLITUDE_FLOOR if floor is None else floor
+
+    def forward(self, y: Tensor, w: Tensor) -> tuple[Tensor, Tensor]:
+        """y (M, N, T, k), w (M, N, k, K) → ỹ (M, N, T, k) and f_t − f_s (M, N, T, k)."""
+        from aedmp.dmp import forcing_amplitude
+
+        amplitude = forcing_amplitude(y[:, :, -1], y[:, :, 0], self.form, self.floor)
+        self._w, self._amplitude = w, amplitude
+        if amplitude is not None:  # the floored entries are constants: no gradient
+            self._unfloored = (y[:, :, -1] - y[:, :, 0]).abs() >= self.floor
+        w_eff = w if amplitude is None else w * amplitude[..., None]
+        w_t = w_eff.transpose(-1, -2)
+        rollout = self.ops["from_y"] @ y + self.ops["from_w"] @ w_t
+        residual = self.ops["targets"] @ y - self.ops["design"] @ w_t
+        return rollout, residual
+
+    def backward(self, grad_rollout: Tensor, grad_residual: Tensor) -> tuple[Tensor, Tensor]:
+        """(∂/∂y, ∂/∂w) from ∂/∂ỹ and ∂/∂(f_t − f_s)."""
+        ops = self.ops
+        grad_y = ops["from_y"].T @ grad_rollout + ops["targets"].T @ grad_residual
+        grad_w = (ops["from_w"].T @ grad_rollout - ops["design"].T @ grad_residual).transpose(
+            -1, -2
+        )
+        if self._amplitude is not None:
+            grad_amplitude = (grad_w * self._w).sum(-1)
+            grad_amplitude = grad_amplitude * self._unfloored
+            grad_w = grad_w * self._amplitude[..., None]
+            grad_y[:, :, -1] += grad_amplitude
+            grad_y[:, :, 0] -= grad_amplitude
+        return grad_y, grad_w
+
+
+# ---------------------------------------------------------------- the stages
+
+
+def _kl(mu: Tensor, logvar: Tensor) -> Tensor:
+    return 0.5 * (mu * mu + logvar.exp() - 1.0 - logvar)
+
+
+def noise(generators: Sequence[torch.Generator], shape, device, dtype=torch.float64) -> Tensor:
+    """ε (M, *shape) ~ N(0, I): model s's slice from ``generators[s]``, drawn in float64 on
+    CPU (the numbers a model trained alone draws, on every device and in every precision)."""
+    eps = torch.stack(
+        [torch.randn(tuple(shape), generator=g, dtype=torch.float64) for g in generators]
+    )
+    return eps.to(device=device, dtype=dtype)
+
+
+def denoising_updates(params, frames: Tensor, *, masking_p: float, batch_size: int, generators):
+    """Eq. 2: minibatches of shuffled frames with masking noise, each model its own draws
+    from ``generators[s]`` (a permutation per epoch, then a mask per minibatch, in the
+    order a model trained alone draws them). ``frames`` (n, d) shared or (M, n, d).
+
+    Returns ``updates()``, an iterator over one epoch's minibatches: each sets the
+    gradients of the mean ‖x − z‖² over the minibatch and yields (terms (1, M), size)."""
+    net = TiedNetwork(params)
+    n_models = len(generators)
+    per_model = frames.ndim == 3
+    n = frames.shape[-2]
+    model_index = torch.arange(n_models, device=frames.device)[:, None]
+
+    def updates() -> Iterator[tuple[Tensor, dict, int]]:
+        orders = [torch.randperm(n, generator=g).to(frames.device) for g in generators]
+        for start in range(0, n, batch_size):
+            picked = torch.stack([order[start : start + batch_size] for order in orders])
+            batch = frames[model_index, picked] if per_model else frames[picked]  # (M, b, d)
+            b = batch.shape[1]
+            keep = torch.stack(
+                [
+                    torch.rand(batch.shape[1:], generator=g, dtype=torch.float64) >= masking_p
+                    for g in generators
+                ]
+            ).to(device=batch.device, dtype=batch.dtype)
+            z = net.decode(net.encode(batch * keep))
+            residual = z - batch
+            loss = (residual * residual).sum(dim=(1, 2)) / b
+            grads: dict[str, Tensor] = {}
+            grad_y = net.backward_decode(residual * (2.0 / b), grads)
+            net.backward_encode(grad_y, grads)
+            yield loss[None], grads, b
+
+    return updates
+
+
+def aedmp_updates(
+    params,
+    sequences: Tensor,
+    operators,
+    *,
+    forcing_form,
+    first_scale,
+    lambdas,
+    etas,
+    prefix="autoencoder.",
+):
+    """Eq. 9 (+ eq. 10): full batch of whole sequences (N, T, d) shared or (M, N, T, d),
+    the autoencoder as at test time (``first_scale`` = 1 − p); each model its own λ and η
+    ((M,) tensors). Terms :data:`AEDMP_TERMS`, per-demonstration means."""
+    net = TiedNetwork(params, prefix)
+    dmp = LinearDMP(operators, forcing_form)
+    n_models = len(lambdas)
+    n_demos, n_steps, d = sequences.shape[-3:]
+    x = sequences.reshape(-1, n_demos * n_steps, d)
+    lam = lambdas[:, None, None, None]
+    eta = etas[:, None, None, None]
+
+    def updates():
+        y = net.encode(x, first_scale).reshape(n_models, n_demos, n_steps, -1)
+        rollout, residual = dmp.forward(y, params["forcing_weights"])
+        z = net.decode(rollout.reshape(n_models, n_demos * n_steps, -1))
+        error = z - x
+        reconstruction = (error * error).sum(dim=(1, 2)) / n_demos
+        forcing = (residual * residual).sum(dim=(1, 2, 3)) / n_demos
+        sparsity = rollout.abs().sum(dim=(1, 2, 3)) / n_demos
+        total = reconstruction + lambdas * forcing + etas * sparsity
+        grads: dict[str, Tensor] = {}
+        grad_rollout = net.backward_decode(error * (2.0 / n_demos), grads).reshape(rollout.shape)
+        grad_rollout = grad_rollout + eta * torch.sign(rollout) / n_demos
+        grad_y, grads["forcing_weights"] = dmp.backward(
+            grad_rollout, residual * (2.0 * lam / n_demos)
+        )
+        net.backward_encode(grad_y.reshape(n_models, n_demos * n_steps, -1), grads)
+        yield torch.stack([reconstruction, forcing, sparsity, total]), grads, 1
+
+    return updates
+
+
+def vae_updates(params, frames: Tensor, *, beta: float, generators):
+    """Plain-VAE pre-training (the per-frame ELBO with weight β), full batch of frames (n, d)
+    shared or (M, n, d); ε per model and epoch from ``generators[s]``. Terms
+    :data:`VAE_TERMS`, per frame."""
+    net = TiedNetwork(params, gaussian=True)
+    x = frames if frames.ndim == 3 else frames[None]
+    n = frames.shape[-2]
+
+    def updates():
+        eps = noise(generators, (n, _latent_dim(params)), frames.device, frames.dtype)
+        mu, logvar = net.encode(x)
+        sigma = (0.5 * logvar).exp()
+        z = net.decode(mu + sigma * eps)
+        error = z - x
+        reconstruction = (error * error).sum(dim=(1, 2)) / n
+        kl = _kl(mu, logvar).sum(dim=(1, 2)) / n
+        grads: dict[str, Tensor] = {}
+        grad_latent = net.backward_decode(error * (2.0 / n), grads)
+        grad_mu = grad_latent + (beta / n) * mu
+        grad_logvar = grad_latent * eps * 0.5 * sigma + (0.5 * beta / n) * (sigma * sigma - 1.0)
+        net.backward_encode(grad_mu, grads, grad_logvar)
+        yield torch.stack([reconstruction, kl, reconstruction + beta * kl]), grads, 1
+
+    return updates
+
+
+def vaedmp_updates(
+    params, sequences: Tensor, operators, *, forcing_form, betas, lambdas, generators, prefix="vae."
+):
+    """VAE-DMP joint training (``models.vaedmp``): full batch of whole sequences (N, T, d)
+    shared or (M, N, T, d); the decoder reads the DMP rollout of the mean plus σ ε.
+    Terms :data:`VAEDMP_TERMS`, per-demonstration means."""
+    net = TiedNetwork(params, prefix, gaussian=True)
+    dmp = LinearDMP(operators, forcing_form)
+    n_models = len(betas)
+    n_demos, n_steps, d = sequences.shape[-3:]
+    x = sequences.reshape(-1, n_demos * n_steps, d)
+    k = _latent_dim(params, prefix)
+    beta = betas[:, None, None]
+    lam = lambdas[:, None, None, None]
+
+    def updates():
+        eps = noise(generators, (n_demos * n_steps, k), sequences.device, sequences.dtype)
+        mu, logvar = net.encode(x)
+        rollout, residual = dmp.forward(
+            mu.reshape(n_models, n_demos, n_steps, k), params["forcing_weights"]
+        )
+        sigma = (0.5 * logvar).exp()
+        z = net.decode(rollout.reshape(mu.shape) + sigma * eps)
+        error = z - x
+        reconstruction = (error * error).sum(dim=(1, 2)) / n_demos
+        kl = _kl(mu, logvar).sum(dim=(1, 2)) / n_demos
+        forcing = (residual * residual).sum(dim=(1, 2, 3)) / n_demos
+        total = reconstruction + betas * kl + lambdas * forcing
+        grads: dict[str, Tensor] = {}
+        grad_latent = net.backward_decode(error * (2.0 / n_demos), grads)
+        grad_mu, grads["forcing_weights"] = dmp.backward(
+            grad_latent.reshape(rollout.shape), residual * (2.0 * lam / n_demos)
+        )
+        grad_mu = grad_mu.reshape(mu.shape) + beta * mu / n_demos
+        grad_logvar = grad_latent * eps * 0.5 * sigma + 0.5 * beta * (sigma * sigma - 1.0) / n_demos
+        net.backward_encode(grad_mu, grads, grad_logvar)
+        yield torch.stack([reconstruction, kl, forcing, total]), grads, 1
+
+    return updates
+
+
+def _latent_dim(params, prefix: str = "") -> int:
+    return params[f"{prefix}logvar_bias"].shape[-1]
+
+
+# ---------------------------------------------------------------- the loop
+
+
+def optimise(
+    models: Sequence[nn.Module],
+    params: dict[str, Tensor],
+    updates: Callable[[], Iterator[tuple[Tensor, dict, int]]],
+    names: Sequence[str],
+    *,
+    epochs: int,
+    lr: float,
+    optimizer: str = "adam",
+    on_epoch: Callable[[int, int, dict], None] | None = None,
+) -> list[History]:
+    """Train M stacked models (:func:`stack_parameters` of ``models``): each epoch runs
+    ``updates()`` (one of the stage builders above), an optimiser step after each update,
+    then one step of the cosine schedule. The epoch's loss terms are the size-weighted mean
+    over its updates; ``on_epoch(model_index, epoch, terms)`` at the :func:`reported` epochs.
+
+    Returns one :class:`History` per model; the models hold their trained parameters, in
+    eval mode.
+    """
+    order = list(params)
+    opt = StackedOptimizer(optimizer, [params[name] for name in order], lr, epochs)
+    rows = torch.zeros(epochs, len(names), len(models), dtype=torch.float64)
+    with torch.no_grad():
+        for epoch in range(epochs):
+            total, count = 0.0, 0
+            for terms, grads, size in updates():
+                opt.step([grads[name] for name in order])
+                total = total + terms * size
+                count += size
+            opt.end_epoch(epoch)
+            rows[epoch] = total / count
+            if on_epoch and reported(epoch, epochs):
+                for s, values in enumerate(rows[epoch].T.tolist()):
+                    on_epoch(s, epoch, dict(zip(names, values)))
+    unstack_into(models, params)
+    for model in models:
+        model.eval()
+    return _histories(rows, names)
