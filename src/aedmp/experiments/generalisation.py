@@ -100,6 +100,7 @@ from aedmp.data.preprocess import Dataset, Normaliser, take_sequences
 from aedmp.dmp import DMPSettings
 from aedmp.experiments.metrics import mean_squared_jerk
 from aedmp.models.dmp_layer import LatentDMPLayer
+from aedmp.models.engine import StackedOptimizer
 
 HELDOUT_MODELS = ("dmp", "pca_dmp", "noninteg", "noninteg_refined", "aedmp", "vaedmp")
 GOAL_MODELS = ("dmp", "pca_dmp", "noninteg", "aedmp", "vaedmp")
@@ -247,9 +248,8 @@ def fit_through_decoder(
         best_loss = data0 + weight * prior0
         best_u = {name: value.detach().clone() for name, value in u.items()}
     if free and steps > 0 and bool(active.any()):
-        opt = torch.optim.Adam(list(u.values()), lr=lr)
-        schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=int(steps))
-        for _ in range(int(steps)):
+        opt = StackedOptimizer("adam", list(u.values()), lr, int(steps))
+        for step in range(int(steps)):
             data, prior, _ = terms(current())
             per_problem = data + weight * prior
             with torch.no_grad():  # keep every problem's best iterate (Adam may overshoot)
@@ -258,10 +258,11 @@ def fit_through_decoder(
                 for name, value in u.items():
                     mask = better.reshape(m, b, *([1] * (value.ndim - 2)))
                     best_u[name] = torch.where(mask, value.detach(), best_u[name])
-            opt.zero_grad(set_to_none=True)
+            for value in u.values():
+                value.grad = None
             per_problem.sum().backward()
-            opt.step()
-            schedule.step()
+            opt.step([value.grad for value in u.values()])
+            opt.end_epoch(step)
         with torch.no_grad():
             data, prior, _ = terms(current())
             better = data + weight * prior < best_loss

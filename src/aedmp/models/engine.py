@@ -110,6 +110,7 @@ class StackedOptimizer:
         self.first = [torch.zeros_like(t) for t in self.tensors]
         self.second = [torch.zeros_like(t) for t in self.tensors] if name == "adam" else None
 
+    @torch.no_grad()
     def step(self, grads: Sequence[Tensor]) -> None:
         """One update of every tensor from its gradient (same order as the tensors)."""
         self.steps += 1
