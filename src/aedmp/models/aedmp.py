@@ -22,15 +22,14 @@ With λ = 0 (the ablation of Fig 4a) the encoder only reaches the loss through y
 from __future__ import annotations
 
 import torch
-from torch import nn
 
 from aedmp.models.autoencoder import TiedDenoisingAutoencoder
-from aedmp.models.dmp_layer import LatentDMPLayer
+from aedmp.models.dmp_layer import LatentDMPLayer, LatentDMPModel
 from aedmp.settings import DEFAULT_LAMBDA_FORCING
 
 
-class AEDMP(nn.Module):
-    """Autoencoder with a DMP layer between encoder and decoder.
+class AEDMP(LatentDMPModel):
+    """Autoencoder with a DMP layer between encoder and decoder (:class:`LatentDMPModel`).
 
     Parameters
     ----------
@@ -49,23 +48,16 @@ class AEDMP(nn.Module):
         lambda_forcing: float = DEFAULT_LAMBDA_FORCING,
         eta_sparse: float = 0.0,
     ):
-        super().__init__()
-        self.autoencoder = autoencoder
-        self.dmp = dmp
-        self.lambda_forcing = float(lambda_forcing)
+        super().__init__("autoencoder", autoencoder, n_demos, dmp, lambda_forcing)
         self.eta_sparse = float(eta_sparse)
-        self.forcing_weights = nn.Parameter(
-            torch.zeros(n_demos, autoencoder.latent_dim, dmp.n_kernels)
-        )
 
-    @torch.no_grad()
-    def init_forcing_weights(self, x: torch.Tensor) -> None:
-        """DMP pre-training: least-squares weights (eq. 8) of the encoded demonstrations."""
+    def latent_mean(self, x: torch.Tensor) -> torch.Tensor:
+        """The encoder as at test time (no masking, W_1 scaled by 1 − p): y (B, T, k)."""
         was_training = self.autoencoder.training
         self.autoencoder.eval()
         y = self.autoencoder.encode(x)
-        self.forcing_weights.copy_(self.dmp.fit_weights(y))
         self.autoencoder.train(was_training)
+        return y
 
     def latent(self, x: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
         """Encoder output y (B, T, k); masking noise on the input in train mode."""
@@ -78,18 +70,8 @@ class AEDMP(nn.Module):
     ):
         """Returns (z̃ (B,T,d), ỹ (B,T,k), y (B,T,k), f_t (B,T,k), f_s (B,T,k))."""
         y = self.latent(x, generator)
-        w = self.forcing_weights[demo_index]
-        y0, goal = y[:, 0], y[:, -1]
-        y_rollout = self.dmp.rollout(w, y0, goal, self.dmp.initial_velocity(y))
-        f_target = self.dmp.forcing_targets(y)
-        f_fitted = self.dmp.forcing(w, y0, goal)
+        y_rollout, f_target, f_fitted = self.dmp_outputs(y, demo_index)
         return self.autoencoder.decode(y_rollout), y_rollout, y, f_target, f_fitted
-
-    def loss_terms(
-        self, x: torch.Tensor, demo_index: torch.Tensor, generator: torch.Generator | None = None
-    ) -> dict:
-        """Each term of eq. 9/10 as a per-demonstration mean (sums over frames and units)."""
-        return self.loss_terms_of(x, self(x, demo_index, generator))
 
     def loss_terms_of(self, x: torch.Tensor, outputs: tuple) -> dict:
         """:meth:`loss_terms` from the outputs of :meth:`forward` on ``x``."""

@@ -140,3 +140,54 @@ class LatentDMPLayer(nn.Module):
             "design": self.design.to(torch.float64),
         }
         return {k: v.to(dtype=dtype, device=self.design.device) for k, v in operators.items()}
+
+
+class LatentDMPModel(nn.Module):
+    """Base of every latent-DMP model (AE-DMP, its λ = 0 ablation, the sparse AE-DMP, VAE-DMP):
+    an encoder/decoder network held under ``network_name``, a DMP layer, and one forcing-
+    weight set w_i (k, K) per training demonstration ("one w for one demonstration").
+
+    A subclass gives :meth:`latent_mean` (the deterministic latent trajectory the DMP reads:
+    the autoencoder's code at test time, or the VAE's posterior mean), its ``forward`` and
+    its ``loss_terms_of``; the DMP part of both models is here, once.
+    """
+
+    def __init__(
+        self,
+        network_name: str,
+        network: nn.Module,
+        n_demos: int,
+        dmp: LatentDMPLayer,
+        lambda_forcing: float,
+    ):
+        super().__init__()
+        setattr(self, network_name, network)  # registered first: the state_dict's order
+        self.dmp = dmp
+        self.lambda_forcing = float(lambda_forcing)
+        self.forcing_weights = nn.Parameter(torch.zeros(n_demos, network.latent_dim, dmp.n_kernels))
+
+    def latent_mean(self, x: torch.Tensor) -> torch.Tensor:
+        """The deterministic latent trajectories (B, T, k) of x (B, T, d)."""
+        raise NotImplementedError
+
+    @torch.no_grad()
+    def init_forcing_weights(self, x: torch.Tensor) -> None:
+        """DMP pre-training: least-squares weights (eq. 8) of the latent trajectories of x."""
+        self.forcing_weights.copy_(self.dmp.fit_weights(self.latent_mean(x)))
+
+    def dmp_outputs(self, y: torch.Tensor, demo_index: torch.Tensor) -> tuple:
+        """The DMP layer on latent trajectories y (B, T, k) with demonstrations
+        ``demo_index``' weights: rollout ỹ from y(0) with y's initial velocity towards the
+        goal y(T−1), forcing targets f_t (eq. 7) and forcing term f_s (eq. 4), each (B, T, k)."""
+        w = self.forcing_weights[demo_index]
+        y0, goal = y[:, 0], y[:, -1]
+        rollout = self.dmp.rollout(w, y0, goal, self.dmp.initial_velocity(y))
+        return rollout, self.dmp.forcing_targets(y), self.dmp.forcing(w, y0, goal)
+
+    def loss_terms(self, x: torch.Tensor, demo_index: torch.Tensor, *noise) -> dict:
+        """Each loss term as a per-demonstration mean (sums over frames and units);
+        ``noise``: the model's random draw (a generator, or the VAE's ε)."""
+        return self.loss_terms_of(x, self(x, demo_index, *noise))
+
+    def loss_terms_of(self, x: torch.Tensor, outputs: tuple) -> dict:
+        raise NotImplementedError

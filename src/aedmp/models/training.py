@@ -2,7 +2,8 @@
 fine-tuning (eq. 9, eq. 10), deterministic on CPU for a given seed.
 
 Determinism: every random draw (initialisation, shuffling, masking noise) comes from
-generators seeded by ``seed``; torch runs with deterministic algorithms. On CPU two runs
+generators seeded by ``seed``, and every operation of the CPU engine is deterministic
+(``aedmp.models.engine``; on CUDA torch is asked for deterministic algorithms). On CPU two runs
 on the same machine give identical parameters; across machines (other BLAS, other thread
 counts) floating-point sums may associate differently and results differ in the last bits.
 """

@@ -53,7 +53,7 @@ Training: pre-training as a plain VAE on every frame (per-frame ELBO with the sa
 means, eq. 8), then joint training of everything (encoder, decoder, variance head,
 weights) by the loss above — as AE-DMP. Every seed of one configuration is trained as one
 batched model: the seeds' parameters stacked along a leading axis, every layer one batched
-product (``aedmp.models.training``, as AE-DMP); each seed's initialisation and
+product (``aedmp.models.engine``, as AE-DMP); each seed's initialisation and
 reparameterisation noise come from its own generator, so a seed gives the same model
 whichever seeds it is trained with (tests/test_vaedmp.py). The folds of a leave-one-out
 study (one training set per model, all of one shape) are batched the same way
@@ -71,7 +71,7 @@ import torch
 from torch import nn
 
 from aedmp.models import engine
-from aedmp.models.dmp_layer import LatentDMPLayer
+from aedmp.models.dmp_layer import LatentDMPLayer, LatentDMPModel
 from aedmp.models.engine import (
     VAE_TERMS,
     VAEDMP_TERMS,
@@ -180,8 +180,8 @@ def vae_loss_terms(x: torch.Tensor, outputs: tuple, beta: float) -> dict:
     return terms
 
 
-class VAEDMP(nn.Module):
-    """The VAE with a DMP layer in its latent space (module docstring).
+class VAEDMP(LatentDMPModel):
+    """The VAE with a DMP layer in its latent space (module docstring, :class:`LatentDMPModel`).
 
     Parameters
     ----------
@@ -199,36 +199,19 @@ class VAEDMP(nn.Module):
         beta: float = VAEDMPSettings.beta,
         lambda_forcing: float = VAEDMPSettings.lambda_forcing,
     ):
-        super().__init__()
-        self.vae = vae
-        self.dmp = dmp
+        super().__init__("vae", vae, n_demos, dmp, lambda_forcing)
         self.beta = float(beta)
-        self.lambda_forcing = float(lambda_forcing)
-        self.forcing_weights = nn.Parameter(torch.zeros(n_demos, vae.latent_dim, dmp.n_kernels))
 
-    @torch.no_grad()
-    def init_forcing_weights(self, x: torch.Tensor) -> None:
-        """DMP pre-training: least-squares weights (eq. 8) of the encoded means."""
-        self.forcing_weights.copy_(self.dmp.fit_weights(self.vae.encode(x)[0]))
-
-    def rollout_of_mean(self, mu: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
-        """DMP rollout (B, T, k) from the mean's start and velocity towards its goal."""
-        return self.dmp.rollout(w, mu[:, 0], mu[:, -1], self.dmp.initial_velocity(mu))
+    def latent_mean(self, x: torch.Tensor) -> torch.Tensor:
+        """The posterior mean μ (B, T, k)."""
+        return self.vae.encode(x)[0]
 
     def forward(self, x: torch.Tensor, demo_index: torch.Tensor, eps: torch.Tensor | None = None):
         """Returns (z̃, ỹ, μ, log σ², f_t, f_s); z̃ decodes ỹ + σ ε (ỹ when eps is None)."""
         mu, logvar = self.vae.encode(x)
-        w = self.forcing_weights[demo_index]
-        y_rollout = self.rollout_of_mean(mu, w)
+        y_rollout, f_target, f_fitted = self.dmp_outputs(mu, demo_index)
         z = self.vae.decode(reparameterise(y_rollout, logvar, eps))
-        f_target = self.dmp.forcing_targets(mu)
-        f_fitted = self.dmp.forcing(w, mu[:, 0], mu[:, -1])
         return z, y_rollout, mu, logvar, f_target, f_fitted
-
-    def loss_terms(
-        self, x: torch.Tensor, demo_index: torch.Tensor, eps: torch.Tensor | None = None
-    ) -> dict:
-        return self.loss_terms_of(x, self(x, demo_index, eps))
 
     def loss_terms_of(self, x: torch.Tensor, outputs: tuple) -> dict:
         """Each term as a per-demonstration mean (sums over frames and units)."""
