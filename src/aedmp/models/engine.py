@@ -216,6 +216,12 @@ def _histories(rows: Tensor, names: Sequence[str]) -> list[History]:
 # ---------------------------------------------------------------- the tied network
 
 
+def _tanh_affine(bias: Tensor, x: Tensor, w: Tensor) -> Tensor:
+    """tanh(x w + b) of stacked operands (M, n, ·), as 2σ(2a) − 1: torch's CPU sigmoid is
+    about 3× faster than its tanh, and the two agree to rounding."""
+    return torch.baddbmm(bias, x, w, beta=2.0, alpha=2.0).sigmoid_().mul_(2.0).sub_(1.0)
+
+
 def _tanh_grad(grad_out: Tensor, out: Tensor) -> Tensor:
     return grad_out * (1.0 - out * out)
 
@@ -255,17 +261,13 @@ class TiedNetwork:
             if layer == 0 and first_scale != 1.0:
                 w = w * first_scale
             b = self._p("encoder_biases", layer)
-            hs.append(
-                torch.tanh(
-                    torch.baddbmm(b[:, None, :], hs[-1].expand(len(b), -1, -1), w.transpose(1, 2))
-                )
-            )
+            hs.append(_tanh_affine(b[:, None, :], hs[-1].expand(len(b), -1, -1), w.transpose(1, 2)))
         self._hs = hs
         if not self.gaussian:
             return hs[-1]
         h = hs[-1]
         w, b = self._p("weights", last), self._p("encoder_biases", last)
-        mu = torch.tanh(torch.baddbmm(b[:, None, :], h, w.transpose(1, 2)))
+        mu = _tanh_affine(b[:, None, :], h, w.transpose(1, 2))
         wv, bv = (self.params[name] for name in self.logvar_names)
         logvar = torch.baddbmm(bv[:, None, :], h, wv.transpose(1, 2))
         self._mu = mu
@@ -276,7 +278,7 @@ class TiedNetwork:
         gs = [y]
         for layer in reversed(range(self.n_layers)):
             w, b = self._p("weights", layer), self._p("decoder_biases", layer)
-            gs.append(torch.tanh(torch.baddbmm(b[:, None, :], gs[-1], w)))
+            gs.append(_tanh_affine(b[:, None, :], gs[-1], w))
         self._gs = gs  # gs[j] is the input of decoder layer n_layers − 1 − j
         return gs[-1]
 
@@ -333,12 +335,19 @@ class TiedNetwork:
 
 class LinearDMP:
     """ỹ, f_t and f_s of M stacked models' DMP layers, and their backward sweep
-    (module docstring); ``operators`` from :meth:`LatentDMPLayer.linear_operators`."""
+    (module docstring); ``operators`` from :meth:`LatentDMPLayer.linear_operators`.
+
+    The maps act along the frame axis, so every model, demonstration and unit is one
+    column: y is laid out as (T, M·N·k) and both outputs come from one product,
+    [ỹ; f_t − f_s] = [F_y; F_t] y + [F_w; −Φ] w̄, instead of M·N products with k columns.
+    """
 
     def __init__(self, operators: dict[str, Tensor], forcing_form: str, floor: float | None = None):
         from aedmp.dmp import DEFAULT_AMPLITUDE_FLOOR
 
-        self.ops = operators
+        self.from_y = torch.cat([operators["from_y"], operators["targets"]])  # (2T, T)
+        self.from_w = torch.cat([operators["from_w"], -operators["design"]])  # (2T, K)
+        self.from_y_t, self.from_w_t = self.from_y.T.contiguous(), self.from_w.T.contiguous()
         self.form = forcing_form
         self.floor = DEFAULT_AMPLITUDE_FLOOR if floor is None else floor
 
@@ -351,22 +360,23 @@ class LinearDMP:
         if amplitude is not None:  # the floored entries are constants: no gradient
             self._unfloored = (y[:, :, -1] - y[:, :, 0]).abs() >= self.floor
         w_eff = w if amplitude is None else w * amplitude[..., None]
-        w_t = w_eff.transpose(-1, -2)
-        rollout = self.ops["from_y"] @ y + self.ops["from_w"] @ w_t
-        residual = self.ops["targets"] @ y - self.ops["design"] @ w_t
-        return rollout, residual
+        self._shape = m, n, t, k = y.shape
+        columns = y.permute(2, 0, 1, 3).reshape(t, -1)
+        weights = w_eff.permute(3, 0, 1, 2).reshape(w.shape[-1], -1)
+        out = torch.addmm(self.from_y @ columns, self.from_w, weights).reshape(2, t, m, n, k)
+        out = out.permute(0, 2, 3, 1, 4)
+        return out[0], out[1]
 
     def backward(self, grad_rollout: Tensor, grad_residual: Tensor) -> tuple[Tensor, Tensor]:
         """(∂/∂y, ∂/∂w) from ∂/∂ỹ and ∂/∂(f_t − f_s)."""
-        ops = self.ops
-        grad_y = ops["from_y"].T @ grad_rollout + ops["targets"].T @ grad_residual
-        grad_w = (ops["from_w"].T @ grad_rollout - ops["design"].T @ grad_residual).transpose(
-            -1, -2
-        )
+        m, n, t, k = self._shape
+        grads = torch.stack([grad_rollout, grad_residual]).permute(0, 3, 1, 2, 4).reshape(2 * t, -1)
+        grad_y = (self.from_y_t @ grads).reshape(t, m, n, k).permute(1, 2, 0, 3)
+        grad_w = (self.from_w_t @ grads).reshape(-1, m, n, k).permute(1, 2, 3, 0)
         if self._amplitude is not None:
-            grad_amplitude = (grad_w * self._w).sum(-1)
-            grad_amplitude = grad_amplitude * self._unfloored
+            grad_amplitude = (grad_w * self._w).sum(-1) * self._unfloored
             grad_w = grad_w * self._amplitude[..., None]
+            grad_y = grad_y.contiguous()
             grad_y[:, :, -1] += grad_amplitude
             grad_y[:, :, 0] -= grad_amplitude
         return grad_y, grad_w
@@ -561,13 +571,21 @@ def optimise(
     eval mode.
     """
     order = list(params)
-    opt = StackedOptimizer(optimizer, [params[name] for name in order], lr, epochs)
+    # One flat buffer with every parameter a view into it: the update is a handful of
+    # operations on one tensor instead of as many on each of a dozen small ones.
+    flat = torch.cat([params[name].reshape(-1) for name in order])
+    offset = 0
+    for name in order:
+        size = params[name].numel()
+        params[name] = flat[offset : offset + size].view(params[name].shape)
+        offset += size
+    opt = StackedOptimizer(optimizer, [flat], lr, epochs)
     rows = torch.zeros(epochs, len(names), len(models), dtype=torch.float64)
     with torch.no_grad():
         for epoch in range(epochs):
             total, count = 0.0, 0
             for terms, grads, size in updates():
-                opt.step([grads[name] for name in order])
+                opt.step([torch.cat([grads[name].reshape(-1) for name in order])])
                 total = total + terms * size
                 count += size
             opt.end_epoch(epoch)
