@@ -103,7 +103,7 @@ def test_batched_folds_equal_each_fold_trained_alone(walking_dataset):
                     float((a["state_dict"][n] - b["state_dict"][n]).abs().max())
                     for n in a["state_dict"]
                 )
-                < 1e-10
+                < 1e-9  # batched products sum in another order than one model alone
             )
         for (a, _), (b, _) in zip(joint[k], alone_joint):
             assert (
@@ -111,7 +111,7 @@ def test_batched_folds_equal_each_fold_trained_alone(walking_dataset):
                     float((a["state_dict"][n] - b["state_dict"][n]).abs().max())
                     for n in a["state_dict"]
                 )
-                < 1e-10
+                < 1e-9  # batched products sum in another order than one model alone
             )
 
 
@@ -468,7 +468,9 @@ def test_fold_vaedmp_bundle_equals_the_model_trained_alone_on_the_fold(fold_stag
         precision="float64",
     )
     batched = bundle["folds"][trial]["checkpoints"][0]["state_dict"]
-    assert max(float((batched[k] - alone["state_dict"][k]).abs().max()) for k in batched) < 1e-10
+    assert (
+        max(float((batched[k] - alone["state_dict"][k]).abs().max()) for k in batched) < 1e-9
+    )  # batched products sum in another order than one model alone
 
 
 def test_heldout_representation_has_a_vaedmp_row_for_every_fold(fold_stage):

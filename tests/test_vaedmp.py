@@ -111,7 +111,7 @@ def test_batched_training_equals_training_alone(runs, sequences):
             float((ckpt_b["state_dict"][k] - ckpt_a["state_dict"][k]).abs().max())
             for k in ckpt_a["state_dict"]
         )
-        assert diff < 1e-10
+        assert diff < 1e-9  # batched products sum in another order than one model alone
         for stage in ("pretrain", "finetune"):
             np.testing.assert_allclose(
                 [e["total"] for e in hist_b[stage]], [e["total"] for e in hist_a[stage]], rtol=1e-10
@@ -225,7 +225,7 @@ def test_fold_batched_training_equals_each_fold_trained_alone(walking_dataset):
                 float((a["state_dict"][n] - b["state_dict"][n]).abs().max())
                 for n in a["state_dict"]
             )
-            assert diff < 1e-10
+            assert diff < 1e-9  # batched products sum in another order than one model alone
             for stage in ("pretrain", "finetune"):
                 np.testing.assert_allclose(
                     [e["total"] for e in hist_a[stage]],

@@ -194,6 +194,15 @@ class History:
         )
 
 
+def _progress(iterable, desc: str):
+    """A progress bar on stderr (tqdm, at most one line every 5 s) where tqdm is installed."""
+    try:
+        from tqdm import tqdm
+    except ImportError:  # tqdm is in environment.txt; keep training usable without it
+        return iterable
+    return tqdm(iterable, desc=desc, mininterval=5.0, leave=False)
+
+
 def reported(epoch: int, epochs: int) -> bool:
     """Whether ``epoch`` gets a progress line (the first, every LOG_EVERY-th, the last)."""
     return epoch == 0 or epoch == epochs - 1 or (epoch + 1) % LOG_EVERY == 0
@@ -560,6 +569,7 @@ def optimise(
     epochs: int,
     lr: float,
     optimizer: str = "adam",
+    desc: str = "train",
     on_epoch: Callable[[int, int, dict], None] | None = None,
 ) -> list[History]:
     """Train M stacked models (:func:`stack_parameters` of ``models``): each epoch runs
@@ -582,7 +592,7 @@ def optimise(
     opt = StackedOptimizer(optimizer, [flat], lr, epochs)
     rows = torch.zeros(epochs, len(names), len(models), dtype=torch.float64)
     with torch.no_grad():
-        for epoch in range(epochs):
+        for epoch in _progress(range(epochs), desc):
             total, count = 0.0, 0
             for terms, grads, size in updates():
                 opt.step([torch.cat([grads[name].reshape(-1) for name in order])])

@@ -99,6 +99,7 @@ def pretrain_autoencoders(
         epochs=epochs,
         lr=lr,
         optimizer=optimizer,
+        desc="pretrain",
         on_epoch=on_epoch,
     )
 
@@ -151,6 +152,7 @@ def finetune_aedmps(
         epochs=epochs,
         lr=lr,
         optimizer=optimizer,
+        desc="finetune",
         on_epoch=on_epoch,
     )
 

@@ -275,6 +275,7 @@ def pretrain_vaes(
         epochs=epochs,
         lr=lr,
         optimizer=optimizer,
+        desc="vae pretrain",
         on_epoch=on_epoch,
     )
 
@@ -315,6 +316,7 @@ def finetune_vaedmps(
         epochs=epochs,
         lr=lr,
         optimizer=optimizer,
+        desc="vaedmp finetune",
         on_epoch=on_epoch,
     )
 
