@@ -71,6 +71,7 @@ def test_every_trial_parses_with_sources_frame_count(reference_mirror: Path, ske
         assert np.isfinite(motion.frames).all()
 
 
+@pytest.mark.reference_mirror  # every case runs on the mirror; a fetched copy has some
 @pytest.mark.parametrize("trial", ["35/35_01", "49/49_06", "143/143_23"])  # CRLF, LF, LF
 def test_values_match_a_naive_reader(mirror: Path, skeletons, trial: str) -> None:
     path = mirror / f"subjects/{trial}.amc"

@@ -24,6 +24,7 @@ def asf35_text(mirror: Path) -> str:
     return (mirror / "subjects/35/35.asf").read_bytes().decode("ascii")
 
 
+@pytest.mark.reference_mirror  # every subject's skeleton is on the mirror, not in a fetched copy
 @pytest.mark.parametrize("subject", SUBJECTS)
 def test_every_cmu_skeleton_parses(mirror: Path, subject: str) -> None:
     path = mirror / f"subjects/{subject}/{subject}.asf"
