@@ -274,3 +274,15 @@ def test_non_integrated_equals_decoded_latent_dmp(ae_ckpt, x3):
     # the rollout is a DMP of the latent, not the latent itself, and decoding is not the identity
     assert (out["latent_rollout"] - y).abs().max() > 1e-6
     assert ((out["reconstruction"] - x3) ** 2).mean() < ((x3 - x3.mean()) ** 2).mean()
+
+
+def test_the_latent_dmp_base_needs_a_latent_and_a_loss():
+    from aedmp.models.autoencoder import TiedDenoisingAutoencoder
+    from aedmp.models.dmp_layer import LatentDMPModel
+
+    class NoLoss(LatentDMPModel):
+        def latent_mean(self, x):
+            return x
+
+    with pytest.raises(TypeError, match="loss_terms_of"):
+        NoLoss("net", TiedDenoisingAutoencoder(), 2, LatentDMPLayer(70), 0.0)

@@ -8,6 +8,8 @@ per-demonstration quantities — forcing weights w (B, k, K), start y(0), initia
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+
 import torch
 from torch import nn
 
@@ -142,7 +144,7 @@ class LatentDMPLayer(nn.Module):
         return {k: v.to(dtype=dtype, device=self.design.device) for k, v in operators.items()}
 
 
-class LatentDMPModel(nn.Module):
+class LatentDMPModel(nn.Module, ABC):
     """Base of every latent-DMP model (AE-DMP, its λ = 0 ablation, the sparse AE-DMP, VAE-DMP):
     an encoder/decoder network held under ``network_name``, a DMP layer, and one forcing-
     weight set w_i (k, K) per training demonstration ("one w for one demonstration").
@@ -166,9 +168,9 @@ class LatentDMPModel(nn.Module):
         self.lambda_forcing = float(lambda_forcing)
         self.forcing_weights = nn.Parameter(torch.zeros(n_demos, network.latent_dim, dmp.n_kernels))
 
+    @abstractmethod
     def latent_mean(self, x: torch.Tensor) -> torch.Tensor:
         """The deterministic latent trajectories (B, T, k) of x (B, T, d)."""
-        raise NotImplementedError
 
     @torch.no_grad()
     def init_forcing_weights(self, x: torch.Tensor) -> None:
@@ -189,5 +191,6 @@ class LatentDMPModel(nn.Module):
         ``noise``: the model's random draw (a generator, or the VAE's ε)."""
         return self.loss_terms_of(x, self(x, demo_index, *noise))
 
+    @abstractmethod
     def loss_terms_of(self, x: torch.Tensor, outputs: tuple) -> dict:
-        raise NotImplementedError
+        """Each loss term of ``outputs`` = ``self(x, …)``, as a per-demonstration mean."""
