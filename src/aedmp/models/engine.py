@@ -394,8 +394,9 @@ class LinearDMP:
 # ---------------------------------------------------------------- the stages
 
 
-def _kl(mu: Tensor, logvar: Tensor) -> Tensor:
-    return 0.5 * (mu * mu + logvar.exp() - 1.0 - logvar)
+def kl_to_standard_normal(mu: Tensor, logvar: Tensor) -> Tensor:
+    """KL(N(μ, diag σ²) ‖ N(0, I)) per element: ½ (μ² + σ² − 1 − log σ²)."""
+    return 0.5 * (mu**2 + logvar.exp() - 1.0 - logvar)
 
 
 def noise(generators: Sequence[torch.Generator], shape, device, dtype=torch.float64) -> Tensor:
@@ -501,7 +502,7 @@ def vae_updates(params, frames: Tensor, *, beta: float, generators):
         z = net.decode(mu + sigma * eps)
         error = z - x
         reconstruction = (error * error).sum(dim=(1, 2)) / n
-        kl = _kl(mu, logvar).sum(dim=(1, 2)) / n
+        kl = kl_to_standard_normal(mu, logvar).sum(dim=(1, 2)) / n
         grads: dict[str, Tensor] = {}
         grad_latent = net.backward_decode(error * (2.0 / n), grads)
         grad_mu = grad_latent + (beta / n) * mu
@@ -537,7 +538,7 @@ def vaedmp_updates(
         z = net.decode(rollout.reshape(mu.shape) + sigma * eps)
         error = z - x
         reconstruction = (error * error).sum(dim=(1, 2)) / n_demos
-        kl = _kl(mu, logvar).sum(dim=(1, 2)) / n_demos
+        kl = kl_to_standard_normal(mu, logvar).sum(dim=(1, 2)) / n_demos
         forcing = (residual * residual).sum(dim=(1, 2, 3)) / n_demos
         total = reconstruction + betas * kl + lambdas * forcing
         grads: dict[str, Tensor] = {}

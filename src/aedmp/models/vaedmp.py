@@ -78,6 +78,7 @@ from aedmp.models.engine import (
     History,
     equal_shapes,
     generator,
+    kl_to_standard_normal,
     resolve_device,
     seed_everything,
 )
@@ -87,11 +88,6 @@ log = logging.getLogger(__name__)
 
 #: Initial bias of the log-variance head (σ ≈ 0.007 at the start of training).
 LOGVAR_INIT = -10.0
-
-
-def kl_to_standard_normal(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
-    """KL(N(μ, diag σ²) ‖ N(0, I)) per element: ½ (μ² + σ² − 1 − log σ²)."""
-    return 0.5 * (mu**2 + logvar.exp() - 1.0 - logvar)
 
 
 def reparameterise(
