@@ -84,7 +84,7 @@ protocol_study:
 # model hyper-parameters as Table I; nothing here was tuned on a held-out trial.
 generalisation:
   movements: [walking, kicking]  # leave-one-trial-out over every trial the data has
-  # batched = every fold of a movement trained as one vmapped job (fast); per_fold = one job
+  # batched = every fold of a movement trained as one batched job (the engine stacks them; fast); per_fold = one job
   # per fold through the training rules (every training seed; for a cluster)
   fold_training: batched
   # Fold models are trained with the first n of training.seeds: the spread reported is over
