@@ -85,7 +85,9 @@ def walking_dataset(mirror):
         for p in sorted(folder.glob("35_*.amc"))
         if int(p.stem[3:]) <= 16
     ]
-    return build_dataset("walking", trials, SegmentationSettings(), variance_threshold=1e-10)
+    return build_dataset(
+        "walking", trials, SegmentationSettings(window_frames=140), variance_threshold=1e-10
+    )
 
 
 @dataclass(frozen=True)

@@ -12,14 +12,8 @@ import pytest
 import torch
 
 from aedmp.models.autoencoder import TiedDenoisingAutoencoder, reconstruction_loss
-from aedmp.models.training import (
-    CheckpointError,
-    autoencoder_from_checkpoint,
-    load_checkpoint,
-    resolve_device,
-    save_checkpoint,
-    train_autoencoder_run,
-)
+from aedmp.models.model_file import ModelFileError, load_model_file, save_model_file
+from aedmp.models.training import autoencoder_from_checkpoint, resolve_device, train_autoencoder_run
 from aedmp.settings import AutoencoderSettings, PretrainSettings
 
 HIDDEN = (36, 20, 5)
@@ -277,8 +271,8 @@ def test_checkpoint_round_trip(tmp_path):
     x = frames(2 * 70).reshape(2, 70, 50).numpy()
     ckpt, _ = tiny_run(x, seed=0, epochs=2)
     path = tmp_path / "sub" / "ae.pt"
-    save_checkpoint(path, ckpt)
-    loaded = load_checkpoint(path)
+    save_model_file(path, ckpt)
+    loaded = load_model_file(path)
     assert (
         loaded["init"] == ckpt["init"] and loaded["seed"] == 0 and loaded["kind"] == "autoencoder"
     )
@@ -297,10 +291,10 @@ class _NotATensor:
 def test_load_checkpoint_is_weights_only(tmp_path):
     path = tmp_path / "evil.pt"
     torch.save({"obj": _NotATensor()}, path)
-    with pytest.raises(CheckpointError) as err:
-        load_checkpoint(path)
+    with pytest.raises(ModelFileError) as err:
+        load_model_file(path)
     assert str(err.value) == (
-        f"{path}: not an aedmp checkpoint (it holds objects other than tensors and plain values)"
+        f"{path}: not an aedmp model file (it holds objects other than tensors and plain values)"
     )
 
 
@@ -313,15 +307,15 @@ def test_interrupted_save_leaves_no_file(tmp_path, monkeypatch):
 
     monkeypatch.setattr(torch, "save", broken_save)
     with pytest.raises(KeyboardInterrupt):
-        save_checkpoint(path, {"a": torch.zeros(3)})
+        save_model_file(path, {"a": torch.zeros(3)})
     assert not path.exists()
     assert list(tmp_path.iterdir()) == []  # the temporary is removed too
     # an existing checkpoint survives an interrupted overwrite unchanged
     monkeypatch.undo()
-    save_checkpoint(path, {"a": torch.ones(3)})
+    save_model_file(path, {"a": torch.ones(3)})
     monkeypatch.setattr(torch, "save", broken_save)
     with pytest.raises(KeyboardInterrupt):
-        save_checkpoint(path, {"a": torch.zeros(3)})
+        save_model_file(path, {"a": torch.zeros(3)})
     monkeypatch.undo()
     assert torch.equal(torch.load(path, weights_only=True)["a"], torch.ones(3))
     assert list(tmp_path.iterdir()) == [path]

@@ -268,34 +268,37 @@ def walk35(mirror: Path):
 
 
 def test_amc_export_round_trips(walk35, tmp_path):
+    from aedmp.data.amc import Motion, amc_text
+
     skeleton, motion = walk35
     frames_rad = motion.radians()[:40]
     frames_rad[:, 10] += np.linspace(0, 3.0, 40)  # unwrapped angles beyond ±180° stay numbers
     path = tmp_path / "out.amc"
-    amc_export.write_amc(path, frames_rad, motion.channels, skeleton, comments=["test"])
+    amc_export.write_frames_amc(path, frames_rad, motion.channels, skeleton, comments=["test"])
     back = parse_amc(path, skeleton)
     assert back.channels == motion.channels and back.angle_unit == "deg"
-    np.testing.assert_allclose(
-        back.frames, amc_export.to_amc_units(frames_rad, motion.channels), atol=1e-4, rtol=0
+    degrees = frames_rad.copy()
+    degrees[:, 3:] = np.rad2deg(degrees[:, 3:])
+    np.testing.assert_allclose(back.frames, degrees, atol=1e-6, rtol=0)  # 6 decimals
+    np.testing.assert_allclose(back.frames[:, :3], motion.frames[:40, :3], atol=1e-6, rtol=0)
+    # the one writer: the original file's values, written again, read back bit for bit
+    again = parse_amc_text(amc_text(motion, skeleton), skeleton)
+    np.testing.assert_array_equal(again.frames, motion.frames)
+    radians = Motion(motion.radians(), motion.channels, "rad")
+    np.testing.assert_array_equal(
+        parse_amc_text(amc_text(radians, skeleton), skeleton).frames, radians.frames
     )
-    np.testing.assert_allclose(
-        back.frames[:, :3], motion.frames[:40, :3], atol=1e-4, rtol=0
-    )  # root translation
-    # the original file's values, written again, read back the same
-    again = parse_amc_text(amc_export.amc_text(motion.frames, motion.channels, skeleton), skeleton)
-    np.testing.assert_allclose(again.frames, motion.frames, atol=1e-4, rtol=0)
-    with pytest.raises(ValueError):
-        amc_export.amc_text(motion.frames[:, :-1], motion.channels[:-1], skeleton)
+    with pytest.raises(ValueError, match="not a permutation of root and the bones"):
+        amc_text(Motion(motion.frames[:, :-1], motion.channels[:-1], "deg"), skeleton)
+    with pytest.raises(ValueError, match="do not match"):
+        amc_export.write_frames_amc(path, frames_rad[:, :-1], motion.channels, skeleton)
 
 
 def test_cli_export_amc(walk35, mirror, tmp_path):
     from aedmp.cli import main
     from aedmp.data.preprocess import SegmentationSettings, build_dataset, save_dataset
-    from aedmp.models.training import (
-        autoencoder_from_checkpoint,
-        save_checkpoint,
-        train_autoencoder_run,
-    )
+    from aedmp.models.model_file import save_model_file
+    from aedmp.models.training import autoencoder_from_checkpoint, train_autoencoder_run
 
     skeleton, _ = walk35
     asf = mirror / "subjects/35/35.asf"
@@ -312,7 +315,7 @@ def test_cli_export_amc(walk35, mirror, tmp_path):
         PretrainSettings(epochs=3, lr=1e-2, batch=64, device="cpu"),
         seed=0,
     )
-    save_checkpoint(tmp_path / "ae.pt", ckpt)
+    save_model_file(tmp_path / "ae.pt", ckpt)
     out = tmp_path / "gen.amc"
     args = [
         "export-amc",

@@ -434,7 +434,7 @@ def test_goal_change_on_a_real_punch_shifts_the_two_largest_variance_units(mirro
     ds = build_dataset(
         "punching",
         [("143_23", folder / "143.asf", folder / "143_23.amc")],
-        SegmentationSettings(),
+        SegmentationSettings(window_frames=140),
         variance_threshold=1e-10,
     )
     model = model_on(ds.sequences, 5)

@@ -492,7 +492,7 @@ def test_heldout_representation_has_a_vaedmp_row_for_every_fold(fold_stage):
 
 
 def test_heldout_vaedmp_is_refused_when_not_trained_on_the_fold(fold_stage, saved_walking):
-    from aedmp.models.training import save_checkpoint
+    from aedmp.models.model_file import save_model_file
     from aedmp.steps.generalisation import _fold_vaedmps, _folds, load_bundle
 
     bundle = load_bundle(fold_stage["out"] / "vaedmp_folds.pt")
@@ -502,7 +502,7 @@ def test_heldout_vaedmp_is_refused_when_not_trained_on_the_fold(fold_stage, save
         bundle["folds"][first],
     )
     swapped = fold_stage["out"] / "swapped.pt"
-    save_checkpoint(swapped, bundle)
+    save_model_file(swapped, bundle)
     job = _step_job({"vaedmp_bundle": str(swapped)}, [], {})
     with pytest.raises(ValueError, match=f"fold {first}: VAE-DMP not trained"):
         _fold_vaedmps(job, _folds(fold_stage["folds"]), [0])
@@ -511,14 +511,14 @@ def test_heldout_vaedmp_is_refused_when_not_trained_on_the_fold(fold_stage, save
 def test_per_fold_vaedmp_checkpoints_give_the_same_fold_models_as_the_bundle(fold_stage):
     # generalisation.fold_training: per_fold reads train_vaedmp's checkpoints of every fold
     # trainset (fold-major, seed-minor) instead of the bundle
-    from aedmp.models.training import save_checkpoint
+    from aedmp.models.model_file import save_model_file
     from aedmp.steps.generalisation import _fold_vaedmps, _folds, load_bundle
 
     bundle = load_bundle(fold_stage["out"] / "vaedmp_folds.pt")
     files = []
     for trial in fold_stage["trials"]:
         path = fold_stage["out"] / f"loo{trial}_vaedmp_seed0.pt"
-        save_checkpoint(path, bundle["folds"][trial]["checkpoints"][0])
+        save_model_file(path, bundle["folds"][trial]["checkpoints"][0])
         files.append(str(path))
     folds = _folds(fold_stage["folds"])
     from_files = _fold_vaedmps(_step_job({"vaedmp_models": files}, [], {}), folds, [0])

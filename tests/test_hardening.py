@@ -369,7 +369,7 @@ def test_mode_follows_the_umask_without_changing_it(
 
 
 def test_data_is_fsynced_before_the_rename(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from aedmp.models.training import save_checkpoint
+    from aedmp.models.model_file import save_model_file
 
     target = tmp_path / "model.pt"
     synced: list[tuple[str, bool]] = []
@@ -380,7 +380,7 @@ def test_data_is_fsynced_before_the_rename(tmp_path: Path, monkeypatch: pytest.M
         real_fsync(fd)
 
     monkeypatch.setattr(os, "fsync", recording_fsync)
-    save_checkpoint(target, {"kind": "autoencoder"})
+    save_model_file(target, {"kind": "autoencoder"})
     path, target_existed = synced[0]
     assert path.endswith(".tmp") and Path(path).parent == tmp_path and not target_existed
 
@@ -480,7 +480,8 @@ def test_cross_reference_error_stops_the_workflow_before_any_job(
 def model_and_data(tmp_path_factory: pytest.TempPathFactory, mirror: Path) -> dict[str, Path]:
     """A tiny real dataset (two walking trials) and an autoencoder trained on it."""
     from aedmp.data.preprocess import SegmentationSettings, build_dataset, save_dataset
-    from aedmp.models.training import save_checkpoint, train_autoencoder_run
+    from aedmp.models.model_file import save_model_file
+    from aedmp.models.training import train_autoencoder_run
     from aedmp.settings import AutoencoderSettings, PretrainSettings
 
     folder = tmp_path_factory.mktemp("model")
@@ -498,7 +499,7 @@ def model_and_data(tmp_path_factory: pytest.TempPathFactory, mirror: Path) -> di
         PretrainSettings(epochs=2, lr=1e-2, batch=64, device="cpu"),
         seed=0,
     )
-    save_checkpoint(folder / "ae.pt", checkpoint)
+    save_model_file(folder / "ae.pt", checkpoint)
     return {"model": folder / "ae.pt", "data": folder / "d.npz", "asf": asf}
 
 
@@ -538,7 +539,7 @@ def _bad_checkpoint(kind: str, folder: Path, good: Path) -> tuple[Path, str]:
         (folder / "victim").write_text("x")
         with open(path, "wb") as handle:
             pickle.dump(_RemovesAFile(folder / "victim"), handle)
-        return path, "objects other than tensors and plain values"
+        return path, "not a PyTorch file"  # a bare pickle is refused before it is read
     if kind == "tensor":
         torch.save(torch.zeros(3), path)
         return path, "it holds a Tensor, not a dict"
@@ -546,7 +547,7 @@ def _bad_checkpoint(kind: str, folder: Path, good: Path) -> tuple[Path, str]:
     if kind == "unknown_kind":
         checkpoint["kind"] = "vae"
         torch.save(checkpoint, path)
-        return path, "kind 'vae' is neither"
+        return path, "kind 'vae', expected 'autoencoder' or 'aedmp' or 'vaedmp'"
     if kind == "no_init":
         del checkpoint["init"]
         torch.save(checkpoint, path)
@@ -566,7 +567,7 @@ def test_bad_checkpoint_is_one_line_exit_2(
     out = tmp_path / "out.amc"
     assert main(_export(model_and_data, out, model=path)) == 2
     error = capsys.readouterr().err
-    assert error.startswith(f"aedmp export-amc: error: {path}: not an aedmp checkpoint (")
+    assert error.startswith(f"aedmp export-amc: error: {path}: not an aedmp model file (")
     assert reason in error and error.count("\n") == 1
     assert "weights_only" not in error and "Traceback" not in error
     assert not out.exists()

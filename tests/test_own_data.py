@@ -90,11 +90,13 @@ def info(model_file) -> dict:
 
 def test_model_file_is_plain_data_and_describes_itself(model_file, info, capsys) -> None:
     state = torch.load(model_file, weights_only=True)  # tensors and plain values only
-    assert state["format"] == "aedmp-model" and state["format_version"] == 1
+    assert state["format"] == "aedmp-model" and state["format_version"] == 2
+    assert state["kind"] == "aedmp" and state["denoising_autoencoder"]["kind"] == "autoencoder"
     assert [t["trial"] for t in info["training_trials"]] == list(TRAIN)
     # 358, 406, 427, 433 frames: one, one, two, two non-overlapping 210-frame windows
     assert [t["windows"] for t in info["training_trials"]] == [1, 1, 2, 2]
-    assert info["n_sequences"] == 6 and state["train_sequences"].shape == (6, 70, 50)
+    assert info["n_sequences"] == 6
+    assert state["dataset"]["arrays"]["sequences"].shape == (6, 70, 50)
     assert len(info["channels"]) == 50
     assert info["dropped_channels"]["root"] == [
         f"root.{d}" for d in ("tx", "ty", "tz", "rx", "ry", "rz")
@@ -104,10 +106,12 @@ def test_model_file_is_plain_data_and_describes_itself(model_file, info, capsys)
     )
     assert info["skeleton"]["file"] == "35.asf" and "asf_text" not in info["skeleton"]
     assert info["software"]["torch"] == str(torch.__version__)
-    assert info["settings"]["pretrain"]["epochs"] == 150
+    assert info["training"]["pretrain"]["settings"]["pretrain"]["epochs"] == 150
+    assert info["training"]["finetune"]["settings"]["finetune"]["epochs"] == 30
     assert main(["info", str(model_file)]) == 0
     text = capsys.readouterr().out
-    assert "format version 1" in text and "35_03 (427 frames, 2 windows)" in text
+    assert "format version 2" in text and "35_03 (427 frames, 2 windows)" in text
+    assert "pretrain: seed 0, 150 epochs" in text and "finetune: seed 0, 30 epochs" in text
 
 
 def test_impute_right_leg_beats_the_channel_mean(
@@ -235,21 +239,21 @@ def test_bad_inputs_exit_2_with_one_line(tmp_path, mirror, skeleton, truth, mode
     given = _subject(mirror) / f"{TEST}.amc"
     state = torch.load(model_file, weights_only=True)
     checkpoint = tmp_path / "autoencoder.pt"
-    torch.save(state["autoencoder"], checkpoint)  # a workflow checkpoint of kind 'autoencoder'
+    torch.save(state["denoising_autoencoder"], checkpoint)  # a model file of kind 'autoencoder'
     truncated = tmp_path / "truncated.aedmp"
     truncated.write_bytes(model_file.read_bytes()[: model_file.stat().st_size // 2])
     newer = tmp_path / "newer.aedmp"
-    torch.save({**state, "format_version": 2}, newer)
+    torch.save({**state, "format_version": 3}, newer)
     asf, other_amc = _other_skeleton(tmp_path, mirror, truth)
     short = _write(tmp_path / "short.amc", truth.frames[:100], truth.channels)
     out = tmp_path / "out.amc"
     cases = {
         "checkpoint": (
             ["reconstruct", given, "--model", checkpoint],
-            "workflow 'autoencoder' checkpoint",
+            "kind 'autoencoder', expected 'aedmp'",
         ),
         "truncated": (["reconstruct", given, "--model", truncated], "damaged or truncated"),
-        "version": (["reconstruct", given, "--model", newer], "format version 2"),
+        "version": (["reconstruct", given, "--model", newer], "format version 3"),
         "skeleton": (
             ["impute", other_amc, "--asf", asf, "--model", model_file, "--missing", "rtibia"],
             "lacks 2 of the model's 50 channels: rfemur.ry, rfemur.rz",
@@ -296,3 +300,79 @@ def test_import_aedmp_stays_cheap() -> None:
         check=True,
     )
     assert result.stdout.split() == ["False", "False"]
+
+
+def test_a_fitted_model_samples_and_exports_amc(tmp_path, mirror, skeleton, model_file) -> None:
+    """`aedmp fit`'s file is the workflow's format: `sample` and `export-amc` take it with
+    neither --data nor --asf (the training data and skeleton travel with it)."""
+    import aedmp
+
+    model = aedmp.load_model(model_file)
+    status, err = _run(["sample", "--model", model_file, "-n", 3, "-o", tmp_path / "s"])
+    assert status == 0, err
+    samples = [parse_amc(tmp_path / "s" / f"vaedmp_sample_{k}.amc", skeleton) for k in range(3)]
+    modelled = [samples[0].channels.index(c) for c in model.channels_]
+    angles = np.stack([m.radians()[:, modelled] for m in samples])  # (3, 70, 50)
+    assert angles.shape == (3, 70, 50) and np.isfinite(angles).all()
+    assert not np.allclose(angles[0], angles[1])  # three draws, not one movement
+    # The draws move like the training windows: within their range, well beyond a still pose.
+    train = model.train_sequences_ * model.scale_ + model.offset_
+    lo, hi = train.min(axis=(0, 1)), train.max(axis=(0, 1))
+    span = hi - lo
+    assert ((angles > lo - span) & (angles < hi + span)).mean() > 0.95
+    assert angles.std(axis=1).mean() > 0.2 * train.std(axis=1).mean()
+
+    out = tmp_path / "export.amc"
+    status, err = _run(["export-amc", "--model", model_file, "--trial", "35_03", "-o", out])
+    assert status == 0, err
+    exported = parse_amc(out, skeleton)
+    dataset_index = model.info_["training_trials"][:2]  # 35_01, 35_02: one window each
+    assert [t["windows"] for t in dataset_index] == [1, 1]
+    window = model.train_sequences_[2] * model.scale_ + model.offset_  # 35_03's first
+    got = exported.radians()[:, modelled]
+    assert got.shape == window.shape
+    error = np.sqrt(np.mean((got - window) ** 2))
+    mean_error = np.sqrt(np.mean((window - window.mean(axis=0)) ** 2))
+    assert error < 0.5 * mean_error, (error, mean_error)
+
+
+def _bad_model_files(tmp_path: Path, model_file: Path) -> dict[str, tuple[Path, str]]:
+    data = model_file.read_bytes()
+    corrupt = bytearray(data)
+    corrupt[len(data) // 3 : len(data) // 3 + 4096] = bytes(4096)
+    paths = {
+        name: tmp_path / f"{name}.pt" for name in ("corrupt", "truncated", "foreign", "future")
+    }
+    paths["corrupt"].write_bytes(bytes(corrupt))
+    paths["truncated"].write_bytes(data[: len(data) - 1000])
+    torch.save({"weights": torch.zeros(3)}, paths["foreign"])
+    state = torch.load(model_file, weights_only=True)
+    torch.save({**state, "format_version": 3}, paths["future"])
+    return {
+        "corrupt": (paths["corrupt"], "damaged or truncated"),
+        "truncated": (paths["truncated"], "damaged or truncated"),
+        "foreign": (paths["foreign"], "no 'format': 'aedmp-model' entry"),
+        "future": (paths["future"], "format version 3; this aedmp"),
+    }
+
+
+def test_a_bad_model_file_is_one_line_and_exit_2_for_every_command(
+    tmp_path, mirror, model_file
+) -> None:
+    given = _subject(mirror) / f"{TEST}.amc"
+    out = tmp_path / "out.amc"
+    commands = {
+        "reconstruct": lambda m: ["reconstruct", given, "--model", m, "-o", out],
+        "impute": lambda m: ["impute", given, "--model", m, "--missing", "rtibia", "-o", out],
+        "goal": lambda m: ["goal", given, "--model", m, "--goal-from", given, "-o", out],
+        "sample": lambda m: ["sample", "--model", m, "-o", tmp_path / "samples"],
+        "export-amc": lambda m: ["export-amc", "--model", m, "--trial", "35_01", "-o", out],
+        "info": lambda m: ["info", m],
+    }
+    for case, (path, reason) in _bad_model_files(tmp_path, model_file).items():
+        for command, args in commands.items():
+            status, err = _run(args(path))
+            assert status == 2, (case, command, err)
+            assert err.startswith(f"aedmp {command}: error: {path}: "), (case, command, err)
+            assert reason in err and err.count("\n") == 1, (case, command, err)
+            assert not out.exists() and not (tmp_path / "samples").exists(), (case, command)

@@ -111,7 +111,7 @@ def test_build_save_load_dataset_round_trip(mirror, tmp_path):
     ds = build_dataset(
         "kick",
         triples,
-        SegmentationSettings(),
+        SegmentationSettings(window_frames=140),
         1e-10,
         skipped=[{"trial": "74_99", "reason": "test"}],
     )
@@ -126,4 +126,4 @@ def test_build_save_load_dataset_round_trip(mirror, tmp_path):
         and back.meta["frames_before"]["74_03"] == 396
     )
     with pytest.raises(ValueError, match="no trial available"):
-        build_dataset("empty", [], SegmentationSettings(), 1e-10)
+        build_dataset("empty", [], SegmentationSettings(window_frames=140), 1e-10)

@@ -22,7 +22,8 @@ from aedmp.settings import (
     VAEDMPSettings,
 )
 
-SCHEMA = Path(__file__).resolve().parents[1] / "workflow" / "schemas" / "config.schema.yaml"
+ROOT = Path(__file__).resolve().parents[1]
+SCHEMA = ROOT / "workflow" / "schemas" / "config.schema.yaml"
 
 
 def schema_defaults(section: str) -> dict:
@@ -111,3 +112,47 @@ def test_bad_dmp_settings_are_named():
         DMPSettings(forcing="sideways")
     with pytest.raises(ValueError, match="n_kernels"):
         DMPSettings(n_kernels=1)
+
+
+def test_every_default_has_one_source_the_api_schema_and_config_agree():
+    """The API's defaults are the settings objects', which are the schema's, which are what
+    config/config.yaml sets at top level."""
+    from aedmp import api
+    from aedmp.data.preprocess import SegmentationSettings
+    from aedmp.settings import (
+        DEFAULT_GAP_FILL_METHOD,
+        DEFAULT_IMPUTATION_STEPS,
+        DEFAULT_OBSERVED_FRAMES,
+        PreprocessSettings,
+    )
+
+    preprocess = PreprocessSettings()
+    assert preprocess.as_dict() == schema_defaults("preprocess")
+    segmentation = SegmentationSettings()
+    for name in ("frames", "segmentation", "window_frames", "start_frame", "segments_per_trial"):
+        assert getattr(segmentation, name) == getattr(preprocess, name), name
+    for name in ("frames", "window_frames", "variance_threshold"):
+        assert signature_default(api.AEDMPModel, name) == getattr(preprocess, name), name
+    assert signature_default(api.AEDMPModel, "latent") == AutoencoderSettings().hidden[-1]
+    assert signature_default(api.AEDMPModel, "pretrain_epochs") == PretrainSettings().epochs
+    assert signature_default(api.AEDMPModel, "finetune_epochs") == FinetuneSettings().epochs
+    assert signature_default(api.AEDMPModel.impute, "steps") == DEFAULT_IMPUTATION_STEPS
+    assert schema_defaults("imputation")["steps"] == DEFAULT_IMPUTATION_STEPS
+    experiments = schema_defaults("experiments")
+    assert experiments["missing_section_observed"] == DEFAULT_OBSERVED_FRAMES
+    assert experiments["missing_section_method"] == DEFAULT_GAP_FILL_METHOD
+
+    config = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
+    sections = {
+        "preprocess": preprocess.as_dict(),
+        "dmp": DMPSettings().as_dict(),
+        "autoencoder": AutoencoderSettings().as_dict(),
+        "imputation": schema_defaults("imputation"),
+        "experiments": experiments,
+        "training": schema_defaults("training"),
+        "vaedmp": VAEDMPSettings().as_dict(),
+    }
+    for section, defaults in sections.items():
+        for key, value in config.get(section, {}).items():
+            if key in defaults:
+                assert value == defaults[key], f"config.yaml {section}.{key}"

@@ -13,13 +13,8 @@ import torch
 
 import science_support as ref
 from aedmp.experiments import table1
-from aedmp.models.training import (
-    aedmp_from_checkpoint,
-    load_checkpoint,
-    save_checkpoint,
-    train_aedmp_run,
-    train_autoencoder_run,
-)
+from aedmp.models.model_file import load_model_file, save_model_file
+from aedmp.models.training import aedmp_from_checkpoint, train_aedmp_run, train_autoencoder_run
 from aedmp.settings import AutoencoderSettings, DMPSettings, FinetuneSettings, PretrainSettings
 
 DMP = DMPSettings()  # the configuration's: 20 kernels, α_z = 25, eq. 4, ridge 1e-6
@@ -190,9 +185,9 @@ def test_noninteg_row_is_a_least_squares_dmp_in_the_autoencoders_latent_space(wa
 
 def test_aedmp_checkpoint_round_trip(tmp_path, walk, checkpoints):
     _, aedmp = checkpoints
-    save_checkpoint(tmp_path / "m.pt", aedmp)
-    back = load_checkpoint(tmp_path / "m.pt")
-    assert set(back) == set(aedmp)
+    save_model_file(tmp_path / "m.pt", aedmp)
+    back = load_model_file(tmp_path / "m.pt")
+    assert set(back) == set(aedmp) | {"format", "format_version"}
     for k, v in aedmp["state_dict"].items():
         assert torch.equal(back["state_dict"][k], v), k
     a, b = aedmp_from_checkpoint(aedmp), aedmp_from_checkpoint(back)

@@ -12,7 +12,7 @@ import torch
 
 from aedmp.experiments import vaedmp as ex
 from aedmp.models.dmp_layer import LatentDMPLayer
-from aedmp.models.training import load_checkpoint, save_checkpoint
+from aedmp.models.model_file import load_model_file, save_model_file
 from aedmp.models.vaedmp import (
     VAEDMP,
     TiedGaussianVAE,
@@ -249,8 +249,8 @@ def test_training_lowers_the_loss_and_checkpoints_round_trip(runs, sequences, tm
     assert history["pretrain"][-1]["total"] < history["pretrain"][0]["total"]
     assert history["finetune"][-1]["total"] < history["loss_after_dmp_pretraining"]["total"] * 1.5
     path = tmp_path / "vaedmp.pt"
-    save_checkpoint(path, checkpoint)
-    model = vaedmp_from_checkpoint(load_checkpoint(path))
+    save_model_file(path, checkpoint)
+    model = vaedmp_from_checkpoint(load_model_file(path))
     x = torch.as_tensor(sequences)
     out = model.reconstruct(x, torch.arange(x.shape[0]))
     assert out["reconstruction"].shape == x.shape

@@ -47,12 +47,8 @@ messages naming the file and what was expected; both are
 
 from __future__ import annotations
 
-import io
 import math
 import os
-import pickle
-import platform
-import warnings
 from collections.abc import Callable, Sequence
 from contextlib import ExitStack, redirect_stderr
 from pathlib import Path
@@ -60,22 +56,26 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from aedmp import __version__
-from aedmp.atomic import atomic_path, require_regular_file
-from aedmp.data.amc import Motion, channel_layout, parse_amc
+from aedmp.atomic import write_text_atomic
+from aedmp.data.amc import Motion, amc_text, parse_amc
 from aedmp.data.asf import parse_asf, parse_asf_text
 from aedmp.data.errors import InputFileError, ParseError, read_text
 from aedmp.data.preprocess import (
-    ROOT_PREFIX,
-    Normaliser,
     SegmentationSettings,
+    dataset_from_trials,
     resample_sequence,
-    segment_trial,
-    select_channels,
     unwrap_angles,
 )
 from aedmp.experiments.imputation import autoencoder_reconstructor, impute_iterative
 from aedmp.experiments.missing_section import fill_aedmp
+from aedmp.models.model_file import (
+    ModelFileError,
+    dataset_of,
+    describe,
+    load_model_file,
+    model_file,
+    save_model_file,
+)
 from aedmp.models.training import (
     aedmp_from_checkpoint,
     autoencoder_from_checkpoint,
@@ -83,36 +83,21 @@ from aedmp.models.training import (
     train_autoencoder_run,
 )
 from aedmp.settings import (
+    DEFAULT_GAP_FILL_METHOD,
+    DEFAULT_IMPUTATION_STEPS,
     DEFAULT_LAMBDA_FORCING,
+    DEFAULT_OBSERVED_FRAMES,
     AutoencoderSettings,
     DMPSettings,
     FinetuneSettings,
+    PreprocessSettings,
     PretrainSettings,
 )
 
-#: ``format`` entry of a model file, and the one format version this code reads.
-FORMAT = "aedmp-model"
-FORMAT_VERSION = 1
 #: Decimals of the values the model writes (1e-6 degrees in CMU files).
 DECIMALS = 6
-#: First bytes of a zip archive, the container ``torch.save`` writes.
-ZIP_MAGIC = b"PK\x03\x04"
-#: The workflow's defaults (config ``preprocess``): a 210-frame (1.75 s) window → 70 frames.
-DEFAULT_FRAMES = 70
-DEFAULT_WINDOW_FRAMES = 210
-DEFAULT_FRAME_RATE_HZ = 120.0
-DEFAULT_VARIANCE_THRESHOLD = 1e-10
-#: k of III-D (config ``imputation.steps``).
-DEFAULT_IMPUTATION_STEPS = 4
-#: Frames of the model's F-frame grid observed before a gap (III-E, config
-#: ``experiments.missing_section_observed``: 10 of 70).
-DEFAULT_OBSERVED_FRAMES = 10
-#: How a gap's window is filled (III-E; config ``experiments.missing_section_method``).
-GAP_FILL_METHOD = "nearest_shifted"
-
-
-class ModelFileError(InputFileError):
-    """A file that is not an aedmp model file (of this format version); one line, names it."""
+#: Frames per second of CMU's recordings, the default of AMC files given by path.
+CMU_FRAME_RATE_HZ = 120.0
 
 
 class RecordingError(InputFileError):
@@ -150,7 +135,7 @@ def dmp_gap_fill(model: AEDMPModel, window: np.ndarray, observed: np.ndarray) ->
         The decoded rollout over the whole window, normalised.
     """
     n_obs = int(observed.size if observed.all() else np.argmin(observed))
-    fill = fill_aedmp(model.aedmp_, model.train_sequences_, window[:n_obs], GAP_FILL_METHOD)
+    fill = fill_aedmp(model.aedmp_, model.train_sequences_, window[:n_obs], DEFAULT_GAP_FILL_METHOD)
     return fill["decoded"]
 
 
@@ -224,15 +209,15 @@ class AEDMPModel:
     def __init__(
         self,
         *,
-        frames: int = DEFAULT_FRAMES,
-        window_frames: int = DEFAULT_WINDOW_FRAMES,
+        frames: int = PreprocessSettings.frames,
+        window_frames: int = PreprocessSettings.window_frames,
         windows_per_trial: int | None = None,
         latent: int = AutoencoderSettings().hidden[-1],
         pretrain_epochs: int = PretrainSettings().epochs,
         finetune_epochs: int = FinetuneSettings().epochs,
         seed: int = 0,
         device: str = "auto",
-        variance_threshold: float = DEFAULT_VARIANCE_THRESHOLD,
+        variance_threshold: float = PreprocessSettings.variance_threshold,
     ) -> None:
         self.frames = frames
         self.window_frames = window_frames
@@ -251,7 +236,7 @@ class AEDMPModel:
         motions: Sequence[Motion | str | os.PathLike],
         asf: str | os.PathLike,
         *,
-        frame_rate: float = DEFAULT_FRAME_RATE_HZ,
+        frame_rate: float = CMU_FRAME_RATE_HZ,
         progress: bool = True,
     ) -> AEDMPModel:
         """Train the denoising autoencoder and the AE-DMP on ``motions``; returns ``self``.
@@ -295,33 +280,31 @@ class AEDMPModel:
                     f"{m.source}: {m.frame_rate:g} Hz, but {first.source} is at "
                     f"{first.frame_rate:g} Hz: all training trials need one frame rate"
                 )
-        segments, sequence_trials, trials = [], [], []
         for m in motions:
-            name = Path(m.source).stem
             if m.n_frames < self.window_frames:
                 raise RecordingError(
                     f"{m.source}: {m.n_frames} frames, shorter than one window: training "
                     f"trials need at least {self.window_frames} frames"
                 )
-            count = self.windows_per_trial or m.n_frames // self.window_frames
-            settings = SegmentationSettings(
-                frames=self.frames,
-                segmentation="window",
-                window_frames=self.window_frames,
-                segments_per_trial=count,
-            )
-            cut = segment_trial(unwrap_angles(m.radians(), m.channels), settings, name)
-            segments += cut
-            sequence_trials += [name] * len(cut)
-            trials.append(
-                {"trial": name, "source": str(m.source), "frames": m.n_frames, "windows": len(cut)}
-            )
-        full = np.stack(segments)  # (N, F, C) radians
-        kept, dropped = select_channels(full, first.channels, self.variance_threshold)
-        radians = full[..., [first.channels.index(c) for c in kept]]
-        normaliser = Normaliser().fit(radians)
-        sequences = normaliser.transform(radians)
-
+        longest = max(m.n_frames for m in motions) // self.window_frames
+        segmentation = SegmentationSettings(
+            frames=self.frames,
+            segmentation="window",
+            window_frames=self.window_frames,
+            segments_per_trial=self.windows_per_trial or longest,
+        )
+        dataset = dataset_from_trials(
+            "fit",
+            [
+                (Path(m.source).stem, unwrap_angles(m.radians(), m.channels), m.channels, m.source)
+                for m in motions
+            ],
+            segmentation,
+            self.variance_threshold,
+            frame_rate=first.frame_rate,
+            skeleton={"name": skeleton.name, "file": Path(asf).name, "asf_text": asf_text},
+        )
+        sequences = dataset.sequences
         ae_settings = AutoencoderSettings(hidden=(*AutoencoderSettings().hidden[:-1], self.latent))
         pretrain = PretrainSettings(epochs=self.pretrain_epochs, device=self.device)
         finetune = FinetuneSettings(epochs=self.finetune_epochs, device=self.device)
@@ -341,96 +324,76 @@ class AEDMPModel:
                 eta_sparse=0.0,
                 seed=self.seed,
             )
-        state = {
-            "format": FORMAT,
-            "format_version": FORMAT_VERSION,
-            "software": {
-                "aedmp": __version__,
-                "torch": str(torch.__version__),
-                "numpy": np.__version__,
-                "python": platform.python_version(),
-            },
-            "skeleton": {"name": skeleton.name, "file": Path(asf).name, "asf_text": asf_text},
-            "frame_rate_hz": float(first.frame_rate),
-            "segmentation": {
-                "mode": "window",
-                "frames": int(self.frames),
-                "window_frames": int(self.window_frames),
-                "start_frame": 0,
-                "windows_per_trial": self.windows_per_trial,
-            },
-            "channels": list(kept),
-            "all_channels": list(first.channels),
-            "dropped_channels": {
-                "root": [c for c in first.channels if c.startswith(ROOT_PREFIX)],
-                "low_variance": dropped,
-            },
-            "variance_threshold_rad2": float(self.variance_threshold),
-            "normalisation": {
-                "offset": torch.as_tensor(normaliser.offset_),
-                "scale": torch.as_tensor(normaliser.scale_),
-            },
-            "settings": {
-                "autoencoder": ae_settings.as_dict(),
-                "pretrain": pretrain.as_dict(),
-                "finetune": finetune.as_dict(),
-                "dmp": dmp.as_dict(),
-                "lambda_forcing": DEFAULT_LAMBDA_FORCING,
+        pretrained = model_file(
+            ae_checkpoint,
+            training={
+                "stage": "pretrain",
                 "seed": int(self.seed),
+                "settings": {"autoencoder": ae_settings.as_dict(), "pretrain": pretrain.as_dict()},
+                "final_losses": ae_history.epochs[-1],
             },
-            "training_trials": trials,
-            "sequence_trials": sequence_trials,
-            "train_sequences": torch.as_tensor(sequences),
-            "final_losses": {"pretrain": ae_history.epochs[-1], "finetune": history.epochs[-1]},
-            "autoencoder": ae_checkpoint,
-            "aedmp": aedmp_checkpoint,
-        }
+        )
+        state = model_file(
+            aedmp_checkpoint,
+            dataset,
+            training={
+                "stage": "finetune",
+                "seed": int(self.seed),
+                "settings": {
+                    "dmp": dmp.as_dict(),
+                    "finetune": finetune.as_dict(),
+                    "lambda_forcing": DEFAULT_LAMBDA_FORCING,
+                    "eta_sparse": 0.0,
+                    "windows_per_trial": self.windows_per_trial,
+                },
+                "final_losses": history.epochs[-1],
+            },
+            denoising_autoencoder=pretrained,
+        )
         self._set_state(state, skeleton_source=str(asf))
         return self
 
     def save(self, path: str | os.PathLike) -> None:
-        """Write the model as one file (``torch.save`` of tensors and plain values, atomic).
-
-        The file loads with ``torch.load(..., weights_only=True)``; :func:`load_model`
-        reads it back.
-        """
+        """Write the model file (:mod:`aedmp.models.model_file`, the workflow's format),
+        atomically; :func:`load_model` reads it back."""
         self._require_fitted()
-        with atomic_path(path) as tmp:
-            torch.save(self._state, tmp)
+        save_model_file(path, self._state)
 
     def _set_state(self, state: dict, skeleton_source: str) -> None:
         """Rebuild the networks and attributes from a model-file dict (built by :meth:`fit`
         or read by :func:`load_model`, which checks it)."""
+        dataset = dataset_of(state)
+        meta, pretrained = dataset.meta, state["denoising_autoencoder"]
+        skeleton, segmentation = meta["skeleton"], meta["segmentation"]
+        finetune = state.get("training", {}).get("settings", {})
         self._state = state
-        self.autoencoder_ = autoencoder_from_checkpoint(state["autoencoder"])
-        self.aedmp_ = aedmp_from_checkpoint(state["aedmp"])
-        self.channels_ = tuple(state["channels"])
-        self.all_channels_ = tuple(state["all_channels"])
-        self.dropped_channels_ = state["dropped_channels"]
-        self.offset_ = state["normalisation"]["offset"].numpy()
-        self.scale_ = state["normalisation"]["scale"].numpy()
-        self.train_sequences_ = state["train_sequences"].numpy()
-        self.frame_rate_ = float(state["frame_rate_hz"])
-        skeleton = state["skeleton"]
-        self.skeleton_ = parse_asf_text(skeleton["asf_text"], source=skeleton_source)
-        segmentation = state["segmentation"]
-        self.frames = int(segmentation["frames"])
-        self.window_frames = int(segmentation["window_frames"])
-        self.windows_per_trial = segmentation["windows_per_trial"]
-        settings = state["settings"]
-        self.latent = int(settings["autoencoder"]["hidden"][-1])
-        self.pretrain_epochs = int(settings["pretrain"]["epochs"])
-        self.finetune_epochs = int(settings["finetune"]["epochs"])
-        self.seed = int(settings["seed"])
-        self.device = settings["pretrain"]["device"]
-        self.variance_threshold = float(state["variance_threshold_rad2"])
-        self.info_ = {
-            k: v
-            for k, v in state.items()
-            if k not in ("autoencoder", "aedmp", "normalisation", "train_sequences")
+        self.autoencoder_ = autoencoder_from_checkpoint(pretrained)
+        self.aedmp_ = aedmp_from_checkpoint(state)
+        self.channels_ = tuple(dataset.channels)
+        self.all_channels_ = tuple(dataset.all_channels)
+        self.dropped_channels_ = {
+            "root": list(meta.get("dropped_root_channels", [])),
+            "low_variance": dict(meta.get("dropped_low_variance_channels", {})),
         }
-        self.info_["skeleton"] = {k: v for k, v in skeleton.items() if k != "asf_text"}
-        self.info_["n_sequences"] = int(self.train_sequences_.shape[0])
+        self.offset_, self.scale_ = dataset.offset, dataset.scale
+        self.train_sequences_ = dataset.sequences
+        self.frame_rate_ = float(segmentation.get("source_frame_rate_hz", CMU_FRAME_RATE_HZ))
+        self.skeleton_ = parse_asf_text(skeleton["asf_text"], source=skeleton_source)
+        self.frames = int(dataset.sequences.shape[1])
+        self.window_frames = int(segmentation["window_frames"])
+        self.windows_per_trial = finetune.get(
+            "windows_per_trial", segmentation.get("segments_per_trial")
+        )
+        self.latent = int(pretrained["init"]["hidden"][-1])
+        pretrain = pretrained.get("training", {}).get("settings", {}).get("pretrain", {})
+        self.pretrain_epochs = int(pretrain.get("epochs", self.pretrain_epochs))
+        self.finetune_epochs = int(finetune.get("finetune", {}).get("epochs", self.finetune_epochs))
+        self.seed = int(state.get("training", {}).get("seed", self.seed))
+        self.device = pretrain.get("device", self.device)
+        self.variance_threshold = float(
+            meta.get("variance_threshold_rad2", self.variance_threshold)
+        )
+        self.info_ = describe(state)
 
     def _require_fitted(self) -> None:
         if not hasattr(self, "_state"):
@@ -489,8 +452,11 @@ class AEDMPModel:
         radians) where they are made.
         """
         skeleton = self.skeleton_ if asf is None else parse_asf(asf)
-        with atomic_path(path) as tmp:
-            tmp.write_text(_amc_text(motion, skeleton, comments), encoding="utf-8")
+        try:
+            text = amc_text(motion, skeleton, comments)
+        except ValueError as exc:
+            raise RecordingError(str(exc)) from None
+        write_text_atomic(path, text)
 
     def reconstruct(self, motion: Motion) -> Motion:
         """The AE-DMP's version of every window of ``motion`` (module docstring).
@@ -750,90 +716,42 @@ class AEDMPModel:
 
 
 def load_model(path: str | os.PathLike) -> AEDMPModel:
-    """Read a model file written by :meth:`AEDMPModel.save`.
+    """Read an AE-DMP model file, written by :meth:`AEDMPModel.save` or by the workflow
+    (``results/models/*/aedmp_seed*.pt``): one format (:mod:`aedmp.models.model_file`).
 
     Raises
     ------
     ModelFileError
-        One line, ``PATH: not an aedmp model file (why)``: not a PyTorch file, damaged or
-        truncated,
-        objects other than tensors and plain values, another kind of file (e.g. a
-        workflow checkpoint), another format version, entries missing or inconsistent.
+        One line, ``PATH: ...``: not a model file (not a PyTorch file, damaged or
+        truncated, objects other than tensors and plain values, no ``format`` entry),
+        another format version, not an AE-DMP, or lacking what the API needs (the
+        training data with its skeleton, the denoising autoencoder).
     OSError
         Missing or unreadable file; :class:`~aedmp.atomic.NotARegularFileError` for a FIFO,
         device or directory (never opened).
     """
-    require_regular_file(path)
-
-    def refused(reason: str) -> ModelFileError:
-        return ModelFileError(f"{path}: not an aedmp model file ({reason})")
-
-    with open(path, "rb") as handle:
-        data = handle.read()
-    if not data.startswith(ZIP_MAGIC):  # torch.save writes a zip archive
-        raise refused("not a PyTorch file")
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            state = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
-    except pickle.UnpicklingError as exc:
-        if "Weights only load failed" in str(exc):
-            raise refused("it holds objects other than tensors and plain values") from None
-        raise refused("a damaged or truncated PyTorch file") from None
-    except Exception:  # a damaged or truncated archive: RuntimeError, OSError, EOFError, ...
-        raise refused("a damaged or truncated PyTorch file") from None
-    if not isinstance(state, dict):
-        raise refused(f"it holds a {type(state).__name__}, not a dict")
-    if state.get("format") != FORMAT:
-        kind = state.get("kind")
-        if isinstance(kind, str):
-            raise refused(
-                f"it is a workflow {kind!r} checkpoint; model files are written by aedmp fit"
-            )
-        raise refused(f"no 'format': {FORMAT!r} entry")
-    version = state.get("format_version")
-    if version != FORMAT_VERSION:
-        raise ModelFileError(
-            f"{path}: aedmp model file format version {version!r}; this aedmp "
-            f"({__version__}) reads version {FORMAT_VERSION}"
-        )
+    state = load_model_file(path, kinds=("aedmp",))
+    for entry, what in (
+        ("dataset", "its training data"),
+        ("denoising_autoencoder", "the denoising autoencoder it was trained from"),
+    ):
+        if entry not in state:
+            raise ModelFileError(f"{path}: an AE-DMP model file without {what} ({entry!r})")
+    if "skeleton" not in state["dataset"]["meta"]:
+        raise ModelFileError(f"{path}: an AE-DMP model file without its skeleton (ASF text)")
     model = AEDMPModel()
     try:
         model._set_state(state, skeleton_source=f"{path} (skeleton)")
-        _check_consistent(model)
     except KeyError as exc:
-        raise refused(f"no entry {exc.args[0]!r}") from None
+        raise ModelFileError(
+            f"{path}: not an aedmp model file (no entry {exc.args[0]!r})"
+        ) from None
     except (TypeError, ValueError, AttributeError, RuntimeError, ParseError) as exc:
         detail = " ".join(str(exc).split())
-        raise refused(f"its contents do not fit together: {detail[:200]}") from None
+        raise ModelFileError(
+            f"{path}: not an aedmp model file (its contents do not fit together: {detail[:200]})"
+        ) from None
     return model
-
-
-def _check_consistent(model: AEDMPModel) -> None:
-    """ValueError unless the arrays' shapes agree with the networks and the channels."""
-    d, (n, f) = len(model.channels_), model.train_sequences_.shape[:2]
-    shapes = {
-        "offset": model.offset_.shape,
-        "scale": model.scale_.shape,
-        "train_sequences": model.train_sequences_.shape,
-        "autoencoder inputs": (model.autoencoder_.n_inputs,),
-        "AE-DMP inputs": (model.aedmp_.autoencoder.n_inputs,),
-        "AE-DMP demonstrations": (model.aedmp_.forcing_weights.shape[0], model.aedmp_.dmp.n_steps),
-    }
-    expected = {
-        "offset": (d,),
-        "scale": (d,),
-        "train_sequences": (n, model.frames, d),
-        "autoencoder inputs": (d,),
-        "AE-DMP inputs": (d,),
-        "AE-DMP demonstrations": (n, f),
-    }
-    for name, shape in shapes.items():
-        if tuple(shape) != expected[name]:
-            raise ValueError(f"{name} of shape {tuple(shape)}, expected {expected[name]}")
-    unknown = [c for c in model.channels_ if c not in model.all_channels_]
-    if unknown:
-        raise ValueError(f"modelled channels {unknown} not in the channel layout")
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -873,26 +791,6 @@ def _file_units(values_rad: np.ndarray, motion: Motion) -> np.ndarray:
         mask = motion.angle_channel_mask
         out[..., mask] = np.rad2deg(out[..., mask])
     return np.round(out, DECIMALS)
-
-
-def _amc_text(motion: Motion, skeleton, comments: Sequence[str]) -> str:
-    """AMC text of ``motion``: comments, header, then per frame its number and one line per
-    bone in ``motion``'s bone order, values by ``repr`` (exact round trip)."""
-    if channel_layout(skeleton, motion.bone_order) != motion.channels:
-        raise RecordingError(
-            f"{motion.source}: channels {motion.channels} are not {skeleton.source}'s layout"
-        )
-    bones = [channel.split(".", 1)[0] for channel in motion.channels]
-    spans = [
-        (bone, bones.index(bone), len(bones) - bones[::-1].index(bone))
-        for bone in motion.bone_order
-    ]
-    lines = [f"# {c}" for c in comments]
-    lines += [":FULLY-SPECIFIED", ":DEGREES" if motion.angle_unit == "deg" else ":RADIANS"]
-    for number, row in enumerate(motion.frames.tolist(), start=1):
-        lines.append(str(number))
-        lines += [f"{bone} " + " ".join(map(repr, row[a:b])) for bone, a, b in spans]
-    return "\n".join(lines) + "\n"
 
 
 def _with_gaps(

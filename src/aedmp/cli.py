@@ -100,23 +100,43 @@ def add_convert(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(handler=run_convert)
 
 
+def _model_data_skeleton(args: argparse.Namespace):
+    """The model file, its dataset (``--data``, else the training data the file carries)
+    and skeleton (``--asf``, else the ASF text the data carry)."""
+    from aedmp.data.asf import parse_asf, parse_asf_text
+    from aedmp.data.preprocess import load_dataset
+    from aedmp.models.model_file import ModelFileError, dataset_of, load_model_file
+
+    checkpoint = load_model_file(args.model)
+    if args.data is not None:
+        dataset = load_dataset(args.data)
+    elif "dataset" in checkpoint:
+        dataset = dataset_of(checkpoint)
+    else:
+        raise ModelFileError(f"{args.model}: the model file has no training data: give --data")
+    if args.asf is not None:
+        skeleton = parse_asf(args.asf)
+    elif "skeleton" in dataset.meta:
+        text = dataset.meta["skeleton"]["asf_text"]
+        skeleton = parse_asf_text(text, source=f"{args.model} (skeleton)")
+    else:
+        raise ModelFileError(f"{args.model}: no skeleton with the training data: give --asf")
+    return checkpoint, dataset, skeleton
+
+
 def run_export_amc(args: argparse.Namespace) -> int:
     """Write a model's reconstruction (or, with --unit/--level, generation) of a trial as AMC."""
-    from aedmp.data.asf import parse_asf
-    from aedmp.data.preprocess import load_dataset
     from aedmp.experiments.amc_export import (
         model_trial_motion,
         resample_to_source_rate,
         window_frames_of,
-        write_amc,
+        write_frames_amc,
     )
-    from aedmp.models.training import load_checkpoint
 
-    skeleton = parse_asf(args.asf)
-    dataset = load_dataset(args.data)
+    checkpoint, dataset, skeleton = _model_data_skeleton(args)
     try:
         frames, info = model_trial_motion(
-            load_checkpoint(args.model),
+            checkpoint,
             dataset,
             args.trial,
             segment=args.segment,
@@ -137,13 +157,14 @@ def run_export_amc(args: argparse.Namespace) -> int:
             return EXIT_BAD_INPUT
         frames = resample_to_source_rate(frames, window)
     generated = "" if args.unit is None else f", latent unit {args.unit} held at {args.level}"
-    write_amc(
+    write_frames_amc(
         args.output,
         frames,
         dataset.all_channels,
         skeleton,
         comments=[
-            f"aedmp export-amc: {info['kind']} {args.model} on {args.data}, trial {args.trial} "
+            f"aedmp export-amc: {info['kind']} {args.model} on {args.data or dataset.name}, "
+            f"trial {args.trial} "
             f"(sequence {info['sequence_index']}){generated}",
             "root and non-modelled channels from the trial's sequence; "
             + (
@@ -162,18 +183,23 @@ def add_export_amc(subparsers: argparse._SubParsersAction) -> None:
         help="write a model's reconstruction/generation of a trial as an AMC file",
         description="Decode a trained model's version of one dataset sequence of TRIAL and write it as AMC "
         "(angles in degrees, the trial's bone order; root and channels the model does not cover are the "
-        "sequence's own). An AE-DMP checkpoint gives its DMP rollout of the trial's demonstration (the "
-        "checkpoint must have been trained on DATA), an autoencoder checkpoint its reconstruction. "
+        "sequence's own). An AE-DMP gives its DMP rollout of the trial's demonstration (a --data other "
+        "than the model's own must hold the same sequences), an autoencoder its reconstruction. "
         "--unit U --level L hold latent unit U at L (tanh units) over every frame, as in III-C.",
     )
     parser.add_argument(
-        "--model", required=True, metavar="M.pt", help="AE-DMP or autoencoder checkpoint"
+        "--model",
+        required=True,
+        metavar="M",
+        help="AE-DMP or autoencoder model file (the workflow's or aedmp fit's)",
     )
     parser.add_argument(
-        "--data", required=True, metavar="D.npz", help="the dataset (results/data/NAME.npz)"
+        "--data",
+        metavar="D.npz",
+        help="a dataset (results/data/NAME.npz; default: the model's own training data)",
     )
     parser.add_argument(
-        "--asf", required=True, metavar="S.asf", help="the subject's ASF skeleton file"
+        "--asf", metavar="S.asf", help="the subject's ASF file (default: the model's skeleton)"
     )
     parser.add_argument("--trial", required=True, metavar="T", help="trial id, e.g. 35_01")
     parser.add_argument(
@@ -445,12 +471,13 @@ def run_fit(args: argparse.Namespace) -> int:
     model.fit(args.amc, asf=args.asf, progress=not args.quiet, **rate)
     model.save(args.output)
     if not args.quiet:
-        losses = model.info_["final_losses"]
+        stages = model.info_["training"]
         print(
             f"aedmp fit: wrote {args.output}: {len(model.channels_)} channels, "
             f"{model.train_sequences_.shape[0]} windows of {model.window_frames} frames; final "
-            f"reconstruction loss {losses['pretrain']['reconstruction']:.4g} (autoencoder), "
-            f"{losses['finetune']['reconstruction']:.4g} (AE-DMP)",
+            "reconstruction loss "
+            f"{stages['pretrain']['final_losses']['reconstruction']:.4g} (autoencoder), "
+            f"{stages['finetune']['final_losses']['reconstruction']:.4g} (AE-DMP)",
             file=sys.stderr,
         )
     return EXIT_OK
@@ -645,44 +672,80 @@ def add_goal(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(handler=run_goal)
 
 
+def _stage_line(stage: str, record: dict) -> str:
+    settings, losses = record.get("settings", {}), record.get("final_losses", {})
+    epochs = {
+        "pretrain": settings.get("pretrain", {}).get("epochs"),
+        "finetune": settings.get("finetune", {}).get("epochs"),
+        "vaedmp": settings.get("vaedmp", {}).get("finetune_epochs"),
+    }.get(stage)
+    shown = losses.get("finetune", losses) if stage == "vaedmp" else losses
+    terms = ", ".join(f"{k} {v:.4g}" for k, v in shown.items() if isinstance(v, float))
+    return (
+        f"{stage}: seed {record.get('seed', '?')}, {epochs or '?'} epochs; final losses: "
+        f"{terms or 'not recorded'}"
+    )
+
+
+def _network_line(info: dict) -> str:
+    net = info["network"]
+    init = net.get("autoencoder_init") or net.get("vae_init") or net.get("init") or {}
+    layers = "-".join(map(str, [init.get("n_inputs", "?"), *init.get("hidden", [])]))
+    line = f"{info['kind']}: tied tanh {layers}"
+    if "masking_p" in init:
+        line += f", masking p {init['masking_p']:g}"
+    dmp = net.get("dmp")
+    if dmp:
+        line += (
+            f"; DMP {dmp['n_kernels']} kernels, alpha_z {dmp['alpha_z']:g}, forcing "
+            f"{dmp['forcing']}, {net.get('n_demos', '?')} demonstrations"
+        )
+    for key, name in (("lambda_forcing", "lambda"), ("eta_sparse", "eta"), ("beta", "beta")):
+        if key in net:
+            line += f", {name} {net[key]:g}"
+    return line
+
+
 def run_info(args: argparse.Namespace) -> int:
-    """Print what a model file holds."""
+    """Print what a model file holds (from ``aedmp fit`` or the workflow, any kind)."""
     import json
 
-    from aedmp.api import load_model
+    from aedmp.models.model_file import describe, load_model_file
 
-    info = load_model(args.model).describe()
+    info = describe(load_model_file(args.model))
     if args.json:
         print(json.dumps(info, indent=2, sort_keys=True))
         return EXIT_OK
-    seg, settings = info["segmentation"], info["settings"]
-    ae, dmp = settings["autoencoder"], settings["dmp"]
-    dropped = info["dropped_channels"]
     soft = info["software"]
-    rate = info["frame_rate_hz"]
     lines = [
         f"{args.model}: aedmp model file, format version {info['format_version']} "
-        f"(aedmp {soft['aedmp']}, torch {soft['torch']}, numpy {soft['numpy']}, "
-        f"Python {soft['python']})",
-        f"skeleton: {info['skeleton']['name']} from {info['skeleton']['file']}; {rate:g} Hz",
-        f"windows: {seg['window_frames']} frames ({seg['window_frames'] / rate:.2f} s) "
-        f"resampled to {seg['frames']}",
-        f"channels: {len(info['channels'])} modelled; not modelled: "
-        f"{', '.join(dropped['root'] + list(dropped['low_variance']))}",
-        f"denoising autoencoder: {len(info['channels'])}-{'-'.join(map(str, ae['hidden']))}, "
-        f"masking p {ae['masking_p']:g}, {settings['pretrain']['epochs']} epochs, final "
-        f"reconstruction loss {info['final_losses']['pretrain']['reconstruction']:.4g}",
-        f"AE-DMP: {dmp['n_kernels']} kernels, alpha_z {dmp['alpha_z']:g}, forcing "
-        f"{dmp['forcing']}, lambda {settings['lambda_forcing']:g}, "
-        f"{settings['finetune']['epochs']} epochs, final reconstruction loss "
-        f"{info['final_losses']['finetune']['reconstruction']:.4g}; seed {settings['seed']}",
-        f"training: {info['n_sequences']} windows from {len(info['training_trials'])} trials: "
-        + ", ".join(
-            f"{t['trial']} ({t['frames']} frames, {t['windows']} window"
-            + ("s)" if t["windows"] != 1 else ")")
-            for t in info["training_trials"]
-        ),
+        f"(aedmp {soft.get('aedmp')}, torch {soft.get('torch')}, numpy {soft.get('numpy')}, "
+        f"Python {soft.get('python')})",
+        _network_line(info),
     ]
+    if "channels" in info:
+        seg, dropped = info["segmentation"], info["dropped_channels"]
+        rate = float(seg.get("source_frame_rate_hz", 120.0))
+        skeleton = info["skeleton"]
+        lines += [
+            f"skeleton: {skeleton.get('name', '?')} from {skeleton.get('file', '?')}; {rate:g} Hz",
+            f"windows: {seg['window_frames']} frames ({seg['window_frames'] / rate:.2f} s) "
+            f"resampled to {info['frames']}"
+            if seg.get("mode") == "window"
+            else f"sequences: whole trials resampled to {info['frames']} frames",
+            f"channels: {len(info['channels'])} modelled; not modelled: "
+            f"{', '.join(dropped['root'] + list(dropped['low_variance']))}",
+            f"training data: {info['dataset']}, {info['n_sequences']} windows from "
+            f"{len(info['training_trials'])} trials: "
+            + ", ".join(
+                f"{t['trial']} ({t['frames']} frames, {t['windows']} window"
+                + ("s)" if t["windows"] != 1 else ")")
+                for t in info["training_trials"]
+            ),
+        ]
+    else:
+        lines.append("training data: not in this file")
+    lines += [_stage_line(stage, record) for stage, record in info["training"].items()]
     print("\n".join(lines))
     return EXIT_OK
 
@@ -695,25 +758,20 @@ def add_info(subparsers: argparse._SubParsersAction) -> None:
         description="Print a model file's skeleton, channels, settings, training trials, "
         "losses and software versions.",
     )
-    parser.add_argument("model", metavar="M", help="model file (aedmp fit)")
+    parser.add_argument("model", metavar="M", help="model file (aedmp fit or the workflow)")
     parser.add_argument("--json", action="store_true", help="everything, as JSON")
     parser.set_defaults(handler=run_info)
 
 
 def run_sample(args: argparse.Namespace) -> int:
     """Draw movements from a model's Gaussian movement prior and write them as AMC files."""
-    from aedmp.data.asf import parse_asf
-    from aedmp.data.preprocess import load_dataset
     from aedmp.dmp import DMPSettings
     from aedmp.experiments.vaedmp import parameter_space, sample_movements, write_sample_amc
-    from aedmp.models.training import load_checkpoint
 
     if args.n < 1:
         print(f"aedmp {args.command}: error: -n must be at least 1", file=sys.stderr)
         return EXIT_BAD_INPUT
-    skeleton = parse_asf(args.asf)
-    dataset = load_dataset(args.data)
-    checkpoint = load_checkpoint(args.model)
+    checkpoint, dataset, skeleton = _model_data_skeleton(args)
     kind = checkpoint["kind"]
     try:
         if kind == "autoencoder":
@@ -728,7 +786,8 @@ def run_sample(args: argparse.Namespace) -> int:
             dataset,
             skeleton,
             source_rate=args.source_rate,
-            note=f"{kind} movement prior of {args.model} on {args.data}, seed {args.seed}",
+            note=f"{kind} movement prior of {args.model} on {args.data or dataset.name}, "
+            f"seed {args.seed}",
         )
     except ValueError as exc:
         print(f"aedmp {args.command}: error: {exc}", file=sys.stderr)
@@ -745,15 +804,20 @@ def add_sample(subparsers: argparse._SubParsersAction) -> None:
         description="Fit a Gaussian to the training demonstrations' DMP parameters (forcing "
         "weights, start, initial velocity, goal) in the model's latent space, draw N of them, "
         "roll each out and decode it, and write OUTPUT_DIR/PREFIX{k}.amc (angles in degrees; the "
-        "root and channels the model does not cover at the training frames' mean). DATA must be "
-        "the dataset the model was trained on.",
+        "root and channels the model does not cover at the training frames' mean). The training "
+        "data and skeleton come with the model file; --data and --asf replace them.",
     )
     parser.add_argument(
-        "--model", required=True, metavar="M.pt", help="VAE-DMP or AE-DMP checkpoint"
+        "--model",
+        required=True,
+        metavar="M",
+        help="VAE-DMP or AE-DMP model file (the workflow's or aedmp fit's)",
     )
-    parser.add_argument("--data", required=True, metavar="D.npz", help="its training dataset")
     parser.add_argument(
-        "--asf", required=True, metavar="S.asf", help="the subject's ASF skeleton file"
+        "--data", metavar="D.npz", help="its training dataset (default: the one it carries)"
+    )
+    parser.add_argument(
+        "--asf", metavar="S.asf", help="the subject's ASF file (default: the model's skeleton)"
     )
     parser.add_argument("-n", type=int, default=5, help="movements to draw (default 5)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")

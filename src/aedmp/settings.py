@@ -170,6 +170,42 @@ class FinetuneSettings(_FromTrainingConfig):
     precision: str = "float32"
 
 
+@dataclass(frozen=True)
+class PreprocessSettings(_Settings):
+    """How trials become a dataset (config key ``preprocess``; paper III-A).
+
+    Parameters
+    ----------
+    frames : int
+        ``F`` frames per sequence (paper: 70).
+    segmentation : {"window", "resample"}
+        Cut ``window_frames`` consecutive frames from ``start_frame`` (up to
+        ``segments_per_trial`` consecutive windows) and resample them to ``F``, or scale
+        the whole trial to ``F`` frames.
+    window_frames, start_frame, segments_per_trial : int
+        The window (source frames at 120 Hz: 210 = 1.75 s), where the first starts, and
+        how many a trial gives at most.
+    variance_threshold : float
+        Channels whose variance over the dataset is below this (rad²) are not modelled.
+    """
+
+    frames: int = 70
+    segmentation: str = "window"
+    window_frames: int = 210
+    start_frame: int = 0
+    segments_per_trial: int = 1
+    variance_threshold: float = 1e-10
+
+
+#: k of III-D (config ``imputation.steps``).
+DEFAULT_IMPUTATION_STEPS = 4
+#: Frames of the F-frame grid observed before a gap (III-E, config
+#: ``experiments.missing_section_observed``: 10 of 70), and how the gap is filled
+#: (``experiments.missing_section_method``).
+DEFAULT_OBSERVED_FRAMES = 10
+DEFAULT_GAP_FILL_METHOD = "nearest_shifted"
+
+
 #: λ of eq. 9 and η of eq. 10 (config ``training.lambda_forcing`` / ``training.eta_sparse``).
 DEFAULT_LAMBDA_FORCING = 1e-8
 DEFAULT_ETA_SPARSE = 1.0
@@ -244,6 +280,7 @@ __all__ = [
     "AutoencoderSettings",
     "DMPSettings",
     "FinetuneSettings",
+    "PreprocessSettings",
     "PretrainSettings",
     "VAEDMPSettings",
 ]

@@ -45,6 +45,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from aedmp.atomic import write_text_atomic
+
 from .asf import ROOT, Skeleton
 from .errors import NUMBER_LIST_RE, ParseError, check_line_structure, parse_float, read_text
 
@@ -303,3 +305,44 @@ def parse_amc_text(
         frame_rate=frame_rate,
         source=source,
     )
+
+
+def amc_text(motion: Motion, skeleton: Skeleton, comments: Sequence[str] = ()) -> str:
+    """AMC text of ``motion`` (what :func:`parse_amc_text` reads back to the same frames).
+
+    Comment lines, ``:FULLY-SPECIFIED``, the unit (``:DEGREES`` or ``:RADIANS``), then per
+    frame its number (from 1) and one line per bone in ``motion``'s bone order. Every value
+    is written by ``repr``, the shortest text that reads back as the same float64, so the
+    values an operation leaves alone are the file's exactly (CMU writes ``-0.0942617`` and
+    ``1.18525e-014``; fixed-point text would round them).
+
+    Raises
+    ------
+    ValueError
+        Channels that are not ``skeleton``'s per-bone dof layout, or non-finite values.
+    """
+    if channel_layout(skeleton, motion.bone_order) != tuple(motion.channels):
+        raise ValueError(
+            f"{motion.source}: channels {tuple(motion.channels)} are not the per-bone dof "
+            f"layout of {skeleton.source}"
+        )
+    if not np.isfinite(motion.frames).all():
+        raise ValueError(f"{motion.source}: frames contain non-finite values")
+    bones = [channel.split(".", 1)[0] for channel in motion.channels]
+    spans = [
+        (bone, bones.index(bone), len(bones) - bones[::-1].index(bone))
+        for bone in motion.bone_order
+    ]
+    lines = [f"# {c}" for c in comments]
+    lines += [":FULLY-SPECIFIED", ":DEGREES" if motion.angle_unit == "deg" else ":RADIANS"]
+    for number, row in enumerate(motion.frames.tolist(), start=1):
+        lines.append(str(number))
+        lines += [f"{bone} " + " ".join(map(repr, row[a:b])) for bone, a, b in spans]
+    return "\n".join(lines) + "\n"
+
+
+def write_amc(
+    path: str | os.PathLike, motion: Motion, skeleton: Skeleton, comments: Sequence[str] = ()
+) -> None:
+    """Write ``motion`` as an AMC file (:func:`amc_text`), atomically."""
+    write_text_atomic(path, amc_text(motion, skeleton, comments))

@@ -75,7 +75,7 @@ class InputFileError(ValueError, UserInputError):
     """A file that was read but is not what it should be (a checkpoint, a dataset).
 
     The message is one line: ``PATH: not an aedmp ... (why)``. Subclassed where such
-    files are read (:class:`aedmp.models.training.CheckpointError`,
+    files are read (:class:`aedmp.models.model_file.ModelFileError`,
     :class:`aedmp.data.preprocess.DatasetFileError`), so that the command line can report
     them without importing those modules.
     """

@@ -33,8 +33,9 @@ import numpy as np
 
 from aedmp.atomic import atomic_path, require_regular_file, write_json_atomic
 from aedmp.data.amc import parse_amc
-from aedmp.data.asf import parse_asf
-from aedmp.data.errors import InputFileError
+from aedmp.data.asf import parse_asf, parse_asf_text
+from aedmp.data.errors import InputFileError, read_text
+from aedmp.settings import PreprocessSettings
 
 ROOT_PREFIX = "root."
 CMU_FRAME_RATE_HZ = 120.0
@@ -42,13 +43,14 @@ CMU_FRAME_RATE_HZ = 120.0
 
 @dataclass(frozen=True)
 class SegmentationSettings:
-    """How a trial becomes fixed-length sequences (see module docstring)."""
+    """How a trial becomes fixed-length sequences (see module docstring); the defaults are
+    :class:`aedmp.settings.PreprocessSettings`' (the config's)."""
 
-    frames: int = 70
-    segmentation: str = "window"
-    window_frames: int = 140
-    start_frame: int = 0
-    segments_per_trial: int = 1
+    frames: int = PreprocessSettings.frames
+    segmentation: str = PreprocessSettings.segmentation
+    window_frames: int = PreprocessSettings.window_frames
+    start_frame: int = PreprocessSettings.start_frame
+    segments_per_trial: int = PreprocessSettings.segments_per_trial
 
     def __post_init__(self) -> None:
         if self.segmentation not in ("window", "resample"):
@@ -221,22 +223,61 @@ def build_dataset(
     """Build a dataset from ``(trial_id, asf_path, amc_path)`` triples (all present on disk).
 
     ``expected_frames``: trial id -> frame count the trial's AMC must have (the manifest's,
-    as recorded in the download status); trials not in it are not checked.
+    as recorded in the download status); trials not in it are not checked. The first
+    trial's ASF text is kept in the dataset (``meta["skeleton"]``), so that a model
+    trained on it can write AMC files without its source tree.
     """
     expected_frames = expected_frames or {}
     if not trials:
         raise ValueError(
             f"dataset {name!r}: no trial available (skipped: {[s.get('trial') for s in skipped]})"
         )
-    segments, seq_trials, frames_before = [], [], {}
-    layout: tuple[str, ...] | None = None
+    loaded = []
     for trial_id, asf_path, amc_path in trials:
         frames, channels = load_trial_radians(asf_path, amc_path, expected_frames.get(trial_id))
-        if layout is None:
-            layout = channels
-        elif channels != layout:
+        loaded.append((trial_id, frames, channels, str(amc_path)))
+    asf_path = trials[0][1]
+    asf_text = read_text(asf_path)
+    skeleton = {
+        "name": parse_asf_text(asf_text, source=str(asf_path)).name,
+        "file": Path(asf_path).name,
+        "asf_text": asf_text,
+    }
+    return dataset_from_trials(
+        name, loaded, settings, variance_threshold, skipped=skipped, skeleton=skeleton
+    )
+
+
+def dataset_from_trials(
+    name: str,
+    trials: Sequence[tuple[str, np.ndarray, Sequence[str], str]],
+    settings: SegmentationSettings,
+    variance_threshold: float,
+    *,
+    skipped: Sequence[dict] = (),
+    frame_rate: float = CMU_FRAME_RATE_HZ,
+    skeleton: Mapping[str, str] | None = None,
+) -> Dataset:
+    """III-A's dataset from parsed trials: ``(trial_id, frames, channels, source)`` with
+    ``frames`` (T, C) radians, unwrapped, at ``frame_rate`` Hz; every trial the same
+    ``channels`` layout. Segmentation, channel selection and normalisation as the module
+    docstring says; ``skeleton`` (``name``, ``file``, ``asf_text``) is recorded in the
+    metadata.
+
+    Raises
+    ------
+    ValueError
+        No trial, a trial too short for one window, or layouts that differ (naming them).
+    """
+    if not trials:
+        raise ValueError(f"dataset {name!r}: no trial given")
+    segments, seq_trials, frames_before = [], [], {}
+    layout = tuple(trials[0][2])
+    for trial_id, frames, channels, source in trials:
+        if tuple(channels) != layout:
             raise ValueError(
-                f"dataset {name!r}: trial {trial_id} ({amc_path}) has channel layout {channels}, expected {layout}"
+                f"dataset {name!r}: trial {trial_id} ({source}) has channel layout "
+                f"{tuple(channels)}, expected {layout}"
             )
         frames_before[trial_id] = int(frames.shape[0])
         for seg in segment_trial(frames, settings, trial_id):
@@ -249,8 +290,9 @@ def build_dataset(
     norm = Normaliser().fit(radians)
     meta = {
         "dataset": name,
-        "trials_used": [t for t, _, _ in trials],
+        "trials_used": [t[0] for t in trials],
         "trials_skipped": list(skipped),
+        "trial_sources": {t[0]: t[3] for t in trials},
         "frames_before": frames_before,
         "frames_after": settings.frames,
         "n_sequences": len(seq_trials),
@@ -260,7 +302,7 @@ def build_dataset(
             "window_frames": settings.window_frames,
             "start_frame": settings.start_frame,
             "segments_per_trial": settings.segments_per_trial,
-            "source_frame_rate_hz": CMU_FRAME_RATE_HZ,
+            "source_frame_rate_hz": float(frame_rate),
         },
         "channels": kept,
         "n_channels": len(kept),
@@ -275,6 +317,8 @@ def build_dataset(
         "angle_unit": "rad",
         "unwrapped": True,
     }
+    if skeleton is not None:
+        meta["skeleton"] = dict(skeleton)
     return Dataset(
         name=name,
         sequences=norm.transform(radians),

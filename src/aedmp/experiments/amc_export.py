@@ -15,7 +15,8 @@ Bones appear in the order of the channel list given (normally the source trial's
 order, ``Dataset.all_channels``), each with its dofs in the ASF's ``dof`` order; the list
 must be the skeleton's channels exactly (checked with
 :func:`aedmp.data.amc.channel_layout`). Values: angles in degrees, root translations in
-ASF length units, fixed-point with 6 decimals (1e-6 deg; CMU files use the same style).
+ASF length units, rounded to 6 decimals (1e-6 deg, CMU's precision) and written by
+:func:`aedmp.data.amc.write_amc`, the project's one AMC writer.
 
 Frame rate: AMC has no frame-rate field and CMU data are played at 120 Hz. A dataset
 sequence is a window of ``W`` source frames resampled to ``F = 70`` frames, i.e. sampled at
@@ -31,18 +32,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from aedmp.atomic import write_text_atomic
-from aedmp.data.amc import ROOT_TRANSLATION_CHANNELS, channel_layout
+from aedmp.data.amc import ROOT_TRANSLATION_CHANNELS, Motion, write_amc
 from aedmp.data.asf import Skeleton
 from aedmp.data.preprocess import Dataset, resample_sequence
-
-
-def to_amc_units(frames_rad: np.ndarray, channels: Sequence[str]) -> np.ndarray:
-    """(T, C) with angles in radians -> angles in degrees (root translations unchanged)."""
-    out = np.array(frames_rad, dtype=np.float64, copy=True)
-    angle = np.array([c not in ROOT_TRANSLATION_CHANNELS for c in channels])
-    out[:, angle] = np.rad2deg(out[:, angle])
-    return out
 
 
 def embed(
@@ -63,46 +55,22 @@ def resample_to_source_rate(frames: np.ndarray, window_frames: int) -> np.ndarra
     return resample_sequence(frames, int(window_frames))
 
 
-def amc_text(
-    frames: np.ndarray, channels: Sequence[str], skeleton: Skeleton, comments: Sequence[str] = ()
-) -> str:
-    """AMC text of ``frames`` (T, C) in AMC units (degrees, ASF length units)."""
-    frames = np.asarray(frames, dtype=np.float64)
-    channels = tuple(channels)
-    if frames.ndim != 2 or frames.shape[1] != len(channels):
-        raise ValueError(f"frames of shape {frames.shape} do not match {len(channels)} channels")
-    if not np.isfinite(frames).all():
-        raise ValueError("frames contain non-finite values")
-    bone_order = list(dict.fromkeys(c.split(".", 1)[0] for c in channels))
-    expected = channel_layout(skeleton, bone_order)  # raises if bones are missing or extra
-    if expected != channels:
-        raise ValueError(
-            f"channels are not in the skeleton's per-bone dof order: got {channels}, expected {expected}"
-        )
-    spans, start = [], 0
-    for bone in bone_order:
-        n = sum(1 for c in channels if c.split(".", 1)[0] == bone)
-        spans.append((bone, start, start + n))
-        start += n
-    lines = [f"# {c}" for c in comments] + [":FULLY-SPECIFIED", ":DEGREES"]
-    for t, row in enumerate(frames):
-        lines.append(str(t + 1))
-        for bone, a, b in spans:
-            lines.append(bone + " " + " ".join(f"{v:.6f}" for v in row[a:b]))
-    return "\n".join(lines) + "\n"
-
-
-def write_amc(
+def write_frames_amc(
     path: str | os.PathLike,
     frames_rad: np.ndarray,
     channels: Sequence[str],
     skeleton: Skeleton,
     comments: Sequence[str] = (),
 ) -> None:
-    """Write (T, C) frames (angles in radians) as an AMC file, atomically."""
-    write_text_atomic(
-        path, amc_text(to_amc_units(frames_rad, channels), channels, skeleton, comments)
-    )
+    """Write (T, C) frames (angles in radians) as an AMC file in degrees, values rounded
+    to 6 decimals (CMU's precision), atomically (:func:`aedmp.data.amc.write_amc`)."""
+    frames = np.array(frames_rad, dtype=np.float64, copy=True)
+    if frames.ndim != 2 or frames.shape[1] != len(channels):
+        raise ValueError(f"frames of shape {frames.shape} do not match {len(channels)} channels")
+    angle = np.array([c not in ROOT_TRANSLATION_CHANNELS for c in channels])
+    frames[:, angle] = np.rad2deg(frames[:, angle])
+    motion = Motion(np.round(frames, 6) + 0.0, tuple(channels), "deg", source=str(path))
+    write_amc(path, motion, skeleton, comments)
 
 
 def window_frames_of(dataset: Dataset) -> int | None:

@@ -463,14 +463,14 @@ def write_sample_amc(
     note: str,
 ) -> None:  # fmt: skip
     """Write samples (n, T, D) radians as AMC files, one per path."""
-    from aedmp.experiments.amc_export import window_frames_of, write_amc
+    from aedmp.experiments.amc_export import window_frames_of, write_frames_amc
 
     frames = full_frames(samples_rad, dataset, source_rate=source_rate)
     if len(frames) != len(paths):
         raise ValueError(f"{len(frames)} samples for {len(paths)} files")
     rate = "resampled to 120 Hz" if source_rate and window_frames_of(dataset) else "dataset grid"
     for k, (path, full) in enumerate(zip(paths, frames)):
-        write_amc(
+        write_frames_amc(
             path,
             full,
             dataset.all_channels,

@@ -11,16 +11,11 @@ counts) floating-point sums may associate differently and results differ in the 
 from __future__ import annotations
 
 import logging
-import pickle
-import warnings
 from collections.abc import Callable, Mapping, Sequence
-from pathlib import Path
 
 import numpy as np
 import torch
 
-from aedmp.atomic import atomic_path, require_regular_file
-from aedmp.data.errors import InputFileError
 from aedmp.models import engine
 from aedmp.models.aedmp import AEDMP
 from aedmp.models.autoencoder import TiedDenoisingAutoencoder
@@ -32,7 +27,6 @@ from aedmp.models.engine import (
     resolve_device,
     seed_everything,
 )
-from aedmp.models.vaedmp import vaedmp_from_checkpoint
 from aedmp.settings import (
     AutoencoderSettings,
     DMPSettings,
@@ -155,67 +149,6 @@ def finetune_aedmps(
         desc="finetune",
         on_epoch=on_epoch,
     )
-
-
-def save_checkpoint(path: str | Path, state: dict) -> None:
-    """Save a dict of tensors/plain values atomically (``torch.save`` to a temp name, rename)."""
-    with atomic_path(path) as tmp:
-        torch.save(state, tmp)
-
-
-class CheckpointError(InputFileError):
-    """A file that is not a usable aedmp checkpoint; the message names the file and why."""
-
-
-def load_checkpoint(path: str | Path) -> dict:
-    """Load a checkpoint written by :func:`save_checkpoint` and check that it is one.
-
-    The file is read with ``weights_only=True``, so a pickle of arbitrary objects is refused
-    unread. The dict must be of a known ``kind`` and rebuild its model.
-
-    Raises
-    ------
-    CheckpointError
-        One line, ``PATH: not an aedmp checkpoint (why)``.
-    OSError
-        Missing or unreadable file; :class:`~aedmp.atomic.NotARegularFileError` for a
-        FIFO, device or directory (never opened).
-    """
-    require_regular_file(path)
-
-    def refused(reason: str) -> CheckpointError:
-        return CheckpointError(f"{path}: not an aedmp checkpoint ({reason})")
-
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # e.g. about the pickle protocol of a foreign file
-            checkpoint = torch.load(path, map_location="cpu", weights_only=True)
-    except OSError:
-        raise
-    except pickle.UnpicklingError as exc:
-        if "Weights only load failed" in str(exc):
-            raise refused("it holds objects other than tensors and plain values") from None
-        raise refused("not a PyTorch file") from None
-    except Exception:  # torch.load fails on a damaged file with KeyError, EOFError, ...
-        raise refused("not a PyTorch file") from None
-    if not isinstance(checkpoint, dict):
-        raise refused(f"it holds a {type(checkpoint).__name__}, not a dict")
-    builders = {
-        "autoencoder": autoencoder_from_checkpoint,
-        "aedmp": aedmp_from_checkpoint,
-        "vaedmp": vaedmp_from_checkpoint,
-    }
-    kind = checkpoint.get("kind")
-    if kind not in builders:
-        raise refused(f"kind {kind!r} is neither 'aedmp', 'autoencoder' nor 'vaedmp'")
-    try:
-        builders[kind](checkpoint)
-    except KeyError as exc:
-        raise refused(f"no entry {exc.args[0]!r}") from None
-    except (TypeError, ValueError, AttributeError, RuntimeError) as exc:
-        detail = " ".join(str(exc).split())
-        raise refused(f"its {kind} model cannot be rebuilt: {detail[:200]}") from None
-    return checkpoint
 
 
 # ---------------------------------------------------------------- whole training runs

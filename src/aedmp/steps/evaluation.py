@@ -20,7 +20,7 @@ def evaluate_learned_model(job: SimpleNamespace) -> None:
     from aedmp.dmp import DMPSettings
     from aedmp.experiments.table1 import aggregate_seeds
     from aedmp.experiments.table1 import evaluate_learned_model as evaluate
-    from aedmp.models.training import load_checkpoint
+    from aedmp.models.model_file import load_model_file
 
     p = params_of(job)
     seeds = p["seeds"]
@@ -41,8 +41,8 @@ def evaluate_learned_model(job: SimpleNamespace) -> None:
             dataset,
             p["eval_trial"],
             p["model"],
-            load_checkpoint(ae_path),
-            load_checkpoint(model_path) if model_path is not None else None,
+            load_model_file(ae_path),
+            load_model_file(model_path) if model_path is not None else None,
             DMPSettings.from_mapping(p["dmp"]),
             reference=reference,
         )

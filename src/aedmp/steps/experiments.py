@@ -23,9 +23,9 @@ def _seed_files(paths, seeds) -> dict[int, str]:
 def _checkpoint_trained_on(path: str, dataset) -> dict:
     """Load an AE-DMP checkpoint and check it was trained on ``dataset``'s sequences (its
     per-demonstration DMP weights are indexed by them)."""
-    from aedmp.models.training import load_checkpoint
+    from aedmp.models.model_file import load_model_file
 
-    ckpt = load_checkpoint(path)
+    ckpt = load_model_file(path)
     if list(ckpt.get("sequence_trials", dataset.sequence_trials)) != list(dataset.sequence_trials):
         raise ValueError(f"{path} was not trained on {dataset.name!r}'s sequences")
     return ckpt
@@ -81,12 +81,13 @@ def imputation(job: SimpleNamespace) -> None:
     from aedmp.data.asf import parse_asf
     from aedmp.data.preprocess import load_dataset
     from aedmp.experiments import imputation as imp
-    from aedmp.models.training import autoencoder_from_checkpoint, load_checkpoint
+    from aedmp.models.model_file import load_model_file
+    from aedmp.models.training import autoencoder_from_checkpoint
 
     p = params_of(job)
     train, test = load_dataset(job.input.train), load_dataset(job.input.test)
     files = _seed_files(job.input.autoencoders, p["seeds"])
-    checkpoints = {s: load_checkpoint(f) for s, f in files.items()}
+    checkpoints = {s: load_model_file(f) for s, f in files.items()}
     autoencoders = {s: autoencoder_from_checkpoint(c) for s, c in checkpoints.items()}
     metrics, arrays = imp.run_imputation(
         train,
@@ -146,7 +147,8 @@ def missing_section(job: SimpleNamespace) -> None:
     from aedmp.data.preprocess import load_dataset
     from aedmp.dmp import DMPSettings
     from aedmp.experiments.missing_section import run_missing_section
-    from aedmp.models.training import aedmp_from_checkpoint, load_checkpoint
+    from aedmp.models.model_file import load_model_file
+    from aedmp.models.training import aedmp_from_checkpoint
 
     p = params_of(job)
     train = load_dataset(job.input.train)
@@ -166,7 +168,7 @@ def missing_section(job: SimpleNamespace) -> None:
     files = _seed_files(job.input.models, p["seeds"])
     models, settings = {}, {}
     for s, f in files.items():
-        ckpt = load_checkpoint(f)
+        ckpt = load_model_file(f)
         settings[str(s)] = _model_settings(ckpt)
         if list(ckpt.get("sequence_trials", train.sequence_trials)) != list(train.sequence_trials):
             raise ValueError(
@@ -215,7 +217,11 @@ def generation(job: SimpleNamespace) -> None:
     from aedmp.data.asf import parse_asf
     from aedmp.data.preprocess import load_dataset
     from aedmp.experiments import generation as gen
-    from aedmp.experiments.amc_export import resample_to_source_rate, window_frames_of, write_amc
+    from aedmp.experiments.amc_export import (
+        resample_to_source_rate,
+        window_frames_of,
+        write_frames_amc,
+    )
     from aedmp.models.training import aedmp_from_checkpoint
 
     p = params_of(job)
@@ -267,7 +273,7 @@ def generation(job: SimpleNamespace) -> None:
         if p["amc_source_rate"] and window:
             frames = resample_to_source_rate(frames, window)
         step = per_seed[first]["steps"][k]
-        write_amc(
+        write_frames_amc(
             path,
             frames,
             dataset.all_channels,

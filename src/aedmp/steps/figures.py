@@ -71,11 +71,12 @@ def fig3(job: SimpleNamespace) -> None:
 
     from aedmp.data.preprocess import load_dataset
     from aedmp.figures import paper_figures
-    from aedmp.models.training import aedmp_from_checkpoint, load_checkpoint
+    from aedmp.models.model_file import load_model_file
+    from aedmp.models.training import aedmp_from_checkpoint
 
     p = params_of(job)
     dataset = load_dataset(job.input.data)
-    model = aedmp_from_checkpoint(load_checkpoint(job.input.model))
+    model = aedmp_from_checkpoint(load_model_file(job.input.model))
     x = torch.as_tensor(dataset.sequences, dtype=torch.float64)
     if model.forcing_weights.shape[0] != x.shape[0]:
         raise ValueError(

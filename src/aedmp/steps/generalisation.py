@@ -51,7 +51,7 @@ def _folds(paths):
 
 
 def _save_bundle(path, folds, runs, p) -> None:
-    from aedmp.models.training import save_checkpoint
+    from aedmp.models.model_file import save_model_file
 
     bundle = {"kind": BUNDLE_KIND, "seeds": list(p["seeds"]), "folds": {}}
     for (trial, fold), fold_runs in zip(folds.items(), runs):
@@ -63,7 +63,7 @@ def _save_bundle(path, folds, runs, p) -> None:
             "train_sequences": fold.meta.get("train_sequences"),
             "checkpoints": checkpoints,
         }
-    save_checkpoint(path, bundle)
+    save_model_file(path, bundle)
 
 
 def _last_epoch(history):
@@ -99,12 +99,12 @@ def load_bundle(path) -> dict:
     import torch
 
     from aedmp.atomic import require_regular_file
-    from aedmp.models.training import CheckpointError
+    from aedmp.models.model_file import ModelFileError
 
     require_regular_file(path)
     bundle = torch.load(path, map_location="cpu", weights_only=True)
     if not isinstance(bundle, dict) or bundle.get("kind") != BUNDLE_KIND:
-        raise CheckpointError(f"{path}: not an aedmp fold bundle")
+        raise ModelFileError(f"{path}: not an aedmp fold bundle")
     return bundle
 
 
@@ -178,7 +178,7 @@ def _checked(trial, fold, checkpoints: dict, what: str) -> dict:
 def _fold_vaedmps(job: SimpleNamespace, folds, seeds) -> dict:
     """trial -> [VAE-DMP per seed], from the bundle (batched training) or from the per-fold
     checkpoints of train_vaedmp (fold-major, seed-minor)."""
-    from aedmp.models.training import load_checkpoint
+    from aedmp.models.model_file import load_model_file
     from aedmp.models.vaedmp import vaedmp_from_checkpoint
 
     if "vaedmp_bundle" in job.input.keys():
@@ -187,7 +187,7 @@ def _fold_vaedmps(job: SimpleNamespace, folds, seeds) -> dict:
     else:
         files, n = list(job.input.vaedmp_models), len(seeds)
         ckpts = {
-            t: dict(zip(seeds, map(load_checkpoint, files[k * n : (k + 1) * n])))
+            t: dict(zip(seeds, map(load_model_file, files[k * n : (k + 1) * n])))
             for k, t in enumerate(folds)
         }
     return {
@@ -199,11 +199,8 @@ def _fold_vaedmps(job: SimpleNamespace, folds, seeds) -> dict:
 def _fold_models(job: SimpleNamespace, folds, seeds):
     """trial -> (autoencoders, AE-DMPs), one per seed, from the bundles (batched training)
     or from the per-fold checkpoints of the training rules (fold-major, seed-minor)."""
-    from aedmp.models.training import (
-        aedmp_from_checkpoint,
-        autoencoder_from_checkpoint,
-        load_checkpoint,
-    )
+    from aedmp.models.model_file import load_model_file
+    from aedmp.models.training import aedmp_from_checkpoint, autoencoder_from_checkpoint
 
     if "ae_bundle" in job.input.keys():
         ae_bundle, aedmp_bundle = (
@@ -222,8 +219,8 @@ def _fold_models(job: SimpleNamespace, folds, seeds):
         n = len(seeds)
         ckpts = {
             t: (
-                dict(zip(seeds, map(load_checkpoint, ae_files[k * n : (k + 1) * n]))),
-                dict(zip(seeds, map(load_checkpoint, aedmp_files[k * n : (k + 1) * n]))),
+                dict(zip(seeds, map(load_model_file, ae_files[k * n : (k + 1) * n]))),
+                dict(zip(seeds, map(load_model_file, aedmp_files[k * n : (k + 1) * n]))),
             )
             for k, t in enumerate(folds)
         }
@@ -340,11 +337,8 @@ def goal_generalisation(job: SimpleNamespace) -> None:
         summarise_goal_rows,
     )
     from aedmp.experiments.generation import sequence_dt_seconds
-    from aedmp.models.training import (
-        aedmp_from_checkpoint,
-        autoencoder_from_checkpoint,
-        load_checkpoint,
-    )
+    from aedmp.models.model_file import load_model_file
+    from aedmp.models.training import aedmp_from_checkpoint, autoencoder_from_checkpoint
     from aedmp.models.vaedmp import vaedmp_from_checkpoint
 
     p = params_of(job)
@@ -355,7 +349,7 @@ def goal_generalisation(job: SimpleNamespace) -> None:
     )
 
     def trained_on_dataset(path):
-        ckpt = load_checkpoint(path)
+        ckpt = load_model_file(path)
         if list(ckpt.get("sequence_trials", dataset.sequence_trials)) != list(
             dataset.sequence_trials
         ):
@@ -364,7 +358,7 @@ def goal_generalisation(job: SimpleNamespace) -> None:
 
     aedmps = [aedmp_from_checkpoint(trained_on_dataset(f)) for f in job.input.aedmp]
     vaedmps = [vaedmp_from_checkpoint(trained_on_dataset(f)) for f in job.input.vaedmp]
-    autoencoders = [autoencoder_from_checkpoint(load_checkpoint(f)) for f in job.input.autoencoders]
+    autoencoders = [autoencoder_from_checkpoint(load_model_file(f)) for f in job.input.autoencoders]
     rows, panel = run_goal_generalisation(
         dataset,
         autoencoders,

@@ -14,12 +14,12 @@ log = logging.getLogger("aedmp")
 
 
 def _seed_checkpoints(paths, seeds) -> dict[int, dict]:
-    from aedmp.models.training import load_checkpoint
+    from aedmp.models.model_file import load_model_file
 
     paths = list(paths)
     if len(paths) != len(seeds):
         raise ValueError(f"{len(paths)} model files for seeds {seeds}")
-    return {int(s): load_checkpoint(path) for s, path in zip(seeds, paths)}
+    return {int(s): load_model_file(path) for s, path in zip(seeds, paths)}
 
 
 def evaluate_reading(job: SimpleNamespace) -> None:

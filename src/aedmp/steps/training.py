@@ -12,22 +12,51 @@ from aedmp.steps import params_of
 log = logging.getLogger("aedmp")
 
 
-def _write_runs(job: SimpleNamespace, runs, dataset, p: dict) -> None:
-    """Each seed's history, then its checkpoint (what downstream rules consume) last;
-    ``runs`` in the order of the rule's outputs (variant by variant, seed by seed)."""
-    from aedmp.models.training import save_checkpoint
+def _write_runs(job: SimpleNamespace, runs, dataset, p: dict, pretrained=None) -> None:
+    """Each seed's history, then its model file (what downstream rules consume) last;
+    ``runs`` in the order of the rule's outputs (variant by variant, seed by seed).
+
+    A model file carries its training data (normalisation, channels, skeleton) and, for an
+    AE-DMP, ``pretrained``: the seed's denoising autoencoder file (read from the inputs).
+    """
+    from aedmp.models.model_file import model_file, save_model_file
 
     models, histories = list(job.output.models), list(job.output.histories)
     if not len(models) == len(histories) == len(runs) or len(runs) % len(p["seeds"]):
         raise ValueError(f"{len(runs)} runs for outputs {models}")
     seeds = p["seeds"] * (len(runs) // len(p["seeds"]))
-    for (checkpoint, history), seed, model_path, history_path in zip(
-        runs, seeds, models, histories
+    for k, ((checkpoint, history), seed, model_path, history_path) in enumerate(
+        zip(runs, seeds, models, histories)
     ):
         checkpoint["sequence_trials"] = list(dataset.sequence_trials)
         record = {"dataset": dataset.name, "seed": seed, "settings": p, "epochs": history.epochs}
         write_json_atomic(history_path, record)
-        save_checkpoint(model_path, checkpoint)
+        if pretrained is None:
+            stage = {"autoencoder": p["autoencoder"], "pretrain": p["training"]}
+        else:
+            stage = {
+                "dmp": checkpoint["dmp"],
+                "finetune": p["training"],
+                "lambda_forcing": checkpoint["lambda_forcing"],
+                "eta_sparse": checkpoint["eta_sparse"],
+            }
+        training = {
+            "stage": "pretrain" if pretrained is None else "finetune",
+            "seed": int(seed),
+            "settings": stage,
+            "final_losses": history.epochs[-1],
+        }
+        save_model_file(
+            model_path,
+            model_file(
+                checkpoint,
+                dataset,
+                training=training,
+                denoising_autoencoder=None
+                if pretrained is None
+                else pretrained[k % len(p["seeds"])],
+            ),
+        )
 
 
 def pretrain_autoencoder(job: SimpleNamespace) -> None:
@@ -50,34 +79,38 @@ def pretrain_autoencoder(job: SimpleNamespace) -> None:
 def train_aedmp(job: SimpleNamespace) -> None:
     """Every seed's AE-DMP (eq. 9, eq. 10 for the sparse variant), in one batch."""
     from aedmp.data.preprocess import load_dataset
-    from aedmp.models.training import load_checkpoint, train_aedmp_runs
+    from aedmp.models.model_file import load_model_file
+    from aedmp.models.training import train_aedmp_runs
     from aedmp.settings import DMPSettings, FinetuneSettings
 
     p = params_of(job)
     dataset = load_dataset(job.input.data)
+    pretrained = [load_model_file(path) for path in job.input.autoencoders]
     runs = train_aedmp_runs(
         dataset.sequences,
-        [load_checkpoint(path) for path in job.input.autoencoders],
+        pretrained,
         DMPSettings.from_mapping(p["dmp"]),
         FinetuneSettings.from_mapping(p["training"]),
         lambda_forcing=p["lambda_forcing"],
         eta_sparse=p["eta_sparse"],
         seeds=p["seeds"],
     )
-    _write_runs(job, runs, dataset, p)
+    _write_runs(job, runs, dataset, p, pretrained)
 
 
 def train_aedmp_with_ablation(job: SimpleNamespace) -> None:
     """AE-DMP and its lambda = 0 ablation, every seed, in one batch (each its own lambda)."""
     from aedmp.data.preprocess import load_dataset
-    from aedmp.models.training import load_checkpoint, train_aedmp_variants
+    from aedmp.models.model_file import load_model_file
+    from aedmp.models.training import train_aedmp_variants
     from aedmp.settings import DMPSettings, FinetuneSettings
 
     p = params_of(job)
     dataset = load_dataset(job.input.data)
+    pretrained = [load_model_file(path) for path in job.input.autoencoders]
     variants = train_aedmp_variants(
         [dataset.sequences],
-        [[load_checkpoint(path) for path in job.input.autoencoders]],
+        [pretrained],
         DMPSettings.from_mapping(p["dmp"]),
         FinetuneSettings.from_mapping(p["training"]),
         penalties={name: tuple(values) for name, values in p["penalties"].items()},
@@ -89,4 +122,4 @@ def train_aedmp_with_ablation(job: SimpleNamespace) -> None:
         names += [f"{name}_seed{seed}.pt" for seed in p["seeds"]]
     if [Path(path).name for path in job.output.models] != names:
         raise ValueError(f"outputs {list(job.output.models)} are not the models {names}")
-    _write_runs(job, runs, dataset, p)
+    _write_runs(job, runs, dataset, p, pretrained)

@@ -18,7 +18,7 @@ log = logging.getLogger("aedmp")
 def train_vaedmp(job: SimpleNamespace) -> None:
     """Every seed's VAE-DMP (VAE pre-training, DMP pre-training, joint training), one batch."""
     from aedmp.data.preprocess import load_dataset
-    from aedmp.models.training import save_checkpoint
+    from aedmp.models.model_file import model_file, save_model_file
     from aedmp.models.vaedmp import train_vaedmp_runs
     from aedmp.settings import AutoencoderSettings, DMPSettings, VAEDMPSettings
 
@@ -44,7 +44,13 @@ def train_vaedmp(job: SimpleNamespace) -> None:
         write_json_atomic(
             history_path, {"dataset": dataset.name, "seed": seed, "settings": p, **history}
         )
-        save_checkpoint(model_path, checkpoint)
+        training = {
+            "stage": "vaedmp",
+            "seed": int(seed),
+            "settings": {k: p[k] for k in ("autoencoder", "dmp", "vaedmp")},
+            "final_losses": {stage: history[stage][-1] for stage in ("pretrain", "finetune")},
+        }
+        save_model_file(model_path, model_file(checkpoint, dataset, training=training))
 
 
 def _stick(status_path, dataset):
@@ -60,7 +66,7 @@ def vaedmp_samples(job: SimpleNamespace) -> None:
     from aedmp.data.preprocess import load_dataset
     from aedmp.dmp import DMPSettings
     from aedmp.experiments import vaedmp as ex
-    from aedmp.models.training import load_checkpoint
+    from aedmp.models.model_file import load_model_file
     from aedmp.steps.figures import asf_of_status
 
     p = params_of(job)
@@ -71,8 +77,8 @@ def vaedmp_samples(job: SimpleNamespace) -> None:
     floor = ex.pelvis_floor(stick, dataset.radians, channels)
     reference = ex.training_reference(dataset.radians, stick, channels, floor)
     checkpoints = {
-        "vaedmp": [load_checkpoint(path) for path in job.input.vaedmp],
-        "aedmp": [load_checkpoint(path) for path in job.input.aedmp],
+        "vaedmp": [load_model_file(path) for path in job.input.vaedmp],
+        "aedmp": [load_model_file(path) for path in job.input.aedmp],
     }
     n, seed = p["n_samples"], p["sample_seed"]
     results, first = {}, {}
@@ -161,13 +167,13 @@ def vaedmp_missing_section(job: SimpleNamespace) -> None:
     """III-E with VAE-DMP on the held-out split: error, predictive spread, band coverage."""
     from aedmp.data.preprocess import load_dataset
     from aedmp.experiments.vaedmp import run_vaedmp_missing_section
-    from aedmp.models.training import load_checkpoint
+    from aedmp.models.model_file import load_model_file
     from aedmp.models.vaedmp import vaedmp_from_checkpoint
 
     p = params_of(job)
     train, test = load_dataset(job.input.train), load_dataset(job.input.test)
     models = {
-        int(s): vaedmp_from_checkpoint(load_checkpoint(path))
+        int(s): vaedmp_from_checkpoint(load_model_file(path))
         for s, path in zip(p["seeds"], job.input.models)
     }
     metrics, arrays = run_vaedmp_missing_section(
