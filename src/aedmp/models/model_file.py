@@ -217,7 +217,10 @@ def _check_dataset(dataset: Dataset, network) -> None:
     unknown = [c for c in dataset.channels if c not in dataset.all_channels]
     if unknown:
         raise ValueError(f"modelled channels {unknown} not in the channel layout")
-    inputs = network.n_inputs if hasattr(network, "n_inputs") else network.autoencoder.n_inputs
+    # the network's own inputs, or those of the encoder/decoder inside a latent-DMP model
+    inputs = getattr(network, "n_inputs", None)
+    if inputs is None:
+        inputs = next(m.n_inputs for m in network.children() if hasattr(m, "n_inputs"))
     if inputs != d:
         raise ValueError(f"a network of {inputs} inputs for {d} channels")
     weights = getattr(network, "forcing_weights", None)
