@@ -13,6 +13,7 @@ Where the CMU files come from, first match wins:
 from __future__ import annotations
 
 import os
+import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -111,9 +112,26 @@ def ci_local_run(tmp_path_factory, mirror) -> LocalRun:
 
 
 @pytest.fixture(scope="session")
-def ci_runs(ci_local_run, tmp_path_factory, mirror) -> list[Path]:
-    """Two independent full runs of the ci profile, in two copies of the workflow (the first
-    is :func:`ci_local_run`); returns their work directories (shared by the end-to-end tests)."""
-    wd = copy_workflow(tmp_path_factory.mktemp("run_b") / "wf")
-    run_snakemake(wd, "--workflow-profile", "profiles/ci", mirror=mirror, timeout=1800)
+def ci_runs(ci_local_run, tmp_path_factory) -> list[Path]:
+    """Two work directories of the finished ci-profile run: :func:`ci_local_run`'s, kept as it
+    is, and a copy of it (times and Snakemake's records kept, so it is finished too) for the
+    tests that change the config or the code and dry-run."""
+    wd = tmp_path_factory.mktemp("run_b") / "wf"
+    shutil.copytree(ci_local_run.workdir, wd, symlinks=True)
     return [ci_local_run.workdir, wd]
+
+
+@pytest.fixture(scope="session")
+def ci_table1_rerun(tmp_path_factory, mirror) -> Path:
+    """An independent second run of the ci profile, to Table I (its downloads, datasets,
+    every model and baseline of it): the run that shows a seed gives the same numbers."""
+    wd = copy_workflow(tmp_path_factory.mktemp("run_c") / "wf")
+    run_snakemake(
+        wd,
+        "--workflow-profile",
+        "profiles/ci",
+        "results/tables/table1.csv",
+        mirror=mirror,
+        timeout=1800,
+    )
+    return wd

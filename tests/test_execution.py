@@ -54,9 +54,9 @@ def test_whole_dag_completes_and_reruns_nothing(ci_runs, mirror):
     assert scheduled_jobs(run_snakemake(wd, *CI, "-n", mirror=mirror)) == {}
 
 
-def test_same_seed_gives_identical_metrics_across_runs(ci_runs):
-    a, b = ci_runs
-    files = sorted(p.relative_to(a) for p in (a / "results/metrics").rglob("*.json"))
+def test_same_seed_gives_identical_metrics_across_runs(ci_runs, ci_table1_rerun):
+    a, b = ci_runs[0], ci_table1_rerun
+    files = sorted(p.relative_to(b) for p in (b / "results/metrics").rglob("*.json"))
     assert len(files) > 10
     for rel in files:
         assert json.loads((a / rel).read_text()) == json.loads((b / rel).read_text()), rel

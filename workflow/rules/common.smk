@@ -68,8 +68,12 @@ def trial_status_files(wildcards):
 def step_code(rule):
     """Source files of every aedmp module the rule's step imports (found by walking the
     imports, so the list cannot drift), declared as inputs so that editing one reruns the
-    rules that use it (Snakemake does not track imported modules)."""
-    return step_sources(rule)
+    rules that use it (Snakemake does not track imported modules). Paths inside the working
+    directory are relative, so that a copy of a finished run directory is still finished."""
+    return [
+        os.path.relpath(path) if Path(path).resolve().is_relative_to(Path.cwd().resolve()) else path
+        for path in step_sources(rule)
+    ]
 
 
 # from Snakefile
