@@ -32,6 +32,12 @@ rule download_trial:
         "../scripts/step.py"
 
 
+# A merge of the status files (under a second): on a cluster it runs in the main process
+# rather than as a SLURM job of its own on every run's critical path.
+localrules:
+    data_availability,
+
+
 checkpoint data_availability:
     """Which trials each dataset got; decides which datasets later stages build."""
     input:

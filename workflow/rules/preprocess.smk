@@ -2,6 +2,8 @@
 
 
 rule preprocess_dataset:
+    group:
+        "preprocess"
     input:
         status=trial_status_files,
         code=step_code("preprocess_dataset"),

@@ -38,22 +38,24 @@ slurm-init-seconds-before-status-checks: 20
 # may take; 1000 = all, 1 (Snakemake's default, the groups not listed) = one SLURM job per
 # connected part (only these two are used and tested here).
 #   download     the trial downloads                                     (one job)
+#   preprocess   the datasets, built from the downloads                  (one job)
 #   training     a training set's chain: its derived subset, pre-training, AE-DMP (and
 #                ablation or sparse variant), VAE-DMP; a movement's fold subsets and fold
-#                models; the III-D/E held-out split and its models     (one job per chain)
+#                models; the III-D/E held-out split and its models (up to 10 chains a job)
 #   baselines    DMP and PCA-DMP rows of Table I                          (one job)
 #   evaluation   the evaluations of Table I, of the protocol study and capacity (one job)
 #   experiments  III-C..III-F and the generalisation analyses          (one job)
 #   figures      figures, animations, the VAE-DMP summary               (one job)
 #   report       Table I, provenance and REPORT.md                      (one job)
-# Chains are separate SLURM jobs so that they run side by side on a cluster; the members
-# of one chain depend on each other and would run one after the other anyway. Not grouped:
-# the data_availability checkpoint and preprocessing (five jobs, one per dataset, which
-# every later chain waits for: side by side they finish soonest). Groups rely on nothing
-# past the downloads being planned before the checkpoint (all_targets in common.smk).
+# Up to 10 training chains share a SLURM job: a chain of the ci config trains for seconds,
+# less than a SLURM job's own start (about 15 s: sbatch, the job step's Snakemake parsing
+# the workflow, the step's imports), and the default config's 19 chains still go to two
+# jobs that run side by side. The availability checkpoint is a local rule (download.smk).
 cores: 1
 group-components:
   download: 1000
+  preprocess: 1000
+  training: 10
   baselines: 1000
   evaluation: 1000
   experiments: 1000
