@@ -488,9 +488,11 @@ def _ratio(ours: float | None, theirs: float | None) -> str:
     return f"{ours / theirs:.2f}"
 
 
-def _fold_word(verdict: Mapping | None) -> str:
+def _fold_word(verdict: Mapping | None, missing: str = "–") -> str:
     return (
-        f"{verdict['verdict']} ({verdict['folds_lower']}/{verdict['n_folds']})" if verdict else "–"
+        f"{verdict['verdict']} ({verdict['folds_lower']}/{verdict['n_folds']})"
+        if verdict
+        else missing
     )
 
 
@@ -609,12 +611,7 @@ def generalisation_section(gen: dict) -> list[str]:
     ]
     for movement, models in gen.get("heldout", {}).items():
         for model, s in models.items():
-            verdict = v.get("heldout", {}).get(movement, {}).get(model)
-            word = (
-                f"{verdict['verdict']} ({verdict['folds_lower']}/{verdict['n_folds']})"
-                if verdict
-                else ""
-            )
+            word = _fold_word(v.get("heldout", {}).get(movement, {}).get(model), "")
             lines.append(
                 f"| {movement} | {labels.get(model, 'AE-DMP' if model == 'aedmp' else model)} | "
                 f"{fmt(s['mse'])} ± {fmt(s['sd_over_folds'])} | {word} |"
@@ -666,12 +663,7 @@ def generalisation_section(gen: dict) -> list[str]:
             "|---|---|---|",
         ]
         for method, s in sorted(methods.items(), key=lambda kv: kv[1]["mse"]):
-            verdict = vm.get("vs", {}).get(method)
-            word = (
-                f"{verdict['verdict']} ({verdict['folds_lower']}/{verdict['n_folds']})"
-                if verdict
-                else "(ours)"
-            )
+            word = _fold_word(vm.get("vs", {}).get(method), "(ours)")
             lines.append(
                 f"| {method.replace('_', ' ')} | {fmt(s['mse'])} ± {fmt(s['sd_over_folds'])} | {word} |"
             )

@@ -91,7 +91,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 import torch
@@ -114,8 +114,6 @@ MISSING_METHODS = (
     "joint_dmp",
     "nearest_copy",
 )
-#: The models a baseline of the missing-section comparison is (every method but ours).
-MISSING_BASELINES = tuple(m for m in MISSING_METHODS if m != "aedmp_map")
 TOE_JOINTS = ("ltoes", "rtoes")
 INCH_CM = 2.54
 
@@ -133,13 +131,15 @@ class FitSettings:
 
     @classmethod
     def from_mapping(cls, m: Mapping) -> FitSettings:
+        """The settings of ``m``, each cast to its default's type (tuples of floats)."""
         return cls(
-            refine_steps=int(m.get("refine_steps", cls.refine_steps)),
-            refine_lr=float(m.get("refine_lr", cls.refine_lr)),
-            map_steps=int(m.get("map_steps", cls.map_steps)),
-            map_lr=float(m.get("map_lr", cls.map_lr)),
-            map_strengths=tuple(float(b) for b in m.get("map_strengths", cls.map_strengths)),
-            map_shrinkages=tuple(float(r) for r in m.get("map_shrinkages", cls.map_shrinkages)),
+            **{
+                f.name: tuple(float(v) for v in m[f.name])
+                if isinstance(f.default, tuple)
+                else type(f.default)(m[f.name])
+                for f in fields(cls)
+                if f.name in m
+            }
         )
 
 
@@ -665,7 +665,9 @@ def _mse_rad(test: Dataset, pred_norm: np.ndarray, frames: slice = slice(None)) 
     return float(((truth - pred) ** 2).mean())
 
 
-def _fold_tests(full: Dataset, folds: Mapping[str, Dataset]) -> dict[str, Dataset]:
+def _fold_tests(full: Dataset, folds: Mapping[str, Dataset], dmp: DMPSettings) -> tuple:
+    """Every fold's test set (held-out trial -> Dataset), their DMP layer and an empty
+    result per fold."""
     tests = {h: fold_test_set(full, fold, h) for h, fold in folds.items()}
     shapes = {t.sequences.shape for t in tests.values()} | {
         (f.sequences.shape[0] + t.sequences.shape[0], *t.sequences.shape[1:])
@@ -676,7 +678,16 @@ def _fold_tests(full: Dataset, folds: Mapping[str, Dataset]) -> dict[str, Datase
         or len({f.sequences.shape for f in folds.values()}) != 1
     ):
         raise ValueError(f"folds of unequal shapes cannot be batched: {sorted(shapes)}")
-    return tests
+    layer = LatentDMPLayer(next(iter(tests.values())).sequences.shape[1], dmp)
+    return tests, layer, {h: {} for h in folds}
+
+
+def _with_mean_mse(out: dict) -> dict:
+    """Each entry's ``mse``: the mean of its ``per_seed`` values."""
+    for entries in out.values():
+        for entry in entries.values():
+            entry["mse"] = float(np.mean(entry["per_seed"]))
+    return out
 
 
 def heldout_folds(
@@ -696,11 +707,8 @@ def heldout_folds(
     from aedmp.experiments.table1 import fit_rollout_dmp
     from aedmp.models.pca import PCA
 
-    tests = _fold_tests(full, folds)
+    tests, layer, out = _fold_tests(full, folds, dmp)
     names = list(folds)
-    n_frames = next(iter(tests.values())).sequences.shape[1]
-    layer = LatentDMPLayer(n_frames, dmp)
-    out: dict[str, dict] = {h: {} for h in names}
     for h in names:
         test, fold = tests[h], folds[h]
         out[h]["dmp"] = {"per_seed": [_mse_rad(test, fit_rollout_dmp(test.sequences, dmp))]}
@@ -747,10 +755,7 @@ def heldout_folds(
                 "normalised_sse_before": [float(rep["data_before"][k].mean()) for k in rows],
                 "normalised_sse_after": [float(rep["data_after"][k].mean()) for k in rows],
             }
-    for per_model in out.values():
-        for entry in per_model.values():
-            entry["mse"] = float(np.mean(entry["per_seed"]))
-    return out
+    return _with_mean_mse(out)
 
 
 def missing_folds(
@@ -768,11 +773,8 @@ def missing_folds(
     from aedmp.experiments.missing_section import run_missing_section
     from aedmp.models.pca import PCA
 
-    tests = _fold_tests(full, folds)
+    tests, layer, out = _fold_tests(full, folds, dmp)
     names = list(folds)
-    n_frames = next(iter(tests.values())).sequences.shape[1]
-    layer = LatentDMPLayer(n_frames, dmp)
-    out: dict[str, dict] = {h: {} for h in names}
     for h in names:
         seeds = list(aedmps[h])
         metrics, _ = run_missing_section(
@@ -828,7 +830,14 @@ def missing_folds(
             m, s
         )
         fill = map_fill(
-            decode, layer, observed_latent, x[:, :, :n_obs], prior, strength, n_frames, settings
+            decode,
+            layer,
+            observed_latent,
+            x[:, :, :n_obs],
+            prior,
+            strength,
+            layer.n_steps,
+            settings,
         )
         for h in names:
             rows = [k for k, owner in enumerate(own) if owner == h]
@@ -845,10 +854,7 @@ def missing_folds(
                 "validation_candidates": [list(c) for c in cv["candidates"]],
                 "validation_mse": [cv["validation_mse"][k].tolist() for k in rows],
             }
-    for per_method in out.values():
-        for entry in per_method.values():
-            entry["mse"] = float(np.mean(entry["per_seed"]))
-    return out
+    return _with_mean_mse(out)
 
 
 def goal_pairs(n: int) -> list[tuple[int, int]]:
@@ -941,20 +947,23 @@ def run_goal_generalisation(
     result = goal_movements(
         dataset, autoencoders, aedmps, dmp, n_components, fractions, vaedmps=vaedmps
     )
-    rows = []
     trials = dataset.sequence_trials
-    for i in range(dataset.sequences.shape[0]):
-        rows.append(
-            {
-                "model": "demonstration",
-                "seed": None,
-                "source": trials[i],
-                "target": trials[i],
-                "fraction": None,
-                "goal_error_rad": 0.0,
-                **reference.measure(dataset.radians[i], dataset.full_radians[i]),
-            }
-        )
+
+    def row(model, seed, i, j, fraction, goal_error, q) -> dict:
+        return {
+            "model": model,
+            "seed": seed,
+            "source": trials[i],
+            "target": trials[j],
+            "fraction": fraction,
+            "goal_error_rad": goal_error,
+            **reference.measure(q, dataset.full_radians[i]),
+        }
+
+    rows = [
+        row("demonstration", None, i, i, None, 0.0, dataset.radians[i])
+        for i in range(dataset.sequences.shape[0])
+    ]
     targets_rad = dataset.to_radians(result["targets"])
     for model, movements in result["movements"].items():
         joints = dataset.to_radians(movements)  # (S, P, F, T, d)
@@ -962,19 +971,8 @@ def run_goal_generalisation(
             for p, (i, j) in enumerate(result["pairs"]):
                 for f, a in enumerate(fractions):
                     q = joints[s, p, f]
-                    rows.append(
-                        {
-                            "model": model,
-                            "seed": s,
-                            "source": trials[i],
-                            "target": trials[j],
-                            "fraction": float(a),
-                            "goal_error_rad": float(
-                                np.sqrt(((q[-1] - targets_rad[p, f]) ** 2).mean())
-                            ),
-                            **reference.measure(q, dataset.full_radians[i]),
-                        }
-                    )
+                    error = float(np.sqrt(((q[-1] - targets_rad[p, f]) ** 2).mean()))
+                    rows.append(row(model, s, i, j, float(a), error, q))
     last = len(fractions) - 1
     panel = {
         "pair": np.asarray([trials[k] for k in result["pairs"][0]])

@@ -482,21 +482,10 @@ def run_imputation(
 
 # ----------------------------------------------------------------------------- Table II
 
-TABLE2_COLUMNS = [
-    "case",
-    "joint",
-    "channel",
-    "dae_mse",
-    "dae_sd",
-    "dae_seed_spread",
-    "mean_mse",
-    "mean_sd",
-    "pca_lstsq_mse",
-    "pca_lstsq_sd",
-    "pca_iterative_mse",
-    "pca_iterative_sd",
-    "paper_mse",
-    "paper_sd",
+#: Table II's baselines, in its column order (each an ``_mse`` and an ``_sd`` column).
+TABLE2_BASELINES = ("mean", "pca_lstsq", "pca_iterative")
+TABLE2_COLUMNS = ["case", "joint", "channel", "dae_mse", "dae_sd", "dae_seed_spread"] + [
+    f"{name}_{stat}" for name in (*TABLE2_BASELINES, "paper") for stat in ("mse", "sd")
 ]
 
 
@@ -505,25 +494,13 @@ def table2_rows(metrics: Mapping) -> list[dict]:
     for case, m in metrics["cases"].items():
         for channel, name in m["joint_names"].items():
             ours = m["dae"]["per_joint"][channel]
-            base = {k: v["per_joint"][channel] for k, v in m["baselines"].items()}
-            rows.append(
-                {
-                    "case": case,
-                    "joint": name,
-                    "channel": channel,
-                    "dae_mse": ours["mse"],
-                    "dae_sd": ours["sd"],
-                    "dae_seed_spread": ours["seed_spread"],
-                    "mean_mse": base["mean"]["mse"],
-                    "mean_sd": base["mean"]["sd"],
-                    "pca_lstsq_mse": base["pca_lstsq"]["mse"],
-                    "pca_lstsq_sd": base["pca_lstsq"]["sd"],
-                    "pca_iterative_mse": base["pca_iterative"]["mse"],
-                    "pca_iterative_sd": base["pca_iterative"]["sd"],
-                    "paper_mse": m["paper"][channel]["mse"],
-                    "paper_sd": m["paper"][channel]["sd"],
-                }
-            )
+            values = {k: m["baselines"][k]["per_joint"][channel] for k in TABLE2_BASELINES}
+            values["paper"] = m["paper"][channel]
+            row = {"case": case, "joint": name, "channel": channel}
+            row |= {f"dae_{k}": ours[k] for k in ("mse", "sd", "seed_spread")}
+            for k, v in values.items():
+                row[f"{k}_mse"], row[f"{k}_sd"] = v["mse"], v["sd"]
+            rows.append(row)
     return rows
 
 

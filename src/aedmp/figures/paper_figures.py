@@ -590,28 +590,14 @@ def fig10(
     frames = np.arange(truth_deg.shape[0])
     obs = slice(0, n_observed)
     miss = slice(max(n_observed - 1, 0), None)  # joined to the demo's last frame
+    curves = (
+        (obs, truth_deg, style.TRUTH_COLOR, "-", "demonstration"),
+        (miss, truth_deg, style.TRUTH_COLOR, ":", "truth (missing)"),
+        (miss, filled_deg, style.PREDICTION_COLOR, "-", "filled by AE-DMP"),
+    )
     for k, ax in enumerate(axes):
-        ax.plot(
-            frames[obs],
-            truth_deg[obs, k],
-            color=style.TRUTH_COLOR,
-            linestyle="-",
-            label="demonstration",
-        )
-        ax.plot(
-            frames[miss],
-            truth_deg[miss, k],
-            color=style.TRUTH_COLOR,
-            linestyle=":",
-            label="truth (missing)",
-        )
-        ax.plot(
-            frames[miss],
-            filled_deg[miss, k],
-            color=style.PREDICTION_COLOR,
-            linestyle="-",
-            label="filled by AE-DMP",
-        )
+        for part, values, color, linestyle, label in curves:
+            ax.plot(frames[part], values[part, k], color=color, linestyle=linestyle, label=label)
         ax.axvline(n_observed - 0.5, color="0.6", linewidth=0.5)
         ax.set_ylabel(f"{labels[k]} (deg)")
     axes[0].legend(

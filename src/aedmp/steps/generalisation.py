@@ -50,36 +50,12 @@ def _folds(paths):
     return folds
 
 
-def _save_bundle(path, folds, runs, p) -> None:
+def _save_runs(job: SimpleNamespace, folds, runs, p) -> None:
+    """The fold models' bundle (``output.models``) and last-epoch losses (``output.histories``)."""
     from aedmp.models.model_file import save_model_file
 
-    bundle = {"kind": BUNDLE_KIND, "seeds": list(p["seeds"]), "folds": {}}
-    for (trial, fold), fold_runs in zip(folds.items(), runs):
-        checkpoints = []
-        for checkpoint, _ in fold_runs:
-            checkpoint["sequence_trials"] = list(fold.sequence_trials)
-            checkpoints.append(checkpoint)
-        bundle["folds"][trial] = {
-            "train_sequences": fold.meta.get("train_sequences"),
-            "checkpoints": checkpoints,
-        }
-    save_model_file(path, bundle)
-
-
-def _last_epoch(history):
-    """The last epoch's loss terms of a training history: a :class:`History`, or VAE-DMP's
-    ``{"pretrain": [...], "finetune": [...], ...}`` (the last epoch of each stage)."""
-    if isinstance(history, dict):
-        return {
-            stage: history[stage][-1] if history.get(stage) else None
-            for stage in ("pretrain", "finetune")
-        }
-    return history.epochs[-1] if history.epochs else None
-
-
-def _write_histories(path, folds, runs, p) -> None:
     write_json_atomic(
-        path,
+        job.output.histories,
         {
             "settings": p,
             "folds": {
@@ -92,6 +68,28 @@ def _write_histories(path, folds, runs, p) -> None:
             "note": "last epoch's loss terms of every (fold, seed) model",
         },
     )
+    bundle = {"kind": BUNDLE_KIND, "seeds": list(p["seeds"]), "folds": {}}
+    for (trial, fold), fold_runs in zip(folds.items(), runs):
+        checkpoints = []
+        for checkpoint, _ in fold_runs:
+            checkpoint["sequence_trials"] = list(fold.sequence_trials)
+            checkpoints.append(checkpoint)
+        bundle["folds"][trial] = {
+            "train_sequences": fold.meta.get("train_sequences"),
+            "checkpoints": checkpoints,
+        }
+    save_model_file(job.output.models, bundle)
+
+
+def _last_epoch(history):
+    """The last epoch's loss terms of a training history: a :class:`History`, or VAE-DMP's
+    ``{"pretrain": [...], "finetune": [...], ...}`` (the last epoch of each stage)."""
+    if isinstance(history, dict):
+        return {
+            stage: history[stage][-1] if history.get(stage) else None
+            for stage in ("pretrain", "finetune")
+        }
+    return history.epochs[-1] if history.epochs else None
 
 
 def load_bundle(path) -> dict:
@@ -121,8 +119,7 @@ def train_folds_autoencoder(job: SimpleNamespace) -> None:
         PretrainSettings.from_mapping(p["training"]),
         seeds=p["seeds"],
     )
-    _write_histories(job.output.histories, folds, runs, p)
-    _save_bundle(job.output.models, folds, runs, p)
+    _save_runs(job, folds, runs, p)
 
 
 def train_folds_aedmp(job: SimpleNamespace) -> None:
@@ -142,8 +139,7 @@ def train_folds_aedmp(job: SimpleNamespace) -> None:
         eta_sparse=p["eta_sparse"],
         seeds=p["seeds"],
     )
-    _write_histories(job.output.histories, folds, runs, p)
-    _save_bundle(job.output.models, folds, runs, p)
+    _save_runs(job, folds, runs, p)
 
 
 def train_folds_vaedmp(job: SimpleNamespace) -> None:
@@ -164,8 +160,7 @@ def train_folds_vaedmp(job: SimpleNamespace) -> None:
         optimizer=p["optimizer"],
         precision=p["precision"],
     )
-    _write_histories(job.output.histories, folds, runs, p)
-    _save_bundle(job.output.models, folds, runs, p)
+    _save_runs(job, folds, runs, p)
 
 
 def _checked(trial, fold, checkpoints: dict, what: str) -> dict:
@@ -175,21 +170,27 @@ def _checked(trial, fold, checkpoints: dict, what: str) -> dict:
     return checkpoints
 
 
-def _fold_vaedmps(job: SimpleNamespace, folds, seeds) -> dict:
-    """trial -> [VAE-DMP per seed], from the bundle (batched training) or from the per-fold
-    checkpoints of train_vaedmp (fold-major, seed-minor)."""
+def _fold_checkpoints(job: SimpleNamespace, family: str, folds, seeds) -> dict:
+    """trial -> seed -> checkpoint of one model family, from its bundle (input
+    ``{family}_bundle``, batched training) or from the per-fold checkpoints of the training
+    rules (input ``{family}_models``, fold-major, seed-minor)."""
     from aedmp.models.model_file import load_model_file
+
+    if f"{family}_bundle" in job.input.keys():
+        bundle = load_bundle(getattr(job.input, f"{family}_bundle"))
+        return {t: dict(zip(bundle["seeds"], bundle["folds"][t]["checkpoints"])) for t in folds}
+    files, n = list(getattr(job.input, f"{family}_models")), len(seeds)
+    return {
+        t: dict(zip(seeds, map(load_model_file, files[k * n : (k + 1) * n])))
+        for k, t in enumerate(folds)
+    }
+
+
+def _fold_vaedmps(job: SimpleNamespace, folds, seeds) -> dict:
+    """trial -> [VAE-DMP per seed] (:func:`_fold_checkpoints`)."""
     from aedmp.models.vaedmp import vaedmp_from_checkpoint
 
-    if "vaedmp_bundle" in job.input.keys():
-        bundle = load_bundle(job.input.vaedmp_bundle)
-        ckpts = {t: dict(zip(bundle["seeds"], bundle["folds"][t]["checkpoints"])) for t in folds}
-    else:
-        files, n = list(job.input.vaedmp_models), len(seeds)
-        ckpts = {
-            t: dict(zip(seeds, map(load_model_file, files[k * n : (k + 1) * n])))
-            for k, t in enumerate(folds)
-        }
+    ckpts = _fold_checkpoints(job, "vaedmp", folds, seeds)
     return {
         t: [vaedmp_from_checkpoint(_checked(t, folds[t], c, "VAE-DMP")[s]) for s in seeds]
         for t, c in ckpts.items()
@@ -197,41 +198,18 @@ def _fold_vaedmps(job: SimpleNamespace, folds, seeds) -> dict:
 
 
 def _fold_models(job: SimpleNamespace, folds, seeds):
-    """trial -> (autoencoders, AE-DMPs), one per seed, from the bundles (batched training)
-    or from the per-fold checkpoints of the training rules (fold-major, seed-minor)."""
-    from aedmp.models.model_file import load_model_file
+    """trial -> (autoencoders, AE-DMPs), one per seed (:func:`_fold_checkpoints`)."""
     from aedmp.models.training import aedmp_from_checkpoint, autoencoder_from_checkpoint
 
-    if "ae_bundle" in job.input.keys():
-        ae_bundle, aedmp_bundle = (
-            load_bundle(job.input.ae_bundle),
-            load_bundle(job.input.aedmp_bundle),
+    ae = _fold_checkpoints(job, "ae", folds, seeds)
+    aedmp = _fold_checkpoints(job, "aedmp", folds, seeds)
+    return {
+        t: (
+            [autoencoder_from_checkpoint(ae[t][s]) for s in seeds],
+            {s: aedmp_from_checkpoint(c[s]) for s in seeds},
         )
-        ckpts = {
-            t: (
-                dict(zip(ae_bundle["seeds"], ae_bundle["folds"][t]["checkpoints"])),
-                dict(zip(aedmp_bundle["seeds"], aedmp_bundle["folds"][t]["checkpoints"])),
-            )
-            for t in folds
-        }
-    else:
-        ae_files, aedmp_files = list(job.input.ae_models), list(job.input.aedmp_models)
-        n = len(seeds)
-        ckpts = {
-            t: (
-                dict(zip(seeds, map(load_model_file, ae_files[k * n : (k + 1) * n]))),
-                dict(zip(seeds, map(load_model_file, aedmp_files[k * n : (k + 1) * n]))),
-            )
-            for k, t in enumerate(folds)
-        }
-    models = {}
-    for trial, (ae, aedmp) in ckpts.items():
-        _checked(trial, folds[trial], aedmp, "AE-DMP")
-        models[trial] = (
-            [autoencoder_from_checkpoint(ae[s]) for s in seeds],
-            {s: aedmp_from_checkpoint(aedmp[s]) for s in seeds},
-        )
-    return models
+        for t, c in ((t, _checked(t, folds[t], aedmp[t], "AE-DMP")) for t in folds)
+    }
 
 
 def _fold_record(folds) -> dict:
@@ -241,10 +219,35 @@ def _fold_record(folds) -> dict:
     }
 
 
+def _write_fold_study(job: SimpleNamespace, full, folds, p, per_fold, what: str, unit: str):
+    """Log and write one movement's per-fold results and their summary over folds."""
+    from aedmp.experiments.generalisation import fold_summary
+
+    summary = fold_summary(per_fold)
+    for model, s in summary.items():
+        log.info(
+            "%s %s %s: %.3g ± %.3g rad^2", full.name, what, model, s["mse"], s["sd_over_folds"]
+        )
+    write_json_atomic(
+        job.output[0],
+        _jsonable(
+            {
+                "movement": full.name,
+                "seeds": p["seeds"],
+                "settings": p,
+                "folds": _fold_record(folds),
+                "per_fold": per_fold,
+                "summary": summary,
+                "unit": unit,
+            }
+        ),
+    )
+
+
 def heldout_representation(job: SimpleNamespace) -> None:
     from aedmp.data.preprocess import load_dataset
     from aedmp.dmp import DMPSettings
-    from aedmp.experiments.generalisation import FitSettings, fold_summary, heldout_folds
+    from aedmp.experiments.generalisation import FitSettings, heldout_folds
 
     p = params_of(job)
     full = load_dataset(job.input.data)
@@ -260,31 +263,14 @@ def heldout_representation(job: SimpleNamespace) -> None:
         FitSettings.from_mapping(p["fit"]),
         vaedmps=_fold_vaedmps(job, folds, p["seeds"]),
     )
-    summary = fold_summary(per_fold)
-    for model, s in summary.items():
-        log.info(
-            "%s held out %s: %.3g ± %.3g rad^2", full.name, model, s["mse"], s["sd_over_folds"]
-        )
-    write_json_atomic(
-        job.output[0],
-        _jsonable(
-            {
-                "movement": full.name,
-                "seeds": p["seeds"],
-                "settings": p,
-                "folds": _fold_record(folds),
-                "per_fold": per_fold,
-                "summary": summary,
-                "unit": "rad^2 (MSE over every frame and joint of the held-out sequence)",
-            }
-        ),
-    )
+    unit = "rad^2 (MSE over every frame and joint of the held-out sequence)"
+    _write_fold_study(job, full, folds, p, per_fold, "held out", unit)
 
 
 def unseen_missing_section(job: SimpleNamespace) -> None:
     from aedmp.data.preprocess import load_dataset
     from aedmp.dmp import DMPSettings
-    from aedmp.experiments.generalisation import FitSettings, fold_summary, missing_folds
+    from aedmp.experiments.generalisation import FitSettings, missing_folds
 
     p = params_of(job)
     full = load_dataset(job.input.data)
@@ -299,32 +285,8 @@ def unseen_missing_section(job: SimpleNamespace) -> None:
         p["n_observed"],
         FitSettings.from_mapping(p["fit"]),
     )
-    summary = fold_summary(per_fold)
-    for method, s in summary.items():
-        log.info(
-            "%s missing %s: %.3g ± %.3g rad^2", full.name, method, s["mse"], s["sd_over_folds"]
-        )
-    write_json_atomic(
-        job.output[0],
-        _jsonable(
-            {
-                "movement": full.name,
-                "seeds": p["seeds"],
-                "settings": p,
-                "folds": _fold_record(folds),
-                "per_fold": per_fold,
-                "summary": summary,
-                "unit": "rad^2 (MSE over the filled frames and every joint)",
-            }
-        ),
-    )
-
-
-def _asf_of(status_path: str) -> str:
-    entry = json.loads(Path(status_path).read_text())
-    if entry.get("status") != "ok":
-        raise FileNotFoundError(f"trial {entry.get('trial')} is unavailable")
-    return entry["asf"]
+    unit = "rad^2 (MSE over the filled frames and every joint)"
+    _write_fold_study(job, full, folds, p, per_fold, "missing", unit)
 
 
 def goal_generalisation(job: SimpleNamespace) -> None:
@@ -340,6 +302,7 @@ def goal_generalisation(job: SimpleNamespace) -> None:
     from aedmp.models.model_file import load_model_file
     from aedmp.models.training import aedmp_from_checkpoint, autoencoder_from_checkpoint
     from aedmp.models.vaedmp import vaedmp_from_checkpoint
+    from aedmp.steps.experiments import _asf_of, _checkpoint_trained_on
 
     p = params_of(job)
     dataset = load_dataset(job.input.data)
@@ -347,17 +310,8 @@ def goal_generalisation(job: SimpleNamespace) -> None:
     reference = PlausibilityReference.of(
         dataset, skeleton, contact_cm=p["contact_cm"], dt=sequence_dt_seconds(dataset)
     )
-
-    def trained_on_dataset(path):
-        ckpt = load_model_file(path)
-        if list(ckpt.get("sequence_trials", dataset.sequence_trials)) != list(
-            dataset.sequence_trials
-        ):
-            raise ValueError(f"{path} was not trained on {dataset.name!r}'s sequences")
-        return ckpt
-
-    aedmps = [aedmp_from_checkpoint(trained_on_dataset(f)) for f in job.input.aedmp]
-    vaedmps = [vaedmp_from_checkpoint(trained_on_dataset(f)) for f in job.input.vaedmp]
+    aedmps = [aedmp_from_checkpoint(_checkpoint_trained_on(f, dataset)) for f in job.input.aedmp]
+    vaedmps = [vaedmp_from_checkpoint(_checkpoint_trained_on(f, dataset)) for f in job.input.vaedmp]
     autoencoders = [autoencoder_from_checkpoint(load_model_file(f)) for f in job.input.autoencoders]
     rows, panel = run_goal_generalisation(
         dataset,
@@ -405,16 +359,15 @@ def generalisation_tables(job: SimpleNamespace) -> None:
     heldout = [json.loads(Path(f).read_text()) for f in job.input.heldout]
     missing = [json.loads(Path(f).read_text()) for f in job.input.missing]
     goal = [json.loads(Path(f).read_text()) for f in job.input.goal]
-    lines = ["movement,model,fold,mse"]
-    for h in heldout:
-        for fold, models in h["per_fold"].items():
-            lines += [f"{h['movement']},{m},{fold},{v['mse']:.6g}" for m, v in models.items()]
-    write_text_atomic(job.output.heldout, "\n".join(lines) + "\n")
-    lines = ["movement,method,fold,mse"]
-    for h in missing:
-        for fold, methods in h["per_fold"].items():
-            lines += [f"{h['movement']},{m},{fold},{v['mse']:.6g}" for m, v in methods.items()]
-    write_text_atomic(job.output.missing, "\n".join(lines) + "\n")
+    for results, column, path in (
+        (heldout, "model", job.output.heldout),
+        (missing, "method", job.output.missing),
+    ):
+        lines = [f"movement,{column},fold,mse"]
+        for h in results:
+            for fold, models in h["per_fold"].items():
+                lines += [f"{h['movement']},{m},{fold},{v['mse']:.6g}" for m, v in models.items()]
+        write_text_atomic(path, "\n".join(lines) + "\n")
     measures = [
         "goal_error_rad",
         "nearest_pose_rad",
@@ -438,10 +391,7 @@ def generalisation_tables(job: SimpleNamespace) -> None:
         "missing": {h["movement"]: h["summary"] for h in missing},
         "missing_strengths": {
             h["movement"]: {
-                m: {
-                    f: v.get("strength")
-                    for f, v in ((f, h["per_fold"][f][m]) for f in h["per_fold"])
-                }
+                m: {f: fold[m].get("strength") for f, fold in h["per_fold"].items()}
                 for m in ("aedmp_map", "pca_map")
             }
             for h in missing
@@ -458,6 +408,7 @@ def generalisation_tables(job: SimpleNamespace) -> None:
 def fig_generalisation(job: SimpleNamespace) -> None:
     from aedmp.figures.generalisation import goal_figure, goal_sticks_figure, heldout_figure
     from aedmp.figures.style import save_figure
+    from aedmp.steps.experiments import _asf_of
 
     p = params_of(job)
     summary = json.loads(Path(job.input.summary).read_text())
