@@ -86,7 +86,7 @@ reproduce: $(BIN)/.aedmp-installed compile
 	$(RUN_ENV) PATH="$(abspath $(BIN)):$$PATH" $(BIN)/snakemake --cores 1 $(SNAKEMAKE_ARGS) --report results/report.html
 
 test: $(BIN)/.aedmp-test-installed compile
-	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/python -m pytest -q -m "not slurm"
+	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/python -m pytest -q -m "not slurm" --durations=10
 
 # The workflow through sbatch on a single-node SLURM cluster started on this host
 # (tests/test_slurm.py; .ci/run installs slurm-wlm and munge and runs it after `make test`).
