@@ -52,7 +52,9 @@ def child(mirror: Path, stage: str, epochs: int) -> dict:
     folder = mirror / "subjects" / "35"
     found = [(t, folder / "35.asf", folder / f"{t}.amc") for t in WALKING]
     found = [entry for entry in found if entry[2].exists()]
-    data = build_dataset("walking", found, SegmentationSettings(), variance_threshold=1e-10)
+    data = build_dataset(
+        "walking", found, SegmentationSettings(window_frames=140), variance_threshold=1e-10
+    )
     seeds = [0, 1, 2]
     ae = AutoencoderSettings()
     pre = PretrainSettings(epochs=epochs if stage == "pretrain" else 20, device="cpu")

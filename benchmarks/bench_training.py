@@ -54,7 +54,9 @@ def worker(args) -> int:
     folder = args.mirror / "subjects" / "35"
     found = [(t, folder / "35.asf", folder / f"{t}.amc") for t in args.trials]
     found = [entry for entry in found if entry[2].exists()]
-    data = build_dataset("walking", found, SegmentationSettings(), variance_threshold=1e-10)
+    data = build_dataset(
+        "walking", found, SegmentationSettings(window_frames=140), variance_threshold=1e-10
+    )
     seeds = args.seeds
     pre = PretrainSettings(epochs=args.pretrain_epochs, device="cpu")
     fine = FinetuneSettings(epochs=args.finetune_epochs, device="cpu")
