@@ -32,6 +32,9 @@ from workflow_support import copy_workflow, run_snakemake
 
 pytestmark = [pytest.mark.slurm, pytest.mark.e2e]
 
+#: What a SLURM run runs in its main process: the target rule and workflow/rules/download.smk's
+#: local rules.
+LOCAL_RULES = {"all", "download_trial", "data_availability"}
 JOBS_BEFORE_GROUPING = 103  # SLURM jobs of the ci-config run without job groups (issue 13)
 LOCAL_JOB = re.compile(r"^(?:local)?(?:rule|checkpoint) (?!all:)\w+:", re.M)  # a local job
 
@@ -116,16 +119,16 @@ def rules_in(text: str) -> set[str]:
 def test_every_job_went_through_sbatch(slurm_run, slurm, ci_local_run):
     submitted = slurm_run["submitted"]
     assert submitted, slurm_run["out"][-3000:]
-    # Only the target rule `all` (no command) and the availability checkpoint (a local rule:
-    # a merge of status files) run in the main process.
+    # Only the target rule `all` (no command) and the local rules (the downloads, which need
+    # the network, and the availability checkpoint) run in the main process.
     local = set(re.findall(r"^local(?:rule|checkpoint) (\w+):", slurm_run["out"], re.M))
-    assert local == {"all", "data_availability"}, local
+    assert local == LOCAL_RULES, local
     logs = [Path(log) for _, _, log in submitted]
     for log in logs:
         assert log.is_file() and log.stat().st_size > 0, log
     ran_in_slurm = set().union(*(rules_in(log.read_text()) for log in logs))
     # Every rule the local run ran (each writes its log under logs/) ran inside a SLURM job.
-    local_rules = rules_in(ci_local_run.output.read_text()) - {"all", "data_availability"}
+    local_rules = rules_in(ci_local_run.output.read_text()) - LOCAL_RULES
     assert ran_in_slurm == local_rules, local_rules ^ ran_in_slurm
     # And SLURM ran every submitted job to the end (MinJobAge keeps them in squeue: 3600 s,
     # longer than the whole run; with 600 s the first jobs of a 14-minute run were gone).

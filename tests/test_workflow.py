@@ -126,8 +126,10 @@ def test_slurm_profile_dry_run_uses_the_slurm_executor_and_resources(workdir, mi
     )
     out = proc.stdout + proc.stderr
     assert "Using workflow specific profile profiles/slurm" in out
-    # per-rule resources from the profile and the command line's partition reach the jobs
-    assert "slurm_partition=short" in out and "runtime=10" in out
+    # Before the availability checkpoint the DAG holds the downloads (local rules, which a
+    # dry run does not mark; tests/test_slurm.py checks where they run), with the command
+    # line's partition among their resources.
+    assert "slurm_partition=short" in out and "download_trial" in out
 
 
 def test_walking_model_protocol_evaluates_every_movement_with_the_walking_models(workdir, mirror):

@@ -4,8 +4,6 @@
 
 
 rule download_trial:
-    group:
-        "download"
     output:
         status=f"{RESOURCES}/status/{{trial}}.json",
     params:
@@ -32,9 +30,11 @@ rule download_trial:
         "../scripts/step.py"
 
 
-# A merge of the status files (under a second): on a cluster it runs in the main process
-# rather than as a SLURM job of its own on every run's critical path.
+# On a cluster these run in the main process (the login node): the downloads need the
+# network, which compute nodes often lack, and take a second each (as SLURM jobs they took
+# 3 s each, one after another); the availability checkpoint merges the status files.
 localrules:
+    download_trial,
     data_availability,
 
 

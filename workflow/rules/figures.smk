@@ -220,7 +220,7 @@ ANIM_DPI = 100
 
 rule anim_walk_reconstruction:
     group:
-        "figures"
+        "animations"
     input:
         data="results/data/walking.npz",
         predictions=f"results/predictions/aedmp/walking_seed{FIG_SEED}.npz",
@@ -244,7 +244,7 @@ rule anim_walk_reconstruction:
 
 rule anim_slow_jog:
     group:
-        "figures"
+        "animations"
     input:
         generation="results/experiments/generation.npz",
         status=eval_status("walking_jogging"),
@@ -265,7 +265,7 @@ rule anim_slow_jog:
 
 rule anim_punch_goal_shift:
     group:
-        "figures"
+        "animations"
     input:
         data="results/data/punching.npz",
         goal_change="results/experiments/goal_change.npz",

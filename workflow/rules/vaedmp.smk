@@ -109,7 +109,7 @@ rule vaedmp_samples:
 
 rule anim_vaedmp_samples:
     group:
-        "figures"
+        "animations"
     input:
         data=f"results/data/{VAEDMP_PRIOR_DATASET}.npz",
         arrays="results/experiments/vaedmp_samples.npz",

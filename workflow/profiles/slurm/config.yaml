@@ -37,7 +37,6 @@ slurm-init-seconds-before-status-checks: 20
 # summed runtime. group-components: how many unconnected parts of the DAG one group job
 # may take; 1000 = all, 1 (Snakemake's default, the groups not listed) = one SLURM job per
 # connected part (only these two are used and tested here).
-#   download     the trial downloads                                     (one job)
 #   preprocess   the datasets, built from the downloads                  (one job)
 #   training     a training set's chain: its derived subset, pre-training, AE-DMP (and
 #                ablation or sparse variant), VAE-DMP; a movement's fold subsets and fold
@@ -45,21 +44,23 @@ slurm-init-seconds-before-status-checks: 20
 #   baselines    DMP and PCA-DMP rows of Table I                          (one job)
 #   evaluation   the evaluations of Table I, of the protocol study and capacity (one job)
 #   experiments  III-C..III-F and the generalisation analyses          (one job)
-#   figures      figures, animations, the VAE-DMP summary               (one job)
+#   figures      figures, the VAE-DMP summary                            (one job)
+#   animations   the four animations, beside the figures                 (one job)
 #   report       Table I, provenance and REPORT.md                      (one job)
 # Up to 10 training chains share a SLURM job: a chain of the ci config trains for seconds,
 # less than a SLURM job's own start (about 15 s: sbatch, the job step's Snakemake parsing
 # the workflow, the step's imports), and the default config's 19 chains still go to two
-# jobs that run side by side. The availability checkpoint is a local rule (download.smk).
+# jobs that run side by side. The downloads and the availability checkpoint are local rules
+# (download.smk): they run on the login node, which has the network.
 cores: 1
 group-components:
-  download: 1000
   preprocess: 1000
   training: 10
   baselines: 1000
   evaluation: 1000
   experiments: 1000
   figures: 1000
+  animations: 1000
   report: 1000
 set-resources:
   # One CPU: a training job runs its rule's threads (1), which is what aedmp.steps gives
@@ -76,6 +77,3 @@ set-resources:
     runtime: 60
     mem_mb: 8000
     cpus_per_task: 1
-  download_trial:
-    runtime: 10
-    mem_mb: 1000
