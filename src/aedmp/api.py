@@ -61,6 +61,7 @@ from aedmp.data.amc import Motion, amc_text, parse_amc
 from aedmp.data.asf import parse_asf, parse_asf_text
 from aedmp.data.errors import InputFileError, ParseError, read_text
 from aedmp.data.preprocess import (
+    CMU_FRAME_RATE_HZ,
     SegmentationSettings,
     dataset_from_trials,
     resample_sequence,
@@ -96,8 +97,6 @@ from aedmp.settings import (
 
 #: Decimals of the values the model writes (1e-6 degrees in CMU files).
 DECIMALS = 6
-#: Frames per second of CMU's recordings, the default of AMC files given by path.
-CMU_FRAME_RATE_HZ = 120.0
 
 
 class RecordingError(InputFileError):
