@@ -141,11 +141,70 @@ def test_orderings_that_hold_by_construction(results):
         assert m["mse"] == pytest.approx(np.mean(list(m["per_joint_mse"].values())), rel=1e-9)
 
 
-def test_table2_dae_below_the_per_channel_mean_on_every_joint(results):
+def test_table2_both_readings_with_n_folds_times_seeds_and_the_right_training_sets(results):
+    """in_sample: every walking trial × every training seed of the Table I models, each
+    trained on the test trial; held_out: every fold × every seed the fold bundle holds, no
+    fold model trained on its test trial -- checked from the models' recorded trials."""
+    import torch
+
     rows = read_csv(results / "tables/table2.csv")
-    assert len(rows) == 8
+    readings = json.loads((results / "metrics/table2_readings.json").read_text())
+    trials = list(dict.fromkeys(load_dataset(results / "data/walking.npz").sequence_trials))
+    bundle = torch.load(
+        results / "generalisation/models/walking/ae_folds.pt", map_location="cpu", weights_only=True
+    )
+    seeds = readings["settings"]["seeds"]
+    expected = {
+        "in_sample": (len(trials), len(seeds)),
+        "held_out": (len(bundle["folds"]), len(bundle["seeds"])),
+    }
+    assert expected["held_out"][0] == len(trials) == 13
+    assert len(rows) == 2 * 2 * 5
     for r in rows:
-        assert number(r["dae_mse"]) < number(r["mean_mse"]), r["channel"]
+        n_folds, n_seeds = expected[r["reading"]]
+        assert (int(r["n_folds"]), int(r["n_seeds"]), int(r["n"])) == (
+            n_folds,
+            n_seeds,
+            n_folds * n_seeds,
+        )
+    # every unit's recorded training trials are those of the model files it names
+    in_sample = {
+        s: torch.load(
+            results / f"models/walking/ae_seed{s}.pt", map_location="cpu", weights_only=True
+        )
+        for s in seeds
+    }
+    units = {(u["reading"], u["test_trial"]): u for u in readings["units"]}
+    assert len(units) == len(readings["units"]) == 2 * len(trials)
+    for trial in trials:
+        u = units[("in_sample", trial)]
+        for s in seeds:
+            assert trial in in_sample[s]["sequence_trials"]
+            assert u["train_trials"][str(s)] == sorted(set(in_sample[s]["sequence_trials"]))
+        u = units[("held_out", trial)]
+        for s, ckpt in zip(bundle["seeds"], bundle["folds"][trial]["checkpoints"]):
+            assert trial not in ckpt["sequence_trials"]
+            assert u["train_trials"][str(s)] == sorted(set(ckpt["sequence_trials"]))
+            assert len(set(ckpt["sequence_trials"])) == len(trials) - 1
+    # the table's means are the units' (the joint set: mean over its four joints)
+    for r in rows:
+        mine = [u for (g, _), u in units.items() if g == r["reading"]]
+        values = [
+            u["cases"][r["case"]]["dae"][str(s)]["mse" if not r["channel"] else "per_joint"]
+            for u in mine
+            for s in u["seeds"]
+        ]
+        if r["channel"]:
+            values = [v[r["channel"]] for v in values]
+        assert number(r["dae_mse"]) == pytest.approx(np.mean(values), rel=1e-3)
+        assert number(r["dae_sd"]) == pytest.approx(np.std(values, ddof=1), rel=1e-3)
+
+
+def test_table2_dae_below_the_per_channel_mean_on_every_joint_set(results):
+    rows = read_csv(results / "tables/table2.csv")
+    for r in rows:
+        if r["joint"] == "all four":
+            assert number(r["dae_mse"]) < number(r["mean_mse"]), (r["reading"], r["case"])
     imp = json.loads((results / "metrics/imputation.json").read_text())
     for case in imp["cases"].values():
         for c, j in case["dae"]["per_joint"].items():
@@ -184,10 +243,19 @@ def test_report_verdicts_equal_verdicts_recomputed_from_the_csvs(results, table1
         assert found[0] == verdict_by_hand(full, number(row["paper_mse"])), (movement, model)
         checked += 1
     assert checked == 16
+    # Table II: one line per joint (and joint set), the in-sample verdict in column 4, the
+    # held-out one in column 6 (rounded CSV values; a 4-digit rounding decides no cell here)
+    table2 = text[text.index("## Table II") :].split("\n## ")[0].splitlines()
+    column = {"in_sample": 4, "held_out": 6}
     for r in read_csv(results / "tables/table2.csv"):
-        line = [ln for ln in text.splitlines() if f"(`{r['channel']}`)" in ln]
-        assert len(line) == 1
-        assert line[0].split(" | ")[4] == verdict_by_hand(
+        label = f"(`{r['channel']}`)" if r["channel"] else "**all four**"
+        line = [
+            ln
+            for ln in table2
+            if ln.startswith(f"| {r['case'].replace('_', ' ')} | ") and label in ln
+        ]
+        assert len(line) == 1, label
+        assert line[0].split(" | ")[column[r["reading"]]].rstrip(" |") == verdict_by_hand(
             number(r["dae_mse"]), number(r["paper_mse"])
         )
 

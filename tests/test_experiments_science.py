@@ -117,36 +117,171 @@ def test_run_imputation_rejects_overlap_and_pca_baselines_by_numpy(imputed, walk
     )
 
 
-def test_table2_rows_one_per_joint_in_the_papers_order(imputed):
-    metrics = imputed[3]
-    rows = imputation.table2_rows(metrics)
-    assert [(r["case"], r["joint"]) for r in rows] == [
+def _readings_units(walking_dataset, trials):
+    """In-sample units (two seeds, trained on every trial) and held-out units (one seed, one
+    leave-one-trial-out split per trial) of ``trials``, with the models' training trials."""
+    from aedmp.data.preprocess import Normaliser, take_sequences
+
+    full = walking_dataset
+    normaliser = Normaliser()
+    normaliser.offset_, normaliser.scale_ = full.offset, full.scale
+    seeds_in = {0: autoencoder(0), 1: autoencoder(1)}
+    units = [
+        imputation.reading_unit(
+            "in_sample",
+            t,
+            full,
+            take_sequences(full, full.sequences_of(t), t, normaliser, {}),
+            seeds_in,
+            {s: full.sequence_trials for s in seeds_in},
+            steps=2,
+            pca_components=5,
+        )
+        for t in trials
+    ]
+    for t in trials:
+        train, test = imputation.heldout_split(full, [t])
+        units.append(
+            imputation.reading_unit(
+                "held_out",
+                t,
+                train,
+                test,
+                {7: autoencoder(7)},
+                {7: train.sequence_trials},
+                steps=2,
+                pca_components=5,
+            )
+        )
+    return units
+
+
+@pytest.fixture(scope="module")
+def readings(walking_dataset):
+    trials = ["35_01", "35_05", "35_13"]
+    units = _readings_units(walking_dataset, trials)
+    return trials, units, imputation.summarise_readings(units)
+
+
+def test_table2_readings_both_readings_with_n_and_their_numbers(readings, walking_dataset):
+    trials, units, rows = readings
+    assert [r["reading"] for r in rows] == ["in_sample"] * 10 + ["held_out"] * 10
+    assert [(r["case"], r["joint"]) for r in rows[:10]] == [
         ("right_leg", "hip pitch"),
         ("right_leg", "hip yaw"),
         ("right_leg", "hip roll"),
         ("right_leg", "knee pitch"),
+        ("right_leg", imputation.ALL_JOINTS),
         ("left_arm", "shoulder pitch"),
         ("left_arm", "shoulder yaw"),
         ("left_arm", "shoulder roll"),
         ("left_arm", "elbow pitch"),
+        ("left_arm", imputation.ALL_JOINTS),
     ]
-    # the paper's Table II typed by hand (rad²)
-    paper = [1.5e-3, 1.1e-3, 0.33e-3, 5.0e-3, 0.74e-3, 0.73e-3, 0.38e-3, 2.7e-3]
-    assert [r["paper_mse"] for r in rows] == paper
-    assert rows[6]["paper_sd"] == 0.048e-3
+    # n = test trials × seeds: 3 × 2 in sample, 3 folds × 1 seed held out
+    assert {(r["reading"], r["n_folds"], r["n_seeds"], r["n"]) for r in rows} == {
+        ("in_sample", 3, 2, 6),
+        ("held_out", 3, 1, 3),
+    }
+    full = walking_dataset
+    channels = list(full.channels)
     for r in rows:
-        m = metrics["cases"][r["case"]]
-        assert r["dae_mse"] == m["dae"]["per_joint"][r["channel"]]["mse"]
-        assert r["mean_mse"] == m["baselines"]["mean"]["per_joint"][r["channel"]]["mse"]
-        assert (
-            r["pca_iterative_sd"]
-            == m["baselines"]["pca_iterative"]["per_joint"][r["channel"]]["sd"]
+        mine = [u for u in units if u["reading"] == r["reading"]]
+        names = list(imputation.CASES[r["case"]])
+        cols = [channels.index(c) for c in (names if not r["channel"] else [r["channel"]])]
+        # the unit MSE by hand: each test trial's frames, each seed's autoencoder
+        by_hand = []
+        for u in mine:
+            if r["reading"] == "in_sample":
+                index = full.sequences_of(u["test_trial"])
+                x, truth = full.sequences[index], full.radians[index]
+                offset, scale = full.offset, full.scale
+            else:
+                train, test = imputation.heldout_split(full, [u["test_trial"]])
+                x, truth, offset, scale = test.sequences, test.radians, train.offset, train.scale
+            x, truth = x.reshape(-1, 50), truth.reshape(-1, 50)
+            missing = [channels.index(c) for c in names]
+            for seed in u["seeds"]:
+                state = x.copy()
+                state[:, missing] = 0.0
+                for _ in range(2):
+                    weights = state_of(autoencoder(seed))
+                    out = ref.decode(weights, ref.encode(weights, state, P))
+                    state[:, missing] = out[:, missing]
+                pred = state * scale + offset
+                by_hand.append(((pred[:, cols] - truth[:, cols]) ** 2).mean(0).mean())
+        assert r["dae_mse"] == pytest.approx(np.mean(by_hand), rel=1e-8)
+        assert r["dae_sd"] == pytest.approx(np.std(by_hand, ddof=1), rel=1e-8)
+    # the paper's values: per joint Table II, the joint set the mean of its four (no SD)
+    right_leg = [r for r in rows if r["case"] == "right_leg" and r["reading"] == "held_out"]
+    assert [r["paper_mse"] for r in right_leg] == [
+        1.5e-3,
+        1.1e-3,
+        0.33e-3,
+        5.0e-3,
+        pytest.approx((1.5e-3 + 1.1e-3 + 0.33e-3 + 5.0e-3) / 4),
+    ]
+    assert right_leg[-1]["paper_sd"] is None and right_leg[0]["paper_sd"] == 2.0e-3
+    csv_lines = imputation.readings_to_csv(rows).splitlines()
+    assert csv_lines[0].split(",") == imputation.READINGS_COLUMNS and len(csv_lines) == 21
+    assert csv_lines[5].split(",")[-1] == ""  # the joint set's paper SD: none
+
+
+def test_table2_readings_held_out_mean_imputer_is_the_folds_training_mean(
+    readings, walking_dataset
+):
+    trials, units, rows = readings
+    channels = list(walking_dataset.channels)
+    c = "rfemur.rx"
+    per_fold = []
+    for t in trials:
+        train, test = imputation.heldout_split(walking_dataset, [t])
+        truth = test.radians.reshape(-1, 50)[:, channels.index(c)]
+        per_fold.append(
+            ((train.radians.reshape(-1, 50)[:, channels.index(c)].mean() - truth) ** 2).mean()
         )
-        assert r["pca_lstsq_mse"] == m["baselines"]["pca_lstsq"]["per_joint"][r["channel"]]["mse"]
-    assert rows[0]["channel"] == "rfemur.rx" and rows[3]["channel"] == "rtibia.rx"
-    assert rows[4]["channel"] == "lhumerus.rx" and rows[7]["channel"] == "lradius.rx"
-    csv = imputation.rows_to_csv(rows).splitlines()
-    assert csv[0].split(",") == imputation.TABLE2_COLUMNS and len(csv) == 9
+    row = next(r for r in rows if r["reading"] == "held_out" and r["channel"] == c)
+    assert row["mean_mse"] == pytest.approx(np.mean(per_fold), rel=1e-8)
+    assert row["mean_sd"] == pytest.approx(np.std(per_fold, ddof=1), rel=1e-8)
+
+
+def test_table2_a_swapped_reading_fails(readings, walking_dataset):
+    _, units, _ = readings
+    # in-sample numbers labelled held out: the recorded training trials contain the test trial
+    swapped = [dict(u, reading="held_out") if u["reading"] == "in_sample" else u for u in units]
+    with pytest.raises(ValueError, match="held-out unit of 35_01: the model was trained on it"):
+        imputation.summarise_readings(swapped)
+    swapped = [dict(u, reading="in_sample") if u["reading"] == "held_out" else u for u in units]
+    with pytest.raises(
+        ValueError, match="in-sample unit of 35_01: the model was not trained on it"
+    ):
+        imputation.summarise_readings(swapped)
+    # and a unit cannot be built under the wrong reading either
+    train, test = imputation.heldout_split(walking_dataset, ["35_05"])
+    with pytest.raises(ValueError, match="not trained on it"):
+        imputation.reading_unit(
+            "in_sample",
+            "35_05",
+            train,
+            test,
+            {0: autoencoder(0)},
+            {0: train.sequence_trials},
+            steps=1,
+            pca_components=5,
+        )
+    with pytest.raises(ValueError, match="was trained on it"):
+        imputation.reading_unit(
+            "held_out",
+            "35_05",
+            train,
+            test,
+            {0: autoencoder(0)},
+            {0: walking_dataset.sequence_trials},
+            steps=1,
+            pca_components=5,
+        )
+    with pytest.raises(ValueError, match="unknown Table II reading 'both'"):
+        imputation.check_reading("both", "35_05", [])
 
 
 # ---------------------------------------------------------------------------- missing section

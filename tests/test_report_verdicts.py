@@ -7,6 +7,7 @@ import hashlib
 import json
 import math
 
+import numpy as np
 import pytest
 
 from aedmp import report
@@ -198,56 +199,94 @@ def test_table1_section_says_a_movement_is_not_in_the_configuration():
 # ---------------------------------------------------------------------------- Table II, III-E
 
 
-def imputation_metrics():
-    cases = {}
-    for case, names in report.CASES.items():
-        chans = list(names)
-        cases[case] = {
-            "channels": chans,
-            "dae": {
-                "per_joint": {c: {"mse": 1e-3 * (k + 1), "sd": 1e-3} for k, c in enumerate(chans)}
-            },
-            "baselines": {
-                "mean": {"per_joint": {c: {"mse": 9e-3} for c in chans}},
-                "pca_iterative": {"per_joint": {c: {"mse": 8e-3} for c in chans}},
-            },
-        }
-    return {"cases": cases, "seeds": [0], "test_data_note": "trial 35_13 held out"}
+#: Paper Table II typed by hand (rad²), in the paper's order.
+PAPER_TABLE2 = {
+    "right_leg": [1.5e-3, 1.1e-3, 0.33e-3, 5.0e-3],
+    "left_arm": [0.74e-3, 0.73e-3, 0.38e-3, 2.7e-3],
+}
+#: Our DAE's MSE per joint in the fixture: in sample 1e-3·(k+1), held out 10x that.
+OURS_SCALE = {"in_sample": 1.0, "held_out": 10.0}
 
 
-def test_table2_section_verdicts_against_the_papers_table():
-    lines = report.table2_section(imputation_metrics())
-    assert lines[2] == "Test data: trial 35_13 held out"
-    body = [ln for ln in lines if ln.startswith("| right leg") or ln.startswith("| left arm")]
-    assert len(body) == 8
-    # Paper Table II typed by hand: right leg hip pitch 1.5e-3, hip yaw 1.1e-3, hip roll 0.33e-3,
-    # knee pitch 5.0e-3; ours 1e-3, 2e-3, 3e-3, 4e-3.
-    assert body[0] == (
-        "| right leg | hip pitch (`rfemur.rx`) | 1.50e-03 ± 2.00e-03 | 1.00e-03 ± 1.00e-03 | "
-        "reproduced | 9.00e-03 | 8.00e-03 |"
+def table2_readings_metrics(readings=("in_sample", "held_out")):
+    rows = []
+    for reading in readings:
+        n_folds, n_seeds = (13, 3) if reading == "in_sample" else (13, 1)
+        for case, names in report.CASES.items():
+            ours = [1e-3 * (k + 1) * OURS_SCALE[reading] for k in range(4)]
+            for k, (channel, joint) in enumerate([*names.items(), ("", report.ALL_JOINTS)]):
+                all_four = not channel
+                rows.append(
+                    {
+                        "reading": reading,
+                        "case": case,
+                        "joint": joint,
+                        "channel": channel,
+                        "n_folds": n_folds,
+                        "n_seeds": n_seeds,
+                        "n": n_folds * n_seeds,
+                        "dae_mse": float(np.mean(ours)) if all_four else ours[k],
+                        "dae_sd": 1e-3,
+                        **{
+                            f"{m}_{s}": 9e-3
+                            for m in ("mean", "pca_lstsq", "pca_iterative")
+                            for s in ("mse", "sd")
+                        },
+                        "paper_mse": float(np.mean(PAPER_TABLE2[case]))
+                        if all_four
+                        else PAPER_TABLE2[case][k],
+                        "paper_sd": None if all_four else 2e-3,
+                    }
+                )
+    return {"rows": rows, "note": "13 trials."}
+
+
+def by_hand_verdict(ours: float, theirs: float) -> str:
+    r = ours / theirs
+    return "better" if r < 0.5 else "worse" if r > 2 else "reproduced"
+
+
+def test_table2_section_both_readings_side_by_side_with_verdicts_and_n():
+    lines = report.table2_section(table2_readings_metrics())
+    assert lines[0].startswith("## Table II")
+    assert lines[2].startswith("Headline reading: **in sample**.") and "21 sequences" in lines[2]
+    assert lines[4].startswith("Test data: 13 trials.")
+    header = next(ln for ln in lines if ln.startswith("| case | joint"))
+    assert header == (
+        "| case | joint (channel) | paper | in sample: ours (n) | in sample: verdict | "
+        "held out: ours (n) | held out: verdict |"
     )
-    ratios = {
-        "hip pitch": 1e-3 / 1.5e-3,
-        "hip yaw": 2e-3 / 1.1e-3,
-        "hip roll": 3e-3 / 0.33e-3,
-        "knee pitch": 4e-3 / 5.0e-3,
-        "shoulder pitch": 1e-3 / 0.74e-3,
-        "shoulder yaw": 2e-3 / 0.73e-3,
-        "shoulder roll": 3e-3 / 0.38e-3,
-        "elbow pitch": 4e-3 / 2.7e-3,
-    }
-    for ln in body:
-        joint = ln.split(" | ")[1].split(" (")[0]
-        r = ratios[joint]
-        expected = "better" if r < 0.5 else "worse" if r > 2 else "reproduced"
-        assert ln.split(" | ")[4] == expected, ln
-    # a case without baselines shows dashes; a missing case is left out
-    m = imputation_metrics()
-    m["cases"]["left_arm"]["baselines"] = {}
-    del m["cases"]["right_leg"]
-    lines = report.table2_section(m)
-    assert all(ln.endswith("| – | – |") for ln in lines if ln.startswith("| left arm"))
-    assert not any(ln.startswith("| right leg") for ln in lines)
+    body = [
+        ln
+        for ln in lines
+        if ln.startswith(("| right leg | ", "| left arm | "))
+        and ("`" in ln or "**all four**" in ln)
+    ]
+    assert len(body) == 10
+    assert body[0] == (
+        "| right leg | hip pitch (`rfemur.rx`) | 1.50e-03 ± 2.00e-03 | 1.00e-03 ± 1.00e-03 (39) | reproduced | "
+        "1.00e-02 ± 1.00e-03 (13) | worse |"
+    )
+    for case, paper_values in PAPER_TABLE2.items():
+        label = case.replace("_", " ")
+        rows = [ln.split(" | ") for ln in body if ln.startswith(f"| {label} |")]
+        ours = [1e-3 * (k + 1) for k in range(4)]
+        for k, cells in enumerate(rows):
+            theirs = paper_values[k] if k < 4 else np.mean(paper_values)
+            mine = ours[k] if k < 4 else np.mean(ours)
+            assert cells[4] == by_hand_verdict(mine, theirs), (case, k)
+            assert cells[6].rstrip(" |") == by_hand_verdict(10 * mine, theirs), (case, k)
+    # the joint set's paper value has no SD
+    assert body[4].split(" | ")[2] == f"{np.mean(PAPER_TABLE2['right_leg']):.2e}"
+    # reference imputers: one row per case and reading, n as folds × seeds
+    assert (
+        "| right leg | held out | 13 × 1 | 2.50e-02 ± 1.00e-03 | 9.00e-03 ± 9.00e-03 |"
+        in "\n".join(lines)
+    )
+    # one reading only: its columns alone
+    lines = report.table2_section(table2_readings_metrics(("held_out",)))
+    header = next(ln for ln in lines if ln.startswith("| case | joint"))
+    assert header == "| case | joint (channel) | paper | held out: ours (n) | held out: verdict |"
 
 
 def test_missing_section_section():
@@ -477,7 +516,7 @@ def test_build_report_has_every_section_in_order():
         table1_metrics=t1_metrics(),
         movements=["walking"],
         walking_iiib={"mse": 4e-4, "sd": 1e-3, "eval_trial": "35_01"},
-        imputation=imputation_metrics(),
+        table2=table2_readings_metrics(),
         missing_section={"aedmp": {"mse": 1e-3, "sd": 1e-3}},
         generation=generation_metrics(1.0, 0.6),
         goal_change=None,

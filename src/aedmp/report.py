@@ -22,7 +22,7 @@ from importlib import metadata
 from pathlib import Path
 
 from aedmp.experiments import paper
-from aedmp.experiments.imputation import CASES
+from aedmp.experiments.imputation import ALL_JOINTS, CASES, READINGS
 from aedmp.experiments.table1 import table1_columns
 
 VERDICT_FACTOR = 2.0
@@ -295,30 +295,75 @@ def iiib_section(walk: dict) -> list[str]:
 
 #: Table II's joints per case, in the paper's order (the names of ``imputation.CASES``).
 TABLE2_JOINTS = {case: list(names.values()) for case, names in CASES.items()}
+#: The reading REPORT.md heads Table II with, and why (decided by the paper's text).
+TABLE2_HEADLINE = "in_sample"
+TABLE2_HEADLINE_REASON = (
+    'III-D says only that four joints were removed from the data "to generate two time sequences of '
+    'testing data": it names no second training set and no trial left out, and the only walking model the '
+    "paper trains is III-B's, on all 21 sequences; so by the text the test sequences are among the "
+    "autoencoder's training sequences. The held-out reading (every trial left out in turn) is the check "
+    "that the imputation generalises. The headline is chosen from the text, not from the scores."
+)
 
 
-def table2_section(imputation: dict) -> list[str]:
+def table2_section(readings: dict) -> list[str]:
+    """Table II under both readings side by side (``results/metrics/table2_readings.json``),
+    a verdict per reading against the paper's value, each with its n."""
+    rows = readings["rows"]
+    by = {(r["reading"], r["case"], r["joint"]): r for r in rows}
+    present = [g for g in READINGS if any(r["reading"] == g for r in rows)]
+    label = {g: g.replace("_", " ") for g in present}
     lines = [
-        "## Table II: missing-joint imputation (MSE ± SD, rad²)",
+        "## Table II: missing-joint imputation, in sample and held out (MSE ± SD, rad²)",
         "",
-        f"Test data: {imputation.get('test_data_note', '')}",
+        f"Headline reading: **{label.get(TABLE2_HEADLINE, TABLE2_HEADLINE)}**. {TABLE2_HEADLINE_REASON}",
         "",
-        "| case | joint (channel) | paper | ours (DAE, k steps) | verdict | per-channel mean | PCA (iterative) |",
-        "|---|---|---|---|---|---|---|",
+        f"Test data: {readings.get('note', '')} Ours: mean ± SD over the n (test trial, seed) units of "
+        "the unit's MSE; the paper's ± is its SD over frames. Verdict: ratio of our mean to the paper's "
+        "MSE (the joint set: the mean of its four joints' MSEs).",
+        "",
+        "| case | joint (channel) | paper | "
+        + " | ".join(f"{label[g]}: ours (n) | {label[g]}: verdict" for g in present)
+        + " |",
+        "|---|---|---|" + "---|---|" * len(present),
     ]
     for case, joints in TABLE2_JOINTS.items():
-        entry = imputation["cases"].get(case)
-        if not entry:
-            continue
-        for joint, channel in zip(joints, entry["channels"]):
-            ours = {**entry["dae"]["per_joint"][channel], "seeds": imputation.get("seeds")}
-            base = entry.get("baselines", {})
-            mean = base.get("mean", {}).get("per_joint", {}).get(channel)
-            pca = base.get("pca_iterative", {}).get("per_joint", {}).get(channel)
-            p = paper.TABLE2[case][joint]
+        for joint in [*joints, ALL_JOINTS]:
+            first = next((by[(g, case, joint)] for g in present if (g, case, joint) in by), None)
+            if first is None:
+                continue
+            name = f"{joint} (`{first['channel']}`)" if first["channel"] else f"**{joint}**"
+            paper_cell = fmt(first["paper_mse"]) + (
+                f" ± {fmt(first['paper_sd'])}" if first["paper_sd"] is not None else ""
+            )
+            cells = []
+            for g in present:
+                r = by[(g, case, joint)]
+                cells.append(
+                    f"{fmt(r['dae_mse'])} ± {fmt(r['dae_sd'])} ({r['n']}) | {verdict(r['dae_mse'], r['paper_mse'])}"
+                )
             lines.append(
-                f"| {case.replace('_', ' ')} | {joint} (`{channel}`) | {fmt(p[0])} ± {fmt(p[1])} | {_ours(ours)} | "
-                f"{verdict(ours['mse'], p[0])} | {fmt(mean['mse']) if mean else '–'} | {fmt(pca['mse']) if pca else '–'} |"
+                f"| {case.replace('_', ' ')} | {name} | {paper_cell} | " + " | ".join(cells) + " |"
+            )
+    lines += [
+        "",
+        "Reference imputers on the same units (the joint set; mean ± SD over test trials, one value each):",
+        "",
+        "| case | reading | n (DAE) | DAE | channel mean | PCA, least squares | PCA, iterative |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for case in TABLE2_JOINTS:
+        for g in present:
+            r = by.get((g, case, ALL_JOINTS))
+            if r is None:
+                continue
+            lines.append(
+                f"| {case.replace('_', ' ')} | {label[g]} | {r['n_folds']} × {r['n_seeds']} | "
+                + " | ".join(
+                    f"{fmt(r[f'{m}_mse'])} ± {fmt(r[f'{m}_sd'])}"
+                    for m in ("dae", "mean", "pca_lstsq", "pca_iterative")
+                )
+                + " |"
             )
     return lines + [""]
 
@@ -791,7 +836,7 @@ def build_report(
     table1_metrics: Mapping[tuple[str, str], dict],
     movements: Sequence[str],
     walking_iiib: dict,
-    imputation: dict | None,
+    table2: dict | None,
     missing_section: dict | None,
     generation: dict | None,
     goal_change: dict | None,
@@ -812,7 +857,7 @@ def build_report(
     lines += iiib_section(walking_iiib)
     for section, value in (
         (fig5_section, fig5),
-        (table2_section, imputation),
+        (table2_section, table2),
         (missing_section_section, missing_section),
         (generation_section, generation),
         (goal_change_section, goal_change),

@@ -88,7 +88,7 @@ def all_targets(wildcards):
     so the new ones are lost and the run stops with a KeyError in DAG.update_ready.
     """
     checkpoints.data_availability.get()
-    return [*rules.table1.output, *rules.report_markdown.output, *FIGURE_TARGETS, *rules.imputation.output,
+    return [*rules.table1.output, *rules.report_markdown.output, *FIGURE_TARGETS, *rules.imputation.output, *rules.table2_readings.output,
             *rules.missing_section.output, *rules.generation.output, *rules.goal_change.output,
             *rules.table1_protocols.output, *rules.capacity.output, *rules.fig_protocols.output,
             *rules.generalisation_tables.output, *rules.fig_generalisation.output,

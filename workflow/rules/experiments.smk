@@ -1,6 +1,7 @@
 # Stage 7: the experiments of III-C..III-F.
 #
-#   III-D missing joints (Table II, Fig 9)  -> imputation
+#   III-D missing joints (Fig 9)            -> imputation
+#   III-D Table II, in sample and held out  -> table2_readings
 #   III-E missing section (Fig 10)          -> missing_section
 #   III-C novel motion generation (Figs 7-8) -> generation
 #   III-F changing the goal attractor (Fig 11) -> goal_change
@@ -8,7 +9,12 @@
 # III-D and III-E test on trials no model saw: heldout_split holds imputation.test_trials
 # out of imputation.dataset, and heldout_autoencoder / heldout_aedmp train on the rest with
 # exactly the settings of pretrain_autoencoder / train_aedmp (`use rule`; needs
-# training.smk included first). Everything else uses the models of training.smk.
+# training.smk included first). Table II is computed under both readings of III-D by
+# table2_readings: in sample (the Table I models) and held out over every
+# leave-one-trial-out fold of the generalisation stage (needs generalisation.smk first).
+# Everything else uses the models of training.smk.
+
+from types import SimpleNamespace
 
 IMPUTATION = config["imputation"]
 EXPERIMENTS = config["experiments"]
@@ -89,9 +95,6 @@ rule imputation:
         code=step_code("imputation"),
     output:
         metrics="results/metrics/imputation.json",
-        csv="results/tables/table2.csv",
-        md="results/tables/table2.md",
-        tex="results/tables/table2.tex",
         steps="results/experiments/imputation_steps.npz",
     params:
         seeds=SEEDS,
@@ -107,6 +110,45 @@ rule imputation:
         "logs/experiments/imputation.log",
     benchmark:
         "results/benchmarks/experiments/imputation.tsv"
+    script:
+        "../scripts/step.py"
+
+
+def table2_fold_autoencoders(wildcards):
+    """The fold autoencoders of imputation.dataset: the batched bundle or the per-fold
+    checkpoints (generalisation.fold_training), as fold_model_inputs names them."""
+    inputs = fold_model_inputs(SimpleNamespace(dataset=IMPUTATION["dataset"]))
+    return {k: v for k, v in inputs.items() if k.startswith("ae_")}
+
+
+rule table2_readings:
+    """Table II under both readings of III-D: in sample (every trial of imputation.dataset
+    imputed by the Table I autoencoders of every seed, which trained on it) and held out
+    (every trial by its leave-one-trial-out fold autoencoders, every fold seed)."""
+    group:
+        "experiments"
+    input:
+        unpack(table2_fold_autoencoders),
+        data=f"results/data/{IMPUTATION['dataset']}.npz",
+        autoencoders=expand(f"results/models/{IMPUTATION['dataset']}/ae_seed{{seed}}.pt", seed=SEEDS),
+        folds=lambda w: fold_datasets(SimpleNamespace(dataset=IMPUTATION["dataset"])),
+        code=step_code("table2_readings"),
+    output:
+        metrics="results/metrics/table2_readings.json",
+        csv="results/tables/table2.csv",
+        md="results/tables/table2.md",
+        tex="results/tables/table2.tex",
+    params:
+        seeds=SEEDS,
+        fold_seeds=FOLD_SEEDS,
+        steps=IMPUTATION["steps"],
+        pca_components=config["pca"]["n_components"],
+    conda:
+        CONDA_ENV
+    log:
+        "logs/experiments/table2_readings.log",
+    benchmark:
+        "results/benchmarks/experiments/table2_readings.tsv"
     script:
         "../scripts/step.py"
 

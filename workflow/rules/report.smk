@@ -3,7 +3,7 @@
 
 FIGURES = [f"results/figures/fig{n}.png" for n in range(3, 12)]
 ANIMATIONS = [f"results/figures/{name}.gif" for name in ("anim_walk_reconstruction", "anim_slow_jog", "anim_punch_goal_shift")]
-EXPERIMENT_METRICS = {name: f"results/metrics/{name}.json" for name in ("imputation", "missing_section", "missing_section_in_sample", "generation", "goal_change")}
+EXPERIMENT_METRICS = {name: f"results/metrics/{name}.json" for name in ("imputation", "table2_readings", "missing_section", "missing_section_in_sample", "generation", "goal_change")}
 
 
 rule provenance:

@@ -2,8 +2,12 @@
 
 Protocol
 --------
-Test data are sequences of trials the autoencoder never saw: the walking dataset is split
-by trial (:func:`heldout_split`, ``imputation.test_trials``), the autoencoder is trained on
+Table II is computed under both readings of III-D (:func:`reading_unit`,
+:func:`summarise_readings`): *in sample*, every walking trial imputed by the autoencoders of
+Table I, trained on all of them as III-B trains; *held out*, every walking trial imputed by
+the autoencoders of its leave-one-trial-out fold, in the fold's normalisation. Fig 9's
+chain (:func:`run_imputation`) uses the held-out split of ``imputation.test_trials``: the
+walking dataset is split by trial (:func:`heldout_split`), the autoencoder is trained on
 the other trials' sequences (the ``heldout_autoencoder`` rule: the same settings as every
 other autoencoder) and the normalisation map is refitted on those training sequences only,
 so nothing of the test trial enters training, not even its mean.
@@ -62,7 +66,6 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
@@ -482,81 +485,262 @@ def run_imputation(
 
 # ----------------------------------------------------------------------------- Table II
 
-#: Table II's baselines, in its column order (each an ``_mse`` and an ``_sd`` column).
+#: Table II's reference imputers, in its column order (each an ``_mse`` and an ``_sd`` column).
 TABLE2_BASELINES = ("mean", "pca_lstsq", "pca_iterative")
-TABLE2_COLUMNS = ["case", "joint", "channel", "dae_mse", "dae_sd", "dae_seed_spread"] + [
-    f"{name}_{stat}" for name in (*TABLE2_BASELINES, "paper") for stat in ("mse", "sd")
-]
-
-
-def table2_rows(metrics: Mapping) -> list[dict]:
-    rows = []
-    for case, m in metrics["cases"].items():
-        for channel, name in m["joint_names"].items():
-            ours = m["dae"]["per_joint"][channel]
-            values = {k: m["baselines"][k]["per_joint"][channel] for k in TABLE2_BASELINES}
-            values["paper"] = m["paper"][channel]
-            row = {"case": case, "joint": name, "channel": channel}
-            row |= {f"dae_{k}": ours[k] for k in ("mse", "sd", "seed_spread")}
-            for k, v in values.items():
-                row[f"{k}_mse"], row[f"{k}_sd"] = v["mse"], v["sd"]
-            rows.append(row)
-    return rows
-
-
-def rows_to_csv(rows: Sequence[dict]) -> str:
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=TABLE2_COLUMNS, lineterminator="\n")
-    writer.writeheader()
-    for row in rows:
-        writer.writerow({k: (f"{v:.4g}" if isinstance(v, float) else v) for k, v in row.items()})
-    return buf.getvalue()
 
 
 def _pm(mse: float, sd: float, unit: float = 1e-3) -> str:
     return f"{mse / unit:.2f} ± {sd / unit:.2f}"
 
 
-def rows_to_markdown(rows: Sequence[dict], note: str = "") -> str:
-    """Paper's layout (one row per joint), errors in 10⁻³ rad², ours beside the paper's."""
-    head = (
-        "| limb | joint | channel | DAE imputation (ours) | channel mean | PCA, least squares | PCA, iterative | paper |\n"
-        "|---|---|---|---|---|---|---|---|\n"
-    )
-    lines = []
-    for r in rows:
-        spread = f" (±{r['dae_seed_spread'] / 1e-3:.2f} over seeds)" if r["dae_seed_spread"] else ""
-        lines.append(
-            f"| {r['case'].replace('_', ' ')} | {r['joint']} | `{r['channel']}` | "
-            f"{_pm(r['dae_mse'], r['dae_sd'])}{spread} | {_pm(r['mean_mse'], r['mean_sd'])} | "
-            f"{_pm(r['pca_lstsq_mse'], r['pca_lstsq_sd'])} | {_pm(r['pca_iterative_mse'], r['pca_iterative_sd'])} | "
-            f"{_pm(r['paper_mse'], r['paper_sd'])} |"
+# ----------------------------------------------------------------------------- two readings
+#
+# Table II under the paper's two possible protocols (issue 25, item 3). III-D says only that
+# four joints were "removed ... to generate two time sequences of testing data":
+#
+# * ``in_sample``: the test sequence is one of the autoencoder's training sequences, as
+#   III-B trains (the walking models of Table I, trained on every walking trial);
+# * ``held_out``: the test trial is left out of training (the leave-one-trial-out fold
+#   models of the generalisation stage, each fold's test sequence in that fold's own
+#   normalisation).
+#
+# One *unit* is one (test trial, seed) pair: the imputation MSE of that trial's frames by that
+# seed's autoencoder. The reference imputers (channel mean, PCA) are deterministic given the
+# training frames, so they have one value per test trial.
+
+READINGS = ("in_sample", "held_out")
+#: Table II's models: the DAE, then the reference imputers (``TABLE2_BASELINES``).
+READING_MODELS = ("dae", *TABLE2_BASELINES)
+#: The joint-set row of a case (the mean over its four joints) in the readings table.
+ALL_JOINTS = "all four"
+
+
+def check_reading(reading: str, test_trial: str, train_trials: Sequence[str]) -> None:
+    """Raise ValueError unless the model's recorded training trials fit the reading:
+    ``in_sample`` trains on the test trial, ``held_out`` does not."""
+    if reading not in READINGS:
+        raise ValueError(f"unknown Table II reading {reading!r} (one of {', '.join(READINGS)})")
+    trained_on = test_trial in set(train_trials)
+    if reading == "in_sample" and not trained_on:
+        raise ValueError(f"in-sample unit of {test_trial}: the model was not trained on it")
+    if reading == "held_out" and trained_on:
+        raise ValueError(f"held-out unit of {test_trial}: the model was trained on it")
+
+
+def case_errors(
+    train_frames: np.ndarray,
+    test: Dataset,
+    reconstructors: Mapping[int, Reconstructor],
+    *,
+    steps: int,
+    pca: PCA,
+) -> dict:
+    """Every Table II model's error on one test set, both cases.
+
+    ``train_frames``: (m, D) normalised training frames (the reference imputers' data);
+    ``test``: the test trial's sequences in the same normalisation; ``reconstructors``:
+    seed -> autoencoder. Returns ``{case: {"dae": {seed: entry}, baseline: entry}}``, an
+    entry being ``{"mse": mean over the case's joints, "per_joint": {channel: mse}}`` in rad²
+    (mean over the test frames of the squared joint-angle error).
+    """
+    channels = list(test.channels)
+    x = test.sequences.reshape(-1, len(channels))
+    truth = test.radians.reshape(-1, len(channels))
+
+    def entry(pred_norm: np.ndarray, missing: list[int]) -> dict:
+        per_joint = per_joint_errors(truth, test.to_radians(pred_norm), missing, channels)
+        mses = {c: v["mse"] for c, v in per_joint.items()}
+        return {"mse": float(np.mean(list(mses.values()))), "per_joint": mses}
+
+    out = {}
+    for case, names in CASES.items():
+        missing = [channels.index(c) for c in names]
+        out[case] = {
+            "dae": {
+                int(seed): entry(impute_iterative(f, x, missing, steps, init=0.0)[-1], missing)
+                for seed, f in reconstructors.items()
+            },
+            "mean": entry(mean_impute(train_frames, x, missing), missing),
+            "pca_lstsq": entry(pca_impute(pca, x, missing), missing),
+            "pca_iterative": entry(
+                impute_iterative(pca_reconstructor(pca), x, missing, steps, init=0.0)[-1], missing
+            ),
+        }
+    return out
+
+
+def reading_unit(
+    reading: str,
+    test_trial: str,
+    train: Dataset,
+    test: Dataset,
+    autoencoders: Mapping[int, object],
+    train_trials: Mapping[int, Sequence[str]],
+    *,
+    steps: int,
+    pca_components: int,
+) -> dict:
+    """One test trial of one reading: every seed's DAE and the reference imputers.
+
+    ``train``: the training sequences (the reference imputers are fitted on its frames);
+    ``test``: the test trial's sequences, normalised like ``train``; ``autoencoders``: seed ->
+    model; ``train_trials``: seed -> the trials that model's checkpoint records it was
+    trained on, checked against the reading (:func:`check_reading`).
+    """
+    if set(test.sequence_trials) != {test_trial}:
+        raise ValueError(
+            f"test set of {test_trial} holds trials {sorted(set(test.sequence_trials))}"
         )
-    caption = "Table II: missing-joint imputation, MSE ± SD of the squared joint-angle error (10⁻³ rad²).\n"
-    return caption + (note + "\n" if note else "") + "\n" + head + "\n".join(lines) + "\n"
+    if set(autoencoders) != set(train_trials):
+        raise ValueError(
+            f"seeds {sorted(autoencoders)} without recorded training trials {sorted(train_trials)}"
+        )
+    for seed in autoencoders:
+        check_reading(reading, test_trial, train_trials[seed])
+    check_reading(reading, test_trial, train.sequence_trials)
+    frames = train.sequences.reshape(-1, len(train.channels))
+    pca = PCA(pca_components).fit(frames)
+    reconstructors = {int(s): autoencoder_reconstructor(a) for s, a in autoencoders.items()}
+    return {
+        "reading": reading,
+        "test_trial": test_trial,
+        "seeds": [int(s) for s in autoencoders],
+        "train_trials": {str(s): sorted(set(t)) for s, t in train_trials.items()},
+        "n_test_frames": int(test.sequences.shape[0] * test.sequences.shape[1]),
+        "cases": case_errors(frames, test, reconstructors, steps=steps, pca=pca),
+    }
 
 
-def rows_to_latex(rows: Sequence[dict]) -> str:
-    def sci(x: float) -> str:
-        if x == 0 or math.isnan(x):
-            return "0" if x == 0 else "--"
-        exp = int(math.floor(math.log10(abs(x))))
-        return f"{x / 10**exp:.2g}\\cdot 10^{{{exp}}}"
+def _mean_sd(values: Sequence[float]) -> tuple[float, float]:
+    values = np.asarray(values, dtype=np.float64)
+    return float(values.mean()), float(values.std(ddof=1)) if values.size > 1 else 0.0
 
+
+def summarise_readings(units: Sequence[Mapping]) -> list[dict]:
+    """The readings table: one row per reading × case × joint (each of the four, then
+    :data:`ALL_JOINTS`, the mean over them).
+
+    ``dae_mse``/``dae_sd``: mean and SD (ddof 1) over the n = folds × seeds units of the
+    unit MSE; the reference imputers' over the folds (``n_folds``; one value per test
+    trial). ``paper_mse``/``paper_sd``: Table II's values (for the joint set the mean of its
+    four MSEs; no SD, the paper gives none). Every unit is re-checked against its reading.
+    Raises ValueError on mixed seed sets within a reading.
+    """
+    rows = []
+    for reading in READINGS:
+        mine = [u for u in units if u["reading"] == reading]
+        if not mine:
+            continue
+        for u in mine:
+            for seed in u["seeds"]:
+                check_reading(reading, u["test_trial"], u["train_trials"][str(seed)])
+        seed_sets = {tuple(u["seeds"]) for u in mine}
+        if len(seed_sets) != 1:
+            raise ValueError(f"{reading}: test trials with different seeds {sorted(seed_sets)}")
+        seeds = list(seed_sets.pop())
+        for case, names in CASES.items():
+            paper_joint = {c: paper.TABLE2[case][n] for c, n in names.items()}
+            for channel in [*names, ALL_JOINTS]:
+
+                def value(e: Mapping, channel: str = channel) -> float:
+                    return e["mse"] if channel == ALL_JOINTS else e["per_joint"][channel]
+
+                row = {
+                    "reading": reading,
+                    "case": case,
+                    "joint": names.get(channel, ALL_JOINTS),
+                    "channel": "" if channel == ALL_JOINTS else channel,
+                    "n_folds": len(mine),
+                    "n_seeds": len(seeds),
+                    "n": len(mine) * len(seeds),
+                }
+                dae = [value(u["cases"][case]["dae"][s]) for u in mine for s in seeds]
+                row["dae_mse"], row["dae_sd"] = _mean_sd(dae)
+                for model in TABLE2_BASELINES:
+                    row[f"{model}_mse"], row[f"{model}_sd"] = _mean_sd(
+                        [value(u["cases"][case][model]) for u in mine]
+                    )
+                if channel == ALL_JOINTS:
+                    row["paper_mse"] = float(np.mean([v[0] for v in paper_joint.values()]))
+                    row["paper_sd"] = None
+                else:
+                    row["paper_mse"], row["paper_sd"] = paper_joint[channel]
+                rows.append(row)
+    return rows
+
+
+READINGS_COLUMNS = ["reading", "case", "joint", "channel", "n_folds", "n_seeds", "n"] + [
+    f"{name}_{stat}" for name in (*READING_MODELS, "paper") for stat in ("mse", "sd")
+]
+
+
+def readings_to_csv(rows: Sequence[dict]) -> str:
+    """Errors in rad², 4 significant digits; a missing value (None: the joint set's paper SD) empty."""
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=READINGS_COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow(
+            {
+                k: "" if v is None else f"{v:.4g}" if isinstance(v, float) else v
+                for k, v in row.items()
+            }
+        )
+    return buf.getvalue()
+
+
+def readings_to_markdown(rows: Sequence[dict], note: str = "") -> str:
+    """Both readings side by side, one row per joint, errors in 10⁻³ rad²."""
+    by = {(r["reading"], r["case"], r["joint"]): r for r in rows}
+    readings = [g for g in READINGS if any(r["reading"] == g for r in rows)]
+    head = "| limb | joint | paper | " + " | ".join(
+        f"DAE {g.replace('_', ' ')} (n) | mean {g.replace('_', ' ')} | PCA iter. {g.replace('_', ' ')}"
+        for g in readings
+    )
+    lines = [head + " |", "|---|---|---|" + "---|---|---|" * len(readings)]
+    for case, names in CASES.items():
+        for joint in [*names.values(), ALL_JOINTS]:
+            first = by.get((readings[0], case, joint)) if readings else None
+            if first is None:
+                continue
+            paper_sd = first["paper_sd"]
+            paper_cell = (
+                f"{first['paper_mse'] / 1e-3:.2f}"
+                if paper_sd is None
+                else _pm(first["paper_mse"], paper_sd)
+            )
+            cells = []
+            for g in readings:
+                r = by[(g, case, joint)]
+                cells.append(
+                    f"{_pm(r['dae_mse'], r['dae_sd'])} ({r['n']}) | {_pm(r['mean_mse'], r['mean_sd'])} | "
+                    f"{_pm(r['pca_iterative_mse'], r['pca_iterative_sd'])}"
+                )
+            lines.append(
+                f"| {case.replace('_', ' ')} | {joint} | {paper_cell} | " + " | ".join(cells) + " |"
+            )
+    caption = (
+        "Table II under both readings: imputation MSE (10⁻³ rad²), ours mean ± SD over the n "
+        "(test trial, seed) units; the paper's ± is its SD over frames.\n"
+    )
+    return caption + (note + "\n" if note else "") + "\n" + "\n".join(lines) + "\n"
+
+
+def readings_to_latex(rows: Sequence[dict]) -> str:
     def cell(mse: float, sd: float) -> str:
-        return f"${sci(mse)} \\pm {sci(sd)}$"
+        return f"${mse / 1e-3:.2f}$" if sd is None else f"${mse / 1e-3:.2f} \\pm {sd / 1e-3:.2f}$"
 
     lines = [
-        "\\begin{tabular}{llccccc}",
+        "\\begin{tabular}{lllrcccc}",
         "\\hline",
-        "limb & joint & DAE (ours) & mean & PCA (lstsq) & PCA (iter.) & paper \\\\",
+        "reading & limb & joint & $n$ & DAE (ours) & mean & PCA (iter.) & paper \\\\",
         "\\hline",
     ]
     for r in rows:
         lines.append(
-            f"{r['case'].replace('_', ' ')} & {r['joint']} & {cell(r['dae_mse'], r['dae_sd'])} & "
-            f"{cell(r['mean_mse'], r['mean_sd'])} & {cell(r['pca_lstsq_mse'], r['pca_lstsq_sd'])} & "
+            f"{r['reading'].replace('_', ' ')} & {r['case'].replace('_', ' ')} & {r['joint']} & {r['n']} & "
+            f"{cell(r['dae_mse'], r['dae_sd'])} & {cell(r['mean_mse'], r['mean_sd'])} & "
             f"{cell(r['pca_iterative_mse'], r['pca_iterative_sd'])} & {cell(r['paper_mse'], r['paper_sd'])} \\\\"
         )
-    lines += ["\\hline", "\\end{tabular}"]
+    lines += ["\\hline", "\\end{tabular}", "% errors in 10^{-3} rad^2"]
     return "\n".join(lines) + "\n"

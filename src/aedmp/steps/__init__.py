@@ -48,6 +48,7 @@ STEPS: dict[str, str] = {
     "heldout_representation": "generalisation:heldout_representation",
     "unseen_missing_section": "generalisation:unseen_missing_section",
     "goal_generalisation": "generalisation:goal_generalisation",
+    "table2_readings": "generalisation:table2_readings",
     "generalisation_tables": "generalisation:generalisation_tables",
     "fig_generalisation": "generalisation:fig_generalisation",
     "heldout_split": "experiments:heldout_split",

@@ -77,7 +77,8 @@ def heldout_split(job: SimpleNamespace) -> None:
 
 
 def imputation(job: SimpleNamespace) -> None:
-    from aedmp.atomic import write_text_atomic
+    """Fig 9's imputation chain on the held-out split (one trial, every seed) and the joint
+    naming check; Table II itself is :func:`aedmp.steps.generalisation.table2_readings`."""
     from aedmp.data.asf import parse_asf
     from aedmp.data.preprocess import load_dataset
     from aedmp.experiments import imputation as imp
@@ -131,15 +132,7 @@ def imputation(job: SimpleNamespace) -> None:
                 m["baselines"]["pca_lstsq"]["per_joint"][c]["mse"],
                 m["paper"][c]["mse"],
             )
-    rows = imp.table2_rows(metrics)
-    note = (
-        f"Test trial(s) {', '.join(metrics['test_trials'])} held out of training; {len(files)} seed(s) "
-        f"({', '.join(map(str, files))}); k = {p['steps']} steps; {metrics['cases']['right_leg']['n_test_frames']} test frames."
-    )
     save_arrays(job.output.steps, arrays)
-    write_text_atomic(job.output.csv, imp.rows_to_csv(rows))
-    write_text_atomic(job.output.md, imp.rows_to_markdown(rows, note))
-    write_text_atomic(job.output.tex, imp.rows_to_latex(rows))
     write_json_atomic(job.output.metrics, metrics)
 
 

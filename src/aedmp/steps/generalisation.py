@@ -419,3 +419,99 @@ def fig_generalisation(job: SimpleNamespace) -> None:
         dpi=p["dpi"],
     )
     save_figure(heldout_figure(summary), job.output.heldout_png, dpi=p["dpi"])
+
+
+def table2_readings(job: SimpleNamespace) -> None:
+    """Table II under both readings (issue 25): in sample (every trial of the dataset, the
+    Table I autoencoders of every training seed, trained on all of them) and held out (every
+    leave-one-trial-out fold, every seed the fold models hold, each fold's test trial in the
+    fold's own normalisation)."""
+    from aedmp.atomic import write_text_atomic
+    from aedmp.data.preprocess import Normaliser, load_dataset, take_sequences
+    from aedmp.experiments import imputation as imp
+    from aedmp.experiments.generalisation import fold_test_set
+    from aedmp.models.model_file import load_model_file
+    from aedmp.models.training import autoencoder_from_checkpoint
+
+    p = params_of(job)
+    full = load_dataset(job.input.data)
+    trials = list(dict.fromkeys(full.sequence_trials))
+    settings = {"steps": p["steps"], "pca_components": p["pca_components"]}
+    files = list(job.input.autoencoders)
+    if len(files) != len(p["seeds"]):
+        raise ValueError(f"{len(files)} autoencoder files for seeds {p['seeds']}")
+    in_sample = {int(s): load_model_file(f) for s, f in zip(p["seeds"], files)}
+    # The dataset's own normalisation: the test sequences are training sequences.
+    normaliser = Normaliser()
+    normaliser.offset_, normaliser.scale_ = full.offset, full.scale
+    in_sample_models = {s: autoencoder_from_checkpoint(c) for s, c in in_sample.items()}
+    units = [
+        imp.reading_unit(
+            "in_sample",
+            t,
+            full,
+            take_sequences(full, full.sequences_of(t), f"{full.name}_{t}", normaliser, {}),
+            in_sample_models,
+            {s: c["sequence_trials"] for s, c in in_sample.items()},
+            **settings,
+        )
+        for t in trials
+    ]
+    folds = _folds(job.input.folds)
+    missing_folds = sorted(set(trials) - set(folds))
+    if missing_folds:
+        raise ValueError(f"no fold models for trials {missing_folds} of {full.name!r}")
+    checkpoints = _fold_checkpoints(job, "ae", folds, p["fold_seeds"])
+    for t, fold in folds.items():
+        ckpts = checkpoints[t]
+        units.append(
+            imp.reading_unit(
+                "held_out",
+                t,
+                fold,
+                fold_test_set(full, fold, t),
+                {int(s): autoencoder_from_checkpoint(c) for s, c in ckpts.items()},
+                {int(s): c["sequence_trials"] for s, c in ckpts.items()},
+                **settings,
+            )
+        )
+    rows = imp.summarise_readings(units)
+    for r in rows:
+        if r["joint"] == imp.ALL_JOINTS:
+            log.info(
+                "Table II %s %s: DAE %.3g ± %.3g (n = %d), mean %.3g, paper %.3g rad^2",
+                r["reading"],
+                r["case"],
+                r["dae_mse"],
+                r["dae_sd"],
+                r["n"],
+                r["mean_mse"],
+                r["paper_mse"],
+            )
+    n = {r["reading"]: (r["n_folds"], r["n_seeds"]) for r in rows}
+    note = (
+        f"in sample: {n['in_sample'][0]} trials × {n['in_sample'][1]} seeds of the {full.name} models "
+        f"(trained on every trial); held out: {n['held_out'][0]} leave-one-trial-out folds × "
+        f"{n['held_out'][1]} fold seed(s); k = {p['steps']} steps."
+    )
+    write_text_atomic(job.output.csv, imp.readings_to_csv(rows))
+    write_text_atomic(job.output.md, imp.readings_to_markdown(rows, note))
+    write_text_atomic(job.output.tex, imp.readings_to_latex(rows))
+    write_json_atomic(
+        job.output.metrics,
+        {
+            "experiment": "III-D missing joints (Table II), in sample and held out",
+            "dataset": full.name,
+            "settings": p,
+            "in_sample_seeds": [int(s) for s in in_sample],
+            "held_out_seeds": sorted(
+                {s for u in units if u["reading"] == "held_out" for s in u["seeds"]}
+            ),
+            "models": {"in_sample": files, "held_out": _fold_record(folds)},
+            "unit": "rad^2: per (test trial, seed) the MSE over the trial's frames of the squared "
+            "joint-angle error, mean over the case's four joints; mean ± SD (ddof 1) over units",
+            "note": note,
+            "rows": rows,
+            "units": units,
+        },
+    )

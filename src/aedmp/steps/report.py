@@ -44,7 +44,7 @@ def report_markdown(job: SimpleNamespace) -> None:
         table1_metrics=metrics,
         movements=p["movements"],
         walking_iiib=_load(job.input.walking_iiib),
-        imputation=_load(job.input.imputation),
+        table2=_load(job.input.table2_readings),
         missing_section=_load(job.input.missing_section),
         generation=_load(job.input.generation),
         goal_change=_load(job.input.goal_change),
