@@ -490,7 +490,7 @@ def table2_readings(job: SimpleNamespace) -> None:
             )
     n = {r["reading"]: (r["n_folds"], r["n_seeds"]) for r in rows}
     note = (
-        f"in sample: {n['in_sample'][0]} trials × {n['in_sample'][1]} seeds of the {full.name} models "
+        f"in sample: {n['in_sample'][0]} trials × {n['in_sample'][1]} seed(s) of the {full.name} models "
         f"(trained on every trial); held out: {n['held_out'][0]} leave-one-trial-out folds × "
         f"{n['held_out'][1]} fold seed(s); k = {p['steps']} steps."
     )
