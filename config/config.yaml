@@ -150,6 +150,13 @@ training:
   pretrain_batch: 4096     # frames per batch (4096 = every frame of a dataset at once)
   finetune_epochs: 2000    # joint AE-DMP training (eq. 9), whole sequences per batch
   finetune_lr: 1.0e-3
+  # Eq. 9 with the masking noise of eq. 2 (true: each input joint set to 0 with probability
+  # masking_p per frame and epoch, first layer unscaled; evaluated as at test time, scaled
+  # by 1 - p) or the autoencoder run as at test time (false). true by the text: the AE-DMP
+  # objective is "rewritten from (2) and (8)", (2) being the denoising objective, the model
+  # "imbeds DMP into denoising autoencoder", and Fig. 2 draws its input joints "removed by
+  # denoising". Both readings are compared in results/tables/joint_objective.csv.
+  finetune_masking: true
   lambda_forcing: 1.0e-8   # lambda of eq. 9 (the forcing residual, summed over frames and units, is ~1e8 per demonstration); see README search
   eta_sparse: 1.0        # eta of eq. 10 (sparse AE-DMP, on the DMP-layer output); the smallest of {0.01, 0.1, 0.3, 1} that gave a jogging-only unit on walking_jogging
 

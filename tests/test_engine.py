@@ -122,6 +122,76 @@ def test_joint_training_gradients(sequences, forcing, shared):
     _assert_same(grads, _autograd(models, losses))
 
 
+@pytest.mark.parametrize("forcing", ["paper", "standard"])
+@pytest.mark.parametrize("shared", [True, False])
+def test_masked_joint_training_gradients(sequences, forcing, shared):
+    """Eq. 9 with the masking noise of eq. 2 (training.finetune_masking): the engine's
+    terms and gradients are those of each model's own loss_terms in train mode (masked
+    input, W_1 unscaled) with the same masks, drawn from the model's own generator."""
+    n_demos, n_steps, _ = sequences.shape
+    layer = LatentDMPLayer(n_steps, DMPSettings(forcing=forcing))
+    lambdas, etas = torch.tensor([1e-8, 0.0, 1e-6]), torch.tensor([0.0, 0.3, 1.0])
+    models = []
+    data = sequences if shared else torch.stack([sequences + 0.01 * s for s in range(N_MODELS)])
+    for s, autoencoder in enumerate(_autoencoders()):
+        model = AEDMP(autoencoder, n_demos, layer, float(lambdas[s]), float(etas[s])).double()
+        model.init_forcing_weights(data if shared else data[s])
+        models.append(_perturbed(model, 10 + s))
+    params = engine.stack_parameters(models)
+    seeds = [5, 6, 7]
+    updates = engine.aedmp_updates(
+        params,
+        data,
+        layer.linear_operators(),
+        forcing_form=forcing,
+        first_scale=0.8,
+        lambdas=lambdas.double(),
+        etas=etas.double(),
+        masking_p=0.2,
+        generators=[engine.generator(seed) for seed in seeds],
+    )
+    terms, grads = _engine(updates)
+    index = torch.arange(n_demos)
+    losses = []
+    for s, model in enumerate(models):
+        model.train()  # the autoencoder in train mode: masking noise, W_1 unscaled
+        x = data if shared else data[s]
+        own = model.loss_terms(x, index, engine.generator(seeds[s]))
+        losses.append(own["total"])
+        for j, name in enumerate(engine.AEDMP_TERMS):
+            torch.testing.assert_close(terms[j, s], own[name].detach(), rtol=1e-10, atol=1e-12)
+        with torch.no_grad():  # and the noise is really there: test time gives other terms
+            clean = model.eval().loss_terms(x, index)
+        difference = float(clean["reconstruction"]) - float(own["reconstruction"].detach())
+        assert abs(difference) > 1e-6
+    _assert_same(grads, _autograd(models, losses))
+
+
+def test_masked_joint_training_draws_a_new_mask_every_epoch(sequences):
+    """Two epochs of the masked stage see different masks (per frame per epoch), the
+    unmasked stage the same input; with p = 0 the masked stage is the unscaled network."""
+    n_demos, n_steps, _ = sequences.shape
+    layer = LatentDMPLayer(n_steps, DMPSettings())
+    autoencoder = _autoencoders()[0]
+    model = AEDMP(autoencoder, n_demos, layer, 1e-8, 0.0).double()
+    model.init_forcing_weights(sequences)
+    common = dict(
+        forcing_form="paper",
+        first_scale=0.8,
+        lambdas=torch.tensor([1e-8]).double(),
+        etas=torch.tensor([0.0]).double(),
+    )
+    params = engine.stack_parameters([model])
+    operators = layer.linear_operators()
+    masked = engine.aedmp_updates(
+        params, sequences, operators, masking_p=0.2, generators=[engine.generator(0)], **common
+    )
+    first, second = _engine(masked)[0], _engine(masked)[0]
+    assert not torch.equal(first, second)
+    plain = engine.aedmp_updates(params, sequences, operators, **common)
+    assert torch.equal(_engine(plain)[0], _engine(plain)[0])
+
+
 def _vaes():
     return [_perturbed(TiedGaussianVAE(50, (36, 20, 5)).double(), 20 + s) for s in range(N_MODELS)]
 

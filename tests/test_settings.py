@@ -92,14 +92,17 @@ def test_training_settings_read_their_stage_keys_only():
         "pretrain_batch": 9,
         "finetune_epochs": 3,
         "finetune_lr": 0.25,
+        "finetune_masking": False,
         "seeds": [0],
     }
     assert PretrainSettings.from_training_config(training) == PretrainSettings(
         epochs=7, lr=0.5, batch=9, optimizer="sgd", device="cpu", precision="float64"
     )
     assert FinetuneSettings.from_training_config(training) == FinetuneSettings(
-        epochs=3, lr=0.25, optimizer="sgd", device="cpu", precision="float64"
+        epochs=3, lr=0.25, optimizer="sgd", device="cpu", precision="float64", masking=False
     )
+    with pytest.raises(ValueError, match="finetune_masking must be true or false"):
+        FinetuneSettings.from_training_config({**training, "finetune_masking": "yes"})
     del training["finetune_lr"]
     with pytest.raises(ValueError, match="finetune_lr"):
         FinetuneSettings.from_training_config(training)

@@ -160,6 +160,10 @@ class FinetuneSettings(_FromTrainingConfig):
     device : {"auto", "cpu", "cuda"}
     precision : {"float32", "float64"}
         As :class:`PretrainSettings`.
+    masking : bool
+        Whether eq. 9's encoder input carries the masking noise of eq. 2 (a fresh mask per
+        frame and epoch, first layer unscaled) or the autoencoder runs as at test time (no
+        noise, first layer scaled by 1 − p). Evaluation is as at test time either way.
     """
 
     PREFIX = "finetune_"
@@ -168,6 +172,13 @@ class FinetuneSettings(_FromTrainingConfig):
     optimizer: str = "adam"
     device: str = "auto"
     precision: str = "float32"
+    masking: bool = True
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.masking, bool):
+            raise ValueError(
+                f"training.finetune_masking must be true or false, got {self.masking!r}"
+            )
 
 
 @dataclass(frozen=True)

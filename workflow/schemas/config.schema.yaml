@@ -174,6 +174,7 @@ properties:
       pretrain_batch: {$ref: "#/$defs/positive_int", default: 4096}
       finetune_epochs: {type: integer, minimum: 0, default: 2000}
       finetune_lr: {type: number, exclusiveMinimum: 0, default: 1.0e-3}
+      finetune_masking: {type: boolean, default: true}
       lambda_forcing: {type: number, minimum: 0, default: 1.0e-8}
       eta_sparse: {type: number, minimum: 0, default: 1.0}
   imputation:

@@ -453,11 +453,24 @@ def aedmp_updates(
     first_scale,
     lambdas,
     etas,
+    masking_p: float = 0.0,
+    generators: Sequence[torch.Generator] | None = None,
     prefix="autoencoder.",
 ):
-    """Eq. 9 (+ eq. 10): full batch of whole sequences (N, T, d) shared or (M, N, T, d),
-    the autoencoder as at test time (``first_scale`` = 1 − p); each model its own λ and η
-    ((M,) tensors). Terms :data:`AEDMP_TERMS`, per-demonstration means."""
+    """Eq. 9 (+ eq. 10): full batch of whole sequences (N, T, d) shared or (M, N, T, d);
+    each model its own λ and η ((M,) tensors). Terms :data:`AEDMP_TERMS`,
+    per-demonstration means.
+
+    Two readings of the encoder's input (``training.finetune_masking``):
+    - ``generators`` None: the autoencoder as at test time, every joint present and W_1
+      scaled by ``first_scale`` (= 1 − p);
+    - ``generators`` given (one per model) and ``masking_p`` > 0: the masking noise of
+      eq. 2 ("rewritten from (2) and (8)"): each epoch every input joint of every frame is
+      set to 0 with probability ``masking_p``, model s's mask drawn from ``generators[s]``
+      (float64 on CPU, (N, T, d) in the order :meth:`TiedDenoisingAutoencoder.corrupt`
+      draws it), W_1 unscaled; the reconstruction is still compared with the clean x. The
+      DMP layer reads the encoder output of the masked input (start, goal, f_t), as the
+      model's own ``loss_terms`` in train mode."""
     net = TiedNetwork(params, prefix)
     dmp = LinearDMP(operators, forcing_form)
     n_models = len(lambdas)
@@ -465,9 +478,24 @@ def aedmp_updates(
     x = sequences.reshape(-1, n_demos * n_steps, d)
     lam = lambdas[:, None, None, None]
     eta = etas[:, None, None, None]
+    masked = generators is not None and masking_p > 0.0
+    if masked and len(generators) != n_models:
+        raise ValueError(f"{len(generators)} generators for {n_models} models")
+
+    def encoder_input() -> tuple[Tensor, float]:
+        if not masked:
+            return x, first_scale
+        keep = torch.stack(
+            [
+                torch.rand((n_demos, n_steps, d), generator=g, dtype=torch.float64) >= masking_p
+                for g in generators
+            ]
+        ).to(device=x.device, dtype=x.dtype)
+        return x * keep.reshape(n_models, n_demos * n_steps, d), 1.0
 
     def updates():
-        y = net.encode(x, first_scale).reshape(n_models, n_demos, n_steps, -1)
+        x_in, scale = encoder_input()
+        y = net.encode(x_in, scale).reshape(n_models, n_demos, n_steps, -1)
         rollout, residual = dmp.forward(y, params["forcing_weights"])
         z = net.decode(rollout.reshape(n_models, n_demos * n_steps, -1))
         error = z - x

@@ -105,6 +105,7 @@ def finetune_aedmps(
     epochs: int,
     lr: float,
     optimizer: str = "adam",
+    masking_generators: Sequence[torch.Generator] | None = None,
     on_epoch: Callable[[int, int, dict], None] | None = None,
     dtype: torch.dtype = torch.float64,
 ) -> list[History]:
@@ -113,10 +114,12 @@ def finetune_aedmps(
     sequences per model, (M, N, T, d) -- in one batched computation: every update
     uses the whole batch of demonstrations, as the paper ("a whole sequence batch").
 
-    Eq. 9 compares x with z̃ — no corruption: the autoencoder runs as at test time (no
-    masking noise, first layer scaled by 1 − p) so that the start, goal and initial
-    velocity the DMP layer reads from the encoder are those it is evaluated with. So this
-    stage draws nothing at random. The DMP layer enters through its linear maps
+    Two readings of eq. 9's encoder input (``training.finetune_masking``, README):
+    without ``masking_generators`` the autoencoder runs as at test time (no masking noise,
+    first layer scaled by 1 − p) and the stage draws nothing at random; with them (one per
+    model) the input carries the masking noise of eq. 2, a fresh mask per frame and epoch
+    from model s's generator, the first layer unscaled. Either way z̃ is compared with the
+    clean x and the models are evaluated as at test time. The DMP layer enters through its linear maps
     (:meth:`LatentDMPLayer.linear_operators`); the gradients are those of
     :meth:`AEDMP.loss_terms` to rounding (tests/test_engine.py).
 
@@ -137,6 +140,8 @@ def finetune_aedmps(
         first_scale=1.0 - models[0].autoencoder.masking_p,
         lambdas=torch.tensor([m.lambda_forcing for m in models], dtype=dtype),
         etas=torch.tensor([m.eta_sparse for m in models], dtype=dtype),
+        masking_p=models[0].autoencoder.masking_p,
+        generators=masking_generators,
     )
     return engine.optimise(
         models,
@@ -416,12 +421,16 @@ def train_aedmp_variants(
 
     single = len(xs) == 1
     data = xs[0] if single else torch.stack([xs[fold] for _, fold, _, _ in slots])
+    # The masking noise of eq. 2 (training.finetune_masking): each model's masks from its
+    # own seed's generator, so a model equals the one trained alone whatever it is batched with.
+    masking_generators = [generator(seed) for _, _, seed, _ in slots] if training.masking else None
     histories = finetune_aedmps(
         models,
         data,
         epochs=epochs,
         lr=training.lr,
         optimizer=training.optimizer,
+        masking_generators=masking_generators,
         on_epoch=report,
         dtype=engine.dtype_of(training.precision),
     )
@@ -440,6 +449,7 @@ def train_aedmp_variants(
             "n_demos": int(n_demos),
             "lambda_forcing": float(model.lambda_forcing),
             "eta_sparse": float(model.eta_sparse),
+            "joint_masking": bool(training.masking),
             "seed": int(seed),
             "device": str(dev),
             "loss_after_dmp_pretraining": history0,
