@@ -449,6 +449,61 @@ def protocols_section(study: dict) -> list[str]:
     return lines + [""]
 
 
+def joint_objective_section(study: dict) -> list[str]:
+    """Eq. 9 with and without the masking noise of eq. 2: both readings' errors in sample
+    and held out, which scores better (n stated), and the reading the workflow trains."""
+    label = {"aedmp": "AE-DMP", "aedmp_nolambda": "AE-DMP (λ = 0)"}
+    n_seeds, n_fold_seeds = len(study["seeds"]), len(study["fold_seeds"])
+    lines = [
+        "## Eq. 9: joint training with or without masking noise",
+        "",
+        'The AE-DMP objective is "rewritten from (2) and (8)"; (2) is the denoising objective. '
+        "`masked`: eq. 9 with the masking noise of eq. 2 on the encoder's input (a fresh mask "
+        "per frame and epoch, first layer unscaled; evaluated as at test time, scaled by 1 − p). "
+        "`unmasked`: the autoencoder as at test time during joint training. Every model of the "
+        f"workflow is trained `{study['default']}` (config `training.finetune_masking`, chosen by "
+        "the paper's text, not by these numbers); the other reading's models start from the same "
+        "pre-trained autoencoders (`results/tables/joint_objective.csv`). MSE in rad²; in sample: "
+        f"Table I's evaluation (`{study['table1_protocol']}`), mean over n = {n_seeds} seed(s); "
+        "held out: the generalisation folds (leave one trial out), mean over folds of the "
+        f"seed means (n = {n_fold_seeds} fold seed(s)), exact two-sided sign test over folds.",
+        "",
+        "| movement | model | in sample masked | in sample unmasked | better in sample | "
+        "held out masked | held out unmasked | folds where masked is lower | sign test p |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for c in study["comparisons"]:
+        ins, held = c["in_sample"], c.get("heldout")
+        held_cells = (
+            f"{fmt(held['masked'])} | {fmt(held['unmasked'])} | "
+            f"{held['masked_lower_in_folds']} of {held['n_folds']} | {held['sign_test_p']:.2g}"
+            if held
+            else "– | – | – | –"
+        )
+        lines.append(
+            f"| {c['movement']} | {label.get(c['model'], c['model'])} | {fmt(ins['masked'])} | "
+            f"{fmt(ins['unmasked'])} | {ins['better']} | {held_cells} |"
+        )
+    aedmp = [c for c in study["comparisons"] if c["model"] == "aedmp"]
+    if aedmp:
+        wins = sum(1 for c in aedmp if c["in_sample"]["better"] == "masked")
+        lines += [
+            "",
+            f"In sample, AE-DMP scores better `masked` in {wins} of {len(aedmp)} movements "
+            f"(seed means, n = {n_seeds} seed(s) each).",
+        ]
+        for c in aedmp:
+            held = c.get("heldout")
+            if held:
+                lines.append(
+                    f"Held out ({c['movement']}): `{held['better']}` has the lower mean; masked "
+                    f"is lower in {held['masked_lower_in_folds']} of {held['n_folds']} folds "
+                    f"(sign test p = {held['sign_test_p']:.2g}, n = {held['n_folds']} folds × "
+                    f"{held['n_fold_seeds']} seed(s))."
+                )
+    return lines + [""]
+
+
 def capacity_section(capacity: dict) -> list[str]:
     """How many walking sequences a small AE-DMP holds at the paper's error."""
     walking = paper.TABLE1["walking"]["aedmp"][0]
@@ -782,6 +837,7 @@ STUDY_SECTIONS = {
     "capacity": capacity_section,
     "generalisation": generalisation_section,
     "vaedmp": vaedmp_section,
+    "joint_objective": joint_objective_section,
 }
 
 

@@ -92,6 +92,7 @@ def all_targets(wildcards):
             *rules.missing_section.output, *rules.generation.output, *rules.goal_change.output,
             *rules.table1_protocols.output, *rules.capacity.output, *rules.fig_protocols.output,
             *rules.generalisation_tables.output, *rules.fig_generalisation.output,
+            *rules.joint_objective.output,
             *VAEDMP_TARGETS]
 
 
@@ -195,6 +196,7 @@ def report_inputs(wildcards):
         "capacity": "results/metrics/capacity.json",
         "generalisation": "results/metrics/generalisation.json",
         "vaedmp": "results/metrics/vaedmp.json",
+        "joint_objective": "results/metrics/joint_objective.json",
         **EXPERIMENT_METRICS,
     }
 

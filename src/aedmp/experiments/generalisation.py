@@ -726,36 +726,62 @@ def heldout_folds(
     if vaedmps is not None:
         families.append(("vaedmp", True))
     for name, refine in families:
-        owners, nets, models = [], [], []
-        for h in names:
-            if name == "aedmp":
-                fold_nets = [m.autoencoder for m in aedmps[h]]
-                fold_weights = [m.forcing_weights for m in aedmps[h]]
-            elif name == "vaedmp":
-                fold_nets = [m.vae for m in vaedmps[h]]
-                fold_weights = [m.forcing_weights for m in vaedmps[h]]
-            else:
-                fold_nets, fold_weights = list(autoencoders[h]), [None] * len(autoencoders[h])
-            for net, w in zip(fold_nets, fold_weights):
-                owners.append(h)
-                nets.append(net)
-                models.append(
-                    vae_model(net, folds[h].sequences, w)
-                    if name == "vaedmp"
-                    else autoencoder_model(net, folds[h].sequences, layer, w)
-                )
-        x = np.stack([tests[h].sequences for h in owners])
-        rep = refine_representation(
-            models, stacked_decoder(nets), layer, x, settings, refine=refine
+        fold_models = {
+            "aedmp": aedmps,
+            "vaedmp": vaedmps,
+        }.get(name, autoencoders)
+        represented = represent_heldout(
+            name, tests, folds, fold_models, layer, settings, refine=refine
         )
         for h in names:
-            rows = [k for k, owner in enumerate(owners) if owner == h]
-            out[h][name] = {
-                "per_seed": [_mse_rad(tests[h], rep["decoded"][k].numpy()) for k in rows],
-                "normalised_sse_before": [float(rep["data_before"][k].mean()) for k in rows],
-                "normalised_sse_after": [float(rep["data_after"][k].mean()) for k in rows],
-            }
+            out[h][name] = represented[h]
     return _with_mean_mse(out)
+
+
+def represent_heldout(
+    family: str,
+    tests: Mapping[str, Dataset],
+    folds: Mapping[str, Dataset],
+    fold_models: Mapping[str, Sequence],
+    layer: LatentDMPLayer,
+    settings: FitSettings,
+    *,
+    refine: bool = True,
+) -> dict:
+    """Part 1 for one model family: every fold's held-out sequences (``tests[h]``)
+    represented by each of the fold's models (one per seed: autoencoders for the
+    non-integrated families, AE-DMPs for ``"aedmp"``, VAE-DMPs for ``"vaedmp"``), all
+    (fold, seed) fits as one batch. Returns fold -> {per_seed: MSE (rad²) per model,
+    normalised_sse_before/after}."""
+    owners, nets, models = [], [], []
+    for h in folds:
+        if family == "aedmp":
+            fold_nets = [m.autoencoder for m in fold_models[h]]
+            fold_weights = [m.forcing_weights for m in fold_models[h]]
+        elif family == "vaedmp":
+            fold_nets = [m.vae for m in fold_models[h]]
+            fold_weights = [m.forcing_weights for m in fold_models[h]]
+        else:
+            fold_nets, fold_weights = list(fold_models[h]), [None] * len(fold_models[h])
+        for net, w in zip(fold_nets, fold_weights):
+            owners.append(h)
+            nets.append(net)
+            models.append(
+                vae_model(net, folds[h].sequences, w)
+                if family == "vaedmp"
+                else autoencoder_model(net, folds[h].sequences, layer, w)
+            )
+    x = np.stack([tests[h].sequences for h in owners])
+    rep = refine_representation(models, stacked_decoder(nets), layer, x, settings, refine=refine)
+    out = {}
+    for h in folds:
+        rows = [k for k, owner in enumerate(owners) if owner == h]
+        out[h] = {
+            "per_seed": [_mse_rad(tests[h], rep["decoded"][k].numpy()) for k in rows],
+            "normalised_sse_before": [float(rep["data_before"][k].mean()) for k in rows],
+            "normalised_sse_after": [float(rep["data_after"][k].mean()) for k in rows],
+        }
+    return out
 
 
 def missing_folds(

@@ -50,6 +50,8 @@ STEPS: dict[str, str] = {
     "goal_generalisation": "generalisation:goal_generalisation",
     "generalisation_tables": "generalisation:generalisation_tables",
     "fig_generalisation": "generalisation:fig_generalisation",
+    "train_joint_objective": "joint_objective:train_joint_objective",
+    "joint_objective": "joint_objective:joint_objective",
     "heldout_split": "experiments:heldout_split",
     "heldout_autoencoder": "training:pretrain_autoencoder",
     "heldout_aedmp": "training:train_aedmp",

@@ -1,0 +1,110 @@
+# Stage 6d: eq. 9 under both readings of its encoder input (issue 25, item 4;
+# aedmp.experiments.joint_objective). Every AE-DMP of the workflow is trained with the
+# reading of `training.finetune_masking`; train_joint_objective trains the other reading's
+# models -- Table I's AE-DMP and lambda = 0 ablation (every seed) and the generalisation
+# folds' AE-DMP (the fold seeds) -- from the same pre-trained autoencoders, in ONE job (each
+# group of one shape one batched computation); joint_objective evaluates them as Table I
+# and heldout.csv do and puts both readings side by side.
+
+from types import SimpleNamespace
+
+JOINT_DIR = "results/joint_objective"
+
+
+def joint_movements():
+    """Table I's movements the data source provided."""
+    available = available_datasets()
+    return [d for d in config["table1_movements"] if d in available]
+
+
+def fold_inputs_of(dataset):
+    """A movement's fold datasets and fold autoencoders under input names of their own."""
+    w = SimpleNamespace(dataset=dataset)
+    models = fold_model_inputs(w)
+    if "ae_bundle" in models:
+        ae = {f"ae_{dataset}_bundle": models["ae_bundle"]}
+    else:
+        ae = {f"ae_{dataset}_models": models["ae_models"]}
+    return {f"folds_{dataset}": fold_datasets(w), **ae}
+
+
+def joint_training_inputs(wildcards):
+    inputs = {
+        "train_sets": [trainset_data(trained_on(d)) for d in joint_movements()],
+        "autoencoders": [f"results/models/{trained_on(d)}/ae_seed{s}.pt" for d in joint_movements() for s in SEEDS],
+    }
+    for d in generalisation_movements():
+        inputs.update(fold_inputs_of(d))
+    return inputs
+
+
+def joint_objective_inputs(wildcards):
+    inputs = {
+        **joint_training_inputs(wildcards),
+        "models": f"{JOINT_DIR}/models.pt",
+        "data": [f"results/data/{d}.npz" for d in joint_movements()],
+        "protocol_results": [f"results/protocols/{config['table1_protocol']}/{d}.json" for d in joint_movements()],
+        "heldout": [f"{GEN_DIR}/heldout_{d}.json" for d in generalisation_movements()],
+        "full": [f"results/data/{d}.npz" for d in generalisation_movements()],
+    }
+    return inputs
+
+
+rule train_joint_objective:
+    group:
+        "training"
+    # Beside the fold models' chain (the workflow's longest), not after it.
+    priority: FOLD_PRIORITY
+    input:
+        unpack(joint_training_inputs),
+        code=step_code("train_joint_objective"),
+    output:
+        models=f"{JOINT_DIR}/models.pt",
+    params:
+        movements=lambda w: joint_movements(),
+        fold_movements=lambda w: generalisation_movements(),
+        seeds=SEEDS,
+        fold_seeds=FOLD_SEEDS,
+        penalties={v: [VARIANT_LAMBDA[v], VARIANT_ETA[v]] for v in ABLATION_PAIR},
+        fold_penalty=[TRAINING["lambda_forcing"], 0.0],
+        dmp=DMP_SETTINGS,
+        training=FINETUNE_SETTINGS,
+    conda:
+        CONDA_ENV
+    log:
+        "logs/joint_objective/train.log",
+    benchmark:
+        "results/benchmarks/joint_objective/train.tsv"
+    resources:
+        gpu=1 if TRAINING["device"] == "cuda" else 0,
+    script:
+        "../scripts/step.py"
+
+
+rule joint_objective:
+    group:
+        "evaluation"
+    input:
+        unpack(joint_objective_inputs),
+        code=step_code("joint_objective"),
+    output:
+        csv=report("results/tables/joint_objective.csv", caption="../report/joint_objective.rst", category="Studies"),
+        summary="results/metrics/joint_objective.json",
+    params:
+        movements=lambda w: joint_movements(),
+        fold_movements=lambda w: generalisation_movements(),
+        eval_trials={d: DATASETS[d]["eval_trial"] for d in DATASETS},
+        reading=config["table1_protocol"],
+        default_reading="masked" if FINETUNE_SETTINGS["masking"] else "unmasked",
+        seeds=SEEDS,
+        dmp=DMP_SETTINGS,
+        n_components=config["pca"]["n_components"],
+        fit=FIT_SETTINGS,
+    conda:
+        CONDA_ENV
+    log:
+        "logs/joint_objective/table.log",
+    benchmark:
+        "results/benchmarks/joint_objective/table.tsv"
+    script:
+        "../scripts/step.py"
