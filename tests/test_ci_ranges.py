@@ -20,22 +20,22 @@ from aedmp.data.preprocess import load_dataset
 pytestmark = pytest.mark.e2e
 
 #: Table I of the ci run (one_sequence reading, seed 0, 150 + 40 epochs) when this test was
-#: written (rad²). Band: within a factor BAND of these. Wide enough for the tiny training
+#: written (rad²; AE-DMP since joint training keeps the masking noise, 2026-12-21). Band: within a factor BAND of these. Wide enough for the tiny training
 #: to move with a platform's floating point; a 10x unit slip (deg vs rad is 3283x) is caught.
 CI_TABLE1 = {
-    ("walking", "aedmp"): 0.0012,
+    ("walking", "aedmp"): 0.00144,
     ("walking", "noninteg"): 0.0014,
     ("walking", "dmp"): 0.000565,
     ("walking", "pca_dmp"): 0.0016,
-    ("balance", "aedmp"): 0.000383,
+    ("balance", "aedmp"): 0.000424,
     ("balance", "noninteg"): 0.000434,
     ("balance", "dmp"): 0.000135,
     ("balance", "pca_dmp"): 0.000363,
-    ("kicking", "aedmp"): 0.0062,
+    ("kicking", "aedmp"): 0.00848,
     ("kicking", "noninteg"): 0.00836,
     ("kicking", "dmp"): 0.00161,
     ("kicking", "pca_dmp"): 0.0041,
-    ("punching", "aedmp"): 0.00401,
+    ("punching", "aedmp"): 0.00445,
     ("punching", "noninteg"): 0.00428,
     ("punching", "dmp"): 0.000674,
     ("punching", "pca_dmp"): 0.00358,
@@ -103,6 +103,31 @@ def test_vaedmp_errors_within_the_band_of_the_ci_run(results):
         ]
         assert len(mse) == {"walking": 13, "kicking": 4}[movement]
         assert expected / BAND <= np.mean(mse) <= expected * BAND, (movement, np.mean(mse))
+
+
+def test_joint_objective_puts_the_workflows_models_beside_the_other_reading(results, table1):
+    """joint_objective.csv: the default reading's rows are Table I's and heldout.csv's own
+    AE-DMPs (same models), the other reading's are other models, every fold is counted."""
+    rows = read_csv(results / "tables/joint_objective.csv")
+    by = {(r["reading"], r["movement"], r["model"]): r for r in rows}
+    folds = read_csv(results / "tables/heldout.csv")
+    for movement in ("walking", "balance", "kicking", "punching"):
+        ours = number(by[("masked", movement, "aedmp")]["in_sample_mse"])
+        assert ours == pytest.approx(number(table1[(movement, "aedmp")]["mse"]), rel=5e-3)
+        other = number(by[("unmasked", movement, "aedmp")]["in_sample_mse"])
+        assert math.isfinite(other) and abs(other / ours - 1) > 1e-3, movement
+        assert number(by[("masked", movement, "aedmp")]["paper_in_sample_mse"]) > 0
+    for movement, n in (("walking", 13), ("kicking", 4)):
+        mse = [
+            number(r["mse"]) for r in folds if (r["movement"], r["model"]) == (movement, "aedmp")
+        ]
+        row = by[("masked", movement, "aedmp")]
+        assert int(row["n_folds"]) == n == len(mse)
+        assert number(row["heldout_mse"]) == pytest.approx(np.mean(mse), rel=5e-3)
+        assert int(by[("unmasked", movement, "aedmp")]["n_folds"]) == n
+    report = (results / "REPORT.md").read_text()
+    assert "## Eq. 9: joint training with or without masking noise" in report
+    assert "trained `masked`" in report
 
 
 def test_dmp_row_against_the_paper(table1):
