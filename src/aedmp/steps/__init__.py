@@ -51,6 +51,8 @@ STEPS: dict[str, str] = {
     "table2_readings": "generalisation:table2_readings",
     "generalisation_tables": "generalisation:generalisation_tables",
     "fig_generalisation": "generalisation:fig_generalisation",
+    "train_joint_objective": "joint_objective:train_joint_objective",
+    "joint_objective": "joint_objective:joint_objective",
     "heldout_split": "experiments:heldout_split",
     "heldout_autoencoder": "training:pretrain_autoencoder",
     "heldout_aedmp": "training:train_aedmp",
