@@ -60,12 +60,13 @@ def test_seeds_in_a_batch_stay_different(autoencoders):
     assert _max_difference(a["state_dict"], b["state_dict"]) > 1e-3
 
 
-def test_batched_joint_training_equals_training_alone(autoencoders, sequences):
+@pytest.mark.parametrize("masking", [False, True], ids=["unmasked", "masked"])
+def test_batched_joint_training_equals_training_alone(autoencoders, sequences, masking):
     ae_runs, _ = autoencoders
     ae_ckpts = [ckpt for ckpt, _ in ae_runs]
     dmp, fine = (
         DMPSettings(),
-        FinetuneSettings(epochs=15, lr=1e-3, device="cpu", precision="float64"),
+        FinetuneSettings(epochs=15, lr=1e-3, device="cpu", precision="float64", masking=masking),
     )
     kw = dict(lambda_forcing=1e-8, eta_sparse=0.5)
     batched = train_aedmp_runs(sequences, ae_ckpts, dmp, fine, seeds=SEEDS, **kw)
@@ -77,8 +78,10 @@ def test_batched_joint_training_equals_training_alone(autoencoders, sequences):
             np.testing.assert_allclose(
                 [e[term] for e in hist_b.epochs], [e[term] for e in hist_a.epochs], rtol=1e-10
             )
-        # the loss went down, and the checkpoint's model reproduces the last loss
-        assert hist_b.epochs[-1]["total"] < hist_b.epochs[0]["total"]
+        # the loss went down (under masking each epoch sees new noise, so only the clean
+        # reconstruction below is compared), and the checkpoint's model reproduces it
+        if not masking:
+            assert hist_b.epochs[-1]["total"] < hist_b.epochs[0]["total"]
         model = aedmp_from_checkpoint(ckpt_b)
         with torch.no_grad():
             final = model.loss_terms(x, torch.arange(x.shape[0]))["reconstruction"].item()
