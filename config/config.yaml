@@ -123,6 +123,23 @@ preprocess:
   # Channels whose variance (rad^2, over the dataset's frames) is below this are dropped
   # (the paper: 6 clavicle/finger channels with variance < 1e-26).
   variance_threshold: 1.0e-10
+  # Tracking glitches (aedmp.data.glitches; listed in results/data/glitches.csv, counted in
+  # REPORT.md): a joint angle changing faster than this between consecutive 120 Hz frames
+  # (6000 deg/s = 50 deg in one frame) is not a movement. Chosen from the angular-speed
+  # distribution of every angle channel of every trial of this config (675 786 speeds; the
+  # find_glitches rule records it in results/metrics/glitches.json), never from model
+  # errors: median 14, 99th percentile 435, 99.9th 1 333, 99.99th 4 267 deg/s; the threshold
+  # is 4.5x the 99.9th and 1.4x the 99.99th percentile, above the fastest frame of every
+  # walking, jogging, balance and punching trial (5 628 deg/s, a toe), and below the
+  # kicking foot's 100-160 deg jumps (12 000-19 500 deg/s).
+  glitch_threshold_deg_s: 6000.0
+  # Fast transitions of one channel at most this far apart (s) are one glitch (a jump and
+  # its return: the kicking foot's last 0.03-0.2 s).
+  glitch_max_s: 0.25
+  # none = the data as CMU has it (the paper's data, the default); interpolate = each
+  # glitch's frames replaced by the straight line between the good frames either side.
+  # The glitch_repair study (workflow/rules/glitches.smk) computes Table I both ways.
+  glitch_repair: none
   # The root's 6 channels (translation and orientation) are always dropped (paper III-A).
 
 dmp:

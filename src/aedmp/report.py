@@ -413,6 +413,52 @@ def fig5_section(smooth: dict) -> list[str]:
     ]
 
 
+def glitches_section(summary: dict) -> list[str]:
+    """Tracking glitches of the data (``results/metrics/glitches.json``, from the
+    find_glitches rule): how many, where, and the threshold beside the percentiles of the
+    angular-speed distribution it was chosen against."""
+    pct = summary["speed_percentiles_deg_s"]
+    glitches = summary["glitches"]
+    repair = summary["repair"]
+    lines = [
+        "## Tracking glitches in the data",
+        "",
+        f"A joint angle that changes faster than **{summary['threshold_deg_s']:.0f} °/s** between consecutive "
+        f"120 Hz frames is a tracking glitch (`aedmp.data.glitches`; fast changes at most {summary['max_s']:g} s "
+        "apart are one glitch). The threshold comes from the angular-speed distribution of every angle channel "
+        f"of every trial of the config ({pct['n']} per-frame speeds), never from model errors: median "
+        f"{pct['p50']:.0f}, 99th percentile {pct['p99']:.0f}, 99.9th {pct['p99.9']:.0f}, 99.99th "
+        f"{pct['p99.99']:.0f}, maximum {pct['max']:.0f} °/s; the threshold is "
+        f"{summary['threshold_over_p99_9']:.1f}× the 99.9th percentile.",
+        "",
+    ]
+    if not glitches:
+        return lines + [f"No glitch in the {len(summary['trials_searched'])} trials searched.", ""]
+    per_trial = ", ".join(f"{t} ({n})" for t, n in summary["per_trial"].items())
+    per_channel = ", ".join(f"`{c}` ({n})" for c, n in summary["per_channel"].items())
+    lines += [
+        f"**{len(glitches)} glitches** in {len(summary['per_trial'])} of {len(summary['trials_searched'])} "
+        f"trials: {per_trial}; by channel: {per_channel}. Every one is in `results/data/glitches.csv`:",
+        "",
+        "| trial | channel | frames (120 Hz) | size (°) | fastest change (°/s) |",
+        "|---|---|---|---|---|",
+        *(
+            f"| {g['trial']} | `{g['channel']}` | {g['first_frame']}–{g['last_frame']} | "
+            f"{g['size_deg']:.0f} | {g['speed_deg_s']:.0f} |"
+            for g in glitches
+        ),
+        "",
+        "The datasets above use the data "
+        + (
+            "as CMU has it (`preprocess.glitch_repair: none`, the paper's data)."
+            if repair == "none"
+            else f"with every glitch repaired (`preprocess.glitch_repair: {repair}`)."
+        ),
+        "",
+    ]
+    return lines
+
+
 def protocols_section(study: dict) -> list[str]:
     """Which reading of III-B reproduces the paper: per reading, the Table I cells within
     [1/2, 2] of the paper, the paper's orderings that hold and the mean |log10 ratio|."""
@@ -777,6 +823,7 @@ def vaedmp_section(summary: dict) -> list[str]:
 
 #: The studies of this reproduction beyond the paper: metrics key -> section builder.
 STUDY_SECTIONS = {
+    "glitches": glitches_section,
     "missing_section_in_sample": missing_section_section,
     "protocols": protocols_section,
     "capacity": capacity_section,

@@ -187,6 +187,14 @@ class PreprocessSettings(_Settings):
         how many a trial gives at most.
     variance_threshold : float
         Channels whose variance over the dataset is below this (rad²) are not modelled.
+    glitch_threshold_deg_s : float
+        A joint angle changing faster than this (°/s) between consecutive frames is a
+        tracking glitch (:mod:`aedmp.data.glitches`).
+    glitch_max_s : float
+        Fast transitions of one channel at most this far apart (s) form one glitch.
+    glitch_repair : {"none", "interpolate"}
+        ``none`` = the data as CMU has it (the paper's); ``interpolate`` = every glitch
+        replaced by the straight line between the good frames either side.
     """
 
     frames: int = 70
@@ -195,6 +203,9 @@ class PreprocessSettings(_Settings):
     start_frame: int = 0
     segments_per_trial: int = 1
     variance_threshold: float = 1e-10
+    glitch_threshold_deg_s: float = 6000.0
+    glitch_max_s: float = 0.25
+    glitch_repair: str = "none"
 
 
 #: k of III-D (config ``imputation.steps``).

@@ -195,6 +195,7 @@ def report_inputs(wildcards):
         "capacity": "results/metrics/capacity.json",
         "generalisation": "results/metrics/generalisation.json",
         "vaedmp": "results/metrics/vaedmp.json",
+        "glitches": "results/metrics/glitches.json",
         **EXPERIMENT_METRICS,
     }
 

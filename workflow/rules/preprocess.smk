@@ -18,6 +18,9 @@ rule preprocess_dataset:
         start_frame=lambda w: segmentation_setting(w.dataset, "start_frame"),
         segments_per_trial=lambda w: segmentation_setting(w.dataset, "segments_per_trial"),
         variance_threshold=config["preprocess"]["variance_threshold"],
+        glitch_threshold_deg_s=config["preprocess"]["glitch_threshold_deg_s"],
+        glitch_max_s=config["preprocess"]["glitch_max_s"],
+        glitch_repair=config["preprocess"]["glitch_repair"],
     conda:
         CONDA_ENV
     log:
@@ -52,5 +55,31 @@ rule derive_training_set:
         CONDA_ENV
     log:
         "logs/preprocess/{dataset}__{subset}.log",
+    script:
+        "../scripts/step.py"
+
+
+rule find_glitches:
+    """Tracking glitches (aedmp.data.glitches) of every trial of the config, whatever the
+    repair setting: the list, and the angular-speed percentiles the threshold stands on."""
+    group:
+        "preprocess"
+    input:
+        status=[f"{RESOURCES}/status/{t}.json" for t in sorted({t for d in DATASETS.values() for t in d["trials"]})],
+        code=step_code("find_glitches"),
+    output:
+        csv="results/data/glitches.csv",
+        summary="results/metrics/glitches.json",
+    params:
+        trials=sorted({t for d in DATASETS.values() for t in d["trials"]}),
+        glitch_threshold_deg_s=config["preprocess"]["glitch_threshold_deg_s"],
+        glitch_max_s=config["preprocess"]["glitch_max_s"],
+        glitch_repair=config["preprocess"]["glitch_repair"],
+    conda:
+        CONDA_ENV
+    log:
+        "logs/preprocess/find_glitches.log",
+    benchmark:
+        "results/benchmarks/preprocess/find_glitches.tsv"
     script:
         "../scripts/step.py"

@@ -133,6 +133,9 @@ properties:
       start_frame: {type: integer, minimum: 0, default: 0}
       segments_per_trial: {$ref: "#/$defs/positive_int", default: 1}
       variance_threshold: {type: number, minimum: 0, default: 1.0e-10}
+      glitch_threshold_deg_s: {type: number, exclusiveMinimum: 0, default: 6000.0}
+      glitch_max_s: {type: number, exclusiveMinimum: 0, default: 0.25}
+      glitch_repair: {enum: [none, interpolate], default: none}
   dmp:
     type: object
     additionalProperties: false

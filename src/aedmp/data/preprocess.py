@@ -12,6 +12,8 @@ Steps, in order:
 
 1. angles to radians, and Euler wrap-arounds unwrapped (``np.unwrap``), so that no channel
    jumps by about 2π between frames (the kicking and punching trials have such jumps);
+   optionally (``glitch_repair: interpolate``) the tracking glitches that remain (jumps
+   faster than any joint moves, :mod:`aedmp.data.glitches`) bridged by interpolation;
 2. segmentation: ``window`` cuts ``window_frames`` consecutive frames from ``start_frame``
    and resamples them to ``F`` frames, ``resample`` scales the whole trial to ``F`` frames
    (linear interpolation on a uniform grid; both keep the end points);
@@ -35,6 +37,7 @@ from aedmp.atomic import atomic_path, require_regular_file, write_json_atomic
 from aedmp.data.amc import parse_amc
 from aedmp.data.asf import parse_asf, parse_asf_text
 from aedmp.data.errors import InputFileError, read_text
+from aedmp.data.glitches import Glitch, GlitchSettings, find_glitches, repair_glitches
 from aedmp.settings import PreprocessSettings
 
 ROOT_PREFIX = "root."
@@ -75,6 +78,28 @@ def unwrap_angles(frames_rad: np.ndarray, channels: Sequence[str]) -> np.ndarray
     angle_cols = [i for i, c in enumerate(channels) if is_angle_channel(c)]
     out[:, angle_cols] = np.unwrap(out[:, angle_cols], axis=0)
     return out
+
+
+def detect_trial_glitches(
+    frames_rad: np.ndarray,
+    channels: Sequence[str],
+    settings: GlitchSettings,
+    trial: str = "?",
+    frame_rate: float = CMU_FRAME_RATE_HZ,
+) -> list[Glitch]:
+    """The glitches of one trial's angle channels (root translation left out).
+
+    frames_rad: (T, C) radians, unwrapped (so a 2π wrap is never a glitch).
+    """
+    angle_cols = [i for i, c in enumerate(channels) if is_angle_channel(c)]
+    return find_glitches(
+        np.degrees(np.asarray(frames_rad, dtype=np.float64)[:, angle_cols]),
+        [channels[i] for i in angle_cols],
+        frame_rate,
+        settings.threshold_deg_s,
+        settings.max_frames(frame_rate),
+        trial=trial,
+    )
 
 
 def load_trial_radians(
@@ -219,8 +244,11 @@ def build_dataset(
     variance_threshold: float,
     skipped: Sequence[dict] = (),
     expected_frames: Mapping[str, int] | None = None,
+    glitches: GlitchSettings | None = None,
 ) -> Dataset:
     """Build a dataset from ``(trial_id, asf_path, amc_path)`` triples (all present on disk).
+
+    ``glitches``: how tracking glitches are handled (default: found, not repaired).
 
     ``expected_frames``: trial id -> frame count the trial's AMC must have (the manifest's,
     as recorded in the download status); trials not in it are not checked. The first
@@ -244,7 +272,13 @@ def build_dataset(
         "asf_text": asf_text,
     }
     return dataset_from_trials(
-        name, loaded, settings, variance_threshold, skipped=skipped, skeleton=skeleton
+        name,
+        loaded,
+        settings,
+        variance_threshold,
+        skipped=skipped,
+        skeleton=skeleton,
+        glitches=glitches,
     )
 
 
@@ -257,12 +291,15 @@ def dataset_from_trials(
     skipped: Sequence[dict] = (),
     frame_rate: float = CMU_FRAME_RATE_HZ,
     skeleton: Mapping[str, str] | None = None,
+    glitches: GlitchSettings | None = None,
 ) -> Dataset:
     """III-A's dataset from parsed trials: ``(trial_id, frames, channels, source)`` with
     ``frames`` (T, C) radians, unwrapped, at ``frame_rate`` Hz; every trial the same
     ``channels`` layout. Segmentation, channel selection and normalisation as the module
     docstring says; ``skeleton`` (``name``, ``file``, ``asf_text``) is recorded in the
-    metadata.
+    metadata. ``glitches`` (default :class:`GlitchSettings`: none repaired): with
+    ``repair="interpolate"`` every trial's glitches are bridged before segmentation and
+    listed in ``meta["glitches_repaired"]``.
 
     Raises
     ------
@@ -271,7 +308,8 @@ def dataset_from_trials(
     """
     if not trials:
         raise ValueError(f"dataset {name!r}: no trial given")
-    segments, seq_trials, frames_before = [], [], {}
+    glitches = glitches or GlitchSettings()
+    segments, seq_trials, frames_before, repaired = [], [], {}, []
     layout = tuple(trials[0][2])
     for trial_id, frames, channels, source in trials:
         if tuple(channels) != layout:
@@ -280,6 +318,10 @@ def dataset_from_trials(
                 f"{tuple(channels)}, expected {layout}"
             )
         frames_before[trial_id] = int(frames.shape[0])
+        if glitches.repair != "none":
+            found = detect_trial_glitches(frames, layout, glitches, trial_id, frame_rate)
+            frames = repair_glitches(frames, layout, found, glitches.repair)
+            repaired += [g.as_row() for g in found]
         for seg in segment_trial(frames, settings, trial_id):
             segments.append(seg)
             seq_trials.append(trial_id)
@@ -316,6 +358,12 @@ def dataset_from_trials(
         },
         "angle_unit": "rad",
         "unwrapped": True,
+        "glitch_repair": {
+            "method": glitches.repair,
+            "threshold_deg_s": glitches.threshold_deg_s,
+            "max_s": glitches.max_s,
+        },
+        "glitches_repaired": repaired,
     }
     if skeleton is not None:
         meta["skeleton"] = dict(skeleton)

@@ -30,6 +30,7 @@ STEPS: dict[str, str] = {
     "data_availability": "download:data_availability",
     "preprocess_dataset": "preprocess:preprocess_dataset",
     "derive_training_set": "preprocess:derive_training_set",
+    "find_glitches": "preprocess:find_glitches",
     "calibrate_segmentation": "calibrate:calibrate_segmentation",
     "baseline_dmp": "baselines:baseline_dmp",
     "baseline_pca_dmp": "baselines:baseline_pca_dmp",

@@ -12,6 +12,16 @@ from aedmp.steps import params_of
 log = logging.getLogger("aedmp")
 
 
+def _glitch_settings(p: dict):
+    from aedmp.data.glitches import GlitchSettings
+
+    return GlitchSettings(
+        threshold_deg_s=p["glitch_threshold_deg_s"],
+        max_s=p["glitch_max_s"],
+        repair=p["glitch_repair"],
+    )
+
+
 def preprocess_dataset(job: SimpleNamespace) -> None:
     from aedmp.data.preprocess import SegmentationSettings, build_dataset, save_dataset
 
@@ -40,6 +50,7 @@ def preprocess_dataset(job: SimpleNamespace) -> None:
         p["variance_threshold"],
         skipped,
         expected_frames=expected_frames,
+        glitches=_glitch_settings(p),
     )
     log.info(
         "dataset %s: %d sequences x %d frames x %d channels; dropped %s; skipped %s",
@@ -49,6 +60,59 @@ def preprocess_dataset(job: SimpleNamespace) -> None:
         [s["trial"] for s in skipped],
     )
     save_dataset(dataset, job.output.npz, job.output.meta)
+
+
+def find_glitches(job: SimpleNamespace) -> None:
+    """Every tracking glitch of every trial of the config (``results/data/glitches.csv``),
+    and the angular-speed percentiles the threshold is judged against
+    (``results/metrics/glitches.json``)."""
+    import csv
+    import io
+
+    import numpy as np
+
+    from aedmp.atomic import write_json_atomic, write_text_atomic
+    from aedmp.data.glitches import (
+        GLITCH_COLUMNS,
+        angular_speeds,
+        glitch_summary,
+        speed_percentiles,
+    )
+    from aedmp.data.preprocess import (
+        CMU_FRAME_RATE_HZ,
+        detect_trial_glitches,
+        is_angle_channel,
+        load_trial_radians,
+    )
+
+    p = params_of(job)
+    settings = _glitch_settings(p)
+    glitches, speeds, searched = [], [], []
+    for trial, status_path in zip(p["trials"], job.input.status):
+        entry = json.loads(Path(status_path).read_text())
+        if entry["status"] != "ok":
+            continue
+        frames, channels = load_trial_radians(entry["asf"], entry["amc"], entry["frames"])
+        angles = [i for i, c in enumerate(channels) if is_angle_channel(c)]
+        speeds.append(angular_speeds(np.degrees(frames[:, angles]), CMU_FRAME_RATE_HZ))
+        glitches += detect_trial_glitches(frames, channels, settings, trial)
+        searched.append(trial)
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=GLITCH_COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    for g in glitches:
+        row = g.as_row()
+        writer.writerow(
+            {
+                **row,
+                "size_deg": f"{row['size_deg']:.2f}",
+                "speed_deg_s": f"{row['speed_deg_s']:.0f}",
+            }
+        )
+    write_text_atomic(job.output.csv, buffer.getvalue())
+    summary = glitch_summary(glitches, searched, speed_percentiles(speeds), settings)
+    write_json_atomic(job.output.summary, summary)
+    log.info("%d glitches in %s", len(glitches), summary["per_trial"])
 
 
 def derive_training_set(job: SimpleNamespace) -> None:
