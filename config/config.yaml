@@ -79,6 +79,15 @@ protocol_study:
     n_train: [1, 2, 4, 8, all]   # the first n trials of the dataset (all = every trial)
     latent: [5, 10]              # size of the autoencoder's last layer
 
+# Table I raw (the data as CMU has it) and with the tracking glitches repaired
+# (preprocess.glitch_repair: interpolate), side by side, for these movements
+# (workflow/rules/glitches.smk, results/tables/glitch_repair.csv): the movements whose
+# trials have glitches (results/data/glitches.csv finds them only in kicking). Same reading
+# of III-B (table1_protocol, which must be one of protocol_study.readings), models and
+# settings for both; [] turns the study off.
+glitch_study:
+  movements: [kicking]
+
 # Does AE-DMP generalise better than a DMP in joint space? (workflow/rules/generalisation.smk,
 # results/tables/heldout.csv, goal_generalisation.csv, missing_section_unseen.csv). Same
 # model hyper-parameters as Table I; nothing here was tuned on a held-out trial.

@@ -141,3 +141,23 @@ def test_report_section_counts_the_glitches_and_states_the_threshold():
     assert "as CMU has it" in text
     clean = glitch_summary([], ["35_01"], pct, GlitchSettings(repair="interpolate"))
     assert "No glitch in the 1 trials searched" in "\n".join(glitches_section(clean))
+
+
+def test_the_real_kicking_trial_has_the_foot_glitch_and_a_walk_has_none(mirror):
+    """CMU's 74_03: the right foot's rx leaves its path for frames 199-211 (by 144°, at
+    13 317 °/s); 35_01 (walking, the same threshold) has no glitch."""
+    from aedmp.data.preprocess import load_trial_radians
+
+    def glitches_of(trial):
+        subject = trial.split("_")[0]
+        frames, channels = load_trial_radians(
+            mirror / "subjects" / subject / f"{subject}.asf",
+            mirror / "subjects" / subject / f"{trial}.amc",
+        )
+        return detect_trial_glitches(frames, channels, GlitchSettings(), trial)
+
+    foot = [g for g in glitches_of("74_03") if g.channel == "rfoot.rx"]
+    assert [(g.first_frame, g.last_frame) for g in foot] == [(199, 211)]
+    assert foot[0].size_deg == pytest.approx(144.2, abs=0.5)
+    assert foot[0].speed_deg_s == pytest.approx(13317, abs=5)
+    assert glitches_of("35_01") == []

@@ -445,6 +445,8 @@ def test_shipped_configs_pass(validated_config: dict) -> None:
         (lambda c: c["experiments"].update(generation_source_trial="35_17"), "experiments.generation_source_trial", False),
         (lambda c: c["imputation"].update(figure_frames=[0, 70]), "imputation.figure_frames[1]", False),
         (lambda c: c["datasets"].pop("walking_jogging"), "no dataset 'walking_jogging'", False),
+        (lambda c: c["glitch_study"].update(movements=["kiking"]), "glitch_study.movements[0]", False),
+        (lambda c: c["protocol_study"].update(readings=["per_movement"]), "protocol_study.readings ['per_movement'] lacks", False),
     ],
 )  # fmt: skip
 def test_bad_config_is_named_by_its_key(

@@ -218,6 +218,19 @@ def check_config_references(config: Mapping[str, Any]) -> None:
         if name is not None and name not in datasets:
             problems.append(f"{key}: {name!r} is not a dataset ({known})")
 
+    glitch_movements = config.get("glitch_study", {}).get("movements", [])
+    for index, movement in enumerate(glitch_movements):
+        if movement not in datasets:
+            problems.append(
+                f"glitch_study.movements[{index}]: {movement!r} is not a dataset ({known})"
+            )
+    readings = study.get("readings", [])
+    if glitch_movements and readings and config["table1_protocol"] not in readings:
+        problems.append(
+            f"glitch_study.movements: the raw reading is the protocol study's {config['table1_protocol']!r} "
+            f"(table1_protocol), which protocol_study.readings {readings} lacks"
+        )
+
     for index, movement in enumerate(config.get("generalisation", {}).get("movements", [])):
         if movement not in datasets:
             problems.append(

@@ -459,6 +459,30 @@ def glitches_section(summary: dict) -> list[str]:
     return lines
 
 
+def glitch_repair_section(study: dict) -> list[str]:
+    """Table I raw and repaired (``results/metrics/glitch_repair.json``): a line per movement."""
+    names = {"aedmp": "AE-DMP", "noninteg": "non-integrated", "dmp": "DMP", "pca_dmp": "PCA-DMP"}
+    lines = [
+        "### Table I with the glitches repaired",
+        "",
+        f"The same reading ({study['protocol']}), models and settings on the data as CMU has it (raw, the "
+        "paper's data) and with every glitch bridged by interpolation (repaired); MSE in rad², and the share "
+        "of it on the repaired channels (`results/tables/glitch_repair.csv`):",
+        "",
+    ]
+    for entry in study["movements"]:
+        channels = ", ".join(f"`{c}`" for c in entry.get("repaired_channels", [])) or "none"
+        parts = [
+            f"{names.get(model, model)} {fmt(m['raw'])} ({m['raw_share']:.0%}) → {fmt(m['repaired'])} "
+            f"({m['repaired_share']:.0%}; paper {fmt(m['paper'])})"
+            for model, m in entry["models"].items()
+        ]
+        lines.append(
+            f"- **{entry['movement']}** (repaired channels {channels}): " + "; ".join(parts) + "."
+        )
+    return lines + [""]
+
+
 def protocols_section(study: dict) -> list[str]:
     """Which reading of III-B reproduces the paper: per reading, the Table I cells within
     [1/2, 2] of the paper, the paper's orderings that hold and the mean |log10 ratio|."""
@@ -824,6 +848,7 @@ def vaedmp_section(summary: dict) -> list[str]:
 #: The studies of this reproduction beyond the paper: metrics key -> section builder.
 STUDY_SECTIONS = {
     "glitches": glitches_section,
+    "glitch_repair": glitch_repair_section,
     "missing_section_in_sample": missing_section_section,
     "protocols": protocols_section,
     "capacity": capacity_section,

@@ -92,6 +92,7 @@ def all_targets(wildcards):
             *rules.missing_section.output, *rules.generation.output, *rules.goal_change.output,
             *rules.table1_protocols.output, *rules.capacity.output, *rules.fig_protocols.output,
             *rules.generalisation_tables.output, *rules.fig_generalisation.output,
+            *rules.find_glitches.output, *(rules.glitch_repair_table.output if GLITCH_STUDY["movements"] else []),
             *VAEDMP_TARGETS]
 
 
@@ -196,6 +197,7 @@ def report_inputs(wildcards):
         "generalisation": "results/metrics/generalisation.json",
         "vaedmp": "results/metrics/vaedmp.json",
         "glitches": "results/metrics/glitches.json",
+        **({"glitch_repair": "results/metrics/glitch_repair.json"} if GLITCH_STUDY["movements"] else {}),
         **EXPERIMENT_METRICS,
     }
 
@@ -204,7 +206,7 @@ def report_inputs(wildcards):
 # (`__one_sequence`: its evaluation trial alone; `__first{n}`: its first n trials;
 # `__loo{trial}`: every trial but one, a generalisation fold) and another latent size
 # (`__latent{k}`).
-TRAINSET_PATTERN = "(?:" + "|".join(sorted(DATASETS)) + r")(?:__one_sequence|__first\d+|__loo\d+_\d+)?(?:__latent\d+)?"
+TRAINSET_PATTERN = "(?:" + "|".join(sorted(DATASETS)) + r")(?:__repaired)?(?:__one_sequence|__first\d+|__loo\d+_\d+)?(?:__latent\d+)?"
 
 
 def trainset_data(trainset):
@@ -261,6 +263,38 @@ def capacity_trainset(latent, n_train):
 
 def capacity_points():
     return [(int(latent), n) for latent in CAPACITY["latent"] for n in CAPACITY["n_train"]]
+
+
+# from workflow/rules/glitches.smk
+GLITCH_STUDY = config["glitch_study"]
+
+
+def repaired_trainset(trainset):
+    """The same training set cut from the repaired copy of its dataset:
+    `kicking__one_sequence` -> `kicking__repaired__one_sequence`."""
+    for name in sorted(DATASETS, key=len, reverse=True):
+        if trainset == name or trainset.startswith(f"{name}__"):
+            return f"{name}__repaired{trainset[len(name):]}"
+    raise ValueError(f"training set {trainset!r} is not of a configured dataset")
+
+
+def repaired_reading_inputs(wildcards):
+    """Table I's reading (table1_protocol) on the repaired copy of `dataset`: its models
+    trained on the repaired copy of the training set that reading uses."""
+    trainset = repaired_trainset(reading_trainset(config["table1_protocol"], wildcards.dataset))
+    models = f"results/models/{trainset}"
+    return {
+        "data": f"results/data/{wildcards.dataset}__repaired.npz",
+        "train_set": trainset_data(trainset),
+        "autoencoders": expand(f"{models}/ae_seed{{seed}}.pt", seed=SEEDS),
+        "aedmp": expand(f"{models}/aedmp_seed{{seed}}.pt", seed=SEEDS),
+        "aedmp_nolambda": expand(f"{models}/aedmp_nolambda_seed{{seed}}.pt", seed=SEEDS),
+    }
+
+
+def glitch_study_movements():
+    available = available_datasets()
+    return [d for d in GLITCH_STUDY["movements"] if d in available]
 
 
 # from workflow/rules/generalisation.smk

@@ -14,7 +14,7 @@ VARIANT_LAMBDA = {"aedmp": TRAINING["lambda_forcing"], "aedmp_nolambda": 0.0, "s
 VARIANT_ETA = {"aedmp": 0.0, "aedmp_nolambda": 0.0, "sparse": TRAINING["eta_sparse"]}
 ABLATION_PAIR = ["aedmp", "aedmp_nolambda"]
 # The training sets of Table I's readings: a dataset or its evaluation trial alone.
-READING_TRAINSET_PATTERN = "(?:" + "|".join(sorted(DATASETS)) + r")(?:__one_sequence)?"
+READING_TRAINSET_PATTERN = "(?:" + "|".join(sorted(DATASETS)) + r")(?:__repaired)?(?:__one_sequence)?"
 
 # A reading's training set gets both variants from one job; any other from train_aedmp.
 ruleorder: train_aedmp_with_ablation > train_aedmp

@@ -51,6 +51,16 @@ properties:
             start_frame: {type: integer, minimum: 0}
             segments_per_trial: {$ref: "#/$defs/positive_int"}
   table1_protocol: {enum: [per_movement, walking_model, one_sequence], default: one_sequence}
+  glitch_study:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      movements:
+        type: array
+        uniqueItems: true
+        items: {type: string}
+        default: [kicking]
   protocol_study:
     type: object
     additionalProperties: false

@@ -149,6 +149,8 @@ def _summary(metrics: Mapping) -> dict:
         "mse": float(metrics["mse"]),
         "sd": float(metrics["sd"]),
         "seed_spread": float(metrics.get("seed_spread", 0.0)),
+        # rad² per channel (seed means): what the glitch study's channel shares are of
+        "per_joint_mse": {c: float(v) for c, v in metrics["per_joint_mse"].items()},
     }
 
 

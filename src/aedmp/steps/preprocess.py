@@ -44,7 +44,8 @@ def preprocess_dataset(job: SimpleNamespace) -> None:
         segments_per_trial=p["segments_per_trial"],
     )
     dataset = build_dataset(
-        job.wildcards.dataset,
+        # the repaired copy of a dataset (preprocess_repaired_dataset) has its own name
+        p.get("dataset_name", job.wildcards.dataset),
         triples,
         settings,
         p["variance_threshold"],

@@ -167,3 +167,30 @@ def fig_protocols(job: SimpleNamespace) -> None:
     p = params_of(job)
     summary = json.loads(Path(job.input.summary).read_text())
     save_figure(protocols_figure(summary["rows"]), job.output.png, dpi=p["dpi"])
+
+
+def glitch_repair_table(job: SimpleNamespace) -> None:
+    """``glitch_repair.csv`` (movement × model × reading raw/repaired) and its summary."""
+    from aedmp.atomic import write_text_atomic
+    from aedmp.experiments.glitch_repair import glitch_rows, movement_summary, rows_to_csv
+
+    p = params_of(job)
+    movements = p["movements"]
+    results, meta = {}, {}
+    for movement, raw, repaired, repaired_meta in zip(
+        movements, job.input.raw, job.input.repaired, job.input.repaired_meta
+    ):
+        results[("raw", movement)] = json.loads(Path(raw).read_text())
+        results[("repaired", movement)] = json.loads(Path(repaired).read_text())
+        meta[movement] = json.loads(Path(repaired_meta).read_text())
+    rows = glitch_rows(results, meta, movements)
+    write_text_atomic(job.output.csv, rows_to_csv(rows))
+    write_json_atomic(
+        job.output.summary,
+        {
+            "protocol": p["protocol"],
+            "movements": [movement_summary(rows, m) for m in movements],
+            "rows": rows,
+            "settings": p,
+        },
+    )
