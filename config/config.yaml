@@ -87,9 +87,17 @@ generalisation:
   # batched = every fold of a movement trained as one batched job (the engine stacks them; fast); per_fold = one job
   # per fold through the training rules (every training seed; for a cluster)
   fold_training: batched
-  # Fold models are trained with the first n of training.seeds: the spread reported is over
-  # folds. 1 keeps the stage within the time budget of `make reproduce` (README).
-  fold_seeds: 1
+  # Fold models are trained with the first n of training.seeds (fewer when training.seeds
+  # has fewer: the ci profile's one), every fold x seed in the same batched job. Each fold's
+  # error is the mean over its seeds.
+  fold_seeds: 3
+  # Every held-out verdict (aedmp.experiments.generalisation.fold_verdict): exact two-sided
+  # sign test over folds of the seed-mean error at this level, and a percentile bootstrap
+  # interval (this many resamples of the folds, generator seeded) of the geometric-mean
+  # error ratio; "holds"/"fails" need both, else "inconclusive".
+  verdict_alpha: 0.05
+  bootstrap_samples: 10000
+  bootstrap_seed: 0
   fractions: [0.0, 0.25, 0.5, 0.75, 1.0]  # goal changes: fraction of the way to the other demonstration's final pose
   contact_cm: 3.0          # a toe within this height of the floor is in contact (foot skating)
   # Gradient-descent fits through a frozen decoder (Adam in whitened coordinates, cosine

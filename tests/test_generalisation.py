@@ -583,7 +583,7 @@ def test_goal_change_of_vaedmp_at_fraction_zero_is_its_own_reconstruction(walkin
 
 
 def test_vaedmp_verdicts_compare_vaedmp_with_every_model():
-    per_fold = {"a": 1.0, "b": 2.0, "c": 3.0}
+    per_fold = {f"t{k:02d}": 1.0 + 0.1 * k for k in range(12)}  # 12 folds: sign test p 5e-4
     summary = {
         "heldout": {
             "walking": {
@@ -609,9 +609,10 @@ def test_vaedmp_verdicts_compare_vaedmp_with_every_model():
     }
     v = gen.verdicts(summary)
     held = v["vaedmp"]["heldout"]["walking"]
-    assert held["aedmp"]["verdict"] == "holds" and held["aedmp"]["folds_lower"] == 3
+    assert held["aedmp"]["verdict"] == "holds" and held["aedmp"]["folds_lower"] == 12
     assert held["dmp"]["verdict"] == "fails" and held["dmp"]["folds_lower"] == 0
-    assert held["aedmp"]["ours"] == pytest.approx(1.0)
+    assert held["aedmp"]["ours"] == pytest.approx(0.5 * np.mean(list(per_fold.values())))
+    assert held["aedmp"]["ratio_geomean"] == pytest.approx(0.5)
     assert v["heldout"]["walking"]["vaedmp"]["verdict"] == "fails"
     goal = v["vaedmp"]["goal"]["walking"]
     assert set(goal) == {m for m, _ in gen.GOAL_MEASURES}
@@ -625,12 +626,17 @@ def test_vaedmp_verdicts_compare_vaedmp_with_every_model():
 def test_report_states_where_vaedmp_stands(walking_dataset):
     from aedmp.report import vaedmp_generalisation_sentences, vaedmp_generalisation_table
 
+    folds = [f"t{k:02d}" for k in range(12)]
     summary = {
         "heldout": {
             "walking": {
-                "aedmp": {"per_fold": {"a": 2.0, "b": 2.0}, "mse": 2.0, "sd_over_folds": 0.0},
-                "vaedmp": {"per_fold": {"a": 3.0, "b": 1.0}, "mse": 2.0, "sd_over_folds": 1.4},
-                "dmp": {"per_fold": {"a": 4.0, "b": 4.0}, "mse": 4.0, "sd_over_folds": 0.0},
+                "aedmp": {"per_fold": dict.fromkeys(folds, 2.0), "mse": 2.0, "sd_over_folds": 0.0},
+                "vaedmp": {
+                    "per_fold": {f: 3.0 if k % 2 else 1.0 for k, f in enumerate(folds)},
+                    "mse": 2.0,
+                    "sd_over_folds": 1.4,
+                },
+                "dmp": {"per_fold": dict.fromkeys(folds, 4.0), "mse": 4.0, "sd_over_folds": 0.0},
             }
         },
         "goal": {
@@ -643,8 +649,10 @@ def test_report_states_where_vaedmp_stands(walking_dataset):
     summary["verdicts"] = gen.verdicts(summary)
     table = "\n".join(vaedmp_generalisation_table(summary))
     assert (
-        "| walking | held-out MSE (rad², ± SD over folds) | 2.00e+00 ± 1.40e+00 | 2.00e+00 | 1.00 | mixed (1/2) | 4.00e+00 | holds (2/2) |"
-        in table
+        "| walking | held-out MSE (rad², ± SD over folds) | 2.00e+00 ± 1.40e+00 | 2.00e+00 | 1.00 "
+        "| **inconclusive** (lower in 6/12 folds × 1 seed, sign test p = 1; ratio 0.87 "
+        "[0.66, 1.14]) | 4.00e+00 | **holds** (lower in 12/12 folds × 1 seed, sign test "
+        "p = 0.00049; ratio 0.43 [0.33, 0.57]) |" in table
     )
     assert (
         "| walking | goal error (rad, RMS over joints) | 0.25 | 0.5 | 0.50 | holds | 1 | holds |"
@@ -656,7 +664,8 @@ def test_report_states_where_vaedmp_stands(walking_dataset):
         )
     )
     assert "VAE-DMP walking 2.00e+00 rad², 1.00× AE-DMP's 2.00e+00" in text
-    assert "lower in 1 of 2 folds: **mixed**" in text
+    assert "VAE-DMP against it: **inconclusive** (lower in 6/12 folds" in text
+    assert "the per-trial DMP fit's (no generalisation) 4.00e+00 (**holds**" in text
     assert (
         f"lower than AE-DMP in {len(gen.GOAL_MEASURES)} of {len(gen.GOAL_MEASURES)} measures"
         in text

@@ -265,8 +265,14 @@ def test_missing_section_section():
     )
     assert lines[2] == "Test data: 35_13. Method: nearest"
     assert "| paper (AE-DMP) | 8.10e-04 ± 3.40e-03 | |" in lines
-    assert "| AE-DMP (ours) | 1.70e-03 ± 3.00e-03 | worse |" in lines  # 1.7e-3 / 8.1e-4 = 2.1
+    # held out, one trial is no evidence: the verdict comes from every fold (generalisation)
+    assert (
+        "| AE-DMP (ours) | 1.70e-03 ± 3.00e-03 | one trial: see the verdict over every fold below |"
+        in lines
+    )
     assert "| hold last pose (baseline) | 5.00e-03 ± 6.00e-03 | |" in lines
+    ms["reading"] = "in_sample"
+    assert "| AE-DMP (ours) | 1.70e-03 ± 3.00e-03 | worse |" in report.missing_section_section(ms)
     ms["aedmp"]["mse"] = 1.6e-3  # ratio 1.98
     assert "| AE-DMP (ours) | 1.60e-03 ± 3.00e-03 | reproduced |" in report.missing_section_section(
         ms

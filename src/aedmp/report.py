@@ -15,13 +15,16 @@ import hashlib
 import json
 import math
 import platform
+import statistics
 import subprocess
 import sys
+from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
 from importlib import metadata
 from pathlib import Path
 
 from aedmp.experiments import paper
+from aedmp.experiments.generalisation import HELDOUT_LABELS
 from aedmp.experiments.imputation import CASES
 from aedmp.experiments.table1 import table1_columns
 
@@ -323,8 +326,12 @@ def table2_section(imputation: dict) -> list[str]:
     return lines + [""]
 
 
-def missing_section_section(ms: dict) -> list[str]:
+def missing_section_section(ms: dict, generalisation: Mapping | None = None) -> list[str]:
+    """III-E. In sample: the test trial's fill against the paper. Held out: the single
+    trial's numbers (Fig 10's trial, no verdict: one trial is no evidence), then the verdict
+    over every fold × seed of the generalisation stage (:func:`iiie_heldout_lines`)."""
     reading = ms.get("reading", "held_out").replace("_", " ")
+    held_out = ms.get("reading", "held_out") == "held_out"
     lines = [
         f"## Section III-E: missing section, {reading} (first 10 frames observed, last 60 filled)",
         "",
@@ -333,13 +340,83 @@ def missing_section_section(ms: dict) -> list[str]:
         "| model | MSE ± SD (rad²) | verdict vs paper |",
         "|---|---|---|",
         f"| paper (AE-DMP) | {fmt(paper.MISSING_SECTION[0])} ± {fmt(paper.MISSING_SECTION[1])} | |",
-        f"| AE-DMP (ours) | {_ours({**ms['aedmp'], 'seeds': ms.get('seeds')})} | {verdict(ms['aedmp']['mse'], paper.MISSING_SECTION[0])} |",
+        f"| AE-DMP (ours) | {_ours({**ms['aedmp'], 'seeds': ms.get('seeds')})} | "
+        + (
+            "one trial: see the verdict over every fold below |"
+            if held_out
+            else f"{verdict(ms['aedmp']['mse'], paper.MISSING_SECTION[0])} |"
+        ),
     ]
     for name, b in ms.get("baselines", {}).items():
         lines.append(
             f"| {name.replace('_', ' ')} (baseline) | {fmt(b['mse'])} ± {fmt(b.get('sd'))} | |"
         )
-    return lines + [""]
+    lines.append("")
+    if held_out:
+        lines += iiie_heldout_lines(generalisation or {})
+    return lines
+
+
+#: III-E held out: the methods shown over every fold, as the report names them.
+IIIE_LABELS = {
+    "aedmp_cv": "AE-DMP, recipe chosen on the fold's training trials",
+    "aedmp_nearest_shifted": "AE-DMP, nearest shifted (fixed recipe, as above)",
+    "hold_last_pose": "hold last pose (baseline)",
+    "joint_dmp": "joint-space DMP continuation (baseline)",
+    "nearest_copy": "nearest training copy (baseline)",
+}
+
+
+def iiie_heldout_lines(gen: Mapping) -> list[str]:
+    """III-E held out over every fold × seed (``results/tables/missing_section_unseen.csv``):
+    AE-DMP with the fill recipe picked per fold by leave-one-out cross-validation on that
+    fold's training trials, against the baselines, by :func:`fold_verdict`."""
+    from aedmp.experiments.generalisation import verdict_words
+
+    missing = gen.get("missing", {})
+    vv = gen.get("verdicts", {}).get("iiie_heldout", {})
+    if not vv:
+        return [
+            "III-E held out over every fold: not run (no generalisation stage), so no held-out "
+            "verdict is given.",
+            "",
+        ]
+    lines = []
+    for movement, per in vv.items():
+        methods = missing[movement]
+        ours = methods["aedmp_cv"]
+        recipes = Counter(gen.get("missing_recipes", {}).get(movement, {}).values())
+        n_folds = ours.get("n_folds", len(ours["per_fold"]))
+        n_seeds = len(gen.get("fold_seeds") or [])
+        lines += [
+            f"III-E held out over every fold ({movement}; `results/tables/missing_section_unseen.csv`): "
+            f"{n_folds} leave-one-trial-out folds × {n_seeds} fold-model seeds; in each fold the fill "
+            "recipe is chosen by leave-one-out cross-validation over that fold's training trials "
+            "only, then applied to the held-out trial (chosen: "
+            + ", ".join(f"{r.replace('_', ' ')} in {c}" for r, c in recipes.most_common())
+            + ").",
+            "",
+            "| method | mean over folds (rad²) | median [min, max] over folds | verdict vs paper "
+            "| AE-DMP (chosen recipe) against it |",
+            "|---|---|---|---|---|",
+        ]
+        for method, label in IIIE_LABELS.items():
+            if method not in methods:
+                continue
+            values = sorted(methods[method]["per_fold"].values())
+            median = statistics.median(values)
+            paper_word = (
+                verdict(methods[method]["mse"], paper.MISSING_SECTION[0])
+                if method == "aedmp_cv" and movement == "walking"
+                else ""
+            )
+            against = verdict_words(per[method]) if method in per else "(ours)"
+            lines.append(
+                f"| {label} | {fmt(methods[method]['mse'])} | {fmt(median)} "
+                f"[{fmt(values[0])}, {fmt(values[-1])}] | {paper_word} | {against} |"
+            )
+        lines.append("")
+    return lines
 
 
 def generation_section(gen: dict) -> list[str]:
@@ -471,15 +548,11 @@ def capacity_section(capacity: dict) -> list[str]:
     return lines + [""]
 
 
-#: Model names of the generalisation tables as the report writes them.
-GENERALISATION_LABELS = {
-    "dmp": "joint-space DMP",
-    "pca_dmp": "PCA-DMP",
-    "noninteg": "non-integrated",
-    "noninteg_refined": "non-integrated + refinement",
-    "aedmp": "AE-DMP",
-    "vaedmp": "VAE-DMP",
-}
+#: Model names of the generalisation tables as the report writes them (held out: the
+#: joint-space DMP fitted to the held-out trial is a per-trial fit, not a generalisation).
+GENERALISATION_LABELS = HELDOUT_LABELS
+#: The goal changes' joint-space DMP is sent to another goal: it does generalise.
+GOAL_LABELS = {**GENERALISATION_LABELS, "dmp": "joint-space DMP"}
 
 
 def _ratio(ours: float | None, theirs: float | None) -> str:
@@ -489,11 +562,20 @@ def _ratio(ours: float | None, theirs: float | None) -> str:
 
 
 def _fold_word(verdict: Mapping | None, missing: str = "–") -> str:
-    return (
-        f"{verdict['verdict']} ({verdict['folds_lower']}/{verdict['n_folds']})"
-        if verdict
-        else missing
-    )
+    """A held-out verdict with its n and its test (:func:`verdict_words`)."""
+    from aedmp.experiments.generalisation import verdict_words
+
+    return verdict_words(verdict) if verdict else missing
+
+
+#: How every held-out verdict of the report is reached (aedmp.experiments.generalisation.fold_verdict).
+FOLD_VERDICT_RULE = (
+    "Every held-out verdict compares two models fold by fold on the seed-mean error of each "
+    "fold: *holds* = lower in more folds with an exact two-sided sign test p ≤ α and a 95 % "
+    "bootstrap interval over folds of the geometric-mean error ratio below 1, *fails* = the "
+    "mirror image, *inconclusive* otherwise; each verdict states its folds, seeds, p and ratio "
+    "[interval] (`results/tables/heldout_verdicts.csv`)."
+)
 
 
 def vaedmp_generalisation_table(gen: Mapping) -> list[str]:
@@ -510,11 +592,11 @@ def vaedmp_generalisation_table(gen: Mapping) -> list[str]:
         'VAE-DMP (section "VAE-DMP") on the same folds, by the same fit (posterior-mean encoding, '
         "least squares, refinement through the frozen decoder), and on the same goal changes at "
         "fraction 1 (Table I's VAE-DMP models; latent goal = posterior mean of the target pose), "
-        "against AE-DMP and the joint-space DMP; lower is better. Held out: *holds* = VAE-DMP lower "
-        "in mean and in a majority of folds (folds lower / folds).",
+        "against AE-DMP and the joint-space DMP (held out: the per-trial DMP fit, which sees the "
+        "held-out trial); lower is better. " + FOLD_VERDICT_RULE,
         "",
         "| movement | measure | VAE-DMP | AE-DMP | VAE-DMP / AE-DMP | VAE-DMP lower than AE-DMP? "
-        "| joint-space DMP | VAE-DMP lower than the joint-space DMP? |",
+        "| joint-space DMP (held out: per-trial fit) | VAE-DMP lower than it? |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for movement, per in vv.get("heldout", {}).items():
@@ -559,9 +641,9 @@ def vaedmp_generalisation_sentences(gen: Mapping) -> list[str]:
             continue
         parts.append(
             f"{movement} {fmt(a['ours'])} rad², {_ratio(a['ours'], a['theirs'])}× AE-DMP's "
-            f"{fmt(a['theirs'])} (VAE-DMP lower in {a['folds_lower']} of {a['n_folds']} folds: "
-            f"**{a['verdict']}**) and {_ratio(d['ours'], d['theirs'])}× the joint-space DMP's "
-            f"{fmt(d['theirs'])} ({d['folds_lower']} of {d['n_folds']}: **{d['verdict']}**)"
+            f"{fmt(a['theirs'])} (VAE-DMP against it: {_fold_word(a)}) and "
+            f"{_ratio(d['ours'], d['theirs'])}× the per-trial DMP fit's (no generalisation) "
+            f"{fmt(d['theirs'])} ({_fold_word(d)})"
         )
     lines = [
         "",
@@ -598,20 +680,25 @@ def generalisation_section(gen: dict) -> list[str]:
     """Does AE-DMP generalise better? One verdict per measure, from the generalisation tables."""
     v = gen.get("verdicts", {})
     labels = {k: GENERALISATION_LABELS[k] for k in GENERALISATION_LABELS if k != "aedmp"}
+    goal_labels = GOAL_LABELS
     lines = [
         "## Does AE-DMP generalise better?",
         "",
         "Leave one trial out (`results/tables/heldout.csv`): every model of a fold trained on the "
-        f"other trials only (fold seeds {gen.get('fold_seeds')}); the spread is over folds. "
-        "Verdicts compare AE-DMP with each model fold by fold: *holds* = lower mean and lower in a "
-        "majority of folds, *fails* = the opposite, *mixed* otherwise.",
+        f"other trials only (fold seeds {gen.get('fold_seeds')}); a fold's error is the mean "
+        "over its seeds, the spread is over folds. The per-trial DMP fit sees the held-out "
+        "trial itself (a reference, no generalisation); the two training-weight joint-space "
+        "DMPs get only the trial's start and goal. "
+        + FOLD_VERDICT_RULE
+        + " α = "
+        + f"{gen.get('settings', {}).get('verdict', {}).get('verdict_alpha', 0.05)}.",
         "",
-        "| movement | model | held-out MSE ± SD over folds (rad²) | AE-DMP lower? (folds) |",
+        "| movement | model | held-out MSE ± SD over folds (rad²) | AE-DMP against it |",
         "|---|---|---|---|",
     ]
     for movement, models in gen.get("heldout", {}).items():
         for model, s in models.items():
-            word = _fold_word(v.get("heldout", {}).get(movement, {}).get(model), "")
+            word = _fold_word(v.get("heldout", {}).get(movement, {}).get(model), "(ours)")
             lines.append(
                 f"| {movement} | {labels.get(model, 'AE-DMP' if model == 'aedmp' else model)} | "
                 f"{fmt(s['mse'])} ± {fmt(s['sd_over_folds'])} | {word} |"
@@ -623,7 +710,7 @@ def generalisation_section(gen: dict) -> list[str]:
     ]
     others = ("dmp", "pca_dmp", "noninteg", "vaedmp")
     lines += [
-        "| movement | measure | AE-DMP | " + " | ".join(labels[m] for m in others) + " |",
+        "| movement | measure | AE-DMP | " + " | ".join(goal_labels[m] for m in others) + " |",
         "|---|---|---|" + "---|" * len(others),
     ]
     from aedmp.experiments.generalisation import GOAL_MEASURES
@@ -659,7 +746,7 @@ def generalisation_section(gen: dict) -> list[str]:
     for movement, methods in gen.get("missing", {}).items():
         vm = v.get("missing", {}).get(movement, {})
         lines += [
-            f"| {movement}: method | MSE ± SD over folds (rad²) | MAP fill lower? (folds) |",
+            f"| {movement}: method | MSE ± SD over folds (rad²) | MAP fill against it |",
             "|---|---|---|",
         ]
         for method, s in sorted(methods.items(), key=lambda kv: kv[1]["mse"]):
@@ -670,8 +757,9 @@ def generalisation_section(gen: dict) -> list[str]:
         if vm:
             lines += [
                 "",
-                f"Target (AE-DMP MAP fill below every baseline on {movement}): "
-                f"**{'holds' if vm['below_every_baseline'] else 'fails'}**; best method: "
+                f"Target (AE-DMP MAP fill below every other method on {movement}, each by the "
+                f"held-out rule): **{'holds' if vm['below_every_baseline'] else 'not shown'}**; "
+                "lowest mean: "
                 f"{vm['best_method'].replace('_', ' ')} ({fmt(methods[vm['best_method']]['mse'])}).",
             ]
             nearest = methods.get("aedmp_nearest_absolute", {}).get("mse")
@@ -813,7 +901,10 @@ def build_report(
     for section, value in (
         (fig5_section, fig5),
         (table2_section, imputation),
-        (missing_section_section, missing_section),
+        (
+            lambda ms: missing_section_section(ms, (studies or {}).get("generalisation")),
+            missing_section,
+        ),
         (generation_section, generation),
         (goal_change_section, goal_change),
     ):

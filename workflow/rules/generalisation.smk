@@ -206,10 +206,12 @@ rule generalisation_tables:
         missing="results/tables/missing_section_unseen.csv",
         goal=report("results/tables/goal_generalisation.csv", caption="../report/goal_generalisation_table.rst", category="Generalisation"),
         summary="results/metrics/generalisation.json",
+        verdicts="results/tables/heldout_verdicts.csv",
     params:
         seeds=FOLD_SEEDS,
         fold_training=GENERALISATION["fold_training"],
         movements=GENERALISATION["movements"],
+        verdict={k: GENERALISATION[k] for k in ("verdict_alpha", "bootstrap_samples", "bootstrap_seed")},
     conda:
         CONDA_ENV
     log:

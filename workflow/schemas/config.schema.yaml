@@ -98,7 +98,10 @@ properties:
         uniqueItems: true
         default: [walking, kicking]
       fold_training: {enum: [batched, per_fold], default: batched}
-      fold_seeds: {type: integer, minimum: 1, default: 1}
+      fold_seeds: {type: integer, minimum: 1, default: 3}
+      verdict_alpha: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.05}
+      bootstrap_samples: {type: integer, minimum: 100, default: 10000}
+      bootstrap_seed: {type: integer, minimum: 0, default: 0}
       fractions:
         type: array
         minItems: 1

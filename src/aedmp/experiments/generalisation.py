@@ -102,9 +102,31 @@ from aedmp.experiments.metrics import mean_squared_jerk
 from aedmp.models.dmp_layer import LatentDMPLayer
 from aedmp.models.engine import StackedOptimizer
 
-HELDOUT_MODELS = ("dmp", "pca_dmp", "noninteg", "noninteg_refined", "aedmp", "vaedmp")
+HELDOUT_MODELS = (
+    "dmp",
+    "dmp_mean_weights",
+    "dmp_nearest_weights",
+    "pca_dmp",
+    "noninteg",
+    "noninteg_refined",
+    "aedmp",
+    "vaedmp",
+)
+#: How the held-out tables and figures name each model. The joint-space DMP fitted to the
+#: held-out trial itself sees that trial: a per-trial fit, not a generalisation.
+HELDOUT_LABELS = {
+    "dmp": "per-trial DMP fit (no generalisation)",
+    "dmp_mean_weights": "joint-space DMP, training mean weights",
+    "dmp_nearest_weights": "joint-space DMP, nearest-start training weights",
+    "pca_dmp": "PCA-DMP",
+    "noninteg": "non-integrated",
+    "noninteg_refined": "non-integrated + refinement",
+    "aedmp": "AE-DMP",
+    "vaedmp": "VAE-DMP",
+}
 GOAL_MODELS = ("dmp", "pca_dmp", "noninteg", "aedmp", "vaedmp")
 MISSING_METHODS = (
+    "aedmp_cv",
     "aedmp_map",
     "pca_map",
     "aedmp_nearest_shifted",
@@ -690,6 +712,31 @@ def _with_mean_mse(out: dict) -> dict:
     return out
 
 
+def training_dmp_baselines(
+    train_x: np.ndarray, test_x: np.ndarray, layer: LatentDMPLayer
+) -> dict[str, np.ndarray]:
+    """Joint-space DMPs that must generalise: the held-out sequences ``test_x`` (S, T, d)
+    (normalised) get their own start ``x[0]``, initial velocity and goal ``x[T-1]``, and
+    forcing weights from the fold's training demonstrations ``train_x`` (N, T, d) only:
+
+    * ``dmp_mean_weights``: the mean of the demonstrations' least-squares weights;
+    * ``dmp_nearest_weights``: the weights of the demonstration whose start pose is nearest
+      (squared distance of frame 0, normalised units).
+
+    Returns name -> rollout (S, T, d), normalised."""
+    train = torch.as_tensor(np.asarray(train_x), dtype=torch.float64)
+    x = torch.as_tensor(np.asarray(test_x), dtype=torch.float64)
+    with torch.no_grad():
+        weights = layer.fit_weights(train)  # (N, d, K)
+        y0, goal, v0 = x[:, 0], x[:, -1], layer.initial_velocity(x)
+        nearest = ((y0[:, None] - train[None, :, 0]) ** 2).sum(-1).argmin(1)  # (S,)
+        choices = {
+            "dmp_mean_weights": weights.mean(0).expand(x.shape[0], -1, -1),
+            "dmp_nearest_weights": weights[nearest],
+        }
+        return {name: layer.rollout(w, y0, goal, v0).numpy() for name, w in choices.items()}
+
+
 def heldout_folds(
     full: Dataset,
     folds: Mapping[str, Dataset],
@@ -712,6 +759,8 @@ def heldout_folds(
     for h in names:
         test, fold = tests[h], folds[h]
         out[h]["dmp"] = {"per_seed": [_mse_rad(test, fit_rollout_dmp(test.sequences, dmp))]}
+        for name, rollout in training_dmp_baselines(fold.sequences, test.sequences, layer).items():
+            out[h][name] = {"per_seed": [_mse_rad(test, rollout)]}
         pca = PCA(n_components).fit(fold.sequences.reshape(-1, fold.sequences.shape[-1]))
         rep = refine_representation(
             [pca_model(pca, fold.sequences, layer)],
@@ -756,6 +805,65 @@ def heldout_folds(
                 "normalised_sse_after": [float(rep["data_after"][k].mean()) for k in rows],
             }
     return _with_mean_mse(out)
+
+
+#: The fill recipes of an unseen trial's missing section that cross-validation picks from.
+IIIE_RECIPES = ("nearest_shifted", "nearest_absolute", "mean", "map")
+
+
+def recipe_cross_validation(model, train_x: np.ndarray, scale_rad: np.ndarray, n_obs: int) -> dict:
+    """recipe -> mean over the demonstrations of :func:`recipe_loo_errors` (rad²)."""
+    return {
+        r: float(e.mean()) for r, e in recipe_loo_errors(model, train_x, scale_rad, n_obs).items()
+    }
+
+
+def recipe_loo_errors(model, train_x: np.ndarray, scale_rad: np.ndarray, n_obs: int) -> dict:
+    """Leave-one-out error of each III-E recipe (:data:`aedmp.experiments.missing_section.METHODS`)
+    on one fold model's training demonstrations ``train_x`` (N, T, d) (normalised;
+    ``scale_rad`` (d,) maps to radians): demonstration i is filled from its first ``n_obs``
+    frames with the other demonstrations (their latent trajectories and the model's own
+    weights of them) as the recipe's training set. Returns recipe -> (N,) MSE (rad²) of
+    each demonstration over its filled frames and joints. (The network has seen demonstration i,
+    so the errors are optimistic for every recipe alike; no recipe sees i's own weights.)"""
+    from aedmp.experiments.missing_section import METHODS, dmp_parameters
+
+    x = torch.as_tensor(np.asarray(train_x), dtype=torch.float64)
+    n = x.shape[0]
+    if n < 2:
+        raise ValueError("recipe cross-validation needs at least 2 training demonstrations")
+    model.eval()
+    ae, layer = model.autoencoder, model.dmp
+    weights = model.forcing_weights.detach()
+    scale = torch.as_tensor(np.asarray(scale_rad), dtype=torch.float64)
+    out = {}
+    with torch.no_grad():
+        demos = ae.encode(x)  # framewise: the observed frames' encoding is demos[i, :n_obs]
+        for recipe in METHODS:
+            params = []
+            for i in range(n):
+                others = [j for j in range(n) if j != i]
+                params.append(
+                    dmp_parameters(recipe, demos[i, :n_obs], demos[others], weights[others], layer)
+                )
+            roll = layer.rollout(
+                torch.stack([p["weights"] for p in params]),
+                torch.stack([p["y0"] for p in params]),
+                torch.stack([p["goal"] for p in params]),
+                torch.stack([p["v0"] for p in params]),
+            )
+            err = ((ae.decode(roll) - x) * scale)[:, n_obs:] ** 2
+            out[recipe] = err.mean(dim=(-1, -2)).numpy()
+    return out
+
+
+def choose_recipe(cv_per_seed: Sequence[Mapping[str, float]]) -> str:
+    """The recipe of lowest mean (over a fold's seeds) cross-validation error; ties go to
+    the earlier recipe of :data:`IIIE_RECIPES`."""
+    recipes = [r for r in IIIE_RECIPES if all(r in cv for cv in cv_per_seed)]
+    if not recipes:
+        raise ValueError("no recipe has a cross-validation error for every seed")
+    return min(recipes, key=lambda r: float(np.mean([cv[r] for cv in cv_per_seed])))
 
 
 def missing_folds(
@@ -854,6 +962,20 @@ def missing_folds(
                 "validation_candidates": [list(c) for c in cv["candidates"]],
                 "validation_mse": [cv["validation_mse"][k].tolist() for k in rows],
             }
+    # III-E held out: the recipe of each fold chosen on its training trials only.
+    for h in names:
+        cv_per_seed = []
+        for k, model in enumerate(aedmps[h].values()):
+            cv = recipe_cross_validation(model, folds[h].sequences, folds[h].scale, n_obs)
+            cv["map"] = float(min(out[h]["aedmp_map"]["validation_mse"][k]))
+            cv_per_seed.append(cv)
+        recipe = choose_recipe(cv_per_seed)
+        source = "aedmp_map" if recipe == "map" else f"aedmp_{recipe}"
+        out[h]["aedmp_cv"] = {
+            "per_seed": list(out[h][source]["per_seed"]),
+            "recipe": recipe,
+            "cv_mse_per_seed": cv_per_seed,
+        }
     return _with_mean_mse(out)
 
 
@@ -1025,6 +1147,13 @@ def fold_summary(per_fold: Mapping[str, Mapping[str, Mapping]]) -> dict:
             "sd_over_folds": float(values.std(ddof=1)) if values.size > 1 else 0.0,
             "n_folds": int(values.size),
             "per_fold": {f: float(per_fold[f][model]["mse"]) for f in per_fold},
+            "per_fold_seeds": {
+                f: [
+                    float(v)
+                    for v in per_fold[f][model].get("per_seed", [per_fold[f][model]["mse"]])
+                ]
+                for f in per_fold
+            },
         }
     return out
 
@@ -1042,33 +1171,130 @@ GOAL_MEASURES = (
 )
 
 
-def paired_verdict(ours: Mapping[str, float], theirs: Mapping[str, float]) -> dict:
-    """Is ``ours`` lower than ``theirs`` over the same folds (fold -> value)? ``holds`` when
-    the mean and a majority of folds say so, ``fails`` when both say the opposite, else
-    ``mixed``."""
+@dataclass(frozen=True)
+class VerdictSettings:
+    """How a held-out claim is tested (config ``generalisation``: ``verdict_alpha``,
+    ``bootstrap_samples``, ``bootstrap_seed``)."""
+
+    verdict_alpha: float = 0.05
+    bootstrap_samples: int = 10000
+    bootstrap_seed: int = 0
+
+    @classmethod
+    def from_mapping(cls, m: Mapping) -> VerdictSettings:
+        return cls(**{f.name: type(f.default)(m[f.name]) for f in fields(cls) if f.name in m})
+
+
+def sign_test_p(n_lower: int, n: int) -> float:
+    """Exact two-sided sign test: P(a Binomial(n, 1/2) count at least as far from n/2 as
+    ``n_lower``), i.e. ``min(1, 2 P(X <= min(k, n - k)))``; 1 for n = 0."""
+    if not 0 <= n_lower <= n:
+        raise ValueError(f"need 0 <= n_lower <= n, got {n_lower} of {n}")
+    if n == 0:
+        return 1.0
+    k = min(n_lower, n - n_lower)
+    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2.0**n
+    return min(1.0, 2.0 * tail)
+
+
+def _seed_means(values: Mapping[str, float | Sequence[float]]) -> tuple[dict, int]:
+    """fold -> mean over its seeds (a number is one seed); and the fewest seeds of a fold."""
+    means, n_seeds = {}, []
+    for fold, v in values.items():
+        arr = np.atleast_1d(np.asarray(v, dtype=np.float64))
+        if arr.size == 0:
+            raise ValueError(f"fold {fold!r} has no values")
+        means[fold] = float(arr.mean())
+        n_seeds.append(arr.size)
+    return means, min(n_seeds) if n_seeds else 0
+
+
+def fold_verdict(
+    ours: Mapping[str, float | Sequence[float]],
+    theirs: Mapping[str, float | Sequence[float]],
+    settings: VerdictSettings = VerdictSettings(),
+) -> dict:
+    """Is ``ours`` lower than ``theirs`` on held-out folds? The one rule of every held-out
+    claim of the report.
+
+    ``ours``, ``theirs``: fold -> error (a number, or the per-seed errors of that fold's
+    models). Per fold the seed mean is compared (the unit of replication is the held-out
+    trial; seeds of one fold are not independent evidence). Tests over the n folds both
+    have: the exact two-sided sign test of "lower in more folds" (ties dropped) and a
+    percentile bootstrap interval (``bootstrap_samples`` resamples of the folds, generator
+    seeded with ``bootstrap_seed``) of the geometric-mean ratio ours/theirs.
+
+    ``holds``: lower in most folds with sign-test p <= ``verdict_alpha`` and the interval
+    below 1; ``fails``: the mirror image; otherwise ``inconclusive`` (always so for
+    n <= 5 folds at alpha 0.05: the smallest two-sided p of 5 folds is 0.0625).
+    """
     folds = [f for f in ours if f in theirs]
-    lower = sum(ours[f] < theirs[f] for f in folds)
-    mean_ours = float(np.mean([ours[f] for f in folds]))
-    mean_theirs = float(np.mean([theirs[f] for f in folds]))
-    if mean_ours < mean_theirs and 2 * lower > len(folds):
+    if not folds:
+        raise ValueError("no fold in common: nothing to compare")
+    a, seeds_a = _seed_means({f: ours[f] for f in folds})
+    b, seeds_b = _seed_means({f: theirs[f] for f in folds})
+    x = np.array([a[f] for f in folds])
+    y = np.array([b[f] for f in folds])
+    lower, higher = int((x < y).sum()), int((x > y).sum())
+    p = sign_test_p(lower, lower + higher)
+    ratio, interval = math.nan, (math.nan, math.nan)
+    if (x > 0).all() and (y > 0).all():
+        log_ratio = np.log(x) - np.log(y)
+        ratio = float(np.exp(log_ratio.mean()))
+        rng = np.random.default_rng(settings.bootstrap_seed)
+        picks = rng.integers(0, len(folds), size=(settings.bootstrap_samples, len(folds)))
+        boot = np.exp(log_ratio[picks].mean(axis=1))
+        interval = (float(np.quantile(boot, 0.025)), float(np.quantile(boot, 0.975)))
+    alpha = settings.verdict_alpha
+    if p <= alpha and lower > higher and interval[1] < 1.0:
         word = "holds"
-    elif mean_ours > mean_theirs and 2 * lower < len(folds):
+    elif p <= alpha and higher > lower and interval[0] > 1.0:
         word = "fails"
     else:
-        word = "mixed"
+        word = "inconclusive"
     return {
         "verdict": word,
         "folds_lower": lower,
+        "folds_higher": higher,
         "n_folds": len(folds),
-        "ours": mean_ours,
-        "theirs": mean_theirs,
+        "n_seeds": {"ours": seeds_a, "theirs": seeds_b},
+        "ours": float(x.mean()),
+        "theirs": float(y.mean()),
+        "ratio_geomean": ratio,
+        "ratio_ci95": list(interval),
+        "p_sign": p,
+        "alpha": alpha,
+        "bootstrap_samples": settings.bootstrap_samples,
+        "bootstrap_seed": settings.bootstrap_seed,
+        "test": "exact two-sided sign test over folds of the seed-mean error; percentile "
+        "bootstrap over folds of the geometric-mean ratio",
     }
 
 
-def _heldout_verdicts(models: Mapping, ours: str) -> dict:
-    """``ours`` against every other model of one movement's held-out summary, fold by fold."""
+def verdict_words(v: Mapping) -> str:
+    """One verdict as the report writes it: word, folds lower of n, seeds, p and interval."""
+    lo, hi = v["ratio_ci95"]
+    seeds = v["n_seeds"]
+    seed_text = (
+        f"{seeds['ours']} seed{'s' if seeds['ours'] != 1 else ''}"
+        if seeds["ours"] == seeds["theirs"]
+        else f"{seeds['ours']} vs {seeds['theirs']} seeds"
+    )
+    return (
+        f"**{v['verdict']}** (lower in {v['folds_lower']}/{v['n_folds']} folds × {seed_text}, "
+        f"sign test p = {v['p_sign']:.2g}; ratio {v['ratio_geomean']:.2f} [{lo:.2f}, {hi:.2f}])"
+    )
+
+
+def _fold_values(summary_entry: Mapping) -> Mapping:
+    """fold -> per-seed errors of one model's summary (the seed means when no seeds kept)."""
+    return summary_entry.get("per_fold_seeds") or summary_entry["per_fold"]
+
+
+def _heldout_verdicts(models: Mapping, ours: str, settings: VerdictSettings) -> dict:
+    """``ours`` against every other model of one movement's held-out summary (:func:`fold_verdict`)."""
     return {
-        other: paired_verdict(models[ours]["per_fold"], models[other]["per_fold"])
+        other: fold_verdict(_fold_values(models[ours]), _fold_values(models[other]), settings)
         for other in models
         if other != ours
     }
@@ -1098,16 +1324,29 @@ def _goal_verdicts(at_one: Mapping, ours: str) -> dict:
     }
 
 
-def verdicts(summary: Mapping) -> dict:
+#: III-E held out: the recipe chosen by cross-validation on each fold's training trials
+#: (``aedmp_cv``) against these baselines.
+IIIE_BASELINES = ("hold_last_pose", "joint_dmp", "nearest_copy")
+
+
+def verdicts(summary: Mapping, settings: VerdictSettings = VerdictSettings()) -> dict:
     """One verdict per measure, computed from the tables' summary (module docstring):
-    AE-DMP against every model (``heldout``, ``goal``, ``missing``), and VAE-DMP against
-    every model on the held-out and goal measures (``vaedmp``)."""
-    out: dict = {"heldout": {}, "goal": {}, "missing": {}, "vaedmp": {"heldout": {}, "goal": {}}}
+    AE-DMP against every model (``heldout``, ``goal``, ``missing``), VAE-DMP against every
+    model on the held-out and goal measures (``vaedmp``), and III-E held out: AE-DMP's
+    cross-validated fill recipe against the baselines (``iiie_heldout``). Every held-out
+    verdict is :func:`fold_verdict` over the folds and seeds of the summary."""
+    out: dict = {
+        "heldout": {},
+        "goal": {},
+        "missing": {},
+        "iiie_heldout": {},
+        "vaedmp": {"heldout": {}, "goal": {}},
+    }
     for movement, models in summary.get("heldout", {}).items():
         if "aedmp" in models:
-            out["heldout"][movement] = _heldout_verdicts(models, "aedmp")
+            out["heldout"][movement] = _heldout_verdicts(models, "aedmp", settings)
         if "vaedmp" in models:
-            out["vaedmp"]["heldout"][movement] = _heldout_verdicts(models, "vaedmp")
+            out["vaedmp"]["heldout"][movement] = _heldout_verdicts(models, "vaedmp", settings)
     for movement, rows in summary.get("goal", {}).items():
         at_one = _goal_at_one(rows)
         if "aedmp" in at_one:
@@ -1115,19 +1354,22 @@ def verdicts(summary: Mapping) -> dict:
         if "vaedmp" in at_one:
             out["vaedmp"]["goal"][movement] = _goal_verdicts(at_one, "vaedmp")
     for movement, methods in summary.get("missing", {}).items():
+        if "aedmp_cv" in methods:
+            out["iiie_heldout"][movement] = {
+                other: fold_verdict(
+                    _fold_values(methods["aedmp_cv"]), _fold_values(methods[other]), settings
+                )
+                for other in IIIE_BASELINES
+                if other in methods
+            }
         if "aedmp_map" not in methods:
             continue
-        ours = methods["aedmp_map"]["per_fold"]
-        per = {
-            other: paired_verdict(ours, methods[other]["per_fold"])
-            for other in methods
-            if other != "aedmp_map"
-        }
+        per = _heldout_verdicts(methods, "aedmp_map", settings)
         best = min(methods, key=lambda k: methods[k]["mse"])
         out["missing"][movement] = {
             "vs": per,
             "below_every_baseline": all(
-                methods["aedmp_map"]["mse"] < methods[b]["mse"] for b in methods if b != "aedmp_map"
+                per[b]["verdict"] == "holds" for b in methods if b != "aedmp_map"
             ),
             "best_method": best,
         }

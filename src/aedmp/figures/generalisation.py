@@ -9,7 +9,12 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from matplotlib.figure import Figure
 
-from aedmp.experiments.generalisation import GOAL_MEASURES, GOAL_MODELS, HELDOUT_MODELS
+from aedmp.experiments.generalisation import (
+    GOAL_MEASURES,
+    GOAL_MODELS,
+    HELDOUT_LABELS,
+    HELDOUT_MODELS,
+)
 from aedmp.figures import style
 from aedmp.figures.study import MODEL_COLOURS
 
@@ -25,6 +30,8 @@ LABELS = {
 COLOURS = {
     **MODEL_COLOURS,
     "noninteg_refined": "tab:red",
+    "dmp_mean_weights": "tab:olive",
+    "dmp_nearest_weights": "tab:brown",
     "vaedmp": "tab:cyan",
     "demonstration": "0.4",
 }
@@ -141,7 +148,7 @@ def heldout_figure(summary: Mapping) -> Figure:
                 xs.append(i + (k - (len(HELDOUT_MODELS) - 1) / 2) * width)
                 ys.append(heldout[movement][model]["mse"])
                 es.append(heldout[movement][model]["sd_over_folds"])
-        ax.bar(xs, ys, width, yerr=es, color=COLOURS[model], label=LABELS[model], capsize=2)
+        ax.bar(xs, ys, width, yerr=es, color=COLOURS[model], label=HELDOUT_LABELS[model], capsize=2)
     ax.set_xticks(range(len(movements)))
     ax.set_xticklabels(movements)
     ax.set_yscale("log")

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import statistics
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -353,7 +354,7 @@ def generalisation_tables(job: SimpleNamespace) -> None:
     """heldout.csv, goal_generalisation.csv, missing_section_unseen.csv and the summary the
     report and the figures read."""
     from aedmp.atomic import write_text_atomic
-    from aedmp.experiments.generalisation import verdicts
+    from aedmp.experiments.generalisation import VerdictSettings, verdicts
 
     p = params_of(job)
     heldout = [json.loads(Path(f).read_text()) for f in job.input.heldout]
@@ -363,10 +364,14 @@ def generalisation_tables(job: SimpleNamespace) -> None:
         (heldout, "model", job.output.heldout),
         (missing, "method", job.output.missing),
     ):
-        lines = [f"movement,{column},fold,mse"]
+        # mse: the mean over the fold's seeds (n_seeds; 1 for the models without a seed)
+        lines = [f"movement,{column},fold,mse,n_seeds,sd_over_seeds"]
         for h in results:
             for fold, models in h["per_fold"].items():
-                lines += [f"{h['movement']},{m},{fold},{v['mse']:.6g}" for m, v in models.items()]
+                for m, v in models.items():
+                    seeds = v.get("per_seed", [v["mse"]])
+                    sd = statistics.stdev(seeds) if len(seeds) > 1 else 0.0
+                    lines.append(f"{h['movement']},{m},{fold},{v['mse']:.6g},{len(seeds)},{sd:.6g}")
         write_text_atomic(path, "\n".join(lines) + "\n")
     measures = [
         "goal_error_rad",
@@ -396,13 +401,44 @@ def generalisation_tables(job: SimpleNamespace) -> None:
             }
             for h in missing
         },
+        "missing_recipes": {
+            h["movement"]: {f: fold["aedmp_cv"]["recipe"] for f, fold in h["per_fold"].items()}
+            for h in missing
+            if all("aedmp_cv" in fold for fold in h["per_fold"].values())
+        },
         "goal": {g["movement"]: g["summary"] for g in goal},
         "floor": {g["movement"]: g["floor_asf_units"] for g in goal},
         "fold_seeds": p["seeds"],
         "settings": p,
     }
-    summary["verdicts"] = verdicts(summary)
+    summary["verdicts"] = verdicts(summary, VerdictSettings.from_mapping(p["verdict"]))
+    write_text_atomic(job.output.verdicts, verdict_table(summary["verdicts"]))
     write_json_atomic(job.output.summary, _jsonable(summary))
+
+
+def verdict_table(v: dict) -> str:
+    """Every held-out verdict of the generalisation summary as CSV rows (one per claim)."""
+    lines = [
+        "study,movement,ours,theirs,n_folds,n_seeds_ours,n_seeds_theirs,folds_lower,"
+        "folds_higher,p_sign,ratio_geomean,ratio_ci95_low,ratio_ci95_high,bootstrap_seed,verdict"
+    ]
+    studies = (
+        ("heldout", "aedmp", v.get("heldout", {})),
+        ("heldout", "vaedmp", v.get("vaedmp", {}).get("heldout", {})),
+        ("missing_unseen", "aedmp_map", {m: x["vs"] for m, x in v.get("missing", {}).items()}),
+        ("iiie_heldout", "aedmp_cv", v.get("iiie_heldout", {})),
+    )
+    for study, ours, per_movement in studies:
+        for movement, per in per_movement.items():
+            for theirs, r in per.items():
+                lo, hi = r["ratio_ci95"]
+                lines.append(
+                    f"{study},{movement},{ours},{theirs},{r['n_folds']},{r['n_seeds']['ours']},"
+                    f"{r['n_seeds']['theirs']},{r['folds_lower']},{r['folds_higher']},"
+                    f"{r['p_sign']:.4g},{r['ratio_geomean']:.4g},{lo:.4g},{hi:.4g},"
+                    f"{r['bootstrap_seed']},{r['verdict']}"
+                )
+    return "\n".join(lines) + "\n"
 
 
 def fig_generalisation(job: SimpleNamespace) -> None:
