@@ -704,3 +704,45 @@ def test_generalisation_figures_have_a_vaedmp_line_and_bar():
     assert "VAE-DMP" in labels
     bar = fig.axes[0].containers[labels.index("VAE-DMP")]
     assert bar.patches[0].get_height() == pytest.approx(3e-3)
+
+
+def test_unseen_missing_section_picks_each_folds_recipe_on_its_training_trials(
+    fold_stage, saved_walking
+):
+    from aedmp.steps import generalisation as steps
+
+    out = fold_stage["out"] / "missing.json"
+    steps.unseen_missing_section(
+        _step_job(
+            {
+                "ae_bundle": str(fold_stage["out"] / "ae_folds.pt"),
+                "aedmp_bundle": str(fold_stage["out"] / "aedmp_folds.pt"),
+                "data": str(saved_walking / "walking.npz"),
+                "folds": fold_stage["folds"],
+            },
+            [str(out)],
+            {
+                "seeds": [0],
+                "dmp": DMPSettings().as_dict(),
+                "n_components": 5,
+                "n_observed": 10,
+                "fit": TINY_FIT,
+            },
+        )
+    )
+    result = json.loads(out.read_text())
+    assert set(result["per_fold"]) == set(fold_stage["trials"])
+    for fold in result["per_fold"].values():
+        assert set(fold) == set(gen.MISSING_METHODS)
+        cv = fold["aedmp_cv"]
+        assert cv["recipe"] in gen.IIIE_RECIPES
+        errors = cv["cv_mse_per_seed"][0]
+        assert cv["recipe"] == min(gen.IIIE_RECIPES, key=lambda r: errors[r])
+        source = "aedmp_map" if cv["recipe"] == "map" else f"aedmp_{cv['recipe']}"
+        assert cv["per_seed"] == fold[source]["per_seed"]
+        assert errors["map"] == pytest.approx(min(fold["aedmp_map"]["validation_mse"][0]))
+    held = fold_stage["heldout"]["per_fold"]
+    for fold in held.values():
+        assert {"dmp_mean_weights", "dmp_nearest_weights"} <= set(fold)
+        # the per-trial fit sees the trial: it is at least as close as the training-weight DMPs
+        assert fold["dmp"]["mse"] <= fold["dmp_mean_weights"]["mse"]
