@@ -10,8 +10,11 @@ Fold ``h`` of a movement: every model is trained on the movement's other trials 
 (normalisation included: :func:`aedmp.data.preprocess.select_trials`), then represents the
 held-out sequence ``x`` (normalised with the fold's map) by its own fitting procedure:
 
-* ``dmp``: a DMP per joint channel, least squares (eq. 8). Needs no training set: the
-  flexible reference.
+* ``dmp``: a DMP per joint channel, least squares (eq. 8) on the held-out sequence
+  itself: the "per-trial DMP fit (no generalisation)", a reference that sees the trial.
+* ``dmp_mean_weights`` / ``dmp_nearest_weights``: joint-space DMPs that must generalise:
+  the held-out trial's start, initial velocity and goal, the forcing weights of the fold's
+  training demonstrations (their mean / the demonstration of nearest start pose).
 * ``pca_dmp``: PCA of the fold's training frames; a least-squares DMP per component of
   ``x``'s scores; back through the PCA.
 * ``noninteg``: the fold's autoencoder (trained alone); least-squares DMP of ``x``'s
@@ -84,7 +87,16 @@ the demonstration being filled.) ``aedmp_map`` uses the frozen AE-DMP decoder an
 trained weights; ``pca_map`` the same in the fold's PCA space (least-squares weights of
 the training scores). Beside them: the III-E recipes (``aedmp_nearest_shifted``, ...) and
 baselines (hold last pose, joint-space DMP continuation, nearest training copy) of
-:mod:`aedmp.experiments.missing_section`, on the same folds.
+:mod:`aedmp.experiments.missing_section`, on the same folds. ``aedmp_cv`` (III-E held
+out): in each fold the recipe of :data:`IIIE_RECIPES` with the lowest leave-one-out error
+over the fold's training trials (mean over the fold's seeds; MAP with its cross-validated
+prior), applied to the held-out trial.
+
+Verdicts
+--------
+Every held-out claim is :func:`fold_verdict`: per fold the mean over its seeds, an exact
+two-sided sign test over the folds and a seeded bootstrap interval of the geometric-mean
+error ratio; the verdict states n (folds, seeds), p and the interval.
 """
 
 from __future__ import annotations
