@@ -746,3 +746,51 @@ def test_unseen_missing_section_picks_each_folds_recipe_on_its_training_trials(
         assert {"dmp_mean_weights", "dmp_nearest_weights"} <= set(fold)
         # the per-trial fit sees the trial: it is at least as close as the training-weight DMPs
         assert fold["dmp"]["mse"] <= fold["dmp_mean_weights"]["mse"]
+
+
+def check_heldout_verdicts(wd):
+    """The workflow's held-out verdicts: every row of heldout_verdicts.csv is the fold rule
+    applied to the tables' seed-mean errors (recomputed here), and REPORT.md's III-E held out
+    comes from every fold, not from one trial."""
+    cfg = json.loads((wd / "results/metrics/generalisation.json").read_text())
+    settings = gen.VerdictSettings.from_mapping(cfg["settings"]["verdict"])
+    tables = {
+        "heldout": _csv(wd / "results/tables/heldout.csv"),
+        "iiie_heldout": _csv(wd / "results/tables/missing_section_unseen.csv"),
+    }
+    rows = _csv(wd / "results/tables/heldout_verdicts.csv")
+    checked = 0
+    for r in rows:
+        if r["study"] not in tables:
+            continue
+        column = "model" if r["study"] == "heldout" else "method"
+        per = {
+            name: {
+                t["fold"]: float(t["mse"])
+                for t in tables[r["study"]]
+                if t["movement"] == r["movement"] and t[column] == name
+            }
+            for name in (r["ours"], r["theirs"])
+        }
+        v = gen.fold_verdict(per[r["ours"]], per[r["theirs"]], settings)
+        assert (v["verdict"], v["folds_lower"], v["n_folds"]) == (
+            r["verdict"],
+            int(r["folds_lower"]),
+            int(r["n_folds"]),
+        )
+        assert v["p_sign"] == pytest.approx(float(r["p_sign"]), rel=1e-3)
+        checked += 1
+    assert checked and any(r["study"] == "iiie_heldout" for r in rows)
+    assert {r["theirs"] for r in rows if r["study"] == "iiie_heldout"} == set(gen.IIIE_BASELINES)
+    report = (wd / "results/REPORT.md").read_text()
+    held_out = report[report.index("## Section III-E: missing section, held out") :]
+    held_out = held_out[: held_out.index("\n## ")]
+    assert "one trial: see the verdict over every fold below" in held_out
+    n = len(json.loads((wd / "results/data/walking.json").read_text())["trials_used"])
+    assert f"{n} leave-one-trial-out folds × {len(cfg['fold_seeds'])} fold-model seed" in held_out
+    assert "per-trial DMP fit (no generalisation)" in report
+
+
+@pytest.mark.e2e
+def test_every_held_out_verdict_of_the_workflow_is_the_fold_rule(ci_runs):
+    check_heldout_verdicts(ci_runs[0])

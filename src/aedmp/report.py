@@ -390,7 +390,8 @@ def iiie_heldout_lines(gen: Mapping) -> list[str]:
         n_seeds = len(gen.get("fold_seeds") or [])
         lines += [
             f"III-E held out over every fold ({movement}; `results/tables/missing_section_unseen.csv`): "
-            f"{n_folds} leave-one-trial-out folds × {n_seeds} fold-model seeds; in each fold the fill "
+            f"{n_folds} leave-one-trial-out folds × {n_seeds} fold-model "
+            f"seed{'s' if n_seeds != 1 else ''}; in each fold the fill "
             "recipe is chosen by leave-one-out cross-validation over that fold's training trials "
             "only, then applied to the held-out trial (chosen: "
             + ", ".join(f"{r.replace('_', ' ')} in {c}" for r, c in recipes.most_common())
@@ -410,7 +411,11 @@ def iiie_heldout_lines(gen: Mapping) -> list[str]:
                 if method == "aedmp_cv" and movement == "walking"
                 else ""
             )
-            against = verdict_words(per[method]) if method in per else "(ours)"
+            against = (
+                verdict_words(per[method])
+                if method in per
+                else ("(ours)" if method == "aedmp_cv" else "–")
+            )
             lines.append(
                 f"| {label} | {fmt(methods[method]['mse'])} | {fmt(median)} "
                 f"[{fmt(values[0])}, {fmt(values[-1])}] | {paper_word} | {against} |"
