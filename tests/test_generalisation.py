@@ -583,7 +583,7 @@ def test_goal_change_of_vaedmp_at_fraction_zero_is_its_own_reconstruction(walkin
 
 
 def test_vaedmp_verdicts_compare_vaedmp_with_every_model():
-    per_fold = {"a": 1.0, "b": 2.0, "c": 3.0}
+    per_fold = {f"t{k:02d}": 1.0 + 0.1 * k for k in range(12)}  # 12 folds: sign test p 5e-4
     summary = {
         "heldout": {
             "walking": {
@@ -609,9 +609,10 @@ def test_vaedmp_verdicts_compare_vaedmp_with_every_model():
     }
     v = gen.verdicts(summary)
     held = v["vaedmp"]["heldout"]["walking"]
-    assert held["aedmp"]["verdict"] == "holds" and held["aedmp"]["folds_lower"] == 3
+    assert held["aedmp"]["verdict"] == "holds" and held["aedmp"]["folds_lower"] == 12
     assert held["dmp"]["verdict"] == "fails" and held["dmp"]["folds_lower"] == 0
-    assert held["aedmp"]["ours"] == pytest.approx(1.0)
+    assert held["aedmp"]["ours"] == pytest.approx(0.5 * np.mean(list(per_fold.values())))
+    assert held["aedmp"]["ratio_geomean"] == pytest.approx(0.5)
     assert v["heldout"]["walking"]["vaedmp"]["verdict"] == "fails"
     goal = v["vaedmp"]["goal"]["walking"]
     assert set(goal) == {m for m, _ in gen.GOAL_MEASURES}
@@ -625,12 +626,17 @@ def test_vaedmp_verdicts_compare_vaedmp_with_every_model():
 def test_report_states_where_vaedmp_stands(walking_dataset):
     from aedmp.report import vaedmp_generalisation_sentences, vaedmp_generalisation_table
 
+    folds = [f"t{k:02d}" for k in range(12)]
     summary = {
         "heldout": {
             "walking": {
-                "aedmp": {"per_fold": {"a": 2.0, "b": 2.0}, "mse": 2.0, "sd_over_folds": 0.0},
-                "vaedmp": {"per_fold": {"a": 3.0, "b": 1.0}, "mse": 2.0, "sd_over_folds": 1.4},
-                "dmp": {"per_fold": {"a": 4.0, "b": 4.0}, "mse": 4.0, "sd_over_folds": 0.0},
+                "aedmp": {"per_fold": dict.fromkeys(folds, 2.0), "mse": 2.0, "sd_over_folds": 0.0},
+                "vaedmp": {
+                    "per_fold": {f: 3.0 if k % 2 else 1.0 for k, f in enumerate(folds)},
+                    "mse": 2.0,
+                    "sd_over_folds": 1.4,
+                },
+                "dmp": {"per_fold": dict.fromkeys(folds, 4.0), "mse": 4.0, "sd_over_folds": 0.0},
             }
         },
         "goal": {
@@ -643,8 +649,10 @@ def test_report_states_where_vaedmp_stands(walking_dataset):
     summary["verdicts"] = gen.verdicts(summary)
     table = "\n".join(vaedmp_generalisation_table(summary))
     assert (
-        "| walking | held-out MSE (rad², ± SD over folds) | 2.00e+00 ± 1.40e+00 | 2.00e+00 | 1.00 | mixed (1/2) | 4.00e+00 | holds (2/2) |"
-        in table
+        "| walking | held-out MSE (rad², ± SD over folds) | 2.00e+00 ± 1.40e+00 | 2.00e+00 | 1.00 "
+        "| **inconclusive** (lower in 6/12 folds × 1 seed, sign test p = 1; ratio 0.87 "
+        "[0.66, 1.14]) | 4.00e+00 | **holds** (lower in 12/12 folds × 1 seed, sign test "
+        "p = 0.00049; ratio 0.43 [0.33, 0.57]) |" in table
     )
     assert (
         "| walking | goal error (rad, RMS over joints) | 0.25 | 0.5 | 0.50 | holds | 1 | holds |"
@@ -656,7 +664,8 @@ def test_report_states_where_vaedmp_stands(walking_dataset):
         )
     )
     assert "VAE-DMP walking 2.00e+00 rad², 1.00× AE-DMP's 2.00e+00" in text
-    assert "lower in 1 of 2 folds: **mixed**" in text
+    assert "VAE-DMP against it: **inconclusive** (lower in 6/12 folds" in text
+    assert "the per-trial DMP fit's (no generalisation) 4.00e+00 (**holds**" in text
     assert (
         f"lower than AE-DMP in {len(gen.GOAL_MEASURES)} of {len(gen.GOAL_MEASURES)} measures"
         in text
@@ -695,3 +704,93 @@ def test_generalisation_figures_have_a_vaedmp_line_and_bar():
     assert "VAE-DMP" in labels
     bar = fig.axes[0].containers[labels.index("VAE-DMP")]
     assert bar.patches[0].get_height() == pytest.approx(3e-3)
+
+
+def test_unseen_missing_section_picks_each_folds_recipe_on_its_training_trials(
+    fold_stage, saved_walking
+):
+    from aedmp.steps import generalisation as steps
+
+    out = fold_stage["out"] / "missing.json"
+    steps.unseen_missing_section(
+        _step_job(
+            {
+                "ae_bundle": str(fold_stage["out"] / "ae_folds.pt"),
+                "aedmp_bundle": str(fold_stage["out"] / "aedmp_folds.pt"),
+                "data": str(saved_walking / "walking.npz"),
+                "folds": fold_stage["folds"],
+            },
+            [str(out)],
+            {
+                "seeds": [0],
+                "dmp": DMPSettings().as_dict(),
+                "n_components": 5,
+                "n_observed": 10,
+                "fit": TINY_FIT,
+            },
+        )
+    )
+    result = json.loads(out.read_text())
+    assert set(result["per_fold"]) == set(fold_stage["trials"])
+    for fold in result["per_fold"].values():
+        assert set(fold) == set(gen.MISSING_METHODS)
+        cv = fold["aedmp_cv"]
+        assert cv["recipe"] in gen.IIIE_RECIPES
+        errors = cv["cv_mse_per_seed"][0]
+        assert cv["recipe"] == min(gen.IIIE_RECIPES, key=lambda r: errors[r])
+        source = "aedmp_map" if cv["recipe"] == "map" else f"aedmp_{cv['recipe']}"
+        assert cv["per_seed"] == fold[source]["per_seed"]
+        assert errors["map"] == pytest.approx(min(fold["aedmp_map"]["validation_mse"][0]))
+    held = fold_stage["heldout"]["per_fold"]
+    for fold in held.values():
+        assert {"dmp_mean_weights", "dmp_nearest_weights"} <= set(fold)
+        # the per-trial fit sees the trial: it is at least as close as the training-weight DMPs
+        assert fold["dmp"]["mse"] <= fold["dmp_mean_weights"]["mse"]
+
+
+def check_heldout_verdicts(wd):
+    """The workflow's held-out verdicts: every row of heldout_verdicts.csv is the fold rule
+    applied to the tables' seed-mean errors (recomputed here), and REPORT.md's III-E held out
+    comes from every fold, not from one trial."""
+    cfg = json.loads((wd / "results/metrics/generalisation.json").read_text())
+    settings = gen.VerdictSettings.from_mapping(cfg["settings"]["verdict"])
+    tables = {
+        "heldout": _csv(wd / "results/tables/heldout.csv"),
+        "iiie_heldout": _csv(wd / "results/tables/missing_section_unseen.csv"),
+    }
+    rows = _csv(wd / "results/tables/heldout_verdicts.csv")
+    checked = 0
+    for r in rows:
+        if r["study"] not in tables:
+            continue
+        column = "model" if r["study"] == "heldout" else "method"
+        per = {
+            name: {
+                t["fold"]: float(t["mse"])
+                for t in tables[r["study"]]
+                if t["movement"] == r["movement"] and t[column] == name
+            }
+            for name in (r["ours"], r["theirs"])
+        }
+        v = gen.fold_verdict(per[r["ours"]], per[r["theirs"]], settings)
+        assert (v["verdict"], v["folds_lower"], v["n_folds"]) == (
+            r["verdict"],
+            int(r["folds_lower"]),
+            int(r["n_folds"]),
+        )
+        assert v["p_sign"] == pytest.approx(float(r["p_sign"]), rel=1e-3)
+        checked += 1
+    assert checked and any(r["study"] == "iiie_heldout" for r in rows)
+    assert {r["theirs"] for r in rows if r["study"] == "iiie_heldout"} == set(gen.IIIE_BASELINES)
+    report = (wd / "results/REPORT.md").read_text()
+    held_out = report[report.index("## Section III-E: missing section, held out") :]
+    held_out = held_out[: held_out.index("\n## ")]
+    assert "one trial: see the verdict over every fold below" in held_out
+    n = len(json.loads((wd / "results/data/walking.json").read_text())["trials_used"])
+    assert f"{n} leave-one-trial-out folds × {len(cfg['fold_seeds'])} fold-model seed" in held_out
+    assert "per-trial DMP fit (no generalisation)" in report
+
+
+@pytest.mark.e2e
+def test_every_held_out_verdict_of_the_workflow_is_the_fold_rule(ci_runs):
+    check_heldout_verdicts(ci_runs[0])
