@@ -173,3 +173,29 @@ def test_installed_versions_are_the_lock(lock):
     # A local version label (torch's "+cpu") is the build, not another release.
     installed = {dist: metadata.version(dist).split("+")[0] for dist in lock}
     assert installed == lock
+
+
+def test_citation_cff_names_this_version_and_the_paper():
+    """CITATION.cff: the package's version, and the paper's title and authors as printed."""
+    import yaml
+
+    import aedmp
+
+    citation = yaml.safe_load((REPO / "CITATION.cff").read_text(encoding="utf-8"))
+    assert citation["cff-version"] == "1.2.0"
+    assert {"message", "title", "authors", "type"} <= set(citation)
+    assert str(citation["version"]) == aedmp.__version__ == metadata.version("aedmp")
+    paper = citation["preferred-citation"]
+    assert paper["year"] == 2015 and "Humanoid" in paper["collection-title"]
+    paper_file = REPO.parent / "shared/paper/ae-dmp-paper.md"  # beside the clone, as the data
+    if not paper_file.is_file():
+        pytest.skip(f"{paper_file} not found: title and authors not compared with the paper")
+    # The paper file's first non-empty lines: its title, then its authors.
+    title, authors = [line.strip() for line in paper_file.read_text().splitlines() if line.strip()][
+        :2
+    ]
+    assert paper["title"] == title
+    assert [f"{a['given-names']} {a['family-names']}" for a in paper["authors"]] == authors.split(
+        ", "
+    )
+
