@@ -199,3 +199,32 @@ def test_citation_cff_names_this_version_and_the_paper():
         ", "
     )
 
+
+def test_wheel_ships_py_typed_the_license_and_the_version(tmp_path):
+    """The built wheel: ``aedmp/py.typed`` (PEP 561), LICENSE, MIT and aedmp.__version__."""
+    import shutil
+    import subprocess
+    import zipfile
+
+    import aedmp
+
+    source = tmp_path / "source"  # a copy: an in-tree build would write build/ into the clone
+    shutil.copytree(
+        REPO / "src", source / "src", ignore=shutil.ignore_patterns("__pycache__", "*.egg-info")
+    )
+    for name in ("pyproject.toml", "LICENSE", "README.md"):
+        shutil.copy(REPO / name, source / name)
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q"]
+        + ["--wheel-dir", str(tmp_path / "dist"), str(source)],
+        check=True,
+        timeout=300,
+    )
+    (wheel,) = (tmp_path / "dist").glob("aedmp-*.whl")
+    with zipfile.ZipFile(wheel) as archive:
+        names = set(archive.namelist())
+        info = f"aedmp-{aedmp.__version__}.dist-info"
+        meta = archive.read(f"{info}/METADATA").decode()
+    assert "aedmp/py.typed" in names and "aedmp/__main__.py" in names
+    assert f"{info}/licenses/LICENSE" in names
+    assert f"\nVersion: {aedmp.__version__}\n" in meta and "\nLicense-Expression: MIT\n" in meta

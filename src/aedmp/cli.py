@@ -17,9 +17,9 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable, Sequence
+from importlib import metadata
 from pathlib import Path
 
-import aedmp
 from aedmp.atomic import atomic_path
 from aedmp.data.errors import InputFileError, ParseError
 
@@ -853,7 +853,9 @@ SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="aedmp", description="AE-DMP reproduction on CMU mocap")
-    parser.add_argument("--version", action="version", version=f"aedmp {aedmp.__version__}")
+    # The installed distribution's version (pyproject.toml reads it from aedmp.__version__,
+    # so the two agree unless the package was edited without reinstalling).
+    parser.add_argument("--version", action="version", version=f"aedmp {metadata.version('aedmp')}")
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for add_subcommand in SUBCOMMANDS:
         add_subcommand(subparsers)
