@@ -7,7 +7,7 @@
 #   make reproduce PROFILE=ci                    # the tiny ci configuration (a few minutes)
 #   make reproduce CONFIG=config/full.yaml       # every CMU trial of each movement
 #   make test                                    # the test suite
-#   make lint                                    # ruff format --check and ruff check
+#   make lint                                    # ruff, snakemake --lint, snakefmt --check
 #
 # TORCH_INDEX: the wheel index torch is installed from (default: PyTorch's CPU wheels);
 # TORCH_INDEX= leaves it to pip's own index (PyPI's Linux wheel is the CUDA build), or give
@@ -93,9 +93,14 @@ test: $(BIN)/.aedmp-test-installed compile
 test-slurm: $(BIN)/.aedmp-test-installed compile
 	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/python -m pytest -q -m slurm
 
+# snakemake --lint exits 1 on any lint (it reads the default workflow profile, as a run
+# does); snakefmt --check (settings: pyproject.toml's [tool.snakefmt]) exits 1 where it
+# would reformat the Snakefile or a rule file: `snakefmt Snakefile workflow/` fixes that.
 lint: $(BIN)/.aedmp-test-installed
 	$(BIN)/ruff format --check .
 	$(BIN)/ruff check .
+	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/snakemake --lint
+	$(BIN)/snakefmt --check Snakefile workflow/
 
 dry-run: $(BIN)/.aedmp-installed
 	$(RUN_ENV) PATH="$(abspath $(BIN)):$$PATH" $(BIN)/snakemake -n $(SNAKEMAKE_ARGS)

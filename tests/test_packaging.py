@@ -27,6 +27,7 @@ NOT_IMPORTED = {
     "pygments": "snakemake --report (make reproduce's HTML report)",
     "pytransform3d": "movement_primitives.dmp imports it without declaring it",
     "ruff": "make lint",
+    "snakefmt": "make lint (snakefmt --check on the rule files)",
     "cosmic-ray": "benchmarks/mutation.sh (mutation score of the science code)",
 }
 
