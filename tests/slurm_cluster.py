@@ -3,8 +3,13 @@
 Everything lives under one folder the caller gives (a pytest tmp dir): slurm.conf, the munge
 key and socket, the controller's state, slurmd's spool, the daemons' logs. The cluster has
 no accounting (``accounting_storage/none``: ``sacct`` has nothing to ask, like many small
-clusters) and keeps finished jobs in the controller for ``MinJobAge=3600`` s, so ``squeue``
-reports their final state. Clients find it through ``SLURM_CONF`` (see :meth:`env`).
+clusters), forgets a finished job ``MinJobAge=300`` s after it ends (SLURM's default, as on
+real clusters: ``squeue`` no longer lists it then, so the final states are read from the
+controller's log, :meth:`exit_statuses`), and schedules memory as a consumable resource
+(``CR_Core_Memory``, the node's ``RealMemory`` as ``slurmd -C`` measures it): a job gets the
+memory it asks for (``--mem``, the rule's ``mem_mb``) and waits while the node lacks it. The
+partition is the default one, so the profile runs without naming it. Clients find the
+cluster through ``SLURM_CONF`` (see :meth:`env`).
 
 Inside a job, the SLURM executor plugin starts each rule with ``srun`` and strips every
 ``SLURM_*`` variable, ``SLURM_CONF`` included, from that srun's environment: a real cluster
@@ -21,6 +26,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import re
 import shutil
 import signal
 import socket
@@ -68,9 +74,12 @@ def _free_port() -> int:
 
 
 def _node_line() -> str:
-    """This host as slurmd sees it (real CPUs, sockets, cores and memory)."""
+    """This host as slurmd sees it (real CPUs, sockets, cores and ``RealMemory`` in MB)."""
     out = subprocess.run(["slurmd", "-C"], capture_output=True, text=True, check=True).stdout
-    return out.splitlines()[0]
+    line = out.splitlines()[0]
+    if not re.search(r"\bRealMemory=[1-9][0-9]*\b", line):
+        raise RuntimeError(f"slurmd -C reports no RealMemory (needed for CR_Core_Memory): {line}")
+    return line
 
 
 class SlurmCluster:
@@ -114,8 +123,8 @@ AccountingStorageType=accounting_storage/none
 JobAcctGatherType=jobacct_gather/none
 JobCompType=jobcomp/none
 SelectType=select/cons_tres
-SelectTypeParameters=CR_CPU
-MinJobAge=3600
+SelectTypeParameters=CR_Core_Memory
+MinJobAge=300
 ReturnToService=2
 StateSaveLocation={state}
 SlurmdSpoolDir={spool}
@@ -124,7 +133,7 @@ SlurmdPidFile={self.root / "slurmd.pid"}
 SlurmctldLogFile={self.root / "slurmctld.log"}
 SlurmdLogFile={self.root / "slurmd.log"}
 {SCHEDULER}{_node_line()} State=UNKNOWN
-PartitionName={PARTITION} Nodes=ALL Default=NO MaxTime=INFINITE State=UP
+PartitionName={PARTITION} Nodes=ALL Default=YES MaxTime=INFINITE State=UP
 """
         )
 
@@ -192,6 +201,16 @@ PartitionName={PARTITION} Nodes=ALL Default=NO MaxTime=INFINITE State=UP
             timeout=30,
             check=check,
         )
+
+    def exit_statuses(self) -> dict[str, int]:
+        """``{job id: exit status}`` of every job that ended by itself (not cancelled), from
+        the controller's log (``_job_complete: JobId=N WEXITSTATUS S``): squeue forgets a
+        job MinJobAge seconds after it ends."""
+        log = (self.root / "slurmctld.log").read_text()
+        return {
+            jobid: int(status)
+            for jobid, status in re.findall(r"_job_complete: JobId=(\d+) WEXITSTATUS (\d+)", log)
+        }
 
     def logs(self) -> str:
         parts = []

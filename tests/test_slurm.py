@@ -2,8 +2,9 @@
 
 A session fixture starts munged, slurmctld and slurmd on this host (:mod:`slurm_cluster`;
 no accounting, like many small clusters). The whole ci-config workflow runs through
-``--workflow-profile profiles/slurm`` with the partition given on the command line, in a
-copy of the workflow; its tables and metrics must be byte-identical to the local ci run
+``--workflow-profile profiles/slurm`` as it is (runtime and mem_mb from its
+default-resources and set-resources; the cluster's default partition), in a copy of the
+workflow; its tables and metrics must be byte-identical to the local ci run
 (:func:`conftest.ci_local_run`, shared with test_execution.py). A training job killed by
 ``scancel`` mid-way must be resubmitted, and the rerun's result must equal an
 uninterrupted run's. The SLURM and local wall times go to ``timing.json`` in the test's tmp
@@ -27,7 +28,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from slurm_cluster import PARTITION, SlurmCluster, missing_programs
+from slurm_cluster import SlurmCluster, missing_programs
 from workflow_support import copy_workflow, run_snakemake
 
 pytestmark = [pytest.mark.slurm, pytest.mark.e2e]
@@ -67,8 +68,8 @@ def slurm_args(logdir: Path) -> tuple[str, ...]:
         "--configfile",
         "config/config.yaml",
         "config/ci.yaml",
-        "--default-resources",
-        f"slurm_partition={PARTITION}",
+        # No --default-resources: on the command line it would replace the profile's
+        # (runtime, mem_mb); the test cluster's partition is its default one.
         "--slurm-keep-successful-logs",
         "--slurm-logdir",
         str(logdir),
@@ -130,13 +131,17 @@ def test_every_job_went_through_sbatch(slurm_run, slurm, ci_local_run):
     # Every rule the local run ran (each writes its log under logs/) ran inside a SLURM job.
     local_rules = rules_in(ci_local_run.output.read_text()) - LOCAL_RULES
     assert ran_in_slurm == local_rules, local_rules ^ ran_in_slurm
-    # And SLURM ran every submitted job to the end (MinJobAge keeps them in squeue: 3600 s,
-    # longer than the whole run; with 600 s the first jobs of a 14-minute run were gone).
+    # And SLURM ran every submitted job to the end with exit status 0. The controller's log
+    # says so for every job: squeue forgets a job MinJobAge (300 s) after it ends, so it
+    # lists only the last few minutes' jobs; those must be COMPLETED too.
+    statuses = slurm.exit_statuses()
+    assert {statuses.get(jobid) for _, jobid, _ in submitted} == {0}, statuses
     states = dict(
         line.split("|")
         for line in slurm.run("squeue", "--states=all", "-h", "-o", "%i|%T").stdout.split()
     )
-    assert {states[jobid] for _, jobid, _ in submitted} == {"COMPLETED"}, states
+    listed = {states[jobid] for _, jobid, _ in submitted if jobid in states}
+    assert listed <= {"COMPLETED"}, states
 
 
 def test_groups_submit_at_most_a_third_of_the_jobs(slurm_run):
