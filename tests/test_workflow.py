@@ -4,6 +4,7 @@ data stages on the real CMU files (mirror)."""
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -114,13 +115,19 @@ def test_workflow_builds_walking_dataset_from_mirror(workdir, mirror):
 
 
 def test_slurm_profile_dry_run_uses_the_slurm_executor_and_resources(workdir, mirror):
-    # The partition comes from the command line, without editing the profile.
+    # The profile's default-resources (runtime, mem_mb) reach the jobs; a partition named on
+    # the command line replaces that list, so the README's command repeats them.
+    defaults = yaml.safe_load((workdir / "profiles/slurm/config.yaml").read_text())[
+        "default-resources"
+    ]
+    repeated = [f"{key}={value}" for key, value in defaults.items()]
     proc = run_snakemake(
         workdir,
         "--workflow-profile",
         "profiles/slurm",
         "--default-resources",
         "slurm_partition=short",
+        *repeated,
         "-n",
         mirror=mirror,
     )
@@ -128,8 +135,18 @@ def test_slurm_profile_dry_run_uses_the_slurm_executor_and_resources(workdir, mi
     assert "Using workflow specific profile profiles/slurm" in out
     # Before the availability checkpoint the DAG holds the downloads (local rules, which a
     # dry run does not mark; tests/test_slurm.py checks where they run), with the command
-    # line's partition among their resources.
-    assert "slurm_partition=short" in out and "download_trial" in out
+    # line's partition and the profile's runtime and memory among their resources.
+    resources = re.findall(r"^\s*resources: (.*)$", out, re.M)
+    assert resources and "download_trial" in out, out[-2000:]
+    for line in resources:
+        given = dict(item.split("=", 1) for item in line.split(", "))
+        assert given["slurm_partition"] == "short", line
+        assert int(given["mem_mb"]) == defaults["mem_mb"], line
+        assert int(given["runtime"]) == defaults["runtime"], line
+    # Without the command line's list, the profile's own applies.
+    out = run_snakemake(workdir, "--workflow-profile", "profiles/slurm", "-n", mirror=mirror)
+    resources = re.findall(r"^\s*resources: (.*)$", out.stdout + out.stderr, re.M)
+    assert resources and all(f"mem_mb={defaults['mem_mb']}," in line for line in resources)
 
 
 def test_walking_model_protocol_evaluates_every_movement_with_the_walking_models(workdir, mirror):

@@ -23,5 +23,7 @@ rule calibrate_segmentation:
         CONDA_ENV
     log:
         "logs/calibrate_segmentation.log",
+    benchmark:
+        "results/benchmarks/calibrate_segmentation.tsv"
     script:
         "../scripts/step.py"

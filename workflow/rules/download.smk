@@ -51,5 +51,7 @@ checkpoint data_availability:
         CONDA_ENV
     log:
         "logs/data_availability.log",
+    benchmark:
+        "results/benchmarks/data_availability.tsv"
     script:
         "../scripts/step.py"

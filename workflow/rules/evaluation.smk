@@ -29,6 +29,8 @@ rule evaluate_learned_model:
         CONDA_ENV
     log:
         "logs/evaluation/{model}_{dataset}.log",
+    benchmark:
+        "results/benchmarks/evaluation/{model}_{dataset}.tsv"
     script:
         "../scripts/step.py"
 
@@ -55,5 +57,7 @@ rule table1:
         CONDA_ENV
     log:
         "logs/evaluation/table1.log",
+    benchmark:
+        "results/benchmarks/evaluation/table1.tsv"
     script:
         "../scripts/step.py"

@@ -34,6 +34,8 @@ rule heldout_split:
         CONDA_ENV
     log:
         "logs/experiments/heldout_split_{dataset}.log",
+    benchmark:
+        "results/benchmarks/experiments/heldout_split_{dataset}.tsv"
     script:
         "../scripts/step.py"
 
@@ -164,6 +166,8 @@ rule missing_section_in_sample:
         CONDA_ENV
     log:
         "logs/experiments/missing_section_in_sample.log",
+    benchmark:
+        "results/benchmarks/experiments/missing_section_in_sample.tsv"
     script:
         "../scripts/step.py"
 

@@ -35,6 +35,8 @@ rule fig3:
         CONDA_ENV
     log:
         "logs/figures/fig3.log",
+    benchmark:
+        "results/benchmarks/figures/fig3.tsv"
     script:
         "../scripts/step.py"
 
@@ -56,6 +58,8 @@ rule fig4:
         CONDA_ENV
     log:
         "logs/figures/fig4.log",
+    benchmark:
+        "results/benchmarks/figures/fig4.tsv"
     script:
         "../scripts/step.py"
 
@@ -79,6 +83,8 @@ rule fig5:
         CONDA_ENV
     log:
         "logs/figures/fig5.log",
+    benchmark:
+        "results/benchmarks/figures/fig5.tsv"
     script:
         "../scripts/step.py"
 
@@ -103,6 +109,8 @@ rule fig6:
         CONDA_ENV
     log:
         "logs/figures/fig6.log",
+    benchmark:
+        "results/benchmarks/figures/fig6.tsv"
     script:
         "../scripts/step.py"
 
@@ -126,6 +134,8 @@ rule fig7:
         CONDA_ENV
     log:
         "logs/figures/fig7.log",
+    benchmark:
+        "results/benchmarks/figures/fig7.tsv"
     script:
         "../scripts/step.py"
 
@@ -148,6 +158,8 @@ rule fig8:
         CONDA_ENV
     log:
         "logs/figures/fig8.log",
+    benchmark:
+        "results/benchmarks/figures/fig8.tsv"
     script:
         "../scripts/step.py"
 
@@ -169,6 +181,8 @@ rule fig9:
         CONDA_ENV
     log:
         "logs/figures/fig9.log",
+    benchmark:
+        "results/benchmarks/figures/fig9.tsv"
     script:
         "../scripts/step.py"
 
@@ -190,6 +204,8 @@ rule fig10:
         CONDA_ENV
     log:
         "logs/figures/fig10.log",
+    benchmark:
+        "results/benchmarks/figures/fig10.tsv"
     script:
         "../scripts/step.py"
 
@@ -209,6 +225,8 @@ rule fig11:
         CONDA_ENV
     log:
         "logs/figures/fig11.log",
+    benchmark:
+        "results/benchmarks/figures/fig11.tsv"
     script:
         "../scripts/step.py"
 
@@ -238,6 +256,8 @@ rule anim_walk_reconstruction:
         CONDA_ENV
     log:
         "logs/figures/anim_walk_reconstruction.log",
+    benchmark:
+        "results/benchmarks/figures/anim_walk_reconstruction.tsv"
     script:
         "../scripts/step.py"
 
@@ -259,6 +279,8 @@ rule anim_slow_jog:
         CONDA_ENV
     log:
         "logs/figures/anim_slow_jog.log",
+    benchmark:
+        "results/benchmarks/figures/anim_slow_jog.tsv"
     script:
         "../scripts/step.py"
 
@@ -281,6 +303,8 @@ rule anim_punch_goal_shift:
         CONDA_ENV
     log:
         "logs/figures/anim_punch_goal_shift.log",
+    benchmark:
+        "results/benchmarks/figures/anim_punch_goal_shift.tsv"
     script:
         "../scripts/step.py"
 

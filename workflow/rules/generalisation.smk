@@ -214,6 +214,8 @@ rule generalisation_tables:
         CONDA_ENV
     log:
         "logs/generalisation/tables.log",
+    benchmark:
+        "results/benchmarks/generalisation/tables.tsv"
     script:
         "../scripts/step.py"
 
@@ -239,5 +241,7 @@ rule fig_generalisation:
         CONDA_ENV
     log:
         "logs/figures/generalisation.log",
+    benchmark:
+        "results/benchmarks/figures/generalisation.tsv"
     script:
         "../scripts/step.py"

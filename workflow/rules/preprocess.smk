@@ -52,5 +52,7 @@ rule derive_training_set:
         CONDA_ENV
     log:
         "logs/preprocess/{dataset}__{subset}.log",
+    benchmark:
+        "results/benchmarks/preprocess/{dataset}__{subset}.tsv"
     script:
         "../scripts/step.py"

@@ -30,6 +30,8 @@ rule evaluate_reading:
         CONDA_ENV
     log:
         "logs/protocols/{reading}_{dataset}.log",
+    benchmark:
+        "results/benchmarks/protocols/{reading}_{dataset}.tsv"
     script:
         "../scripts/step.py"
 
@@ -52,6 +54,8 @@ rule table1_protocols:
         CONDA_ENV
     log:
         "logs/protocols/table1_protocols.log",
+    benchmark:
+        "results/benchmarks/protocols/table1_protocols.tsv"
     script:
         "../scripts/step.py"
 
@@ -79,6 +83,8 @@ rule capacity:
         CONDA_ENV
     log:
         "logs/protocols/capacity.log",
+    benchmark:
+        "results/benchmarks/protocols/capacity.tsv"
     script:
         "../scripts/step.py"
 
@@ -97,5 +103,7 @@ rule fig_protocols:
         CONDA_ENV
     log:
         "logs/figures/protocols.log",
+    benchmark:
+        "results/benchmarks/figures/protocols.tsv"
     script:
         "../scripts/step.py"

@@ -22,6 +22,8 @@ rule provenance:
         CONDA_ENV
     log:
         "logs/report/provenance.log",
+    benchmark:
+        "results/benchmarks/report/provenance.tsv"
     script:
         "../scripts/step.py"
 
@@ -40,5 +42,7 @@ rule report_markdown:
         CONDA_ENV
     log:
         "logs/report/report_markdown.log",
+    benchmark:
+        "results/benchmarks/report/report_markdown.tsv"
     script:
         "../scripts/step.py"

@@ -125,6 +125,8 @@ rule anim_vaedmp_samples:
         CONDA_ENV
     log:
         "logs/vaedmp/anim_samples.log",
+    benchmark:
+        "results/benchmarks/vaedmp/anim_samples.tsv"
     script:
         "../scripts/step.py"
 
@@ -175,6 +177,8 @@ rule vaedmp_summary:
         CONDA_ENV
     log:
         "logs/vaedmp/summary.log",
+    benchmark:
+        "results/benchmarks/vaedmp/summary.tsv"
     script:
         "../scripts/step.py"
 

@@ -1,14 +1,28 @@
 # SLURM profile (snakemake-executor-plugin-slurm 2.8). On a cluster's login node:
 #
-#   snakemake --workflow-profile profiles/slurm \
-#       --default-resources slurm_partition=<partition> slurm_account=<account>
+#   snakemake --workflow-profile profiles/slurm
 #
 # Partition and account: not set here, so that the profile works unedited on any cluster.
 # Without them the plugin submits to the cluster's default partition (the one `sinfo`
 # marks with *) and guesses the account from your recent jobs (through `sacct`; where
 # that fails, e.g. without accounting, it submits without -A, which such clusters accept).
-# Give either on the command line as above; the profile sets no default-resources, so the
-# command line's do not displace any (Snakemake fills mem_mb/disk_mb defaults itself).
+# To name them, add `slurm_partition: <partition>` and `slurm_account: <account>` under
+# default-resources below. Not on the command line alone: a --default-resources there
+# replaces this whole list (runtime and mem_mb too), so it must repeat them:
+#   --default-resources slurm_partition=short slurm_account=mylab runtime=15 mem_mb=900
+#
+# Memory: every rule's peak (Snakemake's benchmark max_rss, the largest over its jobs) is
+# recorded in measured_memory.tsv beside this file (written by tools/slurm_memory.py): from
+# a complete default-config run (d3a6276, 2026-12-21); for the 28 rules whose benchmark:
+# directive came after it, from a ci-config run, and calibrate_segmentation (outside the
+# default DAG) from a run of it alone on the default config; the larger where two runs
+# measured a rule. Each rule gets at least 1.5x its peak (tests/test_slurm_profile.py checks it): the
+# largest peak, 541 MB (unseen_missing_section: MAP fits through every fold model), sets
+# the default, and no rule needs more. Not measured: config/full.yaml's longer movements
+# and training.device: cuda (the CUDA runtime's host memory): raise mem_mb for them.
+default-resources:
+  runtime: 15  # minutes; no job outside training took 2 min (measured_memory.tsv's max_s)
+  mem_mb: 900
 #
 # GPU training: set `training.device: cuda` in the config; the training rules then ask
 # for gpu=1 (the plugin maps it to --gpus).
@@ -65,15 +79,13 @@ group-components:
 set-resources:
   # One CPU: a training job runs its rule's threads (1), which is what aedmp.steps gives
   # torch; all seeds of a configuration are one batched job, so jobs run side by side.
+  # Memory: the default's (their measured peaks are below 300 MB, measured_memory.tsv).
   pretrain_autoencoder:
     runtime: 60
-    mem_mb: 8000
     cpus_per_task: 1
   train_aedmp:
     runtime: 60
-    mem_mb: 8000
     cpus_per_task: 1
   train_aedmp_with_ablation:
     runtime: 60
-    mem_mb: 8000
     cpus_per_task: 1
