@@ -114,39 +114,38 @@ def test_workflow_builds_walking_dataset_from_mirror(workdir, mirror):
     assert not (workdir / "resources/cmu/subjects/35/35_14.amc").exists()
 
 
+def job_resources(out: str) -> list[tuple[str, dict[str, str]]]:
+    """``(rule, {resource: value})`` of every job a dry run lists."""
+    jobs = re.findall(
+        r"^\s*(?:local)?(?:rule|checkpoint) (\w+):\n(?:(?!\s*(?:local)?(?:rule|checkpoint) ).*\n)*?"
+        r"\s*resources: (.*)$",
+        out,
+        re.M,
+    )
+    return [(rule, dict(item.split("=", 1) for item in line.split(", "))) for rule, line in jobs]
+
+
 def test_slurm_profile_dry_run_uses_the_slurm_executor_and_resources(workdir, mirror):
     # The profile's default-resources (runtime, mem_mb) reach the jobs; a partition named on
     # the command line replaces that list, so the README's command repeats them.
-    defaults = yaml.safe_load((workdir / "profiles/slurm/config.yaml").read_text())[
-        "default-resources"
-    ]
+    profile = yaml.safe_load((workdir / "profiles/slurm/config.yaml").read_text())
+    defaults, own = profile["default-resources"], profile["set-resources"]
     repeated = [f"{key}={value}" for key, value in defaults.items()]
-    proc = run_snakemake(
-        workdir,
-        "--workflow-profile",
-        "profiles/slurm",
-        "--default-resources",
-        "slurm_partition=short",
-        *repeated,
-        "-n",
-        mirror=mirror,
-    )
-    out = proc.stdout + proc.stderr
-    assert "Using workflow specific profile profiles/slurm" in out
-    # Before the availability checkpoint the DAG holds the downloads (local rules, which a
-    # dry run does not mark; tests/test_slurm.py checks where they run), with the command
-    # line's partition and the profile's runtime and memory among their resources.
-    resources = re.findall(r"^\s*resources: (.*)$", out, re.M)
-    assert resources and "download_trial" in out, out[-2000:]
-    for line in resources:
-        given = dict(item.split("=", 1) for item in line.split(", "))
-        assert given["slurm_partition"] == "short", line
-        assert int(given["mem_mb"]) == defaults["mem_mb"], line
-        assert int(given["runtime"]) == defaults["runtime"], line
-    # Without the command line's list, the profile's own applies.
-    out = run_snakemake(workdir, "--workflow-profile", "profiles/slurm", "-n", mirror=mirror)
-    resources = re.findall(r"^\s*resources: (.*)$", out.stdout + out.stderr, re.M)
-    assert resources and all(f"mem_mb={defaults['mem_mb']}," in line for line in resources)
+    for args in (("--default-resources", "slurm_partition=short", *repeated), ()):
+        proc = run_snakemake(
+            workdir, "--workflow-profile", "profiles/slurm", *args, "-n", mirror=mirror
+        )
+        out = proc.stdout + proc.stderr
+        assert "Using workflow specific profile profiles/slurm" in out
+        # Before the availability checkpoint the DAG holds the downloads (local rules, which
+        # a dry run does not mark; tests/test_slurm.py checks where they run).
+        jobs = job_resources(out)
+        assert "download_trial" in {rule for rule, _ in jobs}, out[-2000:]
+        for rule, given in jobs:
+            wanted = {**defaults, **own.get(rule, {})}
+            assert int(given["mem_mb"]) == wanted["mem_mb"], (rule, given)
+            assert int(given["runtime"]) == wanted["runtime"], (rule, given)
+            assert given.get("slurm_partition") == ("short" if args else None), (rule, given)
 
 
 def test_walking_model_protocol_evaluates_every_movement_with_the_walking_models(workdir, mirror):
