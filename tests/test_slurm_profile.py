@@ -57,6 +57,16 @@ def test_every_rule_is_measured_and_gets_its_peak_memory_with_the_margin(profile
     assert max(peaks) > 100 and sum(p > 0 for p in peaks) == len(peaks)
 
 
+def test_every_rule_gets_several_times_its_measured_wall_time(profile):
+    # SLURM kills a job at its time limit; the measured runs are one configuration on one
+    # (loaded, 2-core) machine, so each rule gets 3x its longest job at least.
+    table = slurm_memory.read_table(TABLE)
+    for rule, row in table.items():
+        own = (profile.get("set-resources") or {}).get(rule, {})
+        minutes = own.get("runtime", profile["default-resources"]["runtime"])
+        assert minutes * 60 >= 3 * float(row["max_s"]), (rule, minutes, row["max_s"])
+
+
 def test_every_benchmark_file_maps_back_to_its_rule():
     patterns = slurm_memory.benchmark_patterns()
     assert sorted(patterns) == slurm_memory.job_rules()  # every rule has a benchmark

@@ -9,7 +9,7 @@
 # To name them, add `slurm_partition: <partition>` and `slurm_account: <account>` under
 # default-resources below. Not on the command line alone: a --default-resources there
 # replaces this whole list (runtime and mem_mb too), so it must repeat them:
-#   --default-resources slurm_partition=short slurm_account=mylab runtime=15 mem_mb=900
+#   --default-resources slurm_partition=short slurm_account=mylab runtime=10 mem_mb=900
 #
 # Memory: every rule's peak (Snakemake's benchmark max_rss, the largest over its jobs) is
 # recorded in measured_memory.tsv beside this file (written by tools/slurm_memory.py): from
@@ -20,8 +20,12 @@
 # largest peak, 541 MB (unseen_missing_section: MAP fits through every fold model), sets
 # the default, and no rule needs more. Not measured: config/full.yaml's longer movements
 # and training.device: cuda (the CUDA runtime's host memory): raise mem_mb for them.
+# Time (minutes): no job took 2 min (measured_memory.tsv's max_s; training 98 s at most,
+# the rest 91 s). Kept short because a group job asks for its members' summed runtime:
+# with 15 min here and 60 for training, the ci config's largest training group asked
+# SLURM for 25 h 45 min, beyond many partitions' time limit.
 default-resources:
-  runtime: 15  # minutes; no job outside training took 2 min (measured_memory.tsv's max_s)
+  runtime: 10
   mem_mb: 900
 #
 # GPU training: set `training.device: cuda` in the config; the training rules then ask
@@ -81,11 +85,11 @@ set-resources:
   # torch; all seeds of a configuration are one batched job, so jobs run side by side.
   # Memory: the default's (their measured peaks are below 300 MB, measured_memory.tsv).
   pretrain_autoencoder:
-    runtime: 60
+    runtime: 20
     cpus_per_task: 1
   train_aedmp:
-    runtime: 60
+    runtime: 20
     cpus_per_task: 1
   train_aedmp_with_ablation:
-    runtime: 60
+    runtime: 20
     cpus_per_task: 1
