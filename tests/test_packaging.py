@@ -27,6 +27,7 @@ NOT_IMPORTED = {
     "pygments": "snakemake --report (make reproduce's HTML report)",
     "pytransform3d": "movement_primitives.dmp imports it without declaring it",
     "ruff": "make lint",
+    "snakefmt": "make lint (snakefmt --check on the rule files)",
     "cosmic-ray": "benchmarks/mutation.sh (mutation score of the science code)",
 }
 
@@ -173,3 +174,58 @@ def test_installed_versions_are_the_lock(lock):
     # A local version label (torch's "+cpu") is the build, not another release.
     installed = {dist: metadata.version(dist).split("+")[0] for dist in lock}
     assert installed == lock
+
+
+def test_citation_cff_names_this_version_and_the_paper():
+    """CITATION.cff: the package's version, and the paper's title and authors as printed."""
+    import yaml
+
+    import aedmp
+
+    citation = yaml.safe_load((REPO / "CITATION.cff").read_text(encoding="utf-8"))
+    assert citation["cff-version"] == "1.2.0"
+    assert {"message", "title", "authors", "type"} <= set(citation)
+    assert str(citation["version"]) == aedmp.__version__ == metadata.version("aedmp")
+    paper = citation["preferred-citation"]
+    assert paper["year"] == 2015 and "Humanoid" in paper["collection-title"]
+    paper_file = REPO.parent / "shared/paper/ae-dmp-paper.md"  # beside the clone, as the data
+    if not paper_file.is_file():
+        pytest.skip(f"{paper_file} not found: title and authors not compared with the paper")
+    # The paper file's first non-empty lines: its title, then its authors.
+    title, authors = [line.strip() for line in paper_file.read_text().splitlines() if line.strip()][
+        :2
+    ]
+    assert paper["title"] == title
+    assert [f"{a['given-names']} {a['family-names']}" for a in paper["authors"]] == authors.split(
+        ", "
+    )
+
+
+def test_wheel_ships_py_typed_the_license_and_the_version(tmp_path):
+    """The built wheel: ``aedmp/py.typed`` (PEP 561), LICENSE, MIT and aedmp.__version__."""
+    import shutil
+    import subprocess
+    import zipfile
+
+    import aedmp
+
+    source = tmp_path / "source"  # a copy: an in-tree build would write build/ into the clone
+    shutil.copytree(
+        REPO / "src", source / "src", ignore=shutil.ignore_patterns("__pycache__", "*.egg-info")
+    )
+    for name in ("pyproject.toml", "LICENSE", "README.md"):
+        shutil.copy(REPO / name, source / name)
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q"]
+        + ["--wheel-dir", str(tmp_path / "dist"), str(source)],
+        check=True,
+        timeout=300,
+    )
+    (wheel,) = (tmp_path / "dist").glob("aedmp-*.whl")
+    with zipfile.ZipFile(wheel) as archive:
+        names = set(archive.namelist())
+        info = f"aedmp-{aedmp.__version__}.dist-info"
+        meta = archive.read(f"{info}/METADATA").decode()
+    assert "aedmp/py.typed" in names and "aedmp/__main__.py" in names
+    assert f"{info}/licenses/LICENSE" in names
+    assert f"\nVersion: {aedmp.__version__}\n" in meta and "\nLicense-Expression: MIT\n" in meta

@@ -4,6 +4,7 @@ data stages on the real CMU files (mirror)."""
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -113,23 +114,38 @@ def test_workflow_builds_walking_dataset_from_mirror(workdir, mirror):
     assert not (workdir / "resources/cmu/subjects/35/35_14.amc").exists()
 
 
-def test_slurm_profile_dry_run_uses_the_slurm_executor_and_resources(workdir, mirror):
-    # The partition comes from the command line, without editing the profile.
-    proc = run_snakemake(
-        workdir,
-        "--workflow-profile",
-        "profiles/slurm",
-        "--default-resources",
-        "slurm_partition=short",
-        "-n",
-        mirror=mirror,
+def job_resources(out: str) -> list[tuple[str, dict[str, str]]]:
+    """``(rule, {resource: value})`` of every job a dry run lists."""
+    jobs = re.findall(
+        r"^\s*(?:local)?(?:rule|checkpoint) (\w+):\n(?:(?!\s*(?:local)?(?:rule|checkpoint) ).*\n)*?"
+        r"\s*resources: (.*)$",
+        out,
+        re.M,
     )
-    out = proc.stdout + proc.stderr
-    assert "Using workflow specific profile profiles/slurm" in out
-    # Before the availability checkpoint the DAG holds the downloads (local rules, which a
-    # dry run does not mark; tests/test_slurm.py checks where they run), with the command
-    # line's partition among their resources.
-    assert "slurm_partition=short" in out and "download_trial" in out
+    return [(rule, dict(item.split("=", 1) for item in line.split(", "))) for rule, line in jobs]
+
+
+def test_slurm_profile_dry_run_uses_the_slurm_executor_and_resources(workdir, mirror):
+    # The profile's default-resources (runtime, mem_mb) reach the jobs; a partition named on
+    # the command line replaces that list, so the README's command repeats them.
+    profile = yaml.safe_load((workdir / "profiles/slurm/config.yaml").read_text())
+    defaults, own = profile["default-resources"], profile["set-resources"]
+    repeated = [f"{key}={value}" for key, value in defaults.items()]
+    for args in (("--default-resources", "slurm_partition=short", *repeated), ()):
+        proc = run_snakemake(
+            workdir, "--workflow-profile", "profiles/slurm", *args, "-n", mirror=mirror
+        )
+        out = proc.stdout + proc.stderr
+        assert "Using workflow specific profile profiles/slurm" in out
+        # Before the availability checkpoint the DAG holds the downloads (local rules, which
+        # a dry run does not mark; tests/test_slurm.py checks where they run).
+        jobs = job_resources(out)
+        assert "download_trial" in {rule for rule, _ in jobs}, out[-2000:]
+        for rule, given in jobs:
+            wanted = {**defaults, **own.get(rule, {})}
+            assert int(given["mem_mb"]) == wanted["mem_mb"], (rule, given)
+            assert int(given["runtime"]) == wanted["runtime"], (rule, given)
+            assert given.get("slurm_partition") == ("short" if args else None), (rule, given)
 
 
 def test_walking_model_protocol_evaluates_every_movement_with_the_walking_models(workdir, mirror):

@@ -216,6 +216,8 @@ rule generalisation_tables:
         CONDA_ENV
     log:
         "logs/generalisation/tables.log",
+    benchmark:
+        "results/benchmarks/generalisation/tables.tsv"
     script:
         "../scripts/step.py"
 
@@ -241,5 +243,7 @@ rule fig_generalisation:
         CONDA_ENV
     log:
         "logs/figures/generalisation.log",
+    benchmark:
+        "results/benchmarks/figures/generalisation.tsv"
     script:
         "../scripts/step.py"
