@@ -11,12 +11,16 @@ from snakemake.utils import min_version, validate
 
 min_version("9.0")
 
+
 configfile: "config/config.yaml"
+
 
 report: "workflow/report/workflow.rst"
 
+
 # Validate (and fill defaults) before any job is scheduled: a wrong key or type stops here.
 validate(config, "workflow/schemas/config.schema.yaml", set_default=True)
+
 
 include: "workflow/rules/common.smk"
 include: "workflow/rules/download.smk"

@@ -7,14 +7,17 @@ CALIBRATION_MOVEMENTS = [m for m in ["walking", "balance", "kicking", "punching"
 
 rule calibrate_segmentation:
     input:
-        status=[f"{RESOURCES}/status/{DATASETS[m]['eval_trial']}.json" for m in CALIBRATION_MOVEMENTS],
+        status=[
+            f"{RESOURCES}/status/{DATASETS[m]['eval_trial']}.json" for m in CALIBRATION_MOVEMENTS
+        ],
         code=step_code("calibrate_segmentation"),
     output:
         json="results/calibration/segmentation.json",
         md="results/calibration/segmentation.md",
     params:
         movements=CALIBRATION_MOVEMENTS,
-        candidates=[{"segmentation": "resample"}] + [{"segmentation": "window", "window_frames": n} for n in (70, 105, 140, 210, 280)],
+        candidates=[{"segmentation": "resample"}]
+        + [{"segmentation": "window", "window_frames": n} for n in (70, 105, 140, 210, 280)],
         configured={k: config["preprocess"][k] for k in ("segmentation", "window_frames")},
         frames=config["preprocess"]["frames"],
         variance_threshold=config["preprocess"]["variance_threshold"],

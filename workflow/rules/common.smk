@@ -11,7 +11,13 @@ from aedmp.config_support import (
     set_job_malloc_defaults,
     step_sources,
 )
-from aedmp.settings import AutoencoderSettings, DMPSettings, FinetuneSettings, PretrainSettings, VAEDMPSettings
+from aedmp.settings import (
+    AutoencoderSettings,
+    DMPSettings,
+    FinetuneSettings,
+    PretrainSettings,
+    VAEDMPSettings,
+)
 
 # What the schema cannot say (exact ids and names, finite numbers, cross-references),
 # checked before any job is planned; the error names every offending key.
@@ -88,13 +94,25 @@ def all_targets(wildcards):
     so the new ones are lost and the run stops with a KeyError in DAG.update_ready.
     """
     checkpoints.data_availability.get()
-    return [*rules.table1.output, *rules.report_markdown.output, *FIGURE_TARGETS, *rules.imputation.output, *rules.table2_readings.output,
-            *rules.missing_section.output, *rules.generation.output, *rules.goal_change.output,
-            *rules.table1_protocols.output, *rules.capacity.output, *rules.fig_protocols.output,
-            *rules.generalisation_tables.output, *rules.fig_generalisation.output,
-            *rules.joint_objective.output,
-            *rules.find_glitches.output, *(rules.glitch_repair_table.output if GLITCH_STUDY["movements"] else []),
-            *VAEDMP_TARGETS]
+    return [
+        *rules.table1.output,
+        *rules.report_markdown.output,
+        *FIGURE_TARGETS,
+        *rules.imputation.output,
+        *rules.table2_readings.output,
+        *rules.missing_section.output,
+        *rules.generation.output,
+        *rules.goal_change.output,
+        *rules.table1_protocols.output,
+        *rules.capacity.output,
+        *rules.fig_protocols.output,
+        *rules.generalisation_tables.output,
+        *rules.fig_generalisation.output,
+        *rules.joint_objective.output,
+        *rules.find_glitches.output,
+        *(rules.glitch_repair_table.output if GLITCH_STUDY["movements"] else []),
+        *VAEDMP_TARGETS,
+    ]
 
 
 # from workflow/rules/preprocess.smk
@@ -110,7 +128,9 @@ def reading_trainset(reading, dataset):
     alone (one_sequence; a dataset whose only available trial is that one is its own)."""
     if reading == "walking_model":
         return config["protocol_study"]["walking_model"]["reference"]
-    if reading == "one_sequence" and dataset_trials_used(dataset) != [DATASETS[dataset]["eval_trial"]]:
+    if reading == "one_sequence" and dataset_trials_used(dataset) != [
+        DATASETS[dataset]["eval_trial"]
+    ]:
         return f"{dataset}__one_sequence"
     return dataset
 
@@ -138,8 +158,11 @@ def reference_input(wildcards):
 
 def model_inputs(wildcards):
     t = trained_on(wildcards.dataset)
-    files = {"data": evaluated_data(wildcards), "autoencoders": [f"results/models/{t}/ae_seed{s}.pt" for s in SEEDS],
-             **reference_input(wildcards)}
+    files = {
+        "data": evaluated_data(wildcards),
+        "autoencoders": [f"results/models/{t}/ae_seed{s}.pt" for s in SEEDS],
+        **reference_input(wildcards),
+    }
     if wildcards.model != "noninteg":
         files["models"] = [f"results/models/{t}/{wildcards.model}_seed{s}.pt" for s in SEEDS]
     return files
@@ -150,7 +173,12 @@ def table1_inputs(wildcards):
     available = available_datasets()
     return {
         "availability": "results/data/availability.json",
-        "metrics": [f"results/metrics/{m}/{d}.json" for d in config["table1_movements"] if d in available for m in TABLE1_MODELS],
+        "metrics": [
+            f"results/metrics/{m}/{d}.json"
+            for d in config["table1_movements"]
+            if d in available
+            for m in TABLE1_MODELS
+        ],
     }
 
 
@@ -162,7 +190,9 @@ def eval_status(dataset):
 # from workflow/rules/figures.smk
 def figure_outputs(name):
     return {
-        "png": report(f"results/figures/{name}.png", caption=f"../report/{name}.rst", category="Figures"),
+        "png": report(
+            f"results/figures/{name}.png", caption=f"../report/{name}.rst", category="Figures"
+        ),
         "pdf": f"results/figures/{name}.pdf",
     }
 
@@ -175,7 +205,9 @@ def fig6_movements():
 
 # from workflow/rules/figures.smk
 def gif_output(name):
-    return report(f"results/figures/{name}.gif", caption=f"../report/{name}.rst", category="Animations")
+    return report(
+        f"results/figures/{name}.gif", caption=f"../report/{name}.rst", category="Animations"
+    )
 
 
 # from workflow/rules/experiments.smk
@@ -199,7 +231,11 @@ def report_inputs(wildcards):
         "vaedmp": "results/metrics/vaedmp.json",
         "joint_objective": "results/metrics/joint_objective.json",
         "glitches": "results/metrics/glitches.json",
-        **({"glitch_repair": "results/metrics/glitch_repair.json"} if GLITCH_STUDY["movements"] else {}),
+        **(
+            {"glitch_repair": "results/metrics/glitch_repair.json"}
+            if GLITCH_STUDY["movements"]
+            else {}
+        ),
         **EXPERIMENT_METRICS,
     }
 
@@ -208,7 +244,11 @@ def report_inputs(wildcards):
 # (`__one_sequence`: its evaluation trial alone; `__first{n}`: its first n trials;
 # `__loo{trial}`: every trial but one, a generalisation fold) and another latent size
 # (`__latent{k}`).
-TRAINSET_PATTERN = "(?:" + "|".join(sorted(DATASETS)) + r")(?:__repaired)?(?:__one_sequence|__first\d+|__loo\d+_\d+)?(?:__latent\d+)?"
+TRAINSET_PATTERN = (
+    "(?:"
+    + "|".join(sorted(DATASETS))
+    + r")(?:__repaired)?(?:__one_sequence|__first\d+|__loo\d+_\d+)?(?:__latent\d+)?"
+)
 
 
 def trainset_data(trainset):
@@ -222,7 +262,10 @@ def trainset_autoencoder(trainset):
     match = re.search(r"__latent([0-9]+)$", trainset)
     if not match:
         return AUTOENCODER_SETTINGS
-    return {**AUTOENCODER_SETTINGS, "hidden": [*AUTOENCODER_SETTINGS["hidden"][:-1], int(match.group(1))]}
+    return {
+        **AUTOENCODER_SETTINGS,
+        "hidden": [*AUTOENCODER_SETTINGS["hidden"][:-1], int(match.group(1))],
+    }
 
 
 # from workflow/rules/protocols.smk
@@ -307,7 +350,10 @@ def generalisation_movements():
 
 def fold_datasets(wildcards):
     """The fold training sets of a movement: one per trial the data source provided."""
-    return [f"results/data/{wildcards.dataset}__loo{t}.npz" for t in dataset_trials_used(wildcards.dataset)]
+    return [
+        f"results/data/{wildcards.dataset}__loo{t}.npz"
+        for t in dataset_trials_used(wildcards.dataset)
+    ]
 
 
 def fold_model_inputs(wildcards):
@@ -318,8 +364,16 @@ def fold_model_inputs(wildcards):
         }
     trials = dataset_trials_used(wildcards.dataset)
     return {
-        "ae_models": [f"results/models/{wildcards.dataset}__loo{t}/ae_seed{s}.pt" for t in trials for s in FOLD_SEEDS],
-        "aedmp_models": [f"results/models/{wildcards.dataset}__loo{t}/aedmp_seed{s}.pt" for t in trials for s in FOLD_SEEDS],
+        "ae_models": [
+            f"results/models/{wildcards.dataset}__loo{t}/ae_seed{s}.pt"
+            for t in trials
+            for s in FOLD_SEEDS
+        ],
+        "aedmp_models": [
+            f"results/models/{wildcards.dataset}__loo{t}/aedmp_seed{s}.pt"
+            for t in trials
+            for s in FOLD_SEEDS
+        ],
     }
 
 
@@ -330,7 +384,11 @@ def fold_vaedmp_inputs(wildcards):
         return {"vaedmp_bundle": f"{GEN_DIR}/models/{wildcards.dataset}/vaedmp_folds.pt"}
     trials = dataset_trials_used(wildcards.dataset)
     return {
-        "vaedmp_models": [f"results/models/{wildcards.dataset}__loo{t}/vaedmp_seed{s}.pt" for t in trials for s in FOLD_SEEDS],
+        "vaedmp_models": [
+            f"results/models/{wildcards.dataset}__loo{t}/vaedmp_seed{s}.pt"
+            for t in trials
+            for s in FOLD_SEEDS
+        ],
     }
 
 

@@ -41,7 +41,9 @@ localrules:
 checkpoint data_availability:
     """Which trials each dataset got; decides which datasets later stages build."""
     input:
-        status=sorted({f"{RESOURCES}/status/{t}.json" for d in DATASETS.values() for t in d["trials"]}),
+        status=sorted(
+            {f"{RESOURCES}/status/{t}.json" for d in DATASETS.values() for t in d["trials"]}
+        ),
         code=step_code("data_availability"),
     output:
         "results/data/availability.json",

@@ -52,7 +52,9 @@ use rule pretrain_autoencoder as heldout_autoencoder with:
         code=step_code("heldout_autoencoder"),
     output:
         models=expand("results/experiments/heldout/{{dataset}}/ae_seed{seed}.pt", seed=SEEDS),
-        histories=expand("results/experiments/heldout/{{dataset}}/ae_seed{seed}.history.json", seed=SEEDS),
+        histories=expand(
+            "results/experiments/heldout/{{dataset}}/ae_seed{seed}.history.json", seed=SEEDS
+        ),
     params:
         seeds=SEEDS,
         autoencoder=AUTOENCODER_SETTINGS,
@@ -73,8 +75,13 @@ use rule train_aedmp as heldout_aedmp with:
         autoencoders=expand("results/experiments/heldout/{{dataset}}/ae_seed{seed}.pt", seed=SEEDS),
         code=step_code("heldout_aedmp"),
     output:
-        models=expand("results/experiments/heldout/{{dataset}}/{{variant}}_seed{seed}.pt", seed=SEEDS),
-        histories=expand("results/experiments/heldout/{{dataset}}/{{variant}}_seed{seed}.history.json", seed=SEEDS),
+        models=expand(
+            "results/experiments/heldout/{{dataset}}/{{variant}}_seed{seed}.pt", seed=SEEDS
+        ),
+        histories=expand(
+            "results/experiments/heldout/{{dataset}}/{{variant}}_seed{seed}.history.json",
+            seed=SEEDS,
+        ),
     wildcard_constraints:
         dataset="|".join(sorted(DATASETS)),
         variant="aedmp",
@@ -132,7 +139,9 @@ rule table2_readings:
     input:
         unpack(table2_fold_autoencoders),
         data=f"results/data/{IMPUTATION['dataset']}.npz",
-        autoencoders=expand(f"results/models/{IMPUTATION['dataset']}/ae_seed{{seed}}.pt", seed=SEEDS),
+        autoencoders=expand(
+            f"results/models/{IMPUTATION['dataset']}/ae_seed{{seed}}.pt", seed=SEEDS
+        ),
         folds=lambda w: fold_datasets(SimpleNamespace(dataset=IMPUTATION["dataset"])),
         code=step_code("table2_readings"),
     output:
@@ -225,7 +234,10 @@ rule generation:
     output:
         metrics="results/metrics/generation.json",
         arrays="results/experiments/generation.npz",
-        amc=[f"results/generated/slow_jog_step{k}.amc" for k in range(EXPERIMENTS["generation_steps"])],
+        amc=[
+            f"results/generated/slow_jog_step{k}.amc"
+            for k in range(EXPERIMENTS["generation_steps"])
+        ],
     params:
         seeds=SEEDS,
         dataset=GENERATION_DATASET,

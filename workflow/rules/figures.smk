@@ -8,10 +8,10 @@
 
 # Figure settings (each reaches its rules through params, so changing one redraws
 # exactly the figures that use it).
-FIG_SEED = SEEDS[0]          # learned models: the first training seed
-FIG_DPI = 200                # PNG resolution
-FIG_VIEW = "side"            # stick-figure projection (aedmp.figures.stick.VIEWS)
-FIG3_GRID = 5                # Fig 3: n x n grid of decoded latent points
+FIG_SEED = SEEDS[0]  # learned models: the first training seed
+FIG_DPI = 200  # PNG resolution
+FIG_VIEW = "side"  # stick-figure projection (aedmp.figures.stick.VIEWS)
+FIG3_GRID = 5  # Fig 3: n x n grid of decoded latent points
 FRAMES = int(config["preprocess"]["frames"])
 
 
@@ -96,7 +96,9 @@ rule fig6:
     group:
         "figures"
     input:
-        metrics=lambda w: [f"results/metrics/{m}/{d}.json" for m in FIG6_MODELS for d in fig6_movements()],
+        metrics=lambda w: [
+            f"results/metrics/{m}/{d}.json" for m in FIG6_MODELS for d in fig6_movements()
+        ],
         sidecars=lambda w: [f"results/data/{d}.json" for d in fig6_movements()],
         code=step_code("fig6"),
     output:
@@ -150,7 +152,7 @@ rule fig8:
     output:
         **figure_outputs("fig8"),
     params:
-        frame_step=6,          # paper: "plotted every 6 steps"
+        frame_step=6,  # paper: "plotted every 6 steps"
         include_alpha0=False,  # alpha = 0 is the model's own walking reconstruction
         view=FIG_VIEW,
         dpi=FIG_DPI,
@@ -175,7 +177,7 @@ rule fig9:
         **figure_outputs("fig9"),
     params:
         cases=["right_leg", "left_arm"],
-        view="oblique",        # turned 30 deg so that the far-side (left) arm is not hidden
+        view="oblique",  # turned 30 deg so that the far-side (left) arm is not hidden
         dpi=FIG_DPI,
     conda:
         CONDA_ENV
@@ -198,7 +200,7 @@ rule fig10:
     params:
         channels=["rfemur.rx", "rtibia.rx"],
         labels=["right hip pitch", "right knee pitch"],
-        sequence=0,            # the first test sequence
+        sequence=0,  # the first test sequence
         dpi=FIG_DPI,
     conda:
         CONDA_ENV
@@ -219,7 +221,7 @@ rule fig11:
     output:
         **figure_outputs("fig11"),
     params:
-        goals_shown="cross",   # one unit shifted at a time (+ the original goal); "all" draws the whole grid
+        goals_shown="cross",  # one unit shifted at a time (+ the original goal); "all" draws the whole grid
         dpi=FIG_DPI,
     conda:
         CONDA_ENV
@@ -298,7 +300,7 @@ rule anim_punch_goal_shift:
     params:
         fps=ANIM_FPS,
         dpi=ANIM_DPI,
-        view="oblique",        # the punch goes forward; turned so that both arms show
+        view="oblique",  # the punch goes forward; turned so that both arms show
     conda:
         CONDA_ENV
     log:
@@ -310,7 +312,9 @@ rule anim_punch_goal_shift:
 
 
 # Everything this stage draws (for rule all).
-FIGURE_TARGETS = [f"results/figures/fig{n}.{ext}" for n in range(3, 12) for ext in ("png", "pdf")] + [
+FIGURE_TARGETS = [
+    f"results/figures/fig{n}.{ext}" for n in range(3, 12) for ext in ("png", "pdf")
+] + [
     "results/figures/anim_walk_reconstruction.gif",
     "results/figures/anim_slow_jog.gif",
     "results/figures/anim_punch_goal_shift.gif",

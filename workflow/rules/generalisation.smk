@@ -22,7 +22,10 @@ GEN_DIR = "results/generalisation"
 # then the fits through their decoders); started first, they run beside the many short
 # jobs instead of after them, with one core idle (measured: 200 s at the end of the run).
 FOLD_PRIORITY = 10
-FIT_SETTINGS = {k: GENERALISATION[k] for k in ("refine_steps", "refine_lr", "map_steps", "map_lr", "map_strengths", "map_shrinkages")}
+FIT_SETTINGS = {
+    k: GENERALISATION[k]
+    for k in ("refine_steps", "refine_lr", "map_steps", "map_lr", "map_strengths", "map_shrinkages")
+}
 
 
 rule train_folds_autoencoder:
@@ -202,16 +205,26 @@ rule generalisation_tables:
         goal=lambda w: [f"{GEN_DIR}/goal_{d}.json" for d in generalisation_movements()],
         code=step_code("generalisation_tables"),
     output:
-        heldout=report("results/tables/heldout.csv", caption="../report/heldout_table.rst", category="Generalisation"),
+        heldout=report(
+            "results/tables/heldout.csv",
+            caption="../report/heldout_table.rst",
+            category="Generalisation",
+        ),
         missing="results/tables/missing_section_unseen.csv",
-        goal=report("results/tables/goal_generalisation.csv", caption="../report/goal_generalisation_table.rst", category="Generalisation"),
+        goal=report(
+            "results/tables/goal_generalisation.csv",
+            caption="../report/goal_generalisation_table.rst",
+            category="Generalisation",
+        ),
         summary="results/metrics/generalisation.json",
         verdicts="results/tables/heldout_verdicts.csv",
     params:
         seeds=FOLD_SEEDS,
         fold_training=GENERALISATION["fold_training"],
         movements=GENERALISATION["movements"],
-        verdict={k: GENERALISATION[k] for k in ("verdict_alpha", "bootstrap_samples", "bootstrap_seed")},
+        verdict={
+            k: GENERALISATION[k] for k in ("verdict_alpha", "bootstrap_samples", "bootstrap_seed")
+        },
     conda:
         CONDA_ENV
     log:
@@ -231,11 +244,23 @@ rule fig_generalisation:
         status=lambda w: [eval_status(d) for d in generalisation_movements()],
         code=step_code("fig_generalisation"),
     output:
-        goal_png=report("results/figures/goal_generalisation.png", caption="../report/goal_generalisation.rst", category="Generalisation"),
+        goal_png=report(
+            "results/figures/goal_generalisation.png",
+            caption="../report/goal_generalisation.rst",
+            category="Generalisation",
+        ),
         goal_pdf="results/figures/goal_generalisation.pdf",
-        sticks_png=report("results/figures/goal_sticks.png", caption="../report/goal_sticks.rst", category="Generalisation"),
+        sticks_png=report(
+            "results/figures/goal_sticks.png",
+            caption="../report/goal_sticks.rst",
+            category="Generalisation",
+        ),
         sticks_pdf="results/figures/goal_sticks.pdf",
-        heldout_png=report("results/figures/heldout.png", caption="../report/heldout.rst", category="Generalisation"),
+        heldout_png=report(
+            "results/figures/heldout.png",
+            caption="../report/heldout.rst",
+            category="Generalisation",
+        ),
         heldout_pdf="results/figures/heldout.pdf",
     params:
         dpi=200,

@@ -100,9 +100,16 @@ rule glitch_repair_table:
     group:
         "evaluation"
     input:
-        raw=lambda w: [f"results/protocols/{config['table1_protocol']}/{d}.json" for d in glitch_study_movements()],
-        repaired=lambda w: [f"results/glitch_repair/repaired/{d}.json" for d in glitch_study_movements()],
-        repaired_meta=lambda w: [f"results/data/{d}__repaired.json" for d in glitch_study_movements()],
+        raw=lambda w: [
+            f"results/protocols/{config['table1_protocol']}/{d}.json"
+            for d in glitch_study_movements()
+        ],
+        repaired=lambda w: [
+            f"results/glitch_repair/repaired/{d}.json" for d in glitch_study_movements()
+        ],
+        repaired_meta=lambda w: [
+            f"results/data/{d}__repaired.json" for d in glitch_study_movements()
+        ],
         code=step_code("glitch_repair_table"),
     output:
         csv="results/tables/glitch_repair.csv",

@@ -31,7 +31,11 @@ def fold_inputs_of(dataset):
 def joint_training_inputs(wildcards):
     inputs = {
         "train_sets": [trainset_data(trained_on(d)) for d in joint_movements()],
-        "autoencoders": [f"results/models/{trained_on(d)}/ae_seed{s}.pt" for d in joint_movements() for s in SEEDS],
+        "autoencoders": [
+            f"results/models/{trained_on(d)}/ae_seed{s}.pt"
+            for d in joint_movements()
+            for s in SEEDS
+        ],
     }
     for d in generalisation_movements():
         inputs.update(fold_inputs_of(d))
@@ -43,7 +47,9 @@ def joint_objective_inputs(wildcards):
         **joint_training_inputs(wildcards),
         "models": f"{JOINT_DIR}/models.pt",
         "data": [f"results/data/{d}.npz" for d in joint_movements()],
-        "protocol_results": [f"results/protocols/{config['table1_protocol']}/{d}.json" for d in joint_movements()],
+        "protocol_results": [
+            f"results/protocols/{config['table1_protocol']}/{d}.json" for d in joint_movements()
+        ],
         "heldout": [f"{GEN_DIR}/heldout_{d}.json" for d in generalisation_movements()],
         "full": [f"results/data/{d}.npz" for d in generalisation_movements()],
     }
@@ -88,7 +94,11 @@ rule joint_objective:
         unpack(joint_objective_inputs),
         code=step_code("joint_objective"),
     output:
-        csv=report("results/tables/joint_objective.csv", caption="../report/joint_objective.rst", category="Studies"),
+        csv=report(
+            "results/tables/joint_objective.csv",
+            caption="../report/joint_objective.rst",
+            category="Studies",
+        ),
         summary="results/metrics/joint_objective.json",
     params:
         movements=lambda w: joint_movements(),

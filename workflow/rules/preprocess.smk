@@ -67,7 +67,10 @@ rule find_glitches:
     group:
         "preprocess"
     input:
-        status=[f"{RESOURCES}/status/{t}.json" for t in sorted({t for d in DATASETS.values() for t in d["trials"]})],
+        status=[
+            f"{RESOURCES}/status/{t}.json"
+            for t in sorted({t for d in DATASETS.values() for t in d["trials"]})
+        ],
         code=step_code("find_glitches"),
     output:
         csv="results/data/glitches.csv",

@@ -67,13 +67,21 @@ rule capacity:
         "evaluation"
     input:
         data=[trainset_data(capacity_trainset(latent, n)) for latent, n in capacity_points()],
-        autoencoders=[f"results/models/{capacity_trainset(latent, n)}/ae_seed{s}.pt" for latent, n in capacity_points() for s in SEEDS],
-        aedmp=[f"results/models/{capacity_trainset(latent, n)}/aedmp_seed{s}.pt" for latent, n in capacity_points() for s in SEEDS],
+        autoencoders=[
+            f"results/models/{capacity_trainset(latent, n)}/ae_seed{s}.pt"
+            for latent, n in capacity_points()
+            for s in SEEDS
+        ],
+        aedmp=[
+            f"results/models/{capacity_trainset(latent, n)}/aedmp_seed{s}.pt"
+            for latent, n in capacity_points()
+            for s in SEEDS
+        ],
         code=step_code("capacity"),
     output:
+        **figure_outputs("capacity"),
         csv="results/tables/capacity.csv",
         json="results/metrics/capacity.json",
-        **figure_outputs("capacity"),
     params:
         points=[[latent, str(n)] for latent, n in capacity_points()],
         dataset=CAPACITY["dataset"],

@@ -10,11 +10,18 @@
 # subset of one (`{dataset}__one_sequence`, `{dataset}__first{n}`, see preprocess.smk),
 # optionally with another latent size (`...__latent{k}`: the autoencoder's last layer).
 
-VARIANT_LAMBDA = {"aedmp": TRAINING["lambda_forcing"], "aedmp_nolambda": 0.0, "sparse": TRAINING["lambda_forcing"]}
+VARIANT_LAMBDA = {
+    "aedmp": TRAINING["lambda_forcing"],
+    "aedmp_nolambda": 0.0,
+    "sparse": TRAINING["lambda_forcing"],
+}
 VARIANT_ETA = {"aedmp": 0.0, "aedmp_nolambda": 0.0, "sparse": TRAINING["eta_sparse"]}
 ABLATION_PAIR = ["aedmp", "aedmp_nolambda"]
 # The training sets of Table I's readings: a dataset or its evaluation trial alone.
-READING_TRAINSET_PATTERN = "(?:" + "|".join(sorted(DATASETS)) + r")(?:__repaired)?(?:__one_sequence)?"
+READING_TRAINSET_PATTERN = (
+    "(?:" + "|".join(sorted(DATASETS)) + r")(?:__repaired)?(?:__one_sequence)?"
+)
+
 
 # A reading's training set gets both variants from one job; any other from train_aedmp.
 ruleorder: train_aedmp_with_ablation > train_aedmp
@@ -56,7 +63,9 @@ rule train_aedmp:
         code=step_code("train_aedmp"),
     output:
         models=expand("results/models/{{trainset}}/{{variant}}_seed{seed}.pt", seed=SEEDS),
-        histories=expand("results/models/{{trainset}}/{{variant}}_seed{seed}.history.json", seed=SEEDS),
+        histories=expand(
+            "results/models/{{trainset}}/{{variant}}_seed{seed}.history.json", seed=SEEDS
+        ),
     params:
         seeds=SEEDS,
         lambda_forcing=lambda w: VARIANT_LAMBDA[w.variant],
@@ -88,8 +97,16 @@ rule train_aedmp_with_ablation:
         autoencoders=expand("results/models/{{trainset}}/ae_seed{seed}.pt", seed=SEEDS),
         code=step_code("train_aedmp_with_ablation"),
     output:
-        models=expand("results/models/{{trainset}}/{variant}_seed{seed}.pt", variant=ABLATION_PAIR, seed=SEEDS),
-        histories=expand("results/models/{{trainset}}/{variant}_seed{seed}.history.json", variant=ABLATION_PAIR, seed=SEEDS),
+        models=expand(
+            "results/models/{{trainset}}/{variant}_seed{seed}.pt",
+            variant=ABLATION_PAIR,
+            seed=SEEDS,
+        ),
+        histories=expand(
+            "results/models/{{trainset}}/{variant}_seed{seed}.history.json",
+            variant=ABLATION_PAIR,
+            seed=SEEDS,
+        ),
     params:
         seeds=SEEDS,
         penalties={v: [VARIANT_LAMBDA[v], VARIANT_ETA[v]] for v in ABLATION_PAIR},

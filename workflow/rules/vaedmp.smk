@@ -21,7 +21,9 @@
 # VAEDMP_SETTINGS: common.smk (train_folds_vaedmp in generalisation.smk reads it too).
 VAEDMP_PRIOR_DATASET = "walking"  # the movement prior is fitted to the walking demonstrations
 VAEDMP_HELDOUT = f"results/experiments/heldout/{config['imputation']['dataset']}"
-VAEDMP_SAMPLE_AMC = [f"results/generated/vaedmp_sample_{k}.amc" for k in range(VAEDMP_SETTINGS["n_samples"])]
+VAEDMP_SAMPLE_AMC = [
+    f"results/generated/vaedmp_sample_{k}.amc" for k in range(VAEDMP_SETTINGS["n_samples"])
+]
 
 
 rule train_vaedmp:
@@ -61,7 +63,9 @@ use rule train_vaedmp as heldout_vaedmp with:
         code=step_code("heldout_vaedmp"),
     output:
         models=expand("results/experiments/heldout/{{dataset}}/vaedmp_seed{seed}.pt", seed=SEEDS),
-        histories=expand("results/experiments/heldout/{{dataset}}/vaedmp_seed{seed}.history.json", seed=SEEDS),
+        histories=expand(
+            "results/experiments/heldout/{{dataset}}/vaedmp_seed{seed}.history.json", seed=SEEDS
+        ),
     params:
         seeds=SEEDS,
         autoencoder=AUTOENCODER_SETTINGS,
@@ -183,4 +187,8 @@ rule vaedmp_summary:
         "../scripts/step.py"
 
 
-VAEDMP_TARGETS = ["results/metrics/vaedmp.json", "results/figures/anim_vaedmp_samples.gif", *VAEDMP_SAMPLE_AMC]
+VAEDMP_TARGETS = [
+    "results/metrics/vaedmp.json",
+    "results/figures/anim_vaedmp_samples.gif",
+    *VAEDMP_SAMPLE_AMC,
+]
