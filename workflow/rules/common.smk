@@ -3,6 +3,7 @@
 import os
 import re
 from pathlib import Path
+from types import SimpleNamespace
 
 from aedmp.config_support import (
     check_config_references,
@@ -395,3 +396,57 @@ def fold_vaedmp_inputs(wildcards):
 wildcard_constraints:
     dataset="|".join(sorted(DATASETS)),
     seed=r"\d+",
+
+
+# Inputs of the eq. 9 study (joint_objective.smk; JOINT_DIR is defined there).
+def joint_movements():
+    """Table I's movements the data source provided."""
+    available = available_datasets()
+    return [d for d in config["table1_movements"] if d in available]
+
+
+def fold_inputs_of(dataset):
+    """A movement's fold datasets and fold autoencoders under input names of their own."""
+    w = SimpleNamespace(dataset=dataset)
+    models = fold_model_inputs(w)
+    if "ae_bundle" in models:
+        ae = {f"ae_{dataset}_bundle": models["ae_bundle"]}
+    else:
+        ae = {f"ae_{dataset}_models": models["ae_models"]}
+    return {f"folds_{dataset}": fold_datasets(w), **ae}
+
+
+def joint_training_inputs(wildcards):
+    inputs = {
+        "train_sets": [trainset_data(trained_on(d)) for d in joint_movements()],
+        "autoencoders": [
+            f"results/models/{trained_on(d)}/ae_seed{s}.pt"
+            for d in joint_movements()
+            for s in SEEDS
+        ],
+    }
+    for d in generalisation_movements():
+        inputs.update(fold_inputs_of(d))
+    return inputs
+
+
+def joint_objective_inputs(wildcards):
+    inputs = {
+        **joint_training_inputs(wildcards),
+        "models": f"{JOINT_DIR}/models.pt",
+        "data": [f"results/data/{d}.npz" for d in joint_movements()],
+        "protocol_results": [
+            f"results/protocols/{config['table1_protocol']}/{d}.json" for d in joint_movements()
+        ],
+        "heldout": [f"{GEN_DIR}/heldout_{d}.json" for d in generalisation_movements()],
+        "full": [f"results/data/{d}.npz" for d in generalisation_movements()],
+    }
+    return inputs
+
+
+# Inputs of Table II's readings (experiments.smk).
+def table2_fold_autoencoders(wildcards):
+    """The fold autoencoders of imputation.dataset: the batched bundle or the per-fold
+    checkpoints (generalisation.fold_training), as fold_model_inputs names them."""
+    inputs = fold_model_inputs(SimpleNamespace(dataset=IMPUTATION["dataset"]))
+    return {k: v for k, v in inputs.items() if k.startswith("ae_")}

@@ -123,13 +123,6 @@ rule imputation:
         "../scripts/step.py"
 
 
-def table2_fold_autoencoders(wildcards):
-    """The fold autoencoders of imputation.dataset: the batched bundle or the per-fold
-    checkpoints (generalisation.fold_training), as fold_model_inputs names them."""
-    inputs = fold_model_inputs(SimpleNamespace(dataset=IMPUTATION["dataset"]))
-    return {k: v for k, v in inputs.items() if k.startswith("ae_")}
-
-
 rule table2_readings:
     """Table II under both readings of III-D: in sample (every trial of imputation.dataset
     imputed by the Table I autoencoders of every seed, which trained on it) and held out

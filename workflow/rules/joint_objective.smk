@@ -6,54 +6,7 @@
 # group of one shape one batched computation); joint_objective evaluates them as Table I
 # and heldout.csv do and puts both readings side by side.
 
-from types import SimpleNamespace
-
 JOINT_DIR = "results/joint_objective"
-
-
-def joint_movements():
-    """Table I's movements the data source provided."""
-    available = available_datasets()
-    return [d for d in config["table1_movements"] if d in available]
-
-
-def fold_inputs_of(dataset):
-    """A movement's fold datasets and fold autoencoders under input names of their own."""
-    w = SimpleNamespace(dataset=dataset)
-    models = fold_model_inputs(w)
-    if "ae_bundle" in models:
-        ae = {f"ae_{dataset}_bundle": models["ae_bundle"]}
-    else:
-        ae = {f"ae_{dataset}_models": models["ae_models"]}
-    return {f"folds_{dataset}": fold_datasets(w), **ae}
-
-
-def joint_training_inputs(wildcards):
-    inputs = {
-        "train_sets": [trainset_data(trained_on(d)) for d in joint_movements()],
-        "autoencoders": [
-            f"results/models/{trained_on(d)}/ae_seed{s}.pt"
-            for d in joint_movements()
-            for s in SEEDS
-        ],
-    }
-    for d in generalisation_movements():
-        inputs.update(fold_inputs_of(d))
-    return inputs
-
-
-def joint_objective_inputs(wildcards):
-    inputs = {
-        **joint_training_inputs(wildcards),
-        "models": f"{JOINT_DIR}/models.pt",
-        "data": [f"results/data/{d}.npz" for d in joint_movements()],
-        "protocol_results": [
-            f"results/protocols/{config['table1_protocol']}/{d}.json" for d in joint_movements()
-        ],
-        "heldout": [f"{GEN_DIR}/heldout_{d}.json" for d in generalisation_movements()],
-        "full": [f"results/data/{d}.npz" for d in generalisation_movements()],
-    }
-    return inputs
 
 
 rule train_joint_objective:
