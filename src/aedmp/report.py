@@ -1098,6 +1098,8 @@ def build_report(
 README_SECTIONS = (
     "## Table I",
     "## Which reading reproduces the paper",
+    "## Eq. 9",
+    "## Tracking glitches",
     "## Capacity",
     "## Section III-E",
     "## Does AE-DMP generalise better?",

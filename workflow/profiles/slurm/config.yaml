@@ -9,24 +9,25 @@
 # To name them, add `slurm_partition: <partition>` and `slurm_account: <account>` under
 # default-resources below. Not on the command line alone: a --default-resources there
 # replaces this whole list (runtime and mem_mb too), so it must repeat them:
-#   --default-resources slurm_partition=short slurm_account=mylab runtime=10 mem_mb=900
+#   --default-resources slurm_partition=short slurm_account=mylab runtime=10 mem_mb=1600
 #
 # Memory: every rule's peak (Snakemake's benchmark max_rss, the largest over its jobs) is
 # recorded in measured_memory.tsv beside this file (written by tools/slurm_memory.py): from
-# a complete default-config run (d3a6276, 2026-12-21); for the 28 rules whose benchmark:
-# directive came after it, from a ci-config run, and calibrate_segmentation (outside the
-# default DAG) from a run of it alone on the default config; the larger where two runs
-# measured a rule. Each rule gets at least 1.5x its peak (tests/test_slurm_profile.py checks it): the
-# largest peak, 541 MB (unseen_missing_section: MAP fits through every fold model), sets
+# a complete default-config run on a fresh clone (3acc4d9, 2026-12-21); rules outside the
+# default DAG (calibrate_segmentation) or measured higher elsewhere from ci-config runs and
+# a run of calibrate_segmentation alone; the larger where two runs measured a rule. Each
+# rule gets at least 1.5x its peak (tests/test_slurm_profile.py checks it): the largest
+# peak, 1052 MB (unseen_missing_section: MAP fits through every fold x seed model), sets
 # the default, and no rule needs more. Not measured: config/full.yaml's longer movements
 # and training.device: cuda (the CUDA runtime's host memory): raise mem_mb for them.
-# Time (minutes): no job took 2 min (measured_memory.tsv's max_s; training 98 s at most,
-# the rest 91 s). Kept short because a group job asks for its members' summed runtime:
-# with 15 min here and 60 for training, the ci config's largest training group asked
-# SLURM for 25 h 45 min, beyond many partitions' time limit.
+# Time (minutes): at least 3x every rule's longest measured job (measured_memory.tsv's
+# max_s; the longest, the walking fold autoencoders, 217 s). Kept short because a group
+# job asks for its members' summed runtime: with 15 min here and 60 for training, the ci
+# config's largest training group asked SLURM for 25 h 45 min, beyond many partitions'
+# time limit.
 default-resources:
   runtime: 10
-  mem_mb: 900
+  mem_mb: 1600
 #
 # GPU training: set `training.device: cuda` in the config; the training rules then ask
 # for gpu=1 (the plugin maps it to --gpus).
@@ -83,7 +84,7 @@ group-components:
 set-resources:
   # One CPU: a training job runs its rule's threads (1), which is what aedmp.steps gives
   # torch; all seeds of a configuration are one batched job, so jobs run side by side.
-  # Memory: the default's (their measured peaks are below 300 MB, measured_memory.tsv).
+  # Memory: the default's (their measured peaks are below 450 MB, measured_memory.tsv).
   pretrain_autoencoder:
     runtime: 20
     cpus_per_task: 1
@@ -91,5 +92,17 @@ set-resources:
     runtime: 20
     cpus_per_task: 1
   train_aedmp_with_ablation:
+    runtime: 20
+    cpus_per_task: 1
+  train_folds_autoencoder:
+    runtime: 20
+    cpus_per_task: 1
+  train_folds_aedmp:
+    runtime: 20
+    cpus_per_task: 1
+  train_folds_vaedmp:
+    runtime: 20
+    cpus_per_task: 1
+  train_joint_objective:
     runtime: 20
     cpus_per_task: 1
