@@ -93,8 +93,9 @@ def _last_epoch(history):
     return history.epochs[-1] if history.epochs else None
 
 
-def load_bundle(path) -> dict:
-    """A fold bundle: ``{"seeds": [...], "folds": {trial: {"train_sequences", "checkpoints"}}}``."""
+def load_bundle(path, kind: str = BUNDLE_KIND, what: str = "aedmp fold bundle") -> dict:
+    """A bundle of models written by one job, checked to be of ``kind``; a fold bundle is
+    ``{"seeds": [...], "folds": {trial: {"train_sequences", "checkpoints"}}}``."""
     import torch
 
     from aedmp.atomic import require_regular_file
@@ -102,8 +103,8 @@ def load_bundle(path) -> dict:
 
     require_regular_file(path)
     bundle = torch.load(path, map_location="cpu", weights_only=True)
-    if not isinstance(bundle, dict) or bundle.get("kind") != BUNDLE_KIND:
-        raise ModelFileError(f"{path}: not an aedmp fold bundle")
+    if not isinstance(bundle, dict) or bundle.get("kind") != kind:
+        raise ModelFileError(f"{path}: not an {what}")
     return bundle
 
 

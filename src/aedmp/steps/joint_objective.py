@@ -10,6 +10,7 @@ from types import SimpleNamespace
 
 from aedmp.atomic import write_json_atomic
 from aedmp.steps import params_of
+from aedmp.steps.generalisation import load_bundle
 
 log = logging.getLogger("aedmp")
 
@@ -93,18 +94,6 @@ def train_joint_objective(job: SimpleNamespace) -> None:
     log.info("trained the %s reading of eq. 9", bundle["reading"])
 
 
-def _load_bundle(path) -> dict:
-    import torch
-
-    from aedmp.atomic import require_regular_file
-
-    require_regular_file(path)
-    bundle = torch.load(path, map_location="cpu", weights_only=True)
-    if not isinstance(bundle, dict) or bundle.get("kind") != BUNDLE_KIND:
-        raise ValueError(f"{path}: not a joint-objective bundle")
-    return bundle
-
-
 def joint_objective(job: SimpleNamespace) -> None:
     """``joint_objective.csv`` and its metrics: both readings of eq. 9, in sample (Table
     I's evaluation) and held out (the generalisation folds)."""
@@ -125,7 +114,7 @@ def joint_objective(job: SimpleNamespace) -> None:
 
     p = params_of(job)
     dmp = DMPSettings.from_mapping(p["dmp"])
-    bundle = _load_bundle(job.input.models)
+    bundle = load_bundle(job.input.models, BUNDLE_KIND, "eq. 9 study bundle")
     default, other = p["default_reading"], bundle["reading"]
     if {default, other} != set(READINGS):
         raise ValueError(f"the bundle holds the {other} reading, the default is {default}")
