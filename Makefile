@@ -108,6 +108,7 @@ dry-run: $(BIN)/.aedmp-installed
 clean-results:
 	rm -rf results/data results/metrics results/models results/tables results/figures results/calibration logs results/benchmarks
 
-# The README's results summary, regenerated from results/REPORT.md (after `make reproduce`).
+# The generated results blocks of README.md (Table I, the reading verdict) and
+# docs/studies.md (every other study), regenerated from results/REPORT.md (after `make reproduce`).
 readme: $(BIN)/.aedmp-installed
-	$(BIN)/aedmp update-readme --report results/REPORT.md --readme README.md
+	$(BIN)/aedmp update-readme --report results/REPORT.md --readme README.md --studies docs/studies.md

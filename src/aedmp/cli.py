@@ -323,18 +323,27 @@ def add_download(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_update_readme(args: argparse.Namespace) -> int:
-    """Replace the README's generated results block by the report's summary sections."""
+    """Replace the README's generated results block by the report's summary sections, and
+    with ``--studies`` the block of docs/studies.md by the report's study sections."""
 
     from aedmp.atomic import write_text_atomic
-    from aedmp.report import report_sections, splice_readme
+    from aedmp.report import README_SECTIONS, STUDIES_SECTIONS, report_sections, splice_readme
 
     report = Path(args.report).read_text(encoding="utf-8")
-    readme = Path(args.readme)
-    try:
-        text = splice_readme(readme.read_text(encoding="utf-8"), report_sections(report))
-    except ValueError as exc:
-        raise InputFileError(f"{readme}: {exc}") from None
-    write_text_atomic(readme, text)
+    targets = [(Path(args.readme), README_SECTIONS)]
+    if args.studies:
+        targets.append((Path(args.studies), STUDIES_SECTIONS))
+    spliced = []
+    for path, sections in targets:
+        try:
+            text = splice_readme(
+                path.read_text(encoding="utf-8"), report_sections(report, sections)
+            )
+        except ValueError as exc:
+            raise InputFileError(f"{path}: {exc}") from None
+        spliced.append((path, text))
+    for path, text in spliced:  # nothing is written unless every file has its markers
+        write_text_atomic(path, text)
     return EXIT_OK
 
 
@@ -342,11 +351,15 @@ def add_update_readme(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "update-readme",
         help="regenerate the README's results summary from results/REPORT.md",
-        description="Copy the Table I, reading-study, capacity and III-E sections of the "
-        "generated report into the README, between its results markers.",
+        description="Copy the Table I and reading-study sections of the generated report into "
+        "the README, and with --studies the other study sections into that file, between "
+        "their results markers.",
     )
     parser.add_argument("--report", default="results/REPORT.md", help="the generated report")
     parser.add_argument("--readme", default="README.md", help="the README to update")
+    parser.add_argument(
+        "--studies", default=None, help="also update this file's block (docs/studies.md)"
+    )
     parser.set_defaults(handler=run_update_readme)
 
 
