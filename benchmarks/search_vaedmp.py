@@ -3,7 +3,7 @@ data only.
 
 Grid: β (KL weight) x λ (forcing residual) x pre-training learning rate, at the epochs the
 cost budget allows (``--epochs PRE FINE``; the workflow trains VAE-DMP for every Table I
-training set, so its epochs are capped by the 2-minute budget of the stage, see README),
+training set, so its epochs are capped by the 2-minute budget of the stage, see docs/studies.md),
 plus the selected point at AE-DMP's epochs (3000 + 2000) to record what the budget costs.
 Everything else is the config's (DMP settings, hidden sizes). Models are trained with
 ``train_vaedmp_runs`` exactly as the workflow's ``train_vaedmp`` rule; seed 0 (``--seeds``).

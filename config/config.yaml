@@ -57,7 +57,7 @@ datasets:
 # of the paper's Table I left out here still gets its column, marked "not in this configuration".
 table1_movements: [walking, balance, kicking, punching]
 # What the Table I models of a movement are trained on (III-B does not say it outright; see
-# src/aedmp/experiments/protocols.py and README "Which reading of III-B"):
+# src/aedmp/experiments/protocols.py and docs/studies.md "Which reading of III-B"):
 #   one_sequence  = every model of a movement fitted on its evaluated sequence alone;
 #   per_movement  = each movement's own dataset (every trial the data has);
 #   walking_model = the walking models serve every movement.
@@ -130,7 +130,7 @@ preprocess:
   #   resample = scale the whole trial to `frames`.
   # The default (a 210-frame = 1.75 s window) was chosen by the calibrate_segmentation rule
   # (plain joint-space DMP only, never the learned models) as the protocol whose DMP row
-  # is closest to the paper's; see results/calibration/ and README "Segmentation protocol".
+  # is closest to the paper's; see results/calibration/ and docs/design.md "Segmentation protocol".
   # A dataset may override these keys under datasets.<name>.preprocess.
   segmentation: window
   window_frames: 210
@@ -175,7 +175,7 @@ autoencoder:
 training:
   device: auto             # auto = CUDA when present, else CPU; or "cpu" / "cuda"
   # Floating-point type of the training arithmetic (models are stored and evaluated in
-  # float64 either way); see README "Training speed" for what float32 changes.
+  # float64 either way); see docs/benchmarks.md "Training speed" for what float32 changes.
   precision: float32
   seeds: [0, 1, 2]         # every model is trained once per seed; tables report the spread
   optimizer: adam
@@ -191,7 +191,7 @@ training:
   # "imbeds DMP into denoising autoencoder", and Fig. 2 draws its input joints "removed by
   # denoising". Both readings are compared in results/tables/joint_objective.csv.
   finetune_masking: true
-  lambda_forcing: 1.0e-8   # lambda of eq. 9 (the forcing residual, summed over frames and units, is ~1e8 per demonstration); see README search
+  lambda_forcing: 1.0e-8   # lambda of eq. 9 (the forcing residual, summed over frames and units, is ~1e8 per demonstration); see docs/benchmarks.md, search
   eta_sparse: 1.0        # eta of eq. 10 (sparse AE-DMP, on the DMP-layer output); the smallest of {0.01, 0.1, 0.3, 1} that gave a jogging-only unit on walking_jogging
 
 imputation:

@@ -127,7 +127,7 @@ def job_resources(out: str) -> list[tuple[str, dict[str, str]]]:
 
 def test_slurm_profile_dry_run_uses_the_slurm_executor_and_resources(workdir, mirror):
     # The profile's default-resources (runtime, mem_mb) reach the jobs; a partition named on
-    # the command line replaces that list, so the README's command repeats them.
+    # the command line replaces that list, so docs/execution.md's command repeats them.
     profile = yaml.safe_load((workdir / "profiles/slurm/config.yaml").read_text())
     defaults, own = profile["default-resources"], profile["set-resources"]
     repeated = [f"{key}={value}" for key, value in defaults.items()]

@@ -1,5 +1,5 @@
 # Stage 3 (a check, not a training step): which segmentation protocol brings the plain
-# joint-space DMP row closest to the paper's? Uses no learned model. The README records
+# joint-space DMP row closest to the paper's? Uses no learned model. docs/design.md records
 # the result; the configured protocol is compared with the closest one.
 
 CALIBRATION_MOVEMENTS = [m for m in ["walking", "balance", "kicking", "punching"] if m in DATASETS]

@@ -114,7 +114,7 @@ def finetune_aedmps(
     sequences per model, (M, N, T, d) -- in one batched computation: every update
     uses the whole batch of demonstrations, as the paper ("a whole sequence batch").
 
-    Two readings of eq. 9's encoder input (``training.finetune_masking``, README):
+    Two readings of eq. 9's encoder input (``training.finetune_masking``, docs/studies.md):
     without ``masking_generators`` the autoencoder runs as at test time (no masking noise,
     first layer scaled by 1 − p) and the stage draws nothing at random; with them (one per
     model) the input carries the masking noise of eq. 2, a fresh mask per frame and epoch
