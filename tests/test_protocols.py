@@ -208,3 +208,29 @@ def test_readme_block_is_the_reports_sections_and_splices_between_markers(tmp_pa
     readme.write_text("no markers\n")
     assert main(args) == 2
     assert readme.read_text() == "no markers\n"
+
+
+def test_update_readme_fills_the_studies_page_with_the_other_sections(tmp_path):
+    """`--studies` copies the study sections (not Table I) into that page; a page without the
+    markers stops the command before either file is written."""
+    from aedmp.cli import main
+    from aedmp.report import README_BEGIN, README_END
+
+    report = "\n".join(
+        ["# report", "## Table I: model error", "t1", "## Table II: imputation", "t2"]
+        + ["## Capacity: walking", "cap", "## Figures", "- fig"]
+    )
+    (tmp_path / "REPORT.md").write_text(report)
+    readme, studies = tmp_path / "README.md", tmp_path / "studies.md"
+    readme.write_text(f"{README_BEGIN}\n{README_END}\n")
+    studies.write_text(f"# Studies\n{README_BEGIN}\nold\n{README_END}\n")
+    args = ["update-readme", "--report", str(tmp_path / "REPORT.md"), "--readme", str(readme)]
+    assert main([*args, "--studies", str(studies)]) == 0
+    assert "t1" in readme.read_text() and "t2" not in readme.read_text()
+    page = studies.read_text()
+    assert "### Table II: imputation\nt2\n### Capacity: walking\ncap\n" in page
+    assert "t1" not in page and "old" not in page and "fig" not in page
+    studies.write_text("no markers\n")
+    readme.write_text(f"{README_BEGIN}\nstale\n{README_END}\n")
+    assert main([*args, "--studies", str(studies)]) == 2
+    assert "stale" in readme.read_text()
