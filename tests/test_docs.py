@@ -112,13 +112,31 @@ def test_named_source_paths_exist(page):
     assert not missing, f"{page.name} names files that do not exist: {missing}"
 
 
+def anchors(page: Path) -> set[str]:
+    """GitHub's heading anchors of a page: lower case, punctuation dropped, spaces to hyphens
+    (a repeated heading gets -1, -2, ...)."""
+    seen: dict[str, int] = {}
+    for heading in re.findall(r"^#+ (.+)$", page_text(page), flags=re.M):
+        slug = re.sub(r"[^\w\- ]", "", heading.lower()).replace(" ", "-")
+        count = seen.get(slug, 0)
+        seen[slug] = count + 1
+        seen.setdefault(f"{slug}-{count}" if count else slug, 1)
+    return set(seen)
+
+
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: p.relative_to(REPO).as_posix())
 def test_relative_links_resolve(page):
     text = page_text(page)
-    links = re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", text)
-    local = [link for link in links if "://" not in link and not link.startswith("results/")]
-    missing = sorted(link for link in local if not (page.parent / link).exists())
-    assert not missing, f"{page.name} links to files that do not exist: {missing}"
+    broken = []
+    for target, anchor in re.findall(r"\]\(([^)#\s]*)(?:#([^)\s]*))?\)", text):
+        if "://" in target or target.startswith("results/"):
+            continue
+        linked = (page.parent / target) if target else page
+        if not linked.exists():
+            broken.append(target)
+        elif anchor and linked.suffix == ".md" and anchor not in anchors(linked):
+            broken.append(f"{target}#{anchor}")
+    assert not broken, f"{page.name} links to files or headings that do not exist: {broken}"
 
 
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: p.relative_to(REPO).as_posix())
@@ -138,6 +156,7 @@ def test_checks_find_what_is_missing():
     assert {"train_aedmp", "find_glitches", "heldout_aedmp"} <= defined_rules()
     table = "### Paper → code\n\n| a | b | rule |\n|---|---|---|\n| x | y | `t.smk`: `gone` (variants `v`) |\n"
     assert named_rules(table) == {"gone"}
+    assert "training-speed-benchmarksbench_trainingpy" in anchors(REPO / "docs/benchmarks.md")
 
 
 def test_readme_is_short():

@@ -8,7 +8,7 @@ workflow; its tables and metrics must be byte-identical to the local ci run
 (:func:`conftest.ci_local_run`, shared with test_execution.py). A training job killed by
 ``scancel`` mid-way must be resubmitted, and the rerun's result must equal an
 uninterrupted run's. The SLURM and local wall times go to ``timing.json`` in the test's tmp
-dir and to stdout (recorded in docs/execution.md, not asserted: on a shared 2-core machine they
+dir and to stdout (recorded in docs/benchmarks.md, not asserted: on a shared 2-core machine they
 depend on what else runs).
 
 Only the polling is tuned for a test cluster on the command line (status checks every
