@@ -245,7 +245,11 @@ def verdict_by_hand(ours: float, paper: float) -> str:
 
 
 def test_report_verdicts_equal_verdicts_recomputed_from_the_csvs(results, table1):
-    text = (results / "REPORT.md").read_text()
+    # Table I's own section: other sections (eq. 9, the glitch study) have rows that start
+    # with the same movement and model.
+    report = (results / "REPORT.md").read_text()
+    start = report.index("## Table I:")
+    text = report[start : report.index("\n## ", start + 1)]
     labels = {"aedmp": "AE-DMP", "noninteg": "non-integrated", "dmp": "DMP", "pca_dmp": "PCA-DMP"}
     movements = {
         "walking": "walking",
