@@ -247,9 +247,9 @@ def verdict_by_hand(ours: float, paper: float) -> str:
 def test_report_verdicts_equal_verdicts_recomputed_from_the_csvs(results, table1):
     # Table I's own section: other sections (eq. 9, the glitch study) have rows that start
     # with the same movement and model.
-    report = (results / "REPORT.md").read_text()
-    start = report.index("## Table I:")
-    text = report[start : report.index("\n## ", start + 1)]
+    text = (results / "REPORT.md").read_text()
+    start = text.index("## Table I:")
+    table1_text = text[start : text.index("\n## ", start + 1)]
     labels = {"aedmp": "AE-DMP", "noninteg": "non-integrated", "dmp": "DMP", "pca_dmp": "PCA-DMP"}
     movements = {
         "walking": "walking",
@@ -262,7 +262,7 @@ def test_report_verdicts_equal_verdicts_recomputed_from_the_csvs(results, table1
         if movement not in movements or model not in labels:
             continue
         pattern = rf"^\| {movements[movement]} \| {re.escape(labels[model])} \| .*\| (\w[\w ]*) \|$"
-        found = [m.group(1) for m in re.finditer(pattern, text, re.M)]
+        found = [m.group(1) for m in re.finditer(pattern, table1_text, re.M)]
         assert len(found) == 1, (movement, model)
         # the CSV rounds to 3 significant digits, which decides a cell at the boundary
         # (balance DMP: 1.35e-4 / 2.7e-4 is 0.5 rounded, 0.499 unrounded): the verdict is
