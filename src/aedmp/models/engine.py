@@ -232,7 +232,10 @@ def _tanh_affine(bias: Tensor, x: Tensor, w: Tensor) -> Tensor:
 
 
 def _tanh_grad(grad_out: Tensor, out: Tensor) -> Tensor:
-    return grad_out * (1.0 - out * out)
+    """grad_out · (1 − out²), in one buffer: the same arithmetic (negation and the
+    products are exact reorderings), a third of the memory traffic of three new tensors."""
+    derivative = out * out
+    return derivative.neg_().add_(1.0).mul_(grad_out)
 
 
 class TiedNetwork:
@@ -420,12 +423,16 @@ def denoising_updates(params, frames: Tensor, *, masking_p: float, batch_size: i
     per_model = frames.ndim == 3
     n = frames.shape[-2]
     model_index = torch.arange(n_models, device=frames.device)[:, None]
+    flat_frames = frames.reshape(-1, frames.shape[-1])
 
     def updates() -> Iterator[tuple[Tensor, dict, int]]:
         orders = [torch.randperm(n, generator=g).to(frames.device) for g in generators]
         for start in range(0, n, batch_size):
             picked = torch.stack([order[start : start + batch_size] for order in orders])
-            batch = frames[model_index, picked] if per_model else frames[picked]  # (M, b, d)
+            # (M, b, d) as one row gather of the flattened frames: advanced indexing with
+            # two index tensors costs twice as much for the same copy.
+            rows = picked + model_index * n if per_model else picked
+            batch = flat_frames.index_select(0, rows.reshape(-1)).reshape(*picked.shape, -1)
             b = batch.shape[1]
             keep = torch.stack(
                 [
