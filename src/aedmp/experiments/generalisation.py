@@ -409,13 +409,15 @@ def gaussian_prior(weights: torch.Tensor, latent: torch.Tensor, shrinkage: float
     ``y[T-1] − y[0]`` of their latent trajectories (N, T, k), as one vector of P = kK + k
     parameters: its mean (P,) and a square root ``A`` (P, P) of the covariance
     ``(1 − ρ) S + ρ diag(S)`` (S the sample covariance, ρ = ``shrinkage``: 1 = diagonal,
-    0 = the demonstrations' span only), so that ``θ = mean + A u`` with ``u ~ N(0, I)``."""
+    0 = the demonstrations' span only), so that ``θ = mean + A u`` with ``u ~ N(0, I)``.
+    At ρ = 1 ``A`` is diagonal and returned as its diagonal (P,): ``A u`` is then ``A * u``,
+    the same numbers as the (P, P) product without its P² − P multiplications by zero."""
     offsets = latent[:, -1] - latent[:, 0]
     theta = torch.cat([weights.reshape(weights.shape[0], -1), offsets], dim=1)  # (N, P)
     mean = theta.mean(0)
     sd = _spread(theta)
     if shrinkage >= 1.0 or theta.shape[0] < 2:
-        root = torch.diag(sd)
+        root = sd
     else:
         centred = (theta - mean) / sd  # correlation form: shrink towards the identity
         corr = centred.T @ centred / (theta.shape[0] - 1)
@@ -440,7 +442,8 @@ def map_fill(
 
     ``observed_latent`` (M, B, n, k) the encoded observed frames, ``observed_x`` (M, B, n,
     d) those frames (normalised), ``prior``: ``mean`` (M, B, P) and ``root`` (M, B, P, P)
-    of :func:`gaussian_prior`, ``strength`` (M, B) β (∞ = the prior mean's rollout).
+    of :func:`gaussian_prior` (``root`` (M, B, P) where diagonal), ``strength`` (M, B) β
+    (∞ = the prior mean's rollout).
     Returns ``decoded`` (M, B, n_frames, d) and the parameters.
     """
     n = observed_latent.shape[-2]
@@ -451,10 +454,11 @@ def map_fill(
     y0 = observed_latent[..., 0, :]
     v0 = layer.initial_velocity(observed_latent)
     k, n_kernels = y0.shape[-1], layer.n_kernels
-    mean, root = prior["mean"], prior["root"]  # (M, B, P), (M, B, P, P)
+    mean, root = prior["mean"], prior["root"]  # (M, B, P), (M, B, P[, P])
 
     def unpack(u: torch.Tensor, with_mean: bool = True) -> dict:
-        theta = (root @ u[..., None])[..., 0] + (mean if with_mean else 0.0)
+        spread = root * u if root.ndim == u.ndim else (root @ u[..., None])[..., 0]
+        theta = spread + (mean if with_mean else 0.0)
         return {
             "w": theta[..., : k * n_kernels].reshape(*theta.shape[:-1], k, n_kernels),
             "goal": theta[..., k * n_kernels :],
@@ -968,6 +972,11 @@ def missing_folds(
             gaussian_prior(mdl.train_weights, mdl.train_latent, cv["chosen"][k][0])
             for k, mdl in enumerate(models)
         ]
+        if len({p["root"].ndim for p in priors}) > 1:  # diagonal and full roots: all full
+            priors = [
+                {**p, "root": torch.diag_embed(p["root"]) if p["root"].ndim == 1 else p["root"]}
+                for p in priors
+            ]
         prior = {
             key: torch.stack([p[key] for p in priors])[:, None].expand(m, s, *priors[0][key].shape)
             for key in ("mean", "root")
