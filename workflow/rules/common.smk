@@ -27,6 +27,18 @@ check_config_references(config)
 # training's per-epoch tensors stay in the heap instead of being faulted in anew each epoch.
 set_job_malloc_defaults(os.environ)
 
+# Job order among ready jobs (results never depend on it). A local run on 2 cores is
+# throughput-bound, so what matters is that no long job is left for the end with a core
+# idle: data preparation first (each job under a second; every chain starts from it), then
+# the longest chains (the fold models, then fits through their decoders; the joint-objective
+# training, which needs every fold and Table I autoencoder), then the other training jobs
+# (whose models the long chains and most tables wait for), then the rest. Measured
+# (2026-12-21, main): with the fold chains alone prioritised, the kicking data were
+# preprocessed at 388 s of a 593 s run and the joint-objective training ran alone at the end.
+DATA_PRIORITY = 20
+FOLD_PRIORITY = 10
+TRAINING_PRIORITY = 5
+
 DATA_SOURCE = resolve_data_source(config["data"]["source"], os.environ)
 SKIP_UNAVAILABLE = resolve_skip_unavailable(config["data"]["skip_unavailable"], os.environ)
 RESOURCES = "resources/cmu"

@@ -4,6 +4,7 @@
 
 
 rule download_trial:
+    priority: DATA_PRIORITY
     output:
         status=f"{RESOURCES}/status/{{trial}}.json",
     params:

@@ -18,10 +18,6 @@
 GENERALISATION = config["generalisation"]
 FOLD_SEEDS = SEEDS[: GENERALISATION["fold_seeds"]]
 GEN_DIR = "results/generalisation"
-# The fold models of walking are the longest chain of jobs in the workflow (fold training,
-# then the fits through their decoders); started first, they run beside the many short
-# jobs instead of after them, with one core idle (measured: 200 s at the end of the run).
-FOLD_PRIORITY = 10
 FIT_SETTINGS = {
     k: GENERALISATION[k]
     for k in ("refine_steps", "refine_lr", "map_steps", "map_lr", "map_strengths", "map_shrinkages")

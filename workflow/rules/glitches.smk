@@ -16,6 +16,7 @@
 rule preprocess_repaired_dataset:
     group:
         "preprocess"
+    priority: DATA_PRIORITY
     input:
         status=trial_status_files,
         code=step_code("preprocess_repaired_dataset"),
@@ -48,7 +49,7 @@ rule derive_repaired_training_set:
     """derive_training_set on the repaired copy of a dataset."""
     group:
         "training"
-    priority: 10
+    priority: DATA_PRIORITY
     input:
         data="results/data/{dataset}__repaired.npz",
         code=step_code("derive_repaired_training_set"),

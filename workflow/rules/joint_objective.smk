@@ -12,7 +12,6 @@ JOINT_DIR = "results/joint_objective"
 rule train_joint_objective:
     group:
         "training"
-    # Beside the fold models' chain (the workflow's longest), not after it.
     priority: FOLD_PRIORITY
     input:
         unpack(joint_training_inputs),

@@ -4,6 +4,7 @@
 rule preprocess_dataset:
     group:
         "preprocess"
+    priority: DATA_PRIORITY
     input:
         status=trial_status_files,
         code=step_code("preprocess_dataset"),
@@ -38,8 +39,7 @@ rule derive_training_set:
     generalisation stage). The normalisation is refitted on the subset."""
     group:
         "training"
-    # Cheap, and what the long fold-training jobs wait for (see FOLD_PRIORITY).
-    priority: 10
+    priority: DATA_PRIORITY
     input:
         data="results/data/{dataset}.npz",
         code=step_code("derive_training_set"),
@@ -66,6 +66,7 @@ rule find_glitches:
     repair setting: the list, and the angular-speed percentiles the threshold stands on."""
     group:
         "preprocess"
+    priority: DATA_PRIORITY
     input:
         status=[
             f"{RESOURCES}/status/{t}.json"

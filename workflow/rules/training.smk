@@ -30,6 +30,7 @@ ruleorder: train_aedmp_with_ablation > train_aedmp
 rule pretrain_autoencoder:
     group:
         "training"
+    priority: TRAINING_PRIORITY
     input:
         data=lambda w: trainset_data(w.trainset),
         code=step_code("pretrain_autoencoder"),
@@ -57,6 +58,7 @@ rule pretrain_autoencoder:
 rule train_aedmp:
     group:
         "training"
+    priority: TRAINING_PRIORITY
     input:
         data=lambda w: trainset_data(w.trainset),
         autoencoders=expand("results/models/{{trainset}}/ae_seed{seed}.pt", seed=SEEDS),
@@ -92,6 +94,7 @@ rule train_aedmp_with_ablation:
     batch: both start from the same autoencoders; each model has its own lambda."""
     group:
         "training"
+    priority: TRAINING_PRIORITY
     input:
         data=lambda w: trainset_data(w.trainset),
         autoencoders=expand("results/models/{{trainset}}/ae_seed{seed}.pt", seed=SEEDS),

@@ -29,6 +29,7 @@ VAEDMP_SAMPLE_AMC = [
 rule train_vaedmp:
     group:
         "training"
+    priority: TRAINING_PRIORITY
     input:
         data=lambda w: trainset_data(w.trainset),
         code=step_code("train_vaedmp"),
