@@ -264,3 +264,28 @@ def test_optimise_lowers_the_loss_and_fills_the_models(sequences):
         assert history.epochs[-1]["reconstruction"] < 0.7 * history.epochs[0]["reconstruction"]
         assert not torch.equal(model.weights[0], start)
         assert not model.training
+
+
+def test_shared_draws_equal_drawing_alone():
+    """Generators in one state (the folds of a batch share each seed) draw once, and every
+    model gets, and its generator is left at, what drawing alone gives it."""
+    seeds = [0, 1, 0, 1, 0, 7]
+    draws = engine.Draws([engine.generator(s) for s in seeds])
+    assert draws.drawing == [0, 1, 5]  # one drawing generator per state
+    alone = [engine.generator(s) for s in seeds]
+    for shape in [(4, 3), (6,), (2, 2)]:
+        got = draws.each(lambda g, shape=shape: torch.rand(shape, generator=g))
+        want = torch.stack([torch.rand(shape, generator=g) for g in alone])
+        assert torch.equal(got, want)
+    perms = draws.each(lambda g: torch.randperm(9, generator=g))
+    assert torch.equal(perms, torch.stack([torch.randperm(9, generator=g) for g in alone]))
+    for g, h in zip(draws.generators, alone):  # every generator where drawing alone leaves it
+        assert torch.equal(g.get_state(), h.get_state())
+
+
+def test_shared_draws_keep_distinct_streams_apart():
+    """Different states are never merged: a model's draws are its own seed's."""
+    draws = engine.Draws([engine.generator(s) for s in (3, 4)])
+    got = draws.each(lambda g: torch.rand(5, generator=g))
+    assert not draws.shared and not torch.equal(got[0], got[1])
+    assert torch.equal(got[1], torch.rand(5, generator=engine.generator(4)))

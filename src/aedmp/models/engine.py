@@ -402,12 +402,44 @@ def kl_to_standard_normal(mu: Tensor, logvar: Tensor) -> Tensor:
     return 0.5 * (mu**2 + logvar.exp() - 1.0 - logvar)
 
 
-def noise(generators: Sequence[torch.Generator], shape, device, dtype=torch.float64) -> Tensor:
-    """ε (M, *shape) ~ N(0, I): model s's slice from ``generators[s]``, drawn in float64 on
-    CPU (the numbers a model trained alone draws, on every device and in every precision)."""
-    eps = torch.stack(
-        [torch.randn(tuple(shape), generator=g, dtype=torch.float64) for g in generators]
-    )
+class Draws:
+    """The random draws of M models, model s's from ``generators[s]``.
+
+    Generators in the same state draw the same numbers, and the engine makes the same calls
+    on every model's generator: the folds of a leave-one-out batch share each seed (13
+    walking folds, 3 seeds: 39 generators in 3 states), so each state draws once and its
+    numbers are copied to the models that share it (drawing them one by one was a third of
+    a fold batch's pre-training time). After every :meth:`each` the sharing generators get
+    the drawing one's state, so every generator ends where drawing alone leaves it.
+    """
+
+    def __init__(self, generators: Sequence[torch.Generator]):
+        self.generators = list(generators)
+        first: dict[bytes, int] = {}
+        self.source = [
+            first.setdefault(bytes(g.get_state().numpy()), s) for s, g in enumerate(generators)
+        ]
+        self.drawing = sorted(set(self.source))
+        rank = {s: j for j, s in enumerate(self.drawing)}
+        self.position = torch.tensor([rank[s] for s in self.source])
+        self.shared = len(self.drawing) < len(self.generators)
+
+    def each(self, draw: Callable[[torch.Generator], Tensor]) -> Tensor:
+        """(M, …): ``draw(generators[s])`` for every model s, computed once per state."""
+        drawn = torch.stack([draw(self.generators[s]) for s in self.drawing])
+        if not self.shared:
+            return drawn
+        for s, source in enumerate(self.source):
+            if source != s:
+                self.generators[s].set_state(self.generators[source].get_state())
+        return drawn.index_select(0, self.position)
+
+
+def noise(draws: Draws, shape, device, dtype=torch.float64) -> Tensor:
+    """ε (M, *shape) ~ N(0, I): model s's slice from its generator (:class:`Draws`), drawn
+    in float64 on CPU (the numbers a model trained alone draws, on every device and in
+    every precision)."""
+    eps = draws.each(lambda g: torch.randn(tuple(shape), generator=g, dtype=torch.float64))
     return eps.to(device=device, dtype=dtype)
 
 
@@ -419,6 +451,7 @@ def denoising_updates(params, frames: Tensor, *, masking_p: float, batch_size: i
     Returns ``updates()``, an iterator over one epoch's minibatches: each sets the
     gradients of the mean ‖x − z‖² over the minibatch and yields (terms (1, M), size)."""
     net = TiedNetwork(params)
+    draws = Draws(generators)
     n_models = len(generators)
     per_model = frames.ndim == 3
     n = frames.shape[-2]
@@ -426,19 +459,19 @@ def denoising_updates(params, frames: Tensor, *, masking_p: float, batch_size: i
     flat_frames = frames.reshape(-1, frames.shape[-1])
 
     def updates() -> Iterator[tuple[Tensor, dict, int]]:
-        orders = [torch.randperm(n, generator=g).to(frames.device) for g in generators]
+        orders = draws.each(lambda g: torch.randperm(n, generator=g)).to(frames.device)
         for start in range(0, n, batch_size):
-            picked = torch.stack([order[start : start + batch_size] for order in orders])
+            picked = orders[:, start : start + batch_size]
             # (M, b, d) as one row gather of the flattened frames: advanced indexing with
             # two index tensors costs twice as much for the same copy.
             rows = picked + model_index * n if per_model else picked
             batch = flat_frames.index_select(0, rows.reshape(-1)).reshape(*picked.shape, -1)
             b = batch.shape[1]
-            keep = torch.stack(
-                [
-                    torch.rand(batch.shape[1:], generator=g, dtype=torch.float64) >= masking_p
-                    for g in generators
-                ]
+            shape = tuple(batch.shape[1:])
+            keep = draws.each(
+                lambda g, shape=shape: (
+                    torch.rand(shape, generator=g, dtype=torch.float64) >= masking_p
+                )
             ).to(device=batch.device, dtype=batch.dtype)
             z = net.decode(net.encode(batch * keep))
             residual = z - batch
@@ -488,15 +521,15 @@ def aedmp_updates(
     masked = generators is not None and masking_p > 0.0
     if masked and len(generators) != n_models:
         raise ValueError(f"{len(generators)} generators for {n_models} models")
+    draws = Draws(generators) if masked else None
 
     def encoder_input() -> tuple[Tensor, float]:
         if not masked:
             return x, first_scale
-        keep = torch.stack(
-            [
+        keep = draws.each(
+            lambda g: (
                 torch.rand((n_demos, n_steps, d), generator=g, dtype=torch.float64) >= masking_p
-                for g in generators
-            ]
+            )
         ).to(device=x.device, dtype=x.dtype)
         return x * keep.reshape(n_models, n_demos * n_steps, d), 1.0
 
@@ -527,11 +560,12 @@ def vae_updates(params, frames: Tensor, *, beta: float, generators):
     shared or (M, n, d); ε per model and epoch from ``generators[s]``. Terms
     :data:`VAE_TERMS`, per frame."""
     net = TiedNetwork(params, gaussian=True)
+    draws = Draws(generators)
     x = frames if frames.ndim == 3 else frames[None]
     n = frames.shape[-2]
 
     def updates():
-        eps = noise(generators, (n, _latent_dim(params)), frames.device, frames.dtype)
+        eps = noise(draws, (n, _latent_dim(params)), frames.device, frames.dtype)
         mu, logvar = net.encode(x)
         sigma = (0.5 * logvar).exp()
         z = net.decode(mu + sigma * eps)
@@ -562,9 +596,10 @@ def vaedmp_updates(
     k = _latent_dim(params, prefix)
     beta = betas[:, None, None]
     lam = lambdas[:, None, None, None]
+    draws = Draws(generators)
 
     def updates():
-        eps = noise(generators, (n_demos * n_steps, k), sequences.device, sequences.dtype)
+        eps = noise(draws, (n_demos * n_steps, k), sequences.device, sequences.dtype)
         mu, logvar = net.encode(x)
         rollout, residual = dmp.forward(
             mu.reshape(n_models, n_demos, n_steps, k), params["forcing_weights"]
