@@ -856,14 +856,16 @@ def recipe_cross_validation(model, train_x: np.ndarray, scale_rad: np.ndarray, n
     }
 
 
-def recipe_loo_errors(model, train_x: np.ndarray, scale_rad: np.ndarray, n_obs: int) -> dict:
-    """Leave-one-out error of each III-E recipe (:data:`aedmp.experiments.missing_section.METHODS`)
-    on one fold model's training demonstrations ``train_x`` (N, T, d) (normalised;
-    ``scale_rad`` (d,) maps to radians): demonstration i is filled from its first ``n_obs``
-    frames with the other demonstrations (their latent trajectories and the model's own
-    weights of them) as the recipe's training set. Returns recipe -> (N,) MSE (rad²) of
-    each demonstration over its filled frames and joints. (The network has seen demonstration i,
-    so the errors are optimistic for every recipe alike; no recipe sees i's own weights.)"""
+def recipe_loo_fills(
+    model, train_x: np.ndarray, n_obs: int, recipes: Sequence[str] | None = None
+) -> dict:
+    """Leave-one-out fills of each III-E recipe (default every one of
+    :data:`aedmp.experiments.missing_section.METHODS`) on one fold model's training
+    demonstrations ``train_x`` (N, T, d) (normalised): demonstration i is filled from its
+    first ``n_obs`` frames with the other demonstrations (their latent trajectories and the
+    model's own weights of them) as the recipe's training set. Returns recipe -> decoded
+    rollouts (N, T, d), normalised. (The network has seen demonstration i, so the fills are
+    optimistic for every recipe alike; no recipe sees i's own weights.)"""
     from aedmp.experiments.missing_section import METHODS, dmp_parameters
 
     x = torch.as_tensor(np.asarray(train_x), dtype=torch.float64)
@@ -873,11 +875,10 @@ def recipe_loo_errors(model, train_x: np.ndarray, scale_rad: np.ndarray, n_obs: 
     model.eval()
     ae, layer = model.autoencoder, model.dmp
     weights = model.forcing_weights.detach()
-    scale = torch.as_tensor(np.asarray(scale_rad), dtype=torch.float64)
     out = {}
     with torch.no_grad():
         demos = ae.encode(x)  # framewise: the observed frames' encoding is demos[i, :n_obs]
-        for recipe in METHODS:
+        for recipe in METHODS if recipes is None else recipes:
             params = []
             for i in range(n):
                 others = [j for j in range(n) if j != i]
@@ -890,9 +891,19 @@ def recipe_loo_errors(model, train_x: np.ndarray, scale_rad: np.ndarray, n_obs: 
                 torch.stack([p["goal"] for p in params]),
                 torch.stack([p["v0"] for p in params]),
             )
-            err = ((ae.decode(roll) - x) * scale)[:, n_obs:] ** 2
-            out[recipe] = err.mean(dim=(-1, -2)).numpy()
+            out[recipe] = ae.decode(roll).numpy()
     return out
+
+
+def recipe_loo_errors(model, train_x: np.ndarray, scale_rad: np.ndarray, n_obs: int) -> dict:
+    """recipe -> (N,) MSE (rad²) over the filled frames and joints of each demonstration's
+    :func:`recipe_loo_fills` (``scale_rad`` (d,) maps normalised units to radians)."""
+    x = np.asarray(train_x, dtype=np.float64)
+    scale = np.asarray(scale_rad, dtype=np.float64)
+    return {
+        recipe: (((fill - x) * scale)[:, n_obs:] ** 2).mean(axis=(-1, -2))
+        for recipe, fill in recipe_loo_fills(model, x, n_obs).items()
+    }
 
 
 def choose_recipe(cv_per_seed: Sequence[Mapping[str, float]]) -> str:

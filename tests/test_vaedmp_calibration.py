@@ -1,0 +1,153 @@
+"""The calibrated VAE-DMP predictive (aedmp.experiments.vaedmp_calibration, issue 26)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from aedmp.experiments import vaedmp_calibration as vc
+from aedmp.models.dmp_layer import LatentDMPLayer
+
+T, D, N_OBS = 40, 3, 10
+
+
+class IdentityVAE:
+    """Encoder and decoder the identity on d = k = 3 channels, a negligible posterior σ."""
+
+    latent_dim = D
+
+    def encode(self, x):
+        return x, torch.full_like(x, math.log(1e-12))
+
+    def decode(self, y):
+        return y
+
+
+class SyntheticVAEDMP:
+    """The interface of :class:`aedmp.models.vaedmp.VAEDMP` that the predictive reads,
+    with DMP pre-training's least-squares weights of the training demonstrations."""
+
+    def __init__(self, train_x: np.ndarray):
+        self.vae = IdentityVAE()
+        self.dmp = LatentDMPLayer(T)
+        x = torch.as_tensor(train_x)
+        self.forcing_weights = self.dmp.fit_weights(x)
+
+    def eval(self):
+        return self
+
+    def reconstruct(self, x, index):
+        w = self.forcing_weights[index]
+        roll = self.dmp.rollout(w, x[:, 0], x[:, -1], self.dmp.initial_velocity(x))
+        return {"latent": x, "latent_rollout": roll, "reconstruction": roll}
+
+
+def noisy_movements(n: int, noise_sd: float, rng: np.random.Generator) -> np.ndarray:
+    """n copies of one smooth movement (T, D) plus N(0, noise_sd²) per cell."""
+    t = np.linspace(0.0, 1.0, T)[:, None]
+    clean = 0.5 * np.sin(2 * np.pi * t + np.arange(D)) + t
+    return clean[None] + noise_sd * rng.standard_normal((n, T, D))
+
+
+def band_coverage(sources, noise_sd=0.05, level=0.9) -> float:
+    rng = np.random.default_rng(3)
+    train = noisy_movements(12, noise_sd, rng)
+    tests = noisy_movements(30, noise_sd, rng)
+    model = SyntheticVAEDMP(train)
+    summ = vc.model_summaries(model, train)
+    covered = []
+    for x in tests:
+        draws = vc.vaedmp_predictive(
+            model, train, x[:N_OBS], n_draws=400, rng=rng, sources=sources, summaries=summ
+        )
+        m, s = draws[:, N_OBS:].mean(0), draws[:, N_OBS:].std(0)
+        covered.append(vc.score(x[N_OBS:], m, s, vc.uncalibrated([level]))["coverage"][str(level)])
+    return float(np.mean(covered))
+
+
+def test_the_observation_term_makes_a_known_noise_band_nominal():
+    without = band_coverage(("parameters", "mixture", "latent"))
+    with_obs = band_coverage(vc.SOURCES)
+    assert without < 0.7, without  # parameter uncertainty alone: far too narrow
+    assert 0.85 <= with_obs <= 0.96, with_obs
+
+
+def test_conformal_band_covers_at_least_nominal_on_exchangeable_data():
+    rng = np.random.default_rng(0)
+    coverage = []
+    for _ in range(300):
+        # heavy-tailed errors and a predicted SD off by a factor 3: the Gaussian band is wrong
+        y = rng.standard_t(3, size=1099) * 3.0
+        m, s = np.zeros_like(y), np.ones_like(y)
+        cal = vc.conformal_calibration(y[:99], m[:99], s[:99], [0.8, 0.9])
+        cov = vc.score(y[99:], m[99:], s[99:], cal)["coverage"]
+        coverage.append([cov["0.8"], cov["0.9"]])
+    mean = np.mean(coverage, axis=0)
+    assert mean[0] >= 0.8 - 0.005 and mean[1] >= 0.9 - 0.005, mean
+    assert mean[1] <= 0.93  # and not vacuous
+    naive = vc.score(y[99:], m[99:], s[99:], vc.uncalibrated([0.9]))["coverage"]["0.9"]
+    assert naive < 0.6
+
+
+def test_conformal_quantile_rank():
+    scores = np.arange(1.0, 10.0)  # n = 9
+    assert vc.conformal_quantile(scores, 0.5) == 5.0  # ceil(10 * 0.5) = 5th smallest
+    assert vc.conformal_quantile(scores, 0.9) == 9.0
+    assert vc.conformal_quantile(scores, 0.95) == math.inf
+
+
+def test_gaussian_crps_closed_form():
+    # CRPS(N(0, 1), 0) = 2 φ(0) − 1/√π = (√2 − 1)/√π
+    assert vc.gaussian_crps(np.array(0.0), 0.0, 1.0) == pytest.approx(
+        (math.sqrt(2) - 1) / math.sqrt(math.pi), rel=1e-12
+    )
+    # against the sample form E|X − y| − ½ E|X − X'|
+    rng = np.random.default_rng(1)
+    x = 0.3 + 2.0 * rng.standard_normal(400_000)
+    sample = np.abs(x - 1.1).mean() - 0.5 * np.abs(x[::2] - x[1::2]).mean()
+    assert vc.gaussian_crps(np.array(1.1), 0.3, 2.0) == pytest.approx(sample, rel=5e-3)
+    assert vc.gaussian_log_density(np.array(1.0), 0.0, 2.0) == pytest.approx(
+        -0.125 - math.log(2.0) - 0.5 * math.log(2 * math.pi)
+    )
+
+
+def test_condition_mixture_matches_gaussian_conditioning():
+    rng = np.random.default_rng(2)
+    p, r, m = 6, 3, 8
+    centres = rng.standard_normal((2, p))
+    factor = rng.standard_normal((p, r))
+    design = rng.standard_normal((m, p))
+    noise = rng.uniform(0.5, 2.0, m)
+    y = rng.standard_normal(m)
+    h = 0.7
+    post = vc.condition_mixture(centres, factor, h, design, y[None] - centres @ design.T, noise)
+    g = h * design @ factor
+    for i in range(2):
+        resid = y - design @ centres[i]
+        cov_y = g @ g.T + np.diag(noise)
+        mean_u = g.T @ np.linalg.solve(cov_y, resid)  # E[u | y]
+        np.testing.assert_allclose(post["means"][i], mean_u, rtol=1e-9, atol=1e-12)
+    cov_u = np.eye(r) - g.T @ np.linalg.solve(g @ g.T + np.diag(noise), g)
+    np.testing.assert_allclose(post["chol"] @ post["chol"].T, cov_u, rtol=1e-9, atol=1e-12)
+    logml = [
+        -0.5 * (y - design @ c) @ np.linalg.solve(g @ g.T + np.diag(noise), y - design @ c)
+        for c in centres
+    ]
+    expected = np.array(logml) - np.logaddexp.reduce(logml)
+    np.testing.assert_allclose(post["log_weights"], expected, rtol=1e-9, atol=1e-12)
+
+
+def test_unknown_source_and_standard_forcing_are_refused():
+    rng = np.random.default_rng(0)
+    train = noisy_movements(4, 0.05, rng)
+    model = SyntheticVAEDMP(train)
+    with pytest.raises(ValueError, match="unknown sources"):
+        vc.vaedmp_predictive(model, train, train[0, :N_OBS], n_draws=2, rng=rng, sources=("x",))
+    from aedmp.dmp import DMPSettings
+
+    model.dmp = LatentDMPLayer(T, DMPSettings(forcing="standard"))
+    with pytest.raises(ValueError, match="paper's forcing"):
+        vc.model_summaries(model, train)
