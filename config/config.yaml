@@ -239,3 +239,11 @@ vaedmp:
   sample_seed: 0           # seed of those draws and of the Monte-Carlo III-E fill
   fill_samples: 200        # Monte-Carlo draws of the III-E predictive distribution
   band: 0.9                # central probability of the reported predictive band
+
+# The calibrated VAE-DMP fill of an unseen trial's missing section (issue 26;
+# workflow/rules/vaedmp.smk: vaedmp_calibration, aedmp.experiments.vaedmp_calibration): the
+# generalisation stage's fold models, conformal calibration on each fold's training trials.
+vaedmp_calibration:
+  levels: [0.5, 0.8, 0.9, 0.95]  # central probabilities of the bands scored (coverage, width)
+  n_draws: 50              # Monte-Carlo draws of the predictive per filled sequence
+  seed: 0                  # seed of those draws

@@ -1038,6 +1038,14 @@ def vaedmp_section(summary: dict) -> list[str]:
     return lines + [""]
 
 
+def vaedmp_calibration_lines(summary: dict) -> list[str]:
+    """VAE-DMP's calibrated III-E band (issue 26): wording and verdicts in
+    :func:`aedmp.experiments.vaedmp_calibration.report_lines`."""
+    from aedmp.experiments.vaedmp_calibration import report_lines
+
+    return report_lines(summary)
+
+
 #: The studies of this reproduction beyond the paper: metrics key -> section builder.
 STUDY_SECTIONS = {
     "glitches": glitches_section,
@@ -1047,6 +1055,7 @@ STUDY_SECTIONS = {
     "capacity": capacity_section,
     "generalisation": generalisation_section,
     "vaedmp": vaedmp_section,
+    "vaedmp_calibration": lambda summary: vaedmp_calibration_lines(summary),
     "joint_objective": joint_objective_section,
 }
 

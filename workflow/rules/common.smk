@@ -230,6 +230,7 @@ def report_inputs(wildcards):
         "capacity": "results/metrics/capacity.json",
         "generalisation": "results/metrics/generalisation.json",
         "vaedmp": "results/metrics/vaedmp.json",
+        "vaedmp_calibration": "results/metrics/vaedmp_calibration.json",
         "joint_objective": "results/metrics/joint_objective.json",
         "glitches": "results/metrics/glitches.json",
         **(
@@ -376,6 +377,11 @@ def fold_model_inputs(wildcards):
             for s in FOLD_SEEDS
         ],
     }
+
+
+def fold_aedmp_inputs(wildcards):
+    """The fold AE-DMPs of a movement (fold_model_inputs without the autoencoders)."""
+    return {k: v for k, v in fold_model_inputs(wildcards).items() if k.startswith("aedmp")}
 
 
 def fold_vaedmp_inputs(wildcards):

@@ -11,6 +11,12 @@
 #                           N samples each, measured; VAE-DMP's as AMC files
 #   anim_vaedmp_samples     the animation of the samples
 #   vaedmp_missing_section  III-E with the latent variance: spread and 90 % band coverage
+#   vaedmp_calibration      III-E held out (issue 26): VAE-DMP's predictive with every source
+#                           (conditioned DMP parameters, likelihood-weighted mixture, latent and
+#                           observation noise), conformal on each fold's training trials, scored
+#                           beside AE-DMP's and the joint-space DMP's conformal bands (the fold
+#                           models of generalisation.smk; no training)
+#   vaedmp_calibration_summary  its table, reliability diagram and the report's metrics
 #   vaedmp_summary          what the report's VAE-DMP section reads (with VAE-DMP's verdicts
 #                           of the generalisation stage, generalisation.smk)
 #
@@ -187,8 +193,64 @@ rule vaedmp_summary:
         "../scripts/step.py"
 
 
+rule vaedmp_calibration:
+    group:
+        "experiments"
+    input:
+        unpack(fold_aedmp_inputs),
+        unpack(fold_vaedmp_inputs),
+        data="results/data/{dataset}.npz",
+        folds=fold_datasets,
+        code=step_code("vaedmp_calibration"),
+    output:
+        f"{GEN_DIR}/vaedmp_calibration_{{dataset}}.json",
+    params:
+        seeds=FOLD_SEEDS,
+        dmp=DMP_SETTINGS,
+        n_observed=config["experiments"]["missing_section_observed"],
+        calibration=config["vaedmp_calibration"],
+    conda:
+        CONDA_ENV
+    log:
+        "logs/vaedmp/calibration_{dataset}.log",
+    benchmark:
+        "results/benchmarks/vaedmp/calibration_{dataset}.tsv"
+    script:
+        "../scripts/step.py"
+
+
+rule vaedmp_calibration_summary:
+    group:
+        "figures"
+    input:
+        studies=lambda w: [
+            f"{GEN_DIR}/vaedmp_calibration_{d}.json" for d in generalisation_movements()
+        ],
+        code=step_code("vaedmp_calibration_summary"),
+    output:
+        table="results/tables/vaedmp_calibration.csv",
+        figure="results/figures/vaedmp_calibration.png",
+        figure_pdf="results/figures/vaedmp_calibration.pdf",
+        metrics="results/metrics/vaedmp_calibration.json",
+    params:
+        n_observed=config["experiments"]["missing_section_observed"],
+        calibration=config["vaedmp_calibration"],
+        verdict={
+            k: GENERALISATION[k] for k in ("verdict_alpha", "bootstrap_samples", "bootstrap_seed")
+        },
+    conda:
+        CONDA_ENV
+    log:
+        "logs/vaedmp/calibration_summary.log",
+    benchmark:
+        "results/benchmarks/vaedmp/calibration_summary.tsv"
+    script:
+        "../scripts/step.py"
+
+
 VAEDMP_TARGETS = [
     "results/metrics/vaedmp.json",
+    "results/metrics/vaedmp_calibration.json",
     "results/figures/anim_vaedmp_samples.gif",
     *VAEDMP_SAMPLE_AMC,
 ]

@@ -248,3 +248,15 @@ properties:
       sample_seed: {type: integer, minimum: 0, default: 0}
       fill_samples: {type: integer, minimum: 2, default: 200}
       band: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.9}
+  vaedmp_calibration:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      levels:
+        type: array
+        minItems: 1
+        items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+        default: [0.5, 0.8, 0.9, 0.95]
+      n_draws: {type: integer, minimum: 2, default: 50}
+      seed: {type: integer, minimum: 0, default: 0}

@@ -188,7 +188,9 @@ def condition_mixture(
     cov = np.linalg.inv(precision)
     means = residual @ gi @ cov  # (N, r)  (cov symmetric)
     # log N(residual; 0, G Gᵀ + R) up to a constant shared by all components (Woodbury)
-    quad = (residual**2 / noise_var).sum(1) - np.einsum("nr,rs,ns->n", residual @ gi, cov, residual @ gi)
+    quad = (residual**2 / noise_var).sum(1) - np.einsum(
+        "nr,rs,ns->n", residual @ gi, cov, residual @ gi
+    )
     log_w = -0.5 * quad
     log_w -= log_w.max()
     log_w -= np.log(np.exp(log_w).sum())
@@ -374,13 +376,20 @@ def fold_scores(
         fills = recipe_loo_fills(model, train, n_obs, ("nearest_shifted",))["nearest_shifted"]
         sd = _residual_sd(fold.to_radians(fills)[:, n_obs:] - cal_truth)
         point = test.to_radians(fill_aedmp(model, train, obs, "nearest_shifted")["decoded"])
-        out["aedmp"].append(_baseline_score(truth, point[n_obs:], sd, cal_truth, fold, fills, n_obs, settings))
+        out["aedmp"].append(
+            _baseline_score(truth, point[n_obs:], sd, cal_truth, fold, fills, n_obs, settings)
+        )
     fills = np.stack(
-        [fill_joint_dmp(train[loo[j]], train[j, :n_obs], t, layer.settings)["decoded"] for j in range(n)]
+        [
+            fill_joint_dmp(train[loo[j]], train[j, :n_obs], t, layer.settings)["decoded"]
+            for j in range(n)
+        ]
     )
     sd = _residual_sd(fold.to_radians(fills)[:, n_obs:] - cal_truth)
     point = test.to_radians(fill_joint_dmp(train, obs, t, layer.settings)["decoded"])
-    out["joint_dmp"].append(_baseline_score(truth, point[n_obs:], sd, cal_truth, fold, fills, n_obs, settings))
+    out["joint_dmp"].append(
+        _baseline_score(truth, point[n_obs:], sd, cal_truth, fold, fills, n_obs, settings)
+    )
     return out
 
 
@@ -457,7 +466,9 @@ def summarise(per_movement: Mapping[str, Mapping], levels, verdict_settings=None
                 "label": LABELS[method],
                 "n_folds": len(folds),
                 "n_seeds": min(len(per_fold[f][method]) for f in folds),
-                "crps_rad": float(np.mean([_seed_mean(per_fold[f][method], "crps_rad") for f in folds])),
+                "crps_rad": float(
+                    np.mean([_seed_mean(per_fold[f][method], "crps_rad") for f in folds])
+                ),
                 "log_density": float(
                     np.mean([_seed_mean(per_fold[f][method], "log_density") for f in folds])
                 ),
@@ -531,8 +542,17 @@ def report_lines(summary: Mapping) -> list[str]:
             + "; ".join(f"{LABELS[b]}: {verdict_words(v)}" for b, v in verdicts.items())
             + "."
         )
+    few = sorted(
+        m for m, s in summary["movements"].items() if s["rows"] and s["rows"][0]["n_folds"] <= 5
+    )
     lines.append(
         "- Test: exact two-sided sign test over folds of the seed-mean CRPS, bootstrap interval of "
-        "the geometric-mean ratio (`fold_verdict`)."
+        "the geometric-mean ratio (`fold_verdict`)"
+        + (
+            f"; with ≤ 5 folds ({', '.join(few)}) no sign test reaches p ≤ 0.05: inconclusive "
+            "whatever the folds say."
+            if few
+            else "."
+        )
     )
     return lines + [""]

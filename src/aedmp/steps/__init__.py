@@ -76,6 +76,8 @@ STEPS: dict[str, str] = {
     "anim_vaedmp_samples": "vaedmp:anim_vaedmp_samples",
     "vaedmp_missing_section": "vaedmp:vaedmp_missing_section",
     "vaedmp_summary": "vaedmp:vaedmp_summary",
+    "vaedmp_calibration": "vaedmp:vaedmp_calibration",
+    "vaedmp_calibration_summary": "vaedmp:vaedmp_calibration_summary",
     "provenance": "report:provenance",
     "report_markdown": "report:report_markdown",
 }

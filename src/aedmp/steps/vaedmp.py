@@ -230,3 +230,92 @@ def vaedmp_summary(job: SimpleNamespace) -> None:
             "settings": p,
         },
     )
+
+
+def vaedmp_calibration(job: SimpleNamespace) -> None:
+    """One movement's held-out folds: VAE-DMP's calibrated predictive and the two
+    baselines, scored (:mod:`aedmp.experiments.vaedmp_calibration`)."""
+    import time
+
+    from aedmp.data.preprocess import load_dataset
+    from aedmp.dmp import DMPSettings
+    from aedmp.experiments import vaedmp_calibration as ex
+    from aedmp.models.training import aedmp_from_checkpoint
+    from aedmp.steps.generalisation import (
+        _checked,
+        _fold_checkpoints,
+        _fold_record,
+        _fold_vaedmps,
+        _folds,
+    )
+
+    started = time.process_time()
+    p = params_of(job)
+    full = load_dataset(job.input.data)
+    folds = _folds(job.input.folds)
+    seeds = p["seeds"]
+    ckpts = _fold_checkpoints(job, "aedmp", folds, seeds)
+    aedmps = {
+        t: [aedmp_from_checkpoint(_checked(t, folds[t], c, "AE-DMP")[s]) for s in seeds]
+        for t, c in ckpts.items()
+    }
+    settings = ex.CalibrationSettings.from_mapping(p["calibration"])
+    per_fold = ex.calibration_folds(
+        full,
+        folds,
+        _fold_vaedmps(job, folds, seeds),
+        aedmps,
+        DMPSettings.from_mapping(p["dmp"]),
+        p["n_observed"],
+        settings,
+    )
+    write_json_atomic(
+        job.output[0],
+        {
+            "movement": full.name,
+            "seeds": seeds,
+            "settings": p,
+            "folds": _fold_record(folds),
+            "per_fold": per_fold,
+            "cpu_seconds": time.process_time() - started,
+            "unit": "rad (coverage: fraction of predicted (frame, joint) cells; width, CRPS: rad; "
+            "log density: nats per cell of radians)",
+        },
+    )
+
+
+def vaedmp_calibration_summary(job: SimpleNamespace) -> None:
+    """The table, the reliability diagram and the report's metrics over the movements."""
+    import csv
+    import io
+
+    from aedmp.atomic import write_text_atomic
+    from aedmp.experiments import vaedmp_calibration as ex
+    from aedmp.experiments.generalisation import VerdictSettings
+    from aedmp.figures.vaedmp_calibration import reliability_diagram
+
+    p = params_of(job)
+    studies = [json.loads(Path(path).read_text()) for path in job.input.studies]
+    levels = [float(a) for a in p["calibration"]["levels"]]
+    movements = ex.summarise(
+        {s["movement"]: s["per_fold"] for s in studies},
+        levels,
+        VerdictSettings.from_mapping(p["verdict"]),
+    )
+    summary = {
+        "levels": levels,
+        "n_observed": p["n_observed"],
+        "n_draws": p["calibration"]["n_draws"],
+        "seed": p["calibration"]["seed"],
+        "movements": movements,
+        "coverage_check": ex.coverage_check(movements) if 0.9 in levels else {},
+        "cpu_seconds": {s["movement"]: s["cpu_seconds"] for s in studies},
+    }
+    rows = [r for m in movements.values() for r in m["rows"]]
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    write_text_atomic(job.output.table, buffer.getvalue())
+    reliability_diagram(summary, job.output.figure)
+    write_json_atomic(job.output.metrics, summary)
