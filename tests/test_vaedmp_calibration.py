@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -151,3 +153,144 @@ def test_unknown_source_and_standard_forcing_are_refused():
     model.dmp = LatentDMPLayer(T, DMPSettings(forcing="standard"))
     with pytest.raises(ValueError, match="paper's forcing"):
         vc.model_summaries(model, train)
+
+
+# ------------------------------------------------------- the rules' steps, tiny folds
+
+
+@pytest.fixture(scope="module")
+def calibration_stage(walking_dataset, tmp_path_factory):
+    """The vaedmp_calibration and vaedmp_calibration_summary steps on three leave-one-out
+    folds of walking, their AE-DMPs and VAE-DMPs trained by the batched fold steps (tiny
+    epochs, two seeds)."""
+    from aedmp.data.preprocess import save_dataset
+    from aedmp.settings import (
+        AutoencoderSettings,
+        DMPSettings,
+        FinetuneSettings,
+        PretrainSettings,
+        VAEDMPSettings,
+    )
+    from aedmp.steps import generalisation as gsteps
+    from aedmp.steps import vaedmp as vsteps
+    from test_generalisation import TINY_VAEDMP, _derive, _step_job
+
+    data = tmp_path_factory.mktemp("data")
+    save_dataset(walking_dataset, data / "walking.npz", data / "walking.json")
+    trials = list(dict.fromkeys(walking_dataset.sequence_trials))[:3]
+    folds = []
+    for trial in trials:
+        _derive(data, f"loo{trial}")
+        folds.append(str(data / f"walking__loo{trial}.npz"))
+    out = tmp_path_factory.mktemp("calibration")
+    seeds, dmp = [0, 1], DMPSettings().as_dict()
+
+    def bundle(name):
+        return {"models": str(out / f"{name}.pt"), "histories": str(out / f"{name}.json")}
+
+    gsteps.train_folds_autoencoder(
+        _step_job(
+            {"data": folds},
+            bundle("ae_folds"),
+            {
+                "seeds": seeds,
+                "autoencoder": AutoencoderSettings().as_dict(),
+                "training": PretrainSettings(epochs=3, batch=150, device="cpu").as_dict(),
+            },
+        )
+    )
+    gsteps.train_folds_aedmp(
+        _step_job(
+            {"data": folds, "autoencoders": str(out / "ae_folds.pt")},
+            bundle("aedmp_folds"),
+            {
+                "seeds": seeds,
+                "lambda_forcing": 1e-8,
+                "eta_sparse": 0.0,
+                "dmp": dmp,
+                "training": FinetuneSettings(epochs=2, device="cpu").as_dict(),
+            },
+        )
+    )
+    gsteps.train_folds_vaedmp(
+        _step_job(
+            {"data": folds},
+            bundle("vaedmp_folds"),
+            {
+                "seeds": seeds,
+                "autoencoder": AutoencoderSettings().as_dict(),
+                "dmp": dmp,
+                "vaedmp": VAEDMPSettings.from_mapping(TINY_VAEDMP).as_dict(),
+                "device": "cpu",
+                "optimizer": "adam",
+                "precision": "float64",
+            },
+        )
+    )
+    calibration = {"levels": [0.5, 0.9], "n_draws": 20, "seed": 0}
+    study = out / "vaedmp_calibration_walking.json"
+    params = {"seeds": seeds, "dmp": dmp, "n_observed": 10, "calibration": calibration}
+    inputs = {
+        "aedmp_bundle": str(out / "aedmp_folds.pt"),
+        "vaedmp_bundle": str(out / "vaedmp_folds.pt"),
+        "data": str(data / "walking.npz"),
+        "folds": folds,
+    }
+    vsteps.vaedmp_calibration(_step_job(inputs, [str(study)], params))
+    outputs = {
+        "table": str(out / "vaedmp_calibration.csv"),
+        "figure": str(out / "vaedmp_calibration.png"),
+        "figure_pdf": str(out / "vaedmp_calibration.pdf"),
+        "metrics": str(out / "vaedmp_calibration.json"),
+    }
+    verdict = {"verdict_alpha": 0.05, "bootstrap_samples": 200, "bootstrap_seed": 0}
+    vsteps.vaedmp_calibration_summary(
+        _step_job(
+            {"studies": [str(study)]},
+            outputs,
+            {"n_observed": 10, "calibration": calibration, "verdict": verdict},
+        )
+    )
+    rerun = out / "again.json"
+    vsteps.vaedmp_calibration(_step_job(inputs, [str(rerun)], params))
+    return {
+        "trials": trials,
+        "study": json.loads(study.read_text()),
+        "rerun": json.loads(rerun.read_text()),
+        "summary": json.loads(Path(outputs["metrics"]).read_text()),
+        "outputs": outputs,
+    }
+
+
+def test_calibration_step_scores_every_fold_seed_and_method(calibration_stage):
+    study = calibration_stage["study"]
+    assert set(study["per_fold"]) == set(calibration_stage["trials"])
+    for fold in study["per_fold"].values():
+        assert set(fold) == set(vc.METHODS)
+        for method, rows in fold.items():
+            assert len(rows) == (1 if method == "joint_dmp" else 2)
+            for r in rows:
+                assert set(r["coverage"]) == {"0.5", "0.9"}
+                assert 0 <= r["coverage"]["0.5"] <= r["coverage"]["0.9"] <= 1
+                assert r["width_rad"]["0.5"] < r["width_rad"]["0.9"]
+                assert r["crps_rad"] > 0 and np.isfinite(r["log_density"])
+    # seeded: the same numbers again
+    assert study["per_fold"] == calibration_stage["rerun"]["per_fold"]
+
+
+def test_calibration_summary_writes_table_figure_and_verdicts(calibration_stage):
+    import csv
+
+    s = calibration_stage["summary"]["movements"]["walking"]
+    assert {r["method"] for r in s["rows"]} == set(vc.METHODS)
+    assert all(r["n_folds"] == 3 for r in s["rows"])
+    for baseline in vc.BASELINES:
+        v = s["crps_verdicts"][baseline]
+        assert v["n_folds"] == 3 and v["verdict"] == "inconclusive"  # 3 folds never decide
+    rows = list(csv.DictReader(open(calibration_stage["outputs"]["table"])))
+    assert len(rows) == len(vc.METHODS) and {"coverage_0.9", "crps_rad"} <= set(rows[0])
+    assert Path(calibration_stage["outputs"]["figure"]).stat().st_size > 10_000
+    text = "\n".join(vc.report_lines(calibration_stage["summary"]))
+    assert "## VAE-DMP's calibrated missing-section band" in text
+    assert "/3 folds × 2 seeds" in text  # n stated: folds lower of n, seeds
+    assert "walking: the conformal 90 % band covers" in text
