@@ -244,9 +244,27 @@ def calibration_stage(walking_dataset, tmp_path_factory):
         "metrics": str(out / "vaedmp_calibration.json"),
     }
     verdict = {"verdict_alpha": 0.05, "bootstrap_samples": 200, "bootstrap_seed": 0}
+    measures = {
+        "nearest_pose_rad": 0.1,
+        "foot_penetration_m": 0.01,
+        "foot_penetration_frames": 0.2,
+        "jerk": 5.0,
+        "diversity_rad": 0.3,
+    }
+    samples = out / "vaedmp_samples.json"  # what vaedmp_samples writes, the part read
+    samples.write_text(
+        json.dumps(
+            {
+                "n_samples": 8,
+                "sample_seed": 0,
+                "training": measures,
+                "vaedmp_sources": {label: measures for label in vc.SAMPLE_SOURCES},
+            }
+        )
+    )
     vsteps.vaedmp_calibration_summary(
         _step_job(
-            {"studies": [str(study)]},
+            {"studies": [str(study)], "samples": str(samples)},
             outputs,
             {"n_observed": 10, "calibration": calibration, "verdict": verdict},
         )
@@ -294,3 +312,18 @@ def test_calibration_summary_writes_table_figure_and_verdicts(calibration_stage)
     assert "## VAE-DMP's calibrated missing-section band" in text
     assert "/3 folds × 2 seeds" in text  # n stated: folds lower of n, seeds
     assert "walking: the conformal 90 % band covers" in text
+    assert "| + observation | 0.1 | 0.01 | 0.2 | 5 | 0.3 |" in text
+
+
+def test_samples_with_nothing_observed_spread_as_their_sources_add_up():
+    rng = np.random.default_rng(4)
+    train = noisy_movements(12, 0.05, rng)
+    drawn = vc.source_samples(SyntheticVAEDMP(train), train, 300, rng)
+    assert list(drawn) == list(vc.SAMPLE_SOURCES)
+    spread = {label: float(s.std(axis=0).mean()) for label, s in drawn.items()}
+    # nothing observed: the parameters come from the prior, centred on the demonstrations
+    np.testing.assert_allclose(drawn["parameters"].mean(0), train.mean(0), atol=0.05)
+    assert spread["+ observation"] > spread["+ latent"]
+    # the observation term adds the training residual's variance, about the known noise's
+    extra = spread["+ observation"] ** 2 - spread["+ latent"] ** 2
+    assert 0.5 * 0.05**2 < extra < 1.5 * 0.05**2

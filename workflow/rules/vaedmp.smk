@@ -226,6 +226,7 @@ rule vaedmp_calibration_summary:
         studies=lambda w: [
             f"{GEN_DIR}/vaedmp_calibration_{d}.json" for d in generalisation_movements()
         ],
+        samples="results/metrics/vaedmp_samples.json",
         code=step_code("vaedmp_calibration_summary"),
     output:
         table="results/tables/vaedmp_calibration.csv",

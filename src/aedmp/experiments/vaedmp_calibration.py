@@ -53,6 +53,12 @@ the same. Both calibrated by the same conformal rule. Also reported, not calibra
 ``vaedmp_uncalibrated`` (every source, c = 1, q̂_α = Φ⁻¹((1 + α)/2)) and
 ``vaedmp_latent_only`` (the old band: the ``latent`` source alone).
 
+Samples (:func:`source_samples`, issue 26 item 4): the same predictive with nothing
+observed (θ from the prior mixture), each source switched on in turn
+(:data:`SAMPLE_SOURCES`); ``vaedmp_samples`` measures them as its prior samples (nearest
+training pose, foot penetration, jerk, diversity). The ``aedmp sample`` command still
+draws from the plain Gaussian prior.
+
 Scores on the held-out trial's predicted cells: coverage and mean width (rad) of the 50,
 80, 90, 95 % bands, CRPS (rad; Gaussian closed form) and mean log predictive density
 (nats per cell, radians). Per fold the mean over seeds; verdicts
@@ -238,7 +244,7 @@ def vaedmp_predictive(
             design[:, j, kw + j] = cols[:n_obs, 0] + cols[:n_obs, 2]
             design[:, j, kw + k + j] = cols[:n_obs, 1]
             design[:, j, kw + 2 * k + j] = cols[:n_obs, 2]
-        design = design.reshape(n_obs * k, -1)
+        design = design.reshape(n_obs * k, kw + 3 * k)
         noise_var = (np.exp(lv_obs.numpy()) + s["latent_residual_var"][idx].mean(0)).ravel()
         prior = GaussianPrior(theta)
         if "mixture" in sources:
@@ -439,6 +445,31 @@ def calibration_folds(
     }
 
 
+# ------------------------------------------------------- samples, source by source
+
+#: The movement samples' sources switched on in turn (the last: every source).
+SAMPLE_SOURCES = {
+    "parameters": ("parameters",),
+    "+ mixture": ("parameters", "mixture"),
+    "+ latent": ("parameters", "mixture", "latent"),
+    "+ observation": SOURCES,
+}
+
+
+def source_samples(model, train_x: np.ndarray, n: int, rng: np.random.Generator) -> dict:
+    """Unconditional movements (n, T, d) normalised from VAE-DMP's predictive with nothing
+    observed (the parameters from the prior; :func:`vaedmp_predictive` with 0 observed
+    frames), for each entry of :data:`SAMPLE_SOURCES`: label -> samples."""
+    summ = model_summaries(model, train_x)
+    nothing = np.zeros((0, np.asarray(train_x).shape[-1]))
+    return {
+        label: vaedmp_predictive(
+            model, train_x, nothing, n_draws=n, rng=rng, sources=sources, summaries=summ
+        )
+        for label, sources in SAMPLE_SOURCES.items()
+    }
+
+
 # ----------------------------------------------------------------- summaries
 
 
@@ -542,6 +573,31 @@ def report_lines(summary: Mapping) -> list[str]:
             + "; ".join(f"{LABELS[b]}: {verdict_words(v)}" for b, v in verdicts.items())
             + "."
         )
+    samples = summary.get("samples")
+    if samples:
+        keys = ("nearest_pose_rad", "foot_penetration_m", "foot_penetration_frames", "jerk")
+        lines += [
+            "",
+            f"Sampling (walking, Table I's VAE-DMP, {samples['n_samples']} draws per seed, seed "
+            f"{samples['sample_seed']}; `results/metrics/vaedmp_samples.json`): movements from the "
+            "same predictive with nothing observed, each source switched on in turn, measured as "
+            "the section VAE-DMP's samples (mean over seeds):",
+            "",
+            "| sources | nearest training pose (rad) | foot penetration (m) | frames below the "
+            "floor | jerk | diversity (rad) |",
+            "|---|---|---|---|---|---|",
+        ]
+        ref = samples["training"]
+        lines.append(
+            "| training sequences | – | "
+            + " | ".join(f"{ref[k]:.3g}" for k in keys[1:])
+            + f" | {ref['diversity_rad']:.3g} |"
+        )
+        for label, m in samples["vaedmp_sources"].items():
+            lines.append(
+                f"| {label} | " + " | ".join(f"{m[k]:.3g}" for k in (*keys, "diversity_rad")) + " |"
+            )
+        lines.append("")
     few = sorted(
         m for m, s in summary["movements"].items() if s["rows"] and s["rows"][0]["n_folds"] <= 5
     )

@@ -99,6 +99,23 @@ def vaedmp_samples(job: SimpleNamespace) -> None:
             "per_seed": per_seed,
         }
         log.info("%s samples: %s", kind, {k: results[kind][k] for k in keys})
+    # issue 26: VAE-DMP's samples from its predictive, each source switched on in turn
+    from aedmp.experiments.vaedmp_calibration import source_samples
+    from aedmp.models.vaedmp import vaedmp_from_checkpoint
+
+    rng = np.random.default_rng(seed)
+    by_source: dict = {}
+    for checkpoint in checkpoints["vaedmp"]:
+        drawn = source_samples(vaedmp_from_checkpoint(checkpoint), dataset.sequences, n, rng)
+        for label, samples in drawn.items():
+            m = ex.sample_measures(
+                dataset.to_radians(samples), dataset.radians, stick, channels, floor_m=floor
+            )
+            by_source.setdefault(label, []).append(m)
+    sources = {
+        label: {key: float(np.mean([m[key] for m in ms])) for key in ms[0] if key != "n"}
+        for label, ms in by_source.items()
+    }
     ex.write_sample_amc(
         list(job.output.amc),
         first["vaedmp"],
@@ -116,6 +133,7 @@ def vaedmp_samples(job: SimpleNamespace) -> None:
             "floor_m": floor,
             "training": reference,
             "models": results,
+            "vaedmp_sources": sources,
             "settings": p,
         },
     )
@@ -310,6 +328,10 @@ def vaedmp_calibration_summary(job: SimpleNamespace) -> None:
         "movements": movements,
         "coverage_check": ex.coverage_check(movements) if 0.9 in levels else {},
         "cpu_seconds": {s["movement"]: s["cpu_seconds"] for s in studies},
+    }
+    samples = json.loads(Path(job.input.samples).read_text())
+    summary["samples"] = {
+        k: samples[k] for k in ("n_samples", "sample_seed", "training", "vaedmp_sources")
     }
     rows = [r for m in movements.values() for r in m["rows"]]
     buffer = io.StringIO()
