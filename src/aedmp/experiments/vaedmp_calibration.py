@@ -351,15 +351,15 @@ def fold_scores(
     *,
     fold_index: int = 0,
 ) -> dict:
-    """Every method's scores on one fold's held-out sequence (method -> per-seed list of
-    :func:`score` dicts; the joint-space DMP has one), calibrated on the fold's training
-    trials only (module docstring)."""
+    """Every method's scores on one fold's held-out sequences (their predicted cells
+    pooled; method -> per-seed list of :func:`score` dicts; the joint-space DMP has one),
+    calibrated on the fold's training trials only (module docstring)."""
     train = fold.sequences
     n, t, d = train.shape
     if n < 2:
         raise ValueError(f"fold {fold.name!r}: conformal calibration needs >= 2 training trials")
-    truth = test.radians[0, n_obs:]
-    obs = test.sequences[0, :n_obs]
+    truth = test.radians[:, n_obs:]  # (S, T', d)
+    observed = test.sequences[:, :n_obs]
     cal_truth = fold.radians[:, n_obs:]
     loo = _leave_one_out(n)
     out: dict = {m: [] for m in METHODS}
@@ -370,20 +370,31 @@ def fold_scores(
         fill["summaries"] = summ
         cal = [_moments_of(fill, train[j, :n_obs], fold, SOURCES, loo[j]) for j in range(n)]
         m_c, s_c = np.stack([c[0] for c in cal]), np.stack([c[1] for c in cal])
-        m, s = _moments_of(fill, obs, test, SOURCES)
+        m, s = _stacked(_moments_of(fill, obs, test, SOURCES) for obs in observed)
         calibration = conformal_calibration(cal_truth, m_c, s_c, settings.levels)
         out["vaedmp"].append(score(truth, m, s, calibration))
         out["vaedmp_uncalibrated"].append(score(truth, m, s, uncalibrated(settings.levels)))
-        m, s = _moments_of(fill, obs, test, ("latent",))
+        m, s = _stacked(_moments_of(fill, obs, test, ("latent",)) for obs in observed)
         out["vaedmp_latent_only"].append(score(truth, m, s, uncalibrated(settings.levels)))
     from aedmp.experiments.generalisation import recipe_loo_fills
 
     for model in aedmps:
         fills = recipe_loo_fills(model, train, n_obs, ("nearest_shifted",))["nearest_shifted"]
         sd = _residual_sd(fold.to_radians(fills)[:, n_obs:] - cal_truth)
-        point = test.to_radians(fill_aedmp(model, train, obs, "nearest_shifted")["decoded"])
+        point = np.stack(
+            [fill_aedmp(model, train, obs, "nearest_shifted")["decoded"] for obs in observed]
+        )
         out["aedmp"].append(
-            _baseline_score(truth, point[n_obs:], sd, cal_truth, fold, fills, n_obs, settings)
+            _baseline_score(
+                truth,
+                test.to_radians(point)[:, n_obs:],
+                sd,
+                cal_truth,
+                fold,
+                fills,
+                n_obs,
+                settings,
+            )
         )
     fills = np.stack(
         [
@@ -392,11 +403,19 @@ def fold_scores(
         ]
     )
     sd = _residual_sd(fold.to_radians(fills)[:, n_obs:] - cal_truth)
-    point = test.to_radians(fill_joint_dmp(train, obs, t, layer.settings)["decoded"])
+    point = np.stack([fill_joint_dmp(train, obs, t, layer.settings)["decoded"] for obs in observed])
     out["joint_dmp"].append(
-        _baseline_score(truth, point[n_obs:], sd, cal_truth, fold, fills, n_obs, settings)
+        _baseline_score(
+            truth, test.to_radians(point)[:, n_obs:], sd, cal_truth, fold, fills, n_obs, settings
+        )
     )
     return out
+
+
+def _stacked(moments) -> tuple:
+    """(mean, SD) pairs of several sequences -> stacked (S, T', d) each."""
+    pairs = list(moments)
+    return np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs])
 
 
 def _moments_of(fill: Mapping, observed, dataset: Dataset, sources, train_index=None) -> tuple:
