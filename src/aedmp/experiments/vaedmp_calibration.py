@@ -599,8 +599,9 @@ def report_lines(summary: Mapping) -> list[str]:
             "",
             f"Sampling (walking, Table I's VAE-DMP, {samples['n_samples']} draws per seed, seed "
             f"{samples['sample_seed']}; `results/metrics/vaedmp_samples.json`): movements from the "
-            "same predictive with nothing observed, each source switched on in turn, measured as "
-            "the section VAE-DMP's samples (mean over seeds):",
+            "same predictive with nothing observed, each source switched on in turn (from the "
+            "parameters' Gaussian prior alone to every source), measured as the VAE-DMP "
+            "section's prior samples (mean over seeds):",
             "",
             "| sources | nearest training pose (rad) | foot penetration (m) | frames below the "
             "floor | jerk | diversity (rad) |",
@@ -612,7 +613,9 @@ def report_lines(summary: Mapping) -> list[str]:
             + " | ".join(f"{ref[k]:.3g}" for k in keys[1:])
             + f" | {ref['diversity_rad']:.3g} |"
         )
-        for label, m in samples["vaedmp_sources"].items():
+        drawn = samples["vaedmp_sources"]
+        for label in [k for k in SAMPLE_SOURCES if k in drawn]:  # the order sources are added
+            m = drawn[label]
             lines.append(
                 f"| {label} | " + " | ".join(f"{m[k]:.3g}" for k in (*keys, "diversity_rad")) + " |"
             )
