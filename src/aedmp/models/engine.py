@@ -232,10 +232,12 @@ def _tanh_affine(bias: Tensor, x: Tensor, w: Tensor) -> Tensor:
 
 
 def _tanh_grad(grad_out: Tensor, out: Tensor) -> Tensor:
-    """grad_out · (1 − out²), in one buffer: the same arithmetic (negation and the
-    products are exact reorderings), a third of the memory traffic of three new tensors."""
+    """grad_out · (1 − out²) with 1 − out² formed in place (−out² + 1 is exact, so the same
+    numbers). The product is a new tensor on purpose: it takes ``grad_out``'s memory layout
+    (a permuted view where the DMP layer's backward returns one), and the next batched
+    product's rounding depends on its operands' layout."""
     derivative = out * out
-    return derivative.neg_().add_(1.0).mul_(grad_out)
+    return grad_out * derivative.neg_().add_(1.0)
 
 
 class TiedNetwork:
