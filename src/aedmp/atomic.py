@@ -16,12 +16,25 @@ is what Snakemake (and every reader) would take as complete:
 
 Inputs that are not regular files are refused by :func:`require_regular_file` without
 opening them (opening a FIFO for reading blocks until a writer appears).
+
+Checksums (docs/faults.md): inside :func:`recording_checksums` (every workflow job runs in
+it, :func:`aedmp.steps.run_rule`) each atomic write also records the SHA-256 of what it
+wrote in a sidecar ``.NAME.sha256`` beside the file, written before the rename, so a file
+never stands under its name without its checksum. :func:`verify_checksum` (called on every
+job input, and by the dataset and model loaders) recomputes it and raises
+:class:`ChecksumMismatchError` when the file changed after it was written: a flipped byte,
+a truncation, another run's file copied over it. A sidecar rather than an embedded field:
+one format-independent write path for ``.npz``, ``.pt``, ``.json`` and text alike, the
+file's own bytes (and every reader of them) unchanged, and Snakemake's view of the file
+(its mtime, its content) the same as without checksums. A file with no sidecar (written
+outside the workflow, or by an older version) is read unchecked.
 """
 
 from __future__ import annotations
 
 import contextlib
 import errno
+import hashlib
 import json
 import os
 import re
@@ -76,6 +89,80 @@ def require_regular_file(path: str | os.PathLike) -> None:
     mode = os.stat(path).st_mode
     if not stat.S_ISREG(mode):
         raise NotARegularFileError(path, f"not a regular file but {file_type_name(mode)}")
+
+
+# ----------------------------------------------------------------------------- checksums
+
+#: Whether atomic writes record a checksum sidecar (see :func:`recording_checksums`).
+_record_checksums = False
+_CHECKSUM_ALGORITHM = "sha256"
+
+
+class ChecksumMismatchError(ValueError):
+    """A file whose content is not what was written under its name; the message is one line
+    naming the file, the recorded and the found checksum."""
+
+
+def checksum_path(path: str | os.PathLike) -> Path:
+    """The sidecar holding ``path``'s recorded checksum: ``.NAME.sha256`` beside it."""
+    path = Path(path)
+    return path.with_name(f".{path.name}.{_CHECKSUM_ALGORITHM}")
+
+
+def file_checksum(path: str | os.PathLike) -> str:
+    """SHA-256 of the file's bytes, as 64 hex digits (read in 1 MiB blocks)."""
+    with open(path, "rb") as handle:
+        return hashlib.file_digest(handle, _CHECKSUM_ALGORITHM).hexdigest()
+
+
+@contextlib.contextmanager
+def recording_checksums() -> Iterator[None]:
+    """Within the block, every atomic write records its checksum sidecar."""
+    global _record_checksums
+    previous, _record_checksums = _record_checksums, True
+    try:
+        yield
+    finally:
+        _record_checksums = previous
+
+
+def verify_checksum(path: str | os.PathLike) -> None:
+    """Raise :class:`ChecksumMismatchError` if ``path`` has a checksum sidecar that its
+    content no longer matches; a file without a sidecar passes unchecked."""
+    sidecar = checksum_path(path)
+    try:
+        recorded = sidecar.read_text(encoding="ascii").split()[0]
+    except (FileNotFoundError, NotADirectoryError):
+        return
+    except (OSError, UnicodeDecodeError, IndexError):
+        recorded = "(unreadable sidecar)"
+    found = file_checksum(path)
+    if found != recorded:
+        raise ChecksumMismatchError(
+            f"{path}: checksum mismatch, expected sha256 {recorded} (recorded in {sidecar.name} "
+            f"when it was written), found {found}: the file changed after it was written; "
+            "delete it and rerun to rebuild it"
+        )
+
+
+def _record_checksum(tmp: Path, target: Path) -> None:
+    """Write ``target``'s sidecar with the checksum of ``tmp`` (its content-to-be)."""
+    sidecar = checksum_path(target)
+    digest = file_checksum(tmp)
+    remove_stale_temporaries(sidecar)
+    sidecar_tmp = _create_temporary(sidecar)
+    _open_temporaries.add(sidecar_tmp)
+    try:
+        with open(sidecar_tmp, "w", encoding="ascii") as handle:
+            handle.write(f"{digest}  {target.name}\n")
+        os.replace(sidecar_tmp, sidecar)
+    except OSError as exc:
+        exc.filename, exc.filename2 = str(target), None  # the output the user asked for
+        raise
+    finally:
+        _open_temporaries.discard(sidecar_tmp)
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(sidecar_tmp)
 
 
 def _refuse_non_regular_target(target: Path) -> None:
@@ -228,6 +315,15 @@ def _fsync_directory(folder: Path) -> None:
         os.close(fd)
 
 
+def _file_system_full(folder: Path) -> bool:
+    """Whether ``folder``'s file system has (almost) no space left for this user."""
+    try:
+        usage = os.statvfs(folder)
+    except OSError:
+        return False
+    return usage.f_bavail * usage.f_frsize < 64 * 1024
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary path in the target's folder; on success, make it ``path``.
@@ -256,11 +352,21 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
             yield tmp
             _fsync_file(tmp)
             _refuse_non_regular_target(target)
+            if _record_checksums:
+                # Before the rename: the new content never stands without its checksum (a
+                # crash in between leaves the old file with a sidecar it fails, never a
+                # wrong file that passes).
+                _record_checksum(tmp, target)
             os.replace(tmp, target)
             _fsync_directory(target.parent)
         except OSError as exc:
             if tmp is not None and isinstance(exc.filename, str) and Path(exc.filename) == tmp:
                 exc.filename, exc.filename2 = str(target), None
+            raise
+        except Exception as exc:
+            # Writers in C++ (torch.save) report a full disk as a RuntimeError; say what it is.
+            if tmp is not None and _file_system_full(target.parent):
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(target)) from exc
             raise
         finally:
             if tmp is not None:

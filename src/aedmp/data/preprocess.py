@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from aedmp.atomic import atomic_path, require_regular_file, write_json_atomic
+from aedmp.atomic import atomic_path, require_regular_file, verify_checksum, write_json_atomic
 from aedmp.data.amc import parse_amc
 from aedmp.data.asf import parse_asf, parse_asf_text
 from aedmp.data.errors import InputFileError, read_text
@@ -489,6 +489,7 @@ def load_dataset(npz_path: str | Path) -> Dataset:
     """
     npz_path = Path(npz_path)
     require_regular_file(npz_path)
+    verify_checksum(npz_path)
 
     def refused(reason: str) -> DatasetFileError:
         return DatasetFileError(f"{npz_path}: not an aedmp dataset ({reason})")
@@ -514,6 +515,7 @@ def load_dataset(npz_path: str | Path) -> Dataset:
     meta = {}
     if sidecar.exists():
         require_regular_file(sidecar)
+        verify_checksum(sidecar)
         try:
             meta = json.loads(sidecar.read_text(encoding="utf-8"))
         except (UnicodeDecodeError, json.JSONDecodeError) as exc:

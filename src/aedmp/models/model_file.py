@@ -31,11 +31,12 @@ import warnings
 import zipfile
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
 
-from aedmp.atomic import atomic_path, require_regular_file
+from aedmp.atomic import require_regular_file, verify_checksum, write_bytes_atomic
 from aedmp.data.errors import InputFileError
 from aedmp.data.preprocess import DATASET_ARRAYS, Dataset
 
@@ -122,11 +123,23 @@ def model_file(
     return state
 
 
+def save_torch_atomic(path: str | Path, obj: Any) -> None:
+    """``torch.save`` of ``obj`` to ``path``, atomically and byte-reproducibly.
+
+    Saved to memory first: ``torch.save`` to a file names the archive's folder after the
+    file, here the random temporary name, so two saves of the same object differed in
+    bytes (docs/faults.md); in memory it is always ``archive/``. Writing the bytes in
+    Python also makes a full disk an ``OSError`` (ENOSPC) naming ``path``.
+    """
+    buffer = io.BytesIO()
+    torch.save(obj, buffer)
+    write_bytes_atomic(path, buffer.getvalue())
+
+
 def save_model_file(path: str | Path, state: Mapping) -> None:
-    """Write a model-file dict atomically (``torch.save`` to a temporary name, rename)."""
+    """Write a model-file dict atomically (``torch.save`` to memory, temporary name, rename)."""
     state = {"format": FORMAT, "format_version": FORMAT_VERSION, **state}
-    with atomic_path(path) as tmp:
-        torch.save(state, tmp)
+    save_torch_atomic(path, state)
 
 
 def load_model_file(path: str | Path, kinds: tuple[str, ...] | None = None) -> dict:
@@ -145,6 +158,7 @@ def load_model_file(path: str | Path, kinds: tuple[str, ...] | None = None) -> d
         FIFO, device or directory (never opened).
     """
     require_regular_file(path)
+    verify_checksum(path)
 
     def refused(reason: str) -> ModelFileError:
         return ModelFileError(f"{path}: not an aedmp model file ({reason})")

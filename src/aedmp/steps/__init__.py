@@ -12,6 +12,7 @@ loads only what its step needs.
 from __future__ import annotations
 
 import contextlib
+import errno
 import importlib
 import logging
 import os
@@ -103,14 +104,28 @@ def run_rule(smk: Any) -> None:
     """
     for variable in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ.setdefault(variable, str(max(int(smk.threads), 1)))
+    from aedmp.atomic import ChecksumMismatchError, recording_checksums, verify_checksum
     from aedmp.data.errors import UserInputError
 
     try:
-        run_step(smk, step_function(smk.rule))
-    except UserInputError as exc:
+        # Every input written by an earlier job is checked against the checksum recorded
+        # when it was written, and every output records its own (docs/faults.md).
+        for path in smk.input:
+            verify_checksum(path)
+        with recording_checksums():
+            run_step(smk, step_function(smk.rule))
+    except (UserInputError, ChecksumMismatchError) as exc:
         # Bad data or settings, not a defect of the code: the one line that names the file
         # and what was expected says it all (the log has the same line).
         raise SystemExit(f"error: {' '.join(str(exc).split())}") from None
+    except OSError as exc:
+        if exc.errno not in (errno.ENOSPC, errno.EDQUOT):
+            raise
+        # A full disk (or quota) is the machine's state, not a defect: name the file.
+        raise SystemExit(
+            f"error: {exc.filename}: {exc.strerror} ({errno.errorcode[exc.errno]}); "
+            "nothing was written under that name: free space and rerun"
+        ) from None
 
 
 def run_step(smk: Any, step: Callable[[SimpleNamespace], None]) -> None:

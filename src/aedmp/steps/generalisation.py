@@ -98,10 +98,11 @@ def load_bundle(path, kind: str = BUNDLE_KIND, what: str = "aedmp fold bundle") 
     ``{"seeds": [...], "folds": {trial: {"train_sequences", "checkpoints"}}}``."""
     import torch
 
-    from aedmp.atomic import require_regular_file
+    from aedmp.atomic import require_regular_file, verify_checksum
     from aedmp.models.model_file import ModelFileError
 
     require_regular_file(path)
+    verify_checksum(path)
     bundle = torch.load(path, map_location="cpu", weights_only=True)
     if not isinstance(bundle, dict) or bundle.get("kind") != kind:
         raise ModelFileError(f"{path}: not an {what}")

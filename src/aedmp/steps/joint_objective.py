@@ -39,12 +39,10 @@ def train_joint_objective(job: SimpleNamespace) -> None:
     train: Table I's (AE-DMP and its λ = 0 ablation, every seed, from Table I's
     autoencoders) and the generalisation folds' (AE-DMP, the fold seeds, from the fold
     autoencoders), each group of one shape as one batched computation."""
-    import torch
 
-    from aedmp.atomic import atomic_path
     from aedmp.data.preprocess import load_dataset
     from aedmp.experiments.joint_objective import other_reading, reading_of, train_in_sample
-    from aedmp.models.model_file import load_model_file
+    from aedmp.models.model_file import load_model_file, save_torch_atomic
     from aedmp.models.training import train_aedmp_variants
     from aedmp.settings import DMPSettings, FinetuneSettings
 
@@ -89,8 +87,7 @@ def train_joint_objective(job: SimpleNamespace) -> None:
         "in_sample": in_sample,
         "folds": folds_out,
     }
-    with atomic_path(job.output.models) as tmp:
-        torch.save(bundle, tmp)
+    save_torch_atomic(job.output.models, bundle)
     log.info("trained the %s reading of eq. 9", bundle["reading"])
 
 
