@@ -51,7 +51,7 @@ endif
 SNAKEMAKE_ARGS += --configfile $(if $(filter ci,$(PROFILE)),config/ci.yaml) $(CONFIG)
 endif
 
-.PHONY: reproduce compile test test-slurm lint readme dry-run clean-results
+.PHONY: reproduce compile test test-faults test-slurm lint readme dry-run clean-results
 
 # Two stamps: reproducing needs the [workflow] extras only; the tests, lint and the SLURM
 # check also need [test] (scipy, the reference DMP libraries, ruff, ...), installed on top.
@@ -86,7 +86,12 @@ reproduce: $(BIN)/.aedmp-installed compile
 	$(RUN_ENV) PATH="$(abspath $(BIN)):$$PATH" $(BIN)/snakemake --cores 1 $(SNAKEMAKE_ARGS) --report results/report.html
 
 test: $(BIN)/.aedmp-test-installed compile
-	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/python -m pytest -q -m "not slurm" --durations=10
+	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/python -m pytest -q -m "not slurm and not faults" --durations=10
+
+# The fault matrix (tests/test_faults.py, docs/faults.md): the workflow under injected
+# faults (killed jobs, interrupts, a full tmpfs as root, damaged files, a failing server).
+test-faults: $(BIN)/.aedmp-test-installed compile
+	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/python -m pytest -q -rs -m faults --durations=10
 
 # The workflow through sbatch on a single-node SLURM cluster started on this host
 # (tests/test_slurm.py; .ci/run installs slurm-wlm and munge and runs it after `make test`).

@@ -118,14 +118,32 @@ def run_rule(smk: Any) -> None:
         # Bad data or settings, not a defect of the code: the one line that names the file
         # and what was expected says it all (the log has the same line).
         raise SystemExit(f"error: {' '.join(str(exc).split())}") from None
-    except OSError as exc:
-        if exc.errno not in (errno.ENOSPC, errno.EDQUOT):
-            raise
-        # A full disk (or quota) is the machine's state, not a defect: name the file.
-        raise SystemExit(
-            f"error: {exc.filename}: {exc.strerror} ({errno.errorcode[exc.errno]}); "
-            "nothing was written under that name: free space and rerun"
-        ) from None
+    except (OSError, ImportError, MemoryError) as exc:
+        # A full disk (or quota) or a memory limit is the machine's state, not a defect of
+        # the code: one line naming the file or the job (the log has the traceback).
+        if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
+            raise SystemExit(
+                f"error: {exc.filename}: {exc.strerror} ({errno.errorcode[exc.errno]}); "
+                "nothing was written under that name: free space and rerun"
+            ) from None
+        if _out_of_memory(exc):
+            detail = " ".join(str(exc).split()) or type(exc).__name__
+            raise SystemExit(
+                f"error: rule {smk.rule}: out of memory ({detail}); nothing was written: "
+                "rerun with more memory"
+            ) from None
+        raise
+
+
+def _out_of_memory(exc: BaseException) -> bool:
+    """Whether ``exc`` says the process could not get memory: Python's MemoryError, ENOMEM,
+    or a shared library (torch's) that could not be mapped under an address-space limit."""
+    if isinstance(exc, MemoryError):
+        return True
+    if isinstance(exc, OSError) and exc.errno == errno.ENOMEM:
+        return True
+    text = str(exc).lower()
+    return "failed to map segment" in text or "cannot allocate memory" in text
 
 
 def run_step(smk: Any, step: Callable[[SimpleNamespace], None]) -> None:
