@@ -159,10 +159,14 @@ def assert_unlocked(wd: Path) -> None:
     assert not locks.exists() or not any(locks.iterdir())
 
 
-def assert_rerun_identical(wd: Path, base: Path, mirror, target: str = AEDMP) -> dict:
-    """Rerun the ci profile to ``target``; every result must equal the undisturbed run's."""
+def assert_rerun_identical(wd: Path, base: Path, mirror, *targets: str) -> dict:
+    """Rerun the ci profile to ``targets`` (default: the autoencoder); every result must
+    equal the undisturbed run's. Returns the jobs the rerun ran, by rule.
+
+    The autoencoder is named as a target: Snakemake does not rebuild a missing intermediate
+    whose consumers are complete (as for temp() files), and every file is compared."""
     assert temporaries(wd) == []
-    proc = run_snakemake(wd, target, *CI, mirror=mirror)
+    proc = run_snakemake(wd, *dict.fromkeys(targets or (AUTOENCODER,)), *CI, mirror=mirror)
     assert digests(wd) == digests(base)
     assert temporaries(wd) == []
     return scheduled_jobs(proc)
@@ -185,14 +189,14 @@ def test_sigkilled_training_job(run_copy, base, mirror, tmp_path):
     # old run's, older than the autoencoder it will be rebuilt from, so it reruns too.
     assert not (wd / AUTOENCODER).exists() and temporaries(wd) == []
     assert_unlocked(wd)  # Snakemake itself stopped cleanly
-    jobs = assert_rerun_identical(wd, base, mirror)
+    jobs = assert_rerun_identical(wd, base, mirror, AUTOENCODER, AEDMP)
     assert set(jobs) == {"pretrain_autoencoder", "train_aedmp_with_ablation"}, jobs
 
 
 def test_training_job_over_its_memory_limit(run_copy, base, mirror, tmp_path):
     wd, out = run_copy, tmp_path / "memory.out"
     proc = start_snakemake(
-        wd, AEDMP, *CI, "--forcerun", "pretrain_autoencoder", mirror=mirror, out=out
+        wd, AUTOENCODER, *CI, "--forcerun", "pretrain_autoencoder", mirror=mirror, out=out
     )
     limited = []
 
@@ -215,8 +219,7 @@ def test_training_job_over_its_memory_limit(run_copy, base, mirror, tmp_path):
         "error: rule pretrain_autoencoder: out of memory ("
     ), text[-3000:]
     assert not (wd / AUTOENCODER).exists() and temporaries(wd) == []
-    jobs = assert_rerun_identical(wd, base, mirror)
-    assert set(jobs) == {"pretrain_autoencoder", "train_aedmp_with_ablation"}, jobs
+    assert assert_rerun_identical(wd, base, mirror) == {"pretrain_autoencoder": 1}
 
 
 # ------------------------------------------------------------------ 2. the run interrupted
@@ -225,14 +228,18 @@ def test_training_job_over_its_memory_limit(run_copy, base, mirror, tmp_path):
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_run_interrupted_during_training(signum, run_copy, base, mirror, tmp_path):
     wd, out = run_copy, tmp_path / "interrupted.out"
-    proc = start_snakemake(wd, AEDMP, *overlay(wd, LONG_TRAINING), mirror=mirror, out=out)
+    proc = start_snakemake(wd, AUTOENCODER, *overlay(wd, LONG_TRAINING), mirror=mirror, out=out)
     wait_for(training_started(wd), proc, "pre-training started")
     os.killpg(proc.pid, signum)
     assert proc.wait(timeout=120) != 0
     text = out.read_text()
-    assert re.search(r"Terminating processes on user request|Keyboard ?Interrupt", text, re.I), (
-        text[-3000:]
-    )
+    # Snakemake's own words: Ctrl-C reaches the job as KeyboardInterrupt (logged), a
+    # SIGTERM makes the scheduler stop after the (also signalled) running job.
+    said = {
+        signal.SIGINT: "KeyboardInterrupt",
+        signal.SIGTERM: "Will exit after finishing currently running jobs",
+    }[signum]
+    assert said in text and "Error in rule pretrain_autoencoder" in text, text[-3000:]
     assert not (wd / AUTOENCODER).exists()
     assert_unlocked(wd)  # no --unlock needed
     assert_rerun_identical(wd, base, mirror)
@@ -265,20 +272,27 @@ def test_run_interrupted_during_download(signum, base, mirror, tmp_path):
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-def test_run_interrupted_during_the_report(signum, run_copy, mirror, tmp_path):
+@pytest.fixture(scope="module")
+def undisturbed_report(base, mirror, tmp_path_factory) -> bytes:
+    """``snakemake --report`` of :func:`base`'s autoencoder sub-DAG, written outside it."""
+    report = tmp_path_factory.mktemp("report") / "report.html"
+    run_snakemake(base, AUTOENCODER, *CI, "--report", str(report), mirror=mirror)
+    return report.read_bytes()
+
+
+def test_run_interrupted_during_the_report(signum, run_copy, mirror, tmp_path, undisturbed_report):
     wd, out = run_copy, tmp_path / "interrupted.out"
     report = wd / "results/report.html"
-    args = (AEDMP, *CI, "--report", str(report))
+    args = (AUTOENCODER, *CI, "--report", str(report))
     proc = start_snakemake(wd, *args, mirror=mirror, out=out)
-    wait_for(lambda: "Creating report" in out.read_text(), proc, "the report started")
+    # While it collects the results (most of its time: rendering and writing take well
+    # under a second of its ~15 s, too short to aim at).
+    wait_for(lambda: "Building DAG of jobs" in out.read_text(), proc, "the report started")
     os.killpg(proc.pid, signum)
-    assert proc.wait(timeout=120) != 0
-    assert not report.exists()  # no half-written report
+    assert proc.wait(timeout=120) != 0, out.read_text()[-3000:]
+    assert not report.exists(), out.read_text()[-3000:]  # no half-written report
     run_snakemake(wd, *args, mirror=mirror)
-    first = report.read_bytes()
-    report.unlink()
-    run_snakemake(wd, *args, mirror=mirror)
-    assert report.read_bytes() == first  # the report after an interrupt = an undisturbed one
+    assert report.read_bytes() == undisturbed_report
 
 
 # ------------------------------------------------------------------ 3. a full disk
@@ -311,11 +325,13 @@ def small_results_disk(run_copy):
 def fill(folder: Path) -> Path:
     """Write a file in ``folder`` until its file system is full; return it."""
     filler = folder / "filler"
-    with open(filler, "wb") as handle:
+    fd = os.open(filler, os.O_WRONLY | os.O_CREAT)
+    try:
         with contextlib.suppress(OSError):
             while True:
-                handle.write(b"\0" * 4096)
-                handle.flush()
+                os.write(fd, b"\0" * 4096)
+    finally:
+        os.close(fd)
     return filler
 
 
@@ -324,7 +340,7 @@ def test_full_disk_during_training(small_results_disk, base, mirror):
     models = wd / "results/models/walking__one_sequence"
     shutil.rmtree(models)  # the autoencoder's job must write everything anew
     filler = fill(small_results_disk)
-    proc = run_snakemake(wd, AEDMP, *CI, mirror=mirror, check=False)
+    proc = run_snakemake(wd, AUTOENCODER, *CI, mirror=mirror, check=False)
     text = proc.stdout + proc.stderr
     assert proc.returncode != 0
     lines = [line for line in text.splitlines() if line.startswith("error: ")]
@@ -336,7 +352,7 @@ def test_full_disk_during_training(small_results_disk, base, mirror):
     ), lines[0]
     assert not (wd / AUTOENCODER).exists() and temporaries(wd) == []
     filler.unlink()
-    assert_rerun_identical(wd, base, mirror)
+    assert_rerun_identical(wd, base, mirror, AUTOENCODER, AEDMP)
 
 
 # ------------------------------------------------------------------ 4. damaged intermediates
@@ -371,7 +387,8 @@ def test_damaged_intermediate_fails_its_consumer(damaged, consumer, damage, run_
     else:
         shutil.copyfile(wd / damage, path)
     # The damage is newer than the consumer's output: Snakemake reruns the consumer.
-    proc = run_snakemake(wd, AEDMP, *CI, mirror=mirror, check=False)
+    outputs = {"pretrain_autoencoder": AUTOENCODER, "train_aedmp_with_ablation": AEDMP}
+    proc = run_snakemake(wd, outputs[consumer], *CI, mirror=mirror, check=False)
     text = proc.stdout + proc.stderr
     assert proc.returncode != 0 and f"Error in rule {consumer}" in text, text[-3000:]
     expected = (wd / f"{Path(damaged).parent}/.{path.name}.sha256").read_text().split()[0]
@@ -382,9 +399,11 @@ def test_damaged_intermediate_fails_its_consumer(damaged, consumer, damage, run_
         f".{path.name}.sha256 when it was written), found {found}: the file changed after it "
         "was written; delete it and rerun to rebuild it"
     ], text[-3000:]
-    assert not (wd / AEDMP).exists()  # nothing computed from it
+    # Nothing computed from it: the consumer's outputs are gone (Snakemake removed them
+    # before the job); the AE-DMP, where the autoencoder's job failed, is the old run's.
+    assert not (wd / outputs[consumer]).exists()
     path.unlink()  # the repair: its producer reruns
-    assert_rerun_identical(wd, base, mirror)
+    assert_rerun_identical(wd, base, mirror, AUTOENCODER, outputs[consumer])
 
 
 @pytest.mark.parametrize("kind", ["metrics", "predictions"])
@@ -439,13 +458,13 @@ def test_checksum_costs_under_one_percent_of_the_job(base):
 def test_second_run_in_the_same_checkout_is_refused(run_copy, base, mirror, tmp_path):
     wd, out = run_copy, tmp_path / "first.out"
     first = start_snakemake(
-        wd, AEDMP, *CI, "--forcerun", "pretrain_autoencoder", mirror=mirror, out=out
+        wd, AUTOENCODER, *CI, "--forcerun", "pretrain_autoencoder", mirror=mirror, out=out
     )
     locks = wd / ".snakemake/locks"
     wait_for(lambda: locks.exists() and any(locks.iterdir()), first, "the first run's lock")
     os.killpg(first.pid, signal.SIGSTOP)  # the first run holds the lock while the second starts
     try:
-        second = run_snakemake(wd, AEDMP, *CI, "--forcerun", "derive_training_set",
+        second = run_snakemake(wd, AUTOENCODER, *CI, "--forcerun", "derive_training_set",
                                mirror=mirror, check=False)  # fmt: skip
     finally:
         os.killpg(first.pid, signal.SIGCONT)

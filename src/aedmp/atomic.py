@@ -360,7 +360,12 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
             os.replace(tmp, target)
             _fsync_directory(target.parent)
         except OSError as exc:
-            if tmp is not None and isinstance(exc.filename, str) and Path(exc.filename) == tmp:
+            # An error about the temporary, or one naming no file (a write or fsync that
+            # failed: ENOSPC, EIO), is about the output the caller asked for.
+            if tmp is not None and (
+                exc.filename is None
+                or (isinstance(exc.filename, str) and Path(exc.filename) == tmp)
+            ):
                 exc.filename, exc.filename2 = str(target), None
             raise
         except Exception as exc:
