@@ -302,7 +302,11 @@ def test_interrupted_save_leaves_no_file(tmp_path, monkeypatch):
     path = tmp_path / "model.pt"
 
     def broken_save(obj, f, *args, **kwargs):
-        Path(f).write_bytes(b"partial checkpoint bytes")
+        # save_model_file saves to memory, then writes the bytes atomically
+        if hasattr(f, "write"):
+            f.write(b"partial checkpoint bytes")
+        else:
+            Path(f).write_bytes(b"partial checkpoint bytes")
         raise KeyboardInterrupt("killed mid-write")
 
     monkeypatch.setattr(torch, "save", broken_save)

@@ -271,7 +271,6 @@ def test_run_interrupted_during_download(signum, base, mirror, tmp_path):
     }
 
 
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 @pytest.fixture(scope="module")
 def undisturbed_report(base, mirror, tmp_path_factory) -> bytes:
     """``snakemake --report`` of :func:`base`'s autoencoder sub-DAG, written outside it."""
@@ -280,6 +279,7 @@ def undisturbed_report(base, mirror, tmp_path_factory) -> bytes:
     return report.read_bytes()
 
 
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_run_interrupted_during_the_report(signum, run_copy, mirror, tmp_path, undisturbed_report):
     wd, out = run_copy, tmp_path / "interrupted.out"
     report = wd / "results/report.html"
