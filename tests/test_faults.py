@@ -23,7 +23,6 @@ import time
 from pathlib import Path
 from types import SimpleNamespace
 
-import psutil
 import pytest
 import yaml
 
@@ -142,14 +141,22 @@ def training_started(wd: Path):
     return lambda: log.exists() and "epoch 1/" in log.read_text()
 
 
-def job_process(proc: subprocess.Popen) -> psutil.Process | None:
-    """The Python process of the job Snakemake runs (its rule's step.py script)."""
-    with contextlib.suppress(psutil.Error):
-        for child in psutil.Process(proc.pid).children(recursive=True):
-            with contextlib.suppress(psutil.Error):
-                cmd = child.cmdline()
-                if cmd and "python" in Path(cmd[0]).name and any("step.py" in c for c in cmd):
-                    return child
+def job_process(proc: subprocess.Popen) -> int | None:
+    """The pid of the Python of the job Snakemake runs (its rule's step.py script): a
+    process of Snakemake's session (it was started as a session leader), read from /proc."""
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit() or int(entry) == proc.pid:
+            continue
+        with contextlib.suppress(OSError, IndexError, ValueError):
+            stat = Path(f"/proc/{entry}/stat").read_text()
+            session = int(stat.rpartition(")")[2].split()[3])  # field 6 of proc(5)
+            cmd = Path(f"/proc/{entry}/cmdline").read_bytes().decode().split("\0")
+            if (
+                session == proc.pid
+                and "python" in Path(cmd[0]).name
+                and any(c.endswith("step.py") for c in cmd)
+            ):
+                return int(entry)
     return None
 
 
@@ -181,7 +188,7 @@ def test_sigkilled_training_job(run_copy, base, mirror, tmp_path):
     wait_for(training_started(wd), proc, "pre-training started")
     job = job_process(proc)
     assert job is not None
-    job.send_signal(signal.SIGKILL)  # as the OOM killer or a scheduler does
+    os.kill(job, signal.SIGKILL)  # as the OOM killer or a scheduler does
     assert proc.wait(timeout=120) != 0
     text = out.read_text()
     assert "Error in rule pretrain_autoencoder" in text, text[-3000:]
@@ -206,8 +213,8 @@ def test_training_job_over_its_memory_limit(run_copy, base, mirror, tmp_path):
         job = job_process(proc)
         if job is not None:
             with contextlib.suppress(OSError):
-                resource.prlimit(job.pid, resource.RLIMIT_AS, (300 << 20, 300 << 20))
-                limited.append(job.pid)
+                resource.prlimit(job, resource.RLIMIT_AS, (300 << 20, 300 << 20))
+                limited.append(job)
         return bool(limited)
 
     wait_for(job_limited, proc, "the training job started")
