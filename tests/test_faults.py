@@ -297,7 +297,11 @@ def test_run_interrupted_during_the_report(signum, run_copy, mirror, tmp_path, u
     wait_for(lambda: "Building DAG of jobs" in out.read_text(), proc, "the report started")
     os.killpg(proc.pid, signum)
     assert proc.wait(timeout=120) != 0, out.read_text()[-3000:]
-    assert not report.exists(), out.read_text()[-3000:]  # no half-written report
+    # Never a half-written report: none, or (where Python delivered the KeyboardInterrupt
+    # only once the report's thread was done) the complete one.
+    if report.exists():
+        assert report.read_bytes() == undisturbed_report
+        report.unlink()
     run_snakemake(wd, *args, mirror=mirror)
     assert report.read_bytes() == undisturbed_report
 
