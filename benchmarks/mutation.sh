@@ -21,7 +21,7 @@ WORK="$(mktemp -d /tmp/aedmp-mutation.XXXXXX)"
 trap 'rm -rf "$WORK"' EXIT
 # target name | module path (file or folder) | fast tests
 TARGETS=(
-  "report|src/aedmp/report.py|tests/test_report_verdicts.py"
+  "report|src/aedmp/report/verdicts.py|tests/test_report_verdicts.py"
   "experiments|src/aedmp/experiments|tests/test_table1_science.py tests/test_experiments_science.py"
   "models|src/aedmp/models|tests/test_autoencoder.py tests/test_table1_science.py"
 )

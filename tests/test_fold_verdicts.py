@@ -163,7 +163,7 @@ def test_every_held_out_verdict_uses_the_fold_rule_over_seeds():
 
 
 def test_the_report_states_n_test_and_interval_of_a_held_out_verdict():
-    from aedmp.report import iiie_heldout_lines
+    from aedmp.report import section
 
     folds = [f"t{k}" for k in range(13)]
     cv = {f: [1e-3, 1e-3, 1e-3] for f in folds}
@@ -175,7 +175,7 @@ def test_the_report_states_n_test_and_interval_of_a_held_out_verdict():
         "fold_seeds": [0, 1, 2],
     }
     gen_summary["verdicts"] = gen.verdicts(gen_summary, SETTINGS)
-    text = "\n".join(iiie_heldout_lines(gen_summary))
+    text = "\n".join(section("iiie_heldout", gen_summary))
     assert "13 leave-one-trial-out folds × 3 fold-model seeds" in text
     assert "nearest shifted in 13" in text
     assert (
@@ -188,7 +188,7 @@ def test_the_report_states_n_test_and_interval_of_a_held_out_verdict():
 
 
 def test_one_trial_gives_no_iiie_held_out_verdict():
-    from aedmp.report import missing_section_section
+    from aedmp.report import section
 
     ms = {
         "reading": "held_out",
@@ -198,7 +198,7 @@ def test_one_trial_gives_no_iiie_held_out_verdict():
         "seeds": [0],
         "baselines": {"nearest_copy": {"mse": 5e-3, "sd": 1e-2}},
     }
-    text = "\n".join(missing_section_section(ms))
+    text = "\n".join(section("missing_section", ms))
     assert "| worse |" not in text and "one trial: see the verdict over every fold below" in text
     assert "no held-out verdict is given" in text
 

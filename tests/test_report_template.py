@@ -66,3 +66,10 @@ def test_report_from_the_fixture_equals_the_runs_report():
     rendered = render_fixture()
     assert rendered.splitlines() == expected.splitlines()
     assert rendered == expected
+
+
+def test_a_name_the_metrics_lack_fails_the_render():
+    with pytest.raises(jinja2.UndefinedError, match="mean_squared_jerk"):
+        report.section("fig5", {"aedmp": {}, "noninteg": {}})
+    with pytest.raises(jinja2.UndefinedError, match="per_seed"):
+        report.section("goal_change", {"note": "x"})  # a missing name in text, not in a filter

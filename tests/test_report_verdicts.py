@@ -96,7 +96,7 @@ def t1_metrics():
 
 def test_table1_section_rows_and_verdicts_recomputed():
     avail = {"taichi": {"trials_skipped": ["12_04"]}}
-    lines = report.table1_section(t1_metrics(), avail, ["walking", "kicking", "taichi"])
+    lines = report.section("table1", t1_metrics(), avail, ["walking", "kicking", "taichi"])
     assert lines[0] == "## Table I: model error per movement (MSE ± SD, rad²)"
     rows = [ln for ln in lines if ln.startswith("| walking |")]
     assert rows == [
@@ -129,7 +129,7 @@ def test_table1_section_rows_and_verdicts_recomputed():
     gains = [ln for ln in lines if ln.startswith("Improvement of AE-DMP")]
     assert len(gains) == 1 and gains[0].endswith(": walking 2.00, kicking 1.10")
     # a movement with no trials at all names the unknown reason
-    lines = report.table1_section({}, {"walking": {}}, ["walking"])
+    lines = report.section("table1", {}, {"walking": {}}, ["walking"])
     assert (
         "| walking | AE-DMP | 3.30e-04 ± 1.20e-03 | – | not run (trials missing from the data source: ?) |"
         in lines
@@ -138,12 +138,14 @@ def test_table1_section_rows_and_verdicts_recomputed():
 
 
 def test_claim_row_and_iiib_section():
-    assert report.claim_row("x", (2e-4, 1e-3), {"mse": 5e-4, "sd": 1e-3}, "note") == (
+    assert report.section("claim_row", "x", (2e-4, 1e-3), {"mse": 5e-4, "sd": 1e-3}, "note") == [
         "| x | 2.00e-04 ± 1.00e-03 | 5.00e-04 ± 1.00e-03 | worse — note |"
-    )
-    assert report.claim_row("x", (2e-4, 1e-3), None) == "| x | 2.00e-04 ± 1.00e-03 | – | not run |"
-    lines = report.iiib_section(
-        {"mse": 4e-4, "sd": 1e-3, "seed_spread": 0.0, "seeds": [0], "eval_trial": "35_01"}
+    ]
+    assert report.section("claim_row", "x", (2e-4, 1e-3), None) == [
+        "| x | 2.00e-04 ± 1.00e-03 | – | not run |"
+    ]
+    lines = report.section(
+        "iiib", {"mse": 4e-4, "sd": 1e-3, "seed_spread": 0.0, "seeds": [0], "eval_trial": "35_01"}
     )
     assert lines[0] == "## Section III-B: AE-DMP on walking"
     # 4e-4 / 3.8e-4 (the paper's III-B number)
@@ -151,18 +153,19 @@ def test_claim_row_and_iiib_section():
         "| joint-space MSE of AE-DMP on walking | 3.80e-04 ± 1.20e-03 | 4.00e-04 ± 1.00e-03 | "
         "reproduced — eval trial 35_01 |" in lines
     )
-    lines = report.iiib_section({"mse": None, "eval_trial": "35_01"})
+    lines = report.section("iiib", {"mse": None, "eval_trial": "35_01"})
     assert lines[4].endswith("| – | not run — eval trial 35_01 |")
 
 
 def test_data_section():
-    lines = report.data_section(
+    lines = report.section(
+        "data",
         {
             "datasets": {
                 "walking": {"trials_used": ["35_01", "35_02"], "trials_skipped": []},
                 "taichi": {"trials_used": [], "trials_skipped": ["12_04"]},
             }
-        }
+        },
     )
     assert lines[0] == "## Data used"
     assert lines[4:] == ["| walking | 35_01 35_02 | – |", "| taichi | – | 12_04 |", ""]
@@ -180,16 +183,16 @@ def test_data_section_lists_the_hash_seen_for_trials_of_unknown_hash():
         "datasets": {"walking": {"trials_used": ["35_01", "35_14"], "trials_skipped": ["35_15"]}},
         "trials": {"35_01": ok, "35_14": seen, "35_15": {"status": "unavailable"}},
     }
-    lines = report.data_section(availability)
+    lines = report.section("data", availability)
     assert f"| 35_14 | `{'a' * 64}` | `{'b' * 64}` |" in lines
     assert not any(ln.startswith(("| 35_01 |", "| 35_15 |")) for ln in lines)
     # every trial verified by hash: no such table
     availability["trials"] = {"35_01": ok}
-    assert not any("unknown hash" in ln for ln in report.data_section(availability))
+    assert not any("unknown hash" in ln for ln in report.section("data", availability))
 
 
 def test_table1_section_says_a_movement_is_not_in_the_configuration():
-    lines = report.table1_section(t1_metrics(), {"walking": {}}, ["walking", "taichi"])
+    lines = report.section("table1", t1_metrics(), {"walking": {}}, ["walking", "taichi"])
     assert (
         "| tai chi | AE-DMP | 3.40e-04 ± 1.70e-03 | – | not run (not in this configuration: "
         "config/full.yaml has it) |" in lines
@@ -247,7 +250,7 @@ def by_hand_verdict(ours: float, theirs: float) -> str:
 
 
 def test_table2_section_both_readings_side_by_side_with_verdicts_and_n():
-    lines = report.table2_section(table2_readings_metrics())
+    lines = report.section("table2", table2_readings_metrics())
     assert lines[0].startswith("## Table II")
     assert lines[2].startswith("Headline reading: **in sample**.") and "21 sequences" in lines[2]
     assert lines[4].startswith("Test data: 13 trials.")
@@ -284,7 +287,7 @@ def test_table2_section_both_readings_side_by_side_with_verdicts_and_n():
         in "\n".join(lines)
     )
     # one reading only: its columns alone
-    lines = report.table2_section(table2_readings_metrics(("held_out",)))
+    lines = report.section("table2", table2_readings_metrics(("held_out",)))
     header = next(ln for ln in lines if ln.startswith("| case | joint"))
     assert header == "| case | joint (channel) | paper | held out: ours (n) | held out: verdict |"
 
@@ -298,7 +301,7 @@ def test_missing_section_section():
         "seeds": [0],
         "baselines": {"hold_last_pose": {"mse": 5e-3, "sd": 6e-3}},
     }
-    lines = report.missing_section_section(ms)
+    lines = report.section("missing_section", ms)
     assert lines[0] == (
         "## Section III-E: missing section, held out (first 10 frames observed, last 60 filled)"
     )
@@ -311,10 +314,12 @@ def test_missing_section_section():
     )
     assert "| hold last pose (baseline) | 5.00e-03 ± 6.00e-03 | |" in lines
     ms["reading"] = "in_sample"
-    assert "| AE-DMP (ours) | 1.70e-03 ± 3.00e-03 | worse |" in report.missing_section_section(ms)
+    assert "| AE-DMP (ours) | 1.70e-03 ± 3.00e-03 | worse |" in report.section(
+        "missing_section", ms
+    )
     ms["aedmp"]["mse"] = 1.6e-3  # ratio 1.98
-    assert "| AE-DMP (ours) | 1.60e-03 ± 3.00e-03 | reproduced |" in report.missing_section_section(
-        ms
+    assert "| AE-DMP (ours) | 1.60e-03 ± 3.00e-03 | reproduced |" in report.section(
+        "missing_section", ms
     )
 
 
@@ -345,7 +350,7 @@ def generation_metrics(last_period: float, last_fraction: float):
 
 
 def test_generation_section_verdicts():
-    lines = report.generation_section(generation_metrics(1.0, 0.6))
+    lines = report.section("generation", generation_metrics(1.0, 0.6))
     assert "| 1 | 1.00 | 1.000 ± 0.010 | 0.600 ± 0.020 |" in lines
     assert "- stride period: walking 1.100 s, jogging 0.700 s" in lines
     assert "- latent unit classes (seed 0): ['both', 'jogging_only']; generating unit 1" in lines
@@ -357,16 +362,17 @@ def test_generation_section_verdicts():
     # 0.89 s is closer to 0.7 than to 1.1; 0.5 is not past half-way
     verdict = [
         ln
-        for ln in report.generation_section(generation_metrics(0.89, 0.5))
+        for ln in report.section("generation", generation_metrics(0.89, 0.5))
         if ln.startswith("Verdict")
     ][0]
     assert "**fails**; posture" in verdict and verdict.endswith("**fails**.")
     # 0.91 s is closer to 1.1
-    assert "period): **holds**" in report.generation_section(generation_metrics(0.91, 0.5))[-2]
+    assert "period): **holds**" in report.section("generation", generation_metrics(0.91, 0.5))[-2]
     g = generation_metrics(1.0, 0.6)
     g["per_seed"]["0"].update(generating_unit_fallback=True, generating_unit_rule="largest")
     assert any(
-        ln.endswith("generating unit 1 (fallback: largest)") for ln in report.generation_section(g)
+        ln.endswith("generating unit 1 (fallback: largest)")
+        for ln in report.section("generation", g)
     )
 
 
@@ -386,7 +392,7 @@ def test_goal_change_section():
             }
         },
     }
-    lines = report.goal_change_section(goal)
+    lines = report.section("goal_change", goal)
     assert lines[2] == "punching"
     assert lines[-2] == "| 0 | 0.012 | 0.900–1.100 | 1.23 |"
 
@@ -398,13 +404,13 @@ def test_fig5_section():
         "ratio_noninteg_over_aedmp": 10.0,
         "aedmp_smoother": True,
     }
-    line = report.fig5_section(smooth)[2]
+    line = report.section("fig5", smooth)[2]
     assert line == (
         "Mean squared jerk of the encoder latent: AE-DMP 12.3, non-integrated 123 (ratio 10.00); "
         "claim 'integrated is smoother': **holds**."
     )
     smooth["aedmp_smoother"] = False
-    assert report.fig5_section(smooth)[2].endswith("**fails**.")
+    assert report.section("fig5", smooth)[2].endswith("**fails**.")
 
 
 # ---------------------------------------------------------------------------- studies
@@ -432,7 +438,7 @@ def test_protocols_section_names_the_closest_reading():
             },
         ],
     }
-    lines = report.protocols_section(study)
+    lines = report.section("protocols", study)
     assert "is the `one_sequence` reading" in lines[2]
     assert "| per_movement | 3 of 16 | 0.50 | 1 of 2 (walking) | 0 of 1 (none) |" in lines
     assert "| one_sequence | 9 of 16 | 0.25 | 0 of 1 (none) | 1 of 1 (walking) |" in lines
@@ -463,7 +469,7 @@ def test_capacity_section_verdicts_against_the_papers_walking_number():
             },
         ]
     }
-    lines = report.capacity_section(cap)
+    lines = report.section("capacity", cap)
     assert "Paper's AE-DMP walking error: 3.30e-04 rad²." in lines[2]
     body = [ln for ln in lines if ln.startswith("| 5 ") or ln.startswith("| 10 ")]
     assert body == [  # sorted by (latent, sequences)
@@ -497,7 +503,7 @@ def test_provenance_helpers(tmp_path):
     assert prov["data"]["35_01"]["frames"] == 10 and "extra" not in prov["data"]["35_01"]
     assert prov["git"] == {"commit": None, "dirty": None}  # not a repository
     assert prov["versions"]["numpy"] != "not installed"
-    lines = report.provenance_section(prov)
+    lines = report.section("provenance", prov)
     assert lines[0] == "## Provenance"
     assert f"- config sha256 `{prov['config_sha256'][:16]}…`, seeds [0, 1]" in lines
     assert "- summed job time (Snakemake benchmarks): 4 s over 2 jobs" in lines

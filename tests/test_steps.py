@@ -71,16 +71,28 @@ def _modulefinder_sources(module: str) -> set[str]:
     imports included) of the step module and everything it imports."""
     finder = modulefinder.ModuleFinder(path=[str(PACKAGE_DIR.parent)], excludes=["torch"])
     finder.import_hook(module, fromlist=["*"])
-    return {
-        str(Path(m.__file__).resolve())
+    files = {
+        Path(m.__file__).resolve()
         for name, m in finder.modules.items()
         if (name == "aedmp" or name.startswith("aedmp.")) and m.__file__
     }
+    # with the package data the modules read: REPORT.md's template
+    data = {t for f in files if f.name == "__init__.py" for t in f.parent.glob("templates/*")}
+    return {str(f) for f in files | data}
 
 
 @pytest.mark.parametrize("module", sorted({step_module(r) for r in STEPS}))
 def test_code_inputs_equal_the_modules_the_step_imports(module):
     assert set(module_sources(module)) == _modulefinder_sources(module)
+
+
+def test_editing_the_report_template_reruns_the_report():
+    template = str(PACKAGE_DIR / "report" / "templates" / "report.md.j2")
+    # both steps of aedmp.steps.report (provenance, report_markdown), nothing else
+    assert {rule for rule in STEPS if template in step_sources(rule)} == {
+        "provenance",
+        "report_markdown",
+    }
 
 
 def test_editing_a_module_reaches_exactly_the_steps_that_import_it():

@@ -107,7 +107,8 @@ def _imported_modules(module: str) -> frozenset[str]:
 
 
 def module_sources(module: str) -> list[str]:
-    """Source files of ``module`` and of every ``aedmp`` module it imports, transitively.
+    """Source files of ``module`` and of every ``aedmp`` module it imports, transitively,
+    with the templates of the packages among them.
 
     Parameters
     ----------
@@ -134,7 +135,12 @@ def _module_sources(module: str) -> tuple[str, ...]:
         for name in _imported_modules(queue.pop()) - seen:
             seen.add(name)
             queue.append(name)
-    return tuple(sorted(str(_module_file(name)) for name in seen))
+    files = {_module_file(name) for name in seen}
+    # a package's templates (aedmp/report/templates/*.j2) are code too: the prose of REPORT.md
+    templates = {
+        t for f in files if f.name == "__init__.py" for t in f.parent.glob("templates/*.j2")
+    }
+    return tuple(sorted(str(f) for f in files | templates))
 
 
 def step_sources(rule: str) -> list[str]:

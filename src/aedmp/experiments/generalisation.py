@@ -1309,21 +1309,6 @@ def fold_verdict(
     }
 
 
-def verdict_words(v: Mapping) -> str:
-    """One verdict as the report writes it: word, folds lower of n, seeds, p and interval."""
-    lo, hi = v["ratio_ci95"]
-    seeds = v["n_seeds"]
-    seed_text = (
-        f"{seeds['ours']} seed{'s' if seeds['ours'] != 1 else ''}"
-        if seeds["ours"] == seeds["theirs"]
-        else f"{seeds['ours']} vs {seeds['theirs']} seeds"
-    )
-    return (
-        f"**{v['verdict']}** (lower in {v['folds_lower']}/{v['n_folds']} folds × {seed_text}, "
-        f"sign test p = {v['p_sign']:.2g}; ratio {v['ratio_geomean']:.2f} [{lo:.2f}, {hi:.2f}])"
-    )
-
-
 def _fold_values(summary_entry: Mapping) -> Mapping:
     """fold -> per-seed errors of one model's summary (the seed means when no seeds kept)."""
     return summary_entry.get("per_fold_seeds") or summary_entry["per_fold"]
