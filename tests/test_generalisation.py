@@ -624,7 +624,7 @@ def test_vaedmp_verdicts_compare_vaedmp_with_every_model():
 
 
 def test_report_states_where_vaedmp_stands(walking_dataset):
-    from aedmp.report import vaedmp_generalisation_sentences, vaedmp_generalisation_table
+    from aedmp.report import section
 
     folds = [f"t{k:02d}" for k in range(12)]
     summary = {
@@ -647,7 +647,7 @@ def test_report_states_where_vaedmp_stands(walking_dataset):
         },
     }
     summary["verdicts"] = gen.verdicts(summary)
-    table = "\n".join(vaedmp_generalisation_table(summary))
+    table = "\n".join(section("vaedmp_generalisation_table", summary))
     assert (
         "| walking | held-out MSE (rad², ± SD over folds) | 2.00e+00 ± 1.40e+00 | 2.00e+00 | 1.00 "
         "| **inconclusive** (lower in 6/12 folds × 1 seed, sign test p = 1; ratio 0.87 "
@@ -659,8 +659,9 @@ def test_report_states_where_vaedmp_stands(walking_dataset):
         in table
     )
     text = " ".join(
-        vaedmp_generalisation_sentences(
-            {"heldout": summary["heldout"], "verdicts": summary["verdicts"]["vaedmp"]}
+        section(
+            "vaedmp_generalisation_sentences",
+            {"heldout": summary["heldout"], "verdicts": summary["verdicts"]["vaedmp"]},
         )
     )
     assert "VAE-DMP walking 2.00e+00 rad², 1.00× AE-DMP's 2.00e+00" in text

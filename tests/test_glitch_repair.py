@@ -87,13 +87,14 @@ def test_rows_put_raw_beside_repaired_with_the_paper_value_and_shares():
 
 
 def test_report_line_per_movement():
-    from aedmp.report import glitch_repair_section
+    from aedmp.report import section
 
     results = {("raw", "kicking"): _result(1e-2), ("repaired", "kicking"): _result(1e-3)}
     rows = glitch_rows(results, {"kicking": META}, ["kicking"])
     text = "\n".join(
-        glitch_repair_section(
-            {"protocol": "one_sequence", "movements": [movement_summary(rows, "kicking")]}
+        section(
+            "glitch_repair",
+            {"protocol": "one_sequence", "movements": [movement_summary(rows, "kicking")]},
         )
     )
     assert (

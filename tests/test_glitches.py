@@ -129,18 +129,18 @@ def test_preprocessing_repairs_only_when_asked():
 
 
 def test_report_section_counts_the_glitches_and_states_the_threshold():
-    from aedmp.report import glitches_section
+    from aedmp.report import section
 
     pct = speed_percentiles([np.arange(1001.0)])
     glitch = Glitch("74_03", "rfoot.rx", 199, 211, 144.2, 13317.0)
     summary = glitch_summary([glitch], ["35_01", "74_03"], pct, GlitchSettings())
-    text = "\n".join(glitches_section(summary))
+    text = "\n".join(section("glitches", summary))
     assert "**6000 °/s**" in text and "99.9th 999" in text
     assert "**1 glitches** in 1 of 2 trials: 74_03 (1)" in text
     assert "| 74_03 | `rfoot.rx` | 199–211 | 144 | 13317 |" in text
     assert "as CMU has it" in text
     clean = glitch_summary([], ["35_01"], pct, GlitchSettings(repair="interpolate"))
-    assert "No glitch in the 1 trials searched" in "\n".join(glitches_section(clean))
+    assert "No glitch in the 1 trials searched" in "\n".join(section("glitches", clean))
 
 
 def test_the_real_kicking_trial_has_the_foot_glitch_and_a_walk_has_none(mirror):

@@ -20,7 +20,7 @@ from aedmp.experiments.joint_objective import (
     train_in_sample,
 )
 from aedmp.models.training import train_aedmp_variants, train_autoencoder_runs
-from aedmp.report import joint_objective_section
+from aedmp.report import section
 from aedmp.settings import AutoencoderSettings, DMPSettings, FinetuneSettings, PretrainSettings
 
 
@@ -106,7 +106,7 @@ def test_mismatched_folds_and_unknown_default_are_refused():
 def test_report_section_states_the_verdicts_and_n():
     result = {**_study(masked_lower=True), "seeds": [0, 1], "fold_seeds": [0]}
     result["table1_protocol"] = "one_sequence"
-    text = "\n".join(joint_objective_section(result))
+    text = "\n".join(section("joint_objective", result))
     assert "trained `masked`" in text
     assert (
         "| walking | AE-DMP | 1.50e-04 | 3.50e-04 | masked | 1.33e+00 | 2.00e+00 | 5 of 6 | 0.22 |"

@@ -21,6 +21,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 # Declared but never imported, each with the reason it is needed.
 NOT_IMPORTED = {
+    "tabulate": "pandas' DataFrame.to_markdown (aedmp.tables)",
     "pillow": "matplotlib's PillowWriter writes the GIFs (aedmp.figures.animation)",
     "jsonschema": "the Snakefile's validate() of the configuration",
     "snakemake-executor-plugin-slurm": "the executor of profiles/slurm",

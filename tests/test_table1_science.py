@@ -6,6 +6,7 @@ aggregation over seeds numpy on per-seed dicts; rows as the paper's table typed 
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -279,7 +280,7 @@ def test_table1_rows_carry_the_papers_numbers_and_name_missing_trials():
     assert csv[0] == ",".join(table1.TABLE1_COLUMNS)
     assert csv[1] == "walking,35,35_01,aedmp,0.0003,0.001,0 1,1e-05,0.00033,0.0012"
     assert csv[3] == "taichi,120,not run: missing 12_04,aedmp,,,,,0.00034,0.0017"
-    md = table1.rows_to_markdown(rows)
+    md = re.sub(" +", " ", table1.rows_to_markdown(rows))  # pandas pads the columns
     assert "| AE-DMP (ours) | 3.00e-04 ± 1.0e-03 (seeds: ±1.0e-05) | not run |" in md
     assert "| DMP (paper) | 5.60e-04 ± 2.5e-03 | 2.60e-03 ± 1.3e-02 |" in md
     tex = table1.rows_to_latex(rows)

@@ -24,6 +24,7 @@ from aedmp.data.preprocess import (
 )
 from aedmp.dmp import DMP, DMPSettings
 from aedmp.experiments import paper
+from aedmp.tables import markdown_table
 
 
 def dmp_error_for_protocol(
@@ -104,12 +105,12 @@ def calibrate_segmentation(
 
 def calibration_markdown(result: dict, configured: dict) -> str:
     movements = list(result["candidates"][0]["errors"])
-    lines = [
-        "| protocol | "
-        + " | ".join(f"{m} (paper {paper.TABLE1[m]['dmp'][0]:.2g})" for m in movements)
-        + " | mean abs log10 ratio |",
-        "|" + "---|" * (len(movements) + 2),
+    head = [
+        "protocol",
+        *(f"{m} (paper {paper.TABLE1[m]['dmp'][0]:.2g})" for m in movements),
+        "mean abs log10 ratio",
     ]
+    body = []
     for r in result["candidates"]:
         cells = [
             f"{r['errors'][m]['mse']:.2g}" if r["errors"][m].get("mse") is not None else "too short"
@@ -117,7 +118,5 @@ def calibration_markdown(result: dict, configured: dict) -> str:
         ]
         dist = f"{r['mean_abs_log10_ratio']:.2f}" if r["mean_abs_log10_ratio"] is not None else "-"
         mark = " (closest)" if r["protocol"] == result["closest"] else ""
-        lines.append(f"| {r['label']}{mark} | " + " | ".join(cells) + f" | {dist} |")
-    lines.append("")
-    lines.append(f"Configured protocol: {configured}.")
-    return "\n".join(lines) + "\n"
+        body.append([f"{r['label']}{mark}", *cells, dist])
+    return markdown_table(head, body) + f"\nConfigured protocol: {configured}.\n"

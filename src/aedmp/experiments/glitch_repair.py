@@ -12,11 +12,10 @@ within the frames the dataset models.
 
 from __future__ import annotations
 
-import csv
-import io
 from collections.abc import Mapping, Sequence
 
 from aedmp.experiments import paper
+from aedmp.tables import csv_table
 
 #: The two readings, in table order.
 GLITCH_READINGS = ("raw", "repaired")
@@ -102,22 +101,15 @@ def glitch_rows(
 
 
 def rows_to_csv(rows: Sequence[Mapping]) -> str:
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=GLITCH_TABLE_COLUMNS, lineterminator="\n")
-    writer.writeheader()
-    for row in rows:
-        writer.writerow(
-            {
-                **row,
-                "mse_rad2": f"{row['mse_rad2']:.4g}",
-                "paper_mse_rad2": ""
-                if row["paper_mse_rad2"] is None
-                else f"{row['paper_mse_rad2']:.2g}",
-                "repaired_channels": " ".join(row["repaired_channels"]),
-                "repaired_share": f"{row['repaired_share']:.3f}",
-            }
-        )
-    return buffer.getvalue()
+    cells = {
+        "mse_rad2": lambda v: f"{v:.4g}",
+        "paper_mse_rad2": lambda v: "" if v is None else f"{v:.2g}",
+        "repaired_channels": " ".join,
+        "repaired_share": lambda v: f"{v:.3f}",
+    }
+    return csv_table(
+        [{k: cells.get(k, str)(v) for k, v in row.items()} for row in rows], GLITCH_TABLE_COLUMNS
+    )
 
 
 def movement_summary(rows: Sequence[Mapping], movement: str) -> dict:

@@ -64,8 +64,6 @@ local axes in world coordinates, CMU world: x = subject's left, y = up, z = forw
 
 from __future__ import annotations
 
-import csv
-import io
 from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
@@ -73,6 +71,7 @@ import numpy as np
 from aedmp.data.preprocess import Dataset, Normaliser, take_sequences
 from aedmp.experiments import paper
 from aedmp.models.pca import PCA
+from aedmp.tables import csv_table, latex_table, markdown_table
 
 #: Table II's cases: channel -> the paper's joint name (keys of ``paper.TABLE2``).
 CASES: dict[str, dict[str, str]] = {
@@ -676,28 +675,21 @@ READINGS_COLUMNS = ["reading", "case", "joint", "channel", "n_folds", "n_seeds",
 
 def readings_to_csv(rows: Sequence[dict]) -> str:
     """Errors in rad², 4 significant digits; a missing value (None: the joint set's paper SD) empty."""
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=READINGS_COLUMNS, lineterminator="\n")
-    writer.writeheader()
-    for row in rows:
-        writer.writerow(
-            {
-                k: "" if v is None else f"{v:.4g}" if isinstance(v, float) else v
-                for k, v in row.items()
-            }
-        )
-    return buf.getvalue()
+    return csv_table(
+        rows,
+        READINGS_COLUMNS,
+        lambda v: "" if v is None else f"{v:.4g}" if isinstance(v, float) else v,
+    )
 
 
 def readings_to_markdown(rows: Sequence[dict], note: str = "") -> str:
     """Both readings side by side, one row per joint, errors in 10⁻³ rad²."""
     by = {(r["reading"], r["case"], r["joint"]): r for r in rows}
     readings = [g for g in READINGS if any(r["reading"] == g for r in rows)]
-    head = "| limb | joint | paper | " + " | ".join(
-        f"DAE {g.replace('_', ' ')} (n) | mean {g.replace('_', ' ')} | PCA iter. {g.replace('_', ' ')}"
-        for g in readings
-    )
-    lines = [head + " |", "|---|---|---|" + "---|---|---|" * len(readings)]
+    head = ["limb", "joint", "paper"]
+    for g in (g.replace("_", " ") for g in readings):
+        head += [f"DAE {g} (n)", f"mean {g}", f"PCA iter. {g}"]
+    body = []
     for case, names in CASES.items():
         for joint in [*names.values(), ALL_JOINTS]:
             first = by.get((readings[0], case, joint)) if readings else None
@@ -709,38 +701,38 @@ def readings_to_markdown(rows: Sequence[dict], note: str = "") -> str:
                 if paper_sd is None
                 else _pm(first["paper_mse"], paper_sd)
             )
-            cells = []
+            row = [case.replace("_", " "), joint, paper_cell]
             for g in readings:
                 r = by[(g, case, joint)]
-                cells.append(
-                    f"{_pm(r['dae_mse'], r['dae_sd'])} ({r['n']}) | {_pm(r['mean_mse'], r['mean_sd'])} | "
-                    f"{_pm(r['pca_iterative_mse'], r['pca_iterative_sd'])}"
-                )
-            lines.append(
-                f"| {case.replace('_', ' ')} | {joint} | {paper_cell} | " + " | ".join(cells) + " |"
-            )
+                row += [
+                    f"{_pm(r['dae_mse'], r['dae_sd'])} ({r['n']})",
+                    _pm(r["mean_mse"], r["mean_sd"]),
+                    _pm(r["pca_iterative_mse"], r["pca_iterative_sd"]),
+                ]
+            body.append(row)
     caption = (
         "Table II under both readings: imputation MSE (10⁻³ rad²), ours mean ± SD over the n "
         "(test trial, seed) units; the paper's ± is its SD over frames.\n"
     )
-    return caption + (note + "\n" if note else "") + "\n" + "\n".join(lines) + "\n"
+    return caption + (note + "\n" if note else "") + "\n" + markdown_table(head, body)
 
 
 def readings_to_latex(rows: Sequence[dict]) -> str:
     def cell(mse: float, sd: float) -> str:
         return f"${mse / 1e-3:.2f}$" if sd is None else f"${mse / 1e-3:.2f} \\pm {sd / 1e-3:.2f}$"
 
-    lines = [
-        "\\begin{tabular}{lllrcccc}",
-        "\\hline",
-        "reading & limb & joint & $n$ & DAE (ours) & mean & PCA (iter.) & paper \\\\",
-        "\\hline",
+    head = ["reading", "limb", "joint", "$n$", "DAE (ours)", "mean", "PCA (iter.)", "paper"]
+    body = [
+        [
+            r["reading"].replace("_", " "),
+            r["case"].replace("_", " "),
+            r["joint"],
+            str(r["n"]),
+            cell(r["dae_mse"], r["dae_sd"]),
+            cell(r["mean_mse"], r["mean_sd"]),
+            cell(r["pca_iterative_mse"], r["pca_iterative_sd"]),
+            cell(r["paper_mse"], r["paper_sd"]),
+        ]
+        for r in rows
     ]
-    for r in rows:
-        lines.append(
-            f"{r['reading'].replace('_', ' ')} & {r['case'].replace('_', ' ')} & {r['joint']} & {r['n']} & "
-            f"{cell(r['dae_mse'], r['dae_sd'])} & {cell(r['mean_mse'], r['mean_sd'])} & "
-            f"{cell(r['pca_iterative_mse'], r['pca_iterative_sd'])} & {cell(r['paper_mse'], r['paper_sd'])} \\\\"
-        )
-    lines += ["\\hline", "\\end{tabular}", "% errors in 10^{-3} rad^2"]
-    return "\n".join(lines) + "\n"
+    return latex_table(head, body, "lllrcccc") + "% errors in 10^{-3} rad^2\n"

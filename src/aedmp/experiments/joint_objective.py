@@ -26,6 +26,7 @@ from dataclasses import replace
 import numpy as np
 
 from aedmp.settings import DMPSettings, FinetuneSettings
+from aedmp.tables import csv_table
 
 READINGS = ("masked", "unmasked")
 #: Table I's learned models whose joint training eq. 9 is (label, in the table).
@@ -212,6 +213,4 @@ def _cell(value) -> str:
 
 
 def rows_to_csv(rows: Sequence[Mapping]) -> str:
-    lines = [",".join(CSV_COLUMNS)]
-    lines += [",".join(_cell(row[c]) for c in CSV_COLUMNS) for row in rows]
-    return "\n".join(lines) + "\n"
+    return csv_table(rows, CSV_COLUMNS, _cell)

@@ -23,8 +23,6 @@ squared joint-angle error (rad²) of the evaluated sequence, averaged over seeds
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 from collections.abc import Mapping, Sequence
 
@@ -39,6 +37,7 @@ from aedmp.experiments.table1 import (
     evaluate_pca_dmp,
 )
 from aedmp.settings import DMPSettings
+from aedmp.tables import csv_table, markdown_table
 
 READINGS = ("per_movement", "walking_model", "one_sequence")
 LEARNED_MODELS = ("aedmp", "aedmp_nolambda", "noninteg")
@@ -254,33 +253,29 @@ def _fmt(x) -> str:
 
 def rows_to_csv(rows: Sequence[Mapping]) -> str:
     """``table1_protocols.csv``: one line per row, floats to 3 significant digits."""
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=PROTOCOL_COLUMNS, lineterminator="\n")
-    writer.writeheader()
-    for row in rows:
-        writer.writerow({k: _fmt(row[k]) for k in PROTOCOL_COLUMNS})
-    return buf.getvalue()
+    return csv_table(rows, PROTOCOL_COLUMNS, _fmt)
 
 
 def rows_to_markdown(rows: Sequence[Mapping], summaries: Sequence[Mapping]) -> str:
     """The study as markdown: one table per reading (ours, paper, ratio) and the summary."""
-    lines = ["# Table I under each reading of III-B", ""]
+    head = ["movement", "model", "ours (MSE ± SD, rad²)", "seed spread", "paper", "ours / paper"]
+    parts = ["# Table I under each reading of III-B\n"]
     for summary in summaries:
-        reading = summary["reading"]
-        lines += [
-            f"## {reading}",
-            "",
-            "| movement | model | ours (MSE ± SD, rad²) | seed spread | paper | ours / paper |",
-            "|---|---|---|---|---|---|",
+        body = [
+            [
+                r["movement"],
+                paper.MODEL_LABELS.get(r["model"], r["model"]),
+                f"{r['mse']:.2e} ± {r['sd']:.1e}",
+                f"{r['seed_spread']:.1e}",
+                _fmt(r["paper_mse"]),
+                _fmt(r["ratio"]),
+            ]
+            for r in rows
+            if r["protocol"] == summary["reading"]
         ]
-        for r in (r for r in rows if r["protocol"] == reading):
-            label = paper.MODEL_LABELS.get(r["model"], r["model"])
-            lines.append(
-                f"| {r['movement']} | {label} | {r['mse']:.2e} ± {r['sd']:.1e} | "
-                f"{r['seed_spread']:.1e} | {_fmt(r['paper_mse'])} | {_fmt(r['ratio'])} |"
-            )
-        lines += ["", _summary_line(summary), ""]
-    return "\n".join(lines)
+        parts.append(f"## {summary['reading']}\n\n" + markdown_table(head, body))
+        parts.append(_summary_line(summary) + "\n")
+    return "\n".join(parts)
 
 
 def _summary_line(summary: Mapping) -> str:

@@ -28,10 +28,8 @@ parameters for DMP").
 
 from __future__ import annotations
 
-import csv
-import io
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -39,6 +37,7 @@ from aedmp.data.preprocess import Dataset
 from aedmp.dmp import DMP, DMPSettings
 from aedmp.experiments import paper
 from aedmp.experiments.metrics import error_summary
+from aedmp.tables import csv_table, latex_table, markdown_table
 
 
 def sequence_dt(n_frames: int) -> float:
@@ -243,12 +242,7 @@ def _fmt(x: float) -> str:
 
 
 def rows_to_csv(rows: Sequence[dict], columns: Sequence[str] = TABLE1_COLUMNS) -> str:
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(columns), lineterminator="\n")
-    writer.writeheader()
-    for row in rows:
-        writer.writerow({k: (_fmt(v) if isinstance(v, float) else v) for k, v in row.items()})
-    return buf.getvalue()
+    return csv_table(rows, columns, lambda v: _fmt(v) if isinstance(v, float) else v)
 
 
 def _cell(row: dict) -> str:
@@ -259,71 +253,42 @@ def _cell(row: dict) -> str:
     return f"{row['mse']:.2e} ± {row['sd']:.1e}{spread}"
 
 
+def _by_model(rows: Sequence[dict], ours: Callable, theirs: Callable, label: Callable) -> list:
+    """Movements as columns (as the paper): per model a row of ours above the paper's."""
+    movements = list(dict.fromkeys(r["movement"] for r in rows))
+    by = {(r["movement"], r["model"]): r for r in rows}
+    body = []
+    for model in dict.fromkeys(r["model"] for r in rows):
+        name = label(paper.MODEL_LABELS.get(model, model))
+        body.append([f"{name} (ours)", *(ours(by[(m, model)]) for m in movements)])
+        body.append([f"{name} (paper)", *(theirs(by[(m, model)]) for m in movements)])
+    return movements, body
+
+
 def rows_to_markdown(rows: Sequence[dict]) -> str:
     """Markdown table: movements as columns (as the paper), ours above the paper's value."""
-    movements = list(dict.fromkeys(r["movement"] for r in rows))
-    models = list(dict.fromkeys(r["model"] for r in rows))
-    by = {(r["movement"], r["model"]): r for r in rows}
-    head = (
-        "| model | "
-        + " | ".join(
-            f"{paper.MOVEMENT_LABELS.get(m, m)} {paper.TABLE1_SUBJECT.get(m, '')}"
-            for m in movements
-        )
-        + " |"
+    movements, body = _by_model(
+        rows, _cell, lambda r: f"{r['paper_mse']:.2e} ± {r['paper_sd']:.1e}", str
     )
-    lines = [head, "|" + "---|" * (len(movements) + 1)]
-    for model in models:
-        ours = [_cell(by[(m, model)]) for m in movements]
-        theirs = [
-            f"{by[(m, model)]['paper_mse']:.2e} ± {by[(m, model)]['paper_sd']:.1e}"
-            for m in movements
-        ]
-        lines.append(
-            f"| {paper.MODEL_LABELS.get(model, model)} (ours) | " + " | ".join(ours) + " |"
-        )
-        lines.append(
-            f"| {paper.MODEL_LABELS.get(model, model)} (paper) | " + " | ".join(theirs) + " |"
-        )
-    return "\n".join(lines) + "\n"
+    head = [
+        f"{paper.MOVEMENT_LABELS.get(m, m)} {paper.TABLE1_SUBJECT.get(m, '')}" for m in movements
+    ]
+    return markdown_table(["model", *head], body)
+
+
+def _sci(x: float) -> str:
+    if math.isnan(x):
+        return "--"
+    exp = int(math.floor(math.log10(abs(x)))) if x else 0
+    return f"${x / 10**exp:.2g}\\cdot 10^{{{exp}}}$"
 
 
 def rows_to_latex(rows: Sequence[dict]) -> str:
-    movements = list(dict.fromkeys(r["movement"] for r in rows))
-    models = list(dict.fromkeys(r["model"] for r in rows))
-    by = {(r["movement"], r["model"]): r for r in rows}
-
-    def sci(x: float) -> str:
-        if math.isnan(x):
-            return "--"
-        exp = int(math.floor(math.log10(abs(x)))) if x else 0
-        return f"${x / 10**exp:.2g}\\cdot 10^{{{exp}}}$"
-
-    lines = [
-        "\\begin{tabular}{l" + "c" * len(movements) + "}",
-        "\\hline",
-        "movement & " + " & ".join(paper.MOVEMENT_LABELS.get(m, m) for m in movements) + " \\\\",
-        "\\hline",
-    ]
-    for model in models:
-        label = paper.MODEL_LABELS.get(model, model).replace("λ", "$\\lambda$")
-        lines.append(
-            f"{label} (ours) & "
-            + " & ".join(
-                f"{sci(by[(m, model)]['mse'])} $\\pm$ {sci(by[(m, model)]['sd'])}"
-                if not math.isnan(by[(m, model)]["mse"])
-                else "not run"
-                for m in movements
-            )
-            + " \\\\"
-        )
-        lines.append(
-            f"{label} (paper) & "
-            + " & ".join(
-                f"{sci(by[(m, model)]['paper_mse'])} $\\pm$ {sci(by[(m, model)]['paper_sd'])}"
-                for m in movements
-            )
-            + " \\\\"
-        )
-    lines += ["\\hline", "\\end{tabular}"]
-    return "\n".join(lines) + "\n"
+    movements, body = _by_model(
+        rows,
+        lambda r: "not run" if math.isnan(r["mse"]) else f"{_sci(r['mse'])} $\\pm$ {_sci(r['sd'])}",
+        lambda r: f"{_sci(r['paper_mse'])} $\\pm$ {_sci(r['paper_sd'])}",
+        lambda name: name.replace("λ", "$\\lambda$"),
+    )
+    head = ["movement", *(paper.MOVEMENT_LABELS.get(m, m) for m in movements)]
+    return latex_table(head, body, "l" + "c" * len(movements))
