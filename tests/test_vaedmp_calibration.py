@@ -308,7 +308,9 @@ def test_calibration_summary_writes_table_figure_and_verdicts(calibration_stage)
     rows = list(csv.DictReader(open(calibration_stage["outputs"]["table"])))
     assert len(rows) == len(vc.METHODS) and {"coverage_0.9", "crps_rad"} <= set(rows[0])
     assert Path(calibration_stage["outputs"]["figure"]).stat().st_size > 10_000
-    text = "\n".join(vc.report_lines(calibration_stage["summary"]))
+    from aedmp.report import section
+
+    text = "\n".join(section("vaedmp_calibration", calibration_stage["summary"]))
     assert "## VAE-DMP's calibrated missing-section band" in text
     assert "/3 folds × 2 seeds" in text  # n stated: folds lower of n, seeds
     assert "walking: the conformal 90 % band covers" in text
