@@ -36,12 +36,18 @@ STAGES = ("pretrain (eq. 2)", "finetune (eq. 9)", "vaedmp (both stages)")
 
 def worker(args) -> int:
     """Train every stage once with the ``aedmp`` on sys.path; write timings and models."""
+    import numpy as np
     import torch
 
     torch.set_num_threads(1)
     from aedmp.data.preprocess import SegmentationSettings, build_dataset
-    from aedmp.models.training import train_aedmp_runs, train_autoencoder_runs
-    from aedmp.models.vaedmp import train_vaedmp_runs
+    from aedmp.models.training import (
+        train_aedmp_folds,
+        train_aedmp_runs,
+        train_autoencoder_folds,
+        train_autoencoder_runs,
+    )
+    from aedmp.models.vaedmp import train_vaedmp_folds, train_vaedmp_runs
     from aedmp.settings import (
         DEFAULT_LAMBDA_FORCING,
         AutoencoderSettings,
@@ -59,7 +65,9 @@ def worker(args) -> int:
     )
     seeds = args.seeds
     pre = PretrainSettings(epochs=args.pretrain_epochs, device="cpu")
-    fine = FinetuneSettings(epochs=args.finetune_epochs, device="cpu")
+    # The baseline knows one reading of eq. 9 (no masking noise): both trainers run it.
+    unmasked = {"masking": False} if hasattr(FinetuneSettings, "masking") else {}
+    fine = FinetuneSettings(epochs=args.finetune_epochs, device="cpu", **unmasked)
     vae = VAEDMPSettings(
         pretrain_epochs=args.pretrain_epochs // 2, finetune_epochs=args.finetune_epochs // 2
     )
@@ -71,24 +79,44 @@ def worker(args) -> int:
         timings[stage] = time.perf_counter() - start
         return out
 
-    ae_runs = timed(
-        STAGES[0],
-        lambda: train_autoencoder_runs(data.sequences, AutoencoderSettings(), pre, seeds=seeds),
-    )
-    ckpts = [c for c, _ in ae_runs]
-    ft_runs = timed(
-        STAGES[1],
-        lambda: train_aedmp_runs(
-            data.sequences, ckpts, DMPSettings(), fine,
-            lambda_forcing=DEFAULT_LAMBDA_FORCING, eta_sparse=0.0, seeds=seeds,
-        ),
-    )  # fmt: skip
-    vae_runs = timed(
-        STAGES[2],
-        lambda: train_vaedmp_runs(
-            data.sequences, AutoencoderSettings(), DMPSettings(), vae, seeds=seeds
-        ),
-    )
+    if args.folds:  # leave-one-out folds, every (fold, seed) model in one batch
+        folds = [np.delete(data.sequences, i, axis=0) for i in range(len(data.sequences))]
+        flat = lambda runs: [run for fold in runs for run in fold]  # noqa: E731
+        ae_folds = timed(
+            STAGES[0],
+            lambda: train_autoencoder_folds(folds, AutoencoderSettings(), pre, seeds=seeds),
+        )
+        ae_runs = flat(ae_folds)
+        ft_runs = flat(timed(
+            STAGES[1],
+            lambda: train_aedmp_folds(
+                folds, [[c for c, _ in fold] for fold in ae_folds], DMPSettings(), fine,
+                lambda_forcing=DEFAULT_LAMBDA_FORCING, eta_sparse=0.0, seeds=seeds,
+            ),
+        ))  # fmt: skip
+        vae_runs = flat(timed(
+            STAGES[2],
+            lambda: train_vaedmp_folds(folds, AutoencoderSettings(), DMPSettings(), vae, seeds=seeds),
+        ))  # fmt: skip
+    else:
+        ae_runs = timed(
+            STAGES[0],
+            lambda: train_autoencoder_runs(data.sequences, AutoencoderSettings(), pre, seeds=seeds),
+        )
+        ckpts = [c for c, _ in ae_runs]
+        ft_runs = timed(
+            STAGES[1],
+            lambda: train_aedmp_runs(
+                data.sequences, ckpts, DMPSettings(), fine,
+                lambda_forcing=DEFAULT_LAMBDA_FORCING, eta_sparse=0.0, seeds=seeds,
+            ),
+        )  # fmt: skip
+        vae_runs = timed(
+            STAGES[2],
+            lambda: train_vaedmp_runs(
+                data.sequences, AutoencoderSettings(), DMPSettings(), vae, seeds=seeds
+            ),
+        )
     for stage, runs, term in zip(
         STAGES, (ae_runs, ft_runs, vae_runs), ("reconstruction", "total", "total")
     ):
@@ -98,18 +126,23 @@ def worker(args) -> int:
     torch.save(models, args.worker / "models.pt")
     (args.worker / "result.json").write_text(
         json.dumps(
-            {"seconds": timings, "final_loss": losses, "sequences": int(data.sequences.shape[0])}
+            {
+                "seconds": timings,
+                "final_loss": losses,
+                "sequences": int(data.sequences.shape[0]),
+                "models": len(ae_runs),
+            }
         )
     )
     return 0
 
 
-def run_worker(src: Path, out: Path, args, trials) -> dict:
+def run_worker(src: Path, out: Path, args, trials, folds: bool = False) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     command = [
         sys.executable, __file__, "--worker", str(out), "--mirror", str(args.mirror),
         "--pretrain-epochs", str(args.pretrain_epochs), "--finetune-epochs", str(args.finetune_epochs),
-        "--seeds", *map(str, args.seeds), "--trials", *trials,
+        "--seeds", *map(str, args.seeds), "--trials", *trials, *(["--folds"] if folds else []),
     ]  # fmt: skip
     env = {**os.environ, "PYTHONPATH": str(src), "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     subprocess.run(command, check=True, env=env, cwd=out)
@@ -135,6 +168,7 @@ def main(argv=None) -> int:
     ap.add_argument("--baseline", default=BASELINE, help="git revision of the trainer to beat")
     ap.add_argument("--trials", nargs="+", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--worker", type=Path, default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--folds", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--output", type=Path, default=ROOT / "benchmarks/results/bench_training.json")
     args = ap.parse_args(argv)
     args.mirror = args.mirror.resolve()
@@ -146,7 +180,13 @@ def main(argv=None) -> int:
         capture_output=True,
         text=True,
     ).stdout.strip()
-    datasets = {"one walking sequence (35_01)": ["35_01"], "every walking sequence": WALKING}
+    # (trials, leave-one-out folds?): the folds are the generalisation stage's batches
+    # (13 folds × 3 seeds = 39 models of 12 sequences, the workflow's longest jobs).
+    datasets = {
+        "one walking sequence (35_01)": (["35_01"], False),
+        "every walking sequence": (WALKING, False),
+        "the walking folds (leave one out)": (WALKING, True),
+    }
     result = {
         "baseline": commit,
         "threads": 1,
@@ -165,9 +205,11 @@ def main(argv=None) -> int:
         (tmp / "baseline.tar").write_bytes(archive)
         with tarfile.open(tmp / "baseline.tar") as tar:
             tar.extractall(tmp / "baseline", filter="data")
-        for name, trials in datasets.items():
-            before = run_worker(tmp / "baseline" / "src", tmp / name / "before", args, trials)
-            after = run_worker(ROOT / "src", tmp / name / "after", args, trials)
+        for name, (trials, folds) in datasets.items():
+            before = run_worker(
+                tmp / "baseline" / "src", tmp / name / "before", args, trials, folds
+            )
+            after = run_worker(ROOT / "src", tmp / name / "after", args, trials, folds)
             differences = max_difference(
                 tmp / name / "before" / "models.pt", tmp / name / "after" / "models.pt"
             )
@@ -176,11 +218,11 @@ def main(argv=None) -> int:
                 t0, t1 = before["seconds"][stage], after["seconds"][stage]
                 stages.append({
                     "stage": stage,
-                    "models": len(args.seeds),
+                    "models": after["models"],
                     "baseline_s": t0,
                     "engine_s": t1,
-                    "baseline_models_per_minute": 60 * len(args.seeds) / t0,
-                    "engine_models_per_minute": 60 * len(args.seeds) / t1,
+                    "baseline_models_per_minute": 60 * after["models"] / t0,
+                    "engine_models_per_minute": 60 * after["models"] / t1,
                     "speedup": t0 / t1,
                     "max_abs_parameter_difference": differences[stage],
                     "final_loss_baseline": before["final_loss"][stage],

@@ -10,10 +10,12 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 
-import pandas as pd
 
+def _frame(header: Sequence[str], body: Sequence[Sequence[str]]):
+    # pandas on first use: importing it costs 0.4 s, and most jobs that import a module
+    # with a table writer (e.g. every evaluation job through experiments.table1) write none.
+    import pandas as pd
 
-def _frame(header: Sequence[str], body: Sequence[Sequence[str]]) -> pd.DataFrame:
     return pd.DataFrame([list(r) for r in body], columns=list(header), dtype=object)
 
 
