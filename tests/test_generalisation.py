@@ -354,20 +354,12 @@ def _step_job(inputs, outputs, params):
     )
 
 
-@pytest.fixture(scope="module")
-def fold_stage(saved_walking, walking_dataset, tmp_path_factory):
-    """The batched fold training steps and the held-out representation step on three
-    leave-one-out folds of walking (tiny epochs, one seed)."""
+def train_tiny_fold_bundles(folds, out, seeds) -> dict:
+    """The batched fold-training steps (autoencoders, AE-DMPs, VAE-DMPs) on ``folds``
+    (fold dataset paths), tiny epochs, bundles written to ``out``; returns the VAE-DMP
+    step's params."""
     from aedmp.settings import VAEDMPSettings
     from aedmp.steps import generalisation as steps
-
-    trials = list(dict.fromkeys(walking_dataset.sequence_trials))[:3]
-    folds = []
-    for trial in trials:
-        _derive(saved_walking, f"loo{trial}")
-        folds.append(str(saved_walking / f"walking__loo{trial}.npz"))
-    out = tmp_path_factory.mktemp("folds")
-    seeds = [0]
 
     def bundle(name):
         return {"models": str(out / f"{name}.pt"), "histories": str(out / f"{name}.json")}
@@ -407,6 +399,24 @@ def fold_stage(saved_walking, walking_dataset, tmp_path_factory):
         "precision": "float64",
     }
     steps.train_folds_vaedmp(_step_job({"data": folds}, bundle("vaedmp_folds"), vaedmp_params))
+    return vaedmp_params
+
+
+@pytest.fixture(scope="module")
+def fold_stage(saved_walking, walking_dataset, tmp_path_factory):
+    """The batched fold training steps and the held-out representation step on three
+    leave-one-out folds of walking (tiny epochs, one seed)."""
+    from aedmp.steps import generalisation as steps
+
+    trials = list(dict.fromkeys(walking_dataset.sequence_trials))[:3]
+    folds = []
+    for trial in trials:
+        _derive(saved_walking, f"loo{trial}")
+        folds.append(str(saved_walking / f"walking__loo{trial}.npz"))
+    out = tmp_path_factory.mktemp("folds")
+    seeds = [0]
+    dmp = DMPSettings().as_dict()
+    vaedmp_params = train_tiny_fold_bundles(folds, out, seeds)
     heldout = out / "heldout.json"
     steps.heldout_representation(
         _step_job(

@@ -164,16 +164,9 @@ def calibration_stage(walking_dataset, tmp_path_factory):
     folds of walking, their AE-DMPs and VAE-DMPs trained by the batched fold steps (tiny
     epochs, two seeds)."""
     from aedmp.data.preprocess import save_dataset
-    from aedmp.settings import (
-        AutoencoderSettings,
-        DMPSettings,
-        FinetuneSettings,
-        PretrainSettings,
-        VAEDMPSettings,
-    )
-    from aedmp.steps import generalisation as gsteps
+    from aedmp.settings import DMPSettings
     from aedmp.steps import vaedmp as vsteps
-    from test_generalisation import TINY_VAEDMP, _derive, _step_job
+    from test_generalisation import _derive, _step_job, train_tiny_fold_bundles
 
     data = tmp_path_factory.mktemp("data")
     save_dataset(walking_dataset, data / "walking.npz", data / "walking.json")
@@ -184,49 +177,7 @@ def calibration_stage(walking_dataset, tmp_path_factory):
         folds.append(str(data / f"walking__loo{trial}.npz"))
     out = tmp_path_factory.mktemp("calibration")
     seeds, dmp = [0, 1], DMPSettings().as_dict()
-
-    def bundle(name):
-        return {"models": str(out / f"{name}.pt"), "histories": str(out / f"{name}.json")}
-
-    gsteps.train_folds_autoencoder(
-        _step_job(
-            {"data": folds},
-            bundle("ae_folds"),
-            {
-                "seeds": seeds,
-                "autoencoder": AutoencoderSettings().as_dict(),
-                "training": PretrainSettings(epochs=3, batch=150, device="cpu").as_dict(),
-            },
-        )
-    )
-    gsteps.train_folds_aedmp(
-        _step_job(
-            {"data": folds, "autoencoders": str(out / "ae_folds.pt")},
-            bundle("aedmp_folds"),
-            {
-                "seeds": seeds,
-                "lambda_forcing": 1e-8,
-                "eta_sparse": 0.0,
-                "dmp": dmp,
-                "training": FinetuneSettings(epochs=2, device="cpu").as_dict(),
-            },
-        )
-    )
-    gsteps.train_folds_vaedmp(
-        _step_job(
-            {"data": folds},
-            bundle("vaedmp_folds"),
-            {
-                "seeds": seeds,
-                "autoencoder": AutoencoderSettings().as_dict(),
-                "dmp": dmp,
-                "vaedmp": VAEDMPSettings.from_mapping(TINY_VAEDMP).as_dict(),
-                "device": "cpu",
-                "optimizer": "adam",
-                "precision": "float64",
-            },
-        )
-    )
+    train_tiny_fold_bundles(folds, out, seeds)
     calibration = {"levels": [0.5, 0.9], "n_draws": 20, "seed": 0}
     study = out / "vaedmp_calibration_walking.json"
     params = {"seeds": seeds, "dmp": dmp, "n_observed": 10, "calibration": calibration}
