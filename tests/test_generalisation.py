@@ -354,6 +354,15 @@ def _step_job(inputs, outputs, params):
     )
 
 
+def derive_tiny_folds(folder, walking_dataset, n: int = 3) -> tuple[list, list]:
+    """The leave-one-out folds of the first ``n`` walking trials, derived beside
+    ``folder/walking.npz``; returns the trials and the fold dataset paths."""
+    trials = list(dict.fromkeys(walking_dataset.sequence_trials))[:n]
+    for trial in trials:
+        _derive(folder, f"loo{trial}")
+    return trials, [str(folder / f"walking__loo{trial}.npz") for trial in trials]
+
+
 def train_tiny_fold_bundles(folds, out, seeds) -> dict:
     """The batched fold-training steps (autoencoders, AE-DMPs, VAE-DMPs) on ``folds``
     (fold dataset paths), tiny epochs, bundles written to ``out``; returns the VAE-DMP
@@ -408,11 +417,7 @@ def fold_stage(saved_walking, walking_dataset, tmp_path_factory):
     leave-one-out folds of walking (tiny epochs, one seed)."""
     from aedmp.steps import generalisation as steps
 
-    trials = list(dict.fromkeys(walking_dataset.sequence_trials))[:3]
-    folds = []
-    for trial in trials:
-        _derive(saved_walking, f"loo{trial}")
-        folds.append(str(saved_walking / f"walking__loo{trial}.npz"))
+    trials, folds = derive_tiny_folds(saved_walking, walking_dataset)
     out = tmp_path_factory.mktemp("folds")
     seeds = [0]
     dmp = DMPSettings().as_dict()

@@ -166,15 +166,11 @@ def calibration_stage(walking_dataset, tmp_path_factory):
     from aedmp.data.preprocess import save_dataset
     from aedmp.settings import DMPSettings
     from aedmp.steps import vaedmp as vsteps
-    from test_generalisation import _derive, _step_job, train_tiny_fold_bundles
+    from test_generalisation import _step_job, derive_tiny_folds, train_tiny_fold_bundles
 
     data = tmp_path_factory.mktemp("data")
     save_dataset(walking_dataset, data / "walking.npz", data / "walking.json")
-    trials = list(dict.fromkeys(walking_dataset.sequence_trials))[:3]
-    folds = []
-    for trial in trials:
-        _derive(data, f"loo{trial}")
-        folds.append(str(data / f"walking__loo{trial}.npz"))
+    trials, folds = derive_tiny_folds(data, walking_dataset)
     out = tmp_path_factory.mktemp("calibration")
     seeds, dmp = [0, 1], DMPSettings().as_dict()
     train_tiny_fold_bundles(folds, out, seeds)
