@@ -161,3 +161,21 @@ def test_the_real_kicking_trial_has_the_foot_glitch_and_a_walk_has_none(mirror):
     assert foot[0].size_deg == pytest.approx(144.2, abs=0.5)
     assert foot[0].speed_deg_s == pytest.approx(13317, abs=5)
     assert glitches_of("35_01") == []
+
+
+def test_datasets_without_a_glitch_are_named_the_same_raw_and_repaired():
+    """Counts per dataset from its trials; the report names the clean datasets (Table II's
+    walking among them) as the same under both readings, and no dataset with a glitch."""
+    from aedmp.report import section
+
+    pct = speed_percentiles([np.arange(1001.0)])
+    glitches = [Glitch("74_03", "rfoot.rx", 199, 211, 144.2, 13317.0)] * 2
+    datasets = {"walking": ["35_01", "35_02"], "kicking": ["74_03", "74_04"]}
+    summary = glitch_summary(
+        glitches, ["35_01", "35_02", "74_03", "74_04"], pct, GlitchSettings(), datasets
+    )
+    assert summary["per_dataset"] == {"walking": 0, "kicking": 2}
+    text = "\n".join(section("glitches", summary))
+    assert "Glitches per dataset: kicking 2, walking 0." in text
+    assert "A dataset without a glitch (walking) has the same data raw and repaired" in text
+    assert "of those with glitches (kicking), the glitch-repair study" in text

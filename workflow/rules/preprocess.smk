@@ -78,6 +78,7 @@ rule find_glitches:
         summary="results/metrics/glitches.json",
     params:
         trials=sorted({t for d in DATASETS.values() for t in d["trials"]}),
+        datasets={name: list(d["trials"]) for name, d in DATASETS.items()},
         glitch_threshold_deg_s=config["preprocess"]["glitch_threshold_deg_s"],
         glitch_max_s=config["preprocess"]["glitch_max_s"],
         glitch_repair=config["preprocess"]["glitch_repair"],

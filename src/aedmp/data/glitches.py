@@ -27,7 +27,7 @@ of the data (:func:`speed_percentiles`) and is a config key
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -243,9 +243,12 @@ def glitch_summary(
     trials: Sequence[str],
     percentiles: dict[str, float],
     settings: GlitchSettings,
+    datasets: Mapping[str, Sequence[str]] | None = None,
 ) -> dict:
     """What ``results/metrics/glitches.json`` records: the threshold beside the speed
-    percentiles it was chosen against, and the glitches counted per trial and channel."""
+    percentiles it was chosen against, and the glitches counted per trial and channel, and
+    per dataset of ``datasets`` (name -> its trials; a dataset without a glitch has the
+    same data raw and repaired)."""
     per_trial: dict[str, int] = {t: 0 for t in trials}
     per_channel: dict[str, int] = {}
     for g in glitches:
@@ -262,4 +265,8 @@ def glitch_summary(
         "per_trial": {t: n for t, n in per_trial.items() if n},
         "per_channel": dict(sorted(per_channel.items(), key=lambda kv: (-kv[1], kv[0]))),
         "glitches": [g.as_row() for g in glitches],
+        "per_dataset": {
+            name: sum(per_trial.get(t, 0) for t in trials_of)
+            for name, trials_of in (datasets or {}).items()
+        },
     }

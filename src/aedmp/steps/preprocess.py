@@ -111,7 +111,9 @@ def find_glitches(job: SimpleNamespace) -> None:
             }
         )
     write_text_atomic(job.output.csv, buffer.getvalue())
-    summary = glitch_summary(glitches, searched, speed_percentiles(speeds), settings)
+    summary = glitch_summary(
+        glitches, searched, speed_percentiles(speeds), settings, datasets=p["datasets"]
+    )
     write_json_atomic(job.output.summary, summary)
     log.info("%d glitches in %s", len(glitches), summary["per_trial"])
 
