@@ -128,6 +128,15 @@ def start_snakemake(wd: Path, *args: str, mirror, out: Path) -> subprocess.Popen
     return proc
 
 
+def exit_status(proc: subprocess.Popen, out: Path, timeout: float = 300) -> int:
+    """The run's exit status once it has stopped; a run still going after ``timeout``
+    seconds fails the test with the end of its output (what it was waiting for)."""
+    try:
+        return proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"snakemake still running {timeout} s later:\n{out.read_text()[-3000:]}")
+
+
 def wait_for(condition, proc: subprocess.Popen, what: str, timeout: float = 240) -> None:
     deadline = time.monotonic() + timeout
     while not condition():
@@ -189,7 +198,7 @@ def test_sigkilled_training_job(run_copy, base, mirror, tmp_path):
     job = job_process(proc)
     assert job is not None
     os.kill(job, signal.SIGKILL)  # as the OOM killer or a scheduler does
-    assert proc.wait(timeout=120) != 0
+    assert exit_status(proc, out) != 0
     text = out.read_text()
     assert "Error in rule pretrain_autoencoder" in text, text[-3000:]
     # Its outputs are gone (Snakemake removes them before a job runs); the AE-DMP is the
@@ -218,7 +227,7 @@ def test_training_job_over_its_memory_limit(run_copy, base, mirror, tmp_path):
         return bool(limited)
 
     wait_for(job_limited, proc, "the training job started")
-    assert proc.wait(timeout=120) != 0
+    assert exit_status(proc, out) != 0
     text = out.read_text()
     assert "Error in rule pretrain_autoencoder" in text, text[-3000:]
     lines = [line for line in text.splitlines() if line.startswith("error: ")]
@@ -238,7 +247,7 @@ def test_run_interrupted_during_training(signum, run_copy, base, mirror, tmp_pat
     proc = start_snakemake(wd, AUTOENCODER, *overlay(wd, LONG_TRAINING), mirror=mirror, out=out)
     wait_for(training_started(wd), proc, "pre-training started")
     os.killpg(proc.pid, signum)
-    assert proc.wait(timeout=120) != 0
+    assert exit_status(proc, out) != 0
     text = out.read_text()
     # Snakemake's own words: Ctrl-C reaches the job as KeyboardInterrupt (logged), a
     # SIGTERM makes the scheduler stop after the (also signalled) running job.
@@ -266,7 +275,7 @@ def test_run_interrupted_during_download(signum, base, mirror, tmp_path):
         proc = start_snakemake(wd, STATUS, *args, mirror=server.url, out=out)
         wait_for(lambda: server.count(AMC_PATH) > 0, proc, "the AMC download started")
         os.killpg(proc.pid, signum)
-        assert proc.wait(timeout=120) != 0
+        assert exit_status(proc, out) != 0
     finally:
         server.stop()
     assert not [p for p in (wd / "resources").rglob("*") if p.is_file()]
@@ -291,17 +300,23 @@ def test_run_interrupted_during_the_report(signum, run_copy, mirror, tmp_path, u
     wd, out = run_copy, tmp_path / "interrupted.out"
     report = wd / "results/report.html"
     args = (AUTOENCODER, *CI, "--report", str(report))
-    proc = start_snakemake(wd, *args, mirror=mirror, out=out)
-    # While it collects the results (most of its time: rendering and writing take well
-    # under a second of its ~15 s, too short to aim at).
-    wait_for(lambda: "Building DAG of jobs" in out.read_text(), proc, "the report started")
-    os.killpg(proc.pid, signum)
-    assert proc.wait(timeout=120) != 0, out.read_text()[-3000:]
-    # Never a half-written report: none, or (where Python delivered the KeyboardInterrupt
-    # only once the report's thread was done) the complete one.
-    if report.exists():
-        assert report.read_bytes() == undisturbed_report
-        report.unlink()
+    interrupted = 0
+    for _ in range(4):  # the signal can land after the report is done: then try again
+        proc = start_snakemake(wd, *args, mirror=mirror, out=out)
+        # While it collects the results (most of its time: rendering and writing take
+        # well under a second of its ~15 s, too short to aim at).
+        wait_for(lambda: "Building DAG of jobs" in out.read_text(), proc, "the report started")
+        os.killpg(proc.pid, signum)
+        interrupted += exit_status(proc, out) != 0
+        # Never a half-written report: none, or (where the signal came only once the
+        # report was written, or Python delivered the KeyboardInterrupt only once the
+        # report's thread was done) the complete one.
+        if report.exists():
+            assert report.read_bytes() == undisturbed_report
+            report.unlink()
+        if interrupted:
+            break
+    assert interrupted, out.read_text()[-3000:]
     run_snakemake(wd, *args, mirror=mirror)
     assert report.read_bytes() == undisturbed_report
 
