@@ -113,9 +113,17 @@ def _stop_started_runs():
             proc.wait(timeout=60)
 
 
+def _terminal_signals() -> None:
+    """SIGINT and SIGQUIT as in a terminal: a process started in the background by a
+    non-interactive shell (a CI script's `cmd &`, nohup) inherits them ignored, and Python
+    then installs no KeyboardInterrupt handler, so Ctrl-C would never reach the run."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGQUIT, signal.SIG_DFL)
+
+
 def start_snakemake(wd: Path, *args: str, mirror, out: Path) -> subprocess.Popen:
     """Snakemake in its own session (so a signal can reach its whole process group, as
-    Ctrl-C or a scheduler does), its output to ``out``."""
+    Ctrl-C or a scheduler does), with the signals of a terminal, its output to ``out``."""
     proc = subprocess.Popen(
         [sys.executable, "-m", "snakemake", *args],
         cwd=wd,
@@ -123,6 +131,7 @@ def start_snakemake(wd: Path, *args: str, mirror, out: Path) -> subprocess.Popen
         stdout=out.open("w"),
         stderr=subprocess.STDOUT,
         start_new_session=True,
+        preexec_fn=_terminal_signals,
     )
     _started.append(proc)
     return proc
@@ -130,7 +139,7 @@ def start_snakemake(wd: Path, *args: str, mirror, out: Path) -> subprocess.Popen
 
 def exit_status(proc: subprocess.Popen, out: Path, timeout: float = 300) -> int:
     """The run's exit status once it has stopped; a run still going after ``timeout``
-    seconds fails the test with the end of its output (what it was waiting for)."""
+    seconds fails the test with the end of its output."""
     try:
         return proc.wait(timeout=timeout)
     except subprocess.TimeoutExpired:
