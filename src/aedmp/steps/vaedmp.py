@@ -253,7 +253,6 @@ def vaedmp_summary(job: SimpleNamespace) -> None:
 def vaedmp_calibration(job: SimpleNamespace) -> None:
     """One movement's held-out folds: VAE-DMP's calibrated predictive and the two
     baselines, scored (:mod:`aedmp.experiments.vaedmp_calibration`)."""
-    import time
 
     from aedmp.data.preprocess import load_dataset
     from aedmp.dmp import DMPSettings
@@ -267,7 +266,6 @@ def vaedmp_calibration(job: SimpleNamespace) -> None:
         _folds,
     )
 
-    started = time.process_time()
     p = params_of(job)
     full = load_dataset(job.input.data)
     folds = _folds(job.input.folds)
@@ -295,7 +293,6 @@ def vaedmp_calibration(job: SimpleNamespace) -> None:
             "settings": p,
             "folds": _fold_record(folds),
             "per_fold": per_fold,
-            "cpu_seconds": time.process_time() - started,
             "unit": "rad (coverage: fraction of predicted (frame, joint) cells; width, CRPS: rad; "
             "log density: nats per cell of radians)",
         },
@@ -327,7 +324,6 @@ def vaedmp_calibration_summary(job: SimpleNamespace) -> None:
         "seed": p["calibration"]["seed"],
         "movements": movements,
         "coverage_check": ex.coverage_check(movements) if 0.9 in levels else {},
-        "cpu_seconds": {s["movement"]: s["cpu_seconds"] for s in studies},
     }
     samples = json.loads(Path(job.input.samples).read_text())
     summary["samples"] = {
