@@ -262,6 +262,9 @@ def main(argv=None) -> int:
             "optimizer": tr["optimizer"],
             "hidden": config["autoencoder"]["hidden"],
             "eta_sparse": 0.0,
+            # The reading of eq. 9 the grid was searched under (docs/studies.md).
+            "finetune_masking": bool(tr.get("finetune_masking", True)),
+            "precision": tr.get("precision", "float64"),
             **DMPSettings.from_mapping(config["dmp"]).as_dict(),
         },
         "config": str(config_path),
