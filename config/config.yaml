@@ -87,6 +87,11 @@ protocol_study:
 # settings for both; [] turns the study off.
 glitch_study:
   movements: [kicking]
+  # ... and the held-out (leave-one-trial-out) table of those of them in
+  # generalisation.movements, raw and repaired (results/tables/glitch_repair_heldout.csv):
+  # the fold models of the generalisation stage trained again on the repaired copy
+  # (`kicking__repaired`, every fold and fold seed).
+  heldout: true
 
 # Does AE-DMP generalise better than a DMP in joint space? (workflow/rules/generalisation.smk,
 # results/tables/heldout.csv, goal_generalisation.csv, missing_section_unseen.csv). Same

@@ -72,12 +72,13 @@ def available_datasets():
 
 
 def dataset_trials_used(dataset):
-    """The trials of `dataset` the data source provided (read from the availability checkpoint)."""
+    """The trials of `dataset` (or of the dataset a `{dataset}__repaired` copy repairs) the
+    data source provided (read from the availability checkpoint)."""
     import json
 
     path = checkpoints.data_availability.get().output[0]
     with open(path) as fh:
-        return json.load(fh)["datasets"][dataset]["trials_used"]
+        return json.load(fh)["datasets"][dataset.removesuffix("__repaired")]["trials_used"]
 
 
 def trial_status_files(wildcards):
@@ -354,6 +355,19 @@ def repaired_reading_inputs(wildcards):
 def glitch_study_movements():
     available = available_datasets()
     return [d for d in GLITCH_STUDY["movements"] if d in available]
+
+
+# The fold rules of generalisation.smk also train and evaluate a movement's repaired copy
+# (`kicking__repaired`, the glitch study's held-out reading): their `dataset` wildcard.
+FOLD_DATASET = "(?:" + "|".join(sorted(DATASETS)) + ")(?:__repaired)?"
+
+
+def glitch_heldout_movements():
+    """The glitch study's movements whose held-out (fold) tables are also computed repaired:
+    those of the generalisation stage, when glitch_study.heldout."""
+    if not GLITCH_STUDY["heldout"]:
+        return []
+    return [d for d in glitch_study_movements() if d in generalisation_movements()]
 
 
 # from workflow/rules/generalisation.smk

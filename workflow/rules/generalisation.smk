@@ -13,7 +13,9 @@
 # `per_fold` = one job per fold through the training rules of training.smk and vaedmp.smk
 # (trainset `{dataset}__loo{trial}`, every seed), independent jobs for a cluster. Same
 # hyper-parameters as Table I either way. VAE-DMP (vaedmp.smk) is represented and sent to new
-# goals like AE-DMP.
+# goals like AE-DMP. The fold models and the held-out representation also take a movement's
+# repaired copy (`dataset` = FOLD_DATASET, e.g. `kicking__repaired`: the glitch study's
+# held-out reading, glitches.smk); the other rules take the configured datasets only.
 
 GENERALISATION = config["generalisation"]
 FOLD_SEEDS = SEEDS[: GENERALISATION["fold_seeds"]]
@@ -38,6 +40,8 @@ rule train_folds_autoencoder:
         seeds=FOLD_SEEDS,
         autoencoder=AUTOENCODER_SETTINGS,
         training=PRETRAIN_SETTINGS,
+    wildcard_constraints:
+        dataset=FOLD_DATASET,
     conda:
         CONDA_ENV
     log:
@@ -67,6 +71,8 @@ rule train_folds_aedmp:
         eta_sparse=0.0,
         dmp=DMP_SETTINGS,
         training=FINETUNE_SETTINGS,
+    wildcard_constraints:
+        dataset=FOLD_DATASET,
     conda:
         CONDA_ENV
     log:
@@ -97,6 +103,8 @@ rule train_folds_vaedmp:
         device=TRAINING["device"],
         optimizer=TRAINING["optimizer"],
         precision=TRAINING["precision"],
+    wildcard_constraints:
+        dataset=FOLD_DATASET,
     conda:
         CONDA_ENV
     log:
@@ -126,6 +134,8 @@ rule heldout_representation:
         dmp=DMP_SETTINGS,
         n_components=config["pca"]["n_components"],
         fit=FIT_SETTINGS,
+    wildcard_constraints:
+        dataset=FOLD_DATASET,
     conda:
         CONDA_ENV
     log:

@@ -9,6 +9,12 @@
 #      trained by the training rules (trainset `..__repaired..`);
 #   3. the reading evaluated on it (evaluate_repaired_reading) beside the raw result of the
 #      protocol study (results/protocols/{table1_protocol}/{dataset}.json).
+#   4. with glitch_study.heldout, for those movements in generalisation.movements: the fold
+#      models and held-out representation of the generalisation stage on the repaired copy
+#      (its rules with dataset `{dataset}__repaired`: train_folds_* on the repaired folds
+#      `{dataset}__repaired__loo{trial}`, heldout_representation ->
+#      results/generalisation/heldout_{dataset}__repaired.json) beside the raw
+#      heldout_{dataset}.json (results/tables/glitch_repair_heldout.csv).
 #
 # Nothing here is tuned: the threshold comes from the angular-speed distribution only.
 
@@ -111,13 +117,32 @@ rule glitch_repair_table:
         repaired_meta=lambda w: [
             f"results/data/{d}__repaired.json" for d in glitch_study_movements()
         ],
+        heldout_raw=lambda w: [
+            f"{GEN_DIR}/heldout_{d}.json" for d in glitch_heldout_movements()
+        ],
+        heldout_repaired=lambda w: [
+            f"{GEN_DIR}/heldout_{d}__repaired.json" for d in glitch_heldout_movements()
+        ],
+        glitches="results/metrics/glitches.json",
         code=step_code("glitch_repair_table"),
     output:
         csv="results/tables/glitch_repair.csv",
+        heldout_csv="results/tables/glitch_repair_heldout.csv",
         summary="results/metrics/glitch_repair.json",
     params:
         movements=lambda w: glitch_study_movements(),
+        heldout_movements=lambda w: glitch_heldout_movements(),
         protocol=config["table1_protocol"],
+        verdict={
+            k: GENERALISATION[k] for k in ("verdict_alpha", "bootstrap_samples", "bootstrap_seed")
+        },
+        # the datasets each table reads (their glitch counts: the same raw and repaired
+        # where there is none)
+        table_datasets=lambda w: {
+            "table1": [d for d in config["table1_movements"] if d in available_datasets()],
+            "table2": [IMPUTATION["dataset"]],
+            "heldout": generalisation_movements(),
+        },
     conda:
         CONDA_ENV
     log:

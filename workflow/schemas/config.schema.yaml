@@ -61,6 +61,7 @@ properties:
         uniqueItems: true
         items: {type: string}
         default: [kicking]
+      heldout: {type: boolean, default: true}
   protocol_study:
     type: object
     additionalProperties: false

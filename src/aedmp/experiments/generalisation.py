@@ -703,6 +703,24 @@ def _mse_rad(test: Dataset, pred_norm: np.ndarray, frames: slice = slice(None)) 
     return float(((truth - pred) ** 2).mean())
 
 
+def _heldout_errors(test: Dataset, preds_norm: Sequence[np.ndarray]) -> dict:
+    """One model's held-out errors from its representations ``preds_norm`` (one per seed,
+    each (S, T, d) normalised): ``per_seed`` MSE (rad²) and ``per_joint_mse``, channel ->
+    MSE (rad², mean over seeds, sequences and frames; their mean is the error), from which
+    a channel's share of the error is read (the glitch study)."""
+    per_joint = np.mean(
+        [
+            ((test.radians - test.to_radians(np.asarray(p))) ** 2).mean(axis=(0, 1))
+            for p in preds_norm
+        ],
+        axis=0,
+    )
+    return {
+        "per_seed": [_mse_rad(test, p) for p in preds_norm],
+        "per_joint_mse": dict(zip(test.channels, map(float, per_joint))),
+    }
+
+
 def _fold_tests(full: Dataset, folds: Mapping[str, Dataset], dmp: DMPSettings) -> tuple:
     """Every fold's test set (held-out trial -> Dataset), their DMP layer and an empty
     result per fold."""
@@ -765,7 +783,7 @@ def heldout_folds(
 ) -> dict:
     """Part 1 for every fold (held-out trial -> its fold's training set, the fold's
     autoencoders, AE-DMPs and, when given, VAE-DMPs, one per seed): fold -> model -> {mse
-    (mean over seeds), per_seed, ...}. The gradient-descent refinements of every (fold,
+    (mean over seeds), per_seed, per_joint_mse, ...} (:func:`_heldout_errors`). The gradient-descent refinements of every (fold,
     seed) run as one batch per model."""
     from aedmp.experiments.table1 import fit_rollout_dmp
     from aedmp.models.pca import PCA
@@ -774,9 +792,9 @@ def heldout_folds(
     names = list(folds)
     for h in names:
         test, fold = tests[h], folds[h]
-        out[h]["dmp"] = {"per_seed": [_mse_rad(test, fit_rollout_dmp(test.sequences, dmp))]}
+        out[h]["dmp"] = _heldout_errors(test, [fit_rollout_dmp(test.sequences, dmp)])
         for name, rollout in training_dmp_baselines(fold.sequences, test.sequences, layer).items():
-            out[h][name] = {"per_seed": [_mse_rad(test, rollout)]}
+            out[h][name] = _heldout_errors(test, [rollout])
         pca = PCA(n_components).fit(fold.sequences.reshape(-1, fold.sequences.shape[-1]))
         rep = refine_representation(
             [pca_model(pca, fold.sequences, layer)],
@@ -786,7 +804,7 @@ def heldout_folds(
             settings,
             refine=False,
         )
-        out[h]["pca_dmp"] = {"per_seed": [_mse_rad(test, rep["decoded"][0].numpy())]}
+        out[h]["pca_dmp"] = _heldout_errors(test, [rep["decoded"][0].numpy()])
     families = [("noninteg", False), ("noninteg_refined", True), ("aedmp", True)]
     if vaedmps is not None:
         families.append(("vaedmp", True))
@@ -817,7 +835,7 @@ def represent_heldout(
     represented by each of the fold's models (one per seed: autoencoders for the
     non-integrated families, AE-DMPs for ``"aedmp"``, VAE-DMPs for ``"vaedmp"``), all
     (fold, seed) fits as one batch. Returns fold -> {per_seed: MSE (rad²) per model,
-    normalised_sse_before/after}."""
+    per_joint_mse, normalised_sse_before/after} (:func:`_heldout_errors`)."""
     owners, nets, models = [], [], []
     for h in folds:
         if family == "aedmp":
@@ -842,7 +860,7 @@ def represent_heldout(
     for h in folds:
         rows = [k for k, owner in enumerate(owners) if owner == h]
         out[h] = {
-            "per_seed": [_mse_rad(tests[h], rep["decoded"][k].numpy()) for k in rows],
+            **_heldout_errors(tests[h], [rep["decoded"][k].numpy() for k in rows]),
             "normalised_sse_before": [float(rep["data_before"][k].mean()) for k in rows],
             "normalised_sse_after": [float(rep["data_after"][k].mean()) for k in rows],
         }

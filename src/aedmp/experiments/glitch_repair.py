@@ -8,14 +8,25 @@ whose glitches are bridged by interpolation (``{dataset}__repaired``,
 :func:`aedmp.data.glitches.repair_glitches`). Each error is reported with the share of it
 that falls on the *repaired channels*: the channels with a glitch in the evaluated trial
 within the frames the dataset models.
+
+The held-out (leave-one-trial-out) table does the same for the generalisation stage's fold
+models (:func:`heldout_rows`): ``raw`` = ``results/generalisation/heldout_{movement}.json``,
+``repaired`` = the same rules on the repaired copy (``heldout_{movement}__repaired.json``);
+a fold's repaired channels are those of its held-out trial.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
 
 from aedmp.experiments import paper
 from aedmp.tables import csv_table
+
+if TYPE_CHECKING:
+    from aedmp.experiments.generalisation import VerdictSettings
 
 #: The two readings, in table order.
 GLITCH_READINGS = ("raw", "repaired")
@@ -124,4 +135,127 @@ def movement_summary(rows: Sequence[Mapping], movement: str) -> dict:
         entry[f"{row['reading']}_share"] = row["repaired_share"]
     for entry in out["models"].values():
         entry["repaired_over_raw"] = entry["repaired"] / entry["raw"] if entry["raw"] else None
+    return out
+
+
+# ------------------------------------------------------------------ held out (fold) tables
+
+HELDOUT_TABLE_COLUMNS = (
+    "movement",
+    "model",
+    "reading",
+    "n_folds",
+    "n_seeds",
+    "mse_rad2",
+    "sd_over_folds_rad2",
+    "repaired_share",
+)
+
+
+def pooled_share(per_joint_by_fold: Sequence[Mapping[str, float]], channels_by_fold) -> float:
+    """The share of the mean error over folds that the repaired channels carry: each fold's
+    ``per_joint_mse`` (channel -> rad²) with that fold's repaired channels (those of its
+    held-out trial); every fold's error is a mean over the same number of values, so the
+    pooled share is the folds' shares weighted by their error."""
+    totals = [sum(pj.values()) for pj in per_joint_by_fold]
+    if sum(totals) == 0:
+        return 0.0
+    shares = [channel_share(pj, ch) for pj, ch in zip(per_joint_by_fold, channels_by_fold)]
+    return float(sum(t * s for t, s in zip(totals, shares)) / sum(totals))
+
+
+def heldout_rows(
+    results: Mapping[tuple[str, str], Mapping],
+    repaired_meta: Mapping[str, Mapping],
+    movements: Sequence[str],
+) -> list[dict]:
+    """One row per movement × model × reading of the held-out (leave-one-trial-out) table.
+
+    results: ``(reading, movement) -> heldout_representation result`` (``per_fold``: held-out
+    trial -> model -> {mse: mean over seeds, per_seed, per_joint_mse}, rad²); both readings
+    must have the same folds. A fold's repaired channels are those of its held-out trial
+    (:func:`repaired_channels` of the repaired dataset's metadata)."""
+    rows = []
+    for movement in movements:
+        raw = results[("raw", movement)]["per_fold"]
+        folds = list(raw)
+        channels = [repaired_channels(repaired_meta[movement], f) for f in folds]
+        for model in next(iter(raw.values())):
+            for reading in GLITCH_READINGS:
+                per_fold = results[(reading, movement)]["per_fold"]
+                if sorted(per_fold) != sorted(folds):
+                    raise ValueError(
+                        f"{movement} {reading}: folds {sorted(per_fold)}, raw has {sorted(folds)}"
+                    )
+                entries = [per_fold[f][model] for f in folds]
+                mse = np.array([e["mse"] for e in entries])
+                rows.append(
+                    {
+                        "movement": movement,
+                        "model": model,
+                        "reading": reading,
+                        "n_folds": len(folds),
+                        "n_seeds": min(len(e["per_seed"]) for e in entries),
+                        "mse_rad2": float(mse.mean()),
+                        "sd_over_folds_rad2": float(mse.std(ddof=1)) if mse.size > 1 else 0.0,
+                        "repaired_share": pooled_share(
+                            [e["per_joint_mse"] for e in entries], channels
+                        ),
+                        "per_fold_seeds": {f: list(e["per_seed"]) for f, e in zip(folds, entries)},
+                        "repaired_channels": dict(zip(folds, channels)),
+                    }
+                )
+    return rows
+
+
+def heldout_rows_to_csv(rows: Sequence[Mapping]) -> str:
+    cells = {
+        "mse_rad2": lambda v: f"{v:.4g}",
+        "sd_over_folds_rad2": lambda v: f"{v:.4g}",
+        "repaired_share": lambda v: f"{v:.3f}",
+    }
+    return csv_table(
+        [{k: cells.get(k, str)(row[k]) for k in HELDOUT_TABLE_COLUMNS} for row in rows],
+        HELDOUT_TABLE_COLUMNS,
+    )
+
+
+def heldout_summary(rows: Sequence[Mapping], movement: str, settings: VerdictSettings) -> dict:
+    """Per model of one movement's held-out table: raw and repaired error and share, and two
+    held-out verdicts (:func:`fold_verdict`, over folds × seeds): the repaired reading's
+    error against the raw one's (``repaired_vs_raw``: "holds" = lower repaired), and AE-DMP
+    against the model under each reading (``aedmp_vs``: {raw, repaired})."""
+    # the verdict rule of every held-out claim (its module loads torch: only when needed)
+    from aedmp.experiments.generalisation import fold_verdict
+
+    mine = [r for r in rows if r["movement"] == movement]
+    by = {(r["model"], r["reading"]): r for r in mine}
+    first = mine[0]
+    out: dict = {
+        "movement": movement,
+        "n_folds": first["n_folds"],
+        "n_seeds": first["n_seeds"],
+        "repaired_channels": first["repaired_channels"],
+        "models": {},
+    }
+    for model in dict.fromkeys(r["model"] for r in mine):
+        raw, rep = by[(model, "raw")], by[(model, "repaired")]
+        entry = {
+            "raw": raw["mse_rad2"],
+            "repaired": rep["mse_rad2"],
+            "raw_share": raw["repaired_share"],
+            "repaired_share": rep["repaired_share"],
+            "repaired_over_raw": rep["mse_rad2"] / raw["mse_rad2"] if raw["mse_rad2"] else None,
+            "repaired_vs_raw": fold_verdict(rep["per_fold_seeds"], raw["per_fold_seeds"], settings),
+        }
+        if model != "aedmp" and ("aedmp", "raw") in by:
+            entry["aedmp_vs"] = {
+                reading: fold_verdict(
+                    by[("aedmp", reading)]["per_fold_seeds"],
+                    by[(model, reading)]["per_fold_seeds"],
+                    settings,
+                )
+                for reading in GLITCH_READINGS
+            }
+        out["models"][model] = entry
     return out

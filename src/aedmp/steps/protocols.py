@@ -170,9 +170,19 @@ def fig_protocols(job: SimpleNamespace) -> None:
 
 
 def glitch_repair_table(job: SimpleNamespace) -> None:
-    """``glitch_repair.csv`` (movement × model × reading raw/repaired) and its summary."""
+    """``glitch_repair.csv`` (Table I: movement × model × reading raw/repaired),
+    ``glitch_repair_heldout.csv`` (the held-out fold tables of ``heldout_movements``, raw
+    and repaired) and their summary, with the glitch count of every dataset a table reads."""
     from aedmp.atomic import write_text_atomic
-    from aedmp.experiments.glitch_repair import glitch_rows, movement_summary, rows_to_csv
+    from aedmp.experiments.generalisation import VerdictSettings
+    from aedmp.experiments.glitch_repair import (
+        glitch_rows,
+        heldout_rows,
+        heldout_rows_to_csv,
+        heldout_summary,
+        movement_summary,
+        rows_to_csv,
+    )
 
     p = params_of(job)
     movements = p["movements"]
@@ -185,12 +195,31 @@ def glitch_repair_table(job: SimpleNamespace) -> None:
         meta[movement] = json.loads(Path(repaired_meta).read_text())
     rows = glitch_rows(results, meta, movements)
     write_text_atomic(job.output.csv, rows_to_csv(rows))
+    heldout_movements = p["heldout_movements"]
+    folds = {}
+    for movement, raw, repaired in zip(
+        heldout_movements, job.input.heldout_raw, job.input.heldout_repaired
+    ):
+        folds[("raw", movement)] = json.loads(Path(raw).read_text())
+        folds[("repaired", movement)] = json.loads(Path(repaired).read_text())
+    fold_rows = heldout_rows(folds, meta, heldout_movements)
+    write_text_atomic(job.output.heldout_csv, heldout_rows_to_csv(fold_rows))
+    verdict_settings = VerdictSettings.from_mapping(p["verdict"])
+    per_dataset = json.loads(Path(job.input.glitches).read_text()).get("per_dataset", {})
     write_json_atomic(
         job.output.summary,
         {
             "protocol": p["protocol"],
             "movements": [movement_summary(rows, m) for m in movements],
             "rows": rows,
+            "heldout": [heldout_summary(fold_rows, m, verdict_settings) for m in heldout_movements],
+            "heldout_rows": fold_rows,
+            # which datasets each table reads and their glitches: a table of a dataset
+            # without one is the same raw and repaired (the report says so from these)
+            "tables": {
+                name: {d: per_dataset.get(d) for d in datasets}
+                for name, datasets in p["table_datasets"].items()
+            },
             "settings": p,
         },
     )
