@@ -8,7 +8,7 @@
 #      (derive_repaired_training_set, e.g. `kicking__repaired__one_sequence`), and its models
 #      trained by the training rules (trainset `..__repaired..`);
 #   3. the reading evaluated on it (evaluate_repaired_reading) beside the raw result of the
-#      protocol study (results/protocols/{table1_protocol}/{dataset}.json).
+#      protocol study (results/protocols/{table1_protocol}/{dataset}.json);
 #   4. with glitch_study.heldout, for those movements in generalisation.movements: the fold
 #      models and held-out representation of the generalisation stage on the repaired copy
 #      (its rules with dataset `{dataset}__repaired`: train_folds_* on the repaired folds
@@ -117,9 +117,7 @@ rule glitch_repair_table:
         repaired_meta=lambda w: [
             f"results/data/{d}__repaired.json" for d in glitch_study_movements()
         ],
-        heldout_raw=lambda w: [
-            f"{GEN_DIR}/heldout_{d}.json" for d in glitch_heldout_movements()
-        ],
+        heldout_raw=lambda w: [f"{GEN_DIR}/heldout_{d}.json" for d in glitch_heldout_movements()],
         heldout_repaired=lambda w: [
             f"{GEN_DIR}/heldout_{d}__repaired.json" for d in glitch_heldout_movements()
         ],
