@@ -7,4 +7,3 @@ training:
 vaedmp:
   pretrain_epochs: 100
   finetune_epochs: 30
-  fill_samples: 50

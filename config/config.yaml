@@ -235,10 +235,8 @@ vaedmp:
   pretrain_lr: 1.0e-2
   finetune_epochs: 600     # joint training, whole sequences per update
   finetune_lr: 1.0e-3
-  n_samples: 8             # movements drawn from each model's movement prior
-  sample_seed: 0           # seed of those draws and of the Monte-Carlo III-E fill
-  fill_samples: 200        # Monte-Carlo draws of the III-E predictive distribution
-  band: 0.9                # central probability of the reported predictive band
+  n_samples: 8             # movements drawn from each model's predictive, per source step
+  sample_seed: 0           # seed of those draws (every source step from the same seed)
 
 # The calibrated VAE-DMP fill of an unseen trial's missing section (issue 26;
 # workflow/rules/vaedmp.smk: vaedmp_calibration, aedmp.experiments.vaedmp_calibration): the

@@ -20,7 +20,30 @@ MODELS = ["aedmp", "noninteg", "dmp", "pca_dmp"]
 #: Metrics key -> file of results/metrics (workflow/rules/common.smk report_inputs).
 STUDY_FILES = {"protocols": "table1_protocols"}
 #: Deliberate wording changes since the fixture's REPORT.md: (old text, new text).
-WORDING_FIXES: list[tuple[str, str]] = []
+WORDING_FIXES: list[tuple[str, str]] = [
+    # issue 26 item 4: samples from the predictive, source by source; the superseded
+    # latent-only III-E band retired (the calibration section keeps its row)
+    (
+        "Movements from a Gaussian prior over the walking demonstrations' DMP parameters (weights, start, initial velocity, goal), 8 draws per model and seed (`results/metrics/vaedmp_samples.json`, VAE-DMP's as `results/generated/vaedmp_sample_*.amc`):\n"
+        "\n"
+        "| samples of | nearest training pose (rad, RMS) | foot penetration (mm, mean) | frames penetrating | mean squared jerk | diversity (rad, RMS between samples) |\n"
+        "|---|---|---|---|---|---|\n"
+        "| training sequences | 0.000 | 7.2 | 0.48 | 6.88e+08 | 0.149 |\n"
+        "| AE-DMP | 0.034 | 12.6 | 0.66 | 6.32e+06 | 0.120 |\n"
+        "| joint dmp | 0.064 | 21.6 | 0.68 | 1.1e+07 | 0.137 |\n"
+        "| VAE-DMP | 0.041 | 20.4 | 0.73 | 5.05e+06 | 0.110 |\n"
+        "\n"
+        "III-E (held out, 10 frames observed, 60 filled, method nearest_shifted): VAE-DMP fill 5.36e-03 ± 2.23e-02 rad² against AE-DMP's 8.61e-03 ± 3.03e-02. With the latent variance (200 Monte-Carlo draws): mean predictive spread 0.00522 rad, mean width of the 90 % band 0.017 rad; the truth lies inside the band in **11.3 %** of the filled (frame, joint) cells (nominal 90 %; first third of the filled frames 9.0 %, last third 10.4 %).",
+        "Movements from the predictive of section \"VAE-DMP's calibrated missing-section band\" with nothing observed, for each model of the walking demonstrations, its sources switched on in turn, cumulatively: the Gaussian prior over the demonstrations' DMP parameters (weights, start, initial velocity, goal offset) first (with nothing observed, no movement without it); then the mixture centred on each demonstration, the latent noise (VAE-DMP only: AE-DMP and the joint-space DMP have no latent posterior) and the joint-space observation noise. Every step from the same seed (0: the steps differ by their source, not by their random numbers), 8 draws per model seed, mean over seeds (`results/tables/vaedmp_sampling_sources.csv`; VAE-DMP's every-source draws, what `aedmp sample` writes, as `results/generated/vaedmp_sample_*.amc`):\n"
+        "\n"
+        "| samples of | sources | nearest training pose (rad, RMS) | foot penetration (mm, mean) | frames penetrating | mean squared jerk | diversity (rad, RMS between samples) |\n"
+        "|---|---|---|---|---|---|---|\n"
+        "| training sequences | – | 0.000 | 7.2 | 0.48 | 6.88e+08 | 0.149 |\n"
+        "| VAE-DMP | parameters | 0.041 | 20.4 | 0.73 | 5.05e+06 | 0.110 |\n"
+        "| AE-DMP | parameters | 0.034 | 12.6 | 0.66 | 6.32e+06 | 0.120 |\n"
+        "| joint dmp | parameters | 0.064 | 21.6 | 0.68 | 1.1e+07 | 0.137 |",
+    ),
+]
 
 
 def _load(rel: str) -> dict:

@@ -82,7 +82,6 @@ def test_every_benchmark_file_maps_back_to_its_rule():
         "training/aedmp_with_ablation_walking.tsv": "train_aedmp_with_ablation",
         "experiments/heldout_split_walking.tsv": "heldout_split",
         "experiments/heldout_aedmp_walking.tsv": "heldout_aedmp",
-        "experiments/heldout_vaedmp_walking.tsv": "heldout_vaedmp",
         "preprocess/walking__first2.tsv": "derive_training_set",
         "preprocess/walking_jogging.tsv": "preprocess_dataset",
         "protocols/table1_protocols.tsv": "table1_protocols",

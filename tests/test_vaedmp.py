@@ -274,25 +274,54 @@ def test_gaussian_prior_has_the_demonstrations_moments():
     )
 
 
-def test_samples_are_amc_files_the_parser_reads_back(runs, walking_dataset, mirror, tmp_path):
+def test_sample_command_draws_from_the_predictive_source_by_source(
+    runs, walking_dataset, mirror, tmp_path
+):
+    """`aedmp sample` writes the predictive's draws (every source by default) as AMC files:
+    the same at the same seed, other draws with a source switched off, wider with the
+    observation noise on."""
+    from aedmp.cli import main
     from aedmp.data.amc import parse_amc
     from aedmp.data.asf import parse_asf
     from aedmp.data.preprocess import select_trials
+    from aedmp.experiments.vaedmp_calibration import sample_movements
+    from aedmp.models.model_file import model_file
 
     data = select_trials(walking_dataset, walking_dataset.sequence_trials[:3], "walking3")
     checkpoint = {**runs[0][0], "sequence_trials": list(data.sequence_trials)}
-    space = ex.parameter_space("vaedmp", checkpoint, data, DMPSettings())
-    samples = data.to_radians(ex.sample_movements(space, 2, seed=0))
-    assert np.array_equal(samples, data.to_radians(ex.sample_movements(space, 2, seed=0)))
-    skeleton = parse_asf(mirror / "subjects" / "35" / "35.asf")
-    paths = [tmp_path / f"vaedmp_sample_{k}.amc" for k in range(2)]
-    ex.write_sample_amc(paths, samples, data, skeleton, source_rate=False, note="test")
-    for path, sample in zip(paths, samples):
-        motion = parse_amc(path, skeleton)
-        assert motion.frames.shape[0] == sample.shape[0]
-        cols = [list(motion.channels).index(c) for c in data.channels]
-        np.testing.assert_allclose(motion.radians()[:, cols], sample, atol=1e-6)
+    path = tmp_path / "vaedmp.pt"
+    save_model_file(path, model_file(checkpoint, data))
+    asf = mirror / "subjects" / "35" / "35.asf"
+    skeleton = parse_asf(asf)
+
+    def sample(name: str, *extra: str) -> np.ndarray:
+        out = tmp_path / name
+        argv = ["sample", "--model", str(path), "--asf", str(asf), "-n", "6", "-o", str(out)]
+        assert main([*argv, *extra]) == 0
+        motions = [parse_amc(out / f"vaedmp_sample_{k}.amc", skeleton) for k in range(6)]
+        cols = [list(motions[0].channels).index(c) for c in data.channels]
+        return np.stack([m.radians()[:, cols] for m in motions])  # (6, T, 50) radians
+
+    every = sample("every")
+    np.testing.assert_array_equal(every, sample("again"))
+    direct = sample_movements(vaedmp_from_checkpoint(checkpoint), data.sequences, 6, seed=0)
+    np.testing.assert_allclose(every, data.to_radians(direct), atol=1e-6)
+    steps = [
+        every,
+        sample("no_observation", "--sources", "parameters,mixture,latent"),
+        sample("no_latent", "--sources", "parameters,mixture"),
+        sample("prior", "--sources", "parameters"),
+    ]
+    for on, off in zip(steps, steps[1:]):
+        assert np.abs(on - off).mean() > 1e-4  # switching a source off changes the draws
+    assert np.abs(every - sample("seed1", "--seed", "1")).mean() > 1e-4
+    # the observation noise is independent of the rest (same seed, same draws before it):
+    # it widens the spread over draws and roughens every draw
+    assert every.std(axis=0).mean() > 1.05 * steps[1].std(axis=0).mean()
+    assert np.abs(np.diff(every, axis=1)).mean() > np.abs(np.diff(steps[1], axis=1)).mean()
+    assert main(["sample", "--model", str(path), "--asf", str(asf), "-o", str(tmp_path),
+                 "--sources", "latent"]) == 2  # fmt: skip
     with pytest.raises(ValueError, match="trained on sequences"):
-        ex.parameter_space(
+        ex.sampling_model(
             "vaedmp", runs[0][0] | {"sequence_trials": ["1_01"]}, data, DMPSettings()
         )

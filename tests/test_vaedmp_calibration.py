@@ -146,7 +146,7 @@ def test_unknown_source_and_standard_forcing_are_refused():
     rng = np.random.default_rng(0)
     train = noisy_movements(4, 0.05, rng)
     model = SyntheticVAEDMP(train)
-    with pytest.raises(ValueError, match="unknown sources"):
+    with pytest.raises(ValueError, match="not available"):
         vc.vaedmp_predictive(model, train, train[0, :N_OBS], n_draws=2, rng=rng, sources=("x",))
     from aedmp.dmp import DMPSettings
 
@@ -191,27 +191,9 @@ def calibration_stage(walking_dataset, tmp_path_factory):
         "metrics": str(out / "vaedmp_calibration.json"),
     }
     verdict = {"verdict_alpha": 0.05, "bootstrap_samples": 200, "bootstrap_seed": 0}
-    measures = {
-        "nearest_pose_rad": 0.1,
-        "foot_penetration_m": 0.01,
-        "foot_penetration_frames": 0.2,
-        "jerk": 5.0,
-        "diversity_rad": 0.3,
-    }
-    samples = out / "vaedmp_samples.json"  # what vaedmp_samples writes, the part read
-    samples.write_text(
-        json.dumps(
-            {
-                "n_samples": 8,
-                "sample_seed": 0,
-                "training": measures,
-                "vaedmp_sources": {label: measures for label in vc.SAMPLE_SOURCES},
-            }
-        )
-    )
     vsteps.vaedmp_calibration_summary(
         _step_job(
-            {"studies": [str(study)], "samples": str(samples)},
+            {"studies": [str(study)]},
             outputs,
             {"n_observed": 10, "calibration": calibration, "verdict": verdict},
         )
@@ -261,14 +243,13 @@ def test_calibration_summary_writes_table_figure_and_verdicts(calibration_stage)
     assert "## VAE-DMP's calibrated missing-section band" in text
     assert "/3 folds × 2 seeds" in text  # n stated: folds lower of n, seeds
     assert "walking: the conformal 90 % band covers" in text
-    assert "| + observation | 0.1 | 0.01 | 0.2 | 5 | 0.3 |" in text
 
 
 def test_samples_with_nothing_observed_spread_as_their_sources_add_up():
     rng = np.random.default_rng(4)
     train = noisy_movements(12, 0.05, rng)
-    drawn = vc.source_samples(SyntheticVAEDMP(train), train, 300, rng)
-    assert list(drawn) == list(vc.SAMPLE_SOURCES)
+    drawn = vc.source_samples(SyntheticVAEDMP(train), train, 300, seed=5)
+    assert list(drawn) == ["parameters", "+ mixture", "+ latent", "+ observation"]
     spread = {label: float(s.std(axis=0).mean()) for label, s in drawn.items()}
     # nothing observed: the parameters come from the prior, centred on the demonstrations
     np.testing.assert_allclose(drawn["parameters"].mean(0), train.mean(0), atol=0.05)
@@ -276,3 +257,29 @@ def test_samples_with_nothing_observed_spread_as_their_sources_add_up():
     # the observation term adds the training residual's variance, about the known noise's
     extra = spread["+ observation"] ** 2 - spread["+ latent"] ** 2
     assert 0.5 * 0.05**2 < extra < 1.5 * 0.05**2
+
+
+class SyntheticAEDMP(SyntheticVAEDMP):
+    """The same with an AE-DMP's deterministic encoder: no latent posterior."""
+
+    def __init__(self, train_x: np.ndarray):
+        super().__init__(train_x)
+        del self.vae
+        self.autoencoder = type("Identity", (), {"encode": staticmethod(lambda x: x)})()
+        self.autoencoder.decode = lambda y: y
+
+
+def test_a_model_without_latent_posterior_samples_every_other_source():
+    rng = np.random.default_rng(6)
+    train = noisy_movements(8, 0.05, rng)
+    model = SyntheticAEDMP(train)
+    assert vc.model_sources(model) == ("parameters", "mixture", "observation")
+    drawn = vc.source_samples(model, train, 50, seed=1)
+    assert list(drawn) == ["parameters", "+ mixture", "+ observation"]
+    as_vaedmp = vc.source_samples(SyntheticVAEDMP(train), train, 50, seed=1)
+    # the identity encoder's negligible σ: the same draws as the VAE-DMP's without latent
+    np.testing.assert_allclose(drawn["+ mixture"], as_vaedmp["+ mixture"], atol=1e-9)
+    with pytest.raises(ValueError, match="no latent posterior"):
+        vc.sample_movements(model, train, 2, seed=0, sources=("parameters", "latent"))
+    with pytest.raises(ValueError, match="'parameters' must be on"):
+        vc.sample_movements(model, train, 2, seed=0, sources=("mixture",))

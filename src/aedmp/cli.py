@@ -777,9 +777,10 @@ def add_info(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_sample(args: argparse.Namespace) -> int:
-    """Draw movements from a model's Gaussian movement prior and write them as AMC files."""
+    """Draw movements from a model's predictive (nothing observed) and write them as AMC."""
     from aedmp.dmp import DMPSettings
-    from aedmp.experiments.vaedmp import parameter_space, sample_movements, write_sample_amc
+    from aedmp.experiments.vaedmp import sampling_model, write_sample_amc
+    from aedmp.experiments.vaedmp_calibration import model_sources, sample_movements
 
     if args.n < 1:
         print(f"aedmp {args.command}: error: -n must be at least 1", file=sys.stderr)
@@ -789,18 +790,19 @@ def run_sample(args: argparse.Namespace) -> int:
     try:
         if kind == "autoencoder":
             raise ValueError("an autoencoder has no DMP weights: give a vaedmp or aedmp model")
-        space = parameter_space(kind, checkpoint, dataset, DMPSettings(**checkpoint["dmp"]))
-        samples = dataset.to_radians(sample_movements(space, args.n, args.seed))
+        model = sampling_model(kind, checkpoint, dataset, DMPSettings(**checkpoint["dmp"]))
+        sources = model_sources(model) if args.sources is None else args.sources.split(",")
+        samples = sample_movements(model, dataset.sequences, args.n, args.seed, sources)
         args.output_dir.mkdir(parents=True, exist_ok=True)
         paths = [args.output_dir / f"{args.prefix}{k}.amc" for k in range(args.n)]
         write_sample_amc(
             paths,
-            samples,
+            dataset.to_radians(samples),
             dataset,
             skeleton,
             source_rate=args.source_rate,
-            note=f"{kind} movement prior of {args.model} on {args.data or dataset.name}, "
-            f"seed {args.seed}",
+            note=f"{kind} predictive ({', '.join(sources)}) of {args.model} on "
+            f"{args.data or dataset.name}, seed {args.seed}",
         )
     except ValueError as exc:
         print(f"aedmp {args.command}: error: {exc}", file=sys.stderr)
@@ -813,12 +815,16 @@ def run_sample(args: argparse.Namespace) -> int:
 def add_sample(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "sample",
-        help="draw new movements from a VAE-DMP's (or AE-DMP's) movement prior as AMC files",
-        description="Fit a Gaussian to the training demonstrations' DMP parameters (forcing "
-        "weights, start, initial velocity, goal) in the model's latent space, draw N of them, "
-        "roll each out and decode it, and write OUTPUT_DIR/PREFIX{k}.amc (angles in degrees; the "
-        "root and channels the model does not cover at the training frames' mean). The training "
-        "data and skeleton come with the model file; --data and --asf replace them.",
+        help="draw new movements from a VAE-DMP's (or AE-DMP's) predictive as AMC files",
+        description="Draw N movements from the model's predictive distribution with nothing "
+        "observed (aedmp.experiments.vaedmp_calibration, the workflow's vaedmp_samples): DMP "
+        "parameters (forcing weights, start, initial velocity, goal offset) from the Gaussian "
+        "over the training demonstrations' (parameters) or from a mixture centred on each of "
+        "them (mixture), rolled out in the latent space, latent noise (latent; VAE-DMP only: "
+        "an AE-DMP has no latent posterior), decoded, joint-space noise (observation). Writes "
+        "OUTPUT_DIR/PREFIX{k}.amc (angles in degrees; the root and channels the model does not "
+        "cover at the training frames' mean). The training data and skeleton come with the "
+        "model file; --data and --asf replace them.",
     )
     parser.add_argument(
         "--model",
@@ -834,6 +840,12 @@ def add_sample(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("-n", type=int, default=5, help="movements to draw (default 5)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
+    parser.add_argument(
+        "--sources",
+        metavar="S,...",
+        help="sources of uncertainty switched on, of parameters,mixture,latent,observation "
+        "(parameters required; default: every one the model has)",
+    )
     parser.add_argument("--prefix", default="vaedmp_sample_", help="file name prefix")
     parser.add_argument(
         "--source-rate", action="store_true", help="resample to the source's 120 Hz"

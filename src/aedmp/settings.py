@@ -251,13 +251,9 @@ class VAEDMPSettings:
     finetune_epochs, finetune_lr : int, float
         Joint training (whole sequences per update, cosine-annealed Adam).
     n_samples : int
-        Movements drawn from the movement prior (per model compared).
+        Movements drawn from each model's predictive (per model seed and source step).
     sample_seed : int
-        Seed of those draws and of the Monte-Carlo fill of III-E.
-    fill_samples : int
-        Monte-Carlo draws of the III-E predictive distribution.
-    band : float
-        Central probability of the predictive band whose coverage is reported.
+        Seed of those draws.
     """
 
     beta: float = 1e-2
@@ -268,22 +264,17 @@ class VAEDMPSettings:
     finetune_lr: float = 1e-3
     n_samples: int = 8
     sample_seed: int = 0
-    fill_samples: int = 200
-    band: float = 0.9
 
     def __post_init__(self) -> None:
-        for name in ("beta", "lambda_forcing", "pretrain_lr", "finetune_lr", "band"):
+        for name in ("beta", "lambda_forcing", "pretrain_lr", "finetune_lr"):
             object.__setattr__(self, name, float(getattr(self, name)))
         for name in (
             "pretrain_epochs",
             "finetune_epochs",
             "n_samples",
             "sample_seed",
-            "fill_samples",
         ):
             object.__setattr__(self, name, int(getattr(self, name)))
-        if not 0.0 < self.band < 1.0:
-            raise ValueError(f"vaedmp.band must lie in (0, 1), got {self.band}")
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> VAEDMPSettings:

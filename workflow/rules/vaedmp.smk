@@ -5,12 +5,12 @@
 #                           Table I's readings use, the same naming as training.smk; the
 #                           leave-one-out folds `{dataset}__loo{trial}` under
 #                           generalisation.fold_training: per_fold)
-#   heldout_vaedmp          the same on the III-D/III-E held-out split
-#   vaedmp_samples          Gaussian movement prior over (w, y0, v0, g) of the walking
-#                           demonstrations, for VAE-DMP, AE-DMP and the joint-space DMP;
-#                           N samples each, measured; VAE-DMP's as AMC files
+#   vaedmp_samples          movements from the predictive of vaedmp_calibration with nothing
+#                           observed (the Gaussian prior over the walking demonstrations'
+#                           (w, y0, v0, g - y0), then each source switched on in turn), for
+#                           VAE-DMP, AE-DMP and the joint-space DMP; N samples each, measured
+#                           (results/tables/vaedmp_sampling_sources.csv); VAE-DMP's as AMC files
 #   anim_vaedmp_samples     the animation of the samples
-#   vaedmp_missing_section  III-E with the latent variance: spread and 90 % band coverage
 #   vaedmp_calibration      III-E held out (issue 26): VAE-DMP's predictive with every source
 #                           (conditioned DMP parameters, likelihood-weighted mixture, latent and
 #                           observation noise), conformal on each fold's training trials, scored
@@ -26,7 +26,6 @@
 
 # VAEDMP_SETTINGS: common.smk (train_folds_vaedmp in generalisation.smk reads it too).
 VAEDMP_PRIOR_DATASET = "walking"  # the movement prior is fitted to the walking demonstrations
-VAEDMP_HELDOUT = f"results/experiments/heldout/{config['imputation']['dataset']}"
 VAEDMP_SAMPLE_AMC = [
     f"results/generated/vaedmp_sample_{k}.amc" for k in range(VAEDMP_SETTINGS["n_samples"])
 ]
@@ -64,31 +63,6 @@ rule train_vaedmp:
         "../scripts/step.py"
 
 
-use rule train_vaedmp as heldout_vaedmp with:
-    input:
-        data="results/experiments/heldout/{dataset}/train.npz",
-        code=step_code("heldout_vaedmp"),
-    output:
-        models=expand("results/experiments/heldout/{{dataset}}/vaedmp_seed{seed}.pt", seed=SEEDS),
-        histories=expand(
-            "results/experiments/heldout/{{dataset}}/vaedmp_seed{seed}.history.json", seed=SEEDS
-        ),
-    params:
-        seeds=SEEDS,
-        autoencoder=AUTOENCODER_SETTINGS,
-        dmp=DMP_SETTINGS,
-        vaedmp=VAEDMP_SETTINGS,
-        device=TRAINING["device"],
-        optimizer=TRAINING["optimizer"],
-        precision=TRAINING["precision"],
-    wildcard_constraints:
-        dataset="|".join(sorted(DATASETS)),
-    log:
-        "logs/experiments/heldout_vaedmp_{dataset}.log",
-    benchmark:
-        "results/benchmarks/experiments/heldout_vaedmp_{dataset}.tsv"
-
-
 rule vaedmp_samples:
     group:
         "experiments"
@@ -100,6 +74,7 @@ rule vaedmp_samples:
         code=step_code("vaedmp_samples"),
     output:
         metrics="results/metrics/vaedmp_samples.json",
+        table="results/tables/vaedmp_sampling_sources.csv",
         arrays="results/experiments/vaedmp_samples.npz",
         amc=VAEDMP_SAMPLE_AMC,
     params:
@@ -142,42 +117,12 @@ rule anim_vaedmp_samples:
         "../scripts/step.py"
 
 
-rule vaedmp_missing_section:
-    group:
-        "experiments"
-    input:
-        train=f"{VAEDMP_HELDOUT}/train.npz",
-        test=f"{VAEDMP_HELDOUT}/test.npz",
-        models=expand(f"{VAEDMP_HELDOUT}/vaedmp_seed{{seed}}.pt", seed=SEEDS),
-        code=step_code("vaedmp_missing_section"),
-    output:
-        metrics="results/metrics/vaedmp_missing_section.json",
-        arrays="results/experiments/vaedmp_missing_section.npz",
-    params:
-        seeds=SEEDS,
-        n_observed=config["experiments"]["missing_section_observed"],
-        method=config["experiments"]["missing_section_method"],
-        fill_samples=VAEDMP_SETTINGS["fill_samples"],
-        sample_seed=VAEDMP_SETTINGS["sample_seed"],
-        band=VAEDMP_SETTINGS["band"],
-    conda:
-        CONDA_ENV
-    log:
-        "logs/vaedmp/missing_section.log",
-    benchmark:
-        "results/benchmarks/vaedmp/missing_section.tsv"
-    script:
-        "../scripts/step.py"
-
-
 rule vaedmp_summary:
     group:
         "figures"
     input:
         protocols="results/metrics/table1_protocols.json",
         samples="results/metrics/vaedmp_samples.json",
-        missing_section="results/metrics/vaedmp_missing_section.json",
-        aedmp_missing_section="results/metrics/missing_section.json",
         generalisation="results/metrics/generalisation.json",
         code=step_code("vaedmp_summary"),
     output:
@@ -227,7 +172,6 @@ rule vaedmp_calibration_summary:
         studies=lambda w: [
             f"{GEN_DIR}/vaedmp_calibration_{d}.json" for d in generalisation_movements()
         ],
-        samples="results/metrics/vaedmp_samples.json",
         code=step_code("vaedmp_calibration_summary"),
     output:
         table="results/tables/vaedmp_calibration.csv",

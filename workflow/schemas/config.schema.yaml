@@ -246,8 +246,6 @@ properties:
       finetune_lr: {type: number, exclusiveMinimum: 0, default: 1.0e-3}
       n_samples: {type: integer, minimum: 2, default: 8}
       sample_seed: {type: integer, minimum: 0, default: 0}
-      fill_samples: {type: integer, minimum: 2, default: 200}
-      band: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.9}
   vaedmp_calibration:
     type: object
     additionalProperties: false

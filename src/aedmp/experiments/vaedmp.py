@@ -1,5 +1,5 @@
-"""VAE-DMP judged like the rest: Table I rows, a movement prior and its samples, and the
-uncertainty of the III-E missing-section fill (``aedmp.models.vaedmp``).
+"""VAE-DMP judged like the rest: Table I rows and the movements it samples
+(``aedmp.models.vaedmp``).
 
 Table I (:func:`evaluate_vaedmp`)
 ---------------------------------
@@ -8,26 +8,28 @@ decoded DMP rollout of the evaluated demonstration, with ε = 0 (the latent mean
 ``walking_model`` (the checkpoint was trained on another dataset) a DMP is fitted by least
 squares to the encoded mean of the mapped sequence and its rollout decoded.
 
-Movement prior (:class:`GaussianPrior`, :func:`demonstration_parameters`)
--------------------------------------------------------------------------
-Each training demonstration i is a point θ_i = (w_i, y0_i, ẏ0_i, g_i) in the space of its
-DMP: forcing weights (k × K), start, initial velocity and goal (k each). The initial
-velocity is part of it because every demonstration starts mid-stride: without it every
-sample would start at rest. The prior is the Gaussian with the demonstrations' mean and
-sample covariance (ddof = 1). With N demonstrations in P = k(K + 3) ≥ N dimensions the
+Movement samples (:func:`sampling_model`, :class:`GaussianPrior`)
+-----------------------------------------------------------------
+Each training demonstration i is a point θ_i = (w_i, y0_i, ẏ0_i, g_i − y0_i) in the space of
+its DMP: forcing weights (k × K), start, initial velocity and goal offset (k each). The
+initial velocity is part of it because every demonstration starts mid-stride: without it
+every sample would start at rest. The Gaussian prior over them has the demonstrations' mean
+and sample covariance (ddof = 1). With N demonstrations in P = k(K + 3) ≥ N dimensions the
 covariance has rank ≤ N − 1: the Gaussian lives on the affine span of the demonstrations
 and is sampled through its SVD factor, θ = θ̄ + Vᵀ diag(s / √(N − 1)) u, u ~ N(0, I)
 (nothing is added outside the span, so there is no ridge to choose).
 
-The same prior is fitted to three models' parameters of the same training demonstrations:
+Samples are drawn from the predictive of :mod:`aedmp.experiments.vaedmp_calibration` with
+nothing observed (that prior, the mixture over demonstrations, the latent and the
+observation noise, each switchable), for three models of the same training demonstrations:
 
 * ``vaedmp``: the model's weights; y0, ẏ0, g of the encoder's mean trajectory; decoded
-  with the VAE decoder (ε = 0);
-* ``aedmp``: AE-DMP's weights; y0, ẏ0, g of its encoder (eval mode); its decoder;
+  with the VAE decoder;
+* ``aedmp``: AE-DMP's weights; y0, ẏ0, g of its encoder (eval mode); its decoder (no
+  latent posterior);
 * ``joint_dmp``: a DMP per joint channel of the normalised joint-space demonstration
-  (least squares, the Table I baseline) — θ in k = 50 dimensions, no decoder.
-
-A sample θ is rolled out with the DMP layer and decoded.
+  (least squares, the Table I baseline; :class:`JointSpaceDMP`) — θ in k = 50 dimensions,
+  no decoder, no latent posterior.
 
 Sample measures (:func:`sample_measures`), all on the radians of the 50 modelled channels
 and their forward kinematics (the root's channels zeroed, dropped channels at their
@@ -45,31 +47,17 @@ dataset mean, as the stick figures):
   sequences as the reference;
 * ``diversity_rad``: mean RMS joint-angle distance between two samples (frame by frame) —
   a prior that returned its mean would score best on the three measures above.
-
-III-E uncertainty (:func:`fill_with_uncertainty`)
--------------------------------------------------
-The point fill is AE-DMP's recipe (``aedmp.experiments.missing_section``) on the encoder
-means: start and velocity of the observed mean, weights and (shifted) goal of the nearest
-training demonstration. The predictive distribution adds the VAE's latent variance by
-Monte Carlo, S draws: (1) the start y0 ~ q(y_0 | x_0) (the goal moves with it under
-``nearest_shifted``); (2) the rollout ỹ; (3) every frame's latent y_t ~ N(ỹ_t, σ_t²),
-with σ_t the encoder's variance at the pose the rollout decodes to, σ(dec(ỹ_t)) (the
-filled frames have no observation to encode); (4) decode. Per frame and joint: the spread
-(standard deviation over draws, radians) and the central ``band`` (90 %) interval;
-coverage = the fraction of (frame, joint) cells of the filled section whose truth lies
-inside, also per frame.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import torch
 
 from aedmp.data.preprocess import Dataset
 from aedmp.experiments.metrics import error_summary, mean_squared_jerk
-from aedmp.experiments.missing_section import METHODS, dmp_parameters
 from aedmp.models.dmp_layer import LatentDMPLayer
 from aedmp.settings import DMPSettings
 
@@ -149,80 +137,50 @@ class GaussianPrior:
         return self.mean + u @ self.factor.T
 
 
-def _pack(w: torch.Tensor, y0: torch.Tensor, v0: torch.Tensor, goal: torch.Tensor) -> np.ndarray:
-    n = w.shape[0]
-    return torch.cat([w.reshape(n, -1), y0, v0, goal], dim=1).numpy()
+class JointSpaceDMP:
+    """The joint-space DMP as a model the predictive reads (identity codec): one DMP per
+    channel of the normalised demonstrations x (N, T, d), weights by least squares."""
+
+    def __init__(self, x: torch.Tensor, dmp: DMPSettings):
+        self.dmp = LatentDMPLayer(x.shape[1], dmp)
+        self.forcing_weights = self.dmp.fit_weights(x)
+
+    def eval(self) -> JointSpaceDMP:
+        return self
+
+    def reconstruct(self, x: torch.Tensor, demo_index: torch.Tensor) -> dict:
+        """Each demonstration's own DMP rollout (B, T, d): latent = x, no decoder."""
+        w, layer = self.forcing_weights[demo_index], self.dmp
+        roll = layer.rollout(w, x[:, 0], x[:, -1], layer.initial_velocity(x))
+        return {"latent": x, "latent_rollout": roll, "reconstruction": roll}
 
 
-def _unpack(theta: np.ndarray, k: int, n_kernels: int):
-    t = torch.as_tensor(np.asarray(theta), dtype=torch.float64)
-    n, kw = t.shape[0], k * n_kernels
-    w = t[:, :kw].reshape(n, k, n_kernels)
-    y0, v0, goal = t[:, kw : kw + k], t[:, kw + k : kw + 2 * k], t[:, kw + 2 * k : kw + 3 * k]
-    return w, y0, v0, goal
-
-
-class ParameterSpace:
-    """One model's DMP space: the demonstrations' θ and the decoder of a rolled-out θ."""
-
-    def __init__(self, kind: str, model, layer: LatentDMPLayer, x: torch.Tensor):
-        self.kind, self.model, self.layer = kind, model, layer
-        with torch.no_grad():
-            if kind == "vaedmp":
-                y, w = model.vae.encode(x)[0], model.forcing_weights.detach()
-            elif kind == "aedmp":
-                model.eval()
-                y, w = model.autoencoder.encode(x), model.forcing_weights.detach()
-            elif kind == "joint_dmp":
-                y = x
-                w = layer.fit_weights(x)
-            else:
-                raise ValueError(f"unknown model {kind!r}; expected one of {PRIOR_MODELS}")
-            if w.shape[0] != x.shape[0]:
-                raise ValueError(
-                    f"the {kind} model has {w.shape[0]} demonstrations, the data {x.shape[0]}"
-                )
-            self.k = y.shape[-1]
-            self.theta = _pack(w, y[:, 0], layer.initial_velocity(y), y[:, -1])
-
-    def decode(self, theta: np.ndarray) -> np.ndarray:
-        """(n, P) parameters → (n, T, d) normalised joint sequences."""
-        w, y0, v0, goal = _unpack(theta, self.k, self.layer.n_kernels)
-        with torch.no_grad():
-            roll = self.layer.rollout(w, y0, goal, v0)
-            if self.kind == "vaedmp":
-                roll = self.model.vae.decode(roll)
-            elif self.kind == "aedmp":
-                roll = self.model.autoencoder.decode(roll)
-        return roll.numpy()
-
-
-def parameter_space(kind: str, checkpoint: dict | None, dataset: Dataset, dmp: DMPSettings):
-    """The :class:`ParameterSpace` of ``kind`` on the training ``dataset`` (whose
+def sampling_model(kind: str, checkpoint: dict | None, dataset: Dataset, dmp: DMPSettings):
+    """The model of ``kind`` (:data:`PRIOR_MODELS`) on the training ``dataset`` (whose
     sequences, in order, the checkpoint was trained on; none for ``joint_dmp``)."""
-    x = torch.as_tensor(dataset.sequences, dtype=torch.float64)
     if kind == "joint_dmp":
-        return ParameterSpace(kind, None, LatentDMPLayer(x.shape[1], dmp), x)
+        return JointSpaceDMP(torch.as_tensor(dataset.sequences, dtype=torch.float64), dmp)
     from aedmp.models.training import aedmp_from_checkpoint
     from aedmp.models.vaedmp import vaedmp_from_checkpoint
 
+    build = {"vaedmp": vaedmp_from_checkpoint, "aedmp": aedmp_from_checkpoint}
+    if kind not in build:
+        raise ValueError(f"unknown model {kind!r}; expected one of {PRIOR_MODELS}")
+    if checkpoint.get("kind") != kind:
+        raise ValueError(f"expected a {kind} checkpoint, got kind {checkpoint.get('kind')!r}")
     trained = checkpoint.get("sequence_trials")
     if trained is not None and list(trained) != list(dataset.sequence_trials):
         raise ValueError(
             f"the {kind} model was trained on sequences {trained}, not on {dataset.name!r}'s "
             f"{dataset.sequence_trials}: its demonstration weights do not match"
         )
-    build = {"vaedmp": vaedmp_from_checkpoint, "aedmp": aedmp_from_checkpoint}
-    if checkpoint.get("kind") != kind:
-        raise ValueError(f"expected a {kind} checkpoint, got kind {checkpoint.get('kind')!r}")
     model = build[kind](checkpoint)
-    return ParameterSpace(kind, model, model.dmp, x)
-
-
-def sample_movements(space: ParameterSpace, n: int, seed: int) -> np.ndarray:
-    """``n`` movements (n, T, d) normalised, drawn from the prior of ``space``'s demonstrations."""
-    prior = GaussianPrior(space.theta)
-    return space.decode(prior.sample(n, np.random.default_rng(int(seed))))
+    if model.forcing_weights.shape[0] != dataset.sequences.shape[0]:
+        raise ValueError(
+            f"the {kind} model has {model.forcing_weights.shape[0]} demonstrations, "
+            f"{dataset.name!r} {dataset.sequences.shape[0]} sequences"
+        )
+    return model
 
 
 # ---------------------------------------------------------------------- measures
@@ -284,154 +242,6 @@ def training_reference(train_rad: np.ndarray, stick, channels: Sequence[str], fl
     m = sample_measures(train_rad, train_rad, stick, channels, floor_m=floor_m)
     m["nearest_pose_rad"] = 0.0
     return m
-
-
-# ----------------------------------------------------------------- III-E uncertainty
-
-
-def fill_with_uncertainty(
-    model,
-    train_x: np.ndarray,
-    observed_x: np.ndarray,
-    method: str,
-    *,
-    n_samples: int,
-    generator: torch.Generator,
-) -> dict:
-    """VAE-DMP fill of one sequence from its observed frames (n_obs, d) (normalised): the
-    point fill (ε = 0) and ``n_samples`` Monte-Carlo draws (module docstring)."""
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    model.eval()
-    vae, layer = model.vae, model.dmp
-    with torch.no_grad():
-        demos = vae.encode(torch.as_tensor(train_x, dtype=torch.float64))[0]
-        mu_obs, lv_obs = vae.encode(torch.as_tensor(observed_x, dtype=torch.float64))
-        p = dmp_parameters(method, mu_obs, demos, model.forcing_weights.detach(), layer)
-        roll = layer.rollout(p["weights"][None], p["y0"][None], p["goal"][None], p["v0"][None])
-        point = vae.decode(roll)[0]
-        k = mu_obs.shape[-1]
-        start_eps = torch.randn((n_samples, k), generator=generator, dtype=torch.float64)
-        frame_eps = torch.randn(
-            (n_samples, roll.shape[1], k), generator=generator, dtype=torch.float64
-        )
-        y0 = p["y0"][None] + (0.5 * lv_obs[0]).exp()[None] * start_eps
-        goal = p["goal"][None] + (y0 - p["y0"][None] if method != "nearest_absolute" else 0.0)
-        w = p["weights"][None].expand(n_samples, *p["weights"].shape)
-        rolls = layer.rollout(w, y0, goal, p["v0"][None].expand(n_samples, k))
-        sigma = (0.5 * vae.encode(vae.decode(rolls))[1]).exp()
-        draws = vae.decode(rolls + sigma * frame_eps)
-    return {
-        "decoded": point.numpy(),
-        "draws": draws.numpy(),
-        "latent_rollout": roll[0].numpy(),
-        "latent_sigma": sigma.mean(0).numpy(),
-        "nearest": p["nearest"],
-    }
-
-
-def band_coverage(truth: np.ndarray, draws: np.ndarray, band: float) -> dict:
-    """Spread and coverage of draws (S, T, D) around truth (T, D), both radians."""
-    lo, hi = np.quantile(draws, [(1 - band) / 2, (1 + band) / 2], axis=0)
-    inside = (truth >= lo) & (truth <= hi)
-    spread = draws.std(axis=0)
-    return {
-        "coverage": float(inside.mean()),
-        "coverage_per_frame": inside.mean(axis=1).tolist(),
-        "spread_rad_mean": float(spread.mean()),
-        "spread_rad_per_frame": spread.mean(axis=1).tolist(),
-        "band_width_rad_mean": float((hi - lo).mean()),
-    }
-
-
-def run_vaedmp_missing_section(
-    train: Dataset,
-    test: Dataset,
-    models: Mapping[int, object],
-    *,
-    n_obs: int,
-    method: str,
-    n_samples: int,
-    seed: int,
-    band: float,
-) -> tuple[dict, dict]:
-    """III-E with VAE-DMP (held out: no test trial in ``train``): the point fill's error
-    over the filled frames (rad², as AE-DMP's) and, per seed, the predictive spread and
-    the coverage of the ``band`` interval over the filled frames."""
-    overlap = set(train.sequence_trials) & set(test.sequence_trials)
-    if overlap:
-        raise ValueError(f"test trials {sorted(overlap)} are also in the training data")
-    truth = test.sequences
-    n_frames = truth.shape[1]
-    if not 4 <= n_obs < n_frames:
-        raise ValueError(f"n_obs must be in [4, {n_frames - 1}], got {n_obs}")
-    per_seed, arrays = {}, {}
-    for seed_index, (model_seed, model) in enumerate(models.items()):
-        gen = torch.Generator()
-        gen.manual_seed(int(seed) * 1000 + int(model_seed))
-        fills = [
-            fill_with_uncertainty(
-                model, train.sequences, truth[s, :n_obs], method, n_samples=n_samples, generator=gen
-            )
-            for s in range(truth.shape[0])
-        ]
-        point = np.stack([f["decoded"] for f in fills])
-        filled = np.concatenate([truth[:, :n_obs], point[:, n_obs:]], axis=1)
-        truth_rad = test.to_radians(truth)[:, n_obs:]
-        err = error_summary(truth_rad, test.to_radians(filled)[:, n_obs:], test.channels)
-        draws = np.stack([test.to_radians(f["draws"])[:, n_obs:] for f in fills], 1)  # S,N,T,D
-        cov = band_coverage(
-            truth_rad.reshape(-1, truth_rad.shape[-1]),
-            draws.reshape(draws.shape[0], -1, draws.shape[-1]),
-            band,
-        )
-        per_frame = [band_coverage(truth_rad[s], draws[:, s], band) for s in range(truth.shape[0])]
-        cov["coverage_per_frame"] = np.mean(
-            [c["coverage_per_frame"] for c in per_frame], 0
-        ).tolist()
-        cov["spread_rad_per_frame"] = np.mean(
-            [c["spread_rad_per_frame"] for c in per_frame], 0
-        ).tolist()
-        per_seed[int(model_seed)] = {
-            "mse": err["mse"],
-            "sd": err["sd"],
-            **cov,
-            "nearest_training_trial": [train.sequence_trials[f["nearest"]] for f in fills],
-        }
-        if seed_index == 0:
-            arrays = {
-                "truth_rad": test.to_radians(truth),
-                "filled_rad": test.to_radians(filled),
-                "draws_rad": np.stack([test.to_radians(f["draws"]) for f in fills], 1),
-                "n_observed": np.asarray(n_obs),
-                "channels": np.asarray(test.channels),
-                "figure_seed": np.asarray(int(model_seed)),
-            }
-    seeds = list(per_seed)
-    mses = np.array([per_seed[s]["mse"] for s in seeds])
-    metrics = {
-        "method": method,
-        "band": band,
-        "n_samples": int(n_samples),
-        "mse": float(mses.mean()),
-        "sd": float(np.mean([per_seed[s]["sd"] for s in seeds])),
-        "seed_spread": float(mses.std(ddof=1)) if len(mses) > 1 else 0.0,
-        "coverage": float(np.mean([per_seed[s]["coverage"] for s in seeds])),
-        "spread_rad_mean": float(np.mean([per_seed[s]["spread_rad_mean"] for s in seeds])),
-        "band_width_rad_mean": float(np.mean([per_seed[s]["band_width_rad_mean"] for s in seeds])),
-        "coverage_per_frame": np.mean(
-            [per_seed[s]["coverage_per_frame"] for s in seeds], 0
-        ).tolist(),
-        "spread_rad_per_frame": np.mean(
-            [per_seed[s]["spread_rad_per_frame"] for s in seeds], 0
-        ).tolist(),
-        "per_seed": {str(s): per_seed[s] for s in seeds},
-        "n_observed": int(n_obs),
-        "n_filled": int(n_frames - n_obs),
-        "test_trials": list(test.sequence_trials),
-        "unit": "rad^2 (mse); rad (spread, band width)",
-    }
-    return metrics, arrays
 
 
 # ------------------------------------------------------------------------ AMC files

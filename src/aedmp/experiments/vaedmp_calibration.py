@@ -54,10 +54,13 @@ the same. Both calibrated by the same conformal rule. Also reported, not calibra
 ``vaedmp_latent_only`` (the old band: the ``latent`` source alone).
 
 Samples (:func:`source_samples`, issue 26 item 4): the same predictive with nothing
-observed (θ from the prior mixture), each source switched on in turn
-(:data:`SAMPLE_SOURCES`); ``vaedmp_samples`` measures them as its prior samples (nearest
-training pose, foot penetration, jerk, diversity). The ``aedmp sample`` command still
-draws from the plain Gaussian prior.
+observed (θ from the prior), each source switched on in turn, cumulatively
+(:func:`source_steps`: ``parameters`` first — with nothing observed and no θ drawn nothing
+moves — then ``mixture``, ``latent``, ``observation``), every step from the same seed (common
+random numbers: the steps differ by their source, not by their draw). AE-DMP and the
+joint-space DMP (:class:`aedmp.experiments.vaedmp.JointSpaceDMP`) have no latent posterior:
+their steps skip ``latent`` (:func:`model_sources`). ``vaedmp_samples`` and ``aedmp sample``
+both draw through :func:`vaedmp_predictive`.
 
 Scores on the held-out trial's predicted cells: coverage and mean width (rad) of the 50,
 80, 90, 95 % bands, CRPS (rad; Gaussian closed form) and mean log predictive density
@@ -222,17 +225,24 @@ def vaedmp_predictive(
     order: the weights are per demonstration); ``train_index``: the demonstrations used as
     the recipe's training set (default all; leave-one-out: all but the filled one);
     ``summaries``: :func:`model_summaries` of (model, train_x), computed once."""
-    unknown = set(sources) - set(SOURCES)
+    unknown = set(sources) - set(model_sources(model))
     if unknown:
-        raise ValueError(f"unknown sources {sorted(unknown)}; expected some of {SOURCES}")
+        raise ValueError(
+            f"sources {sorted(unknown)} are not available for this model; it has "
+            f"{model_sources(model)} (AE-DMP and the joint-space DMP have no latent posterior)"
+        )
+    if "parameters" not in sources and not len(observed_x):
+        raise ValueError("with no observed frame the source 'parameters' must be on")
     model.eval()
-    vae, layer = model.vae, model.dmp
+    encode, decode = _codec(model)
+    layer = model.dmp
     s = summaries if summaries is not None else model_summaries(model, train_x)
     idx = np.arange(train_x.shape[0]) if train_index is None else np.asarray(train_index)
     n_obs = observed_x.shape[0]
     k, n_k = s["latent"].shape[-1], layer.n_kernels
     with torch.no_grad():
-        mu_obs, lv_obs = vae.encode(torch.as_tensor(observed_x, dtype=torch.float64))
+        mu_obs, lv_obs = encode(torch.as_tensor(observed_x, dtype=torch.float64))
+    posterior_var = np.exp(lv_obs.numpy()) if lv_obs is not None else np.zeros(mu_obs.shape)
     theta = s["theta"][idx]  # (N, P): w flattened (k, K), then y0, v0, δ (k each)
     cols = s["columns"]
     kw = k * n_k
@@ -245,7 +255,7 @@ def vaedmp_predictive(
             design[:, j, kw + k + j] = cols[:n_obs, 1]
             design[:, j, kw + 2 * k + j] = cols[:n_obs, 2]
         design = design.reshape(n_obs * k, kw + 3 * k)
-        noise_var = (np.exp(lv_obs.numpy()) + s["latent_residual_var"][idx].mean(0)).ravel()
+        noise_var = (posterior_var + s["latent_residual_var"][idx].mean(0)).ravel()
         prior = GaussianPrior(theta)
         if "mixture" in sources:
             centres, bandwidth = theta, len(idx) ** (-1.0 / (prior.rank + 4))
@@ -290,13 +300,29 @@ def vaedmp_predictive(
         if "latent" in sources:
             # σ at the pose the draws' mean rollout decodes to (one encoding per case, not
             # per draw: the σ head is smooth and this is the step's main cost)
-            sigma = (0.5 * vae.encode(vae.decode(rolls.mean(0)))[1]).exp()
+            sigma = (0.5 * encode(decode(rolls.mean(0)))[1]).exp()
             rolls = rolls + sigma * torch.as_tensor(rng.standard_normal(tuple(rolls.shape)))
-        draws = vae.decode(rolls).numpy()
+        draws = decode(rolls).numpy()
     if "observation" in sources:
         var = s["joint_residual_var"][idx].mean(0)  # (d,)
         draws = draws + np.sqrt(var) * rng.standard_normal(draws.shape)
     return draws
+
+
+def _codec(model):
+    """(encode: x -> (mean, log-variance or None), decode) of a VAE-DMP, an AE-DMP (no
+    posterior variance) or the joint-space DMP (the identity)."""
+    if hasattr(model, "vae"):
+        return model.vae.encode, model.vae.decode
+    if hasattr(model, "autoencoder"):
+        return (lambda x: (model.autoencoder.encode(x), None)), model.autoencoder.decode
+    return (lambda x: (x, None)), (lambda y: y)
+
+
+def model_sources(model) -> tuple[str, ...]:
+    """The sources of uncertainty ``model`` has: every one of :data:`SOURCES` but
+    ``latent`` where it has no latent posterior (AE-DMP, the joint-space DMP)."""
+    return SOURCES if hasattr(model, "vae") else tuple(s for s in SOURCES if s != "latent")
 
 
 def model_summaries(model, train_x: np.ndarray) -> dict:
@@ -466,26 +492,37 @@ def calibration_folds(
 
 # ------------------------------------------------------- samples, source by source
 
-#: The movement samples' sources switched on in turn (the last: every source).
-SAMPLE_SOURCES = {
-    "parameters": ("parameters",),
-    "+ mixture": ("parameters", "mixture"),
-    "+ latent": ("parameters", "mixture", "latent"),
-    "+ observation": SOURCES,
-}
+
+def source_steps(sources: Sequence[str]) -> dict:
+    """label -> sources: the given ``sources`` (in :data:`SOURCES`' order) switched on in
+    turn, cumulatively ("parameters", "+ mixture", ...; the last: all of them)."""
+    on = [s for s in SOURCES if s in sources]
+    return {(s if i == 0 else f"+ {s}"): tuple(on[: i + 1]) for i, s in enumerate(on)}
 
 
-def source_samples(model, train_x: np.ndarray, n: int, rng: np.random.Generator) -> dict:
-    """Unconditional movements (n, T, d) normalised from VAE-DMP's predictive with nothing
-    observed (the parameters from the prior; :func:`vaedmp_predictive` with 0 observed
-    frames), for each entry of :data:`SAMPLE_SOURCES`: label -> samples."""
+def sample_movements(model, train_x: np.ndarray, n: int, seed: int, sources=None, summaries=None):
+    """``n`` movements (n, T, d) normalised from the predictive with nothing observed
+    (:func:`vaedmp_predictive` with 0 observed frames), ``sources`` on (default: every
+    source the model has), drawn from ``seed``; ``train_x`` (N, T, d) the model's training
+    sequences in its training order."""
+    return vaedmp_predictive(
+        model,
+        train_x,
+        np.zeros((0, np.asarray(train_x).shape[-1])),
+        n_draws=n,
+        rng=np.random.default_rng(int(seed)),
+        sources=model_sources(model) if sources is None else sources,
+        summaries=summaries,
+    )
+
+
+def source_samples(model, train_x: np.ndarray, n: int, seed: int) -> dict:
+    """:func:`sample_movements` for each step of :func:`source_steps` of every source the
+    model has, each step from the same ``seed``: label -> samples (n, T, d)."""
     summ = model_summaries(model, train_x)
-    nothing = np.zeros((0, np.asarray(train_x).shape[-1]))
     return {
-        label: vaedmp_predictive(
-            model, train_x, nothing, n_draws=n, rng=rng, sources=sources, summaries=summ
-        )
-        for label, sources in SAMPLE_SOURCES.items()
+        label: sample_movements(model, train_x, n, seed, on, summ)
+        for label, on in source_steps(model_sources(model)).items()
     }
 
 

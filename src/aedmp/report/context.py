@@ -16,7 +16,6 @@ from aedmp.experiments import paper
 from aedmp.experiments.generalisation import GOAL_MEASURES, HELDOUT_LABELS
 from aedmp.experiments.imputation import ALL_JOINTS, CASES, READINGS
 from aedmp.experiments.vaedmp_calibration import LABELS as CALIBRATION_LABELS
-from aedmp.experiments.vaedmp_calibration import SAMPLE_SOURCES as CALIBRATION_SOURCES
 from aedmp.report.verdicts import fold_words, holds, ordering_verdict, ratio, verdict
 
 #: Table II's joints per case, in the paper's order (the names of ``imputation.CASES``).
@@ -95,10 +94,12 @@ def lower_measures(measures: Mapping, other: str) -> list[str]:
     ]
 
 
-def sample_rows(samples: Mapping) -> list[tuple[str, Mapping]]:
-    """(label, measures) of the training sequences, then of each model's prior samples."""
-    return [("training sequences", samples["training"])] + [
-        (paper.MODEL_LABELS.get(k, k.replace("_", " ")), m) for k, m in samples["models"].items()
+def sample_rows(samples: Mapping) -> list[tuple[str, str, Mapping]]:
+    """(label, sources, measures) of the training sequences, then of each model's samples
+    per source step."""
+    return [("training sequences", "–", samples["training"])] + [
+        (paper.MODEL_LABELS.get(r["model"], r["model"].replace("_", " ")), r["sources"], r)
+        for r in samples["rows"]
     ]
 
 
@@ -141,7 +142,6 @@ def template_module():
         GOAL_LABELS={**HELDOUT_LABELS, "dmp": "joint-space DMP"},
         GOAL_MEASURE_NAMES=GOAL_MEASURE_NAMES,
         CALIBRATION_LABELS=CALIBRATION_LABELS,
-        CALIBRATION_SOURCES=list(CALIBRATION_SOURCES),
         **{
             f.__name__: f
             for f in (

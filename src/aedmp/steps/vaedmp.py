@@ -60,12 +60,19 @@ def _stick(status_path, dataset):
 
 
 def vaedmp_samples(job: SimpleNamespace) -> None:
-    """N movements from each model's movement prior (VAE-DMP, AE-DMP, joint-space DMP),
-    their measures, the VAE-DMP samples as AMC files and the arrays of the animation."""
+    """N movements from each model's predictive with nothing observed (VAE-DMP, AE-DMP,
+    joint-space DMP), each source switched on in turn, measured; the table; VAE-DMP's
+    every-source draws of the first seed's model as AMC files (what ``aedmp sample`` writes
+    at the same seed) and the arrays of the animation."""
+    import csv
+    import io
+
+    from aedmp.atomic import write_text_atomic
     from aedmp.data.asf import parse_asf
     from aedmp.data.preprocess import load_dataset
     from aedmp.dmp import DMPSettings
     from aedmp.experiments import vaedmp as ex
+    from aedmp.experiments.vaedmp_calibration import source_samples
     from aedmp.models.model_file import load_model_file
     from aedmp.steps.figures import asf_of_status
 
@@ -79,51 +86,45 @@ def vaedmp_samples(job: SimpleNamespace) -> None:
     checkpoints = {
         "vaedmp": [load_model_file(path) for path in job.input.vaedmp],
         "aedmp": [load_model_file(path) for path in job.input.aedmp],
+        "joint_dmp": [None],
     }
     n, seed = p["n_samples"], p["sample_seed"]
-    results, first = {}, {}
-    for kind in ex.PRIOR_MODELS:
-        per_seed = []
-        for k, checkpoint in enumerate(checkpoints.get(kind, [None])):
-            space = ex.parameter_space(kind, checkpoint, dataset, dmp)
-            samples = dataset.to_radians(ex.sample_movements(space, n, seed))
-            m = ex.sample_measures(samples, dataset.radians, stick, channels, floor_m=floor)
-            m["seed"] = None if checkpoint is None else int(checkpoint["seed"])
-            m["prior_rank"] = ex.GaussianPrior(space.theta).rank
-            per_seed.append(m)
-            if k == 0:
-                first[kind] = samples
-        keys = ("nearest_pose_rad", "foot_penetration_m", "foot_penetration_frames", "jerk")
-        results[kind] = {
-            **{key: float(np.mean([m[key] for m in per_seed])) for key in (*keys, "diversity_rad")},
-            "per_seed": per_seed,
-        }
-        log.info("%s samples: %s", kind, {k: results[kind][k] for k in keys})
-    # issue 26: VAE-DMP's samples from its predictive, each source switched on in turn
-    from aedmp.experiments.vaedmp_calibration import source_samples
-    from aedmp.models.vaedmp import vaedmp_from_checkpoint
-
-    rng = np.random.default_rng(seed)
-    by_source: dict = {}
-    for checkpoint in checkpoints["vaedmp"]:
-        drawn = source_samples(vaedmp_from_checkpoint(checkpoint), dataset.sequences, n, rng)
-        for label, samples in drawn.items():
-            m = ex.sample_measures(
-                dataset.to_radians(samples), dataset.radians, stick, channels, floor_m=floor
+    rows, first = [], {}
+    for kind, kind_checkpoints in checkpoints.items():
+        by_step: dict = {}
+        for checkpoint in kind_checkpoints:
+            model = ex.sampling_model(kind, checkpoint, dataset, dmp)
+            for label, samples in source_samples(model, dataset.sequences, n, seed).items():
+                rad = dataset.to_radians(samples)
+                m = ex.sample_measures(rad, dataset.radians, stick, channels, floor_m=floor)
+                by_step.setdefault(label, []).append(m)
+            first.setdefault(kind, rad)  # every source, the first seed's model
+        for label, ms in by_step.items():
+            rows.append(
+                {
+                    "model": kind,
+                    "sources": label,
+                    **{k: float(np.mean([m[k] for m in ms])) for k in ms[0] if k != "n"},
+                    "n_samples": n,
+                    "sample_seed": seed,
+                    "model_seeds": " ".join(str(c["seed"]) for c in kind_checkpoints if c)
+                    or "-",
+                }
             )
-            by_source.setdefault(label, []).append(m)
-    sources = {
-        label: {key: float(np.mean([m[key] for m in ms])) for key in ms[0] if key != "n"}
-        for label, ms in by_source.items()
-    }
+            log.info("%s samples, %s: %s", kind, label, rows[-1])
     ex.write_sample_amc(
         list(job.output.amc),
         first["vaedmp"],
         dataset,
         parse_asf(asf_of_status(job.input.status)),
         source_rate=p["amc_source_rate"],
-        note=f"VAE-DMP movement prior of {job.input.vaedmp[0]}, draw seed {seed}",
+        note=f"VAE-DMP predictive (every source) of {job.input.vaedmp[0]}, draw seed {seed}",
     )
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    write_text_atomic(job.output.table, buffer.getvalue())
     write_json_atomic(
         job.output.metrics,
         {
@@ -132,8 +133,7 @@ def vaedmp_samples(job: SimpleNamespace) -> None:
             "sample_seed": seed,
             "floor_m": floor,
             "training": reference,
-            "models": results,
-            "vaedmp_sources": sources,
+            "rows": rows,
             "settings": p,
         },
     )
@@ -148,7 +148,7 @@ def vaedmp_samples(job: SimpleNamespace) -> None:
 
 
 def anim_vaedmp_samples(job: SimpleNamespace) -> None:
-    """Three VAE-DMP samples beside an AE-DMP and a joint-space DMP sample."""
+    """Three VAE-DMP samples beside an AE-DMP and a joint-space DMP sample (every source)."""
     from aedmp.data.preprocess import load_dataset
     from aedmp.figures import style
     from aedmp.figures.animation import animate_tracks
@@ -163,7 +163,7 @@ def anim_vaedmp_samples(job: SimpleNamespace) -> None:
     poses += [stick.positions(z["aedmp_rad"][0], channels)]
     poses += [stick.positions(z["joint_dmp_rad"][0], channels)]
     gap = _gap(poses, p["view"])
-    labels = ["VAE-DMP 1", "VAE-DMP 2", "VAE-DMP 3", "AE-DMP prior", "joint DMP prior"]
+    labels = ["VAE-DMP 1", "VAE-DMP 2", "VAE-DMP 3", "AE-DMP", "joint DMP"]
     colors = [style.PREDICTION_COLOR] * 3 + ["0.3", "0.55"]
     tracks = [
         {"positions": pos, "label": label, "offset": (k * gap, 0.0), "color": color}
@@ -177,48 +177,14 @@ def anim_vaedmp_samples(job: SimpleNamespace) -> None:
         dpi=p["dpi"],
         view=p["view"],
         height=3.0,
-        title="movements drawn from the Gaussian movement prior",
+        title="movements drawn from each model's predictive (nothing observed)",
     )
-
-
-def vaedmp_missing_section(job: SimpleNamespace) -> None:
-    """III-E with VAE-DMP on the held-out split: error, predictive spread, band coverage."""
-    from aedmp.data.preprocess import load_dataset
-    from aedmp.experiments.vaedmp import run_vaedmp_missing_section
-    from aedmp.models.model_file import load_model_file
-    from aedmp.models.vaedmp import vaedmp_from_checkpoint
-
-    p = params_of(job)
-    train, test = load_dataset(job.input.train), load_dataset(job.input.test)
-    models = {
-        int(s): vaedmp_from_checkpoint(load_model_file(path))
-        for s, path in zip(p["seeds"], job.input.models)
-    }
-    metrics, arrays = run_vaedmp_missing_section(
-        train,
-        test,
-        models,
-        n_obs=p["n_observed"],
-        method=p["method"],
-        n_samples=p["fill_samples"],
-        seed=p["sample_seed"],
-        band=p["band"],
-    )
-    metrics["settings"] = p
-    log.info(
-        "VAE-DMP III-E: mse %.3g, coverage %.3f, spread %.3g rad",
-        metrics["mse"],
-        metrics["coverage"],
-        metrics["spread_rad_mean"],
-    )
-    write_json_atomic(job.output.metrics, metrics)
-    save_arrays(job.output.arrays, arrays)
 
 
 def vaedmp_summary(job: SimpleNamespace) -> None:
     """What the report's VAE-DMP section reads: VAE-DMP and AE-DMP in Table I under every
-    reading, the samples' measures, III-E with uncertainty beside AE-DMP's III-E, and
-    VAE-DMP's held-out and goal-change verdicts of the generalisation stage."""
+    reading, the samples' measures, and VAE-DMP's held-out and goal-change verdicts of the
+    generalisation stage."""
 
     def load(path):
         return json.loads(Path(path).read_text())
@@ -226,7 +192,6 @@ def vaedmp_summary(job: SimpleNamespace) -> None:
     p = params_of(job)
     protocols = load(job.input.protocols)
     rows = [r for r in protocols["rows"] if r["model"] in ("aedmp", "vaedmp", "dmp")]
-    aedmp_fill = load(job.input.aedmp_missing_section)
     gen = load(job.input.generalisation)
     compared = ("vaedmp", "aedmp", "dmp")
     write_json_atomic(
@@ -234,10 +199,6 @@ def vaedmp_summary(job: SimpleNamespace) -> None:
         {
             "table1": rows,
             "samples": load(job.input.samples),
-            "missing_section": load(job.input.missing_section),
-            "aedmp_missing_section": {
-                k: aedmp_fill["aedmp"][k] for k in ("mse", "sd", "seed_spread")
-            },
             "generalisation": {
                 "heldout": {
                     movement: {m: models[m] for m in compared if m in models}
@@ -324,10 +285,6 @@ def vaedmp_calibration_summary(job: SimpleNamespace) -> None:
         "seed": p["calibration"]["seed"],
         "movements": movements,
         "coverage_check": ex.coverage_check(movements) if 0.9 in levels else {},
-    }
-    samples = json.loads(Path(job.input.samples).read_text())
-    summary["samples"] = {
-        k: samples[k] for k in ("n_samples", "sample_seed", "training", "vaedmp_sources")
     }
     rows = [r for m in movements.values() for r in m["rows"]]
     buffer = io.StringIO()
