@@ -322,6 +322,4 @@ def test_sample_command_draws_from_the_predictive_source_by_source(
     assert main(["sample", "--model", str(path), "--asf", str(asf), "-o", str(tmp_path),
                  "--sources", "latent"]) == 2  # fmt: skip
     with pytest.raises(ValueError, match="trained on sequences"):
-        ex.sampling_model(
-            "vaedmp", runs[0][0] | {"sequence_trials": ["1_01"]}, data, DMPSettings()
-        )
+        ex.sampling_model("vaedmp", runs[0][0] | {"sequence_trials": ["1_01"]}, data, DMPSettings())

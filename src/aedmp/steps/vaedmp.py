@@ -107,8 +107,7 @@ def vaedmp_samples(job: SimpleNamespace) -> None:
                     **{k: float(np.mean([m[k] for m in ms])) for k in ms[0] if k != "n"},
                     "n_samples": n,
                     "sample_seed": seed,
-                    "model_seeds": " ".join(str(c["seed"]) for c in kind_checkpoints if c)
-                    or "-",
+                    "model_seeds": " ".join(str(c["seed"]) for c in kind_checkpoints if c) or "-",
                 }
             )
             log.info("%s samples, %s: %s", kind, label, rows[-1])
