@@ -321,6 +321,10 @@ def test_a_fitted_model_samples_and_exports_amc(tmp_path, mirror, skeleton, mode
     span = hi - lo
     assert ((angles > lo - span) & (angles < hi + span)).mean() > 0.95
     assert angles.std(axis=1).mean() > 0.2 * train.std(axis=1).mean()
+    # an AE-DMP has no latent posterior: asking for its noise is refused, in one line
+    status, err = _run(["sample", "--model", model_file, "--sources", "parameters,latent",
+                        "-o", tmp_path / "l"])  # fmt: skip
+    assert status == 2 and "no latent posterior" in err and err.count("\n") == 1
 
     out = tmp_path / "export.amc"
     status, err = _run(["export-amc", "--model", model_file, "--trial", "35_03", "-o", out])
