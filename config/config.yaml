@@ -225,8 +225,8 @@ experiments:
   goal_offsets: [-0.3, -0.15, 0.0, 0.15, 0.3]   # III-F: latent goal shifts (normalised latent units), a 2-D grid
 
 # VAE-DMP (workflow/rules/vaedmp.smk, aedmp.models.vaedmp): the probabilistic AE-DMP of the
-# paper's conclusion, trained for every Table I training set, with a movement prior, samples
-# and the uncertainty of III-E. beta, lambda_forcing and pretrain_lr chosen on walking
+# paper's conclusion, trained for every Table I training set, with samples from its predictive
+# (the calibrated III-E band's: config vaedmp_calibration). beta, lambda_forcing and pretrain_lr chosen on walking
 # training data by benchmarks/search_vaedmp.py; epochs capped by the stage's cost budget.
 vaedmp:
   beta: 1.0e-2             # weight of KL(q(y|x) || N(0, I)), summed over frames and units

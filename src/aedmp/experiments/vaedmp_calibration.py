@@ -60,7 +60,7 @@ moves — then ``mixture``, ``latent``, ``observation``), every step from the sa
 random numbers: the steps differ by their source, not by their draw). AE-DMP and the
 joint-space DMP (:class:`aedmp.experiments.vaedmp.JointSpaceDMP`) have no latent posterior:
 their steps skip ``latent`` (:func:`model_sources`). ``vaedmp_samples`` and ``aedmp sample``
-both draw through :func:`vaedmp_predictive`.
+both draw through :func:`sample_movements`.
 
 Scores on the held-out trial's predicted cells: coverage and mean width (rad) of the 50,
 80, 90, 95 % bands, CRPS (rad; Gaussian closed form) and mean log predictive density
