@@ -230,8 +230,8 @@ experiments:
   goal_offsets: [-0.3, -0.15, 0.0, 0.15, 0.3]   # III-F: latent goal shifts (normalised latent units), a 2-D grid
 
 # VAE-DMP (workflow/rules/vaedmp.smk, aedmp.models.vaedmp): the probabilistic AE-DMP of the
-# paper's conclusion, trained for every Table I training set, with a movement prior, samples
-# and the uncertainty of III-E. beta, lambda_forcing and pretrain_lr chosen on walking
+# paper's conclusion, trained for every Table I training set, with samples from its predictive
+# (the calibrated III-E band's: config vaedmp_calibration). beta, lambda_forcing and pretrain_lr chosen on walking
 # training data by benchmarks/search_vaedmp.py; epochs capped by the stage's cost budget.
 vaedmp:
   beta: 1.0e-2             # weight of KL(q(y|x) || N(0, I)), summed over frames and units
@@ -240,10 +240,8 @@ vaedmp:
   pretrain_lr: 1.0e-2
   finetune_epochs: 600     # joint training, whole sequences per update
   finetune_lr: 1.0e-3
-  n_samples: 8             # movements drawn from each model's movement prior
-  sample_seed: 0           # seed of those draws and of the Monte-Carlo III-E fill
-  fill_samples: 200        # Monte-Carlo draws of the III-E predictive distribution
-  band: 0.9                # central probability of the reported predictive band
+  n_samples: 8             # movements drawn from each model's predictive, per source step
+  sample_seed: 0           # seed of those draws (every source step from the same seed)
 
 # The calibrated VAE-DMP fill of an unseen trial's missing section (issue 26;
 # workflow/rules/vaedmp.smk: vaedmp_calibration, aedmp.experiments.vaedmp_calibration): the
