@@ -277,9 +277,9 @@ def test_gaussian_prior_has_the_demonstrations_moments():
 def test_sample_command_draws_from_the_predictive_source_by_source(
     runs, walking_dataset, mirror, tmp_path
 ):
-    """`aedmp sample` writes the predictive's draws (every source by default) as AMC files:
-    the same at the same seed, other draws with a source switched off, wider with the
-    observation noise on."""
+    """`aedmp sample` writes the predictive's draws as AMC files (by default every source
+    but the per-frame observation noise): the same at the same seed, other draws with a
+    source switched off, wider and rougher with the observation noise on."""
     from aedmp.cli import main
     from aedmp.data.amc import parse_amc
     from aedmp.data.asf import parse_asf
@@ -302,13 +302,17 @@ def test_sample_command_draws_from_the_predictive_source_by_source(
         cols = [list(motions[0].channels).index(c) for c in data.channels]
         return np.stack([m.radians()[:, cols] for m in motions])  # (6, T, 50) radians
 
-    every = sample("every")
-    np.testing.assert_array_equal(every, sample("again"))
-    direct = sample_movements(vaedmp_from_checkpoint(checkpoint), data.sequences, 6, seed=0)
+    default = sample("default")
+    np.testing.assert_array_equal(default, sample("again"))
+    model = vaedmp_from_checkpoint(checkpoint)
+    direct = sample_movements(model, data.sequences, 6, 0, ("parameters", "mixture", "latent"))
+    np.testing.assert_allclose(default, data.to_radians(direct), atol=1e-6)
+    every = sample("every", "--sources", "parameters,mixture,latent,observation")
+    direct = sample_movements(model, data.sequences, 6, seed=0)
     np.testing.assert_allclose(every, data.to_radians(direct), atol=1e-6)
     steps = [
         every,
-        sample("no_observation", "--sources", "parameters,mixture,latent"),
+        default,
         sample("no_latent", "--sources", "parameters,mixture"),
         sample("prior", "--sources", "parameters"),
     ]

@@ -780,7 +780,7 @@ def run_sample(args: argparse.Namespace) -> int:
     """Draw movements from a model's predictive (nothing observed) and write them as AMC."""
     from aedmp.dmp import DMPSettings
     from aedmp.experiments.vaedmp import sampling_model, write_sample_amc
-    from aedmp.experiments.vaedmp_calibration import model_sources, sample_movements
+    from aedmp.experiments.vaedmp_calibration import movement_sources, sample_movements
 
     if args.n < 1:
         print(f"aedmp {args.command}: error: -n must be at least 1", file=sys.stderr)
@@ -791,7 +791,7 @@ def run_sample(args: argparse.Namespace) -> int:
         if kind == "autoencoder":
             raise ValueError("an autoencoder has no DMP weights: give a vaedmp or aedmp model")
         model = sampling_model(kind, checkpoint, dataset, DMPSettings(**checkpoint["dmp"]))
-        sources = model_sources(model) if args.sources is None else args.sources.split(",")
+        sources = movement_sources(model) if args.sources is None else args.sources.split(",")
         samples = sample_movements(model, dataset.sequences, args.n, args.seed, sources)
         args.output_dir.mkdir(parents=True, exist_ok=True)
         paths = [args.output_dir / f"{args.prefix}{k}.amc" for k in range(args.n)]
@@ -844,7 +844,8 @@ def add_sample(subparsers: argparse._SubParsersAction) -> None:
         "--sources",
         metavar="S,...",
         help="sources of uncertainty switched on, of parameters,mixture,latent,observation "
-        "(parameters required; default: every one the model has)",
+        "(parameters required; default: every one the model has but observation, whose "
+        "noise is independent per frame and makes a draw far jerkier than a recording)",
     )
     parser.add_argument("--prefix", default="vaedmp_sample_", help="file name prefix")
     parser.add_argument(

@@ -325,6 +325,14 @@ def model_sources(model) -> tuple[str, ...]:
     return SOURCES if hasattr(model, "vae") else tuple(s for s in SOURCES if s != "latent")
 
 
+def movement_sources(model) -> tuple[str, ...]:
+    """The default sources of ``aedmp sample``: every source of :func:`model_sources` but
+    ``observation``. The observation noise is independent per frame (measurement noise of
+    the joint-space model), so a draw with it is far rougher than any recorded movement
+    (results/tables/vaedmp_sampling_sources.csv: jerk); it is switched on by name."""
+    return tuple(s for s in model_sources(model) if s != "observation")
+
+
 def model_summaries(model, train_x: np.ndarray) -> dict:
     """What every fill of one model reads, computed once: per training demonstration the
     encoded means (N, T, k), weights (N, k, K), θ = (w, y0, v0, δ) (N, P), the latent DMP's

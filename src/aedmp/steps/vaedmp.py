@@ -62,7 +62,8 @@ def _stick(status_path, dataset):
 def vaedmp_samples(job: SimpleNamespace) -> None:
     """N movements from each model's predictive with nothing observed (VAE-DMP, AE-DMP,
     joint-space DMP), each source switched on in turn, measured; the table; VAE-DMP's
-    every-source draws of the first seed's model as AMC files (what ``aedmp sample`` writes
+    draws with the default sources of ``aedmp sample`` (every one but the per-frame
+    observation noise) of the first seed's model as AMC files (what ``aedmp sample`` writes
     at the same seed) and the arrays of the animation."""
     import csv
     import io
@@ -72,7 +73,12 @@ def vaedmp_samples(job: SimpleNamespace) -> None:
     from aedmp.data.preprocess import load_dataset
     from aedmp.dmp import DMPSettings
     from aedmp.experiments import vaedmp as ex
-    from aedmp.experiments.vaedmp_calibration import source_samples
+    from aedmp.experiments.vaedmp_calibration import (
+        model_sources,
+        movement_sources,
+        source_samples,
+        source_steps,
+    )
     from aedmp.models.model_file import load_model_file
     from aedmp.steps.figures import asf_of_status
 
@@ -94,11 +100,13 @@ def vaedmp_samples(job: SimpleNamespace) -> None:
         by_step: dict = {}
         for checkpoint in kind_checkpoints:
             model = ex.sampling_model(kind, checkpoint, dataset, dmp)
+            steps = source_steps(model_sources(model))
             for label, samples in source_samples(model, dataset.sequences, n, seed).items():
                 rad = dataset.to_radians(samples)
                 m = ex.sample_measures(rad, dataset.radians, stick, channels, floor_m=floor)
                 by_step.setdefault(label, []).append(m)
-            first.setdefault(kind, rad)  # every source, the first seed's model
+                if steps[label] == movement_sources(model):
+                    first.setdefault(kind, rad)  # aedmp sample's default, first seed's model
         for label, ms in by_step.items():
             rows.append(
                 {
@@ -117,7 +125,8 @@ def vaedmp_samples(job: SimpleNamespace) -> None:
         dataset,
         parse_asf(asf_of_status(job.input.status)),
         source_rate=p["amc_source_rate"],
-        note=f"VAE-DMP predictive (every source) of {job.input.vaedmp[0]}, draw seed {seed}",
+        note=f"VAE-DMP predictive (every source but observation) of {job.input.vaedmp[0]}, "
+        f"draw seed {seed}",
     )
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
@@ -147,7 +156,8 @@ def vaedmp_samples(job: SimpleNamespace) -> None:
 
 
 def anim_vaedmp_samples(job: SimpleNamespace) -> None:
-    """Three VAE-DMP samples beside an AE-DMP and a joint-space DMP sample (every source)."""
+    """Three VAE-DMP samples beside an AE-DMP and a joint-space DMP sample (aedmp sample's
+    default sources: every one but the observation noise)."""
     from aedmp.data.preprocess import load_dataset
     from aedmp.figures import style
     from aedmp.figures.animation import animate_tracks
