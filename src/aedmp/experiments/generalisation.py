@@ -783,8 +783,8 @@ def heldout_folds(
 ) -> dict:
     """Part 1 for every fold (held-out trial -> its fold's training set, the fold's
     autoencoders, AE-DMPs and, when given, VAE-DMPs, one per seed): fold -> model -> {mse
-    (mean over seeds), per_seed, per_joint_mse, ...} (:func:`_heldout_errors`). The gradient-descent refinements of every (fold,
-    seed) run as one batch per model."""
+    (mean over seeds), per_seed, per_joint_mse, ...} (:func:`_heldout_errors`). The
+    gradient-descent refinements of every (fold, seed) run as one batch per model."""
     from aedmp.experiments.table1 import fit_rollout_dmp
     from aedmp.models.pca import PCA
 
