@@ -237,6 +237,19 @@ def test_calibration_summary_writes_table_figure_and_verdicts(calibration_stage)
     rows = list(csv.DictReader(open(calibration_stage["outputs"]["table"])))
     assert len(rows) == len(vc.METHODS) and {"coverage_0.9", "crps_rad"} <= set(rows[0])
     assert Path(calibration_stage["outputs"]["figure"]).stat().st_size > 10_000
+    # the diagram plots each method's observed coverage against the nominal levels
+    from aedmp.figures.vaedmp_calibration import reliability_figure
+
+    summary = calibration_stage["summary"]
+    (ax,) = reliability_figure(summary).axes
+    levels = [float(a) for a in summary["levels"]]
+    plotted = {line.get_label(): line for line in ax.get_lines()}
+    np.testing.assert_array_equal(plotted["nominal"].get_ydata(), [0, 1])
+    for row in s["rows"]:
+        line = plotted[row["label"]]
+        np.testing.assert_array_equal(line.get_xdata(), levels)
+        np.testing.assert_array_equal(line.get_ydata(), [row[f"coverage_{a}"] for a in levels])
+    assert len(plotted) == len(s["rows"]) + 1
     from aedmp.report import section
 
     text = "\n".join(section("vaedmp_calibration", calibration_stage["summary"]))

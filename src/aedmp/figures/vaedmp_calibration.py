@@ -18,6 +18,12 @@ MARKERS = {
 
 def reliability_diagram(summary: Mapping, stem) -> None:
     """``summary``: ``results/metrics/vaedmp_calibration.json``; writes ``stem``.png/.pdf."""
+    save_figure(reliability_figure(summary), stem)
+
+
+def reliability_figure(summary: Mapping):
+    """The diagram as a matplotlib Figure: panel per movement (in ``summary``'s order), a
+    line per method row (x: the nominal levels, y: the observed coverage at each)."""
     movements = list(summary["movements"])
     levels = [float(a) for a in summary["levels"]]
     fig = new_figure(PAGE_WIDTH, 3.4)
@@ -44,4 +50,4 @@ def reliability_diagram(summary: Mapping, stem) -> None:
         panel_label(ax, f"({chr(97 + i)})")
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=6)
-    save_figure(fig, stem)
+    return fig
