@@ -8,6 +8,7 @@ columns padded to their width) and LaTeX (``DataFrame.to_latex``: a booktabs tab
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 
 
@@ -17,6 +18,13 @@ def _frame(header: Sequence[str], body: Sequence[Sequence[str]]):
     import pandas as pd
 
     return pd.DataFrame([list(r) for r in body], columns=list(header), dtype=object)
+
+
+def number_cell(value: object) -> str:
+    """A table cell: a float to 3 significant digits (NaN empty), anything else as text."""
+    if isinstance(value, float):
+        return "" if math.isnan(value) else f"{value:.3g}"
+    return str(value)
 
 
 def csv_table(

@@ -71,11 +71,7 @@ def calibrate_segmentation(
         for movement, (trial, frames_rad, channels) in loaded.items():
             try:
                 mse = dmp_error_for_protocol(
-                    frames_rad,
-                    channels,
-                    settings,
-                    dmp,
-                    variance_threshold=variance_threshold,
+                    frames_rad, channels, settings, dmp, variance_threshold=variance_threshold
                 )
             except ValueError as exc:  # trial shorter than the window
                 errors[movement] = {"trial": trial, "mse": None, "error": str(exc)}

@@ -110,21 +110,14 @@ import torch
 
 from aedmp.data.preprocess import Dataset, Normaliser, take_sequences
 from aedmp.dmp import DMPSettings
-from aedmp.experiments.metrics import mean_squared_jerk
+from aedmp.experiments.amc_export import embed
+from aedmp.experiments.metrics import mean_sd, mean_squared_jerk
+from aedmp.experiments.missing_section import METHODS as MISSING_SECTION_METHODS
+from aedmp.experiments.missing_section import dmp_parameters, run_missing_section
 from aedmp.models.dmp_layer import LatentDMPLayer
 from aedmp.models.engine import StackedOptimizer
 
-HELDOUT_MODELS = (
-    "dmp",
-    "dmp_mean_weights",
-    "dmp_nearest_weights",
-    "pca_dmp",
-    "noninteg",
-    "noninteg_refined",
-    "aedmp",
-    "vaedmp",
-)
-#: How the held-out tables and figures name each model. The joint-space DMP fitted to the
+#: The held-out models (part 1) and how the held-out tables and figures name each. The joint-space DMP fitted to the
 #: held-out trial itself sees that trial: a per-trial fit, not a generalisation.
 HELDOUT_LABELS = {
     "dmp": "per-trial DMP fit (no generalisation)",
@@ -136,20 +129,36 @@ HELDOUT_LABELS = {
     "aedmp": "AE-DMP",
     "vaedmp": "VAE-DMP",
 }
+HELDOUT_MODELS = tuple(HELDOUT_LABELS)
 GOAL_MODELS = ("dmp", "pca_dmp", "noninteg", "aedmp", "vaedmp")
+#: III-E held out: the recipe chosen by cross-validation on each fold's training trials
+#: (``aedmp_cv``) against these baselines.
+IIIE_BASELINES = ("hold_last_pose", "joint_dmp", "nearest_copy")
+#: Part 3's methods: the cross-validated recipe, the MAP fills, the III-E recipes of
+#: :mod:`aedmp.experiments.missing_section` and its baselines.
 MISSING_METHODS = (
     "aedmp_cv",
     "aedmp_map",
     "pca_map",
-    "aedmp_nearest_shifted",
-    "aedmp_nearest_absolute",
-    "aedmp_mean",
-    "hold_last_pose",
-    "joint_dmp",
-    "nearest_copy",
+    *(f"aedmp_{m}" for m in MISSING_SECTION_METHODS),
+    *IIIE_BASELINES,
 )
 TOE_JOINTS = ("ltoes", "rtoes")
 INCH_CM = 2.54
+
+
+def _from_config(cls, m: Mapping):
+    """The settings ``cls`` of the config mapping ``m`` (other keys ignored), each cast to
+    its default's type (tuples of floats)."""
+    return cls(
+        **{
+            f.name: tuple(float(v) for v in m[f.name])
+            if isinstance(f.default, tuple)
+            else type(f.default)(m[f.name])
+            for f in fields(cls)
+            if f.name in m
+        }
+    )
 
 
 @dataclass(frozen=True)
@@ -163,18 +172,7 @@ class FitSettings:
     map_strengths: tuple[float, ...] = (0.0, 0.01, 0.1, 1.0, 10.0, 100.0)
     map_shrinkages: tuple[float, ...] = (1.0,)
 
-    @classmethod
-    def from_mapping(cls, m: Mapping) -> FitSettings:
-        """The settings of ``m``, each cast to its default's type (tuples of floats)."""
-        return cls(
-            **{
-                f.name: tuple(float(v) for v in m[f.name])
-                if isinstance(f.default, tuple)
-                else type(f.default)(m[f.name])
-                for f in fields(cls)
-                if f.name in m
-            }
-        )
+    from_mapping = classmethod(_from_config)
 
 
 # ----------------------------------------------------------------------------- decoders
@@ -283,7 +281,7 @@ def fit_through_decoder(
         best_u = {name: value.detach().clone() for name, value in u.items()}
     if free and steps > 0 and bool(active.any()):
         opt = StackedOptimizer("adam", list(u.values()), lr, int(steps))
-        for step in range(int(steps)):
+        for step in range(int(steps) + 1):  # the last pass only scores the final iterate
             data, prior, _ = terms(current())
             per_problem = data + weight * prior
             with torch.no_grad():  # keep every problem's best iterate (Adam may overshoot)
@@ -292,17 +290,13 @@ def fit_through_decoder(
                 for name, value in u.items():
                     mask = better.reshape(m, b, *([1] * (value.ndim - 2)))
                     best_u[name] = torch.where(mask, value.detach(), best_u[name])
+            if step == int(steps):
+                break
             for value in u.values():
                 value.grad = None
             per_problem.sum().backward()
             opt.step([value.grad for value in u.values()])
             opt.end_epoch(step)
-        with torch.no_grad():
-            data, prior, _ = terms(current())
-            better = data + weight * prior < best_loss
-            for name, value in u.items():
-                mask = better.reshape(m, b, *([1] * (value.ndim - 2)))
-                best_u[name] = torch.where(mask, value.detach(), best_u[name])
     with torch.no_grad():
         for name in free:
             u[name].copy_(best_u[name])
@@ -387,7 +381,7 @@ def refine_representation(
     )[:, None]
     weight_sd = torch.stack([_spread(mdl.train_weights) for mdl in models])[:, None]
     scale = {"w": weight_sd, "y0": latent_sd, "goal": latent_sd}
-    out = fit_through_decoder(
+    return fit_through_decoder(
         decode,
         layer,
         xt,
@@ -398,7 +392,6 @@ def refine_representation(
         steps=settings.refine_steps,
         lr=settings.refine_lr,
     )
-    return out
 
 
 # ------------------------------------------------------------------------------ MAP fill
@@ -456,15 +449,13 @@ def map_fill(
     k, n_kernels = y0.shape[-1], layer.n_kernels
     mean, root = prior["mean"], prior["root"]  # (M, B, P), (M, B, P[, P])
 
-    def unpack(u: torch.Tensor, with_mean: bool = True) -> dict:
-        spread = root * u if root.ndim == u.ndim else (root @ u[..., None])[..., 0]
-        theta = spread + (mean if with_mean else 0.0)
+    def unpack(theta: torch.Tensor) -> dict:  # (..., P) -> weights (..., k, K), goal offset
         return {
             "w": theta[..., : k * n_kernels].reshape(*theta.shape[:-1], k, n_kernels),
             "goal": theta[..., k * n_kernels :],
         }
 
-    start = unpack(torch.zeros_like(mean))
+    start = unpack(mean)
     base = {"w": start["w"], "y0": y0, "goal": y0 + start["goal"], "v0": v0}
     base["theta"] = torch.zeros_like(mean)
     pad = torch.zeros(
@@ -483,7 +474,7 @@ def map_fill(
         strength=strength,
         steps=settings.map_steps,
         lr=settings.map_lr,
-        unpack=lambda u: unpack(u, with_mean=False),
+        unpack=lambda u: unpack(root * u if root.ndim == u.ndim else (root @ u[..., None])[..., 0]),
     )
 
 
@@ -517,21 +508,17 @@ def map_cross_validation(
     strength = (
         torch.tensor(strengths, dtype=torch.float64).repeat_interleave(n_demo)[None].expand(m, -1)
     )
+    others = [[j for j in range(n_demo) if j != i] for i in range(n_demo)]
     candidates, curves = [], []
     for shrinkage in settings.map_shrinkages:
-        priors = []
-        for mdl in models:
-            per_demo = [
-                gaussian_prior(
-                    mdl.train_weights[[j for j in range(n_demo) if j != i]],
-                    mdl.train_latent[[j for j in range(n_demo) if j != i]],
-                    shrinkage,
-                )
-                for i in range(n_demo)
-            ]
-            priors.append({k: torch.stack([p[k] for p in per_demo]) for k in ("mean", "root")})
+        priors = [  # model -> demonstration left out -> its prior from the others
+            [gaussian_prior(mdl.train_weights[o], mdl.train_latent[o], shrinkage) for o in others]
+            for mdl in models
+        ]
         prior = {
-            k: torch.stack([p[k] for p in priors]).repeat(1, g, *([1] * (priors[0][k].ndim - 1)))
+            k: torch.stack([torch.stack([p[k] for p in per_demo]) for per_demo in priors]).repeat(
+                1, g, *([1] * priors[0][0][k].ndim)
+            )
             for k in ("mean", "root")
         }
         out = map_fill(
@@ -560,12 +547,6 @@ def nearest_pose_distance(frames_rad: np.ndarray, train_frames_rad: np.ndarray) 
     return np.sqrt(out)
 
 
-def channel_range(train_frames_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per joint (d,): the smallest and largest value over the training frames (n, d)."""
-    x = np.asarray(train_frames_rad, dtype=np.float64)
-    return x.min(axis=0), x.max(axis=0)
-
-
 def outside_range(frames_rad: np.ndarray, low: np.ndarray, high: np.ndarray) -> dict:
     """Fraction of (frame, joint) values of (T, d) outside ``[low, high]``, overall and per
     joint (d,)."""
@@ -589,11 +570,6 @@ def toe_positions(skeleton, all_channels: Sequence[str], full_frames_rad: np.nda
     positions = forward_kinematics(skeleton, layout, frames)
     names = joint_names(skeleton)
     return positions[..., [names.index(j) for j in TOE_JOINTS], :]
-
-
-def floor_height(toes: np.ndarray) -> float:
-    """The floor: the lowest toe height (y) over every frame given (..., 2, 3)."""
-    return float(np.asarray(toes)[..., 1].min())
 
 
 def foot_contact_measures(
@@ -623,7 +599,9 @@ def foot_contact_measures(
 @dataclass
 class PlausibilityReference:
     """What a generated movement of one dataset is compared with: the training frames
-    (rad, d channels), their channel ranges, the floor, the skeleton and the frame layout."""
+    (rad, d channels), their per-channel ``low`` and ``high`` over those frames, the floor
+    (the lowest toe height over every frame of every demonstration), the skeleton and the
+    frame layout."""
 
     train_frames: np.ndarray
     low: np.ndarray
@@ -639,13 +617,12 @@ class PlausibilityReference:
     @classmethod
     def of(cls, dataset: Dataset, skeleton, *, contact_cm: float, dt: float):
         frames = dataset.radians.reshape(-1, dataset.radians.shape[-1])
-        low, high = channel_range(frames)
         toes = toe_positions(skeleton, dataset.all_channels, dataset.full_radians)
         return cls(
             frames,
-            low,
-            high,
-            floor_height(toes),
+            frames.min(axis=0),
+            frames.max(axis=0),
+            float(toes[..., 1].min()),
             skeleton,
             list(dataset.channels),
             list(dataset.all_channels),
@@ -656,9 +633,7 @@ class PlausibilityReference:
 
     def full_frames(self, joints_rad: np.ndarray, source_full: np.ndarray) -> np.ndarray:
         """The modelled joints (T, d) put into a source movement's full frames (T, 62)."""
-        full = np.array(source_full, dtype=np.float64, copy=True)
-        full[:, [self.all_channels.index(c) for c in self.channels]] = joints_rad
-        return full
+        return embed(source_full, self.all_channels, joints_rad, self.channels)
 
     def measure(self, joints_rad: np.ndarray, source_full: np.ndarray) -> dict:
         """Every plausibility measure of one movement (T, d) on a source's root (T, 62)."""
@@ -725,15 +700,13 @@ def _fold_tests(full: Dataset, folds: Mapping[str, Dataset], dmp: DMPSettings) -
     """Every fold's test set (held-out trial -> Dataset), their DMP layer and an empty
     result per fold."""
     tests = {h: fold_test_set(full, fold, h) for h, fold in folds.items()}
-    shapes = {t.sequences.shape for t in tests.values()} | {
-        (f.sequences.shape[0] + t.sequences.shape[0], *t.sequences.shape[1:])
-        for f, t in zip(folds.values(), tests.values())
-    }
-    if (
-        len({t.sequences.shape for t in tests.values()}) != 1
-        or len({f.sequences.shape for f in folds.values()}) != 1
-    ):
-        raise ValueError(f"folds of unequal shapes cannot be batched: {sorted(shapes)}")
+    test_shapes = sorted({t.sequences.shape for t in tests.values()})
+    train_shapes = sorted({f.sequences.shape for f in folds.values()})
+    if len(test_shapes) != 1 or len(train_shapes) != 1:
+        raise ValueError(
+            f"folds of unequal shapes cannot be batched: test sets {test_shapes}, "
+            f"training sets {train_shapes}"
+        )
     layer = LatentDMPLayer(next(iter(tests.values())).sequences.shape[1], dmp)
     return tests, layer, {h: {} for h in folds}
 
@@ -805,14 +778,14 @@ def heldout_folds(
             refine=False,
         )
         out[h]["pca_dmp"] = _heldout_errors(test, [rep["decoded"][0].numpy()])
-    families = [("noninteg", False), ("noninteg_refined", True), ("aedmp", True)]
+    families = [
+        ("noninteg", False, autoencoders),
+        ("noninteg_refined", True, autoencoders),
+        ("aedmp", True, aedmps),
+    ]
     if vaedmps is not None:
-        families.append(("vaedmp", True))
-    for name, refine in families:
-        fold_models = {
-            "aedmp": aedmps,
-            "vaedmp": vaedmps,
-        }.get(name, autoencoders)
+        families.append(("vaedmp", True, vaedmps))
+    for name, refine, fold_models in families:
         represented = represent_heldout(
             name, tests, folds, fold_models, layer, settings, refine=refine
         )
@@ -838,22 +811,18 @@ def represent_heldout(
     per_joint_mse, normalised_sse_before/after} (:func:`_heldout_errors`)."""
     owners, nets, models = [], [], []
     for h in folds:
-        if family == "aedmp":
-            fold_nets = [m.autoencoder for m in fold_models[h]]
-            fold_weights = [m.forcing_weights for m in fold_models[h]]
-        elif family == "vaedmp":
-            fold_nets = [m.vae for m in fold_models[h]]
-            fold_weights = [m.forcing_weights for m in fold_models[h]]
-        else:
-            fold_nets, fold_weights = list(fold_models[h]), [None] * len(fold_models[h])
-        for net, w in zip(fold_nets, fold_weights):
+        for member in fold_models[h]:
+            if family == "vaedmp":
+                net = member.vae
+                model = vae_model(net, folds[h].sequences, member.forcing_weights)
+            elif family == "aedmp":
+                net = member.autoencoder
+                model = autoencoder_model(net, folds[h].sequences, layer, member.forcing_weights)
+            else:
+                net, model = member, autoencoder_model(member, folds[h].sequences, layer)
             owners.append(h)
             nets.append(net)
-            models.append(
-                vae_model(net, folds[h].sequences, w)
-                if family == "vaedmp"
-                else autoencoder_model(net, folds[h].sequences, layer, w)
-            )
+            models.append(model)
     x = np.stack([tests[h].sequences for h in owners])
     rep = refine_representation(models, stacked_decoder(nets), layer, x, settings, refine=refine)
     out = {}
@@ -871,13 +840,6 @@ def represent_heldout(
 IIIE_RECIPES = ("nearest_shifted", "nearest_absolute", "mean", "map")
 
 
-def recipe_cross_validation(model, train_x: np.ndarray, scale_rad: np.ndarray, n_obs: int) -> dict:
-    """recipe -> mean over the demonstrations of :func:`recipe_loo_errors` (rad²)."""
-    return {
-        r: float(e.mean()) for r, e in recipe_loo_errors(model, train_x, scale_rad, n_obs).items()
-    }
-
-
 def recipe_loo_fills(
     model, train_x: np.ndarray, n_obs: int, recipes: Sequence[str] | None = None
 ) -> dict:
@@ -888,8 +850,6 @@ def recipe_loo_fills(
     model's own weights of them) as the recipe's training set. Returns recipe -> decoded
     rollouts (N, T, d), normalised. (The network has seen demonstration i, so the fills are
     optimistic for every recipe alike; no recipe sees i's own weights.)"""
-    from aedmp.experiments.missing_section import METHODS, dmp_parameters
-
     x = torch.as_tensor(np.asarray(train_x), dtype=torch.float64)
     n = x.shape[0]
     if n < 2:
@@ -900,7 +860,7 @@ def recipe_loo_fills(
     out = {}
     with torch.no_grad():
         demos = ae.encode(x)  # framewise: the observed frames' encoding is demos[i, :n_obs]
-        for recipe in METHODS if recipes is None else recipes:
+        for recipe in MISSING_SECTION_METHODS if recipes is None else recipes:
             params = []
             for i in range(n):
                 others = [j for j in range(n) if j != i]
@@ -949,7 +909,6 @@ def missing_folds(
     """Part 3 for every fold: fold -> method -> {mse over the filled frames (rad²), per
     seed; for the MAP fills the cross-validated strength and validation curve}. The MAP
     fits (validation and test) of every (fold, seed) run as one batch per model family."""
-    from aedmp.experiments.missing_section import run_missing_section
     from aedmp.models.pca import PCA
 
     tests, layer, out = _fold_tests(full, folds, dmp)
@@ -959,7 +918,7 @@ def missing_folds(
         metrics, _ = run_missing_section(
             folds[h], tests[h], aedmps[h], dmp, n_obs=n_obs, method="nearest_shifted"
         )
-        for m in ("nearest_shifted", "nearest_absolute", "mean"):
+        for m in MISSING_SECTION_METHODS:
             out[h][f"aedmp_{m}"] = {
                 "per_seed": [metrics["aedmp_per_seed"][str(s)][m]["mse"] for s in seeds]
             }
@@ -969,7 +928,7 @@ def missing_folds(
         h: PCA(n_components).fit(f.sequences.reshape(-1, f.sequences.shape[-1]))
         for h, f in folds.items()
     }
-    families = {}
+    families = {}  # name -> (the fold of each model, the models, their batched decoder)
     owners = [h for h in names for _ in aedmps[h]]
     families["aedmp_map"] = (
         owners,
@@ -1025,14 +984,10 @@ def missing_folds(
         )
         for h in names:
             rows = [k for k, owner in enumerate(own) if owner == h]
-            filled = [
-                np.concatenate(
-                    [tests[h].sequences[:, :n_obs], fill["decoded"][k].numpy()[:, n_obs:]], axis=1
-                )
-                for k in rows
-            ]
-            out[h][name] = {
-                "per_seed": [_mse_rad(tests[h], f, slice(n_obs, None)) for f in filled],
+            out[h][name] = {  # the error of the filled frames n_obs.. only
+                "per_seed": [
+                    _mse_rad(tests[h], fill["decoded"][k].numpy(), slice(n_obs, None)) for k in rows
+                ],
                 "shrinkage": [cv["chosen"][k][0] for k in rows],
                 "strength": [cv["chosen"][k][1] for k in rows],
                 "validation_candidates": [list(c) for c in cv["candidates"]],
@@ -1042,7 +997,8 @@ def missing_folds(
     for h in names:
         cv_per_seed = []
         for k, model in enumerate(aedmps[h].values()):
-            cv = recipe_cross_validation(model, folds[h].sequences, folds[h].scale, n_obs)
+            errors = recipe_loo_errors(model, folds[h].sequences, folds[h].scale, n_obs)
+            cv = {recipe: float(e.mean()) for recipe, e in errors.items()}
             cv["map"] = float(min(out[h]["aedmp_map"]["validation_mse"][k]))
             cv_per_seed.append(cv)
         recipe = choose_recipe(cv_per_seed)
@@ -1173,9 +1129,7 @@ def run_goal_generalisation(
                     rows.append(row(model, s, i, j, float(a), error, q))
     last = len(fractions) - 1
     panel = {
-        "pair": np.asarray([trials[k] for k in result["pairs"][0]])
-        if result["pairs"]
-        else np.asarray([]),
+        "pair": np.asarray([trials[k] for k in result["pairs"][0]] if result["pairs"] else []),
         "fraction": np.asarray(fractions[last]),
         "models": np.asarray(list(result["movements"])),
     }
@@ -1217,11 +1171,12 @@ def fold_summary(per_fold: Mapping[str, Mapping[str, Mapping]]) -> dict:
     models = list(next(iter(per_fold.values())))
     out = {}
     for model in models:
-        values = np.array([per_fold[f][model]["mse"] for f in per_fold])
+        values = [per_fold[f][model]["mse"] for f in per_fold]
+        mse, sd = mean_sd(values)
         out[model] = {
-            "mse": float(values.mean()),
-            "sd_over_folds": float(values.std(ddof=1)) if values.size > 1 else 0.0,
-            "n_folds": int(values.size),
+            "mse": mse,
+            "sd_over_folds": sd,
+            "n_folds": len(values),
             "per_fold": {f: float(per_fold[f][model]["mse"]) for f in per_fold},
             "per_fold_seeds": {
                 f: [
@@ -1256,9 +1211,7 @@ class VerdictSettings:
     bootstrap_samples: int = 10000
     bootstrap_seed: int = 0
 
-    @classmethod
-    def from_mapping(cls, m: Mapping) -> VerdictSettings:
-        return cls(**{f.name: type(f.default)(m[f.name]) for f in fields(cls) if f.name in m})
+    from_mapping = classmethod(_from_config)
 
 
 def sign_test_p(n_lower: int, n: int) -> float:
@@ -1352,12 +1305,15 @@ def _fold_values(summary_entry: Mapping) -> Mapping:
     return summary_entry.get("per_fold_seeds") or summary_entry["per_fold"]
 
 
-def _heldout_verdicts(models: Mapping, ours: str, settings: VerdictSettings) -> dict:
-    """``ours`` against every other model of one movement's held-out summary (:func:`fold_verdict`)."""
+def _heldout_verdicts(
+    models: Mapping, ours: str, settings: VerdictSettings, others: Sequence[str] | None = None
+) -> dict:
+    """``ours`` against every other model of one movement's held-out summary (or those of
+    ``others`` it has) (:func:`fold_verdict`)."""
     return {
         other: fold_verdict(_fold_values(models[ours]), _fold_values(models[other]), settings)
-        for other in models
-        if other != ours
+        for other in (models if others is None else others)
+        if other != ours and other in models
     }
 
 
@@ -1383,11 +1339,6 @@ def _goal_verdicts(at_one: Mapping, ours: str) -> dict:
         }
         for measure, _ in GOAL_MEASURES
     }
-
-
-#: III-E held out: the recipe chosen by cross-validation on each fold's training trials
-#: (``aedmp_cv``) against these baselines.
-IIIE_BASELINES = ("hold_last_pose", "joint_dmp", "nearest_copy")
 
 
 def verdicts(summary: Mapping, settings: VerdictSettings = VerdictSettings()) -> dict:
@@ -1416,13 +1367,9 @@ def verdicts(summary: Mapping, settings: VerdictSettings = VerdictSettings()) ->
             out["vaedmp"]["goal"][movement] = _goal_verdicts(at_one, "vaedmp")
     for movement, methods in summary.get("missing", {}).items():
         if "aedmp_cv" in methods:
-            out["iiie_heldout"][movement] = {
-                other: fold_verdict(
-                    _fold_values(methods["aedmp_cv"]), _fold_values(methods[other]), settings
-                )
-                for other in IIIE_BASELINES
-                if other in methods
-            }
+            out["iiie_heldout"][movement] = _heldout_verdicts(
+                methods, "aedmp_cv", settings, IIIE_BASELINES
+            )
         if "aedmp_map" not in methods:
             continue
         per = _heldout_verdicts(methods, "aedmp_map", settings)

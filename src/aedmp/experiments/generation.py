@@ -40,6 +40,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from aedmp.experiments.amc_export import embed
+
 HIP_CHANNELS = ("rfemur.rx", "lfemur.rx")
 POSTURE_CHANNELS = ("rtibia.rx", "ltibia.rx", "rradius.rx", "lradius.rx")
 
@@ -54,19 +56,16 @@ def classify_units(
     activity_walk: np.ndarray, activity_jog: np.ndarray, threshold: float
 ) -> list[str]:
     """Class of every unit from its activities (module docstring)."""
-    out = []
-    for w, j in zip(np.asarray(activity_walk), np.asarray(activity_jog)):
-        active_w, active_j = w > threshold, j > threshold
-        out.append(
-            "both"
-            if active_w and active_j
-            else "jogging_only"
-            if active_j
-            else "walking_only"
-            if active_w
-            else "neither"
-        )
-    return out
+    by_activity = {  # (active in walking, active in jogging) -> class
+        (True, True): "both",
+        (False, True): "jogging_only",
+        (True, False): "walking_only",
+        (False, False): "neither",
+    }
+    return [
+        by_activity[bool(w > threshold), bool(j > threshold)]
+        for w, j in zip(np.asarray(activity_walk), np.asarray(activity_jog))
+    ]
 
 
 def select_generating_unit(
@@ -200,8 +199,10 @@ def run_generation(
     channels = dataset.channels
     truth = dataset.radians
     p_walk, p_jog = posture(truth[walk], channels), posture(truth[jog], channels)
-    period_walk = np.array([stride_period(s, channels, dt, band_hz) for s in truth[walk]])
-    period_jog = np.array([stride_period(s, channels, dt, band_hz) for s in truth[jog]])
+    periods = {
+        name: np.array([stride_period(s, channels, dt, band_hz) for s in truth[idx]])
+        for name, idx in (("walking", walk), ("jogging", jog))
+    }
     steps = []
     for a, g in zip(alphas, generated_rad):
         steps.append(
@@ -231,15 +232,13 @@ def run_generation(
         "level_walking": level_walk,
         "steps": steps,
         "reference": {
-            "walking_stride_period_s": {
-                "mean": float(period_walk.mean()),
-                "sd": float(period_walk.std()),
-                "per_sequence": period_walk.tolist(),
-            },
-            "jogging_stride_period_s": {
-                "mean": float(period_jog.mean()),
-                "sd": float(period_jog.std()),
-                "per_sequence": period_jog.tolist(),
+            **{
+                f"{name}_stride_period_s": {
+                    "mean": float(p.mean()),
+                    "sd": float(p.std()),
+                    "per_sequence": p.tolist(),
+                }
+                for name, p in periods.items()
             },
             "source_truth_stride_period_s": stride_period(source_truth, channels, dt, band_hz),
             "walking_posture_rad": dict(zip(POSTURE_CHANNELS, p_walk.tolist())),
@@ -275,10 +274,12 @@ def run_generation(
         "source_index": np.asarray(source_index),
         "dt_s": np.asarray(dt),
     }
-    full = np.repeat(dataset.full_radians[source_index][None], len(alphas), axis=0)
-    cols = [dataset.all_channels.index(c) for c in channels]
-    full[..., cols] = generated_rad
-    arrays["generated_full_rad"] = full
+    arrays["generated_full_rad"] = embed(
+        np.repeat(dataset.full_radians[source_index][None], len(alphas), axis=0),
+        dataset.all_channels,
+        generated_rad,
+        channels,
+    )
     arrays["walking_full_rad"] = dataset.full_radians[walk]
     arrays["jogging_full_rad"] = dataset.full_radians[jog]
     return metrics, arrays

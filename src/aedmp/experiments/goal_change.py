@@ -94,12 +94,12 @@ def run_goal_change(
     rollouts, goals = shifted_goal_rollouts(layer, w, y[0], v0, y[-1], units, grid)
     with torch.no_grad():
         joints = to_radians(ae.decode(torch.as_tensor(rollouts)).numpy())
+        demo_rollout = layer.rollout(w[None], y[0][None], y[-1][None], v0[None])[0].numpy()
     zero = np.flatnonzero((grid == 0).all(axis=1))
-    if zero.size == 0:
-        unshifted, _ = shifted_goal_rollouts(layer, w, y[0], v0, y[-1], units, np.zeros((1, 2)))
+    if zero.size == 0:  # the demonstration's own rollout is the unshifted one
+        unshifted = demo_rollout
         with torch.no_grad():
-            unshifted_joint = to_radians(ae.decode(torch.as_tensor(unshifted)).numpy())[0]
-        unshifted = unshifted[0]
+            unshifted_joint = to_radians(ae.decode(torch.as_tensor(unshifted[None])).numpy())[0]
     else:
         unshifted, unshifted_joint = rollouts[zero[0]], joints[zero[0]]
 
@@ -130,21 +130,19 @@ def run_goal_change(
         "units": units,
         "latent_variance": np.asarray(y.numpy()).var(axis=0).tolist(),
         "expected_shift_ratio": h_end,
-        "shift_ratio_min": min(e["shift_ratio"] for e in shifted) if shifted else None,
-        "shift_ratio_max": max(e["shift_ratio"] for e in shifted) if shifted else None,
+        "shift_ratio_min": min((e["shift_ratio"] for e in shifted), default=None),
+        "shift_ratio_max": max((e["shift_ratio"] for e in shifted), default=None),
         "unshifted_end_distance_to_goal": unshifted_end_distance,
         "end_distance_max": max(e["end_distance_to_goal"] for e in per_offset),
-        "end_distance_relative_max": max(e["end_distance_relative_to_offset"] for e in shifted)
-        if shifted
-        else None,
+        "end_distance_relative_max": max(
+            (e["end_distance_relative_to_offset"] for e in shifted), default=None
+        ),
         "msj_latent_unshifted": jerk0_latent,
         "msj_joint_unshifted": jerk0_joint,
         "msj_latent_ratio_max": max(e["msj_latent_ratio_to_unshifted"] for e in per_offset),
         "msj_joint_ratio_max": max(e["msj_joint_ratio_to_unshifted"] for e in per_offset),
         "per_offset": per_offset,
     }
-    with torch.no_grad():
-        demo_rollout = layer.rollout(w[None], y[0][None], y[-1][None], v0[None])[0].numpy()
     arrays = {
         "offsets": np.asarray(offsets, dtype=np.float64),
         "offset_grid": grid,

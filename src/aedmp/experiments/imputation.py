@@ -70,6 +70,7 @@ import numpy as np
 
 from aedmp.data.preprocess import Dataset, Normaliser, take_sequences
 from aedmp.experiments import paper
+from aedmp.experiments.metrics import mean_sd
 from aedmp.models.pca import PCA
 from aedmp.tables import csv_table, latex_table, markdown_table
 
@@ -139,35 +140,24 @@ def heldout_split(dataset: Dataset, test_trials: Sequence[str]) -> tuple[Dataset
         "angle_unit": "rad",
         "note": "held-out split by trial: no sequence of a test trial is in the training part",
     }
-    train = take_sequences(
-        dataset,
-        train_idx,
-        f"{dataset.name}_train",
-        normaliser,
-        {
-            **common,
-            "dataset": f"{dataset.name}_train",
-            "part": "train",
-            "trials_used": train_trials,
-            "sequence_trials": [dataset.sequence_trials[i] for i in train_idx],
-            "n_sequences": int(train_idx.size),
-        },
+    parts = {"train": (train_idx, train_trials), "test": (test_idx, test_trials)}
+    return tuple(
+        take_sequences(
+            dataset,
+            idx,
+            f"{dataset.name}_{part}",
+            normaliser,
+            {
+                **common,
+                "dataset": f"{dataset.name}_{part}",
+                "part": part,
+                "trials_used": trials,
+                "sequence_trials": [dataset.sequence_trials[i] for i in idx],
+                "n_sequences": int(idx.size),
+            },
+        )
+        for part, (idx, trials) in parts.items()
     )
-    test = take_sequences(
-        dataset,
-        test_idx,
-        f"{dataset.name}_test",
-        normaliser,
-        {
-            **common,
-            "dataset": f"{dataset.name}_test",
-            "part": "test",
-            "trials_used": test_trials,
-            "sequence_trials": [dataset.sequence_trials[i] for i in test_idx],
-            "n_sequences": int(test_idx.size),
-        },
-    )
-    return train, test
 
 
 # ----------------------------------------------------------------------------- imputers
@@ -248,6 +238,18 @@ def pca_impute(pca: PCA, x: np.ndarray, missing: Sequence[int]) -> np.ndarray:
     out = x.copy()
     out[:, missing] = (scores.T @ basis[:, missing]) + pca.mean_[missing]
     return out
+
+
+def reference_imputations(
+    train_frames: np.ndarray, pca: PCA, x: np.ndarray, missing: Sequence[int], steps: int
+) -> dict[str, np.ndarray]:
+    """Table II's reference imputers (module docstring) on frames ``x`` (n, D), fitted on
+    the normalised training frames (m, D) and ``pca``: name -> imputed frames (n, D)."""
+    return {
+        "mean": mean_impute(train_frames, x, missing),
+        "pca_lstsq": pca_impute(pca, x, missing),
+        "pca_iterative": impute_iterative(pca_reconstructor(pca), x, missing, steps, init=0.0)[-1],
+    }
 
 
 # ----------------------------------------------------------------------------- errors
@@ -395,26 +397,21 @@ def run_case(
     seeds = list(per_seed)
     ours = {}
     for c in names:
-        mses = np.array([per_seed[s]["final"][c]["mse"] for s in seeds])
+        mses = [per_seed[s]["final"][c]["mse"] for s in seeds]
+        mse, spread = mean_sd(mses)
         ours[c] = {
-            "mse": float(mses.mean()),
+            "mse": mse,
             "sd": float(np.mean([per_seed[s]["final"][c]["sd"] for s in seeds])),
-            "seed_spread": float(mses.std(ddof=1)) if len(mses) > 1 else 0.0,
-            "per_seed_mse": mses.tolist(),
+            "seed_spread": spread,
+            "per_seed_mse": mses,
             "per_step_mse": np.mean(
                 [per_seed[s]["per_step_mse"][c] for s in seeds], axis=0
             ).tolist(),
         }
 
-    mean_pred = test.to_radians(mean_impute(train_frames, x, missing))
-    pca_pred = test.to_radians(pca_impute(pca, x, missing))
-    pca_iter = test.to_radians(
-        impute_iterative(pca_reconstructor(pca), x, missing, steps, init=0.0)[-1]
-    )
     baselines = {
-        "mean": per_joint_errors(truth, mean_pred, missing, channels),
-        "pca_lstsq": per_joint_errors(truth, pca_pred, missing, channels),
-        "pca_iterative": per_joint_errors(truth, pca_iter, missing, channels),
+        name: per_joint_errors(truth, test.to_radians(fill), missing, channels)
+        for name, fill in reference_imputations(train_frames, pca, x, missing, steps).items()
     }
 
     metrics = {
@@ -559,11 +556,12 @@ def case_errors(
                 int(seed): entry(impute_iterative(f, x, missing, steps, init=0.0)[-1], missing)
                 for seed, f in reconstructors.items()
             },
-            "mean": entry(mean_impute(train_frames, x, missing), missing),
-            "pca_lstsq": entry(pca_impute(pca, x, missing), missing),
-            "pca_iterative": entry(
-                impute_iterative(pca_reconstructor(pca), x, missing, steps, init=0.0)[-1], missing
-            ),
+            **{
+                name: entry(fill, missing)
+                for name, fill in reference_imputations(
+                    train_frames, pca, x, missing, steps
+                ).items()
+            },
         }
     return out
 
@@ -610,11 +608,6 @@ def reading_unit(
     }
 
 
-def _mean_sd(values: Sequence[float]) -> tuple[float, float]:
-    values = np.asarray(values, dtype=np.float64)
-    return float(values.mean()), float(values.std(ddof=1)) if values.size > 1 else 0.0
-
-
 def summarise_readings(units: Sequence[Mapping]) -> list[dict]:
     """The readings table: one row per reading × case × joint (each of the four, then
     :data:`ALL_JOINTS`, the mean over them).
@@ -654,9 +647,9 @@ def summarise_readings(units: Sequence[Mapping]) -> list[dict]:
                     "n": len(mine) * len(seeds),
                 }
                 dae = [value(u["cases"][case]["dae"][s]) for u in mine for s in seeds]
-                row["dae_mse"], row["dae_sd"] = _mean_sd(dae)
+                row["dae_mse"], row["dae_sd"] = mean_sd(dae)
                 for model in TABLE2_BASELINES:
-                    row[f"{model}_mse"], row[f"{model}_sd"] = _mean_sd(
+                    row[f"{model}_mse"], row[f"{model}_sd"] = mean_sd(
                         [value(u["cases"][case][model]) for u in mine]
                     )
                 if channel == ALL_JOINTS:

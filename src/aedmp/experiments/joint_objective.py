@@ -19,14 +19,15 @@ folds: the exact two-sided sign test on the per-fold seed-mean errors.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 
 import numpy as np
 
+from aedmp.experiments.generalisation import sign_test_p
+from aedmp.experiments.metrics import mean_sd
 from aedmp.settings import DMPSettings, FinetuneSettings
-from aedmp.tables import csv_table
+from aedmp.tables import csv_table, number_cell
 
 READINGS = ("masked", "unmasked")
 #: Table I's learned models whose joint training eq. 9 is (label, in the table).
@@ -96,21 +97,13 @@ def sign_test(differences: Sequence[float]) -> dict:
     positive = sum(1 for d in differences if d > 0)
     negative = sum(1 for d in differences if d < 0)
     n = positive + negative
-    if n == 0:
-        return {"n": 0, "positive": 0, "negative": 0, "p": 1.0}
-    tail = sum(math.comb(n, k) for k in range(min(positive, negative) + 1)) / 2**n
-    return {"n": n, "positive": positive, "negative": negative, "p": min(1.0, 2 * tail)}
-
-
-def _mean_sd(values: Sequence[float]) -> tuple[float, float]:
-    v = np.asarray(values, dtype=float)
-    return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0
+    return {"n": n, "positive": positive, "negative": negative, "p": sign_test_p(negative, n)}
 
 
 def heldout_summary(per_fold: Mapping[str, Sequence[float]]) -> dict:
     """fold -> per-seed MSE → mean and SD over folds of the per-fold seed means."""
     fold_means = {h: float(np.mean(v)) for h, v in per_fold.items()}
-    mean, sd = _mean_sd(list(fold_means.values()))
+    mean, sd = mean_sd(list(fold_means.values()))
     n_seeds = {len(v) for v in per_fold.values()}
     return {
         "mse": mean,
@@ -146,7 +139,7 @@ def study(
                 values = in_sample.get(reading, {}).get(movement, {}).get(model)
                 if not values:
                     continue
-                mean, sd = _mean_sd(values)
+                mean, sd = mean_sd(values)
                 held = heldout.get(reading, {}).get(movement) if model == "aedmp" else None
                 h = heldout_summary(held) if held else None
                 rows.append(
@@ -204,13 +197,6 @@ def study(
     return {"default": default, "rows": rows, "comparisons": comparisons}
 
 
-def _cell(value) -> str:
-    if value is None:
-        return ""
-    if isinstance(value, float):
-        return f"{value:.3g}"
-    return str(value)
-
-
 def rows_to_csv(rows: Sequence[Mapping]) -> str:
-    return csv_table(rows, CSV_COLUMNS, _cell)
+    """``joint_objective.csv``: floats to 3 significant digits, a value not measured empty."""
+    return csv_table(rows, CSV_COLUMNS, lambda v: "" if v is None else number_cell(v))

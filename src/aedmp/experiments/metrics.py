@@ -51,6 +51,13 @@ def error_summary(truth_rad: np.ndarray, pred_rad: np.ndarray, channels: Sequenc
     }
 
 
+def mean_sd(values: Sequence[float]) -> tuple[float, float]:
+    """Mean and standard deviation (ddof 1; 0 for a single value) of ``values``: the
+    spread of a number over seeds or folds."""
+    v = np.asarray(values, dtype=np.float64)
+    return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0
+
+
 def mean_squared_jerk(trajectory: np.ndarray, dt: float) -> float:
     """Mean squared third derivative (finite differences) of a (T, D) trajectory: a
     smoothness number for Fig 5 (lower is smoother)."""

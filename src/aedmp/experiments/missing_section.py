@@ -62,7 +62,8 @@ import torch
 from aedmp.data.preprocess import Dataset
 from aedmp.dmp import DMPSettings
 from aedmp.experiments import paper
-from aedmp.experiments.metrics import error_summary
+from aedmp.experiments.amc_export import embed
+from aedmp.experiments.metrics import error_summary, mean_sd
 from aedmp.models.dmp_layer import LatentDMPLayer
 
 METHODS = ("nearest_shifted", "nearest_absolute", "mean")
@@ -147,23 +148,15 @@ def fill_aedmp(model, train_x: np.ndarray, observed_x: np.ndarray, method: str) 
 
 
 def fill_joint_dmp(
-    train_x: np.ndarray,
-    observed_x: np.ndarray,
-    n_frames: int,
-    dmp: DMPSettings,
+    train_x: np.ndarray, observed_x: np.ndarray, n_frames: int, dmp: DMPSettings
 ) -> dict:
     """Joint-space DMP continuation with the ``nearest_shifted`` recipe (module docstring)."""
     layer = LatentDMPLayer(n_frames, dmp)
     demos = torch.as_tensor(train_x, dtype=torch.float64)
     with torch.no_grad():
         weights = layer.fit_weights(demos)
-        p = dmp_parameters(
-            "nearest_shifted",
-            torch.as_tensor(observed_x, dtype=torch.float64),
-            demos,
-            weights,
-            layer,
-        )
+        y_obs = torch.as_tensor(observed_x, dtype=torch.float64)
+        p = dmp_parameters("nearest_shifted", y_obs, demos, weights, layer)
         y = _rollout(layer, p)
     return {"decoded": y.numpy(), "nearest": p["nearest"]}
 
@@ -184,15 +177,11 @@ def fill_hold(observed_x: np.ndarray, n_frames: int) -> dict:
 
 def _section_errors(test: Dataset, truth_norm: np.ndarray, fills: np.ndarray, n_obs: int) -> dict:
     """Error over the filled frames (radians) of fills (S, T, D) against truth (S, T, D)."""
-    truth = test.to_radians(truth_norm)[:, n_obs:]
-    pred = test.to_radians(fills)[:, n_obs:]
-    summary = error_summary(truth, pred, test.channels)
-    seam_fill = np.abs(test.to_radians(fills)[:, n_obs] - test.to_radians(truth_norm)[:, n_obs - 1])
-    seam_truth = np.abs(
-        test.to_radians(truth_norm)[:, n_obs] - test.to_radians(truth_norm)[:, n_obs - 1]
-    )
-    summary["seam_jump_rad_mean"] = float(seam_fill.mean())
-    summary["truth_step_at_seam_rad_mean"] = float(seam_truth.mean())
+    truth, pred = test.to_radians(truth_norm), test.to_radians(fills)
+    summary = error_summary(truth[:, n_obs:], pred[:, n_obs:], test.channels)
+    seam = truth[:, n_obs - 1]  # the last observed frame
+    summary["seam_jump_rad_mean"] = float(np.abs(pred[:, n_obs] - seam).mean())
+    summary["truth_step_at_seam_rad_mean"] = float(np.abs(truth[:, n_obs] - seam).mean())
     return summary
 
 
@@ -250,12 +239,13 @@ def run_missing_section(
     seeds = list(per_seed)
 
     def aggregate(m: str) -> dict:
-        mses = np.array([per_seed[s][m]["mse"] for s in seeds])
+        mses = [per_seed[s][m]["mse"] for s in seeds]
+        mse, spread = mean_sd(mses)
         return {
-            "mse": float(mses.mean()),
+            "mse": mse,
             "sd": float(np.mean([per_seed[s][m]["sd"] for s in seeds])),
-            "seed_spread": float(mses.std(ddof=1)) if len(mses) > 1 else 0.0,
-            "per_seed_mse": mses.tolist(),
+            "seed_spread": spread,
+            "per_seed_mse": mses,
             "seam_jump_rad_mean": float(
                 np.mean([per_seed[s][m]["seam_jump_rad_mean"] for s in seeds])
             ),
@@ -264,30 +254,14 @@ def run_missing_section(
             ),
         }
 
-    baselines_fill = {
-        "hold_last_pose": np.stack(
-            [fill_hold(observed[s], n_frames)["decoded"] for s in range(truth.shape[0])]
-        ),
-        "joint_dmp": np.stack(
-            [
-                fill_joint_dmp(
-                    train.sequences,
-                    observed[s],
-                    n_frames,
-                    dmp,
-                )["decoded"]
-                for s in range(truth.shape[0])
-            ]
-        ),
-        "nearest_copy": np.stack(
-            [
-                fill_nearest_copy(train.sequences, observed[s])["decoded"]
-                for s in range(truth.shape[0])
-            ]
-        ),
+    baseline_fills = {
+        "hold_last_pose": lambda obs: fill_hold(obs, n_frames),
+        "joint_dmp": lambda obs: fill_joint_dmp(train.sequences, obs, n_frames, dmp),
+        "nearest_copy": lambda obs: fill_nearest_copy(train.sequences, obs),
     }
-    baselines = {}
-    for name, dec in baselines_fill.items():
+    baselines, baselines_fill = {}, {}
+    for name, fill in baseline_fills.items():
+        dec = np.stack([fill(obs)["decoded"] for obs in observed])
         filled = np.concatenate([observed, dec[:, n_obs:]], axis=1)
         s = _section_errors(test, truth, filled, n_obs)
         baselines[name] = {k: s[k] for k in ("mse", "sd", "seam_jump_rad_mean", "per_joint_mse")}
@@ -340,8 +314,7 @@ def run_missing_section(
         "figure_seed": np.asarray(seeds[0]),
         **{f"baseline_{k}_rad": test.to_radians(v) for k, v in baselines_fill.items()},
     }
-    filled_full = np.array(test.full_radians, copy=True)
-    cols = [test.all_channels.index(c) for c in test.channels]
-    filled_full[..., cols] = arrays["filled_rad"]
-    arrays["filled_full_rad"] = filled_full
+    arrays["filled_full_rad"] = embed(
+        test.full_radians, test.all_channels, arrays["filled_rad"], test.channels
+    )
     return metrics, arrays

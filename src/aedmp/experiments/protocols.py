@@ -37,7 +37,7 @@ from aedmp.experiments.table1 import (
     evaluate_pca_dmp,
 )
 from aedmp.settings import DMPSettings
-from aedmp.tables import csv_table, markdown_table
+from aedmp.tables import csv_table, markdown_table, number_cell
 
 READINGS = ("per_movement", "walking_model", "one_sequence")
 LEARNED_MODELS = ("aedmp", "aedmp_nolambda", "noninteg")
@@ -102,34 +102,27 @@ def evaluate_reading(
         evaluated, eval_trial, dmp, n_components=n_components, reference=reference
     )
     models["pca_dmp"] = {**_summary(pca), "seeds": [], "train_sequences": trained_on}
+    per_seed: dict[str, list] = {}
     for model in LEARNED_MODELS:
-        per_seed = []
+        per_seed[model] = []
         for seed, ae_checkpoint in sorted(checkpoints["ae"].items()):
             aedmp_checkpoint = None if model == "noninteg" else checkpoints[model][seed]
             summary, _ = evaluate_learned_model(
                 evaluated, eval_trial, model, ae_checkpoint, aedmp_checkpoint, dmp,
                 reference=reference,
             )  # fmt: skip
-            per_seed.append({**summary, "seed": int(seed)})
-        combined = aggregate_seeds(per_seed)
-        models[model] = {
-            **_summary(combined),
-            "seed_spread": combined["seed_spread"],
-            "per_seed_mse": combined["per_seed_mse"],
-            "seeds": combined["seeds"],
-            "train_sequences": trained_on,
-        }
+            per_seed[model].append({**summary, "seed": int(seed)})
     if "vaedmp" in checkpoints:  # aedmp.models.vaedmp, evaluated as AE-DMP is
         from aedmp.experiments.vaedmp import evaluate_vaedmp
 
-        per_seed = [
+        per_seed["vaedmp"] = [
             {**evaluate_vaedmp(evaluated, eval_trial, ckpt, dmp, reference=reference)[0], "seed": s}
             for s, ckpt in sorted(checkpoints["vaedmp"].items())
         ]
-        combined = aggregate_seeds(per_seed)
-        models["vaedmp"] = {
+    for model, runs in per_seed.items():
+        combined = aggregate_seeds(runs)
+        models[model] = {
             **_summary(combined),
-            "seed_spread": combined["seed_spread"],
             "per_seed_mse": combined["per_seed_mse"],
             "seeds": combined["seeds"],
             "train_sequences": trained_on,
@@ -245,15 +238,9 @@ def reading_summary(rows: Sequence[Mapping], reading: str) -> dict:
     }
 
 
-def _fmt(x) -> str:
-    if isinstance(x, float):
-        return "" if math.isnan(x) else f"{x:.3g}"
-    return str(x)
-
-
 def rows_to_csv(rows: Sequence[Mapping]) -> str:
     """``table1_protocols.csv``: one line per row, floats to 3 significant digits."""
-    return csv_table(rows, PROTOCOL_COLUMNS, _fmt)
+    return csv_table(rows, PROTOCOL_COLUMNS, number_cell)
 
 
 def rows_to_markdown(rows: Sequence[Mapping], summaries: Sequence[Mapping]) -> str:
@@ -267,8 +254,8 @@ def rows_to_markdown(rows: Sequence[Mapping], summaries: Sequence[Mapping]) -> s
                 paper.MODEL_LABELS.get(r["model"], r["model"]),
                 f"{r['mse']:.2e} ± {r['sd']:.1e}",
                 f"{r['seed_spread']:.1e}",
-                _fmt(r["paper_mse"]),
-                _fmt(r["ratio"]),
+                number_cell(r["paper_mse"]),
+                number_cell(r["ratio"]),
             ]
             for r in rows
             if r["protocol"] == summary["reading"]

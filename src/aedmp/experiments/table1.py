@@ -36,8 +36,8 @@ import numpy as np
 from aedmp.data.preprocess import Dataset
 from aedmp.dmp import DMP, DMPSettings
 from aedmp.experiments import paper
-from aedmp.experiments.metrics import error_summary
-from aedmp.tables import csv_table, latex_table, markdown_table
+from aedmp.experiments.metrics import error_summary, mean_sd
+from aedmp.tables import csv_table, latex_table, markdown_table, number_cell
 
 
 def sequence_dt(n_frames: int) -> float:
@@ -148,15 +148,16 @@ def aggregate_seeds(per_seed: Sequence[dict]) -> dict:
     standard deviation of the per-seed MSEs (how much a model's number moves with the seed)."""
     if not per_seed:
         raise ValueError("no per-seed metrics to aggregate")
-    mses = np.array([m["mse"] for m in per_seed])
+    mses = [m["mse"] for m in per_seed]
+    mse, spread = mean_sd(mses)
     channels = list(per_seed[0]["per_joint_mse"])
     out = dict(per_seed[0])
     out.update(
         {
-            "mse": float(mses.mean()),
+            "mse": mse,
             "sd": float(np.mean([m["sd"] for m in per_seed])),
-            "seed_spread": float(mses.std(ddof=1)) if len(mses) > 1 else 0.0,
-            "per_seed_mse": mses.tolist(),
+            "seed_spread": spread,
+            "per_seed_mse": mses,
             "seeds": [m["seed"] for m in per_seed],
             "per_joint_mse": {
                 c: float(np.mean([m["per_joint_mse"][c] for m in per_seed])) for c in channels
@@ -237,12 +238,8 @@ def table1_rows(
     return rows
 
 
-def _fmt(x: float) -> str:
-    return "" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.3g}"
-
-
-def rows_to_csv(rows: Sequence[dict], columns: Sequence[str] = TABLE1_COLUMNS) -> str:
-    return csv_table(rows, columns, lambda v: _fmt(v) if isinstance(v, float) else v)
+def rows_to_csv(rows: Sequence[dict]) -> str:
+    return csv_table(rows, TABLE1_COLUMNS, number_cell)
 
 
 def _cell(row: dict) -> str:
