@@ -220,86 +220,66 @@ def fit_through_decoder(
     target: torch.Tensor,
     n_fit: int,
     base: Mapping[str, torch.Tensor],
-    scale: Mapping[str, torch.Tensor],
-    free: Sequence[str],
+    n_free: int,
+    unpack: Callable[[torch.Tensor], dict],
     *,
     strength: torch.Tensor | None = None,
     steps: int,
     lr: float,
-    unpack: Callable[[torch.Tensor], dict] | None = None,
 ) -> dict:
     """Fit the free DMP parameters of M × B independent problems to ``target`` frames
     ``0 .. n_fit-1`` through a frozen ``decode``.
 
-    ``base``: ``w`` (M, B, k, K), ``y0``, ``goal``, ``v0`` (M, B, k); a free parameter is
-    ``base + scale * u`` with ``u`` (same shape) starting at 0. ``target`` (M, B, T, d)
-    normalised. ``strength`` (M, B): β of the prior term ``β Σ u²`` (None: no prior); a
-    problem with ``β = ∞`` keeps ``u = 0`` (the prior mean). Adam on the summed loss:
-    each problem gets its own gradient and Adam acts elementwise, so the problems stay
-    independent. Returns the fitted parameters, the decoded rollout (M, B, T, d) and the
-    data term (M, B) before and after.
-
-    ``unpack`` (with ``free = ("theta",)`` and ``base["theta"]`` a zero (M, B, P) tensor):
-    the parameters are ``base[name] + unpack(u)[name]`` instead (a correlated prior:
-    ``unpack`` applies its square-root covariance).
+    ``base``: ``w`` (M, B, k, K), ``y0``, ``goal``, ``v0`` (M, B, k); the free parameters
+    are whitened coordinates ``u`` (M, B, ``n_free``) starting at 0, and the parameters
+    ``base[name] + unpack(u)[name]`` (``unpack`` applies the scales, or a prior's
+    square-root covariance). ``target`` (M, B, T, d) normalised. ``strength`` (M, B): β of
+    the prior term ``β Σ u²`` (None: no prior); a problem with ``β = ∞`` keeps ``u = 0``
+    (the prior mean). Adam on the summed loss: each problem gets its own gradient and Adam
+    acts elementwise, so the problems stay independent. Returns the fitted parameters, the
+    decoded rollout (M, B, T, d) and the data term (M, B) before and after.
     """
     m, b = target.shape[:2]
     if strength is None:
         strength = torch.zeros(m, b, dtype=target.dtype)
     strength = torch.as_tensor(strength, dtype=target.dtype).expand(m, b)
-    active = torch.isfinite(strength).to(target.dtype)
+    active = torch.isfinite(strength).to(target.dtype)[..., None]
     weight = torch.where(torch.isfinite(strength), strength, torch.zeros_like(strength))
-    u = {name: torch.zeros_like(base[name], requires_grad=True) for name in free}
-
-    def gate(name: str, value: torch.Tensor) -> torch.Tensor:
-        return active.reshape(m, b, *([1] * (value.ndim - 2))) * value
+    u = torch.zeros(m, b, n_free, dtype=target.dtype, requires_grad=True)
 
     def current() -> dict:
-        p = dict(base)
-        if unpack is not None:
-            for name, delta in unpack(gate("theta", u["theta"])).items():
-                p[name] = base[name] + delta
-            return p
-        for name in free:
-            p[name] = base[name] + scale[name] * gate(name, u[name])
-        return p
+        return {
+            **base,
+            **{name: base[name] + delta for name, delta in unpack(active * u).items()},
+        }
 
     def terms(p: Mapping, every_frame: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
         roll = layer.rollout(p["w"], p["y0"], p["goal"], p["v0"])
         z = decode(roll if every_frame else roll[:, :, :n_fit])  # only fitted frames decoded
         data = ((target[:, :, :n_fit] - z[:, :, :n_fit]) ** 2).sum(dim=(-1, -2))
-        prior = (
-            sum((gate(name, u[name]) ** 2).reshape(m, b, -1).sum(-1) for name in free)
-            if free
-            else torch.zeros(m, b, dtype=target.dtype)
-        )
-        return data, prior, z
+        return data, ((active * u) ** 2).sum(-1), z
 
     with torch.no_grad():
         data0, prior0, _ = terms(current())
         best_loss = data0 + weight * prior0
-        best_u = {name: value.detach().clone() for name, value in u.items()}
-    if free and steps > 0 and bool(active.any()):
-        opt = StackedOptimizer("adam", list(u.values()), lr, int(steps))
+        best_u = u.detach().clone()
+    if steps > 0 and bool(active.any()):
+        opt = StackedOptimizer("adam", [u], lr, int(steps))
         for step in range(int(steps) + 1):  # the last pass only scores the final iterate
             data, prior, _ = terms(current())
             per_problem = data + weight * prior
             with torch.no_grad():  # keep every problem's best iterate (Adam may overshoot)
                 better = per_problem < best_loss
                 best_loss = torch.where(better, per_problem, best_loss)
-                for name, value in u.items():
-                    mask = better.reshape(m, b, *([1] * (value.ndim - 2)))
-                    best_u[name] = torch.where(mask, value.detach(), best_u[name])
+                best_u = torch.where(better[..., None], u.detach(), best_u)
             if step == int(steps):
                 break
-            for value in u.values():
-                value.grad = None
+            u.grad = None
             per_problem.sum().backward()
-            opt.step([value.grad for value in u.values()])
+            opt.step([u.grad])
             opt.end_epoch(step)
     with torch.no_grad():
-        for name in free:
-            u[name].copy_(best_u[name])
+        u.copy_(best_u)
         p = {k: v.detach() for k, v in current().items()}
         data1, _, z = terms(p, every_frame=True)
     return {"params": p, "decoded": z.detach(), "data_before": data0, "data_after": data1}
@@ -380,16 +360,25 @@ def refine_representation(
         [_spread(mdl.train_latent.reshape(-1, mdl.train_latent.shape[-1])) for mdl in models]
     )[:, None]
     weight_sd = torch.stack([_spread(mdl.train_weights) for mdl in models])[:, None]
-    scale = {"w": weight_sd, "y0": latent_sd, "goal": latent_sd}
+    k, n_kernels = w.shape[-2:]
+    n_w = k * n_kernels
+
+    def unpack(u: torch.Tensor) -> dict:  # whitened (M, S, kK + 2k) -> w, y0, goal changes
+        return {
+            "w": weight_sd * u[..., :n_w].reshape(*u.shape[:-1], k, n_kernels),
+            "y0": latent_sd * u[..., n_w : n_w + k],
+            "goal": latent_sd * u[..., n_w + k :],
+        }
+
     return fit_through_decoder(
         decode,
         layer,
         xt,
         xt.shape[2],
         base,
-        scale,
-        ("w", "y0", "goal") if refine else (),
-        steps=settings.refine_steps,
+        n_w + 2 * k,
+        unpack,
+        steps=settings.refine_steps if refine else 0,
         lr=settings.refine_lr,
     )
 
@@ -457,7 +446,6 @@ def map_fill(
 
     start = unpack(mean)
     base = {"w": start["w"], "y0": y0, "goal": y0 + start["goal"], "v0": v0}
-    base["theta"] = torch.zeros_like(mean)
     pad = torch.zeros(
         *observed_x.shape[:2], n_frames - n, observed_x.shape[-1], dtype=observed_x.dtype
     )
@@ -469,12 +457,11 @@ def map_fill(
         target,
         n,
         base,
-        {},
-        ("theta",),
+        mean.shape[-1],
+        lambda u: unpack(root * u if root.ndim == u.ndim else (root @ u[..., None])[..., 0]),
         strength=strength,
         steps=settings.map_steps,
         lr=settings.map_lr,
-        unpack=lambda u: unpack(root * u if root.ndim == u.ndim else (root @ u[..., None])[..., 0]),
     )
 
 
