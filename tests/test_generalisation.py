@@ -508,7 +508,7 @@ def test_heldout_representation_has_a_vaedmp_row_for_every_fold(fold_stage):
 
 def test_heldout_vaedmp_is_refused_when_not_trained_on_the_fold(fold_stage, saved_walking):
     from aedmp.models.model_file import save_model_file
-    from aedmp.steps.generalisation import _fold_vaedmps, _folds, load_bundle
+    from aedmp.steps.generalisation import _fold_family, _folds, load_bundle
 
     bundle = load_bundle(fold_stage["out"] / "vaedmp_folds.pt")
     first, second = fold_stage["trials"][:2]
@@ -520,14 +520,14 @@ def test_heldout_vaedmp_is_refused_when_not_trained_on_the_fold(fold_stage, save
     save_model_file(swapped, bundle)
     job = _step_job({"vaedmp_bundle": str(swapped)}, [], {})
     with pytest.raises(ValueError, match=f"fold {first}: VAE-DMP not trained"):
-        _fold_vaedmps(job, _folds(fold_stage["folds"]), [0])
+        _fold_family(job, "vaedmp", _folds(fold_stage["folds"]), [0])
 
 
 def test_per_fold_vaedmp_checkpoints_give_the_same_fold_models_as_the_bundle(fold_stage):
     # generalisation.fold_training: per_fold reads train_vaedmp's checkpoints of every fold
     # trainset (fold-major, seed-minor) instead of the bundle
     from aedmp.models.model_file import save_model_file
-    from aedmp.steps.generalisation import _fold_vaedmps, _folds, load_bundle
+    from aedmp.steps.generalisation import _fold_family, _folds, load_bundle
 
     bundle = load_bundle(fold_stage["out"] / "vaedmp_folds.pt")
     files = []
@@ -536,16 +536,19 @@ def test_per_fold_vaedmp_checkpoints_give_the_same_fold_models_as_the_bundle(fol
         save_model_file(path, bundle["folds"][trial]["checkpoints"][0])
         files.append(str(path))
     folds = _folds(fold_stage["folds"])
-    from_files = _fold_vaedmps(_step_job({"vaedmp_models": files}, [], {}), folds, [0])
-    from_bundle = _fold_vaedmps(
-        _step_job({"vaedmp_bundle": str(fold_stage["out"] / "vaedmp_folds.pt")}, [], {}), folds, [0]
+    from_files = _fold_family(_step_job({"vaedmp_models": files}, [], {}), "vaedmp", folds, [0])
+    from_bundle = _fold_family(
+        _step_job({"vaedmp_bundle": str(fold_stage["out"] / "vaedmp_folds.pt")}, [], {}),
+        "vaedmp",
+        folds,
+        [0],
     )
     assert list(from_files) == list(from_bundle) == fold_stage["trials"]
     for trial in fold_stage["trials"]:
         a, b = from_files[trial][0].state_dict(), from_bundle[trial][0].state_dict()
         assert all(torch.equal(a[k], b[k]) for k in a)
     with pytest.raises(ValueError, match="VAE-DMP not trained"):
-        _fold_vaedmps(_step_job({"vaedmp_models": files[::-1]}, [], {}), folds, [0])
+        _fold_family(_step_job({"vaedmp_models": files[::-1]}, [], {}), "vaedmp", folds, [0])
 
 
 def test_vaedmp_latent_model_encodes_by_the_posterior_mean(walking_dataset):

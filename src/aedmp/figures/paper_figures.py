@@ -395,25 +395,18 @@ def fig7(
     axes = fig.subplots(len(kinds), 1, squeeze=False, sharex=True)[:, 0]
     walking, jogging = np.asarray(walking), np.asarray(jogging)
     frames = np.arange(walking.shape[1])
+    groups = (("walking", walking, style.TRUTH_COLOR), ("jogging", jogging, style.PREDICTION_COLOR))
     for k, (ax, (unit, description)) in enumerate(zip(axes, kinds)):
-        for n, seq in enumerate(walking):
-            ax.plot(
-                frames,
-                seq[:, unit],
-                color=style.TRUTH_COLOR,
-                linewidth=0.8,
-                alpha=0.7,
-                label="walking" if n == 0 else None,
-            )
-        for n, seq in enumerate(jogging):
-            ax.plot(
-                np.arange(seq.shape[0]),
-                seq[:, unit],
-                color=style.PREDICTION_COLOR,
-                linewidth=0.8,
-                alpha=0.7,
-                label="jogging" if n == 0 else None,
-            )
+        for label, sequences, color in groups:
+            for n, seq in enumerate(sequences):
+                ax.plot(
+                    np.arange(seq.shape[0]),
+                    seq[:, unit],
+                    color=color,
+                    linewidth=0.8,
+                    alpha=0.7,
+                    label=label if n == 0 else None,
+                )
         if threshold is not None:
             for sign in (-1, 1):
                 ax.axhline(

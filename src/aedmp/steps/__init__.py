@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import importlib
+import json
 import logging
 import os
 import time
@@ -194,6 +195,62 @@ def run_step(smk: Any, step: Callable[[SimpleNamespace], None]) -> None:
 def params_of(job: SimpleNamespace) -> dict:
     """The rule's ``params`` as a plain ``dict``."""
     return dict(job.params.items())
+
+
+def load_json(path) -> Any:
+    """The content of a JSON input (metrics, a status file, a sidecar)."""
+    return json.loads(Path(path).read_text())
+
+
+def asf_of_status(status_path) -> Path:
+    """The subject's ASF path recorded by ``download_trial`` in a trial's status file."""
+    status = load_json(status_path)
+    if status.get("status") != "ok":
+        raise ValueError(
+            f"{status_path}: trial {status.get('trial')} is {status.get('status')} "
+            f"({status.get('reason', 'no reason recorded')}), no skeleton"
+        )
+    return Path(status["asf"])
+
+
+def seed_files(paths, seeds, what: str = "model files") -> dict[int, str]:
+    """seed -> file of the rule's per-seed inputs ``paths`` (one per seed, in seed order)."""
+    paths = list(paths)
+    if len(paths) != len(seeds):
+        raise ValueError(f"{len(paths)} {what} for seeds {seeds}")
+    return dict(zip((int(s) for s in seeds), paths))
+
+
+def seed_checkpoints(paths, seeds) -> dict[int, dict]:
+    """seed -> loaded model file of the rule's per-seed inputs (:func:`seed_files`)."""
+    from aedmp.models.model_file import load_model_file
+
+    return {s: load_model_file(path) for s, path in seed_files(paths, seeds).items()}
+
+
+def own_normaliser(dataset):
+    """A :class:`~aedmp.data.preprocess.Normaliser` holding ``dataset``'s own normalisation
+    (for test sequences that are training sequences of the dataset)."""
+    from aedmp.data.preprocess import Normaliser
+
+    normaliser = Normaliser()
+    normaliser.offset_, normaliser.scale_ = dataset.offset, dataset.scale
+    return normaliser
+
+
+def write_csv_rows(path: str, rows, fieldnames=None) -> None:
+    """``rows`` (mappings) as CSV atomically; the header is ``fieldnames`` or the first
+    row's keys."""
+    import csv
+    import io
+
+    from aedmp.atomic import write_text_atomic
+
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=fieldnames or list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    write_text_atomic(path, buffer.getvalue())
 
 
 def reference_dataset(job: SimpleNamespace):

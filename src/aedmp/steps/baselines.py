@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-import logging
 from types import SimpleNamespace
 
 from aedmp.atomic import write_json_atomic
-from aedmp.steps import params_of, reference_dataset, save_arrays
-
-log = logging.getLogger("aedmp")
+from aedmp.steps import log, params_of, reference_dataset, save_arrays
 
 
 def _write_baseline(job: SimpleNamespace, model: str, seed_note: str, evaluate) -> None:

@@ -2,30 +2,23 @@
 
 from __future__ import annotations
 
-import json
-import logging
-from pathlib import Path
 from types import SimpleNamespace
 
-from aedmp.atomic import write_json_atomic
-from aedmp.steps import params_of
-
-log = logging.getLogger("aedmp")
+from aedmp.atomic import write_json_atomic, write_text_atomic
+from aedmp.steps import load_json, log, params_of
 
 
 def calibrate_segmentation(job: SimpleNamespace) -> None:
-    from aedmp.atomic import write_text_atomic
     from aedmp.dmp import DMPSettings
-    from aedmp.experiments.calibration import calibrate_segmentation as calibrate
-    from aedmp.experiments.calibration import calibration_markdown
+    from aedmp.experiments import calibration
 
     p = params_of(job)
     trials = {}
     for movement, status_path in zip(p["movements"], job.input.status):
-        entry = json.loads(Path(status_path).read_text())
+        entry = load_json(status_path)
         if entry["status"] == "ok":
             trials[movement] = (entry["trial"], entry["asf"], entry["amc"], entry["frames"])
-    result = calibrate(
+    result = calibration.calibrate_segmentation(
         trials,
         p["candidates"],
         DMPSettings.from_mapping(p["dmp"]),
@@ -42,5 +35,5 @@ def calibrate_segmentation(job: SimpleNamespace) -> None:
             p["configured"],
             result["closest"],
         )
-    write_text_atomic(job.output.md, calibration_markdown(result, p["configured"]))
+    write_text_atomic(job.output.md, calibration.calibration_markdown(result, p["configured"]))
     write_json_atomic(job.output.json, result)

@@ -2,15 +2,10 @@
 
 from __future__ import annotations
 
-import json
-import logging
-from pathlib import Path
 from types import SimpleNamespace
 
-from aedmp.atomic import write_json_atomic
-from aedmp.steps import params_of, reference_dataset, save_arrays
-
-log = logging.getLogger("aedmp")
+from aedmp.atomic import write_json_atomic, write_text_atomic
+from aedmp.steps import load_json, log, params_of, reference_dataset, save_arrays
 
 
 def evaluate_learned_model(job: SimpleNamespace) -> None:
@@ -73,28 +68,24 @@ def evaluate_learned_model(job: SimpleNamespace) -> None:
 
 
 def table1(job: SimpleNamespace) -> None:
-    from aedmp.atomic import write_text_atomic
     from aedmp.experiments import paper
-    from aedmp.experiments.table1 import (
-        rows_to_csv,
-        rows_to_latex,
-        rows_to_markdown,
-        table1_columns,
-        table1_rows,
-    )
+    from aedmp.experiments import table1 as experiment
 
     p = params_of(job)
-    availability = json.loads(Path(job.input.availability).read_text())["datasets"]
+    availability = load_json(job.input.availability)["datasets"]
     metrics = {}
     for path in job.input.metrics:
-        m = json.loads(Path(path).read_text())
+        m = load_json(path)
         metrics[(m["dataset"], m["model"])] = m
-    rows = table1_rows(metrics, table1_columns(p["movements"]), p["models"], availability)
-    write_text_atomic(job.output.csv, rows_to_csv(rows))
-    write_text_atomic(job.output.md, rows_to_markdown(rows))
-    write_text_atomic(job.output.tex, rows_to_latex(rows))
+    rows = experiment.table1_rows(
+        metrics, experiment.table1_columns(p["movements"]), p["models"], availability
+    )
+    write_text_atomic(job.output.csv, experiment.rows_to_csv(rows))
+    write_text_atomic(job.output.md, experiment.rows_to_markdown(rows))
+    write_text_atomic(job.output.tex, experiment.rows_to_latex(rows))
     # III-B's walking number: the AE-DMP trained on every walking sequence (per_movement).
-    walk = json.loads(Path(job.input.iiib).read_text())["models"]["aedmp"]
+    iiib = load_json(job.input.iiib)
+    walk = iiib["models"]["aedmp"]
     write_json_atomic(
         job.output.walking,
         {
@@ -105,7 +96,7 @@ def table1(job: SimpleNamespace) -> None:
             "sd": walk["sd"],
             "seed_spread": walk["seed_spread"],
             "seeds": walk["seeds"],
-            "eval_trial": json.loads(Path(job.input.iiib).read_text())["eval_trial"],
+            "eval_trial": iiib["eval_trial"],
             "train_sequences": walk["train_sequences"],
         },
     )

@@ -2,22 +2,10 @@
 
 from __future__ import annotations
 
-import json
-import logging
-from pathlib import Path
 from types import SimpleNamespace
 
 from aedmp.atomic import write_json_atomic
-from aedmp.steps import params_of, save_arrays
-
-log = logging.getLogger("aedmp")
-
-
-def _seed_files(paths, seeds) -> dict[int, str]:
-    paths = list(paths)
-    if len(paths) != len(seeds):
-        raise ValueError(f"{len(paths)} model files for seeds {seeds}")
-    return dict(zip((int(s) for s in seeds), paths))
+from aedmp.steps import asf_of_status, log, own_normaliser, params_of, save_arrays, seed_files
 
 
 def _checkpoint_trained_on(path: str, dataset) -> dict:
@@ -26,8 +14,12 @@ def _checkpoint_trained_on(path: str, dataset) -> dict:
     from aedmp.models.model_file import load_model_file
 
     ckpt = load_model_file(path)
-    if list(ckpt.get("sequence_trials", dataset.sequence_trials)) != list(dataset.sequence_trials):
-        raise ValueError(f"{path} was not trained on {dataset.name!r}'s sequences")
+    trained_on = list(ckpt.get("sequence_trials", dataset.sequence_trials))
+    if trained_on != list(dataset.sequence_trials):
+        raise ValueError(
+            f"{path} was trained on {trained_on}, not on {dataset.name!r}'s sequences "
+            f"{list(dataset.sequence_trials)}"
+        )
     return ckpt
 
 
@@ -46,15 +38,6 @@ def _model_settings(checkpoint: dict) -> dict:
         "sequence_trials",
     )
     return {k: checkpoint[k] for k in keys if k in checkpoint}
-
-
-def _asf_of(status_path: str) -> str:
-    entry = json.loads(Path(status_path).read_text())
-    if entry.get("status") != "ok":
-        raise FileNotFoundError(
-            f"trial {entry.get('trial')} is unavailable: {entry.get('reason', entry.get('status'))}"
-        )
-    return entry["asf"]
 
 
 def heldout_split(job: SimpleNamespace) -> None:
@@ -87,7 +70,7 @@ def imputation(job: SimpleNamespace) -> None:
 
     p = params_of(job)
     train, test = load_dataset(job.input.train), load_dataset(job.input.test)
-    files = _seed_files(job.input.autoencoders, p["seeds"])
+    files = seed_files(job.input.autoencoders, p["seeds"])
     checkpoints = {s: load_model_file(f) for s, f in files.items()}
     autoencoders = {s: autoencoder_from_checkpoint(c) for s, c in checkpoints.items()}
     metrics, arrays = imp.run_imputation(
@@ -98,7 +81,7 @@ def imputation(job: SimpleNamespace) -> None:
         pca_components=p["pca_components"],
         figure_frames=p["figure_frames"],
     )
-    naming = imp.joint_naming_check(parse_asf(_asf_of(job.input.status)))
+    naming = imp.joint_naming_check(parse_asf(asf_of_status(job.input.status)))
     if not naming["all_consistent"]:
         log.warning("Table II joint names disagree with the ASF axes: %s", naming)
     metrics.update(
@@ -140,7 +123,6 @@ def missing_section(job: SimpleNamespace) -> None:
     from aedmp.data.preprocess import load_dataset
     from aedmp.dmp import DMPSettings
     from aedmp.experiments.missing_section import run_missing_section
-    from aedmp.models.model_file import load_model_file
     from aedmp.models.training import aedmp_from_checkpoint
 
     p = params_of(job)
@@ -148,25 +130,18 @@ def missing_section(job: SimpleNamespace) -> None:
     in_sample = bool(p.get("in_sample", False))
     if in_sample:
         # The test sequences are training demonstrations, in the training normalisation.
-        from aedmp.data.preprocess import Normaliser, take_sequences
+        from aedmp.data.preprocess import take_sequences
 
-        normaliser = Normaliser()
-        normaliser.offset_, normaliser.scale_ = train.offset, train.scale
         index = [i for t in p["test_trials"] for i in train.sequences_of(t)]
-        test = take_sequences(
-            train, index, f"{train.name}_in_sample", normaliser, {"test_trials": p["test_trials"]}
-        )
+        meta = {"test_trials": p["test_trials"]}
+        test = take_sequences(train, index, f"{train.name}_in_sample", own_normaliser(train), meta)
     else:
         test = load_dataset(job.input.test)
-    files = _seed_files(job.input.models, p["seeds"])
+    files = seed_files(job.input.models, p["seeds"])
     models, settings = {}, {}
     for s, f in files.items():
-        ckpt = load_model_file(f)
+        ckpt = _checkpoint_trained_on(f, train)
         settings[str(s)] = _model_settings(ckpt)
-        if list(ckpt.get("sequence_trials", train.sequence_trials)) != list(train.sequence_trials):
-            raise ValueError(
-                f"{f} was trained on {ckpt.get('sequence_trials')}, not on the split's {train.sequence_trials}"
-            )
         models[s] = aedmp_from_checkpoint(ckpt)
     metrics, arrays = run_missing_section(
         train,
@@ -209,12 +184,8 @@ def missing_section(job: SimpleNamespace) -> None:
 def generation(job: SimpleNamespace) -> None:
     from aedmp.data.asf import parse_asf
     from aedmp.data.preprocess import load_dataset
+    from aedmp.experiments import amc_export
     from aedmp.experiments import generation as gen
-    from aedmp.experiments.amc_export import (
-        resample_to_source_rate,
-        window_frames_of,
-        write_frames_amc,
-    )
     from aedmp.models.training import aedmp_from_checkpoint
 
     p = params_of(job)
@@ -226,7 +197,7 @@ def generation(job: SimpleNamespace) -> None:
     ]
     source_index = int(dataset.sequences_of(p["source_trial"])[0])
     dt = gen.sequence_dt_seconds(dataset)
-    files = _seed_files(job.input.models, p["seeds"])
+    files = seed_files(job.input.models, p["seeds"])
     per_seed, arrays_first = {}, None
     for s, f in files.items():
         ckpt = _checkpoint_trained_on(f, dataset)
@@ -255,8 +226,8 @@ def generation(job: SimpleNamespace) -> None:
             [round(st["stride_period_s"], 3) for st in metrics["steps"]],
         )
     first = next(iter(files))
-    skeleton = parse_asf(_asf_of(job.input.status))
-    window = window_frames_of(dataset)
+    skeleton = parse_asf(asf_of_status(job.input.status))
+    window = amc_export.window_frames_of(dataset)
     amc_files = list(job.output.amc)
     if len(amc_files) != arrays_first["generated_full_rad"].shape[0]:
         raise ValueError(
@@ -264,9 +235,9 @@ def generation(job: SimpleNamespace) -> None:
         )
     for k, (path, frames) in enumerate(zip(amc_files, arrays_first["generated_full_rad"])):
         if p["amc_source_rate"] and window:
-            frames = resample_to_source_rate(frames, window)
+            frames = amc_export.resample_to_source_rate(frames, window)
         step = per_seed[first]["steps"][k]
-        write_frames_amc(
+        amc_export.write_frames_amc(
             path,
             frames,
             dataset.all_channels,
@@ -309,7 +280,7 @@ def goal_change(job: SimpleNamespace) -> None:
     p = params_of(job)
     dataset = load_dataset(job.input.data)
     index = int(dataset.sequences_of(p["trial"])[0])
-    files = _seed_files(job.input.models, p["seeds"])
+    files = seed_files(job.input.models, p["seeds"])
     per_seed, arrays_first = {}, None
     for s, f in files.items():
         ckpt = _checkpoint_trained_on(f, dataset)

@@ -10,18 +10,15 @@ is read from it.
 
 from __future__ import annotations
 
-import json
-import logging
 from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 
 from aedmp.atomic import write_json_atomic
-from aedmp.steps import params_of
-
-log = logging.getLogger("aedmp")
-
+from aedmp.data.preprocess import load_dataset
+from aedmp.figures import paper_figures, style
+from aedmp.steps import asf_of_status, load_json, log, params_of
 
 # ---------------------------------------------------------------------------- helpers
 
@@ -32,22 +29,10 @@ def _npz(path) -> dict:
 
 
 def _save(job: SimpleNamespace, fig, dpi: int) -> None:
-    from aedmp.figures.style import save_figure
-
-    png, pdf = save_figure(fig, Path(job.output.png).with_suffix(""), dpi=dpi)
+    png, pdf = style.save_figure(fig, Path(job.output.png).with_suffix(""), dpi=dpi)
     if str(pdf) != str(job.output.pdf):
         raise ValueError(f"rule outputs {job.output.png} and {job.output.pdf} must share a stem")
     log.info("wrote %s and %s", png, pdf)
-
-
-def asf_of_status(status_path) -> Path:
-    """The subject's ASF path recorded by ``download_trial`` in a trial's status file."""
-    status = json.loads(Path(status_path).read_text())
-    if status.get("status") != "ok":
-        raise ValueError(
-            f"{status_path}: trial {status.get('trial')} is {status.get('status')}, no skeleton to draw"
-        )
-    return Path(status["asf"])
 
 
 def stick_for(status_path, dataset=None):
@@ -69,8 +54,6 @@ def stick_for(status_path, dataset=None):
 def fig3(job: SimpleNamespace) -> None:
     import torch
 
-    from aedmp.data.preprocess import load_dataset
-    from aedmp.figures import paper_figures
     from aedmp.models.model_file import load_model_file
     from aedmp.models.training import aedmp_from_checkpoint
 
@@ -108,8 +91,6 @@ def fig3(job: SimpleNamespace) -> None:
 
 
 def fig4(job: SimpleNamespace) -> None:
-    from aedmp.figures import paper_figures
-
     p = params_of(job)
     runs = {"aedmp_nolambda": _npz(job.input.nolambda), "aedmp": _npz(job.input.aedmp)}
     fig = paper_figures.fig4(
@@ -119,8 +100,6 @@ def fig4(job: SimpleNamespace) -> None:
 
 
 def fig5(job: SimpleNamespace) -> None:
-    from aedmp.figures import paper_figures
-
     p = params_of(job)
     runs = {"aedmp": _npz(job.input.aedmp), "noninteg": _npz(job.input.noninteg)}
     fig, numbers = paper_figures.fig5(
@@ -151,16 +130,14 @@ def fig5(job: SimpleNamespace) -> None:
 
 
 def fig6(job: SimpleNamespace) -> None:
-    from aedmp.figures import paper_figures
-
     p = params_of(job)
     r2: dict = {}
     for path in job.input.metrics:
-        m = json.loads(Path(path).read_text())
+        m = load_json(path)
         r2.setdefault(m["model"], {})[m["dataset"]] = m["per_joint_r2"]
     channels: list[str] = []
     for path in job.input.sidecars:  # channel order of the datasets (metrics JSON keys are sorted)
-        for c in json.loads(Path(path).read_text())["channels"]:
+        for c in load_json(path)["channels"]:
             if c not in channels:
                 channels.append(c)
     fig = paper_figures.fig6(r2, channels, p["models"], p["movements"])
@@ -175,8 +152,6 @@ def _strings(a) -> list[str]:
 
 
 def fig7(job: SimpleNamespace) -> None:
-    from aedmp.figures import paper_figures
-
     p = params_of(job)
     g = _npz(job.input.generation)
     kinds = paper_figures.pick_unit_kinds(
@@ -212,8 +187,6 @@ def _generation_poses(job: SimpleNamespace):
 
 
 def fig8(job: SimpleNamespace) -> None:
-    from aedmp.figures import paper_figures
-
     p = params_of(job)
     g, stick, channels, walk, jog, source = _generation_poses(job)
     rows = [
@@ -231,8 +204,6 @@ def fig8(job: SimpleNamespace) -> None:
 
 
 def fig9(job: SimpleNamespace) -> None:
-    from aedmp.figures import paper_figures
-
     p = params_of(job)
     z = _npz(job.input.imputation)
     stick = stick_for(job.input.status)
@@ -261,8 +232,6 @@ def fig9(job: SimpleNamespace) -> None:
 
 
 def fig10(job: SimpleNamespace) -> None:
-    from aedmp.figures import paper_figures
-
     p = params_of(job)
     z = _npz(job.input.missing_section)
     channels = _strings(z["channels"])
@@ -278,8 +247,6 @@ def fig10(job: SimpleNamespace) -> None:
 
 
 def fig11(job: SimpleNamespace) -> None:
-    from aedmp.figures import paper_figures
-
     p = params_of(job)
     z = _npz(job.input.goal_change)
     units = [int(u) for u in np.asarray(z["units"]).ravel()[:2]]
@@ -297,6 +264,16 @@ def fig11(job: SimpleNamespace) -> None:
 # ---------------------------------------------------------------------------- animations
 
 
+def _animate(job: SimpleNamespace, p: dict, stick, tracks, **kwargs) -> None:
+    """``output.gif`` of ``tracks`` at the rule's ``fps``, ``dpi`` and ``view``
+    (:func:`aedmp.figures.animation.animate_tracks`; ``kwargs``: title, height)."""
+    from aedmp.figures.animation import animate_tracks
+
+    animate_tracks(
+        job.output.gif, stick, tracks, fps=p["fps"], dpi=p["dpi"], view=p["view"], **kwargs
+    )
+
+
 def _gap(poses, view: str) -> float:
     """Horizontal distance (m) that keeps side-by-side tracks of these poses apart."""
     from aedmp.figures.stick import pose_extent
@@ -306,18 +283,15 @@ def _gap(poses, view: str) -> float:
 
 
 def anim_walk_reconstruction(job: SimpleNamespace) -> None:
-    from aedmp.data.preprocess import load_dataset
-    from aedmp.figures import style
-    from aedmp.figures.animation import animate_tracks
-
     p = params_of(job)
     dataset = load_dataset(job.input.data)
     stick = stick_for(job.input.status, dataset)
     z = _npz(job.input.predictions)
     truth = stick.positions(z["truth_rad"][0], dataset.channels)
     recon = stick.positions(z["prediction_rad"][0], dataset.channels)
-    animate_tracks(
-        job.output.gif,
+    _animate(
+        job,
+        p,
         stick,
         [
             {
@@ -330,23 +304,18 @@ def anim_walk_reconstruction(job: SimpleNamespace) -> None:
             },
             {"positions": recon, "label": "AE-DMP reconstruction"},
         ],
-        fps=p["fps"],
-        dpi=p["dpi"],
-        view=p["view"],
         title=f"walking {p['eval_trial']}, seed {p['seed']}",
     )
 
 
 def anim_slow_jog(job: SimpleNamespace) -> None:
-    from aedmp.figures import style
-    from aedmp.figures.animation import animate_tracks
-
     p = params_of(job)
     g, stick, channels, _, jog, source = _generation_poses(job)
     gen = stick.positions(g["generated_full_rad"][-1], channels)
     gap = _gap([source, gen, jog], p["view"])
-    animate_tracks(
-        job.output.gif,
+    _animate(
+        job,
+        p,
         stick,
         [
             {"positions": source, "label": "walking (source)", "offset": (-gap, 0.0)},
@@ -358,19 +327,12 @@ def anim_slow_jog(job: SimpleNamespace) -> None:
                 "color": "0.45",
             },
         ],
-        fps=p["fps"],
-        dpi=p["dpi"],
-        view=p["view"],
         height=3.0,
         title=f"unit {int(g['generating_unit']) + 1} at the jogging level",
     )
 
 
 def anim_punch_goal_shift(job: SimpleNamespace) -> None:
-    from aedmp.data.preprocess import load_dataset
-    from aedmp.figures import style
-    from aedmp.figures.animation import animate_tracks
-
     p = params_of(job)
     dataset = load_dataset(job.input.data)
     stick = stick_for(job.input.status, dataset)
@@ -398,13 +360,4 @@ def anim_punch_goal_shift(job: SimpleNamespace) -> None:
                 "label": f"goal shifted by ({d[0]:+.2f}, {d[1]:+.2f}) in units {units[0]}, {units[1]}",
             }
         )
-    animate_tracks(
-        job.output.gif,
-        stick,
-        tracks,
-        fps=p["fps"],
-        dpi=p["dpi"],
-        view=p["view"],
-        height=3.0,
-        title="punching, shifted latent goals",
-    )
+    _animate(job, p, stick, tracks, height=3.0, title="punching, shifted latent goals")

@@ -4,17 +4,20 @@ stay human, the MAP fill of an unseen trial's missing section, tables and figure
 
 from __future__ import annotations
 
-import json
-import logging
 import math
 import statistics
-from pathlib import Path
 from types import SimpleNamespace
 
 from aedmp.atomic import write_json_atomic
-from aedmp.steps import params_of, save_arrays
-
-log = logging.getLogger("aedmp")
+from aedmp.steps import (
+    asf_of_status,
+    load_json,
+    log,
+    own_normaliser,
+    params_of,
+    save_arrays,
+    seed_checkpoints,
+)
 
 BUNDLE_KIND = "fold_bundle"
 
@@ -30,21 +33,19 @@ def _jsonable(value):
     return value
 
 
-def _held_out_trial(fold) -> str:
-    """The trial a fold training set leaves out (recorded by ``derive_training_set``)."""
-    trial = fold.meta.get("held_out_trial")
-    if not trial:
-        raise ValueError(f"{fold.name!r} is not a leave-one-out training set (no held_out_trial)")
-    return trial
-
-
-def _folds(paths):
+def _folds(paths) -> dict:
+    """held-out trial -> fold training set (``derive_training_set``'s ``loo{trial}``)."""
     from aedmp.data.preprocess import load_dataset
 
     folds = {}
     for path in paths:
         fold = load_dataset(path)
-        trial = _held_out_trial(fold)
+        # the trial the fold leaves out, recorded by derive_training_set
+        trial = fold.meta.get("held_out_trial")
+        if not trial:
+            raise ValueError(
+                f"{fold.name!r} is not a leave-one-out training set (no held_out_trial)"
+            )
         if trial in fold.sequence_trials:
             raise ValueError(f"{path}: fold of {trial} trains on {trial}")
         folds[trial] = fold
@@ -54,6 +55,7 @@ def _folds(paths):
 def _save_runs(job: SimpleNamespace, folds, runs, p) -> None:
     """The fold models' bundle (``output.models``) and last-epoch losses (``output.histories``)."""
     from aedmp.models.model_file import save_model_file
+    from aedmp.steps.training import last_epoch
 
     write_json_atomic(
         job.output.histories,
@@ -61,7 +63,7 @@ def _save_runs(job: SimpleNamespace, folds, runs, p) -> None:
             "settings": p,
             "folds": {
                 trial: {
-                    str(seed): _last_epoch(history)
+                    str(seed): last_epoch(history)
                     for seed, (_, history) in zip(p["seeds"], fold_runs)
                 }
                 for trial, fold_runs in zip(folds, runs)
@@ -80,17 +82,6 @@ def _save_runs(job: SimpleNamespace, folds, runs, p) -> None:
             "checkpoints": checkpoints,
         }
     save_model_file(job.output.models, bundle)
-
-
-def _last_epoch(history):
-    """The last epoch's loss terms of a training history: a :class:`History`, or VAE-DMP's
-    ``{"pretrain": [...], "finetune": [...], ...}`` (the last epoch of each stage)."""
-    if isinstance(history, dict):
-        return {
-            stage: history[stage][-1] if history.get(stage) else None
-            for stage in ("pretrain", "finetune")
-        }
-    return history.epochs[-1] if history.epochs else None
 
 
 def load_bundle(path, kind: str = BUNDLE_KIND, what: str = "aedmp fold bundle") -> dict:
@@ -189,29 +180,29 @@ def _fold_checkpoints(job: SimpleNamespace, family: str, folds, seeds) -> dict:
     }
 
 
-def _fold_vaedmps(job: SimpleNamespace, folds, seeds) -> dict:
-    """trial -> [VAE-DMP per seed] (:func:`_fold_checkpoints`)."""
+def _fold_family(job: SimpleNamespace, family: str, folds, seeds) -> dict:
+    """trial -> [model per seed] of ``family`` (``aedmp`` or ``vaedmp``), each checked to
+    be trained on its fold's sequences (:func:`_fold_checkpoints`)."""
+    from aedmp.models.training import aedmp_from_checkpoint
     from aedmp.models.vaedmp import vaedmp_from_checkpoint
 
-    ckpts = _fold_checkpoints(job, "vaedmp", folds, seeds)
-    return {
-        t: [vaedmp_from_checkpoint(_checked(t, folds[t], c, "VAE-DMP")[s]) for s in seeds]
-        for t, c in ckpts.items()
-    }
+    build, what = {
+        "aedmp": (aedmp_from_checkpoint, "AE-DMP"),
+        "vaedmp": (vaedmp_from_checkpoint, "VAE-DMP"),
+    }[family]
+    ckpts = _fold_checkpoints(job, family, folds, seeds)
+    return {t: [build(_checked(t, folds[t], c, what)[s]) for s in seeds] for t, c in ckpts.items()}
 
 
 def _fold_models(job: SimpleNamespace, folds, seeds):
     """trial -> (autoencoders, AE-DMPs), one per seed (:func:`_fold_checkpoints`)."""
-    from aedmp.models.training import aedmp_from_checkpoint, autoencoder_from_checkpoint
+    from aedmp.models.training import autoencoder_from_checkpoint
 
     ae = _fold_checkpoints(job, "ae", folds, seeds)
-    aedmp = _fold_checkpoints(job, "aedmp", folds, seeds)
+    aedmps = _fold_family(job, "aedmp", folds, seeds)
     return {
-        t: (
-            [autoencoder_from_checkpoint(ae[t][s]) for s in seeds],
-            {s: aedmp_from_checkpoint(c[s]) for s in seeds},
-        )
-        for t, c in ((t, _checked(t, folds[t], aedmp[t], "AE-DMP")) for t in folds)
+        t: ([autoencoder_from_checkpoint(ae[t][s]) for s in seeds], dict(zip(seeds, aedmps[t])))
+        for t in folds
     }
 
 
@@ -264,7 +255,7 @@ def heldout_representation(job: SimpleNamespace) -> None:
         DMPSettings.from_mapping(p["dmp"]),
         p["n_components"],
         FitSettings.from_mapping(p["fit"]),
-        vaedmps=_fold_vaedmps(job, folds, p["seeds"]),
+        vaedmps=_fold_family(job, "vaedmp", folds, p["seeds"]),
     )
     unit = "rad^2 (MSE over every frame and joint of the held-out sequence)"
     _write_fold_study(job, full, folds, p, per_fold, "held out", unit)
@@ -305,11 +296,11 @@ def goal_generalisation(job: SimpleNamespace) -> None:
     from aedmp.models.model_file import load_model_file
     from aedmp.models.training import aedmp_from_checkpoint, autoencoder_from_checkpoint
     from aedmp.models.vaedmp import vaedmp_from_checkpoint
-    from aedmp.steps.experiments import _asf_of, _checkpoint_trained_on
+    from aedmp.steps.experiments import _checkpoint_trained_on
 
     p = params_of(job)
     dataset = load_dataset(job.input.data)
-    skeleton = parse_asf(_asf_of(job.input.status))
+    skeleton = parse_asf(asf_of_status(job.input.status))
     reference = PlausibilityReference.of(
         dataset, skeleton, contact_cm=p["contact_cm"], dt=sequence_dt_seconds(dataset)
     )
@@ -359,9 +350,9 @@ def generalisation_tables(job: SimpleNamespace) -> None:
     from aedmp.experiments.generalisation import VerdictSettings, verdicts
 
     p = params_of(job)
-    heldout = [json.loads(Path(f).read_text()) for f in job.input.heldout]
-    missing = [json.loads(Path(f).read_text()) for f in job.input.missing]
-    goal = [json.loads(Path(f).read_text()) for f in job.input.goal]
+    heldout = [load_json(f) for f in job.input.heldout]
+    missing = [load_json(f) for f in job.input.missing]
+    goal = [load_json(f) for f in job.input.goal]
     for results, column, path in (
         (heldout, "model", job.output.heldout),
         (missing, "method", job.output.missing),
@@ -446,13 +437,12 @@ def verdict_table(v: dict) -> str:
 def fig_generalisation(job: SimpleNamespace) -> None:
     from aedmp.figures.generalisation import goal_figure, goal_sticks_figure, heldout_figure
     from aedmp.figures.style import save_figure
-    from aedmp.steps.experiments import _asf_of
 
     p = params_of(job)
-    summary = json.loads(Path(job.input.summary).read_text())
+    summary = load_json(job.input.summary)
     save_figure(goal_figure(summary), job.output.goal_png, dpi=p["dpi"])
     save_figure(
-        goal_sticks_figure(list(job.input.arrays), [_asf_of(s) for s in job.input.status]),
+        goal_sticks_figure(list(job.input.arrays), [asf_of_status(s) for s in job.input.status]),
         job.output.sticks_png,
         dpi=p["dpi"],
     )
@@ -465,10 +455,9 @@ def table2_readings(job: SimpleNamespace) -> None:
     leave-one-trial-out fold, every seed the fold models hold, each fold's test trial in the
     fold's own normalisation)."""
     from aedmp.atomic import write_text_atomic
-    from aedmp.data.preprocess import Normaliser, load_dataset, take_sequences
+    from aedmp.data.preprocess import load_dataset, take_sequences
     from aedmp.experiments import imputation as imp
     from aedmp.experiments.generalisation import fold_test_set
-    from aedmp.models.model_file import load_model_file
     from aedmp.models.training import autoencoder_from_checkpoint
 
     p = params_of(job)
@@ -476,12 +465,9 @@ def table2_readings(job: SimpleNamespace) -> None:
     trials = list(dict.fromkeys(full.sequence_trials))
     settings = {"steps": p["steps"], "pca_components": p["pca_components"]}
     files = list(job.input.autoencoders)
-    if len(files) != len(p["seeds"]):
-        raise ValueError(f"{len(files)} autoencoder files for seeds {p['seeds']}")
-    in_sample = {int(s): load_model_file(f) for s, f in zip(p["seeds"], files)}
+    in_sample = seed_checkpoints(files, p["seeds"])
     # The dataset's own normalisation: the test sequences are training sequences.
-    normaliser = Normaliser()
-    normaliser.offset_, normaliser.scale_ = full.offset, full.scale
+    normaliser = own_normaliser(full)
     in_sample_models = {s: autoencoder_from_checkpoint(c) for s, c in in_sample.items()}
     units = [
         imp.reading_unit(

@@ -3,16 +3,11 @@ reading's AE-DMPs, trained in one job, and the table comparing both readings."""
 
 from __future__ import annotations
 
-import json
-import logging
-from pathlib import Path
 from types import SimpleNamespace
 
 from aedmp.atomic import write_json_atomic
-from aedmp.steps import params_of
-from aedmp.steps.generalisation import load_bundle
-
-log = logging.getLogger("aedmp")
+from aedmp.steps import load_json, log, params_of
+from aedmp.steps.generalisation import _fold_checkpoints, _folds, load_bundle
 
 BUNDLE_KIND = "joint_objective_bundle"
 
@@ -23,15 +18,6 @@ def _per_movement(paths, movements, per: int) -> dict[str, list]:
     if len(paths) != per * len(movements):
         raise ValueError(f"{len(paths)} inputs for {len(movements)} movements × {per}")
     return {m: paths[k * per : (k + 1) * per] for k, m in enumerate(movements)}
-
-
-def _fold_inputs(job: SimpleNamespace, movement: str, seeds):
-    """A movement's folds (held-out trial -> Dataset) and trial -> seed -> fold autoencoder
-    checkpoint (inputs ``folds_{movement}`` and ``ae_{movement}_bundle``/``_models``)."""
-    from aedmp.steps.generalisation import _fold_checkpoints, _folds
-
-    folds = _folds(getattr(job.input, f"folds_{movement}"))
-    return folds, _fold_checkpoints(job, f"ae_{movement}", folds, seeds)
 
 
 def train_joint_objective(job: SimpleNamespace) -> None:
@@ -65,7 +51,10 @@ def train_joint_objective(job: SimpleNamespace) -> None:
     )
     folds_out = {}
     for movement in p["fold_movements"]:
-        folds, ae = _fold_inputs(job, movement, fold_seeds)
+        # held-out trial -> fold, trial -> seed -> fold autoencoder checkpoint (inputs
+        # folds_{movement} and ae_{movement}_bundle or ae_{movement}_models)
+        folds = _folds(getattr(job.input, f"folds_{movement}"))
+        ae = _fold_checkpoints(job, f"ae_{movement}", folds, fold_seeds)
         runs = train_aedmp_variants(
             [f.sequences for f in folds.values()],
             [[ae[t][s] for s in fold_seeds] for t in folds],
@@ -97,17 +86,12 @@ def joint_objective(job: SimpleNamespace) -> None:
     from aedmp.atomic import write_text_atomic
     from aedmp.data.preprocess import load_dataset
     from aedmp.experiments import paper
-    from aedmp.experiments.generalisation import (
-        FitSettings,
-        _fold_tests,
-        represent_heldout,
-    )
+    from aedmp.experiments.generalisation import FitSettings, _fold_tests, represent_heldout
     from aedmp.experiments.joint_objective import READINGS, rows_to_csv, study
     from aedmp.experiments.protocols import evaluate_reading
     from aedmp.models.model_file import load_model_file
     from aedmp.models.training import aedmp_from_checkpoint
     from aedmp.settings import DMPSettings
-    from aedmp.steps.generalisation import _folds
 
     p = params_of(job)
     dmp = DMPSettings.from_mapping(p["dmp"])
@@ -119,7 +103,7 @@ def joint_objective(job: SimpleNamespace) -> None:
     in_sample: dict = {default: {}, other: {}}
     ae_paths = _per_movement(job.input.autoencoders, movements, len(seeds))
     for k, movement in enumerate(movements):
-        table1 = json.loads(Path(job.input.protocol_results[k]).read_text())
+        table1 = load_json(job.input.protocol_results[k])
         in_sample[default][movement] = {
             model: table1["models"][model]["per_seed_mse"] for model in ("aedmp", "aedmp_nolambda")
         }
@@ -144,7 +128,7 @@ def joint_objective(job: SimpleNamespace) -> None:
     heldout: dict = {default: {}, other: {}}
     fit = FitSettings.from_mapping(p["fit"])
     for k, movement in enumerate(p["fold_movements"]):
-        generalisation = json.loads(Path(job.input.heldout[k]).read_text())
+        generalisation = load_json(job.input.heldout[k])
         heldout[default][movement] = {
             trial: entry["aedmp"]["per_seed"] for trial, entry in generalisation["per_fold"].items()
         }

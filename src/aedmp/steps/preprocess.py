@@ -2,14 +2,10 @@
 
 from __future__ import annotations
 
-import json
-import logging
 from pathlib import Path
 from types import SimpleNamespace
 
-from aedmp.steps import params_of
-
-log = logging.getLogger("aedmp")
+from aedmp.steps import load_json, log, params_of, write_csv_rows
 
 
 def _glitch_settings(p: dict):
@@ -28,7 +24,7 @@ def preprocess_dataset(job: SimpleNamespace) -> None:
     p = params_of(job)
     triples, skipped, expected_frames = [], [], {}
     for trial, status_path in zip(p["trials"], job.input.status):
-        entry = json.loads(Path(status_path).read_text())
+        entry = load_json(status_path)
         if entry["status"] != "ok":
             skipped.append({"trial": trial, "reason": entry.get("reason", entry["status"])})
             continue
@@ -67,12 +63,9 @@ def find_glitches(job: SimpleNamespace) -> None:
     """Every tracking glitch of every trial of the config (``results/data/glitches.csv``),
     and the angular-speed percentiles the threshold is judged against
     (``results/metrics/glitches.json``)."""
-    import csv
-    import io
-
     import numpy as np
 
-    from aedmp.atomic import write_json_atomic, write_text_atomic
+    from aedmp.atomic import write_json_atomic
     from aedmp.data.glitches import (
         GLITCH_COLUMNS,
         angular_speeds,
@@ -90,7 +83,7 @@ def find_glitches(job: SimpleNamespace) -> None:
     settings = _glitch_settings(p)
     glitches, speeds, searched = [], [], []
     for trial, status_path in zip(p["trials"], job.input.status):
-        entry = json.loads(Path(status_path).read_text())
+        entry = load_json(status_path)
         if entry["status"] != "ok":
             continue
         frames, channels = load_trial_radians(entry["asf"], entry["amc"], entry["frames"])
@@ -98,19 +91,15 @@ def find_glitches(job: SimpleNamespace) -> None:
         speeds.append(angular_speeds(np.degrees(frames[:, angles]), CMU_FRAME_RATE_HZ))
         glitches += detect_trial_glitches(frames, channels, settings, trial)
         searched.append(trial)
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=GLITCH_COLUMNS, lineterminator="\n")
-    writer.writeheader()
-    for g in glitches:
-        row = g.as_row()
-        writer.writerow(
-            {
-                **row,
-                "size_deg": f"{row['size_deg']:.2f}",
-                "speed_deg_s": f"{row['speed_deg_s']:.0f}",
-            }
-        )
-    write_text_atomic(job.output.csv, buffer.getvalue())
+    rows = [g.as_row() for g in glitches]
+    write_csv_rows(
+        job.output.csv,
+        [
+            {**r, "size_deg": f"{r['size_deg']:.2f}", "speed_deg_s": f"{r['speed_deg_s']:.0f}"}
+            for r in rows
+        ],
+        GLITCH_COLUMNS,
+    )
     summary = glitch_summary(
         glitches, searched, speed_percentiles(speeds), settings, datasets=p["datasets"]
     )

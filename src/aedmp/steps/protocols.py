@@ -2,24 +2,10 @@
 
 from __future__ import annotations
 
-import json
-import logging
-from pathlib import Path
 from types import SimpleNamespace
 
-from aedmp.atomic import write_json_atomic
-from aedmp.steps import params_of
-
-log = logging.getLogger("aedmp")
-
-
-def _seed_checkpoints(paths, seeds) -> dict[int, dict]:
-    from aedmp.models.model_file import load_model_file
-
-    paths = list(paths)
-    if len(paths) != len(seeds):
-        raise ValueError(f"{len(paths)} model files for seeds {seeds}")
-    return {int(s): load_model_file(path) for s, path in zip(seeds, paths)}
+from aedmp.atomic import write_json_atomic, write_text_atomic
+from aedmp.steps import load_json, log, params_of, seed_checkpoints, write_csv_rows
 
 
 def evaluate_reading(job: SimpleNamespace) -> None:
@@ -31,12 +17,12 @@ def evaluate_reading(job: SimpleNamespace) -> None:
     p = params_of(job)
     dataset, train_set = load_dataset(job.input.data), load_dataset(job.input.train_set)
     checkpoints = {
-        "ae": _seed_checkpoints(job.input.autoencoders, p["seeds"]),
-        "aedmp": _seed_checkpoints(job.input.aedmp, p["seeds"]),
-        "aedmp_nolambda": _seed_checkpoints(job.input.aedmp_nolambda, p["seeds"]),
+        "ae": seed_checkpoints(job.input.autoencoders, p["seeds"]),
+        "aedmp": seed_checkpoints(job.input.aedmp, p["seeds"]),
+        "aedmp_nolambda": seed_checkpoints(job.input.aedmp_nolambda, p["seeds"]),
     }
     if "vaedmp" in job.input.keys():
-        checkpoints["vaedmp"] = _seed_checkpoints(job.input.vaedmp, p["seeds"])
+        checkpoints["vaedmp"] = seed_checkpoints(job.input.vaedmp, p["seeds"])
     result = evaluate(
         p["reading"],
         dataset,
@@ -58,23 +44,17 @@ def evaluate_reading(job: SimpleNamespace) -> None:
 
 def table1_protocols(job: SimpleNamespace) -> None:
     """``table1_protocols.csv``/``.md`` and the per-reading summary the report reads."""
-    from aedmp.atomic import write_text_atomic
-    from aedmp.experiments.protocols import (
-        protocol_rows,
-        reading_summary,
-        rows_to_csv,
-        rows_to_markdown,
-    )
+    from aedmp.experiments import protocols as experiment
 
     p = params_of(job)
     results = {}
     for path in job.input.results:
-        result = json.loads(Path(path).read_text())
+        result = load_json(path)
         results[(result["reading"], result["dataset"])] = result
-    rows = protocol_rows(results, p["readings"], p["movements"])
-    summaries = [reading_summary(rows, reading) for reading in p["readings"]]
-    write_text_atomic(job.output.csv, rows_to_csv(rows))
-    write_text_atomic(job.output.md, rows_to_markdown(rows, summaries))
+    rows = experiment.protocol_rows(results, p["readings"], p["movements"])
+    summaries = [experiment.reading_summary(rows, reading) for reading in p["readings"]]
+    write_text_atomic(job.output.csv, experiment.rows_to_csv(rows))
+    write_text_atomic(job.output.md, experiment.rows_to_markdown(rows, summaries))
     write_json_atomic(
         job.output.summary,
         {"selected": p["selected"], "rows": rows, "summaries": summaries, "settings": p},
@@ -91,7 +71,7 @@ def _capacity_point(data_path, ae_paths, aedmp_paths, seeds) -> dict:
 
     dataset = load_dataset(data_path)
     x = torch.as_tensor(dataset.sequences, dtype=torch.float64)
-    aes, aedmps = _seed_checkpoints(ae_paths, seeds), _seed_checkpoints(aedmp_paths, seeds)
+    aes, aedmps = seed_checkpoints(ae_paths, seeds), seed_checkpoints(aedmp_paths, seeds)
     per_model: dict[str, list[float]] = {"aedmp": [], "autoencoder": []}
     for seed in seeds:
         with torch.no_grad():
@@ -115,7 +95,6 @@ def _capacity_point(data_path, ae_paths, aedmp_paths, seeds) -> dict:
 
 def capacity(job: SimpleNamespace) -> None:
     """``capacity.csv`` (latent, n_train, model, mse, seed_spread), its JSON and figure."""
-    from aedmp.atomic import write_text_atomic
     from aedmp.experiments import paper
     from aedmp.figures.study import capacity_figure
     from aedmp.figures.style import save_figure
@@ -145,13 +124,10 @@ def capacity(job: SimpleNamespace) -> None:
                 }
             )
         log.info("capacity latent %d, %s sequences: %s", latent, n_train, result["models"])
-    lines = ["latent,n_train,n_sequences,model,mse,seed_spread"]
-    lines += [
-        f"{q['latent']},{q['n_train']},{q['n_sequences']},{q['model']},{q['mse']:.3g},"
-        f"{q['seed_spread']:.3g}"
-        for q in points
-    ]
-    write_text_atomic(job.output.csv, "\n".join(lines) + "\n")
+    write_csv_rows(
+        job.output.csv,
+        [{**q, "mse": f"{q['mse']:.3g}", "seed_spread": f"{q['seed_spread']:.3g}"} for q in points],
+    )
     write_json_atomic(job.output.json, {"dataset": p["dataset"], "points": results, "settings": p})
     walking = paper.TABLE1[p["dataset"]]
     reference = {"AE-DMP": walking["aedmp"][0], "non-integrated": walking["noninteg"][0]}
@@ -165,24 +141,16 @@ def fig_protocols(job: SimpleNamespace) -> None:
     from aedmp.figures.style import save_figure
 
     p = params_of(job)
-    summary = json.loads(Path(job.input.summary).read_text())
-    save_figure(protocols_figure(summary["rows"]), job.output.png, dpi=p["dpi"])
+    rows = load_json(job.input.summary)["rows"]
+    save_figure(protocols_figure(rows), job.output.png, dpi=p["dpi"])
 
 
 def glitch_repair_table(job: SimpleNamespace) -> None:
     """``glitch_repair.csv`` (Table I: movement × model × reading raw/repaired),
     ``glitch_repair_heldout.csv`` (the held-out fold tables of ``heldout_movements``, raw
     and repaired) and their summary, with the glitch count of every dataset a table reads."""
-    from aedmp.atomic import write_text_atomic
+    from aedmp.experiments import glitch_repair as experiment
     from aedmp.experiments.generalisation import VerdictSettings
-    from aedmp.experiments.glitch_repair import (
-        glitch_rows,
-        heldout_rows,
-        heldout_rows_to_csv,
-        heldout_summary,
-        movement_summary,
-        rows_to_csv,
-    )
 
     p = params_of(job)
     movements = p["movements"]
@@ -190,29 +158,32 @@ def glitch_repair_table(job: SimpleNamespace) -> None:
     for movement, raw, repaired, repaired_meta in zip(
         movements, job.input.raw, job.input.repaired, job.input.repaired_meta
     ):
-        results[("raw", movement)] = json.loads(Path(raw).read_text())
-        results[("repaired", movement)] = json.loads(Path(repaired).read_text())
-        meta[movement] = json.loads(Path(repaired_meta).read_text())
-    rows = glitch_rows(results, meta, movements)
-    write_text_atomic(job.output.csv, rows_to_csv(rows))
+        results[("raw", movement)] = load_json(raw)
+        results[("repaired", movement)] = load_json(repaired)
+        meta[movement] = load_json(repaired_meta)
+    rows = experiment.glitch_rows(results, meta, movements)
+    write_text_atomic(job.output.csv, experiment.rows_to_csv(rows))
     heldout_movements = p["heldout_movements"]
     folds = {}
     for movement, raw, repaired in zip(
         heldout_movements, job.input.heldout_raw, job.input.heldout_repaired
     ):
-        folds[("raw", movement)] = json.loads(Path(raw).read_text())
-        folds[("repaired", movement)] = json.loads(Path(repaired).read_text())
-    fold_rows = heldout_rows(folds, meta, heldout_movements)
-    write_text_atomic(job.output.heldout_csv, heldout_rows_to_csv(fold_rows))
+        folds[("raw", movement)] = load_json(raw)
+        folds[("repaired", movement)] = load_json(repaired)
+    fold_rows = experiment.heldout_rows(folds, meta, heldout_movements)
+    write_text_atomic(job.output.heldout_csv, experiment.heldout_rows_to_csv(fold_rows))
     verdict_settings = VerdictSettings.from_mapping(p["verdict"])
-    per_dataset = json.loads(Path(job.input.glitches).read_text()).get("per_dataset", {})
+    per_dataset = load_json(job.input.glitches).get("per_dataset", {})
     write_json_atomic(
         job.output.summary,
         {
             "protocol": p["protocol"],
-            "movements": [movement_summary(rows, m) for m in movements],
+            "movements": [experiment.movement_summary(rows, m) for m in movements],
             "rows": rows,
-            "heldout": [heldout_summary(fold_rows, m, verdict_settings) for m in heldout_movements],
+            "heldout": [
+                experiment.heldout_summary(fold_rows, m, verdict_settings)
+                for m in heldout_movements
+            ],
             "heldout_rows": fold_rows,
             # which datasets each table reads and their glitches: a table of a dataset
             # without one is the same raw and repaired (the report says so from these)

@@ -2,19 +2,11 @@
 
 from __future__ import annotations
 
-import json
-import logging
 from pathlib import Path
 from types import SimpleNamespace
 
 from aedmp.atomic import write_json_atomic, write_text_atomic
-from aedmp.steps import params_of
-
-log = logging.getLogger("aedmp")
-
-
-def _load(path) -> dict:
-    return json.loads(Path(path).read_text())
+from aedmp.steps import load_json, params_of
 
 
 def provenance(job: SimpleNamespace) -> None:
@@ -37,20 +29,22 @@ def report_markdown(job: SimpleNamespace) -> None:
     p = params_of(job)
     metrics = {}
     for path in job.input.table1_metrics:
-        m = _load(path)
+        m = load_json(path)
         metrics[(m["dataset"], m["model"])] = m
     text = build_report(
-        availability=_load(job.input.availability),
+        availability=load_json(job.input.availability),
         table1_metrics=metrics,
         movements=p["movements"],
-        walking_iiib=_load(job.input.walking_iiib),
-        table2=_load(job.input.table2_readings),
-        missing_section=_load(job.input.missing_section),
-        generation=_load(job.input.generation),
-        goal_change=_load(job.input.goal_change),
-        fig5=_load(job.input.fig5),
-        provenance=_load(job.input.provenance),
+        walking_iiib=load_json(job.input.walking_iiib),
+        table2=load_json(job.input.table2_readings),
+        missing_section=load_json(job.input.missing_section),
+        generation=load_json(job.input.generation),
+        goal_change=load_json(job.input.goal_change),
+        fig5=load_json(job.input.fig5),
+        provenance=load_json(job.input.provenance),
         figures=[str(f) for f in job.input.figures],
-        studies={key: _load(job.input[key]) for key in STUDY_SECTIONS if key in job.input.keys()},
+        studies={
+            key: load_json(job.input[key]) for key in STUDY_SECTIONS if key in job.input.keys()
+        },
     )
     write_text_atomic(job.output[0], text)

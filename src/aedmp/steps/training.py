@@ -2,20 +2,29 @@
 
 from __future__ import annotations
 
-import logging
 from pathlib import Path
 from types import SimpleNamespace
 
 from aedmp.atomic import write_json_atomic
 from aedmp.steps import params_of
 
-log = logging.getLogger("aedmp")
+
+def last_epoch(history):
+    """The last epoch's loss terms of a training history: a :class:`History`, or VAE-DMP's
+    ``{"pretrain": [...], "finetune": [...], ...}`` (the last epoch of each stage)."""
+    if isinstance(history, dict):
+        return {
+            stage: history[stage][-1] if history.get(stage) else None
+            for stage in ("pretrain", "finetune")
+        }
+    return history.epochs[-1] if history.epochs else None
 
 
-def _write_runs(job: SimpleNamespace, runs, dataset, p: dict, pretrained=None) -> None:
+def write_runs(job: SimpleNamespace, runs, dataset, p: dict, stage: str, pretrained=None) -> None:
     """Each seed's history, then its model file (what downstream rules consume) last;
     ``runs`` in the order of the rule's outputs (variant by variant, seed by seed).
 
+    ``stage``: ``pretrain`` (denoising autoencoders), ``finetune`` (AE-DMPs) or ``vaedmp``.
     A model file carries its training data (normalisation, channels, skeleton) and, for an
     AE-DMP, ``pretrained``: the seed's denoising autoencoder file (read from the inputs).
     """
@@ -29,22 +38,27 @@ def _write_runs(job: SimpleNamespace, runs, dataset, p: dict, pretrained=None) -
         zip(runs, seeds, models, histories)
     ):
         checkpoint["sequence_trials"] = list(dataset.sequence_trials)
-        record = {"dataset": dataset.name, "seed": seed, "settings": p, "epochs": history.epochs}
-        write_json_atomic(history_path, record)
-        if pretrained is None:
-            stage = {"autoencoder": p["autoencoder"], "pretrain": p["training"]}
-        else:
-            stage = {
+        # VAE-DMP's history is per training stage, the others' a list of epochs
+        epochs = history if isinstance(history, dict) else {"epochs": history.epochs}
+        write_json_atomic(
+            history_path, {"dataset": dataset.name, "seed": seed, "settings": p, **epochs}
+        )
+        if stage == "pretrain":
+            settings = {"autoencoder": p["autoencoder"], "pretrain": p["training"]}
+        elif stage == "finetune":
+            settings = {
                 "dmp": checkpoint["dmp"],
                 "finetune": p["training"],
                 "lambda_forcing": checkpoint["lambda_forcing"],
                 "eta_sparse": checkpoint["eta_sparse"],
             }
+        else:
+            settings = {k: p[k] for k in ("autoencoder", "dmp", "vaedmp")}
         training = {
-            "stage": "pretrain" if pretrained is None else "finetune",
+            "stage": stage,
             "seed": int(seed),
-            "settings": stage,
-            "final_losses": history.epochs[-1],
+            "settings": settings,
+            "final_losses": last_epoch(history),
         }
         save_model_file(
             model_path,
@@ -73,7 +87,7 @@ def pretrain_autoencoder(job: SimpleNamespace) -> None:
         PretrainSettings.from_mapping(p["training"]),
         seeds=p["seeds"],
     )
-    _write_runs(job, runs, dataset, p)
+    write_runs(job, runs, dataset, p, "pretrain")
 
 
 def train_aedmp(job: SimpleNamespace) -> None:
@@ -95,7 +109,7 @@ def train_aedmp(job: SimpleNamespace) -> None:
         eta_sparse=p["eta_sparse"],
         seeds=p["seeds"],
     )
-    _write_runs(job, runs, dataset, p, pretrained)
+    write_runs(job, runs, dataset, p, "finetune", pretrained)
 
 
 def train_aedmp_with_ablation(job: SimpleNamespace) -> None:
@@ -122,4 +136,4 @@ def train_aedmp_with_ablation(job: SimpleNamespace) -> None:
         names += [f"{name}_seed{seed}.pt" for seed in p["seeds"]]
     if [Path(path).name for path in job.output.models] != names:
         raise ValueError(f"outputs {list(job.output.models)} are not the models {names}")
-    _write_runs(job, runs, dataset, p, pretrained)
+    write_runs(job, runs, dataset, p, "finetune", pretrained)

@@ -2,25 +2,20 @@
 
 from __future__ import annotations
 
-import json
-import logging
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 
 from aedmp.atomic import write_json_atomic
-from aedmp.steps import params_of, save_arrays
-
-log = logging.getLogger("aedmp")
+from aedmp.steps import asf_of_status, load_json, log, params_of, save_arrays, write_csv_rows
 
 
 def train_vaedmp(job: SimpleNamespace) -> None:
     """Every seed's VAE-DMP (VAE pre-training, DMP pre-training, joint training), one batch."""
     from aedmp.data.preprocess import load_dataset
-    from aedmp.models.model_file import model_file, save_model_file
     from aedmp.models.vaedmp import train_vaedmp_runs
     from aedmp.settings import AutoencoderSettings, DMPSettings, VAEDMPSettings
+    from aedmp.steps.training import write_runs
 
     p = params_of(job)
     dataset = load_dataset(job.input.data)
@@ -34,29 +29,7 @@ def train_vaedmp(job: SimpleNamespace) -> None:
         optimizer=p["optimizer"],
         precision=p["precision"],
     )
-    models, histories = list(job.output.models), list(job.output.histories)
-    if not len(models) == len(histories) == len(runs):
-        raise ValueError(f"{len(runs)} runs for outputs {models}")
-    for (checkpoint, history), seed, model_path, history_path in zip(
-        runs, p["seeds"], models, histories
-    ):
-        checkpoint["sequence_trials"] = list(dataset.sequence_trials)
-        write_json_atomic(
-            history_path, {"dataset": dataset.name, "seed": seed, "settings": p, **history}
-        )
-        training = {
-            "stage": "vaedmp",
-            "seed": int(seed),
-            "settings": {k: p[k] for k in ("autoencoder", "dmp", "vaedmp")},
-            "final_losses": {stage: history[stage][-1] for stage in ("pretrain", "finetune")},
-        }
-        save_model_file(model_path, model_file(checkpoint, dataset, training=training))
-
-
-def _stick(status_path, dataset):
-    from aedmp.steps.figures import stick_for
-
-    return stick_for(status_path, dataset)
+    write_runs(job, runs, dataset, p, "vaedmp")
 
 
 def vaedmp_samples(job: SimpleNamespace) -> None:
@@ -65,27 +38,18 @@ def vaedmp_samples(job: SimpleNamespace) -> None:
     draws with the default sources of ``aedmp sample`` (every one but the per-frame
     observation noise) of the first seed's model as AMC files (what ``aedmp sample`` writes
     at the same seed) and the arrays of the animation."""
-    import csv
-    import io
-
-    from aedmp.atomic import write_text_atomic
     from aedmp.data.asf import parse_asf
     from aedmp.data.preprocess import load_dataset
     from aedmp.dmp import DMPSettings
     from aedmp.experiments import vaedmp as ex
-    from aedmp.experiments.vaedmp_calibration import (
-        model_sources,
-        movement_sources,
-        source_samples,
-        source_steps,
-    )
+    from aedmp.experiments import vaedmp_calibration as calibration
     from aedmp.models.model_file import load_model_file
-    from aedmp.steps.figures import asf_of_status
+    from aedmp.steps.figures import stick_for
 
     p = params_of(job)
     dataset = load_dataset(job.input.data)
     dmp = DMPSettings.from_mapping(p["dmp"])
-    stick = _stick(job.input.status, dataset)
+    stick = stick_for(job.input.status, dataset)
     channels = dataset.channels
     floor = ex.pelvis_floor(stick, dataset.radians, channels)
     reference = ex.training_reference(dataset.radians, stick, channels, floor)
@@ -100,12 +64,13 @@ def vaedmp_samples(job: SimpleNamespace) -> None:
         by_step: dict = {}
         for checkpoint in kind_checkpoints:
             model = ex.sampling_model(kind, checkpoint, dataset, dmp)
-            steps = source_steps(model_sources(model))
-            for label, samples in source_samples(model, dataset.sequences, n, seed).items():
+            steps = calibration.source_steps(calibration.model_sources(model))
+            samples_by_step = calibration.source_samples(model, dataset.sequences, n, seed)
+            for label, samples in samples_by_step.items():
                 rad = dataset.to_radians(samples)
                 m = ex.sample_measures(rad, dataset.radians, stick, channels, floor_m=floor)
                 by_step.setdefault(label, []).append(m)
-                if steps[label] == movement_sources(model):
+                if steps[label] == calibration.movement_sources(model):
                     first.setdefault(kind, rad)  # aedmp sample's default, first seed's model
         for label, ms in by_step.items():
             rows.append(
@@ -128,11 +93,7 @@ def vaedmp_samples(job: SimpleNamespace) -> None:
         note=f"VAE-DMP predictive (every source but observation) of {job.input.vaedmp[0]}, "
         f"draw seed {seed}",
     )
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
-    write_text_atomic(job.output.table, buffer.getvalue())
+    write_csv_rows(job.output.table, rows)
     write_json_atomic(
         job.output.metrics,
         {
@@ -160,12 +121,11 @@ def anim_vaedmp_samples(job: SimpleNamespace) -> None:
     default sources: every one but the observation noise)."""
     from aedmp.data.preprocess import load_dataset
     from aedmp.figures import style
-    from aedmp.figures.animation import animate_tracks
-    from aedmp.steps.figures import _gap, _npz, _strings
+    from aedmp.steps.figures import _animate, _gap, _npz, _strings, stick_for
 
     p = params_of(job)
     dataset = load_dataset(job.input.data)
-    stick = _stick(job.input.status, dataset)
+    stick = stick_for(job.input.status, dataset)
     z = _npz(job.input.arrays)
     channels = _strings(z["channels"])
     poses = [stick.positions(z["vaedmp_rad"][k], channels) for k in range(3)]
@@ -178,36 +138,24 @@ def anim_vaedmp_samples(job: SimpleNamespace) -> None:
         {"positions": pos, "label": label, "offset": (k * gap, 0.0), "color": color}
         for k, (pos, label, color) in enumerate(zip(poses, labels, colors))
     ]
-    animate_tracks(
-        job.output.gif,
-        stick,
-        tracks,
-        fps=p["fps"],
-        dpi=p["dpi"],
-        view=p["view"],
-        height=3.0,
-        title="movements drawn from each model's predictive (nothing observed)",
-    )
+    title = "movements drawn from each model's predictive (nothing observed)"
+    _animate(job, p, stick, tracks, height=3.0, title=title)
 
 
 def vaedmp_summary(job: SimpleNamespace) -> None:
     """What the report's VAE-DMP section reads: VAE-DMP and AE-DMP in Table I under every
     reading, the samples' measures, and VAE-DMP's held-out and goal-change verdicts of the
     generalisation stage."""
-
-    def load(path):
-        return json.loads(Path(path).read_text())
-
     p = params_of(job)
-    protocols = load(job.input.protocols)
+    protocols = load_json(job.input.protocols)
     rows = [r for r in protocols["rows"] if r["model"] in ("aedmp", "vaedmp", "dmp")]
-    gen = load(job.input.generalisation)
+    gen = load_json(job.input.generalisation)
     compared = ("vaedmp", "aedmp", "dmp")
     write_json_atomic(
         job.output[0],
         {
             "table1": rows,
-            "samples": load(job.input.samples),
+            "samples": load_json(job.input.samples),
             "generalisation": {
                 "heldout": {
                     movement: {m: models[m] for m in compared if m in models}
@@ -227,29 +175,18 @@ def vaedmp_calibration(job: SimpleNamespace) -> None:
     from aedmp.data.preprocess import load_dataset
     from aedmp.dmp import DMPSettings
     from aedmp.experiments import vaedmp_calibration as ex
-    from aedmp.models.training import aedmp_from_checkpoint
-    from aedmp.steps.generalisation import (
-        _checked,
-        _fold_checkpoints,
-        _fold_record,
-        _fold_vaedmps,
-        _folds,
-    )
+    from aedmp.steps.generalisation import _fold_family, _fold_record, _folds
 
     p = params_of(job)
     full = load_dataset(job.input.data)
     folds = _folds(job.input.folds)
     seeds = p["seeds"]
-    ckpts = _fold_checkpoints(job, "aedmp", folds, seeds)
-    aedmps = {
-        t: [aedmp_from_checkpoint(_checked(t, folds[t], c, "AE-DMP")[s]) for s in seeds]
-        for t, c in ckpts.items()
-    }
+    aedmps = _fold_family(job, "aedmp", folds, seeds)
     settings = ex.CalibrationSettings.from_mapping(p["calibration"])
     per_fold = ex.calibration_folds(
         full,
         folds,
-        _fold_vaedmps(job, folds, seeds),
+        _fold_family(job, "vaedmp", folds, seeds),
         aedmps,
         DMPSettings.from_mapping(p["dmp"]),
         p["n_observed"],
@@ -271,16 +208,12 @@ def vaedmp_calibration(job: SimpleNamespace) -> None:
 
 def vaedmp_calibration_summary(job: SimpleNamespace) -> None:
     """The table, the reliability diagram and the report's metrics over the movements."""
-    import csv
-    import io
-
-    from aedmp.atomic import write_text_atomic
     from aedmp.experiments import vaedmp_calibration as ex
     from aedmp.experiments.generalisation import VerdictSettings
     from aedmp.figures.vaedmp_calibration import reliability_diagram
 
     p = params_of(job)
-    studies = [json.loads(Path(path).read_text()) for path in job.input.studies]
+    studies = [load_json(path) for path in job.input.studies]
     levels = [float(a) for a in p["calibration"]["levels"]]
     movements = ex.summarise(
         {s["movement"]: s["per_fold"] for s in studies},
@@ -295,11 +228,6 @@ def vaedmp_calibration_summary(job: SimpleNamespace) -> None:
         "movements": movements,
         "coverage_check": ex.coverage_check(movements) if 0.9 in levels else {},
     }
-    rows = [r for m in movements.values() for r in m["rows"]]
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
-    write_text_atomic(job.output.table, buffer.getvalue())
+    write_csv_rows(job.output.table, [r for m in movements.values() for r in m["rows"]])
     reliability_diagram(summary, job.output.figure)
     write_json_atomic(job.output.metrics, summary)
