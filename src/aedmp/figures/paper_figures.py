@@ -486,13 +486,10 @@ def fig9(
     dashed = ground truth, solid = reconstruction; observed joints are grey/black.
     """
     cases = list(steps)
-    truth = {
-        c: np.asarray(truth[c])[None] if np.asarray(truth[c]).ndim == 2 else np.asarray(truth[c])
-        for c in cases
-    }
+    # one frame (J, 3) as a frame axis of length 1: (F, J, 3) and (S, F, J, 3)
+    truth = {c: np.asarray(truth[c]).reshape(-1, *np.shape(truth[c])[-2:]) for c in cases}
     steps = {
-        c: np.asarray(steps[c])[:, None] if np.asarray(steps[c]).ndim == 3 else np.asarray(steps[c])
-        for c in cases
+        c: np.asarray(steps[c]).reshape(len(steps[c]), -1, *np.shape(steps[c])[-2:]) for c in cases
     }
     n_steps = max(steps[c].shape[0] for c in cases)
     n_frames = max(steps[c].shape[1] for c in cases)

@@ -5,12 +5,13 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 from aedmp.atomic import write_json_atomic
+from aedmp.data.preprocess import load_dataset
+from aedmp.settings import DMPSettings
 from aedmp.steps import log, params_of, reference_dataset, save_arrays
 
 
 def _write_baseline(job: SimpleNamespace, model: str, seed_note: str, evaluate) -> None:
     """Shared body of the baselines: evaluate on the dataset's eval trial, record, write."""
-    from aedmp.data.preprocess import load_dataset
 
     p = params_of(job)
     dataset = load_dataset(job.input.data)
@@ -33,7 +34,6 @@ def _write_baseline(job: SimpleNamespace, model: str, seed_note: str, evaluate) 
 
 
 def baseline_dmp(job: SimpleNamespace) -> None:
-    from aedmp.dmp import DMPSettings
     from aedmp.experiments.table1 import evaluate_joint_dmp
 
     _write_baseline(
@@ -47,7 +47,6 @@ def baseline_dmp(job: SimpleNamespace) -> None:
 
 
 def baseline_pca_dmp(job: SimpleNamespace) -> None:
-    from aedmp.dmp import DMPSettings
     from aedmp.experiments.table1 import evaluate_pca_dmp
 
     _write_baseline(

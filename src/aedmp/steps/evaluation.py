@@ -5,14 +5,14 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 from aedmp.atomic import write_json_atomic, write_text_atomic
+from aedmp.data.preprocess import load_dataset
+from aedmp.settings import DMPSettings
 from aedmp.steps import load_json, log, params_of, reference_dataset, save_arrays
 
 
 def evaluate_learned_model(job: SimpleNamespace) -> None:
     """Each seed's model on the evaluation trial (metrics and predictions per seed), then
     the seeds' aggregate (mean, SD and spread over seeds)."""
-    from aedmp.data.preprocess import load_dataset
-    from aedmp.dmp import DMPSettings
     from aedmp.experiments.table1 import aggregate_seeds
     from aedmp.experiments.table1 import evaluate_learned_model as evaluate
     from aedmp.models.model_file import load_model_file

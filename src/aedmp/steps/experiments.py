@@ -5,6 +5,8 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 from aedmp.atomic import write_json_atomic
+from aedmp.data.preprocess import load_dataset
+from aedmp.settings import DMPSettings
 from aedmp.steps import asf_of_status, log, own_normaliser, params_of, save_arrays, seed_files
 
 
@@ -41,7 +43,7 @@ def _model_settings(checkpoint: dict) -> dict:
 
 
 def heldout_split(job: SimpleNamespace) -> None:
-    from aedmp.data.preprocess import load_dataset, save_dataset
+    from aedmp.data.preprocess import save_dataset
     from aedmp.experiments.imputation import heldout_split as split
 
     p = params_of(job)
@@ -63,7 +65,6 @@ def imputation(job: SimpleNamespace) -> None:
     """Fig 9's imputation chain on the held-out split (one trial, every seed) and the joint
     naming check; Table II itself is :func:`aedmp.steps.generalisation.table2_readings`."""
     from aedmp.data.asf import parse_asf
-    from aedmp.data.preprocess import load_dataset
     from aedmp.experiments import imputation as imp
     from aedmp.models.model_file import load_model_file
     from aedmp.models.training import autoencoder_from_checkpoint
@@ -120,8 +121,6 @@ def imputation(job: SimpleNamespace) -> None:
 
 
 def missing_section(job: SimpleNamespace) -> None:
-    from aedmp.data.preprocess import load_dataset
-    from aedmp.dmp import DMPSettings
     from aedmp.experiments.missing_section import run_missing_section
     from aedmp.models.training import aedmp_from_checkpoint
 
@@ -183,7 +182,6 @@ def missing_section(job: SimpleNamespace) -> None:
 
 def generation(job: SimpleNamespace) -> None:
     from aedmp.data.asf import parse_asf
-    from aedmp.data.preprocess import load_dataset
     from aedmp.experiments import amc_export
     from aedmp.experiments import generation as gen
     from aedmp.models.training import aedmp_from_checkpoint
@@ -272,7 +270,6 @@ def generation(job: SimpleNamespace) -> None:
 def goal_change(job: SimpleNamespace) -> None:
     import numpy as np
 
-    from aedmp.data.preprocess import load_dataset
     from aedmp.experiments.generation import sequence_dt_seconds
     from aedmp.experiments.goal_change import run_goal_change
     from aedmp.models.training import aedmp_from_checkpoint

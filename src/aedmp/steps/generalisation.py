@@ -9,6 +9,14 @@ import statistics
 from types import SimpleNamespace
 
 from aedmp.atomic import write_json_atomic
+from aedmp.data.preprocess import load_dataset
+from aedmp.settings import (
+    AutoencoderSettings,
+    DMPSettings,
+    FinetuneSettings,
+    PretrainSettings,
+    VAEDMPSettings,
+)
 from aedmp.steps import (
     asf_of_status,
     load_json,
@@ -35,7 +43,6 @@ def _jsonable(value):
 
 def _folds(paths) -> dict:
     """held-out trial -> fold training set (``derive_training_set``'s ``loo{trial}``)."""
-    from aedmp.data.preprocess import load_dataset
 
     folds = {}
     for path in paths:
@@ -103,7 +110,6 @@ def load_bundle(path, kind: str = BUNDLE_KIND, what: str = "aedmp fold bundle") 
 def train_folds_autoencoder(job: SimpleNamespace) -> None:
     """Every fold's (and seed's) denoising autoencoder as one batched model."""
     from aedmp.models.training import train_autoencoder_folds
-    from aedmp.settings import AutoencoderSettings, PretrainSettings
 
     p = params_of(job)
     folds = _folds(job.input.data)
@@ -119,7 +125,6 @@ def train_folds_autoencoder(job: SimpleNamespace) -> None:
 def train_folds_aedmp(job: SimpleNamespace) -> None:
     """Every fold's AE-DMP (eq. 9) as one batched model, from the fold autoencoders."""
     from aedmp.models.training import train_aedmp_folds
-    from aedmp.settings import DMPSettings, FinetuneSettings
 
     p = params_of(job)
     folds = _folds(job.input.data)
@@ -140,7 +145,6 @@ def train_folds_vaedmp(job: SimpleNamespace) -> None:
     """Every fold's (and seed's) VAE-DMP (VAE pre-training, DMP pre-training, joint
     training) as one batched model, with the hyper-parameters of Table I's VAE-DMP."""
     from aedmp.models.vaedmp import train_vaedmp_folds
-    from aedmp.settings import AutoencoderSettings, DMPSettings, VAEDMPSettings
 
     p = params_of(job)
     folds = _folds(job.input.data)
@@ -155,13 +159,6 @@ def train_folds_vaedmp(job: SimpleNamespace) -> None:
         precision=p["precision"],
     )
     _save_runs(job, folds, runs, p)
-
-
-def _checked(trial, fold, checkpoints: dict, what: str) -> dict:
-    for c in checkpoints.values():
-        if list(c["sequence_trials"]) != list(fold.sequence_trials):
-            raise ValueError(f"fold {trial}: {what} not trained on the fold's sequences")
-    return checkpoints
 
 
 def _fold_checkpoints(job: SimpleNamespace, family: str, folds, seeds) -> dict:
@@ -191,7 +188,12 @@ def _fold_family(job: SimpleNamespace, family: str, folds, seeds) -> dict:
         "vaedmp": (vaedmp_from_checkpoint, "VAE-DMP"),
     }[family]
     ckpts = _fold_checkpoints(job, family, folds, seeds)
-    return {t: [build(_checked(t, folds[t], c, what)[s]) for s in seeds] for t, c in ckpts.items()}
+    for t, by_seed in ckpts.items():
+        if any(
+            list(c["sequence_trials"]) != list(folds[t].sequence_trials) for c in by_seed.values()
+        ):
+            raise ValueError(f"fold {t}: {what} not trained on the fold's sequences")
+    return {t: [build(c[s]) for s in seeds] for t, c in ckpts.items()}
 
 
 def _fold_models(job: SimpleNamespace, folds, seeds):
@@ -239,8 +241,6 @@ def _write_fold_study(job: SimpleNamespace, full, folds, p, per_fold, what: str,
 
 
 def heldout_representation(job: SimpleNamespace) -> None:
-    from aedmp.data.preprocess import load_dataset
-    from aedmp.dmp import DMPSettings
     from aedmp.experiments.generalisation import FitSettings, heldout_folds
 
     p = params_of(job)
@@ -262,8 +262,6 @@ def heldout_representation(job: SimpleNamespace) -> None:
 
 
 def unseen_missing_section(job: SimpleNamespace) -> None:
-    from aedmp.data.preprocess import load_dataset
-    from aedmp.dmp import DMPSettings
     from aedmp.experiments.generalisation import FitSettings, missing_folds
 
     p = params_of(job)
@@ -285,8 +283,6 @@ def unseen_missing_section(job: SimpleNamespace) -> None:
 
 def goal_generalisation(job: SimpleNamespace) -> None:
     from aedmp.data.asf import parse_asf
-    from aedmp.data.preprocess import load_dataset
-    from aedmp.dmp import DMPSettings
     from aedmp.experiments.generalisation import (
         PlausibilityReference,
         run_goal_generalisation,
@@ -455,7 +451,7 @@ def table2_readings(job: SimpleNamespace) -> None:
     leave-one-trial-out fold, every seed the fold models hold, each fold's test trial in the
     fold's own normalisation)."""
     from aedmp.atomic import write_text_atomic
-    from aedmp.data.preprocess import load_dataset, take_sequences
+    from aedmp.data.preprocess import take_sequences
     from aedmp.experiments import imputation as imp
     from aedmp.experiments.generalisation import fold_test_set
     from aedmp.models.training import autoencoder_from_checkpoint

@@ -6,6 +6,8 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 from aedmp.atomic import write_json_atomic
+from aedmp.data.preprocess import load_dataset
+from aedmp.settings import DMPSettings, FinetuneSettings
 from aedmp.steps import load_json, log, params_of
 from aedmp.steps.generalisation import _fold_checkpoints, _folds, load_bundle
 
@@ -26,11 +28,9 @@ def train_joint_objective(job: SimpleNamespace) -> None:
     autoencoders) and the generalisation folds' (AE-DMP, the fold seeds, from the fold
     autoencoders), each group of one shape as one batched computation."""
 
-    from aedmp.data.preprocess import load_dataset
     from aedmp.experiments.joint_objective import other_reading, reading_of, train_in_sample
     from aedmp.models.model_file import load_model_file, save_torch_atomic
     from aedmp.models.training import train_aedmp_variants
-    from aedmp.settings import DMPSettings, FinetuneSettings
 
     p = params_of(job)
     training = other_reading(FinetuneSettings.from_mapping(p["training"]))
@@ -84,14 +84,12 @@ def joint_objective(job: SimpleNamespace) -> None:
     """``joint_objective.csv`` and its metrics: both readings of eq. 9, in sample (Table
     I's evaluation) and held out (the generalisation folds)."""
     from aedmp.atomic import write_text_atomic
-    from aedmp.data.preprocess import load_dataset
     from aedmp.experiments import paper
     from aedmp.experiments.generalisation import FitSettings, _fold_tests, represent_heldout
     from aedmp.experiments.joint_objective import READINGS, rows_to_csv, study
     from aedmp.experiments.protocols import evaluate_reading
     from aedmp.models.model_file import load_model_file
     from aedmp.models.training import aedmp_from_checkpoint
-    from aedmp.settings import DMPSettings
 
     p = params_of(job)
     dmp = DMPSettings.from_mapping(p["dmp"])

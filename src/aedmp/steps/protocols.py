@@ -5,14 +5,14 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 from aedmp.atomic import write_json_atomic, write_text_atomic
+from aedmp.data.preprocess import load_dataset
+from aedmp.settings import DMPSettings
 from aedmp.steps import load_json, log, params_of, seed_checkpoints, write_csv_rows
 
 
 def evaluate_reading(job: SimpleNamespace) -> None:
     """Every Table I model of one movement under one reading of III-B."""
-    from aedmp.data.preprocess import load_dataset
     from aedmp.experiments.protocols import evaluate_reading as evaluate
-    from aedmp.settings import DMPSettings
 
     p = params_of(job)
     dataset, train_set = load_dataset(job.input.data), load_dataset(job.input.train_set)
@@ -66,7 +66,7 @@ def _capacity_point(data_path, ae_paths, aedmp_paths, seeds) -> dict:
     import numpy as np
     import torch
 
-    from aedmp.data.preprocess import load_dataset, sequence_ids
+    from aedmp.data.preprocess import sequence_ids
     from aedmp.models.training import aedmp_from_checkpoint, autoencoder_from_checkpoint
 
     dataset = load_dataset(data_path)

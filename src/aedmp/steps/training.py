@@ -6,6 +6,8 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from aedmp.atomic import write_json_atomic
+from aedmp.data.preprocess import load_dataset
+from aedmp.settings import AutoencoderSettings, DMPSettings, FinetuneSettings, PretrainSettings
 from aedmp.steps import params_of
 
 
@@ -75,9 +77,7 @@ def write_runs(job: SimpleNamespace, runs, dataset, p: dict, stage: str, pretrai
 
 def pretrain_autoencoder(job: SimpleNamespace) -> None:
     """Every seed's denoising autoencoder (eq. 2) on the training set, in one batch."""
-    from aedmp.data.preprocess import load_dataset
     from aedmp.models.training import train_autoencoder_runs
-    from aedmp.settings import AutoencoderSettings, PretrainSettings
 
     p = params_of(job)
     dataset = load_dataset(job.input.data)
@@ -92,10 +92,8 @@ def pretrain_autoencoder(job: SimpleNamespace) -> None:
 
 def train_aedmp(job: SimpleNamespace) -> None:
     """Every seed's AE-DMP (eq. 9, eq. 10 for the sparse variant), in one batch."""
-    from aedmp.data.preprocess import load_dataset
     from aedmp.models.model_file import load_model_file
     from aedmp.models.training import train_aedmp_runs
-    from aedmp.settings import DMPSettings, FinetuneSettings
 
     p = params_of(job)
     dataset = load_dataset(job.input.data)
@@ -114,10 +112,8 @@ def train_aedmp(job: SimpleNamespace) -> None:
 
 def train_aedmp_with_ablation(job: SimpleNamespace) -> None:
     """AE-DMP and its lambda = 0 ablation, every seed, in one batch (each its own lambda)."""
-    from aedmp.data.preprocess import load_dataset
     from aedmp.models.model_file import load_model_file
     from aedmp.models.training import train_aedmp_variants
-    from aedmp.settings import DMPSettings, FinetuneSettings
 
     p = params_of(job)
     dataset = load_dataset(job.input.data)

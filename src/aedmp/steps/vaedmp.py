@@ -7,14 +7,14 @@ from types import SimpleNamespace
 import numpy as np
 
 from aedmp.atomic import write_json_atomic
+from aedmp.data.preprocess import load_dataset
+from aedmp.settings import AutoencoderSettings, DMPSettings, VAEDMPSettings
 from aedmp.steps import asf_of_status, load_json, log, params_of, save_arrays, write_csv_rows
 
 
 def train_vaedmp(job: SimpleNamespace) -> None:
     """Every seed's VAE-DMP (VAE pre-training, DMP pre-training, joint training), one batch."""
-    from aedmp.data.preprocess import load_dataset
     from aedmp.models.vaedmp import train_vaedmp_runs
-    from aedmp.settings import AutoencoderSettings, DMPSettings, VAEDMPSettings
     from aedmp.steps.training import write_runs
 
     p = params_of(job)
@@ -39,8 +39,6 @@ def vaedmp_samples(job: SimpleNamespace) -> None:
     observation noise) of the first seed's model as AMC files (what ``aedmp sample`` writes
     at the same seed) and the arrays of the animation."""
     from aedmp.data.asf import parse_asf
-    from aedmp.data.preprocess import load_dataset
-    from aedmp.dmp import DMPSettings
     from aedmp.experiments import vaedmp as ex
     from aedmp.experiments import vaedmp_calibration as calibration
     from aedmp.models.model_file import load_model_file
@@ -119,7 +117,6 @@ def vaedmp_samples(job: SimpleNamespace) -> None:
 def anim_vaedmp_samples(job: SimpleNamespace) -> None:
     """Three VAE-DMP samples beside an AE-DMP and a joint-space DMP sample (aedmp sample's
     default sources: every one but the observation noise)."""
-    from aedmp.data.preprocess import load_dataset
     from aedmp.figures import style
     from aedmp.steps.figures import _animate, _gap, _npz, _strings, stick_for
 
@@ -172,8 +169,6 @@ def vaedmp_calibration(job: SimpleNamespace) -> None:
     """One movement's held-out folds: VAE-DMP's calibrated predictive and the two
     baselines, scored (:mod:`aedmp.experiments.vaedmp_calibration`)."""
 
-    from aedmp.data.preprocess import load_dataset
-    from aedmp.dmp import DMPSettings
     from aedmp.experiments import vaedmp_calibration as ex
     from aedmp.steps.generalisation import _fold_family, _fold_record, _folds
 
