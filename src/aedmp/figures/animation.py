@@ -53,15 +53,13 @@ def animate_tracks(
     title: str | None = None,
     view: str = DEFAULT_VIEW,
     dpi: int = 80,
-    width: float | None = None,
     height: float = 3.0,
-    frame_note: str = "frame",
 ) -> int:
     """Write an animated GIF of ``tracks`` (see module docstring); return the frame count.
 
     Every track must have the same number of frames T. The axes are fixed over the whole
-    animation (the extent of every pose of every track), labelled in metres; ``width=None``
-    sizes the figure to the data's aspect.
+    animation (the extent of every pose of every track), labelled in metres; the figure is
+    ``height`` inches high and as wide as the data's aspect needs.
     """
     n_frames = {np.asarray(t["positions"]).shape[0] for t in tracks}
     if len(n_frames) != 1:
@@ -74,13 +72,12 @@ def animate_tracks(
     hi = np.max([h + o for h, o in zip(his, offsets)], axis=0) + 0.08
 
     # A fixed layout (no constrained layout): every frame has the same geometry. Margins in
-    # inches; with ``width=None`` the width follows the data's aspect (equal axes).
+    # inches; the width follows the data's aspect (equal axes).
     n_labels = sum(bool(t.get("label")) for t in tracks)
     left, right, top = 0.55, 0.1, 0.3
     bottom = 0.45 + 0.14 * n_labels  # x label + a one-column legend (the worst case)
-    if width is None:
-        axes_h = height - bottom - top
-        width = max(3.0, left + right + axes_h * float(hi[0] - lo[0]) / float(hi[1] - lo[1]))
+    axes_h = height - bottom - top
+    width = max(3.0, left + right + axes_h * float(hi[0] - lo[0]) / float(hi[1] - lo[1]))
     legend_columns = n_labels if width >= 2.3 * max(n_labels, 1) else 1
     if legend_columns > 1:
         bottom = 0.6
@@ -135,9 +132,7 @@ def animate_tracks(
                 for lines, xy in zip(artists, projected):
                     for line, (a, b) in zip(lines, stick.segments):
                         line.set_data(xy[frame, [a, b], 0], xy[frame, [a, b], 1])
-                heading.set_text(
-                    f"{title + ' — ' if title else ''}{frame_note} {frame + 1}/{n_frames}"
-                )
+                heading.set_text(f"{title + ' — ' if title else ''}frame {frame + 1}/{n_frames}")
                 writer.grab_frame()
     plt.close(fig)
     return n_frames

@@ -47,8 +47,8 @@ def frame_label(n_frames: int) -> str:
 HEIGHT_LABEL = "height rel. pelvis (m)"
 
 
-def unit_label(unit: int, prefix: str = "hidden unit", two_lines: bool = False) -> str:
-    return f"{prefix} {unit + 1}{chr(10) if two_lines else ' '}{LATENT_UNIT}"
+def unit_label(unit: int, two_lines: bool = False) -> str:
+    return f"hidden unit {unit + 1}{chr(10) if two_lines else ' '}{LATENT_UNIT}"
 
 
 def units_by_variance(latent: np.ndarray) -> np.ndarray:
@@ -99,7 +99,7 @@ def _latent_panel(
 
 
 def latent_grid(
-    latents: np.ndarray, units: Sequence[int], n: int = 5, margin: float = 0.0
+    latents: np.ndarray, units: Sequence[int], n: int = 5
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A regular n x n grid over the range of two latent units, the others at their mean.
 
@@ -108,13 +108,7 @@ def latent_grid(
     """
     flat = np.asarray(latents, dtype=np.float64).reshape(-1, np.shape(latents)[-1])
     a, b = units
-
-    def span(u):
-        lo, hi = flat[:, u].min(), flat[:, u].max()
-        pad = margin * (hi - lo)
-        return np.linspace(lo - pad, hi + pad, n)
-
-    va, vb = span(a), span(b)
+    va, vb = (np.linspace(flat[:, u].min(), flat[:, u].max(), n) for u in (a, b))
     points = np.broadcast_to(flat.mean(axis=0), (n, n, flat.shape[1])).copy()
     points[:, :, a] = va[None, :]
     points[:, :, b] = vb[:, None]

@@ -185,7 +185,6 @@ def draw_pose(
     linewidth: float = 1.0,
     alpha: float = 1.0,
     zorder: float = 2.0,
-    label: str | None = None,
     only: Iterable[int] | None = None,
 ) -> list:
     """Draw one pose: a line per segment (parent joint -> child joint) in the fixed view.
@@ -193,7 +192,7 @@ def draw_pose(
     ``positions`` (J, 3) world coordinates; ``offset`` and ``scale`` place the projected
     pose in data coordinates (``offset + scale * projected``). ``color`` and
     ``linestyle`` may be per segment; ``only`` draws a subset of segments. Returns the
-    Line2D objects, one per drawn segment (the first carries ``label``).
+    Line2D objects, one per drawn segment.
     """
     xy = project(positions, view) * scale + np.asarray(offset, dtype=np.float64)
     n = len(segments)
@@ -214,7 +213,6 @@ def draw_pose(
             alpha=alpha,
             zorder=zorder,
             solid_capstyle="round",
-            label=label if not lines else None,
         )
         lines.append(line)
     return lines
@@ -234,49 +232,28 @@ def draw_filmstrip(
     step: int = 6,
     spacing: float | None = None,
     view: str = DEFAULT_VIEW,
-    y_offset: float = 0.0,
-    truth: np.ndarray | None = None,
-    color: str | None = None,
-    highlight: Mapping[int, str] | None = None,
-    linewidth: float = 0.9,
 ) -> np.ndarray:
-    """Poses ``positions`` (T, J, 3) every ``step`` frames, side by side left to right.
+    """Poses ``positions`` (T, J, 3) every ``step`` frames, side by side left to right,
+    shaded by body side.
 
     Pose k (frame ``k * step``) is shifted right by ``k * spacing`` (default: the widest
-    pose plus a margin). ``truth`` (T, J, 3), when given, is drawn dashed beneath. Returns
-    the frame indices drawn; the x axis gets one tick per pose labelled with its frame.
+    pose plus a margin). Returns the frame indices drawn; the x axis gets one tick per pose
+    labelled with its frame.
     """
     frames = np.arange(0, positions.shape[0], step)
-    lo, hi = pose_extent(
-        positions[frames] if truth is None else np.concatenate([positions[frames], truth[frames]]),
-        view,
-    )
+    lo, hi = pose_extent(positions[frames], view)
     if spacing is None:
         spacing = float(hi[0] - lo[0]) * 1.15 + 1e-9
-    colors = model.segment_colors(color, highlight)
+    colors = model.segment_colors()
     for k, t in enumerate(frames):
-        off = (k * spacing, y_offset)
-        if truth is not None:
-            draw_pose(
-                ax,
-                truth[t],
-                model.segments,
-                view=view,
-                offset=off,
-                color=model.segment_colors(None, highlight),
-                linestyle="--",
-                linewidth=linewidth * 0.8,
-                alpha=0.6,
-                zorder=1.5,
-            )
         draw_pose(
             ax,
             positions[t],
             model.segments,
             view=view,
-            offset=off,
+            offset=(k * spacing, 0.0),
             color=colors,
-            linewidth=linewidth,
+            linewidth=0.9,
         )
     ax.set_xticks(frames / step * spacing)
     ax.set_xticklabels([str(int(t)) for t in frames])

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from aedmp.figures.style import PAGE_WIDTH, new_figure, panel_label, save_figure
+from aedmp.figures.style import PAGE_WIDTH, new_figure, panel_label
 
 MARKERS = {
     "vaedmp": "o",
@@ -16,14 +16,10 @@ MARKERS = {
 }
 
 
-def reliability_diagram(summary: Mapping, stem) -> None:
-    """``summary``: ``results/metrics/vaedmp_calibration.json``; writes ``stem``.png/.pdf."""
-    save_figure(reliability_figure(summary), stem)
-
-
 def reliability_figure(summary: Mapping):
-    """The diagram as a matplotlib Figure: panel per movement (in ``summary``'s order), a
-    line per method row (x: the nominal levels, y: the observed coverage at each)."""
+    """The diagram of ``summary`` (``results/metrics/vaedmp_calibration.json``) as a
+    matplotlib Figure: panel per movement (in ``summary``'s order), a line per method row
+    (x: the nominal levels, y: the observed coverage at each)."""
     movements = list(summary["movements"])
     levels = [float(a) for a in summary["levels"]]
     fig = new_figure(PAGE_WIDTH, 3.4)

@@ -205,7 +205,8 @@ def vaedmp_calibration_summary(job: SimpleNamespace) -> None:
     """The table, the reliability diagram and the report's metrics over the movements."""
     from aedmp.experiments import vaedmp_calibration as ex
     from aedmp.experiments.generalisation import VerdictSettings
-    from aedmp.figures.vaedmp_calibration import reliability_diagram
+    from aedmp.figures.style import save_figure
+    from aedmp.figures.vaedmp_calibration import reliability_figure
 
     p = params_of(job)
     studies = [load_json(path) for path in job.input.studies]
@@ -224,5 +225,5 @@ def vaedmp_calibration_summary(job: SimpleNamespace) -> None:
         "coverage_check": ex.coverage_check(movements) if 0.9 in levels else {},
     }
     write_csv_rows(job.output.table, [r for m in movements.values() for r in m["rows"]])
-    reliability_diagram(summary, job.output.figure)
+    save_figure(reliability_figure(summary), job.output.figure)
     write_json_atomic(job.output.metrics, summary)
