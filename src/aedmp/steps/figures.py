@@ -18,6 +18,7 @@ import numpy as np
 from aedmp.atomic import write_json_atomic
 from aedmp.data.preprocess import load_dataset
 from aedmp.figures import paper_figures, style
+from aedmp.figures.stick import StickModel, pose_extent
 from aedmp.steps import asf_of_status, load_json, log, params_of
 
 # ---------------------------------------------------------------------------- helpers
@@ -38,8 +39,6 @@ def _save(job: SimpleNamespace, fig, dpi: int) -> None:
 def stick_for(status_path, dataset=None):
     """StickModel of the trial's subject; channels the dataset dropped get their dataset
     mean (``full_radians``), so that decoded 50-channel frames become whole 62-ch frames."""
-    from aedmp.figures.stick import StickModel
-
     if dataset is None:
         return StickModel.from_asf(asf_of_status(status_path))
     base = dataset.full_radians.reshape(-1, dataset.full_radians.shape[-1]).mean(axis=0)
@@ -264,20 +263,18 @@ def fig11(job: SimpleNamespace) -> None:
 # ---------------------------------------------------------------------------- animations
 
 
-def _animate(job: SimpleNamespace, p: dict, stick, tracks, **kwargs) -> None:
+def _animate(job: SimpleNamespace, p: dict, stick, tracks, title: str) -> None:
     """``output.gif`` of ``tracks`` at the rule's ``fps``, ``dpi`` and ``view``
-    (:func:`aedmp.figures.animation.animate_tracks`; ``kwargs``: title, height)."""
+    (:func:`aedmp.figures.animation.animate_tracks`)."""
     from aedmp.figures.animation import animate_tracks
 
     animate_tracks(
-        job.output.gif, stick, tracks, fps=p["fps"], dpi=p["dpi"], view=p["view"], **kwargs
+        job.output.gif, stick, tracks, fps=p["fps"], dpi=p["dpi"], view=p["view"], title=title
     )
 
 
 def _gap(poses, view: str) -> float:
     """Horizontal distance (m) that keeps side-by-side tracks of these poses apart."""
-    from aedmp.figures.stick import pose_extent
-
     lo, hi = pose_extent(np.concatenate([np.asarray(x) for x in poses]), view)
     return 1.1 * float(hi[0] - lo[0])
 
@@ -327,7 +324,6 @@ def anim_slow_jog(job: SimpleNamespace) -> None:
                 "color": "0.45",
             },
         ],
-        height=3.0,
         title=f"unit {int(g['generating_unit']) + 1} at the jogging level",
     )
 
@@ -360,4 +356,4 @@ def anim_punch_goal_shift(job: SimpleNamespace) -> None:
                 "label": f"goal shifted by ({d[0]:+.2f}, {d[1]:+.2f}) in units {units[0]}, {units[1]}",
             }
         )
-    _animate(job, p, stick, tracks, height=3.0, title="punching, shifted latent goals")
+    _animate(job, p, stick, tracks, title="punching, shifted latent goals")

@@ -136,7 +136,7 @@ def anim_vaedmp_samples(job: SimpleNamespace) -> None:
         for k, (pos, label, color) in enumerate(zip(poses, labels, colors))
     ]
     title = "movements drawn from each model's predictive (nothing observed)"
-    _animate(job, p, stick, tracks, height=3.0, title=title)
+    _animate(job, p, stick, tracks, title=title)
 
 
 def vaedmp_summary(job: SimpleNamespace) -> None:
