@@ -132,29 +132,26 @@ class StickModel:
         frames[..., root] = 0.0
         return frames
 
-    def positions(
-        self, values_rad: np.ndarray, subset: Sequence[str], metres: bool = True
-    ) -> np.ndarray:
-        """Joint positions (..., J, 3) of frames given on ``subset`` channels (radians)."""
+    def positions(self, values_rad: np.ndarray, subset: Sequence[str]) -> np.ndarray:
+        """Joint positions (..., J, 3) in metres of frames given on ``subset`` channels (radians)."""
         pos = forward_kinematics(self.skeleton, self.channels, self.full_frames(values_rad, subset))
-        return pos * self.metres_per_unit if metres else pos
+        return pos * self.metres_per_unit
 
-    def rest_positions(self, metres: bool = True) -> np.ndarray:
-        return self.positions(np.zeros((0,)), [], metres=metres)
+    def rest_positions(self) -> np.ndarray:
+        """Joint positions (J, 3) in metres of the rest pose (every angle 0)."""
+        return self.positions(np.zeros((0,)), [])
 
-    def bones_of_channels(self, channels: Iterable[str], descendants: bool = True) -> list[int]:
-        """Segment indices of the bones that own ``channels`` ("rfemur.rx" -> rfemur), with
-        every bone below them when ``descendants`` (the limb those angles move)."""
-        owners = {c.split(".")[0] for c in channels}
-        chosen = set(owners)
-        if descendants:
-            changed = True
-            while changed:
-                changed = False
-                for bone in self.bones:
-                    if bone not in chosen and self.skeleton.parent[bone] in chosen:
-                        chosen.add(bone)
-                        changed = True
+    def bones_of_channels(self, channels: Iterable[str]) -> list[int]:
+        """Segment indices of the bones that own ``channels`` ("rfemur.rx" -> rfemur) and of
+        every bone below them (the limb those angles move)."""
+        chosen = {c.split(".")[0] for c in channels}
+        changed = True
+        while changed:
+            changed = False
+            for bone in self.bones:
+                if bone not in chosen and self.skeleton.parent[bone] in chosen:
+                    chosen.add(bone)
+                    changed = True
         return [k for k, bone in enumerate(self.bones) if bone in chosen]
 
     def segment_colors(
