@@ -47,8 +47,8 @@ def frame_label(n_frames: int) -> str:
 HEIGHT_LABEL = "height rel. pelvis (m)"
 
 
-def unit_label(unit: int, prefix: str = "hidden unit", two_lines: bool = False) -> str:
-    return f"{prefix} {unit + 1}{chr(10) if two_lines else ' '}{LATENT_UNIT}"
+def unit_label(unit: int, two_lines: bool = False) -> str:
+    return f"hidden unit {unit + 1}{chr(10) if two_lines else ' '}{LATENT_UNIT}"
 
 
 def units_by_variance(latent: np.ndarray) -> np.ndarray:
@@ -99,7 +99,7 @@ def _latent_panel(
 
 
 def latent_grid(
-    latents: np.ndarray, units: Sequence[int], n: int = 5, margin: float = 0.0
+    latents: np.ndarray, units: Sequence[int], n: int = 5
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A regular n x n grid over the range of two latent units, the others at their mean.
 
@@ -108,13 +108,7 @@ def latent_grid(
     """
     flat = np.asarray(latents, dtype=np.float64).reshape(-1, np.shape(latents)[-1])
     a, b = units
-
-    def span(u):
-        lo, hi = flat[:, u].min(), flat[:, u].max()
-        pad = margin * (hi - lo)
-        return np.linspace(lo - pad, hi + pad, n)
-
-    va, vb = span(a), span(b)
+    va, vb = (np.linspace(flat[:, u].min(), flat[:, u].max(), n) for u in (a, b))
     points = np.broadcast_to(flat.mean(axis=0), (n, n, flat.shape[1])).copy()
     points[:, :, a] = va[None, :]
     points[:, :, b] = vb[:, None]
@@ -395,25 +389,18 @@ def fig7(
     axes = fig.subplots(len(kinds), 1, squeeze=False, sharex=True)[:, 0]
     walking, jogging = np.asarray(walking), np.asarray(jogging)
     frames = np.arange(walking.shape[1])
+    groups = (("walking", walking, style.TRUTH_COLOR), ("jogging", jogging, style.PREDICTION_COLOR))
     for k, (ax, (unit, description)) in enumerate(zip(axes, kinds)):
-        for n, seq in enumerate(walking):
-            ax.plot(
-                frames,
-                seq[:, unit],
-                color=style.TRUTH_COLOR,
-                linewidth=0.8,
-                alpha=0.7,
-                label="walking" if n == 0 else None,
-            )
-        for n, seq in enumerate(jogging):
-            ax.plot(
-                np.arange(seq.shape[0]),
-                seq[:, unit],
-                color=style.PREDICTION_COLOR,
-                linewidth=0.8,
-                alpha=0.7,
-                label="jogging" if n == 0 else None,
-            )
+        for label, sequences, color in groups:
+            for n, seq in enumerate(sequences):
+                ax.plot(
+                    np.arange(seq.shape[0]),
+                    seq[:, unit],
+                    color=color,
+                    linewidth=0.8,
+                    alpha=0.7,
+                    label=label if n == 0 else None,
+                )
         if threshold is not None:
             for sign in (-1, 1):
                 ax.axhline(
@@ -493,13 +480,10 @@ def fig9(
     dashed = ground truth, solid = reconstruction; observed joints are grey/black.
     """
     cases = list(steps)
-    truth = {
-        c: np.asarray(truth[c])[None] if np.asarray(truth[c]).ndim == 2 else np.asarray(truth[c])
-        for c in cases
-    }
+    # one frame (J, 3) as a frame axis of length 1: (F, J, 3) and (S, F, J, 3)
+    truth = {c: np.asarray(truth[c]).reshape(-1, *np.shape(truth[c])[-2:]) for c in cases}
     steps = {
-        c: np.asarray(steps[c])[:, None] if np.asarray(steps[c]).ndim == 3 else np.asarray(steps[c])
-        for c in cases
+        c: np.asarray(steps[c]).reshape(len(steps[c]), -1, *np.shape(steps[c])[-2:]) for c in cases
     }
     n_steps = max(steps[c].shape[0] for c in cases)
     n_frames = max(steps[c].shape[1] for c in cases)

@@ -132,29 +132,26 @@ class StickModel:
         frames[..., root] = 0.0
         return frames
 
-    def positions(
-        self, values_rad: np.ndarray, subset: Sequence[str], metres: bool = True
-    ) -> np.ndarray:
-        """Joint positions (..., J, 3) of frames given on ``subset`` channels (radians)."""
+    def positions(self, values_rad: np.ndarray, subset: Sequence[str]) -> np.ndarray:
+        """Joint positions (..., J, 3) in metres of frames given on ``subset`` channels (radians)."""
         pos = forward_kinematics(self.skeleton, self.channels, self.full_frames(values_rad, subset))
-        return pos * self.metres_per_unit if metres else pos
+        return pos * self.metres_per_unit
 
-    def rest_positions(self, metres: bool = True) -> np.ndarray:
-        return self.positions(np.zeros((0,)), [], metres=metres)
+    def rest_positions(self) -> np.ndarray:
+        """Joint positions (J, 3) in metres of the rest pose (every angle 0)."""
+        return self.positions(np.zeros((0,)), [])
 
-    def bones_of_channels(self, channels: Iterable[str], descendants: bool = True) -> list[int]:
-        """Segment indices of the bones that own ``channels`` ("rfemur.rx" -> rfemur), with
-        every bone below them when ``descendants`` (the limb those angles move)."""
-        owners = {c.split(".")[0] for c in channels}
-        chosen = set(owners)
-        if descendants:
-            changed = True
-            while changed:
-                changed = False
-                for bone in self.bones:
-                    if bone not in chosen and self.skeleton.parent[bone] in chosen:
-                        chosen.add(bone)
-                        changed = True
+    def bones_of_channels(self, channels: Iterable[str]) -> list[int]:
+        """Segment indices of the bones that own ``channels`` ("rfemur.rx" -> rfemur) and of
+        every bone below them (the limb those angles move)."""
+        chosen = {c.split(".")[0] for c in channels}
+        changed = True
+        while changed:
+            changed = False
+            for bone in self.bones:
+                if bone not in chosen and self.skeleton.parent[bone] in chosen:
+                    chosen.add(bone)
+                    changed = True
         return [k for k, bone in enumerate(self.bones) if bone in chosen]
 
     def segment_colors(
@@ -185,7 +182,6 @@ def draw_pose(
     linewidth: float = 1.0,
     alpha: float = 1.0,
     zorder: float = 2.0,
-    label: str | None = None,
     only: Iterable[int] | None = None,
 ) -> list:
     """Draw one pose: a line per segment (parent joint -> child joint) in the fixed view.
@@ -193,7 +189,7 @@ def draw_pose(
     ``positions`` (J, 3) world coordinates; ``offset`` and ``scale`` place the projected
     pose in data coordinates (``offset + scale * projected``). ``color`` and
     ``linestyle`` may be per segment; ``only`` draws a subset of segments. Returns the
-    Line2D objects, one per drawn segment (the first carries ``label``).
+    Line2D objects, one per drawn segment.
     """
     xy = project(positions, view) * scale + np.asarray(offset, dtype=np.float64)
     n = len(segments)
@@ -214,7 +210,6 @@ def draw_pose(
             alpha=alpha,
             zorder=zorder,
             solid_capstyle="round",
-            label=label if not lines else None,
         )
         lines.append(line)
     return lines
@@ -234,49 +229,28 @@ def draw_filmstrip(
     step: int = 6,
     spacing: float | None = None,
     view: str = DEFAULT_VIEW,
-    y_offset: float = 0.0,
-    truth: np.ndarray | None = None,
-    color: str | None = None,
-    highlight: Mapping[int, str] | None = None,
-    linewidth: float = 0.9,
 ) -> np.ndarray:
-    """Poses ``positions`` (T, J, 3) every ``step`` frames, side by side left to right.
+    """Poses ``positions`` (T, J, 3) every ``step`` frames, side by side left to right,
+    shaded by body side.
 
     Pose k (frame ``k * step``) is shifted right by ``k * spacing`` (default: the widest
-    pose plus a margin). ``truth`` (T, J, 3), when given, is drawn dashed beneath. Returns
-    the frame indices drawn; the x axis gets one tick per pose labelled with its frame.
+    pose plus a margin). Returns the frame indices drawn; the x axis gets one tick per pose
+    labelled with its frame.
     """
     frames = np.arange(0, positions.shape[0], step)
-    lo, hi = pose_extent(
-        positions[frames] if truth is None else np.concatenate([positions[frames], truth[frames]]),
-        view,
-    )
+    lo, hi = pose_extent(positions[frames], view)
     if spacing is None:
         spacing = float(hi[0] - lo[0]) * 1.15 + 1e-9
-    colors = model.segment_colors(color, highlight)
+    colors = model.segment_colors()
     for k, t in enumerate(frames):
-        off = (k * spacing, y_offset)
-        if truth is not None:
-            draw_pose(
-                ax,
-                truth[t],
-                model.segments,
-                view=view,
-                offset=off,
-                color=model.segment_colors(None, highlight),
-                linestyle="--",
-                linewidth=linewidth * 0.8,
-                alpha=0.6,
-                zorder=1.5,
-            )
         draw_pose(
             ax,
             positions[t],
             model.segments,
             view=view,
-            offset=off,
+            offset=(k * spacing, 0.0),
             color=colors,
-            linewidth=linewidth,
+            linewidth=0.9,
         )
     ax.set_xticks(frames / step * spacing)
     ax.set_xticklabels([str(int(t)) for t in frames])
