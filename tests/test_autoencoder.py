@@ -12,8 +12,9 @@ import pytest
 import torch
 
 from aedmp.models.autoencoder import TiedDenoisingAutoencoder, reconstruction_loss
+from aedmp.models.engine import resolve_device
 from aedmp.models.model_file import ModelFileError, load_model_file, save_model_file
-from aedmp.models.training import autoencoder_from_checkpoint, resolve_device, train_autoencoder_run
+from aedmp.models.training import autoencoder_from_checkpoint, train_autoencoder_run
 from aedmp.settings import AutoencoderSettings, PretrainSettings
 
 HIDDEN = (36, 20, 5)

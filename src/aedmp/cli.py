@@ -27,6 +27,12 @@ EXIT_OK = 0
 EXIT_BAD_INPUT = 2
 
 
+def _fail(args: argparse.Namespace, message) -> int:
+    """Report a bad input of ``aedmp COMMAND`` in one line on stderr; the exit status."""
+    print(f"aedmp {args.command}: error: {message}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
 def _format_row(values) -> str:
     # repr() is the shortest text that reads back as the same float64, so the CSV
     # carries the AMC numbers unchanged (4.40047 stays "4.40047").
@@ -55,8 +61,6 @@ def _manifest_frames(manifest_path: str, amc_path: str) -> int:
 
     Raises ParseError when the manifest has no frame count for that trial.
     """
-    from pathlib import Path
-
     from aedmp.data.manifest import load_manifest, split_trial_id
 
     manifest = load_manifest(manifest_path)
@@ -98,6 +102,20 @@ def add_convert(subparsers: argparse._SubParsersAction) -> None:
         "-o", "--output", required=True, metavar="OUT.csv", help="CSV file to write (atomically)"
     )
     parser.set_defaults(handler=run_convert)
+
+
+def _add_model_data_arguments(parser: argparse.ArgumentParser, kinds: str, data_help: str) -> None:
+    """--model, --data and --asf of the commands that read :func:`_model_data_skeleton`."""
+    parser.add_argument(
+        "--model",
+        required=True,
+        metavar="M",
+        help=f"{kinds} model file (the workflow's or aedmp fit's)",
+    )
+    parser.add_argument("--data", metavar="D.npz", help=data_help)
+    parser.add_argument(
+        "--asf", metavar="S.asf", help="the subject's ASF file (default: the model's skeleton)"
+    )
 
 
 def _model_data_skeleton(args: argparse.Namespace):
@@ -144,17 +162,11 @@ def run_export_amc(args: argparse.Namespace) -> int:
             level=args.level,
         )
     except (KeyError, ValueError) as exc:
-        message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"aedmp {args.command}: error: {message}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return _fail(args, exc.args[0] if isinstance(exc, KeyError) and exc.args else exc)
     window = window_frames_of(dataset)
     if args.source_rate:
         if window is None:
-            print(
-                f"aedmp {args.command}: error: --source-rate needs a window-segmented dataset",
-                file=sys.stderr,
-            )
-            return EXIT_BAD_INPUT
+            return _fail(args, "--source-rate needs a window-segmented dataset")
         frames = resample_to_source_rate(frames, window)
     generated = "" if args.unit is None else f", latent unit {args.unit} held at {args.level}"
     write_frames_amc(
@@ -187,19 +199,10 @@ def add_export_amc(subparsers: argparse._SubParsersAction) -> None:
         "than the model's own must hold the same sequences), an autoencoder its reconstruction. "
         "--unit U --level L hold latent unit U at L (tanh units) over every frame, as in III-C.",
     )
-    parser.add_argument(
-        "--model",
-        required=True,
-        metavar="M",
-        help="AE-DMP or autoencoder model file (the workflow's or aedmp fit's)",
-    )
-    parser.add_argument(
-        "--data",
-        metavar="D.npz",
-        help="a dataset (results/data/NAME.npz; default: the model's own training data)",
-    )
-    parser.add_argument(
-        "--asf", metavar="S.asf", help="the subject's ASF file (default: the model's skeleton)"
+    _add_model_data_arguments(
+        parser,
+        "AE-DMP or autoencoder",
+        "a dataset (results/data/NAME.npz; default: the model's own training data)",
     )
     parser.add_argument("--trial", required=True, metavar="T", help="trial id, e.g. 35_01")
     parser.add_argument(
@@ -260,8 +263,7 @@ def run_download(args: argparse.Namespace) -> int:
             env=env,
         )
     except (DownloadError, ValueError) as exc:  # ValueError: a bad trial id or source
-        print(f"aedmp {args.command}: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return _fail(args, exc)
     print(f"{trial_id}: {status['status']}", file=sys.stderr)
     return EXIT_OK
 
@@ -367,36 +369,24 @@ def add_update_readme(subparsers: argparse._SubParsersAction) -> None:
 # fit / reconstruct / impute / goal / info: thin layers over aedmp.api (which see).
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
+def _number(convert: Callable[[str], float], valid: Callable[[float], bool], expected: str):
+    """An argparse type: ``convert(text)`` where ``valid`` holds, else "expected …"."""
+
+    def parse(text: str):
+        try:
+            value = convert(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+        if not valid(value):
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+        return value
+
+    return parse
 
 
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
-    if not 0 < value < float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
-
-
-def _finite_float(text: str) -> float:
-    import math
-
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return value
+_positive_int = _number(int, lambda value: value >= 1, "a positive integer")
+_positive_float = _number(float, lambda value: 0 < value < float("inf"), "a positive number")
+_finite_float = _number(float, lambda value: abs(value) < float("inf"), "a finite number")
 
 
 def _frame_ranges(text: str) -> list[tuple[int, int]]:
@@ -592,11 +582,7 @@ def add_reconstruct(subparsers: argparse._SubParsersAction) -> None:
 def run_impute(args: argparse.Namespace) -> int:
     """Fill missing joints and/or gaps of frames of a recording."""
     if not args.missing and not args.missing_frames:
-        print(
-            f"aedmp {args.command}: error: give --missing and/or --missing-frames",
-            file=sys.stderr,
-        )
-        return EXIT_BAD_INPUT
+        return _fail(args, "give --missing and/or --missing-frames")
     missing = [name for name in (args.missing or "").split(",") if name.strip()]
     model, motion = _load_recording(args)
     steps = {} if args.steps is None else {"steps": args.steps}
@@ -783,8 +769,7 @@ def run_sample(args: argparse.Namespace) -> int:
     from aedmp.experiments.vaedmp_calibration import movement_sources, sample_movements
 
     if args.n < 1:
-        print(f"aedmp {args.command}: error: -n must be at least 1", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return _fail(args, "-n must be at least 1")
     checkpoint, dataset, skeleton = _model_data_skeleton(args)
     kind = checkpoint["kind"]
     try:
@@ -805,8 +790,7 @@ def run_sample(args: argparse.Namespace) -> int:
             f"{args.data or dataset.name}, seed {args.seed}",
         )
     except ValueError as exc:
-        print(f"aedmp {args.command}: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return _fail(args, exc)
     for path in paths:
         print(path)
     return EXIT_OK
@@ -826,17 +810,8 @@ def add_sample(subparsers: argparse._SubParsersAction) -> None:
         "cover at the training frames' mean). The training data and skeleton come with the "
         "model file; --data and --asf replace them.",
     )
-    parser.add_argument(
-        "--model",
-        required=True,
-        metavar="M",
-        help="VAE-DMP or AE-DMP model file (the workflow's or aedmp fit's)",
-    )
-    parser.add_argument(
-        "--data", metavar="D.npz", help="its training dataset (default: the one it carries)"
-    )
-    parser.add_argument(
-        "--asf", metavar="S.asf", help="the subject's ASF file (default: the model's skeleton)"
+    _add_model_data_arguments(
+        parser, "VAE-DMP or AE-DMP", "its training dataset (default: the one it carries)"
     )
     parser.add_argument("-n", type=int, default=5, help="movements to draw (default 5)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")

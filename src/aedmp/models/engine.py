@@ -145,6 +145,54 @@ def equal_shapes(training_sets) -> None:
         raise ValueError(f"folds trained as one batch need data of one shape, got {sorted(shapes)}")
 
 
+def fold_seed_batch(fold_sequences, seeds: Sequence[int], device: str):
+    """The set-up every batched training run shares: the training sets (the folds of a
+    leave-one-out study, or one set; each (N, T, d) numpy) checked for one shape, the
+    device resolved and seeded with ``seeds[0]``.
+
+    Models are laid out fold-major, then seed: model ``f · len(seeds) + s`` is fold f's of
+    seed ``seeds[s]`` and draws from a fresh generator of that seed, in the order a model
+    trained alone on fold f draws, so it equals that model.
+
+    Returns
+    -------
+    (device, xs, generators)
+        ``xs``: one float64 tensor (N, T, d) per fold, on the device; ``generators``: one
+        per (fold, seed) model.
+    """
+    if not len(fold_sequences):
+        raise ValueError("no training set")
+    equal_shapes(fold_sequences)
+    dev = resolve_device(device)
+    seed_everything(seeds[0], dev)
+    xs = [torch.as_tensor(np.asarray(x), dtype=torch.float64).to(dev) for x in fold_sequences]
+    return dev, xs, [generator(seed) for _ in xs for seed in seeds]
+
+
+def batch_data(sets: Sequence[Tensor], folds: Sequence[int]) -> Tensor:
+    """The data of a batch whose model ``m`` trains on ``sets[folds[m]]``: the one set,
+    shared, when there is one; else the sets stacked along a leading model axis (M, …)."""
+    return sets[0] if len(sets) == 1 else torch.stack([sets[f] for f in folds])
+
+
+def glorot_tanh_(matrices: Sequence[Tensor], generator: torch.Generator | None) -> None:
+    """Glorot-uniform weights with tanh's gain, drawn from ``generator`` (not the global
+    one, so that runs are reproducible), in place."""
+    gain = nn.init.calculate_gain("tanh")
+    with torch.no_grad():
+        for w in matrices:
+            bound = gain * (6.0 / (w.shape[0] + w.shape[1])) ** 0.5
+            w.copy_(torch.rand(w.shape, generator=generator, dtype=w.dtype) * 2 * bound - bound)
+
+
+def restored(model: nn.Module, checkpoint: dict) -> nn.Module:
+    """``model`` in float64 with the checkpoint's ``state_dict``, in eval mode."""
+    model = model.double()
+    model.load_state_dict(checkpoint["state_dict"])
+    model.eval()
+    return model
+
+
 PRECISIONS = {"float32": torch.float32, "float64": torch.float64}
 
 

@@ -13,20 +13,12 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Mapping, Sequence
 
-import numpy as np
 import torch
 
 from aedmp.models import engine
 from aedmp.models.aedmp import AEDMP
 from aedmp.models.autoencoder import TiedDenoisingAutoencoder
-from aedmp.models.engine import (
-    AEDMP_TERMS,
-    History,
-    equal_shapes,
-    generator,
-    resolve_device,
-    seed_everything,
-)
+from aedmp.models.engine import AEDMP_TERMS, History, generator
 from aedmp.settings import (
     AutoencoderSettings,
     DMPSettings,
@@ -194,28 +186,15 @@ def train_autoencoder_folds(
     -------
     list (per fold) of list (per seed) of (checkpoint, history)
     """
-    if not len(fold_sequences):
-        raise ValueError("no training set")
-    equal_shapes(fold_sequences)
-    dev = resolve_device(training.device)
-    seed_everything(seeds[0], dev)
-    generators = [generator(seed) for _ in fold_sequences for seed in seeds]
-    d = np.shape(fold_sequences[0])[-1]
-    per_fold = [
-        torch.as_tensor(np.asarray(x), dtype=torch.float64).reshape(-1, d) for x in fold_sequences
-    ]
-    frames = (
-        per_fold[0] if len(per_fold) == 1 else torch.stack([f for f in per_fold for _ in seeds])
-    ).to(dev)
+    dev, xs, generators = engine.fold_seed_batch(fold_sequences, seeds, training.device)
+    d = xs[0].shape[-1]
+    frames = engine.batch_data(
+        [x.reshape(-1, d) for x in xs], [f for f in range(len(xs)) for _ in seeds]
+    )
     models = []
     for gen in generators:
         model = TiedDenoisingAutoencoder(d, settings.hidden, settings.masking_p).double()
-        # Initialise from the seeded generator, not the global one, so runs are reproducible.
-        with torch.no_grad():
-            for w in model.weights:
-                gain = torch.nn.init.calculate_gain("tanh")
-                bound = gain * (6.0 / (w.shape[0] + w.shape[1])) ** 0.5
-                w.copy_(torch.rand(w.shape, generator=gen, dtype=w.dtype) * 2 * bound - bound)
+        engine.glorot_tanh_(model.weights, gen)
         models.append(model.to(dev))
     epochs = training.epochs
 
@@ -254,7 +233,7 @@ def train_autoencoder_folds(
             "device": str(dev),
         }
         runs.append((checkpoint, history))
-    return [runs[f * len(seeds) : (f + 1) * len(seeds)] for f in range(len(fold_sequences))]
+    return [runs[f * len(seeds) : (f + 1) * len(seeds)] for f in range(len(xs))]
 
 
 def train_autoencoder_run(
@@ -266,10 +245,8 @@ def train_autoencoder_run(
 
 def autoencoder_from_checkpoint(checkpoint: dict) -> TiedDenoisingAutoencoder:
     init = checkpoint["init"]
-    model = TiedDenoisingAutoencoder(init["n_inputs"], init["hidden"], init["masking_p"]).double()
-    model.load_state_dict(checkpoint["state_dict"])
-    model.eval()
-    return model
+    model = TiedDenoisingAutoencoder(init["n_inputs"], init["hidden"], init["masking_p"])
+    return engine.restored(model, checkpoint)
 
 
 def train_aedmp_runs(
@@ -373,11 +350,8 @@ def train_aedmp_variants(
     for ae_checkpoints in fold_ae_checkpoints:
         if len(ae_checkpoints) != len(seeds):
             raise ValueError(f"{len(ae_checkpoints)} autoencoders for seeds {list(seeds)}")
-    equal_shapes(fold_sequences)
-    dev = resolve_device(training.device)
-    seed_everything(seeds[0], dev)
+    dev, xs, _ = engine.fold_seed_batch(fold_sequences, seeds, training.device)
     epochs = training.epochs
-    xs = [torch.as_tensor(np.asarray(x), dtype=torch.float64).to(dev) for x in fold_sequences]
     n_demos, n_steps = xs[0].shape[0], xs[0].shape[1]
     index = torch.arange(n_demos, device=dev)
     # Model order: variant, then fold, then seed.
@@ -419,8 +393,7 @@ def train_aedmp_variants(
             terms["sparsity"],
         )
 
-    single = len(xs) == 1
-    data = xs[0] if single else torch.stack([xs[fold] for _, fold, _, _ in slots])
+    data = engine.batch_data(xs, [fold for _, fold, _, _ in slots])
     # The masking noise of eq. 2 (training.finetune_masking): each model's masks from its
     # own seed's generator, so a model equals the one trained alone whatever it is batched with.
     masking_generators = [generator(seed) for _, _, seed, _ in slots] if training.masking else None
@@ -492,7 +465,5 @@ def aedmp_from_checkpoint(checkpoint: dict) -> AEDMP:
         layer,
         checkpoint["lambda_forcing"],
         checkpoint["eta_sparse"],
-    ).double()
-    model.load_state_dict(checkpoint["state_dict"])
-    model.eval()
-    return model
+    )
+    return engine.restored(model, checkpoint)

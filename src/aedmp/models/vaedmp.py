@@ -66,22 +66,12 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Sequence
 
-import numpy as np
 import torch
 from torch import nn
 
 from aedmp.models import engine
 from aedmp.models.dmp_layer import LatentDMPLayer, LatentDMPModel
-from aedmp.models.engine import (
-    VAE_TERMS,
-    VAEDMP_TERMS,
-    History,
-    equal_shapes,
-    generator,
-    kl_to_standard_normal,
-    resolve_device,
-    seed_everything,
-)
+from aedmp.models.engine import VAE_TERMS, VAEDMP_TERMS, History, kl_to_standard_normal
 from aedmp.settings import AutoencoderSettings, DMPSettings, PretrainSettings, VAEDMPSettings
 
 log = logging.getLogger(__name__)
@@ -126,17 +116,11 @@ class TiedGaussianVAE(nn.Module):
     def latent_dim(self) -> int:
         return self.hidden[-1]
 
-    def _matrices(self):
-        return [*self.weights, self.logvar_weight]
-
     def reset_parameters(self, generator: torch.Generator | None = None) -> None:
         """Glorot-uniform weights (tanh gain) drawn from ``generator``; biases 0, the
         log-variance bias :data:`LOGVAR_INIT`."""
-        gain = nn.init.calculate_gain("tanh")
+        engine.glorot_tanh_([*self.weights, self.logvar_weight], generator)
         with torch.no_grad():
-            for w in self._matrices():
-                bound = gain * (6.0 / (w.shape[0] + w.shape[1])) ** 0.5
-                w.copy_(torch.rand(w.shape, generator=generator, dtype=w.dtype) * 2 * bound - bound)
             for b in (*self.encoder_biases, *self.decoder_biases):
                 b.zero_()
             self.logvar_bias.fill_(LOGVAR_INIT)
@@ -372,14 +356,9 @@ def train_vaedmp_folds(
     -------
     list (per fold) of list (per seed) of (checkpoint, histories)
     """
-    if not len(fold_sequences):
-        raise ValueError("no training set")
-    equal_shapes(fold_sequences)
-    dev = resolve_device(device)
-    seed_everything(seeds[0], dev)
+    dev, xs, generators = engine.fold_seed_batch(fold_sequences, seeds, device)
     n_seeds = len(seeds)
-    generators = [generator(seed) for _ in fold_sequences for seed in seeds]
-    xs = [torch.as_tensor(np.asarray(x), dtype=torch.float64).to(dev) for x in fold_sequences]
+    folds = [f for f in range(len(xs)) for _ in seeds]
     n_demos, n_steps, d = xs[0].shape
     vaes = []
     for gen in generators:
@@ -397,14 +376,9 @@ def train_vaedmp_folds(
 
         return on_epoch
 
-    frames = (
-        xs[0].reshape(-1, d)
-        if not many
-        else torch.stack([x.reshape(-1, d) for x in xs for _ in seeds])
-    )
     pre = pretrain_vaes(
         vaes,
-        frames,
+        engine.batch_data([x.reshape(-1, d) for x in xs], folds),
         epochs=settings.pretrain_epochs,
         lr=settings.pretrain_lr,
         beta=settings.beta,
@@ -428,7 +402,7 @@ def train_vaedmp_folds(
         before.append(terms)
     fine = finetune_vaedmps(
         models,
-        xs[0] if not many else torch.stack([x for x in xs for _ in seeds]),
+        engine.batch_data(xs, folds),
         epochs=settings.finetune_epochs,
         lr=settings.finetune_lr,
         generators=generators,
@@ -466,7 +440,5 @@ def vaedmp_from_checkpoint(checkpoint: dict) -> VAEDMP:
     layer = LatentDMPLayer(checkpoint["n_steps"], DMPSettings.from_mapping(checkpoint["dmp"]))
     model = VAEDMP(
         vae, checkpoint["n_demos"], layer, checkpoint["beta"], checkpoint["lambda_forcing"]
-    ).double()
-    model.load_state_dict(checkpoint["state_dict"])
-    model.eval()
-    return model
+    )
+    return engine.restored(model, checkpoint)
