@@ -54,7 +54,7 @@ def test_training_settings_defaults_are_the_schemas():
 
 def test_vaedmp_settings_defaults_are_the_schemas():
     assert VAEDMPSettings().as_dict() == schema_defaults("vaedmp")
-    with pytest.raises(ValueError, match="unknown vaedmp setting.*'gamma'"):
+    with pytest.raises(ValueError, match="unknown VAEDMPSettings field.*'gamma'"):
         VAEDMPSettings.from_mapping({"gamma": 1.0})
 
 

@@ -366,14 +366,12 @@ class AEDMPModel:
         skeleton, segmentation = meta["skeleton"], meta["segmentation"]
         finetune = state.get("training", {}).get("settings", {})
         self._state = state
+        self.info_ = describe(state)
         self.autoencoder_ = autoencoder_from_checkpoint(pretrained)
         self.aedmp_ = aedmp_from_checkpoint(state)
         self.channels_ = tuple(dataset.channels)
         self.all_channels_ = tuple(dataset.all_channels)
-        self.dropped_channels_ = {
-            "root": list(meta.get("dropped_root_channels", [])),
-            "low_variance": dict(meta.get("dropped_low_variance_channels", {})),
-        }
+        self.dropped_channels_ = self.info_["dropped_channels"]
         self.offset_, self.scale_ = dataset.offset, dataset.scale
         self.train_sequences_ = dataset.sequences
         self.frame_rate_ = float(segmentation.get("source_frame_rate_hz", CMU_FRAME_RATE_HZ))
@@ -392,7 +390,6 @@ class AEDMPModel:
         self.variance_threshold = float(
             meta.get("variance_threshold_rad2", self.variance_threshold)
         )
-        self.info_ = describe(state)
 
     def _require_fitted(self) -> None:
         if not hasattr(self, "_state"):

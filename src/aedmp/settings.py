@@ -234,7 +234,7 @@ DEFAULT_ETA_SPARSE = 1.0
 
 
 @dataclass(frozen=True)
-class VAEDMPSettings:
+class VAEDMPSettings(_Settings):
     """VAE-DMP (config key ``vaedmp``): the probabilistic AE-DMP of ``aedmp.models.vaedmp``.
 
     Defaults are the configuration schema's (a test keeps them equal); β, λ and the epochs
@@ -268,25 +268,8 @@ class VAEDMPSettings:
     def __post_init__(self) -> None:
         for name in ("beta", "lambda_forcing", "pretrain_lr", "finetune_lr"):
             object.__setattr__(self, name, float(getattr(self, name)))
-        for name in (
-            "pretrain_epochs",
-            "finetune_epochs",
-            "n_samples",
-            "sample_seed",
-        ):
+        for name in ("pretrain_epochs", "finetune_epochs", "n_samples", "sample_seed"):
             object.__setattr__(self, name, int(getattr(self, name)))
-
-    @classmethod
-    def from_mapping(cls, values: Mapping[str, Any]) -> VAEDMPSettings:
-        """Build from the config's ``vaedmp`` mapping; an unknown key is an error naming it."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ValueError(f"unknown vaedmp setting(s) {unknown}; expected {sorted(known)}")
-        return cls(**dict(values))
-
-    def as_dict(self) -> dict[str, Any]:
-        return asdict(self)
 
 
 __all__ = [

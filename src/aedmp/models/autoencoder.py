@@ -26,7 +26,36 @@ from torch import nn
 from aedmp.settings import AutoencoderSettings
 
 
-class TiedDenoisingAutoencoder(nn.Module):
+class TiedTanhNetwork(nn.Module):
+    """The encoder/decoder pair of every latent model here: weights W_l (s_{l+1}, s_l) of
+    the layer sizes ``(n_inputs, *hidden)``, encoder biases b_l, and a tied decoder (W_lᵀ,
+    its own biases b'_l, tanh). Subclasses give the encoder's last layer and the noise."""
+
+    def __init__(self, n_inputs: int, hidden: Sequence[int]):
+        super().__init__()
+        self.n_inputs = int(n_inputs)
+        self.hidden = tuple(int(h) for h in hidden)
+        sizes = (self.n_inputs, *self.hidden)
+        # W_l has shape (sizes[l+1], sizes[l]); the decoder uses W_lᵀ: one parameter per layer.
+        self.weights = nn.ParameterList(
+            [nn.Parameter(torch.empty(sizes[i + 1], sizes[i])) for i in range(len(sizes) - 1)]
+        )
+        self.encoder_biases = nn.ParameterList([nn.Parameter(torch.zeros(s)) for s in sizes[1:]])
+        self.decoder_biases = nn.ParameterList([nn.Parameter(torch.zeros(s)) for s in sizes[:-1]])
+
+    @property
+    def latent_dim(self) -> int:
+        return self.hidden[-1]
+
+    def decode(self, y: torch.Tensor) -> torch.Tensor:
+        """(…, latent_dim) → (…, d) through the tied decoder (W_lᵀ, own biases, tanh)."""
+        g = y
+        for w, b in zip(reversed(self.weights), reversed(self.decoder_biases)):
+            g = torch.tanh(g @ w + b)
+        return g
+
+
+class TiedDenoisingAutoencoder(TiedTanhNetwork):
     """Denoising autoencoder ``n_inputs → hidden[0] → … → hidden[-1]`` with tied decoder.
 
     Parameters
@@ -45,24 +74,11 @@ class TiedDenoisingAutoencoder(nn.Module):
         hidden: Sequence[int] = AutoencoderSettings.hidden,
         masking_p: float = AutoencoderSettings.masking_p,
     ):
-        super().__init__()
         if not 0.0 <= masking_p < 1.0:
             raise ValueError(f"masking_p must be in [0, 1), got {masking_p}")
-        self.n_inputs = int(n_inputs)
-        self.hidden = tuple(int(h) for h in hidden)
+        super().__init__(n_inputs, hidden)
         self.masking_p = float(masking_p)
-        sizes = (self.n_inputs, *self.hidden)
-        # W_l has shape (sizes[l+1], sizes[l]); the decoder uses W_lᵀ: one parameter per layer.
-        self.weights = nn.ParameterList(
-            [nn.Parameter(torch.empty(sizes[i + 1], sizes[i])) for i in range(len(sizes) - 1)]
-        )
-        self.encoder_biases = nn.ParameterList([nn.Parameter(torch.zeros(s)) for s in sizes[1:]])
-        self.decoder_biases = nn.ParameterList([nn.Parameter(torch.zeros(s)) for s in sizes[:-1]])
         self.reset_parameters()
-
-    @property
-    def latent_dim(self) -> int:
-        return self.hidden[-1]
 
     def reset_parameters(self) -> None:
         for w in self.weights:
@@ -88,13 +104,6 @@ class TiedDenoisingAutoencoder(nn.Module):
                 w = w * (1.0 - self.masking_p)
             h = torch.tanh(h @ w.T + b)
         return h
-
-    def decode(self, y: torch.Tensor) -> torch.Tensor:
-        """(…, latent_dim) → (…, d) through the tied decoder (W_lᵀ, own biases, tanh)."""
-        g = y
-        for w, b in zip(reversed(self.weights), reversed(self.decoder_biases)):
-            g = torch.tanh(g @ w + b)
-        return g
 
     def forward(
         self,

@@ -70,6 +70,7 @@ import torch
 from torch import nn
 
 from aedmp.models import engine
+from aedmp.models.autoencoder import TiedTanhNetwork
 from aedmp.models.dmp_layer import LatentDMPLayer, LatentDMPModel
 from aedmp.models.engine import VAE_TERMS, VAEDMP_TERMS, History, kl_to_standard_normal
 from aedmp.settings import AutoencoderSettings, DMPSettings, PretrainSettings, VAEDMPSettings
@@ -92,29 +93,17 @@ def standard_noise(shape, generator: torch.Generator, dtype=torch.float64) -> to
     return torch.randn(tuple(shape), generator=generator, dtype=dtype)
 
 
-class TiedGaussianVAE(nn.Module):
+class TiedGaussianVAE(TiedTanhNetwork):
     """Gaussian-latent VAE ``n_inputs → hidden[:-1] → (μ, log σ²) of hidden[-1]`` with the
     autoencoder's tied decoder (module docstring)."""
 
     def __init__(self, n_inputs: int = 50, hidden: Sequence[int] = AutoencoderSettings.hidden):
-        super().__init__()
-        self.n_inputs = int(n_inputs)
-        self.hidden = tuple(int(h) for h in hidden)
+        super().__init__(n_inputs, hidden)
         if len(self.hidden) < 2:
             raise ValueError(f"hidden needs a layer before the latent, got {self.hidden}")
-        sizes = (self.n_inputs, *self.hidden)
-        self.weights = nn.ParameterList(
-            [nn.Parameter(torch.empty(sizes[i + 1], sizes[i])) for i in range(len(sizes) - 1)]
-        )
-        self.encoder_biases = nn.ParameterList([nn.Parameter(torch.zeros(s)) for s in sizes[1:]])
-        self.decoder_biases = nn.ParameterList([nn.Parameter(torch.zeros(s)) for s in sizes[:-1]])
         self.logvar_weight = nn.Parameter(torch.empty(self.hidden[-1], self.hidden[-2]))
         self.logvar_bias = nn.Parameter(torch.full((self.hidden[-1],), LOGVAR_INIT))
         self.reset_parameters()
-
-    @property
-    def latent_dim(self) -> int:
-        return self.hidden[-1]
 
     def reset_parameters(self, generator: torch.Generator | None = None) -> None:
         """Glorot-uniform weights (tanh gain) drawn from ``generator``; biases 0, the
@@ -133,13 +122,6 @@ class TiedGaussianVAE(nn.Module):
         mu = torch.tanh(h @ self.weights[-1].T + self.encoder_biases[-1])
         logvar = h @ self.logvar_weight.T + self.logvar_bias
         return mu, logvar
-
-    def decode(self, y: torch.Tensor) -> torch.Tensor:
-        """(…, k) → (…, d) through the tied decoder (W_lᵀ, own biases, tanh)."""
-        g = y
-        for w, b in zip(reversed(self.weights), reversed(self.decoder_biases)):
-            g = torch.tanh(g @ w + b)
-        return g
 
     def forward(self, x: torch.Tensor, eps: torch.Tensor | None = None):
         """Returns (z, μ, log σ²); z decodes μ + σ ε (μ when ``eps`` is None)."""
