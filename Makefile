@@ -95,8 +95,9 @@ test-faults: $(BIN)/.aedmp-test-installed compile
 
 # The workflow through sbatch on a single-node SLURM cluster started on this host
 # (tests/test_slurm.py; .ci/run installs slurm-wlm and munge and runs it after `make test`).
+# The SLURM and local wall times (and the machine's load) go to benchmarks/results/slurm_ratio.json.
 test-slurm: $(BIN)/.aedmp-test-installed compile
-	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/python -m pytest -q -m slurm
+	AEDMP_SLURM_RATIO_FILE="$(abspath benchmarks/results/slurm_ratio.json)" PATH="$(abspath $(BIN)):$$PATH" $(BIN)/python -m pytest -q -m slurm
 
 # snakemake --lint exits 1 on any lint (it reads the default workflow profile, as a run
 # does); snakefmt --check (settings: pyproject.toml's [tool.snakefmt]) exits 1 where it

@@ -39,6 +39,9 @@ LOCAL_RULES = {"all", "download_trial", "data_availability"}
 JOBS_BEFORE_GROUPING = 103  # SLURM jobs of the ci-config run without job groups (issue 13)
 LOCAL_JOB = re.compile(r"^(?:local)?(?:rule|checkpoint) (?!all:)\w+:", re.M)  # a local job
 
+#: Set by `make test-slurm`: the file the SLURM and local wall times are also written to.
+RATIO_FILE_ENV = "AEDMP_SLURM_RATIO_FILE"
+
 SUBMITTED = re.compile(
     r"Job (\S+) has been submitted with SLURM jobid (\d+) \(log: (\S+)\)\.", re.M
 )
@@ -81,6 +84,27 @@ def slurm_args(logdir: Path) -> tuple[str, ...]:
     )
 
 
+def _commit() -> str | None:
+    """The repository's commit (with ``+dirty`` for uncommitted changes), None without git."""
+    repo = Path(__file__).resolve().parents[1]
+    try:
+        head = subprocess.run(
+            ["git", "-C", str(repo), "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return head + ("+dirty" if dirty else "")
+
+
 def slurm_env(slurm: SlurmCluster) -> dict[str, str]:
     return slurm.env(f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
 
@@ -89,6 +113,7 @@ def slurm_env(slurm: SlurmCluster) -> dict[str, str]:
 def slurm_run(tmp_path_factory, mirror, slurm, ci_local_run):
     root = tmp_path_factory.mktemp("slurm-run")
     wd = copy_workflow(root / "wf")
+    load_before = os.getloadavg()
     start = time.monotonic()
     proc = run_snakemake(
         wd,
@@ -107,9 +132,22 @@ def slurm_run(tmp_path_factory, mirror, slurm, ci_local_run):
         # every job of the same DAG, as the local run ran them (one SLURM job each ungrouped)
         "jobs_without_groups": len(LOCAL_JOB.findall(ci_local_run.output.read_text())),
         "slurm_jobs_before_grouping_issue13": JOBS_BEFORE_GROUPING,
+        # The machine's load average (1, 5, 15 min) when the SLURM run started (the local
+        # run had just ended) and when it ended: both runs share the CPUs with whatever else
+        # runs, and contention stretches them differently.
+        "load_average_before_slurm": [round(x, 2) for x in load_before],
+        "load_average_after_slurm": [round(x, 2) for x in os.getloadavg()],
+        "cpus": os.cpu_count(),
+        "commit": _commit(),
+        "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
     (root / "timing.json").write_text(json.dumps(timing, indent=2) + "\n")
     print(f"\nSLURM vs local ({root / 'timing.json'}): {timing}")
+    # `make test-slurm` keeps the last run's timing in the repository
+    # (benchmarks/results/slurm_ratio.json, docs/benchmarks.md): the one file a test writes
+    # outside its tmp dir, and only where that variable names it.
+    if os.environ.get(RATIO_FILE_ENV):
+        Path(os.environ[RATIO_FILE_ENV]).write_text(json.dumps(timing, indent=2) + "\n")
     return {"wd": wd, "out": proc.stdout + proc.stderr, "submitted": submitted, "timing": timing}
 
 

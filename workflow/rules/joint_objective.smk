@@ -5,13 +5,19 @@
 # folds' AE-DMP (the fold seeds) -- from the same pre-trained autoencoders, in ONE job (each
 # group of one shape one batched computation); joint_objective evaluates them as Table I
 # and heldout.csv do and puts both readings side by side.
+#
+# Both rules are a job group of their own (profiles/slurm): in the "training" group
+# train_joint_objective, which reads 20 training sets and the fold autoencoders, joined those
+# chains into one connected part that one SLURM job ran member after member; in the
+# "evaluation" group joint_objective, which reads the held-out analyses (experiments), held
+# Table I's protocol evaluations back until the experiments had finished.
 
 JOINT_DIR = "results/joint_objective"
 
 
 rule train_joint_objective:
     group:
-        "training"
+        "joint_objective"
     priority: FOLD_PRIORITY
     input:
         unpack(joint_training_inputs),
@@ -41,7 +47,7 @@ rule train_joint_objective:
 
 rule joint_objective:
     group:
-        "evaluation"
+        "joint_objective"
     input:
         unpack(joint_objective_inputs),
         code=step_code("joint_objective"),

@@ -51,36 +51,53 @@ slurm-status-command: squeue
 slurm-init-seconds-before-status-checks: 20
 
 # Job groups (set with `group:` in workflow/rules/*.smk): many small jobs go to SLURM as
-# one job. Inside a group job the plugin runs the members one after the other, so a group
-# job asks for one CPU (`cores: 1`: the most CPUs a group job requests) and the members'
-# summed runtime. group-components: how many unconnected parts of the DAG one group job
-# may take; 1000 = all, 1 (Snakemake's default, the groups not listed) = one SLURM job per
-# connected part (only these two are used and tested here).
-#   preprocess   the datasets, built from the downloads                  (one job)
-#   training     a training set's chain: its derived subset, pre-training, AE-DMP (and
-#                ablation or sparse variant), VAE-DMP; a movement's fold subsets and fold
-#                models; the III-D/E held-out split and its models (up to 10 chains a job)
-#   baselines    DMP and PCA-DMP rows of Table I                          (one job)
-#   evaluation   the evaluations of Table I, of the protocol study and capacity (one job)
-#   experiments  III-C..III-F and the generalisation analyses          (one job)
-#   figures      figures, the VAE-DMP summary                            (one job)
-#   animations   the four animations, beside the figures                 (one job)
-#   report       Table I, provenance and REPORT.md                      (one job)
-# Up to 10 training chains share a SLURM job: a chain of the ci config trains for seconds,
-# less than a SLURM job's own start (about 15 s: sbatch, the job step's Snakemake parsing
-# the workflow, the step's imports), and the default config's 19 chains still go to two
-# jobs that run side by side. The downloads and the availability checkpoint are local rules
-# (download.smk): they run on the login node, which has the network.
+# one job. Inside a group job the plugin (2.8) runs the members one after the other, each
+# through its own `srun` and a fresh Snakemake that imports itself and parses the workflow
+# again (≈ 2.5 s a member on the 2-core test machine, more than most ci-config jobs take;
+# the job step runs with `--jobs 1`, so asking a group job for more CPUs runs nothing in
+# parallel: snakemake-executor-plugin-slurm issue 469). So a group job asks for one CPU
+# (`cores: 1`: the most CPUs a group job requests) and its members' summed runtime, and the
+# parallelism comes from SLURM jobs running side by side.
+# group-components: how many connected parts of the DAG (a training set's chain, one
+# evaluation, one figure, ...) one SLURM job takes; Snakemake fills each SLURM job with that
+# many parts of a group, in no particular order, and a SLURM job starts once every one of
+# its parts can. Trade-off: a large number gives few SLURM jobs, but each runs many members
+# in series while other CPUs idle, and waits for its slowest part's inputs; a small one
+# gives more jobs to submit, schedule and poll (each with its own start, ≈ 4 s), which run
+# side by side. The numbers below give the ci config's stages after the datasets two or
+# more SLURM jobs each, so that two run side by side at every stage; the default config's
+# larger DAG gets proportionally more, each about as long.
+#   preprocess      the datasets, built from the downloads                   (one job)
+#   training        a training set's chain: its derived subset, pre-training, AE-DMP (and
+#                   ablation or sparse variant), VAE-DMP; a movement's fold subsets and
+#                   fold models; the III-D/E held-out split and its models (3 chains a job)
+#   joint_objective the joint-objective study: its training and its table   (one job)
+#   baselines       DMP and PCA-DMP rows of Table I                          (4 a job)
+#   evaluation      the evaluations of Table I, the protocol study, capacity (3 a job)
+#   experiments     III-C..III-F and the generalisation analyses             (3 a job)
+#   figures         figures, the VAE-DMP summary                             (4 a job)
+#   animations      the four animations                                      (one job)
+#   report          Table I, provenance and REPORT.md                       (one job)
+# The downloads and the availability checkpoint are local rules (download.smk): they run
+# on the login node, which has the network.
 cores: 1
 group-components:
+  # All of it, as before: split into parts, the preprocess group (what the availability
+  # checkpoint's DAG update adds) sent Snakemake 9.27's dry-run into an endless loop.
   preprocess: 1000
-  training: 10
-  baselines: 1000
-  evaluation: 1000
-  experiments: 1000
-  figures: 1000
+  training: 3
+  joint_objective: 1000
+  baselines: 4
+  evaluation: 3
+  experiments: 3
+  figures: 4
   animations: 1000
   report: 1000
+# The greedy job selector, in the main process and in every job's own Snakemake (the plugin
+# passes --scheduler on): nothing here is worth an ILP solve (no temp files; the only
+# resources are memory and CPUs, which SLURM allocates), and a group job's Snakemake picks
+# its next member after every member.
+scheduler: greedy
 set-resources:
   # One CPU: a training job runs its rule's threads (1), which is what aedmp.steps gives
   # torch; all seeds of a configuration are one batched job, so jobs run side by side.
