@@ -109,3 +109,18 @@ def test_measure_keeps_each_rules_largest_peak_and_wall_time(tmp_path):
         "train_aedmp": {"jobs": 1, "max_rss_mb": 0.0, "max_s": 0.4},
     }
     assert slurm_memory.required_mem_mb(541.0) == 900  # 811.5, rounded up to 100 MB
+
+
+def test_every_job_group_has_its_group_components(profile):
+    # A group the profile does not list gets Snakemake's default, one SLURM job per connected
+    # part (one per figure, one per evaluation): far more jobs than the profile intends.
+    rule_files = sorted((REPO / "workflow/rules").glob("*.smk"))
+    groups = {
+        name
+        for path in rule_files
+        for name in re.findall(r"^    group:\n\s+\"(\w+)\"", path.read_text(), re.M)
+    }
+    assert {"training", "evaluation", "joint_objective", "report"} <= groups, groups
+    components = profile["group-components"]
+    assert set(components) == groups, set(components) ^ groups
+    assert all(isinstance(n, int) and n >= 1 for n in components.values()), components

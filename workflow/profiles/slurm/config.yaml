@@ -51,13 +51,17 @@ slurm-status-command: squeue
 slurm-init-seconds-before-status-checks: 20
 
 # Job groups (set with `group:` in workflow/rules/*.smk): many small jobs go to SLURM as
-# one job. Inside a group job the plugin (2.8) runs the members one after the other, each
-# through its own `srun` and a fresh Snakemake that imports itself and parses the workflow
-# again (≈ 2.5 s a member on the 2-core test machine, more than most ci-config jobs take;
-# the job step runs with `--jobs 1`, so asking a group job for more CPUs runs nothing in
-# parallel: snakemake-executor-plugin-slurm issue 469). So a group job asks for one CPU
-# (`cores: 1`: the most CPUs a group job requests) and its members' summed runtime, and the
-# parallelism comes from SLURM jobs running side by side.
+# one job. Inside a group job, the job's own Snakemake runs with `--jobs 1` (the plugin,
+# 2.8, sets it: snakemake-executor-plugin-slurm issue 469): it starts one `srun` and a fresh
+# Snakemake (its imports and the workflow's parsing, ≈ 2.5 s on the 2-core test machine, more
+# than most ci-config jobs take) for each connected part of the group (a training chain, one
+# evaluation, one figure), one part after the other; that Snakemake runs the part's members
+# on the CPUs its job step may use (one, where SLURM binds tasks to CPUs, e.g.
+# task/affinity or task/cgroup). So a group job asks for one CPU (`cores: 1`: the most
+# CPUs a group job requests) and its members' summed runtime, and the parallelism comes
+# from SLURM jobs running side by side: more CPUs for a group job would help only inside
+# one connected part (its members that do not need each other), never across parts, and
+# would sit idle between them.
 # group-components: how many connected parts of the DAG (a training set's chain, one
 # evaluation, one figure, ...) one SLURM job takes; Snakemake fills each SLURM job with that
 # many parts of a group, in no particular order, and a SLURM job starts once every one of
