@@ -7,9 +7,10 @@ default-resources and set-resources; the cluster's default partition), in a copy
 workflow; its tables and metrics must be byte-identical to the local ci run
 (:func:`conftest.ci_local_run`, shared with test_execution.py). A training job killed by
 ``scancel`` mid-way must be resubmitted, and the rerun's result must equal an
-uninterrupted run's. The SLURM and local wall times go to ``timing.json`` in the test's tmp
-dir and to stdout (recorded in docs/benchmarks.md, not asserted: on a shared 2-core machine they
-depend on what else runs).
+uninterrupted run's. The SLURM and local wall times, with the machine's load average, go to
+``timing.json`` in the test's tmp dir, to stdout and, under ``make test-slurm``, to
+benchmarks/results/slurm_ratio.json (recorded in docs/benchmarks.md, not asserted: on a shared
+2-core machine the ratio moved from 0.66 to 2.01 between two runs of the same code).
 
 Only the polling is tuned for a test cluster on the command line (status checks every
 second instead of the profile's cluster-friendly 20 s); everything else is the profile's.
