@@ -313,12 +313,18 @@ def test_per_fold_training_plans_one_vaedmp_job_per_fold(ci_runs, mirror):
     finally:
         path.write_text(original)
     out = proc.stdout + proc.stderr
+    movements = cfg["generalisation"]["movements"]
+    # the glitch study's held-out reading trains the folds of each repaired copy too
+    glitch = cfg["glitch_study"]
+    repaired = [m for m in glitch["movements"] if glitch["heldout"] and m in movements]
     n_folds = sum(
         len(json.loads((wd / f"results/data/{m}.json").read_text())["trials_used"])
-        for m in cfg["generalisation"]["movements"]
+        for m in [*movements, *repaired]
     )
     planned = dict(re.findall(r"^(\w+)\s+(\d+)$", out, re.M))
-    assert int(planned.get("train_vaedmp", 0)) == n_folds, out[-3000:]
+    assert repaired and int(planned.get("train_vaedmp", 0)) == n_folds, out[-3000:]
+    for m in repaired:
+        assert re.search(rf"wildcards: trainset={m}__repaired__loo\w+", out)
     assert "train_folds_vaedmp" not in planned
     assert re.search(r"wildcards: trainset=walking__loo35_01\b", out) and "vaedmp_seed0.pt" in out
 
