@@ -20,9 +20,8 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from aedmp.experiments import paper
+from aedmp.experiments.metrics import mean_sd
 from aedmp.tables import csv_table
 
 if TYPE_CHECKING:
@@ -188,7 +187,7 @@ def heldout_rows(
                         f"{movement} {reading}: folds {sorted(per_fold)}, raw has {sorted(folds)}"
                     )
                 entries = [per_fold[f][model] for f in folds]
-                mse = np.array([e["mse"] for e in entries])
+                mse, sd = mean_sd([e["mse"] for e in entries])
                 rows.append(
                     {
                         "movement": movement,
@@ -196,8 +195,8 @@ def heldout_rows(
                         "reading": reading,
                         "n_folds": len(folds),
                         "n_seeds": min(len(e["per_seed"]) for e in entries),
-                        "mse_rad2": float(mse.mean()),
-                        "sd_over_folds_rad2": float(mse.std(ddof=1)) if mse.size > 1 else 0.0,
+                        "mse_rad2": mse,
+                        "sd_over_folds_rad2": sd,
                         "repaired_share": pooled_share(
                             [e["per_joint_mse"] for e in entries], channels
                         ),
