@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import pytest
 import torch
 
@@ -250,15 +252,15 @@ def test_optimise_lowers_the_loss_and_fills_the_models(sequences):
     frames = sequences.reshape(-1, 50)
     models = _autoencoders()
     before = [m.weights[0].detach().clone() for m in models]
-    params = engine.stack_parameters(models)
-    updates = engine.denoising_updates(
-        params,
-        frames,
+    build = functools.partial(
+        engine.denoising_updates,
         masking_p=0.2,
         batch_size=64,
         generators=[engine.generator(s) for s in range(N_MODELS)],
     )
-    histories = engine.optimise(models, params, updates, engine.AE_TERMS, epochs=20, lr=1e-2)
+    histories = engine.optimise(
+        models, frames, build, engine.AE_TERMS, set_ndim=2, epochs=20, lr=1e-2
+    )
     for model, history, start in zip(models, histories, before):
         assert len(history.epochs) == 20
         assert history.epochs[-1]["reconstruction"] < 0.7 * history.epochs[0]["reconstruction"]

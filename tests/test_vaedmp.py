@@ -20,7 +20,6 @@ from aedmp.models.vaedmp import (
     kl_to_standard_normal,
     pretrain_vaes,
     reparameterise,
-    standard_noise,
     train_vaedmp_folds,
     train_vaedmp_runs,
     vae_loss_terms,
@@ -59,7 +58,7 @@ def test_kl_matches_the_closed_form_and_a_monte_carlo_estimate():
     assert float(kl_to_standard_normal(torch.zeros(3), torch.zeros(3)).sum()) == 0.0
     # E_q[log q - log p] by sampling agrees with the closed form
     gen = torch.Generator().manual_seed(0)
-    y = reparameterise(mu, logvar, standard_noise((200_000, 3), gen))
+    y = reparameterise(mu, logvar, torch.randn((200_000, 3), dtype=torch.float64, generator=gen))
     log_q = torch.distributions.Normal(mu, var.sqrt()).log_prob(y)
     log_p = torch.distributions.Normal(0.0, 1.0).log_prob(y)
     np.testing.assert_allclose((log_q - log_p).mean(0).numpy(), closed.numpy(), atol=0.01)
@@ -69,7 +68,9 @@ def test_reparameterised_sampling_is_reproducible_under_a_seed():
     mu, logvar = torch.zeros(4, 5, dtype=torch.float64), torch.full((4, 5), -2.0)
     draw = [
         reparameterise(
-            mu, logvar.double(), standard_noise((4, 5), torch.Generator().manual_seed(s))
+            mu,
+            logvar.double(),
+            torch.randn((4, 5), dtype=torch.float64, generator=torch.Generator().manual_seed(s)),
         )
         for s in (7, 7, 8)
     ]
@@ -154,10 +155,14 @@ def test_batched_stages_train_the_modules_own_loss(sequences):
         return vae
 
     def pretrain_total(vae, gen):
-        return vae_loss_terms(frames, vae(frames, standard_noise((n * t, 5), gen)), beta)["total"]
+        return vae_loss_terms(
+            frames, vae(frames, torch.randn((n * t, 5), dtype=torch.float64, generator=gen)), beta
+        )["total"]
 
     def finetune_total(model, index, gen):
-        return model.loss_terms(x, index, standard_noise((n, t, 5), gen))["total"]
+        return model.loss_terms(
+            x, index, torch.randn((n, t, 5), dtype=torch.float64, generator=gen)
+        )["total"]
 
     batched = [fresh(s) for s in (0, 1)]
     gens = [torch.Generator().manual_seed(s) for s in (0, 1)]

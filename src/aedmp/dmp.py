@@ -123,6 +123,7 @@ result as stepping each channel, and differentiable in ``w``, ``y0``, ``goal`` a
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import warnings
@@ -139,30 +140,6 @@ from aedmp.settings import (
     DMPSettings,
     ForcingForm,
 )
-
-__all__ = [
-    "DEFAULT_ALPHA_S",
-    "DEFAULT_ALPHA_Z",
-    "DEFAULT_AMPLITUDE_FLOOR",
-    "DEFAULT_KERNEL_OVERLAP",
-    "DEFAULT_N_KERNELS",
-    "DEFAULT_SUBSTEPS",
-    "DMP",
-    "DMPSettings",
-    "FORCING_FORMS",
-    "basis_functions",
-    "derivative_matrices",
-    "derivatives",
-    "design_matrix",
-    "fit_forcing_weights",
-    "forcing_amplitude",
-    "forcing_targets",
-    "forcing_term",
-    "kernel_centres",
-    "kernel_widths",
-    "phase",
-    "rollout",
-]
 
 DEFAULT_ALPHA_S = math.log(100.0)  # s(t_end) = 0.01 at tau = t_end
 DEFAULT_KERNEL_OVERLAP = 0.8
@@ -375,7 +352,6 @@ def fit_forcing_weights(
     design: Tensor,
     amplitude: Tensor | None = None,
     ridge: float = 0.0,
-    rcond: float | None = None,
 ) -> Tensor:
     """Least-squares forcing weights (paper eq. 8), shape ``(B, D, K)``.
 
@@ -391,10 +367,8 @@ def fit_forcing_weights(
     amplitude
         ``a``, shape ``(B, D)``, or ``None`` (``a = 1``, the paper's form).
     ridge
-        Tikhonov coefficient ``>= 0``.
-    rcond
-        with ``ridge == 0``, singular values of ``X`` below ``rcond * max`` are
-        dropped (minimum-norm solution); default ``max(T, K) * eps(float64)``.
+        Tikhonov coefficient ``>= 0``; with ``ridge == 0``, singular values of ``X`` below
+        ``max(T, K) * eps(float64) * max`` are dropped (minimum-norm solution).
 
     ``X = U S V^T`` is decomposed once in float64; the solution
     ``w = V diag(a s / (a^2 s^2 + ridge)) U^T f_t`` is linear in ``f_t`` and
@@ -409,11 +383,7 @@ def fit_forcing_weights(
     if amplitude is None or ridge == 0.0:
         # one (K, T) solution operator shared by every demonstration and channel
         if ridge == 0.0:
-            rcond = (
-                max(n_frames, n_kernels) * torch.finfo(torch.float64).eps
-                if rcond is None
-                else rcond
-            )
+            rcond = max(n_frames, n_kernels) * torch.finfo(torch.float64).eps
             keep = sv > rcond * sv.max()
             gains = torch.where(keep, 1.0 / torch.where(keep, sv, 1.0), 0.0)
         else:
@@ -671,10 +641,11 @@ def _check_forcing(forcing: str) -> None:
 # --------------------------------------------------------------------------------------
 
 
+@dataclasses.dataclass(eq=False)
 class DMP:
     """Discrete DMPs for a batch of demonstrations, scikit-learn style.
 
-    Hyper-parameters (``__init__``) are stored unchanged; :meth:`fit` sets the fitted
+    Hyper-parameters (the dataclass fields) are stored unchanged; :meth:`fit` sets the fitted
     state (trailing underscore).  Arrays in, arrays out: fitted attributes and
     :meth:`predict` results are numpy arrays if ``Y`` was one, torch tensors otherwise
     (same dtype and device as ``Y``).
@@ -709,33 +680,16 @@ class DMP:
     A single demonstration ``(T, D)`` is accepted and gives unbatched results.
     """
 
-    def __init__(
-        self,
-        n_kernels: int = DEFAULT_N_KERNELS,
-        alpha_z: float = DEFAULT_ALPHA_Z,
-        beta_z: float | None = None,
-        alpha_s: float | None = None,
-        forcing: ForcingForm = "paper",
-        ridge: float = DMPSettings.ridge,
-        substeps: int = DEFAULT_SUBSTEPS,
-        kernel_overlap: float = DEFAULT_KERNEL_OVERLAP,
-        initial_velocity: Literal["demo", "zero"] = "demo",
-        amplitude_floor: float = DEFAULT_AMPLITUDE_FLOOR,
-    ) -> None:
-        self.n_kernels = n_kernels
-        self.alpha_z = alpha_z
-        self.beta_z = beta_z
-        self.alpha_s = alpha_s
-        self.forcing = forcing
-        self.ridge = ridge
-        self.substeps = substeps
-        self.kernel_overlap = kernel_overlap
-        self.initial_velocity = initial_velocity
-        self.amplitude_floor = amplitude_floor
-
-    def __repr__(self) -> str:
-        params = ", ".join(f"{k}={v!r}" for k, v in vars(self).items() if not k.endswith("_"))
-        return f"DMP({params})"
+    n_kernels: int = DEFAULT_N_KERNELS
+    alpha_z: float = DEFAULT_ALPHA_Z
+    beta_z: float | None = None
+    alpha_s: float | None = None
+    forcing: ForcingForm = "paper"
+    ridge: float = DMPSettings.ridge
+    substeps: int = DEFAULT_SUBSTEPS
+    kernel_overlap: float = DEFAULT_KERNEL_OVERLAP
+    initial_velocity: Literal["demo", "zero"] = "demo"
+    amplitude_floor: float = DEFAULT_AMPLITUDE_FLOOR
 
     def fit(self, Y: np.ndarray | Tensor, dt: float | None = None) -> DMP:
         """Fit one DMP per demonstration and channel.

@@ -40,6 +40,8 @@ class AEDMP(LatentDMPModel):
     eta_sparse : η of eq. 10 (0 → plain AE-DMP).
     """
 
+    outputs = ("reconstruction", "latent_rollout", "latent", "forcing_targets", "forcing")
+
     def __init__(
         self,
         autoencoder: TiedDenoisingAutoencoder,
@@ -88,21 +90,6 @@ class AEDMP(LatentDMPModel):
             + self.eta_sparse * terms["sparsity"]
         )
         return terms
-
-    @torch.no_grad()
-    def reconstruct(self, x: torch.Tensor, demo_index: torch.Tensor) -> dict:
-        """Evaluation (eval mode: no masking, (1 − p) scaling): decoded DMP rollout and latents."""
-        was_training = self.training
-        self.eval()
-        z, y_rollout, y, f_t, f_s = self(x, demo_index)
-        self.train(was_training)
-        return {
-            "reconstruction": z,
-            "latent_rollout": y_rollout,
-            "latent": y,
-            "forcing_targets": f_t,
-            "forcing": f_s,
-        }
 
 
 @torch.no_grad()

@@ -151,8 +151,12 @@ class LatentDMPModel(nn.Module, ABC):
 
     A subclass gives :meth:`latent_mean` (the deterministic latent trajectory the DMP reads:
     the autoencoder's code at test time, or the VAE's posterior mean), its ``forward`` and
-    its ``loss_terms_of``; the DMP part of both models is here, once.
+    its ``loss_terms_of``, and names its ``forward``'s outputs in :attr:`outputs`; the DMP
+    part of both models is here, once.
     """
+
+    #: The names :meth:`reconstruct` gives the outputs of ``forward``, in order.
+    outputs: tuple[str, ...]
 
     def __init__(
         self,
@@ -194,3 +198,13 @@ class LatentDMPModel(nn.Module, ABC):
     @abstractmethod
     def loss_terms_of(self, x: torch.Tensor, outputs: tuple) -> dict:
         """Each loss term of ``outputs`` = ``self(x, …)``, as a per-demonstration mean."""
+
+    @torch.no_grad()
+    def reconstruct(self, x: torch.Tensor, demo_index: torch.Tensor) -> dict:
+        """Evaluation, in eval mode (the autoencoder without masking and with the (1 − p)
+        scaling; the VAE with ε = 0): the decoded DMP rollout and the latents, by name."""
+        was_training = self.training
+        self.eval()
+        outputs = self(x, demo_index)
+        self.train(was_training)
+        return dict(zip(self.outputs, outputs))

@@ -138,13 +138,6 @@ class StackedOptimizer:
         self.lr = self.base_lr * (1 + math.cos(math.pi * (epoch + 1) / self.epochs)) / 2
 
 
-def equal_shapes(training_sets) -> None:
-    """Training sets batched as one computation must have one shape."""
-    shapes = {tuple(np.shape(x)) for x in training_sets}
-    if len(shapes) != 1:
-        raise ValueError(f"folds trained as one batch need data of one shape, got {sorted(shapes)}")
-
-
 def fold_seed_batch(fold_sequences, seeds: Sequence[int], device: str):
     """The set-up every batched training run shares: the training sets (the folds of a
     leave-one-out study, or one set; each (N, T, d) numpy) checked for one shape, the
@@ -162,7 +155,9 @@ def fold_seed_batch(fold_sequences, seeds: Sequence[int], device: str):
     """
     if not len(fold_sequences):
         raise ValueError("no training set")
-    equal_shapes(fold_sequences)
+    shapes = {tuple(np.shape(x)) for x in fold_sequences}
+    if len(shapes) != 1:
+        raise ValueError(f"folds trained as one batch need data of one shape, got {sorted(shapes)}")
     dev = resolve_device(device)
     seed_everything(seeds[0], dev)
     xs = [torch.as_tensor(np.asarray(x), dtype=torch.float64).to(dev) for x in fold_sequences]
@@ -232,14 +227,6 @@ class History:
     """Per-epoch losses (each a dict of loss terms)."""
 
     epochs: list[dict] = field(default_factory=list)
-
-    def append(self, epoch: int, terms: dict) -> None:
-        self.epochs.append(
-            {
-                "epoch": epoch,
-                **{k: float(v.detach() if hasattr(v, "detach") else v) for k, v in terms.items()},
-            }
-        )
 
 
 def _progress(iterable, desc: str):
@@ -493,6 +480,16 @@ def noise(draws: Draws, shape, device, dtype=torch.float64) -> Tensor:
     return eps.to(device=device, dtype=dtype)
 
 
+def masks(draws: Draws, shape, masking_p: float, like: Tensor) -> Tensor:
+    """Keep masks (M, *shape) of the masking noise of eq. 2 (1: the input stays, with
+    probability 1 − p): model s's from its generator (:class:`Draws`), drawn in float64 on
+    CPU as :meth:`TiedDenoisingAutoencoder.corrupt` draws them, in ``like``'s dtype/device."""
+    keep = draws.each(
+        lambda g: torch.rand(tuple(shape), generator=g, dtype=torch.float64) >= masking_p
+    )
+    return keep.to(device=like.device, dtype=like.dtype)
+
+
 def denoising_updates(params, frames: Tensor, *, masking_p: float, batch_size: int, generators):
     """Eq. 2: minibatches of shuffled frames with masking noise, each model its own draws
     from ``generators[s]`` (a permutation per epoch, then a mask per minibatch, in the
@@ -517,13 +514,7 @@ def denoising_updates(params, frames: Tensor, *, masking_p: float, batch_size: i
             rows = picked + model_index * n if per_model else picked
             batch = flat_frames.index_select(0, rows.reshape(-1)).reshape(*picked.shape, -1)
             b = batch.shape[1]
-            shape = tuple(batch.shape[1:])
-            keep = draws.each(
-                lambda g, shape=shape: (
-                    torch.rand(shape, generator=g, dtype=torch.float64) >= masking_p
-                )
-            ).to(device=batch.device, dtype=batch.dtype)
-            z = net.decode(net.encode(batch * keep))
+            z = net.decode(net.encode(batch * masks(draws, batch.shape[1:], masking_p, batch)))
             residual = z - batch
             loss = (residual * residual).sum(dim=(1, 2)) / b
             grads: dict[str, Tensor] = {}
@@ -576,11 +567,7 @@ def aedmp_updates(
     def encoder_input() -> tuple[Tensor, float]:
         if not masked:
             return x, first_scale
-        keep = draws.each(
-            lambda g: (
-                torch.rand((n_demos, n_steps, d), generator=g, dtype=torch.float64) >= masking_p
-            )
-        ).to(device=x.device, dtype=x.dtype)
+        keep = masks(draws, (n_demos, n_steps, d), masking_p, x)
         return x * keep.reshape(n_models, n_demos * n_steps, d), 1.0
 
     def updates():
@@ -683,24 +670,32 @@ def _latent_dim(params, prefix: str = "") -> int:
 
 def optimise(
     models: Sequence[nn.Module],
-    params: dict[str, Tensor],
-    updates: Callable[[], Iterator[tuple[Tensor, dict, int]]],
+    data: Tensor,
+    build: Callable[[dict[str, Tensor], Tensor], Callable[[], Iterator[tuple[Tensor, dict, int]]]],
     names: Sequence[str],
     *,
+    set_ndim: int,
     epochs: int,
     lr: float,
     optimizer: str = "adam",
     desc: str = "train",
     on_epoch: Callable[[int, int, dict], None] | None = None,
+    dtype: torch.dtype = torch.float64,
 ) -> list[History]:
-    """Train M stacked models (:func:`stack_parameters` of ``models``): each epoch runs
-    ``updates()`` (one of the stage builders above), an optimiser step after each update,
-    then one step of the cosine schedule. The epoch's loss terms are the size-weighted mean
-    over its updates; ``on_epoch(model_index, epoch, terms)`` at the :func:`reported` epochs.
+    """Train M models of one architecture as one batched computation: their parameters
+    stacked (:func:`stack_parameters`, in ``dtype``), each epoch runs the stage's
+    ``updates()`` = ``build(params, data)`` (one of the stage builders above), an
+    optimiser step after each update, then one step of the cosine schedule. ``data`` is one
+    training set of ``set_ndim`` axes shared by every model, or one per model (a leading
+    axis M). The epoch's loss terms are the size-weighted mean over its updates;
+    ``on_epoch(model_index, epoch, terms)`` at the :func:`reported` epochs.
 
     Returns one :class:`History` per model; the models hold their trained parameters, in
     eval mode.
     """
+    if data.ndim == set_ndim + 1 and data.shape[0] != len(models):
+        raise ValueError(f"{data.shape[0]} training sets for {len(models)} models")
+    params = stack_parameters(models, dtype)
     order = list(params)
     # One flat buffer with every parameter a view into it: the update is a handful of
     # operations on one tensor instead of as many on each of a dozen small ones.
@@ -710,6 +705,7 @@ def optimise(
         size = params[name].numel()
         params[name] = flat[offset : offset + size].view(params[name].shape)
         offset += size
+    updates = build(params, data.to(dtype))
     opt = StackedOptimizer(optimizer, [flat], lr, epochs)
     rows = torch.zeros(epochs, len(names), len(models), dtype=torch.float64)
     with torch.no_grad():

@@ -10,8 +10,9 @@ counts) floating-point sums may associate differently and results differ in the 
 
 from __future__ import annotations
 
+import functools
 import logging
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import torch
 
@@ -29,122 +30,42 @@ from aedmp.settings import (
 log = logging.getLogger(__name__)
 
 
-def pretrain_autoencoders(
-    models: Sequence[TiedDenoisingAutoencoder],
-    frames: torch.Tensor,
-    *,
-    epochs: int,
-    lr: float,
-    batch_size: int,
-    optimizer: str = "adam",
-    generators: Sequence[torch.Generator],
-    on_epoch: Callable[[int, int, dict], None] | None = None,
-    dtype: torch.dtype = torch.float64,
-) -> list[History]:
-    """Denoising pre-training (eq. 2) of several models of one architecture, all in one
-    batched computation (:mod:`aedmp.models.engine`): minibatches of shuffled frames,
-    the learning rate cosine-annealed from ``lr`` to 0.
-
-    Each model ``s`` draws its own shuffling and masking noise from ``generators[s]``, in
-    the order a model trained alone draws them, and gets its own gradient; Adam and SGD act
-    elementwise, so every model follows the trajectory it would follow alone.
-
-    Parameters
-    ----------
-    models : sequence of TiedDenoisingAutoencoder
-        Initialised models with the same architecture and masking probability.
-    frames : torch.Tensor, shape (n, d), or (M, n, d)
-        The frames every model is trained on, or one set of ``n`` frames per model (the
-        folds of a leave-one-out study: each model its own data of the same shape).
-    generators : sequence of torch.Generator
-        One per model.
-    on_epoch : callable, optional
-        ``on_epoch(model_index, epoch, terms)`` after the first, every ``LOG_EVERY``-th
-        and the last epoch (the histories hold every epoch).
-
-    Returns
-    -------
-    list of History
-        One per model; the models hold their trained parameters, in eval mode.
-    """
-    if frames.ndim == 3 and frames.shape[0] != len(models):
-        raise ValueError(f"{frames.shape[0]} frame sets for {len(models)} models")
-    params = engine.stack_parameters(models, dtype)
-    updates = engine.denoising_updates(
-        params,
-        frames.to(dtype),
-        masking_p=models[0].masking_p,
-        batch_size=batch_size,
-        generators=generators,
-    )
-    return engine.optimise(
-        models,
-        params,
-        updates,
-        engine.AE_TERMS,
-        epochs=epochs,
-        lr=lr,
-        optimizer=optimizer,
-        desc="pretrain",
-        on_epoch=on_epoch,
-    )
-
-
 def finetune_aedmps(
     models: Sequence[AEDMP],
     sequences: torch.Tensor,
     *,
-    epochs: int,
-    lr: float,
-    optimizer: str = "adam",
     masking_generators: Sequence[torch.Generator] | None = None,
-    on_epoch: Callable[[int, int, dict], None] | None = None,
     dtype: torch.dtype = torch.float64,
+    **run,
 ) -> list[History]:
     """Joint training by eq. 9 (+ eq. 10 when η > 0) of several AE-DMPs (same architecture;
     each its own λ and η) on the same whole sequences (N, T, d) -- or on one set of N
-    sequences per model, (M, N, T, d) -- in one batched computation: every update
-    uses the whole batch of demonstrations, as the paper ("a whole sequence batch").
+    sequences per model, (M, N, T, d) -- in one batched computation (:func:`engine.optimise`,
+    which takes ``run``: ``epochs``, ``lr``, ``optimizer``, ``on_epoch``): every update uses
+    the whole batch of demonstrations, as the paper ("a whole sequence batch").
 
     Two readings of eq. 9's encoder input (``training.finetune_masking``, docs/studies.md):
     without ``masking_generators`` the autoencoder runs as at test time (no masking noise,
     first layer scaled by 1 − p) and the stage draws nothing at random; with them (one per
     model) the input carries the masking noise of eq. 2, a fresh mask per frame and epoch
     from model s's generator, the first layer unscaled. Either way z̃ is compared with the
-    clean x and the models are evaluated as at test time. The DMP layer enters through its linear maps
-    (:meth:`LatentDMPLayer.linear_operators`); the gradients are those of
-    :meth:`AEDMP.loss_terms` to rounding (tests/test_engine.py).
-
-    Returns
-    -------
-    list of History
-        One per model (terms :data:`AEDMP_TERMS`, per-demonstration means); the models
-        hold their trained parameters, in eval mode.
+    clean x and the models are evaluated as at test time. Terms :data:`AEDMP_TERMS`
+    (per-demonstration means); their gradients are those of :meth:`AEDMP.loss_terms` to
+    rounding (tests/test_engine.py).
     """
-    if sequences.ndim == 4 and sequences.shape[0] != len(models):
-        raise ValueError(f"{sequences.shape[0]} sequence sets for {len(models)} models")
-    params = engine.stack_parameters(models, dtype)
-    updates = engine.aedmp_updates(
-        params,
-        sequences.to(dtype),
-        models[0].dmp.linear_operators(dtype),
+    masking_p = models[0].autoencoder.masking_p
+    build = functools.partial(
+        engine.aedmp_updates,
+        operators=models[0].dmp.linear_operators(dtype),
         forcing_form=models[0].dmp.forcing_form,
-        first_scale=1.0 - models[0].autoencoder.masking_p,
+        first_scale=1.0 - masking_p,
         lambdas=torch.tensor([m.lambda_forcing for m in models], dtype=dtype),
         etas=torch.tensor([m.eta_sparse for m in models], dtype=dtype),
-        masking_p=models[0].autoencoder.masking_p,
+        masking_p=masking_p,
         generators=masking_generators,
     )
     return engine.optimise(
-        models,
-        params,
-        updates,
-        AEDMP_TERMS,
-        epochs=epochs,
-        lr=lr,
-        optimizer=optimizer,
-        desc="finetune",
-        on_epoch=on_epoch,
+        models, sequences, build, AEDMP_TERMS, set_ndim=3, desc="finetune", dtype=dtype, **run
     )
 
 
@@ -155,7 +76,7 @@ def train_autoencoder_runs(
     sequences, settings: AutoencoderSettings, training: PretrainSettings, *, seeds: Sequence[int]
 ) -> list[tuple[dict, History]]:
     """Pre-train one denoising autoencoder per seed on every frame of ``sequences``
-    (N, T, d) numpy, all seeds in one batched computation (:func:`pretrain_autoencoders`).
+    (N, T, d) numpy, all seeds in one batched computation (:func:`engine.optimise`).
 
     Each seed's initialisation, shuffling and masking noise come from its own generator,
     so a seed gives the same model whichever seeds it is trained with.
@@ -198,24 +119,28 @@ def train_autoencoder_folds(
         models.append(model.to(dev))
     epochs = training.epochs
 
-    def report(index: int, epoch: int, terms: dict) -> None:
-        log.info(
-            "pretrain fold %d seed %d epoch %d/%d reconstruction %.6g",
-            index // len(seeds),
-            seeds[index % len(seeds)],
-            epoch + 1,
-            epochs,
-            terms["reconstruction"],
-        )
+    def report(i: int, epoch: int, terms: dict) -> None:
+        fold, seed = i // len(seeds), seeds[i % len(seeds)]
+        values = (fold, seed, epoch + 1, epochs, terms["reconstruction"])
+        log.info("pretrain fold %d seed %d epoch %d/%d reconstruction %.6g", *values)
 
-    histories = pretrain_autoencoders(
+    # Denoising pre-training (eq. 2): minibatches of shuffled frames, each model its own
+    # shuffling and masking noise from its generator (engine.denoising_updates).
+    histories = engine.optimise(
         models,
         frames,
+        functools.partial(
+            engine.denoising_updates,
+            masking_p=settings.masking_p,
+            batch_size=training.batch,
+            generators=generators,
+        ),
+        engine.AE_TERMS,
+        set_ndim=2,
         epochs=epochs,
         lr=training.lr,
-        batch_size=training.batch,
         optimizer=training.optimizer,
-        generators=generators,
+        desc="pretrain",
         on_epoch=report,
         dtype=engine.dtype_of(training.precision),
     )
@@ -260,35 +185,16 @@ def train_aedmp_runs(
     seeds: Sequence[int],
 ) -> list[tuple[dict, History]]:
     """For each seed: DMP pre-training (least squares in the latent space of that seed's
-    pre-trained autoencoder), then joint training of encoder, decoder and
-    per-demonstration weights by eq. 9 (+ eq. 10); all seeds in one batched computation
-    (:func:`finetune_aedmps`).
-
-    Parameters
-    ----------
-    sequences : numpy.ndarray, shape (N, T, d)
-        Normalised demonstrations.
-    ae_checkpoints : sequence of dict
-        The pre-trained autoencoders (:func:`train_autoencoder_runs`), one per seed.
-    dmp, training : DMPSettings, FinetuneSettings
-    lambda_forcing, eta_sparse : float
-        λ of eq. 9 and η of eq. 10 (0: plain AE-DMP).
-    seeds : sequence of int
-
-    Returns
-    -------
-    list of (checkpoint, history)
-        One per seed, in order.
+    pre-trained autoencoder, ``ae_checkpoints`` from :func:`train_autoencoder_runs`), then
+    joint training of encoder, decoder and per-demonstration weights by eq. 9 with λ
+    ``lambda_forcing`` (+ eq. 10 with η ``eta_sparse``; 0: plain AE-DMP) on the normalised
+    demonstrations ``sequences`` (N, T, d) numpy; all seeds in one batched computation
+    (:func:`train_aedmp_variants`). Returns one (checkpoint, history) per seed, in order.
     """
-    return train_aedmp_folds(
-        [sequences],
-        [ae_checkpoints],
-        dmp,
-        training,
-        lambda_forcing=lambda_forcing,
-        eta_sparse=eta_sparse,
-        seeds=seeds,
-    )[0]
+    penalties = {"aedmp": (lambda_forcing, eta_sparse)}
+    return train_aedmp_variants(
+        [sequences], [ae_checkpoints], dmp, training, penalties=penalties, seeds=seeds
+    )["aedmp"][0]
 
 
 def train_aedmp_folds(
@@ -304,18 +210,11 @@ def train_aedmp_folds(
     """:func:`train_aedmp_runs` for several training sets of one shape (N, T, d) (the folds
     of a leave-one-out study), every (fold, seed) model in one batched computation, each on
     its own fold's sequences; ``fold_ae_checkpoints[f][s]`` is fold f's autoencoder of seed s.
-
-    Returns
-    -------
-    list (per fold) of list (per seed) of (checkpoint, history)
+    Returns a list (per fold) of lists (per seed) of (checkpoint, history).
     """
+    penalties = {"aedmp": (lambda_forcing, eta_sparse)}
     return train_aedmp_variants(
-        fold_sequences,
-        fold_ae_checkpoints,
-        dmp,
-        training,
-        penalties={"aedmp": (lambda_forcing, eta_sparse)},
-        seeds=seeds,
+        fold_sequences, fold_ae_checkpoints, dmp, training, penalties=penalties, seeds=seeds
     )["aedmp"]
 
 
@@ -379,18 +278,15 @@ def train_aedmp_variants(
 
     def report(i: int, epoch: int, terms: dict) -> None:
         variant, fold, seed, _ = slots[i]
+        values = " ".join(f"{k} {terms[k]:.6g}" for k in ("total", *AEDMP_TERMS[:-1]))
         log.info(
-            "finetune %s fold %d seed %d epoch %d/%d total %.6g reconstruction %.6g "
-            "forcing %.6g sparsity %.6g",
+            "finetune %s fold %d seed %d epoch %d/%d %s",
             variant,
             fold,
             seed,
             epoch + 1,
             epochs,
-            terms["total"],
-            terms["reconstruction"],
-            terms["forcing"],
-            terms["sparsity"],
+            values,
         )
 
     data = engine.batch_data(xs, [fold for _, fold, _, _ in slots])
@@ -400,12 +296,12 @@ def train_aedmp_variants(
     histories = finetune_aedmps(
         models,
         data,
+        masking_generators=masking_generators,
+        dtype=engine.dtype_of(training.precision),
         epochs=epochs,
         lr=training.lr,
         optimizer=training.optimizer,
-        masking_generators=masking_generators,
         on_epoch=report,
-        dtype=engine.dtype_of(training.precision),
     )
     runs: dict[str, list[list[tuple[dict, History]]]] = {
         variant: [[] for _ in xs] for variant in penalties
@@ -442,15 +338,10 @@ def train_aedmp_run(
     seed: int,
 ) -> tuple[dict, History]:
     """One seed of :func:`train_aedmp_runs`."""
-    return train_aedmp_runs(
-        sequences,
-        [ae_checkpoint],
-        dmp,
-        training,
-        lambda_forcing=lambda_forcing,
-        eta_sparse=eta_sparse,
-        seeds=[seed],
-    )[0]
+    penalties = {"aedmp": (lambda_forcing, eta_sparse)}
+    return train_aedmp_variants(
+        [sequences], [[ae_checkpoint]], dmp, training, penalties=penalties, seeds=[seed]
+    )["aedmp"][0][0]
 
 
 def aedmp_from_checkpoint(checkpoint: dict) -> AEDMP:

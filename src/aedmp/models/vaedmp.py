@@ -63,8 +63,9 @@ fold.
 
 from __future__ import annotations
 
+import functools
 import logging
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import torch
 from torch import nn
@@ -86,11 +87,6 @@ def reparameterise(
 ) -> torch.Tensor:
     """μ + σ ε (ε given, same shape as μ); ε = None → μ."""
     return mu if eps is None else mu + (0.5 * logvar).exp() * eps
-
-
-def standard_noise(shape, generator: torch.Generator, dtype=torch.float64) -> torch.Tensor:
-    """ε ~ N(0, I) of ``shape`` from ``generator`` (on CPU: the same numbers on every device)."""
-    return torch.randn(tuple(shape), generator=generator, dtype=dtype)
 
 
 class TiedGaussianVAE(TiedTanhNetwork):
@@ -153,6 +149,15 @@ class VAEDMP(LatentDMPModel):
     beta, lambda_forcing : weights of the KL term and of the forcing residual.
     """
 
+    outputs = (
+        "reconstruction",
+        "latent_rollout",
+        "latent",
+        "latent_logvar",
+        "forcing_targets",
+        "forcing",
+    )
+
     def __init__(
         self,
         vae: TiedGaussianVAE,
@@ -191,19 +196,6 @@ class VAEDMP(LatentDMPModel):
         )
         return terms
 
-    @torch.no_grad()
-    def reconstruct(self, x: torch.Tensor, demo_index: torch.Tensor) -> dict:
-        """Evaluation (ε = 0): the decoded DMP rollout of the mean, and the latents."""
-        z, y_rollout, mu, logvar, f_t, f_s = self(x, demo_index)
-        return {
-            "reconstruction": z,
-            "latent_rollout": y_rollout,
-            "latent": mu,
-            "latent_logvar": logvar,
-            "forcing_targets": f_t,
-            "forcing": f_s,
-        }
-
 
 # ---------------------------------------------------------------- batched training
 
@@ -212,59 +204,36 @@ def pretrain_vaes(
     models: Sequence[TiedGaussianVAE],
     frames: torch.Tensor,
     *,
-    epochs: int,
-    lr: float,
     beta: float,
     generators: Sequence[torch.Generator],
-    optimizer: str = "adam",
-    on_epoch: Callable[[int, int, dict], None] | None = None,
-    dtype: torch.dtype = torch.float64,
+    **run,
 ) -> list[History]:
     """Plain-VAE pre-training of several models on the same frames (n, d) -- or on one set
-    of n frames per model, (M, n, d) (the folds of a leave-one-out study) -- full batch,
-    cosine-annealed lr, one batched computation (:mod:`aedmp.models.engine`); model ``s``
-    draws its noise from ``generators[s]``. Terms :data:`VAE_TERMS`, per frame, as
-    :func:`vae_loss_terms`; ``on_epoch(model_index, epoch, terms)`` at the logged epochs."""
-    if frames.ndim == 3 and frames.shape[0] != len(models):
-        raise ValueError(f"{frames.shape[0]} frame sets for {len(models)} models")
-    params = engine.stack_parameters(models, dtype)
-    updates = engine.vae_updates(params, frames.to(dtype), beta=beta, generators=generators)
-    return engine.optimise(
-        models,
-        params,
-        updates,
-        VAE_TERMS,
-        epochs=epochs,
-        lr=lr,
-        optimizer=optimizer,
-        desc="vae pretrain",
-        on_epoch=on_epoch,
-    )
+    of n frames per model, (M, n, d) (the folds of a leave-one-out study) -- full batch, in
+    one batched computation (:func:`engine.optimise`, which takes ``run``: ``epochs``,
+    ``lr``, ``optimizer``, ``on_epoch``, ``dtype``); model ``s`` draws its noise from
+    ``generators[s]``. Terms :data:`VAE_TERMS`, per frame, as :func:`vae_loss_terms`."""
+    build = functools.partial(engine.vae_updates, beta=beta, generators=generators)
+    return engine.optimise(models, frames, build, VAE_TERMS, set_ndim=2, desc="vae pretrain", **run)
 
 
 def finetune_vaedmps(
     models: Sequence[VAEDMP],
     sequences: torch.Tensor,
     *,
-    epochs: int,
-    lr: float,
     generators: Sequence[torch.Generator],
-    optimizer: str = "adam",
-    on_epoch: Callable[[int, int, dict], None] | None = None,
     dtype: torch.dtype = torch.float64,
+    **run,
 ) -> list[History]:
     """Joint training of several VAE-DMPs on the same sequences (N, T, d) -- or on one set
     of N sequences per model, (M, N, T, d) -- every update on the whole batch of
-    demonstrations, in one batched computation; reparameterisation noise (N, T, k) per
-    model and epoch from ``generators[s]``. The terms (:data:`VAEDMP_TERMS`) and their
-    gradients are :meth:`VAEDMP.loss_terms_of`'s to rounding (tests/test_engine.py)."""
-    if sequences.ndim == 4 and sequences.shape[0] != len(models):
-        raise ValueError(f"{sequences.shape[0]} sequence sets for {len(models)} models")
-    params = engine.stack_parameters(models, dtype)
-    updates = engine.vaedmp_updates(
-        params,
-        sequences.to(dtype),
-        models[0].dmp.linear_operators(dtype),
+    demonstrations, in one batched computation (``run`` as :func:`pretrain_vaes`);
+    reparameterisation noise (N, T, k) per model and epoch from ``generators[s]``. The
+    terms (:data:`VAEDMP_TERMS`) and their gradients are :meth:`VAEDMP.loss_terms_of`'s to
+    rounding (tests/test_engine.py)."""
+    build = functools.partial(
+        engine.vaedmp_updates,
+        operators=models[0].dmp.linear_operators(dtype),
         forcing_form=models[0].dmp.forcing_form,
         betas=torch.tensor([m.beta for m in models], dtype=dtype),
         lambdas=torch.tensor([m.lambda_forcing for m in models], dtype=dtype),
@@ -272,14 +241,13 @@ def finetune_vaedmps(
     )
     return engine.optimise(
         models,
-        params,
-        updates,
+        sequences,
+        build,
         VAEDMP_TERMS,
-        epochs=epochs,
-        lr=lr,
-        optimizer=optimizer,
+        set_ndim=3,
         desc="vaedmp finetune",
-        on_epoch=on_epoch,
+        dtype=dtype,
+        **run,
     )
 
 
@@ -358,16 +326,16 @@ def train_vaedmp_folds(
 
         return on_epoch
 
+    run = {"optimizer": optimizer, "dtype": engine.dtype_of(precision)}
     pre = pretrain_vaes(
         vaes,
         engine.batch_data([x.reshape(-1, d) for x in xs], folds),
-        epochs=settings.pretrain_epochs,
-        lr=settings.pretrain_lr,
         beta=settings.beta,
         generators=generators,
-        optimizer=optimizer,
+        epochs=settings.pretrain_epochs,
+        lr=settings.pretrain_lr,
         on_epoch=report("vae pretrain"),
-        dtype=engine.dtype_of(precision),
+        **run,
     )
     index = torch.arange(n_demos, device=dev)
     models, before = [], []
@@ -385,12 +353,11 @@ def train_vaedmp_folds(
     fine = finetune_vaedmps(
         models,
         engine.batch_data(xs, folds),
+        generators=generators,
         epochs=settings.finetune_epochs,
         lr=settings.finetune_lr,
-        generators=generators,
-        optimizer=optimizer,
         on_epoch=report("vaedmp finetune"),
-        dtype=engine.dtype_of(precision),
+        **run,
     )
     runs = []
     for i, (model, h_pre, h_fine, terms) in enumerate(zip(models, pre, fine, before)):
