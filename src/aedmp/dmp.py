@@ -1,124 +1,95 @@
 r"""Discrete Dynamic Movement Primitives (Ijspeert et al. 2013), batched and differentiable.
 
-A small functional numerical core (pure torch functions, shapes documented) under a thin
-scikit-learn-style class :class:`DMP`.  Every function follows the device and dtype of
-its tensor inputs, works on CPU or CUDA, and is batched over demonstrations and
-channels by broadcasting (no Python loop over either), so that AE-DMP can hold one
-weight tensor per demonstration as an ``nn.Parameter``, compute the forcing targets
-``f_t`` from encoder outputs with :func:`forcing_targets`, the DMP forcing ``f_s`` with
-:func:`forcing_term`, and back-propagate through :func:`rollout`.
+A small functional core (pure torch functions, shapes documented) under a thin
+scikit-learn-style class :class:`DMP`.  Every function follows the device and dtype of its
+tensor inputs and is batched over demonstrations and channels by broadcasting (no Python
+loop over either), so that AE-DMP can hold one weight tensor per demonstration as an
+``nn.Parameter``, compute ``f_t`` from encoder outputs (:func:`forcing_targets`) and ``f_s``
+(:func:`forcing_term`), and back-propagate through :func:`rollout`.
 
 Notation and units
 ------------------
-``B`` demonstrations, ``T`` frames, ``D`` channels (latent features or joints),
-``K`` kernels.  A trajectory ``y`` has shape ``(B, T, D)`` (any leading batch shape
-``(..., T, D)`` works); frame ``n`` is at time ``t_n = n * dt`` seconds,
-``n = 0 .. T-1``, so the movement lasts ``t_end = (T - 1) * dt``.  When no ``dt`` is
-given to :meth:`DMP.fit`, time is normalised: ``dt = 1 / (T - 1)``, ``t_end = 1``.
+``B`` demonstrations, ``T`` frames, ``D`` channels (latent features or joints), ``K``
+kernels.  A trajectory ``y`` has shape ``(B, T, D)`` (any leading batch shape works);
+frame ``n`` is at ``t_n = n * dt`` seconds, so the movement lasts ``t_end = (T - 1) * dt``.
+Without a ``dt`` (:meth:`DMP.fit`) time is normalised: ``dt = 1 / (T - 1)``, ``t_end = 1``.
 
-Transformation system (second order, per channel)::
+Transformation system (per channel), with the scaled velocity ``z = tau * yd``::
 
     tau^2 * ydd = alpha_z * (beta_z * (g - y) - tau * yd) + f(s)
+    i.e.  tau * zd = alpha_z * (beta_z * (g - y) - z) + f(s),      tau * yd = z.
 
-equivalently, with the scaled velocity ``z = tau * yd``::
-
-    tau * zd = alpha_z * (beta_z * (g - y) - z) + f(s),      tau * yd = z.
-
-The paper's eq. 3 writes ``tau * ydd = alpha_z (beta_z (g - y) - yd) + f``, i.e. the
-first-order form above with ``z`` printed as ``yd``; its eq. 7 (the forcing targets)
-has ``tau * yd``.  We use the form consistent with eq. 7 and Ijspeert et al. 2013
-eq. 2.1, because it is the only one in which ``tau`` is a pure time scaling: in the
-normalised time ``u = t / tau`` the equation reads
-``y'' = alpha_z (beta_z (g - y) - y') + f`` whatever ``tau`` is, so a DMP run with
-``2 * tau`` traces the same path at half the speed.
+The paper's eq. 3 prints ``z`` as ``yd``; its eq. 7 (the forcing targets) has ``tau * yd``.
+We use the form of eq. 7 and Ijspeert et al. 2013 eq. 2.1, the only one in which ``tau`` is
+a pure time scaling: in ``u = t / tau`` it reads ``y'' = alpha_z (beta_z (g - y) - y') + f``
+whatever ``tau`` is, so a DMP run with ``2 * tau`` traces the same path at half the speed.
 
 Canonical system ``tau * sd = -alpha_s * s``, ``s(0) = 1``, solved exactly:
-``s(t) = exp(-alpha_s * t / tau)``.
+``s(t) = exp(-alpha_s * t / tau)``.  ``tau`` (s) is fitted as the duration ``t_end`` (1 in
+normalised time), so ``alpha_z, beta_z, alpha_s`` are dimensionless and the defaults do not
+depend on the frame rate.  ``alpha_s = ln(100)`` (default) gives ``s(t_end) = 0.01``: the
+kernels cover almost the whole phase range ``(1, 0.01]``, the phase-gated ``"standard"``
+forcing has decayed to 1 % at the end so that ``g`` dominates, and it is
+movement_primitives' value, which keeps our oracle comparison exact.
 
-``tau``: seconds; fitted as the demonstration's duration ``tau = t_end`` (so ``tau = 1``
-with normalised time).  With this choice the constants ``alpha_z, beta_z, alpha_s`` are
-dimensionless in normalised time and the defaults below do not depend on the frame rate.
-
-``alpha_s = ln(100) ~ 4.605`` (default) so that ``s(t_end) = 0.01`` at ``tau = t_end``:
-the phase sweeps almost its whole range ``(1, 0.01]`` during the demonstration, so the
-kernels cover all of it, and the phase-gated ``"standard"`` forcing has decayed to 1 % at
-the end, so the attractor ``g`` dominates.  It is also the value movement_primitives
-uses, which keeps our oracle comparison exact.
-
-Kernels (paper eq. 6): ``Psi_i(s) = exp(-(s - c_i)^2 / (2 sigma_i^2))``.  Centres are the
-phase at ``K`` equally spaced times ``t_i = i * tau / (K - 1)``, ``i = 0 .. K-1``:
-``c_i = exp(-alpha_s * i / (K - 1))`` (independent of ``tau``, because they live in phase
-space).  Widths from the spacing of neighbouring centres::
-
-    sigma_i = |c_{i+1} - c_i| / sqrt(2 * ln(1 / overlap)),   sigma_{K-1} = sigma_{K-2},
-
-i.e. kernel ``i`` has the value ``overlap`` (default 0.8) at the next centre -- the
-movement_primitives convention (``h_i = ln(1/overlap) / (c_{i+1} - c_i)^2``,
-``h_i = 1 / (2 sigma_i^2)``).  Defaults: ``K = 20`` (the paper, III-B),
-``alpha_z = 25``, ``beta_z = alpha_z / 4`` (critical damping, the paper and [10]).
+Kernels (paper eq. 6): ``Psi_i(s) = exp(-(s - c_i)^2 / (2 sigma_i^2))``, centred at the
+phase of ``K`` equally spaced times, ``c_i = exp(-alpha_s * i / (K - 1))`` (independent of
+``tau``), with ``sigma_i = |c_{i+1} - c_i| / sqrt(2 ln(1 / overlap))``, ``sigma_{K-1} =
+sigma_{K-2}``: kernel ``i`` has the value ``overlap`` (0.8) at the next centre, the
+movement_primitives convention (``h_i = 1 / (2 sigma_i^2) = ln(1/overlap) / (c_{i+1} -
+c_i)^2``).  Defaults: ``K = 20`` (paper III-B), ``alpha_z = 25``, ``beta_z = alpha_z / 4``
+(critical damping, the paper and [10]).
 
 Forcing term, two forms (``forcing=``):
 
-* ``"paper"`` (default), eq. 4 exactly: ``f(s) = sum_i Psi_i(s) w_i / sum_i Psi_i(s)``
-  -- no phase factor, no ``(g - y0)`` factor.  The paper's III-F says the right side may
-  be multiplied by ``(g - y0)`` when invariance is needed; its punching and walking
-  experiments do not.  Without the phase factor the forcing does not vanish after the
-  movement: as ``s -> 0`` it tends to ``f(0)`` (mostly the last kernels' weights), so a
-  rollout continued past ``t_end`` settles at ``g + f(0) / (alpha_z beta_z)``, not at
-  ``g``.  Within ``[0, t_end]`` it reproduces the demonstration like the standard form.
-* ``"standard"`` (Ijspeert et al. 2013 eq. 2.3):
-  ``f(s) = s * (g - y0) * sum_i Psi_i(s) w_i / sum_i Psi_i(s)``.  Walking is cyclic, so
-  ``g ~ y0`` in many channels: the amplitude ``g - y0`` then tends to 0, the least-squares
-  weights grow like ``1 / (g - y0)`` and any later goal change is amplified by
-  ``(g' - y0) / (g - y0)``.  We guard it with ``amplitude_floor``: the amplitude used is
-  ``sign(g - y0) * max(|g - y0|, amplitude_floor)`` (``sign(0) = +1``), in both fitting and
-  rollout, so the fitted forcing and the reproduction are unaffected, the weights stay
-  finite (they scale like ``1 / amplitude_floor`` instead of ``1 / |g - y0|``), and goal
-  scaling is meaningful only for channels whose amplitude exceeds the floor.  Default ``1e-2``, i.e. 1 % of the ``[-1, 1]`` range
-  of the paper's normalised data and of tanh features.  Prefer ``"paper"`` for cyclic data.
+* ``"paper"`` (default), eq. 4 exactly: ``f(s) = sum_i Psi_i(s) w_i / sum_i Psi_i(s)``,
+  no phase and no ``(g - y0)`` factor (III-F allows the latter where invariance is
+  needed; the punching and walking experiments do not).  It does not vanish as
+  ``s -> 0``: a rollout continued past ``t_end`` settles at ``g + f(0) / (alpha_z
+  beta_z)``, not at ``g``; within ``[0, t_end]`` it reproduces the demonstration.
+* ``"standard"`` (Ijspeert et al. 2013 eq. 2.3): ``f(s) = s * a * sum_i Psi_i(s) w_i /
+  sum_i Psi_i(s)`` with the amplitude ``a = sign(g - y0) * max(|g - y0|, amplitude_floor)``
+  (``sign(0) = +1``) in fitting and rollout.  Walking is cyclic, so ``g ~ y0`` in many
+  channels: unfloored, the weights would grow like ``1 / (g - y0)`` and a goal change be
+  amplified by ``(g' - y0) / (g - y0)``.  The floor (default ``1e-2``, 1 % of the ``[-1,
+  1]`` range of normalised data and tanh features) leaves the fitted forcing and the
+  reproduction unchanged and keeps the weights finite; goal scaling is meaningful only
+  where the amplitude exceeds it.  Prefer ``"paper"`` for cyclic data.
 
-Forcing targets (paper eq. 7), per frame::
+Forcing targets (paper eq. 7), per frame, with ``g`` the last frame::
 
     f_t = tau^2 * ydd_demo - alpha_z * (beta_z * (g - y_demo) - tau * yd_demo),
 
-with ``g`` the last frame and the derivatives from :func:`derivatives`: central
-differences in the interior (second order), second-order one-sided differences at both
-ends::
+the derivatives (:func:`derivatives`) by central differences in the interior and
+second-order one-sided differences at both ends (exact for quadratics; ``T >= 4``)::
 
     yd_0    = (-3 y_0 + 4 y_1 - y_2) / (2 dt),        yd_n  = (y_{n+1} - y_{n-1}) / (2 dt),
     ydd_0   = (2 y_0 - 5 y_1 + 4 y_2 - y_3) / dt^2,    ydd_n = (y_{n+1} - 2 y_n + y_{n-1}) / dt^2,
 
-mirrored at the last frame (exact for quadratics; needs ``T >= 4``), applied as dense
-``(T, T)`` difference matrices (:func:`derivative_matrices`), so eq. 7 is one matrix
-product per batch.
+mirrored at the last frame, as dense ``(T, T)`` matrices (:func:`derivative_matrices`), so
+eq. 7 is one matrix product per batch.
 
-Weights (paper eq. 8): per demonstration and channel, the (ridge-regularised) least
-squares ``w = argmin ||f_t - a X w||^2 + ridge ||w||^2`` over the ``T`` frames, where
-``X`` (T, K) is the design matrix (normalised kernels, times ``s`` for ``"standard"``)
-and ``a`` the amplitude (1 for ``"paper"``).  ``X`` is shared by all demonstrations, so
-it is decomposed once (SVD, float64) and the solution is a linear map of ``f_t``:
-differentiable, and with ``ridge = 0`` the minimum-norm least-squares solution.  The
-kernels overlap strongly (0.8), so unregularised weights can be large and alternating
-(the design is well conditioned, ``cond(X) ~ 1.4e2`` for 20 kernels on 70 frames, but
-the standard form's late kernels need ``w ~ f / s`` with ``s ~ 0.01``); ``ridge > 0``
-penalises ``||w||^2`` (also for the standard form, i.e. not ``||(g - y0) w||^2``).
+Weights (paper eq. 8), per demonstration and channel: ``w = argmin ||f_t - a X w||^2 +
+ridge ||w||^2`` over the ``T`` frames, ``X`` (T, K) the design matrix (normalised kernels,
+times ``s`` for ``"standard"``), ``a`` the amplitude (1 for ``"paper"``).  ``X`` is shared,
+so it is decomposed once (SVD, float64) and ``w`` is a linear, differentiable map of
+``f_t``; ``ridge = 0`` gives the minimum-norm least-squares solution.  The kernels overlap
+strongly, so unregularised weights can be large and alternating (``cond(X) ~ 1.4e2`` for
+20 kernels on 70 frames, but the standard form's late kernels need ``w ~ f / s`` with
+``s ~ 0.01``); ``ridge > 0`` penalises ``||w||^2`` (for both forms, not ``||a w||^2``).
 
-Rollout: the transformation system is integrated with the classical 4th-order
-Runge-Kutta method, ``substeps`` (default 4) RK4 steps per frame interval, on the
-demonstration's time grid, with the forcing evaluated at the exact phase of every RK4
-stage time.  Start: ``y(0) = y0`` (first frame by default) and ``yd(0) = v0``; by default
-the demonstration's initial velocity (same derivative scheme as the forcing targets,
-so that the fitted targets are consistent with the start: with the exact targets the
-ODE reproduces the demonstration), or zero (``initial_velocity="zero"``, which needs a
-demonstration that starts at rest).  When ``tau`` changes, the scaled velocity
-``z = tau * yd`` is kept, so ``yd(0) = v0 * tau_fit / tau``.
-
-Because the system is linear with constant coefficients in ``(y, yd)``, RK4 applied to
-it is a fixed linear map of the start state, the goal and the forcing samples.  We run
-the RK4 recursion once for unit inputs (start position, start velocity, goal and each of
-the ``K`` basis functions as forcing) in float64 and superpose: the rollout of every
-demonstration and channel is then one small matrix product, numerically the same RK4
-result as stepping each channel, and differentiable in ``w``, ``y0``, ``goal`` and ``v0``.
+Rollout: classical 4th-order Runge-Kutta, ``substeps`` (default 4) steps per frame
+interval on the demonstration's grid, the forcing evaluated at the exact phase of every
+stage time.  Start ``y(0) = y0`` (first frame) and ``yd(0) = v0``: by default the
+demonstration's initial velocity by the scheme of the forcing targets (so that, with the
+exact targets, the ODE reproduces the demonstration), or zero (``initial_velocity="zero"``,
+for a demonstration that starts at rest).  A changed ``tau`` keeps ``z = tau * yd``:
+``yd(0) = v0 * tau_fit / tau``.  The system is linear with constant coefficients, so RK4 is
+a fixed linear map of the start state, the goal and the forcing samples: we run the
+recursion once in float64 for unit inputs (start, start velocity, goal, each of the ``K``
+basis functions as forcing) and superpose, so every rollout is one small matrix product --
+the same RK4 result as stepping each channel -- differentiable in ``w``, ``y0``, ``goal``
+and ``v0``.
 """
 
 from __future__ import annotations

@@ -52,9 +52,6 @@ class LatentDMPLayer(nn.Module):
             "design", dmp_core.design_matrix(s, centres, widths, settings.forcing), persistent=False
         )
 
-    def _amplitude(self, y0: torch.Tensor, goal: torch.Tensor):
-        return dmp_core.forcing_amplitude(goal, y0, self.forcing_form)
-
     def forcing_targets(self, y: torch.Tensor) -> torch.Tensor:
         """f_t of eq. 7 for trajectories y (B, T, k), goal = last frame: (B, T, k)."""
         return dmp_core.forcing_targets(y, self.dt, self.tau, self.alpha_z, self.beta_z)
@@ -65,7 +62,7 @@ class LatentDMPLayer(nn.Module):
 
     def fit_weights(self, y: torch.Tensor) -> torch.Tensor:
         """Least-squares weights (eq. 8) of trajectories y (B, T, k): (B, k, K)."""
-        amplitude = self._amplitude(y[..., 0, :], y[..., -1, :])
+        amplitude = dmp_core.forcing_amplitude(y[..., -1, :], y[..., 0, :], self.forcing_form)
         return dmp_core.fit_forcing_weights(
             self.forcing_targets(y), self.design.to(y.dtype), amplitude, self.ridge
         )
@@ -74,7 +71,7 @@ class LatentDMPLayer(nn.Module):
         self, w: torch.Tensor, y0: torch.Tensor | None = None, goal: torch.Tensor | None = None
     ) -> torch.Tensor:
         """f_s = f(s; w) at the frames (eq. 4): (B, T, k). y0/goal only for ``"standard"``."""
-        amplitude = None if self.forcing_form == "paper" else self._amplitude(y0, goal)
+        amplitude = dmp_core.forcing_amplitude(goal, y0, self.forcing_form)
         return dmp_core.forcing_term(w, self.design.to(w.dtype), amplitude)
 
     def rollout(

@@ -141,17 +141,12 @@ class StackedOptimizer:
 def fold_seed_batch(fold_sequences, seeds: Sequence[int], device: str):
     """The set-up every batched training run shares: the training sets (the folds of a
     leave-one-out study, or one set; each (N, T, d) numpy) checked for one shape, the
-    device resolved and seeded with ``seeds[0]``.
+    device resolved and seeded with ``seeds[0]``. Returns ``(device, xs, generators)``:
+    one float64 tensor (N, T, d) per fold on the device, one generator per model.
 
     Models are laid out fold-major, then seed: model ``f · len(seeds) + s`` is fold f's of
     seed ``seeds[s]`` and draws from a fresh generator of that seed, in the order a model
     trained alone on fold f draws, so it equals that model.
-
-    Returns
-    -------
-    (device, xs, generators)
-        ``xs``: one float64 tensor (N, T, d) per fold, on the device; ``generators``: one
-        per (fold, seed) model.
     """
     if not len(fold_sequences):
         raise ValueError("no training set")
@@ -202,21 +197,13 @@ def stack_parameters(
     models: Sequence[nn.Module], dtype: torch.dtype | None = None
 ) -> dict[str, Tensor]:
     """The models' parameters stacked along a new leading axis (one slice per model), in
-    ``dtype`` (default: the models' own); :func:`unstack_into` casts them back."""
+    ``dtype`` (default: the models' own); :func:`optimise` copies them back."""
     return {
         name: torch.stack([dict(m.named_parameters())[name].detach() for m in models])
         .to(dtype)
         .clone()
         for name, _ in models[0].named_parameters()
     }
-
-
-def unstack_into(models: Sequence[nn.Module], params: dict[str, Tensor]) -> None:
-    """Copy slice ``s`` of every stacked parameter back into ``models[s]``."""
-    with torch.no_grad():
-        for s, model in enumerate(models):
-            for name, value in model.named_parameters():
-                value.copy_(params[name][s])
 
 
 # ---------------------------------------------------------------- histories
@@ -720,7 +707,8 @@ def optimise(
             if on_epoch and reported(epoch, epochs):
                 for s, values in enumerate(rows[epoch].T.tolist()):
                     on_epoch(s, epoch, dict(zip(names, values)))
-    unstack_into(models, params)
-    for model in models:
-        model.eval()
+        for s, model in enumerate(models):  # slice s back into model s, in its own dtype
+            for name, value in model.named_parameters():
+                value.copy_(params[name][s])
+            model.eval()
     return _histories(rows, names)

@@ -19,6 +19,7 @@ import torch
 from aedmp.models import engine
 from aedmp.models.aedmp import AEDMP
 from aedmp.models.autoencoder import TiedDenoisingAutoencoder
+from aedmp.models.dmp_layer import LatentDMPLayer
 from aedmp.models.engine import AEDMP_TERMS, History, generator
 from aedmp.settings import (
     AutoencoderSettings,
@@ -44,14 +45,11 @@ def finetune_aedmps(
     which takes ``run``: ``epochs``, ``lr``, ``optimizer``, ``on_epoch``): every update uses
     the whole batch of demonstrations, as the paper ("a whole sequence batch").
 
-    Two readings of eq. 9's encoder input (``training.finetune_masking``, docs/studies.md):
-    without ``masking_generators`` the autoencoder runs as at test time (no masking noise,
-    first layer scaled by 1 − p) and the stage draws nothing at random; with them (one per
-    model) the input carries the masking noise of eq. 2, a fresh mask per frame and epoch
-    from model s's generator, the first layer unscaled. Either way z̃ is compared with the
-    clean x and the models are evaluated as at test time. Terms :data:`AEDMP_TERMS`
-    (per-demonstration means); their gradients are those of :meth:`AEDMP.loss_terms` to
-    rounding (tests/test_engine.py).
+    Without ``masking_generators`` the encoder runs as at test time; with them (one per
+    model) its input carries the masking noise of eq. 2 (the two readings of
+    ``training.finetune_masking``, docs/studies.md; :func:`engine.aedmp_updates`). Terms
+    :data:`AEDMP_TERMS` (per-demonstration means); their gradients are those of
+    :meth:`AEDMP.loss_terms` to rounding (tests/test_engine.py).
     """
     masking_p = models[0].autoencoder.masking_p
     build = functools.partial(
@@ -238,8 +236,6 @@ def train_aedmp_variants(
     -------
     dict: variant → list (per fold) of list (per seed) of (checkpoint, history)
     """
-    from aedmp.models.dmp_layer import LatentDMPLayer
-
     if not penalties:
         raise ValueError("no variant to train")
     if len(fold_ae_checkpoints) != len(fold_sequences):
@@ -279,15 +275,8 @@ def train_aedmp_variants(
     def report(i: int, epoch: int, terms: dict) -> None:
         variant, fold, seed, _ = slots[i]
         values = " ".join(f"{k} {terms[k]:.6g}" for k in ("total", *AEDMP_TERMS[:-1]))
-        log.info(
-            "finetune %s fold %d seed %d epoch %d/%d %s",
-            variant,
-            fold,
-            seed,
-            epoch + 1,
-            epochs,
-            values,
-        )
+        name = f"{variant} fold {fold} seed {seed}"
+        log.info("finetune %s epoch %d/%d %s", name, epoch + 1, epochs, values)
 
     data = engine.batch_data(xs, [fold for _, fold, _, _ in slots])
     # The masking noise of eq. 2 (training.finetune_masking): each model's masks from its
@@ -345,8 +334,6 @@ def train_aedmp_run(
 
 
 def aedmp_from_checkpoint(checkpoint: dict) -> AEDMP:
-    from aedmp.models.dmp_layer import LatentDMPLayer
-
     init = checkpoint["autoencoder_init"]
     autoencoder = TiedDenoisingAutoencoder(init["n_inputs"], init["hidden"], init["masking_p"])
     layer = LatentDMPLayer(checkpoint["n_steps"], DMPSettings.from_mapping(checkpoint["dmp"]))

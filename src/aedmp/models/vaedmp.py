@@ -6,15 +6,11 @@ AE-DMP of this repository, not a re-implementation of theirs).
 
 Notation
 --------
-x (B, T, d): B normalised demonstrations of T frames, d = 50 joints.
-
-Encoder (the autoencoder's hidden sizes 50-36-20, then a Gaussian latent of k = 5 units):
-h_1 = tanh(W_1 x + b_1), h_2 = tanh(W_2 h_1 + b_2),
-μ = tanh(W_3 h_2 + b_3), log σ² = W_v h_2 + b_v (linear), frame by frame:
-q(y_t | x_t) = N(μ_t, diag σ_t²).
-
-Decoder: the autoencoder's, g_2 = tanh(W_3ᵀ y + b'_3), g_1 = tanh(W_2ᵀ g_2 + b'_2),
-z = tanh(W_1ᵀ g_1 + b'_1).
+x (B, T, d): B normalised demonstrations of T frames, d = 50 joints. Encoder (the
+autoencoder's sizes 50-36-20, then a Gaussian latent of k = 5 units), frame by frame:
+h_1 = tanh(W_1 x + b_1), h_2 = tanh(W_2 h_1 + b_2), μ = tanh(W_3 h_2 + b_3),
+log σ² = W_v h_2 + b_v (linear), q(y_t | x_t) = N(μ_t, diag σ_t²). Decoder: the
+autoencoder's, g_2 = tanh(W_3ᵀ y + b'_3), g_1 = tanh(W_2ᵀ g_2 + b'_2), z = tanh(W_1ᵀ g_1 + b'_1).
 
 Tied weights (our choice). W_1, W_2 and the mean head W_3 are tied to the decoder as in
 the autoencoder (W' = Wᵀ, own biases): the mean is the point the decoder is built to read,
@@ -51,14 +47,10 @@ derivative of frame-wise noise) and f_s = f(s; w_i) (eq. 4).
 Training: pre-training as a plain VAE on every frame (per-frame ELBO with the same β,
 ``‖x − dec(μ + σε)‖² + β KL``), DMP pre-training (least-squares weights of the encoded
 means, eq. 8), then joint training of everything (encoder, decoder, variance head,
-weights) by the loss above — as AE-DMP. Every seed of one configuration is trained as one
-batched model: the seeds' parameters stacked along a leading axis, every layer one batched
-product (``aedmp.models.engine``, as AE-DMP); each seed's initialisation and
-reparameterisation noise come from its own generator, so a seed gives the same model
-whichever seeds it is trained with (tests/test_vaedmp.py). The folds of a leave-one-out
-study (one training set per model, all of one shape) are batched the same way
-(:func:`train_vaedmp_folds`): each (fold, seed) model equals the one trained alone on its
-fold.
+weights) by the loss above — as AE-DMP, and batched as AE-DMP (``aedmp.models.engine``:
+seeds and the folds of a leave-one-out study as batch members, each model's initialisation
+and reparameterisation noise from its own generator, so each equals the model trained
+alone; tests/test_vaedmp.py).
 """
 
 from __future__ import annotations
