@@ -166,16 +166,8 @@ def kernel_widths(centres: Tensor, overlap: float = DEFAULT_KERNEL_OVERLAP) -> T
 
 
 def basis_functions(s: Tensor, centres: Tensor, widths: Tensor) -> Tensor:
-    """Normalised Gaussian kernels ``Psi_i(s) / sum_j Psi_j(s)``, shape ``(T, K)``.
-
-    Parameters
-    ----------
-    s
-        phase values, shape ``(T,)``.
-    centres
-        ``c_i``, shape ``(K,)``.
-    widths
-        ``sigma_i``, shape ``(K,)``.
+    """Normalised Gaussian kernels ``Psi_i(s) / sum_j Psi_j(s)``, shape ``(T, K)``, of the
+    phase values ``s`` (T,), centres ``c_i`` (K,) and widths ``sigma_i`` (K,).
 
     Computed as a softmax of ``-(s - c_i)^2 / (2 sigma_i^2)`` over the kernels, which is
     the same ratio but cannot underflow to 0/0 far from every centre.
@@ -269,19 +261,9 @@ def derivative_matrices(
 
 
 def derivatives(y: Tensor, dt: float) -> tuple[Tensor, Tensor]:
-    """First and second time derivatives along the frame axis, each shaped like ``y``.
-
-    Parameters
-    ----------
-    y
-        trajectory, shape ``(..., T, D)`` with ``T >= 4``.
-    dt
-        frame spacing in seconds.
-
-    Returns
-    -------
-        ``(yd, ydd)`` with the scheme of :func:`derivative_matrices`.
-    """
+    """``(yd, ydd)``, the first and second time derivatives of a trajectory ``y``
+    (..., T, D), ``T >= 4``, along the frame axis (spacing ``dt`` seconds), each shaped
+    like ``y``, by the scheme of :func:`derivative_matrices`."""
     first, second = derivative_matrices(y.shape[-2], dt, dtype=y.dtype, device=y.device)
     return torch.matmul(first, y), torch.matmul(second, y)
 
@@ -294,20 +276,11 @@ def forcing_targets(
     beta_z: float | None = None,
     goal: Tensor | None = None,
 ) -> Tensor:
-    """Forcing targets (paper eq. 7), shape ``(B, T, D)``.
+    """Forcing targets (paper eq. 7) ``f_t = tau^2 ydd - alpha_z (beta_z (g - y) - tau yd)``
+    of demonstrations ``y`` (B, T, D), shape ``(B, T, D)``.
 
-    ``f_t = tau^2 ydd - alpha_z (beta_z (g - y) - tau yd)``.
-
-    Parameters
-    ----------
-    y
-        demonstration, shape ``(B, T, D)``.
-    dt
-        frame spacing (s); tau: time constant (s), normally ``(T - 1) * dt``.
-    alpha_z, beta_z
-        gains; ``beta_z=None`` means ``alpha_z / 4``.
-    goal
-        shape ``(B, D)``; ``None`` means the last frame ``y[:, -1]``.
+    ``dt``: frame spacing (s); ``tau``: time constant (s), normally ``(T - 1) * dt``;
+    ``beta_z=None`` means ``alpha_z / 4``; ``goal`` (B, D), ``None``: the last frame.
     """
     beta_z = alpha_z / 4.0 if beta_z is None else beta_z
     goal = y[..., -1, :] if goal is None else goal
@@ -324,22 +297,13 @@ def fit_forcing_weights(
     amplitude: Tensor | None = None,
     ridge: float = 0.0,
 ) -> Tensor:
-    """Least-squares forcing weights (paper eq. 8), shape ``(B, D, K)``.
-
-    Per demonstration ``b`` and channel ``d``:
-    ``w[b, d] = argmin_w ||f_t[b, :, d] - a[b, d] * design @ w||^2 + ridge * ||w||^2``.
-
-    Parameters
-    ----------
-    f_t
-        forcing targets, shape ``(B, T, D)``.
-    design
-        ``X`` from :func:`design_matrix`, shape ``(T, K)`` (shared by all).
-    amplitude
-        ``a``, shape ``(B, D)``, or ``None`` (``a = 1``, the paper's form).
-    ridge
-        Tikhonov coefficient ``>= 0``; with ``ridge == 0``, singular values of ``X`` below
-        ``max(T, K) * eps(float64) * max`` are dropped (minimum-norm solution).
+    """Least-squares forcing weights (paper eq. 8), shape ``(B, D, K)``: per demonstration
+    ``b`` and channel ``d``,
+    ``w[b, d] = argmin_w ||f_t[b, :, d] - a[b, d] * design @ w||^2 + ridge * ||w||^2``,
+    with ``f_t`` (B, T, D) the forcing targets, ``design`` the ``X`` (T, K) of
+    :func:`design_matrix` (shared by all), ``amplitude`` the ``a`` (B, D) or ``None``
+    (``a = 1``, the paper's form) and ``ridge >= 0`` (with ``ridge == 0``, singular values
+    of ``X`` below ``max(T, K) * eps(float64) * max`` are dropped: minimum-norm solution).
 
     ``X = U S V^T`` is decomposed once in float64; the solution
     ``w = V diag(a s / (a^2 s^2 + ridge)) U^T f_t`` is linear in ``f_t`` and
@@ -371,17 +335,9 @@ def fit_forcing_weights(
 
 
 def forcing_term(w: Tensor, design: Tensor, amplitude: Tensor | None = None) -> Tensor:
-    """Forcing ``f = a * design @ w`` at the design's frames, shape ``(B, T, D)``.
-
-    Parameters
-    ----------
-    w
-        weights, shape ``(B, D, K)``.
-    design
-        from :func:`design_matrix`, shape ``(T, K)``.
-    amplitude
-        shape ``(B, D)`` (``"standard"`` form) or ``None`` (``"paper"``).
-    """
+    """Forcing ``f = a * design @ w`` at the design's frames, shape ``(B, T, D)``, of the
+    weights ``w`` (B, D, K), ``design`` (T, K) from :func:`design_matrix` and ``amplitude``
+    ``a`` (B, D) (``"standard"`` form) or ``None`` (``"paper"``)."""
     if amplitude is not None:
         w = w * amplitude[..., None]
     return torch.matmul(design.to(w.dtype), w.transpose(-1, -2))
@@ -498,18 +454,10 @@ def rollout_coefficients(
     (``a`` the amplitude of the ``"standard"`` form, 1 for ``"paper"``); the columns are
     the RK4 responses at the frames to a unit start, start velocity, goal and kernel weight.
     """
-    coefficients = _rollout_coefficients(
-        int(n_steps),
-        float(dt),
-        float(tau),
-        float(alpha_z),
-        float(beta_z),
-        float(alpha_s),
-        tuple(float(c) for c in centres.detach().cpu().tolist()),
-        tuple(float(s) for s in widths.detach().cpu().tolist()),
-        forcing,
-        int(substeps),
-    )
+    # hashable arguments for the cache: Python numbers, the kernels as tuples of floats
+    constants = (float(dt), float(tau), float(alpha_z), float(beta_z), float(alpha_s))
+    kernels = (tuple(centres.detach().cpu().tolist()), tuple(widths.detach().cpu().tolist()))
+    coefficients = _rollout_coefficients(int(n_steps), *constants, *kernels, forcing, int(substeps))
     return torch.tensor(coefficients, dtype=dtype, device=device)
 
 
@@ -533,28 +481,15 @@ def rollout(
 ) -> Tensor:
     """Integrate the DMP from ``t = 0`` on the grid ``t_n = n dt``; shape ``(B, n_steps, D)``.
 
-    RK4 with ``substeps`` steps per frame interval (see the module docstring).
-
-    Parameters
-    ----------
-    w
-        forcing weights, shape ``(B, D, K)``.
-    y0
-        start position, shape ``(B, D)``; goal: attractor ``g``, shape ``(B, D)``.
-    n_steps
-        number of output frames (the first one is ``y0``).
-    dt
-        frame spacing (s); tau: time constant (s) -- ``2 * tau_fit`` is half speed.
-    alpha_z, beta_z (``None``: ``alpha_z / 4``), alpha_s: DMP constants.
-    centres, widths
-        kernels, shape ``(K,)``; ``None``: the defaults for ``K``
-        (:func:`kernel_centres`, :func:`kernel_widths` with overlap 0.8).  They are
-        constants of the integrator (no gradient flows into them).
-    forcing
-        ``"paper"`` or ``"standard"`` (amplitude ``g - y0`` from these
-        ``goal``/``y0``, floored by ``amplitude_floor``).
-    initial_velocity
-        ``yd(0)``, shape ``(B, D)``; ``None``: zero.
+    RK4 with ``substeps`` steps per frame interval (module docstring), from the start ``y0``
+    (B, D) with ``yd(0) = initial_velocity`` (B, D; ``None``: zero) towards the attractor
+    ``goal`` (B, D), with the forcing weights ``w`` (B, D, K); ``n_steps`` output frames
+    (the first is ``y0``), ``dt`` the frame spacing (s), ``tau`` the time constant (s;
+    ``2 * tau_fit`` is half speed), ``beta_z=None``: ``alpha_z / 4``.  ``centres``, ``widths``
+    (K,): the kernels, ``None``: the defaults for ``K`` (:func:`kernel_centres`,
+    :func:`kernel_widths` with overlap 0.8), constants of the integrator (no gradient flows
+    into them).  ``"standard"`` forcing takes its amplitude ``g - y0`` from these
+    ``goal``/``y0``, floored by ``amplitude_floor``.
 
     Differentiable with respect to ``w``, ``y0``, ``goal`` and ``initial_velocity``.
     """
@@ -616,32 +551,10 @@ def _check_forcing(forcing: str) -> None:
 class DMP:
     """Discrete DMPs for a batch of demonstrations, scikit-learn style.
 
-    Hyper-parameters (the dataclass fields) are stored unchanged; :meth:`fit` sets the fitted
-    state (trailing underscore).  Arrays in, arrays out: fitted attributes and
+    Hyper-parameters (the dataclass fields, commented below) are stored unchanged;
+    :meth:`fit` sets the fitted state (trailing underscore).  Arrays in, arrays out: fitted attributes and
     :meth:`predict` results are numpy arrays if ``Y`` was one, torch tensors otherwise
     (same dtype and device as ``Y``).
-
-    Parameters
-    ----------
-    n_kernels
-        ``K`` kernels per channel.
-    alpha_z, beta_z
-        transformation-system gains (``beta_z=None``: ``alpha_z / 4``).
-    alpha_s
-        canonical decay (``None``: ``ln 100``, ``s(t_end) = 0.01``).
-    forcing
-        ``"paper"`` (eq. 4, default) or ``"standard"`` (``s (g - y0)`` factor).
-    ridge
-        Tikhonov coefficient of the weight regression.
-    substeps
-        RK4 steps per frame interval in :meth:`predict`.
-    kernel_overlap
-        value of kernel ``i`` at centre ``i + 1``.
-    initial_velocity
-        ``"demo"`` (start with the demonstration's estimated initial
-        velocity, consistent with the forcing targets) or ``"zero"``.
-    amplitude_floor
-        floor on ``|g - y0|`` for the ``"standard"`` form.
 
     Fitted attributes: ``weights_`` (B, D, K), ``y0_`` (B, D), ``goal_`` (B, D), ``v0_``
     (B, D), ``tau_`` and ``dt_`` (s), ``n_steps_``, ``alpha_s_``, ``beta_z_``,
@@ -651,27 +564,22 @@ class DMP:
     A single demonstration ``(T, D)`` is accepted and gives unbatched results.
     """
 
-    n_kernels: int = DEFAULT_N_KERNELS
-    alpha_z: float = DEFAULT_ALPHA_Z
-    beta_z: float | None = None
-    alpha_s: float | None = None
-    forcing: ForcingForm = "paper"
-    ridge: float = DMPSettings.ridge
-    substeps: int = DEFAULT_SUBSTEPS
-    kernel_overlap: float = DEFAULT_KERNEL_OVERLAP
+    n_kernels: int = DEFAULT_N_KERNELS  # K kernels per channel
+    alpha_z: float = DEFAULT_ALPHA_Z  # transformation-system gains alpha_z, beta_z
+    beta_z: float | None = None  # None: alpha_z / 4
+    alpha_s: float | None = None  # canonical decay; None: ln 100, s(t_end) = 0.01
+    forcing: ForcingForm = "paper"  # "paper" (eq. 4) or "standard" (s (g - y0) factor)
+    ridge: float = DMPSettings.ridge  # Tikhonov coefficient of the weight regression
+    substeps: int = DEFAULT_SUBSTEPS  # RK4 steps per frame interval in predict
+    kernel_overlap: float = DEFAULT_KERNEL_OVERLAP  # value of kernel i at centre i + 1
+    # "demo": start with the demonstration's estimated initial velocity (consistent with
+    # the forcing targets), or "zero"
     initial_velocity: Literal["demo", "zero"] = "demo"
-    amplitude_floor: float = DEFAULT_AMPLITUDE_FLOOR
+    amplitude_floor: float = DEFAULT_AMPLITUDE_FLOOR  # floor on |g - y0| ("standard" form)
 
     def fit(self, Y: np.ndarray | Tensor, dt: float | None = None) -> DMP:
-        """Fit one DMP per demonstration and channel.
-
-        Parameters
-        ----------
-        Y
-            demonstrations, shape ``(B, T, D)`` or ``(T, D)``; numpy or torch.
-        dt
-            frame spacing (s); ``None``: normalised time, ``dt = 1 / (T - 1)``.
-        """
+        """Fit one DMP per demonstration and channel of ``Y`` (B, T, D) or (T, D), numpy or
+        torch; ``dt``: frame spacing (s), ``None``: normalised time, ``dt = 1 / (T - 1)``."""
         _check_forcing(self.forcing)
         if self.initial_velocity not in ("demo", "zero"):
             raise ValueError(
@@ -730,15 +638,10 @@ class DMP:
     ) -> np.ndarray | Tensor:
         """Roll out the fitted DMPs on the grid ``t_n = n * dt_``, shape ``(B, n_steps, D)``.
 
-        Parameters
-        ----------
-        n_steps
-            output frames; ``None``: the whole movement at this ``tau``,
-            ``round((n_steps_ - 1) * tau / tau_) + 1``.
-        tau
-            time constant (s); ``None``: ``tau_``.  ``2 * tau_`` is half speed.
-        goal, y0
-            new attractor / start, shape ``(B, D)`` or ``(D,)``; ``None``: fitted.
+        ``n_steps`` output frames, ``None``: the whole movement at this ``tau``,
+        ``round((n_steps_ - 1) * tau / tau_) + 1``; ``tau``: time constant (s), ``None``:
+        ``tau_`` (``2 * tau_`` is half speed); ``goal``, ``y0``: new attractor / start, shape
+        ``(B, D)`` or ``(D,)``, ``None``: the fitted ones.
         """
         if not hasattr(self, "weights_"):
             raise RuntimeError("DMP is not fitted; call fit first")

@@ -217,11 +217,9 @@ class History:
 
 
 def _progress(iterable, desc: str):
-    """A progress bar on stderr (tqdm, at most one line every 5 s) where tqdm is installed."""
-    try:
-        from tqdm import tqdm
-    except ImportError:  # tqdm is in environment.txt; keep training usable without it
-        return iterable
+    """A progress bar on stderr (tqdm, at most one line every 5 s)."""
+    from tqdm import tqdm  # imported when training starts, not with the module
+
     return tqdm(iterable, desc=desc, mininterval=5.0, leave=False)
 
 

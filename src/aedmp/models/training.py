@@ -337,11 +337,5 @@ def aedmp_from_checkpoint(checkpoint: dict) -> AEDMP:
     init = checkpoint["autoencoder_init"]
     autoencoder = TiedDenoisingAutoencoder(init["n_inputs"], init["hidden"], init["masking_p"])
     layer = LatentDMPLayer(checkpoint["n_steps"], DMPSettings.from_mapping(checkpoint["dmp"]))
-    model = AEDMP(
-        autoencoder,
-        checkpoint["n_demos"],
-        layer,
-        checkpoint["lambda_forcing"],
-        checkpoint["eta_sparse"],
-    )
-    return engine.restored(model, checkpoint)
+    penalties = checkpoint["lambda_forcing"], checkpoint["eta_sparse"]
+    return engine.restored(AEDMP(autoencoder, checkpoint["n_demos"], layer, *penalties), checkpoint)
