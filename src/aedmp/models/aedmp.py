@@ -40,8 +40,6 @@ class AEDMP(LatentDMPModel):
     eta_sparse : η of eq. 10 (0 → plain AE-DMP).
     """
 
-    outputs = ("reconstruction", "latent_rollout", "latent", "forcing_targets", "forcing")
-
     def __init__(
         self,
         autoencoder: TiedDenoisingAutoencoder,

@@ -90,11 +90,8 @@ class TiedDenoisingAutoencoder(TiedTanhNetwork):
         """Masking noise: each entry of ``x`` (…, d) set to 0 with probability p."""
         if self.masking_p == 0.0:
             return x
-        keep = (
-            torch.rand(x.shape, generator=generator, device=x.device, dtype=x.dtype)
-            >= self.masking_p
-        )
-        return x * keep
+        uniform = torch.rand(x.shape, generator=generator, device=x.device, dtype=x.dtype)
+        return x * (uniform >= self.masking_p)
 
     def encode(self, x: torch.Tensor) -> torch.Tensor:
         """(…, d) → (…, latent_dim). In eval mode W_1 is scaled by (1 − p) (module docstring)."""

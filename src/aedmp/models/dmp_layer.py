@@ -17,15 +17,10 @@ from aedmp import dmp as dmp_core
 
 
 class LatentDMPLayer(nn.Module):
-    """DMP over a (B, T, k) latent trajectory on a unit-duration grid of ``n_steps`` frames.
-
-    Parameters
-    ----------
-    n_steps : int
-        ``T``, frames of the grid.
-    settings : aedmp.dmp.DMPSettings
-        Kernels ``K``, ``alpha_z`` (``beta_z = alpha_z / 4``), forcing form (``"paper"`` =
-        eq. 4, or ``"standard"``) and the ridge of the least-squares fit (eq. 8).
+    """DMP over a (B, T, k) latent trajectory on a unit-duration grid of ``n_steps`` (T)
+    frames; ``settings`` (:class:`aedmp.dmp.DMPSettings`): kernels ``K``, ``alpha_z``
+    (``beta_z = alpha_z / 4``), forcing form (``"paper"`` = eq. 4, or ``"standard"``) and the
+    ridge of the least-squares fit (eq. 8).
 
     Holds no trainable parameters: AE-DMP owns the per-demonstration weights.
     """
@@ -46,11 +41,9 @@ class LatentDMPLayer(nn.Module):
         centres = dmp_core.kernel_centres(self.n_kernels, self.alpha_s)
         widths = dmp_core.kernel_widths(centres)
         s = dmp_core.phase(self.n_steps, self.dt, self.tau, self.alpha_s, dtype=torch.float64)
-        self.register_buffer("centres", centres, persistent=False)
-        self.register_buffer("widths", widths, persistent=False)
-        self.register_buffer(
-            "design", dmp_core.design_matrix(s, centres, widths, settings.forcing), persistent=False
-        )
+        design = dmp_core.design_matrix(s, centres, widths, settings.forcing)
+        for name, value in (("centres", centres), ("widths", widths), ("design", design)):
+            self.register_buffer(name, value, persistent=False)
 
     def forcing_targets(self, y: torch.Tensor) -> torch.Tensor:
         """f_t of eq. 7 for trajectories y (B, T, k), goal = last frame: (B, T, k)."""
@@ -153,7 +146,7 @@ class LatentDMPModel(nn.Module, ABC):
     """
 
     #: The names :meth:`reconstruct` gives the outputs of ``forward``, in order.
-    outputs: tuple[str, ...]
+    outputs = ("reconstruction", "latent_rollout", "latent", "forcing_targets", "forcing")
 
     def __init__(
         self,

@@ -77,13 +77,9 @@ def train_autoencoder_runs(
     (N, T, d) numpy, all seeds in one batched computation (:func:`engine.optimise`).
 
     Each seed's initialisation, shuffling and masking noise come from its own generator,
-    so a seed gives the same model whichever seeds it is trained with.
-
-    Returns
-    -------
-    list of (checkpoint, history)
-        One per seed, in order. A checkpoint holds the ``state_dict`` and the constructor
-        arguments, so :func:`autoencoder_from_checkpoint` rebuilds the model.
+    so a seed gives the same model whichever seeds it is trained with. Returns one
+    (checkpoint, history) per seed, in order; a checkpoint holds the ``state_dict`` and the
+    constructor arguments, so :func:`autoencoder_from_checkpoint` rebuilds the model.
     """
     return train_autoencoder_folds([sequences], settings, training, seeds=seeds)[0]
 
@@ -97,13 +93,10 @@ def train_autoencoder_folds(
 ) -> list[list[tuple[dict, History]]]:
     """:func:`train_autoencoder_runs` for several training sets of one shape (the folds of a
     leave-one-out study, each (N, T, d)): every (fold, seed) model in ONE batched
-    computation, each on its own fold's frames. Model (f, s) draws from seed ``s``'s
-    generator as when fold ``f`` is trained alone, so it equals that model (up to the
-    summation order of the batched products; tests/test_generalisation.py).
-
-    Returns
-    -------
-    list (per fold) of list (per seed) of (checkpoint, history)
+    computation, each on its own fold's frames, equal to the model of fold f trained alone
+    (:func:`engine.fold_seed_batch`; up to the summation order of the batched products,
+    tests/test_generalisation.py). Returns a list (per fold) of lists (per seed) of
+    (checkpoint, history).
     """
     dev, xs, generators = engine.fold_seed_batch(fold_sequences, seeds, training.device)
     d = xs[0].shape[-1]
@@ -230,11 +223,8 @@ def train_aedmp_variants(
 
     ``penalties`` maps a variant name to its (λ, η). Every variant starts from the same
     pre-trained autoencoders and DMP pre-training, and each model has its own λ and η in
-    the batch, so every model equals the one trained alone with its penalties.
-
-    Returns
-    -------
-    dict: variant → list (per fold) of list (per seed) of (checkpoint, history)
+    the batch, so every model equals the one trained alone with its penalties. Returns a
+    dict: variant → list (per fold) of list (per seed) of (checkpoint, history).
     """
     if not penalties:
         raise ValueError("no variant to train")

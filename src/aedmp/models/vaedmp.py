@@ -141,14 +141,8 @@ class VAEDMP(LatentDMPModel):
     beta, lambda_forcing : weights of the KL term and of the forcing residual.
     """
 
-    outputs = (
-        "reconstruction",
-        "latent_rollout",
-        "latent",
-        "latent_logvar",
-        "forcing_targets",
-        "forcing",
-    )
+    # AE-DMP's outputs with the posterior's log-variance after the latent (mean)
+    outputs = (*LatentDMPModel.outputs[:3], "latent_logvar", *LatentDMPModel.outputs[3:])
 
     def __init__(
         self,
@@ -256,13 +250,9 @@ def train_vaedmp_runs(
 ) -> list[tuple[dict, dict]]:
     """For each seed: plain-VAE pre-training on every frame of ``sequences`` (N, T, d)
     numpy, DMP pre-training (least squares on the encoded means), joint training; all seeds
-    in one batched computation per stage.
-
-    Returns
-    -------
-    list of (checkpoint, histories)
-        One per seed; ``histories`` is ``{"pretrain": [...], "finetune": [...]}`` (per-epoch
-        loss terms) plus the loss after DMP pre-training.
+    in one batched computation per stage. Returns one (checkpoint, histories) per seed;
+    ``histories`` is ``{"pretrain": [...], "finetune": [...]}`` (per-epoch loss terms) plus
+    the loss after DMP pre-training.
     """
     return train_vaedmp_folds(
         [sequences],
@@ -289,14 +279,10 @@ def train_vaedmp_folds(
 ) -> list[list[tuple[dict, dict]]]:
     """:func:`train_vaedmp_runs` for several training sets of one shape (N, T, d) (the
     folds of a leave-one-out study): every (fold, seed) model in ONE batched computation
-    per stage, each on its own fold's data. Model (f, s) draws its initialisation and its
-    reparameterisation noise from a fresh generator of seed ``s``, in the order a model
-    trained alone on fold f draws them, so it equals that model (up to the summation order
-    of the batched products; tests/test_vaedmp.py).
-
-    Returns
-    -------
-    list (per fold) of list (per seed) of (checkpoint, histories)
+    per stage, each on its own fold's data, equal to the model of fold f trained alone
+    (:func:`engine.fold_seed_batch`; up to the summation order of the batched products,
+    tests/test_vaedmp.py). Returns a list (per fold) of lists (per seed) of
+    (checkpoint, histories).
     """
     dev, xs, generators = engine.fold_seed_batch(fold_sequences, seeds, device)
     n_seeds = len(seeds)
