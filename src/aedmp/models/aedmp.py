@@ -25,20 +25,15 @@ import torch
 
 from aedmp.models.autoencoder import TiedDenoisingAutoencoder
 from aedmp.models.dmp_layer import LatentDMPLayer, LatentDMPModel
+from aedmp.models.engine import AEDMP_TERMS
 from aedmp.settings import DEFAULT_LAMBDA_FORCING
 
 
 class AEDMP(LatentDMPModel):
-    """Autoencoder with a DMP layer between encoder and decoder (:class:`LatentDMPModel`).
-
-    Parameters
-    ----------
-    autoencoder : the (pre-trained) tied denoising autoencoder.
-    n_demos : number of training demonstrations (one weight set each).
-    dmp : the DMP layer (kernels, gains, forcing form, time grid).
-    lambda_forcing : λ of eq. 9.
-    eta_sparse : η of eq. 10 (0 → plain AE-DMP).
-    """
+    """The (pre-trained) tied denoising ``autoencoder`` with the DMP layer ``dmp`` (kernels,
+    gains, forcing form, time grid) between encoder and decoder, one weight set for each of
+    the ``n_demos`` training demonstrations (:class:`LatentDMPModel`); ``lambda_forcing``
+    is λ of eq. 9, ``eta_sparse`` η of eq. 10 (0 → plain AE-DMP)."""
 
     def __init__(
         self,
@@ -77,17 +72,11 @@ class AEDMP(LatentDMPModel):
         """:meth:`loss_terms` from the outputs of :meth:`forward` on ``x``."""
         z, y_rollout, _, f_t, f_s = outputs
         n = x.shape[0]
-        terms = {
-            "reconstruction": ((x - z) ** 2).sum() / n,
-            "forcing": ((f_t - f_s) ** 2).sum() / n,
-            "sparsity": y_rollout.abs().sum() / n,
-        }
-        terms["total"] = (
-            terms["reconstruction"]
-            + self.lambda_forcing * terms["forcing"]
-            + self.eta_sparse * terms["sparsity"]
-        )
-        return terms
+        reconstruction = ((x - z) ** 2).sum() / n
+        forcing = ((f_t - f_s) ** 2).sum() / n
+        sparsity = y_rollout.abs().sum() / n
+        total = reconstruction + self.lambda_forcing * forcing + self.eta_sparse * sparsity
+        return dict(zip(AEDMP_TERMS, (reconstruction, forcing, sparsity, total)))
 
 
 @torch.no_grad()

@@ -56,13 +56,10 @@ class TiedTanhNetwork(nn.Module):
 
 
 class TiedDenoisingAutoencoder(TiedTanhNetwork):
-    """Denoising autoencoder ``n_inputs → hidden[0] → … → hidden[-1]`` with tied decoder.
-
-    Parameters
-    ----------
-    n_inputs : input (and output) dimension d.
-    hidden : encoder layer sizes, e.g. (36, 20, 5) as the paper.
-    masking_p : probability p of setting an input joint to 0 during training.
+    """Denoising autoencoder ``n_inputs → hidden[0] → … → hidden[-1]`` with tied decoder:
+    ``n_inputs`` the input (and output) dimension d, ``hidden`` the encoder layer sizes
+    ((36, 20, 5) in the paper), ``masking_p`` the probability p of setting an input joint
+    to 0 during training.
 
     The module follows torch's train/eval modes: ``train()`` applies masking noise,
     ``eval()`` applies the (1 − p) scaling of the first layer's weights.

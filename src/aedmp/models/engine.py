@@ -23,8 +23,8 @@ forcing), w̄ = (a·w)ᵀ (M, N, K, k) and y (M, N, T, k) the latent trajectorie
 Why hand-written: the networks are tiny (50-36-20-5), so autograd's per-operation
 bookkeeping cost as much as the arithmetic (``benchmarks/bench_training.py``). Every stage
 below computes its loss terms and their gradients in one forward and one backward sweep
-of batched products; the update is torch's own Adam (or SGD) over the stacked tensors, the
-learning rate cosine-annealed from ``lr`` to 0. The gradients are those of the models' own
+of batched products; the update is Adam (or SGD) over the stacked tensors
+(:class:`StackedOptimizer`), the learning rate cosine-annealed from ``lr`` to 0. The gradients are those of the models' own
 ``loss_terms`` (autograd on the modules) to rounding: tests/test_engine.py checks each
 stage against autograd.
 
@@ -42,6 +42,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 from torch import nn
+
+from aedmp.dmp import DEFAULT_AMPLITUDE_FLOOR, forcing_amplitude
 
 Tensor = torch.Tensor
 
@@ -376,19 +378,15 @@ class LinearDMP:
     [ỹ; f_t − f_s] = [F_y; F_t] y + [F_w; −Φ] w̄, instead of M·N products with k columns.
     """
 
-    def __init__(self, operators: dict[str, Tensor], forcing_form: str, floor: float | None = None):
-        from aedmp.dmp import DEFAULT_AMPLITUDE_FLOOR
-
+    def __init__(self, operators: dict[str, Tensor], forcing_form: str):
         self.from_y = torch.cat([operators["from_y"], operators["targets"]])  # (2T, T)
         self.from_w = torch.cat([operators["from_w"], -operators["design"]])  # (2T, K)
         self.from_y_t, self.from_w_t = self.from_y.T.contiguous(), self.from_w.T.contiguous()
         self.form = forcing_form
-        self.floor = DEFAULT_AMPLITUDE_FLOOR if floor is None else floor
+        self.floor = DEFAULT_AMPLITUDE_FLOOR  # the DMP layer's (LatentDMPLayer.forcing)
 
     def forward(self, y: Tensor, w: Tensor) -> tuple[Tensor, Tensor]:
         """y (M, N, T, k), w (M, N, k, K) → ỹ (M, N, T, k) and f_t − f_s (M, N, T, k)."""
-        from aedmp.dmp import forcing_amplitude
-
         amplitude = forcing_amplitude(y[:, :, -1], y[:, :, 0], self.form, self.floor)
         self._w, self._amplitude = w, amplitude
         if amplitude is not None:  # the floored entries are constants: no gradient
@@ -521,23 +519,19 @@ def aedmp_updates(
     etas,
     masking_p: float = 0.0,
     generators: Sequence[torch.Generator] | None = None,
-    prefix="autoencoder.",
 ):
     """Eq. 9 (+ eq. 10): full batch of whole sequences (N, T, d) shared or (M, N, T, d);
     each model its own λ and η ((M,) tensors). Terms :data:`AEDMP_TERMS`,
     per-demonstration means.
 
-    Two readings of the encoder's input (``training.finetune_masking``):
-    - ``generators`` None: the autoencoder as at test time, every joint present and W_1
-      scaled by ``first_scale`` (= 1 − p);
-    - ``generators`` given (one per model) and ``masking_p`` > 0: the masking noise of
-      eq. 2 ("rewritten from (2) and (8)"): each epoch every input joint of every frame is
-      set to 0 with probability ``masking_p``, model s's mask drawn from ``generators[s]``
-      (float64 on CPU, (N, T, d) in the order :meth:`TiedDenoisingAutoencoder.corrupt`
-      draws it), W_1 unscaled; the reconstruction is still compared with the clean x. The
-      DMP layer reads the encoder output of the masked input (start, goal, f_t), as the
-      model's own ``loss_terms`` in train mode."""
-    net = TiedNetwork(params, prefix)
+    Two readings of the encoder's input (``training.finetune_masking``): ``generators``
+    None: the autoencoder as at test time, every joint present and W_1 scaled by
+    ``first_scale`` (= 1 − p); ``generators`` given (one per model) and ``masking_p`` > 0:
+    the masking noise of eq. 2 ("rewritten from (2) and (8)"), a fresh mask (N, T, d) each
+    epoch from model s's generator (:func:`masks`), W_1 unscaled. The reconstruction is
+    compared with the clean x either way; the DMP layer reads the encoder output of the
+    masked input (start, goal, f_t), as the model's own ``loss_terms`` in train mode."""
+    net = TiedNetwork(params, "autoencoder.")
     dmp = LinearDMP(operators, forcing_form)
     n_models = len(lambdas)
     n_demos, n_steps, d = sequences.shape[-3:]
@@ -587,7 +581,7 @@ def vae_updates(params, frames: Tensor, *, beta: float, generators):
     n = frames.shape[-2]
 
     def updates():
-        eps = noise(draws, (n, _latent_dim(params)), frames.device, frames.dtype)
+        eps = noise(draws, (n, params["logvar_bias"].shape[-1]), frames.device, frames.dtype)
         mu, logvar = net.encode(x)
         sigma = (0.5 * logvar).exp()
         z = net.decode(mu + sigma * eps)
@@ -605,17 +599,17 @@ def vae_updates(params, frames: Tensor, *, beta: float, generators):
 
 
 def vaedmp_updates(
-    params, sequences: Tensor, operators, *, forcing_form, betas, lambdas, generators, prefix="vae."
+    params, sequences: Tensor, operators, *, forcing_form, betas, lambdas, generators
 ):
     """VAE-DMP joint training (``models.vaedmp``): full batch of whole sequences (N, T, d)
     shared or (M, N, T, d); the decoder reads the DMP rollout of the mean plus σ ε.
     Terms :data:`VAEDMP_TERMS`, per-demonstration means."""
-    net = TiedNetwork(params, prefix, gaussian=True)
+    net = TiedNetwork(params, "vae.", gaussian=True)
     dmp = LinearDMP(operators, forcing_form)
     n_models = len(betas)
     n_demos, n_steps, d = sequences.shape[-3:]
     x = sequences.reshape(-1, n_demos * n_steps, d)
-    k = _latent_dim(params, prefix)
+    k = params["vae.logvar_bias"].shape[-1]
     beta = betas[:, None, None]
     lam = lambdas[:, None, None, None]
     draws = Draws(generators)
@@ -644,10 +638,6 @@ def vaedmp_updates(
         yield torch.stack([reconstruction, kl, forcing, total]), grads, 1
 
     return updates
-
-
-def _latent_dim(params, prefix: str = "") -> int:
-    return params[f"{prefix}logvar_bias"].shape[-1]
 
 
 # ---------------------------------------------------------------- the loop

@@ -248,11 +248,10 @@ def train_aedmp_variants(
     ]
     models, before = [], []
     for variant, fold, seed, ae_checkpoint in slots:
-        lambda_forcing, eta_sparse = penalties[variant]
         x = xs[fold]
         autoencoder = autoencoder_from_checkpoint(ae_checkpoint).to(dev)
         layer = LatentDMPLayer(n_steps, dmp).to(dev)
-        model = AEDMP(autoencoder, n_demos, layer, lambda_forcing, eta_sparse).double().to(dev)
+        model = AEDMP(autoencoder, n_demos, layer, *penalties[variant]).double().to(dev)
         model.init_forcing_weights(x)
         with torch.no_grad():
             terms = {k: float(v) for k, v in model.eval().loss_terms(x, index).items()}

@@ -122,24 +122,16 @@ def vae_loss_terms(x: torch.Tensor, outputs: tuple, beta: float) -> dict:
     units, averaged over frames."""
     z, mu, logvar = outputs
     frames = x[..., 0].numel()
-    terms = {
-        "reconstruction": ((x - z) ** 2).sum() / frames,
-        "kl": kl_to_standard_normal(mu, logvar).sum() / frames,
-    }
-    terms["total"] = terms["reconstruction"] + beta * terms["kl"]
-    return terms
+    reconstruction = ((x - z) ** 2).sum() / frames
+    kl = kl_to_standard_normal(mu, logvar).sum() / frames
+    return dict(zip(VAE_TERMS, (reconstruction, kl, reconstruction + beta * kl)))
 
 
 class VAEDMP(LatentDMPModel):
-    """The VAE with a DMP layer in its latent space (module docstring, :class:`LatentDMPModel`).
-
-    Parameters
-    ----------
-    vae : the (pre-trained) TiedGaussianVAE.
-    n_demos : training demonstrations (one weight set each).
-    dmp : the DMP layer.
-    beta, lambda_forcing : weights of the KL term and of the forcing residual.
-    """
+    """The (pre-trained) ``vae`` with the DMP layer ``dmp`` in its latent space, one weight
+    set for each of the ``n_demos`` training demonstrations (module docstring,
+    :class:`LatentDMPModel`); ``beta``, ``lambda_forcing``: the weights of the KL term and
+    of the forcing residual."""
 
     # AE-DMP's outputs with the posterior's log-variance after the latent (mean)
     outputs = (*LatentDMPModel.outputs[:3], "latent_logvar", *LatentDMPModel.outputs[3:])
@@ -170,17 +162,11 @@ class VAEDMP(LatentDMPModel):
         """Each term as a per-demonstration mean (sums over frames and units)."""
         z, _, mu, logvar, f_t, f_s = outputs
         n = x.shape[0]
-        terms = {
-            "reconstruction": ((x - z) ** 2).sum() / n,
-            "kl": kl_to_standard_normal(mu, logvar).sum() / n,
-            "forcing": ((f_t - f_s) ** 2).sum() / n,
-        }
-        terms["total"] = (
-            terms["reconstruction"]
-            + self.beta * terms["kl"]
-            + self.lambda_forcing * terms["forcing"]
-        )
-        return terms
+        reconstruction = ((x - z) ** 2).sum() / n
+        kl = kl_to_standard_normal(mu, logvar).sum() / n
+        forcing = ((f_t - f_s) ** 2).sum() / n
+        total = reconstruction + self.beta * kl + self.lambda_forcing * forcing
+        return dict(zip(VAEDMP_TERMS, (reconstruction, kl, forcing, total)))
 
 
 # ---------------------------------------------------------------- batched training
@@ -298,11 +284,8 @@ def train_vaedmp_folds(
     def name(i: int) -> str:
         return f"fold {i // n_seeds} seed {seeds[i % n_seeds]}" if many else f"seed {seeds[i]}"
 
-    def report(stage):
-        def on_epoch(i: int, epoch: int, terms: dict) -> None:
-            log.info("%s %s epoch %d: %s", stage, name(i), epoch + 1, terms)
-
-        return on_epoch
+    def report(stage: str, i: int, epoch: int, terms: dict) -> None:
+        log.info("%s %s epoch %d: %s", stage, name(i), epoch + 1, terms)
 
     run = {"optimizer": optimizer, "dtype": engine.dtype_of(precision)}
     pre = pretrain_vaes(
@@ -312,7 +295,7 @@ def train_vaedmp_folds(
         generators=generators,
         epochs=settings.pretrain_epochs,
         lr=settings.pretrain_lr,
-        on_epoch=report("vae pretrain"),
+        on_epoch=functools.partial(report, "vae pretrain"),
         **run,
     )
     index = torch.arange(n_demos, device=dev)
@@ -334,7 +317,7 @@ def train_vaedmp_folds(
         generators=generators,
         epochs=settings.finetune_epochs,
         lr=settings.finetune_lr,
-        on_epoch=report("vaedmp finetune"),
+        on_epoch=functools.partial(report, "vaedmp finetune"),
         **run,
     )
     runs = []
