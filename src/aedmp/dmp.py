@@ -225,11 +225,8 @@ def _difference_stencils(n_frames: int) -> tuple[np.ndarray, np.ndarray]:
     first, second = np.zeros((n_frames, n_frames)), np.zeros((n_frames, n_frames))
     interior = np.arange(1, n_frames - 1)
     first[interior, interior - 1], first[interior, interior + 1] = -0.5, 0.5
-    second[interior, interior - 1], second[interior, interior], second[interior, interior + 1] = (
-        1.0,
-        -2.0,
-        1.0,
-    )
+    for offset, value in ((-1, 1.0), (0, -2.0), (1, 1.0)):
+        second[interior, interior + offset] = value
     first[0, :3] = [-1.5, 2.0, -0.5]
     first[-1, -3:] = [0.5, -2.0, 1.5]
     second[0, :4] = [2.0, -5.0, 4.0, -1.0]

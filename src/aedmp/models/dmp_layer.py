@@ -27,8 +27,7 @@ class LatentDMPLayer(nn.Module):
 
     def __init__(self, n_steps: int, settings: dmp_core.DMPSettings | None = None):
         super().__init__()
-        settings = dmp_core.DMPSettings() if settings is None else settings
-        self.settings = settings
+        self.settings = settings = dmp_core.DMPSettings() if settings is None else settings
         self.n_steps = int(n_steps)
         self.n_kernels = settings.n_kernels
         self.alpha_z = settings.alpha_z

@@ -69,8 +69,8 @@ def resolve_device(name: str = "auto") -> torch.device:
     return torch.device(name)
 
 
-def seed_everything(seed: int, device: torch.device | str = "cpu") -> torch.Generator:
-    """Seed python, numpy and torch; return a torch generator for this run's draws.
+def seed_everything(seed: int, device: torch.device | str = "cpu") -> None:
+    """Seed python, numpy and torch (each model's own draws come from :func:`generator`).
 
     On CUDA torch is told to use deterministic algorithms. On CPU every operation the
     engine runs is deterministic already, and the call would cost each training job 2–4 s
@@ -80,14 +80,11 @@ def seed_everything(seed: int, device: torch.device | str = "cpu") -> torch.Gene
     torch.manual_seed(seed)
     if torch.device(device).type == "cuda":
         torch.use_deterministic_algorithms(True, warn_only=True)
-    return generator(seed)
 
 
 def generator(seed: int) -> torch.Generator:
     """A CPU generator seeded with ``seed`` (CPU draws are the same numbers on every device)."""
-    gen = torch.Generator()
-    gen.manual_seed(int(seed))
-    return gen
+    return torch.Generator().manual_seed(int(seed))
 
 
 OPTIMIZERS = ("adam", "sgd")
@@ -181,8 +178,7 @@ def restored(model: nn.Module, checkpoint: dict) -> nn.Module:
     """``model`` in float64 with the checkpoint's ``state_dict``, in eval mode."""
     model = model.double()
     model.load_state_dict(checkpoint["state_dict"])
-    model.eval()
-    return model
+    return model.eval()
 
 
 PRECISIONS = {"float32": torch.float32, "float64": torch.float64}
@@ -455,12 +451,12 @@ class Draws:
         return drawn.index_select(0, self.position)
 
 
-def noise(draws: Draws, shape, device, dtype=torch.float64) -> Tensor:
+def noise(draws: Draws, shape, like: Tensor) -> Tensor:
     """ε (M, *shape) ~ N(0, I): model s's slice from its generator (:class:`Draws`), drawn
     in float64 on CPU (the numbers a model trained alone draws, on every device and in
-    every precision)."""
+    every precision), in ``like``'s dtype and device."""
     eps = draws.each(lambda g: torch.randn(tuple(shape), generator=g, dtype=torch.float64))
-    return eps.to(device=device, dtype=dtype)
+    return eps.to(device=like.device, dtype=like.dtype)
 
 
 def masks(draws: Draws, shape, masking_p: float, like: Tensor) -> Tensor:
@@ -482,10 +478,9 @@ def denoising_updates(params, frames: Tensor, *, masking_p: float, batch_size: i
     gradients of the mean ‖x − z‖² over the minibatch and yields (terms (1, M), size)."""
     net = TiedNetwork(params)
     draws = Draws(generators)
-    n_models = len(generators)
     per_model = frames.ndim == 3
     n = frames.shape[-2]
-    model_index = torch.arange(n_models, device=frames.device)[:, None]
+    model_index = torch.arange(len(generators), device=frames.device)[:, None]
     flat_frames = frames.reshape(-1, frames.shape[-1])
 
     def updates() -> Iterator[tuple[Tensor, dict, int]]:
@@ -581,7 +576,7 @@ def vae_updates(params, frames: Tensor, *, beta: float, generators):
     n = frames.shape[-2]
 
     def updates():
-        eps = noise(draws, (n, params["logvar_bias"].shape[-1]), frames.device, frames.dtype)
+        eps = noise(draws, (n, params["logvar_bias"].shape[-1]), frames)
         mu, logvar = net.encode(x)
         sigma = (0.5 * logvar).exp()
         z = net.decode(mu + sigma * eps)
@@ -615,7 +610,7 @@ def vaedmp_updates(
     draws = Draws(generators)
 
     def updates():
-        eps = noise(draws, (n_demos * n_steps, k), sequences.device, sequences.dtype)
+        eps = noise(draws, (n_demos * n_steps, k), sequences)
         mu, logvar = net.encode(x)
         rollout, residual = dmp.forward(
             mu.reshape(n_models, n_demos, n_steps, k), params["forcing_weights"]

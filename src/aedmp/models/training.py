@@ -281,9 +281,7 @@ def train_aedmp_variants(
         optimizer=training.optimizer,
         on_epoch=report,
     )
-    runs: dict[str, list[list[tuple[dict, History]]]] = {
-        variant: [[] for _ in xs] for variant in penalties
-    }
+    runs = {variant: [[] for _ in xs] for variant in penalties}  # variant → fold → seed
     for (variant, fold, seed, ae_checkpoint), model, history, history0 in zip(
         slots, models, histories, before
     ):
