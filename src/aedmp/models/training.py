@@ -237,7 +237,7 @@ def train_aedmp_variants(
             raise ValueError(f"{len(ae_checkpoints)} autoencoders for seeds {list(seeds)}")
     dev, xs, _ = engine.fold_seed_batch(fold_sequences, seeds, training.device)
     epochs = training.epochs
-    n_demos, n_steps = xs[0].shape[0], xs[0].shape[1]
+    n_demos, n_steps = xs[0].shape[:2]
     index = torch.arange(n_demos, device=dev)
     # Model order: variant, then fold, then seed.
     slots = [
@@ -246,8 +246,9 @@ def train_aedmp_variants(
         for fold, ae_checkpoints in enumerate(fold_ae_checkpoints)
         for seed, ae_checkpoint in zip(seeds, ae_checkpoints)
     ]
+    names = [f"{variant} fold {fold} seed {seed}" for variant, fold, seed, _ in slots]
     models, before = [], []
-    for variant, fold, seed, ae_checkpoint in slots:
+    for (variant, fold, _, ae_checkpoint), name in zip(slots, names):
         x = xs[fold]
         autoencoder = autoencoder_from_checkpoint(ae_checkpoint).to(dev)
         layer = LatentDMPLayer(n_steps, dmp).to(dev)
@@ -255,17 +256,13 @@ def train_aedmp_variants(
         model.init_forcing_weights(x)
         with torch.no_grad():
             terms = {k: float(v) for k, v in model.eval().loss_terms(x, index).items()}
-        log.info(
-            "%s fold %d seed %d after DMP pre-training (eval mode): %s", variant, fold, seed, terms
-        )
+        log.info("%s after DMP pre-training (eval mode): %s", name, terms)
         models.append(model)
         before.append(terms)
 
     def report(i: int, epoch: int, terms: dict) -> None:
-        variant, fold, seed, _ = slots[i]
         values = " ".join(f"{k} {terms[k]:.6g}" for k in ("total", *AEDMP_TERMS[:-1]))
-        name = f"{variant} fold {fold} seed {seed}"
-        log.info("finetune %s epoch %d/%d %s", name, epoch + 1, epochs, values)
+        log.info("finetune %s epoch %d/%d %s", names[i], epoch + 1, epochs, values)
 
     data = engine.batch_data(xs, [fold for _, fold, _, _ in slots])
     # The masking noise of eq. 2 (training.finetune_masking): each model's masks from its
