@@ -47,6 +47,7 @@ messages naming the file and what was expected; both are
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from collections.abc import Callable, Sequence
@@ -75,6 +76,7 @@ from aedmp.models.model_file import (
     describe,
     load_model_file,
     model_file,
+    refusing,
     save_model_file,
 )
 from aedmp.models.training import (
@@ -112,26 +114,13 @@ GapFill = Callable[["AEDMPModel", np.ndarray, np.ndarray], np.ndarray]
 
 
 def dmp_gap_fill(model: AEDMPModel, window: np.ndarray, observed: np.ndarray) -> np.ndarray:
-    """III-E's fill: the AE-DMP rollout from the leading observed frames of the window.
+    """III-E's :data:`GapFill`: the decoded AE-DMP rollout (F, D) over the whole window,
+    normalised, from the leading observed frames of the window.
 
     The start and initial velocity come from the observed frames, weights and goal from the
     nearest training demonstration, goal shifted by the start offset
     (:func:`aedmp.experiments.missing_section.fill_aedmp`, method ``nearest_shifted``);
     frames after the gap are not used.
-
-    Parameters
-    ----------
-    model : AEDMPModel
-        A fitted model.
-    window : numpy.ndarray, shape (F, D)
-        Normalised window on the model's grid.
-    observed : numpy.ndarray, shape (F,), bool
-        Observed grid frames.
-
-    Returns
-    -------
-    numpy.ndarray, shape (F, D)
-        The decoded rollout over the whole window, normalised.
     """
     n_obs = int(observed.size if observed.all() else np.argmin(observed))
     fill = fill_aedmp(model.aedmp_, model.train_sequences_, window[:n_obs], DEFAULT_GAP_FILL_METHOD)
@@ -147,14 +136,13 @@ def window_tiling(n_frames: int, window: int) -> list[tuple[int, int, int]]:
     """
     if n_frames < window:
         raise ValueError(f"{n_frames} frames are fewer than one window of {window}")
-    starts = list(range(n_frames - window, -1, -window))[::-1]
-    if starts[0] != 0:
-        starts.insert(0, 0)
+    starts = [0, *range(n_frames % window or window, n_frames - window + 1, window)]
     stops = starts[1:] + [n_frames]
     firsts = [0] + starts[1:]
     return list(zip(starts, firsts, stops))
 
 
+@dataclasses.dataclass(kw_only=True, eq=False)
 class AEDMPModel:
     """AE-DMP on your own motion capture, scikit-learn style (module docstring).
 
@@ -205,28 +193,15 @@ class AEDMPModel:
         Everything else a model file records (settings, trials, losses, versions).
     """
 
-    def __init__(
-        self,
-        *,
-        frames: int = PreprocessSettings.frames,
-        window_frames: int = PreprocessSettings.window_frames,
-        windows_per_trial: int | None = None,
-        latent: int = AutoencoderSettings().hidden[-1],
-        pretrain_epochs: int = PretrainSettings().epochs,
-        finetune_epochs: int = FinetuneSettings().epochs,
-        seed: int = 0,
-        device: str = "auto",
-        variance_threshold: float = PreprocessSettings.variance_threshold,
-    ) -> None:
-        self.frames = frames
-        self.window_frames = window_frames
-        self.windows_per_trial = windows_per_trial
-        self.latent = latent
-        self.pretrain_epochs = pretrain_epochs
-        self.finetune_epochs = finetune_epochs
-        self.seed = seed
-        self.device = device
-        self.variance_threshold = variance_threshold
+    frames: int = PreprocessSettings.frames
+    window_frames: int = PreprocessSettings.window_frames
+    windows_per_trial: int | None = None
+    latent: int = AutoencoderSettings().hidden[-1]
+    pretrain_epochs: int = PretrainSettings().epochs
+    finetune_epochs: int = FinetuneSettings().epochs
+    seed: int = 0
+    device: str = "auto"
+    variance_threshold: float = PreprocessSettings.variance_threshold
 
     # ------------------------------------------------------------------------- fitting
 
@@ -736,17 +711,8 @@ def load_model(path: str | os.PathLike) -> AEDMPModel:
     if "skeleton" not in state["dataset"]["meta"]:
         raise ModelFileError(f"{path}: an AE-DMP model file without its skeleton (ASF text)")
     model = AEDMPModel()
-    try:
+    with refusing(path, "its contents do not fit together"):
         model._set_state(state, skeleton_source=f"{path} (skeleton)")
-    except KeyError as exc:
-        raise ModelFileError(
-            f"{path}: not an aedmp model file (no entry {exc.args[0]!r})"
-        ) from None
-    except (TypeError, ValueError, AttributeError, RuntimeError, ParseError) as exc:
-        detail = " ".join(str(exc).split())
-        raise ModelFileError(
-            f"{path}: not an aedmp model file (its contents do not fit together: {detail[:200]})"
-        ) from None
     return model
 
 
@@ -766,12 +732,10 @@ def _radians(motion: Motion, hold: np.ndarray | None = None) -> tuple[np.ndarray
     ``hold`` (T,) is True take the previous frame's value first, so missing frames cannot
     put a 2π jump into the frames after them."""
     rad = motion.radians()
-    source = rad
-    if hold is not None and hold.any():
-        source = rad.copy()
-        for t in np.flatnonzero(hold):
-            source[t] = source[t - 1] if t > 0 else source[t]
-    return rad, unwrap_angles(source, motion.channels)
+    if hold is None:
+        return rad, unwrap_angles(rad, motion.channels)
+    held_from = np.where(hold, 0, np.arange(len(rad)))  # a held frame: the last one before it
+    return rad, unwrap_angles(rad[np.maximum.accumulate(held_from)], motion.channels)
 
 
 def _wrap(rad: np.ndarray, unwrapped: np.ndarray) -> np.ndarray:
@@ -811,11 +775,7 @@ def _with_gaps(
         values = before + weight[:, None] * (after - before)
         values[:, modelled] = new[start:stop, modelled]
         frames[start:stop] = _file_units(values + wrap[start - 1], motion)
-    return _motion_like(motion, frames)
-
-
-def _motion_like(motion: Motion, frames: np.ndarray) -> Motion:
-    return Motion(frames, motion.channels, motion.angle_unit, motion.frame_rate, motion.source)
+    return dataclasses.replace(motion, frames=frames)
 
 
 def _replaced(
@@ -827,4 +787,4 @@ def _replaced(
     frames = np.array(motion.frames, copy=True)
     cols = np.asarray(cols, dtype=int)
     frames[:, cols] = _file_units(new + wrap, motion)[:, cols]
-    return _motion_like(motion, frames)
+    return dataclasses.replace(motion, frames=frames)

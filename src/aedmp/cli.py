@@ -1,9 +1,8 @@
 """Command-line interface: ``aedmp <subcommand> ...``.
 
-Adding a subcommand takes one function and one registration: write
-``def add_NAME(subparsers)`` that creates its parser with ``subparsers.add_parser`` and
-sets ``handler=`` (a callable ``(args) -> int`` exit status) with ``set_defaults``, then
-append it to :data:`SUBCOMMANDS`.
+Adding a subcommand takes one function: ``def run_NAME(args) -> int`` (the exit status),
+decorated with :func:`command` (its name, help, description and arguments), which
+registers it in :data:`COMMANDS`.
 
 Exit status: 0 on success, 2 on bad input (unparsable files, missing files, files that
 are not regular files, a checkpoint or dataset that is not one) as well as on usage errors
@@ -21,7 +20,18 @@ from importlib import metadata
 from pathlib import Path
 
 from aedmp.atomic import atomic_path
+from aedmp.data.download import CMU_BASE_URL, DEFAULT_DEST_ROOT
 from aedmp.data.errors import InputFileError, ParseError
+
+# Standard library only, so that `aedmp --help` pays for no numpy or torch; the handlers
+# import the rest.
+from aedmp.settings import (
+    DEFAULT_IMPUTATION_STEPS,
+    AutoencoderSettings,
+    FinetuneSettings,
+    PreprocessSettings,
+    PretrainSettings,
+)
 
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
@@ -33,27 +43,107 @@ def _fail(args: argparse.Namespace, message) -> int:
     return EXIT_BAD_INPUT
 
 
+def _number(convert: Callable[[str], float], valid: Callable[[float], bool], expected: str):
+    """An argparse type: ``convert(text)`` where ``valid`` holds, else "expected …"."""
+
+    def parse(text: str):
+        try:
+            value = convert(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+        if not valid(value):
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+        return value
+
+    return parse
+
+
+_positive_int = _number(int, lambda value: value >= 1, "a positive integer")
+_positive_float = _number(float, lambda value: 0 < value < float("inf"), "a positive number")
+_finite_float = _number(float, lambda value: abs(value) < float("inf"), "a finite number")
+
+
+def _frame_ranges(text: str) -> list[tuple[int, int]]:
+    """``FIRST:LAST[,FIRST:LAST...]`` in AMC frame numbers (1-based, inclusive) → 0-based
+    half-open ``(start, stop)`` pairs."""
+    ranges = []
+    for part in text.split(","):
+        first, sep, last = part.strip().partition(":")
+        if not (sep and first.isdigit() and last.isdigit()) or not 1 <= int(first) <= int(last):
+            raise argparse.ArgumentTypeError(
+                f"expected FIRST:LAST with AMC frame numbers 1 <= FIRST <= LAST, got {part!r}"
+            )
+        ranges.append((int(first) - 1, int(last)))
+    return ranges
+
+
+def _arg(*flags: str, **options) -> tuple[tuple[str, ...], dict]:
+    """One ``add_argument(*flags, **options)`` of a :func:`command`."""
+    return flags, options
+
+
+def _output(metavar: str, what: str = "AMC file") -> tuple[tuple[str, ...], dict]:
+    """The ``-o/--output`` argument (required) of a command that writes one file."""
+    return _arg(
+        "-o", "--output", required=True, metavar=metavar, help=f"{what} to write (atomically)"
+    )
+
+
+def _model_data_arguments(kinds: str, data_help: str) -> list:
+    """--model, --data and --asf of the commands that read :func:`_model_data_skeleton`."""
+    return [
+        _arg(
+            "--model",
+            required=True,
+            metavar="M",
+            help=f"{kinds} model file (the workflow's or aedmp fit's)",
+        ),
+        _arg("--data", metavar="D.npz", help=data_help),
+        _arg(
+            "--asf", metavar="S.asf", help="the subject's ASF file (default: the model's skeleton)"
+        ),
+    ]
+
+
+#: IN.amc, --model, --asf, --fps and -o of every command that works on a recording.
+_RECORDING_ARGUMENTS = [
+    _arg("amc", metavar="IN.amc", help="the recording (AMC motion file)"),
+    _arg("--model", required=True, metavar="M", help="model file (aedmp fit)"),
+    _arg(
+        "--asf",
+        metavar="S.asf",
+        help="the recording's ASF skeleton (default: the model's training skeleton)",
+    ),
+    _arg(
+        "--fps",
+        type=_positive_float,
+        metavar="HZ",
+        help="the recording's frames per second (default: the model's training rate)",
+    ),
+    _output("OUT.amc"),
+]
+
+
+#: Every subcommand, in ``aedmp --help``'s order: ``(name, handler, help, description,
+#: arguments)``, filled by :func:`command`.
+COMMANDS: list[tuple[str, Callable[[argparse.Namespace], int], str, str, tuple]] = []
+
+
+def command(name: str, help: str, description: str, *arguments: tuple[tuple[str, ...], dict]):
+    """Register the decorated ``run_NAME(args) -> exit status`` as ``aedmp NAME`` with the
+    ``add_argument`` calls ``arguments`` (:func:`_arg`)."""
+
+    def register(handler: Callable[[argparse.Namespace], int]):
+        COMMANDS.append((name, handler, help, description, arguments))
+        return handler
+
+    return register
+
+
 def _format_row(values) -> str:
     # repr() is the shortest text that reads back as the same float64, so the CSV
     # carries the AMC numbers unchanged (4.40047 stays "4.40047").
     return ",".join(map(repr, values))
-
-
-def run_convert(args: argparse.Namespace) -> int:
-    """Write one AMC trial as CSV: header = channel names, one row per frame, file units."""
-    # Imported here so that `aedmp --help` does not pay for numpy.
-    from aedmp.data.amc import parse_amc
-    from aedmp.data.asf import parse_asf
-
-    expected_frames = None if args.manifest is None else _manifest_frames(args.manifest, args.amc)
-    skeleton = parse_asf(args.asf)
-    motion = parse_amc(args.amc, skeleton, expected_frames=expected_frames)
-    with atomic_path(args.output) as tmp:
-        with open(tmp, "w", encoding="utf-8", newline="\n") as handle:
-            handle.write(",".join(motion.channels) + "\n")
-            for row in motion.frames.tolist():
-                handle.write(_format_row(row) + "\n")
-    return EXIT_OK
 
 
 def _manifest_frames(manifest_path: str, amc_path: str) -> int:
@@ -80,42 +170,37 @@ def _manifest_frames(manifest_path: str, amc_path: str) -> int:
     return entry.frames
 
 
-def add_convert(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser(
-        "convert",
-        help="convert an AMC trial to CSV (one row per frame, one column per channel)",
-        description="Parse TRIAL.amc against its subject's ASF and write the frames as CSV: "
-        "a header of channel names (bone.dof, in the AMC's order) and one row per frame, "
-        "values in file units (degrees for angles, ASF length units for root.tx/ty/tz).",
-    )
-    parser.add_argument("amc", metavar="TRIAL.amc", help="AMC motion file")
-    parser.add_argument(
-        "--asf", required=True, metavar="SUBJECT.asf", help="the subject's ASF skeleton file"
-    )
-    parser.add_argument(
+@command(
+    "convert",
+    "convert an AMC trial to CSV (one row per frame, one column per channel)",
+    "Parse TRIAL.amc against its subject's ASF and write the frames as CSV: "
+    "a header of channel names (bone.dof, in the AMC's order) and one row per frame, "
+    "values in file units (degrees for angles, ASF length units for root.tx/ty/tz).",
+    _arg("amc", metavar="TRIAL.amc", help="AMC motion file"),
+    _arg("--asf", required=True, metavar="SUBJECT.asf", help="the subject's ASF skeleton file"),
+    _arg(
         "--manifest",
         metavar="MANIFEST.tsv",
         help="check the frame count against this manifest (config/manifest.tsv), which must "
         "know the trial the AMC file is named after: catches a file cut at a frame boundary",
-    )
-    parser.add_argument(
-        "-o", "--output", required=True, metavar="OUT.csv", help="CSV file to write (atomically)"
-    )
-    parser.set_defaults(handler=run_convert)
+    ),
+    _output("OUT.csv", "CSV file"),
+)
+def run_convert(args: argparse.Namespace) -> int:
+    """Write one AMC trial as CSV: header = channel names, one row per frame, file units."""
+    # Imported here so that `aedmp --help` does not pay for numpy.
+    from aedmp.data.amc import parse_amc
+    from aedmp.data.asf import parse_asf
 
-
-def _add_model_data_arguments(parser: argparse.ArgumentParser, kinds: str, data_help: str) -> None:
-    """--model, --data and --asf of the commands that read :func:`_model_data_skeleton`."""
-    parser.add_argument(
-        "--model",
-        required=True,
-        metavar="M",
-        help=f"{kinds} model file (the workflow's or aedmp fit's)",
-    )
-    parser.add_argument("--data", metavar="D.npz", help=data_help)
-    parser.add_argument(
-        "--asf", metavar="S.asf", help="the subject's ASF file (default: the model's skeleton)"
-    )
+    expected_frames = None if args.manifest is None else _manifest_frames(args.manifest, args.amc)
+    skeleton = parse_asf(args.asf)
+    motion = parse_amc(args.amc, skeleton, expected_frames=expected_frames)
+    with atomic_path(args.output) as tmp:
+        with open(tmp, "w", encoding="utf-8", newline="\n") as handle:
+            handle.write(",".join(motion.channels) + "\n")
+            for row in motion.frames.tolist():
+                handle.write(_format_row(row) + "\n")
+    return EXIT_OK
 
 
 def _model_data_skeleton(args: argparse.Namespace):
@@ -142,6 +227,29 @@ def _model_data_skeleton(args: argparse.Namespace):
     return checkpoint, dataset, skeleton
 
 
+@command(
+    "export-amc",
+    "write a model's reconstruction/generation of a trial as an AMC file",
+    "Decode a trained model's version of one dataset sequence of TRIAL and write it as AMC "
+    "(angles in degrees, the trial's bone order; root and channels the model does not cover are the "
+    "sequence's own). An AE-DMP gives its DMP rollout of the trial's demonstration (a --data other "
+    "than the model's own must hold the same sequences), an autoencoder its reconstruction. "
+    "--unit U --level L hold latent unit U at L (tanh units) over every frame, as in III-C.",
+    *_model_data_arguments(
+        "AE-DMP or autoencoder",
+        "a dataset (results/data/NAME.npz; default: the model's own training data)",
+    ),
+    _arg("--trial", required=True, metavar="T", help="trial id, e.g. 35_01"),
+    _arg("--segment", type=int, default=0, help="which of the trial's sequences (default 0)"),
+    _arg("--unit", type=int, default=None, metavar="U", help="latent unit to set"),
+    _arg("--level", type=float, default=None, metavar="L", help="value of --unit over every frame"),
+    _arg(
+        "--source-rate",
+        action="store_true",
+        help="resample to the source's 120 Hz so that viewers play it at real speed",
+    ),
+    _output("OUT.amc"),
+)
 def run_export_amc(args: argparse.Namespace) -> int:
     """Write a model's reconstruction (or, with --unit/--level, generation) of a trial as AMC."""
     from aedmp.experiments.amc_export import (
@@ -189,53 +297,48 @@ def run_export_amc(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def add_export_amc(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser(
-        "export-amc",
-        help="write a model's reconstruction/generation of a trial as an AMC file",
-        description="Decode a trained model's version of one dataset sequence of TRIAL and write it as AMC "
-        "(angles in degrees, the trial's bone order; root and channels the model does not cover are the "
-        "sequence's own). An AE-DMP gives its DMP rollout of the trial's demonstration (a --data other "
-        "than the model's own must hold the same sequences), an autoencoder its reconstruction. "
-        "--unit U --level L hold latent unit U at L (tanh units) over every frame, as in III-C.",
-    )
-    _add_model_data_arguments(
-        parser,
-        "AE-DMP or autoencoder",
-        "a dataset (results/data/NAME.npz; default: the model's own training data)",
-    )
-    parser.add_argument("--trial", required=True, metavar="T", help="trial id, e.g. 35_01")
-    parser.add_argument(
-        "--segment", type=int, default=0, help="which of the trial's sequences (default 0)"
-    )
-    parser.add_argument("--unit", type=int, default=None, metavar="U", help="latent unit to set")
-    parser.add_argument(
-        "--level", type=float, default=None, metavar="L", help="value of --unit over every frame"
-    )
-    parser.add_argument(
-        "--source-rate",
+@command(
+    "download",
+    "fetch one CMU trial (AMC + subject ASF), validate it, write its status JSON",
+    "Fetch TRIAL's AMC and its subject's ASF into DEST_ROOT/subjects/NN/, "
+    "validated against the manifest (canonical hash, frame count) and by parsing, and "
+    "write the status JSON last. Nothing is written when the download fails; an "
+    "unavailable trial fails too, unless --skip-unavailable (or "
+    "AEDMP_SKIP_UNAVAILABLE=1), which writes an 'unavailable' status instead.",
+    _arg("trial", metavar="TRIAL", help="CMU trial id, e.g. 35_01"),
+    _arg("--status-out", required=True, type=Path, metavar="STATUS.json", help="status file"),
+    _arg(
+        "--dest-root",
+        type=Path,
+        default=DEFAULT_DEST_ROOT,
+        help="CMU-layout folder for the AMC and ASF (default: %(default)s)",
+    ),
+    _arg(
+        "--source",
+        default=None,
+        help="folder, file:// or http(s) mirror URL "
+        f"(default: $AEDMP_DATA_MIRROR if set, else {CMU_BASE_URL})",
+    ),
+    _arg(
+        "--manifest",
+        type=Path,
+        default=Path("config/manifest.tsv"),
+        help="manifest of hashes and frame counts (default: %(default)s)",
+    ),
+    _arg(
+        "--skip-unavailable",
         action="store_true",
-        help="resample to the source's 120 Hz so that viewers play it at real speed",
-    )
-    parser.add_argument(
-        "-o", "--output", required=True, metavar="OUT.amc", help="AMC file to write (atomically)"
-    )
-    parser.set_defaults(handler=run_export_amc)
-
-
+        help="write an 'unavailable' status instead of failing when the source lacks TRIAL",
+    ),
+    _arg("--timeout", type=float, default=30, help="socket timeout in seconds (default 30)"),
+    _arg("--retries", type=int, default=4, help="further attempts per file (default 4)"),
+    _arg("--no-progress", action="store_true", help="no progress bar on stderr"),
+)
 def run_download(args: argparse.Namespace) -> int:
     """Fetch one CMU trial into ``--dest-root`` in CMU's layout and write its status JSON.
 
-    Parameters
-    ----------
-    args : argparse.Namespace
-        The options of :func:`add_download`.
-
-    Returns
-    -------
-    int
-        :data:`EXIT_OK`, also for a trial skipped as unavailable; :data:`EXIT_BAD_INPUT`
-        with a one-line message on stderr when the download fails (nothing is written).
+    :data:`EXIT_OK` also for a trial skipped as unavailable; :data:`EXIT_BAD_INPUT` with a
+    one-line message on stderr when the download fails (nothing is written).
     """
     import os
 
@@ -268,166 +371,6 @@ def run_download(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def add_download(subparsers: argparse._SubParsersAction) -> None:
-    """Register ``aedmp download``.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        The ``aedmp`` parser's subcommands.
-    """
-    from aedmp.data.download import CMU_BASE_URL, DEFAULT_DEST_ROOT
-
-    parser = subparsers.add_parser(
-        "download",
-        help="fetch one CMU trial (AMC + subject ASF), validate it, write its status JSON",
-        description="Fetch TRIAL's AMC and its subject's ASF into DEST_ROOT/subjects/NN/, "
-        "validated against the manifest (canonical hash, frame count) and by parsing, and "
-        "write the status JSON last. Nothing is written when the download fails; an "
-        "unavailable trial fails too, unless --skip-unavailable (or "
-        "AEDMP_SKIP_UNAVAILABLE=1), which writes an 'unavailable' status instead.",
-    )
-    parser.add_argument("trial", metavar="TRIAL", help="CMU trial id, e.g. 35_01")
-    parser.add_argument(
-        "--status-out", required=True, type=Path, metavar="STATUS.json", help="status file"
-    )
-    parser.add_argument(
-        "--dest-root",
-        type=Path,
-        default=DEFAULT_DEST_ROOT,
-        help=f"CMU-layout folder for the AMC and ASF (default: {DEFAULT_DEST_ROOT})",
-    )
-    parser.add_argument(
-        "--source",
-        default=None,
-        help="folder, file:// or http(s) mirror URL "
-        f"(default: $AEDMP_DATA_MIRROR if set, else {CMU_BASE_URL})",
-    )
-    parser.add_argument(
-        "--manifest",
-        type=Path,
-        default=Path("config/manifest.tsv"),
-        help="manifest of hashes and frame counts (default: config/manifest.tsv)",
-    )
-    parser.add_argument(
-        "--skip-unavailable",
-        action="store_true",
-        help="write an 'unavailable' status instead of failing when the source lacks TRIAL",
-    )
-    parser.add_argument(
-        "--timeout", type=float, default=30, help="socket timeout in seconds (default 30)"
-    )
-    parser.add_argument(
-        "--retries", type=int, default=4, help="further attempts per file (default 4)"
-    )
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    parser.set_defaults(handler=run_download)
-
-
-def run_update_readme(args: argparse.Namespace) -> int:
-    """Replace the README's generated results block by the report's summary sections, and
-    with ``--studies`` the block of docs/studies.md by the report's study sections."""
-
-    from aedmp.atomic import write_text_atomic
-    from aedmp.report import README_SECTIONS, STUDIES_SECTIONS, report_sections, splice_readme
-
-    report = Path(args.report).read_text(encoding="utf-8")
-    targets = [(Path(args.readme), README_SECTIONS)]
-    if args.studies:
-        targets.append((Path(args.studies), STUDIES_SECTIONS))
-    spliced = []
-    for path, sections in targets:
-        try:
-            text = splice_readme(
-                path.read_text(encoding="utf-8"), report_sections(report, sections)
-            )
-        except ValueError as exc:
-            raise InputFileError(f"{path}: {exc}") from None
-        spliced.append((path, text))
-    for path, text in spliced:  # nothing is written unless every file has its markers
-        write_text_atomic(path, text)
-    return EXIT_OK
-
-
-def add_update_readme(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser(
-        "update-readme",
-        help="regenerate the README's results summary from results/REPORT.md",
-        description="Copy the Table I and reading-study sections of the generated report into "
-        "the README, and with --studies the other study sections into that file, between "
-        "their results markers.",
-    )
-    parser.add_argument("--report", default="results/REPORT.md", help="the generated report")
-    parser.add_argument("--readme", default="README.md", help="the README to update")
-    parser.add_argument(
-        "--studies", default=None, help="also update this file's block (docs/studies.md)"
-    )
-    parser.set_defaults(handler=run_update_readme)
-
-
-# ----------------------------------------------------------------------------- own data
-# fit / reconstruct / impute / goal / info: thin layers over aedmp.api (which see).
-
-
-def _number(convert: Callable[[str], float], valid: Callable[[float], bool], expected: str):
-    """An argparse type: ``convert(text)`` where ``valid`` holds, else "expected …"."""
-
-    def parse(text: str):
-        try:
-            value = convert(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
-        if not valid(value):
-            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
-        return value
-
-    return parse
-
-
-_positive_int = _number(int, lambda value: value >= 1, "a positive integer")
-_positive_float = _number(float, lambda value: 0 < value < float("inf"), "a positive number")
-_finite_float = _number(float, lambda value: abs(value) < float("inf"), "a finite number")
-
-
-def _frame_ranges(text: str) -> list[tuple[int, int]]:
-    """``FIRST:LAST[,FIRST:LAST...]`` in AMC frame numbers (1-based, inclusive) → 0-based
-    half-open ``(start, stop)`` pairs."""
-    ranges = []
-    for part in text.split(","):
-        first, sep, last = part.strip().partition(":")
-        if not (sep and first.isdigit() and last.isdigit()) or not 1 <= int(first) <= int(last):
-            raise argparse.ArgumentTypeError(
-                f"expected FIRST:LAST with AMC frame numbers 1 <= FIRST <= LAST, got {part!r}"
-            )
-        ranges.append((int(first) - 1, int(last)))
-    return ranges
-
-
-def _add_recording_arguments(parser: argparse.ArgumentParser, output: bool = True) -> None:
-    """IN.amc, --model, --asf, --fps and -o of every command that works on a recording."""
-    parser.add_argument("amc", metavar="IN.amc", help="the recording (AMC motion file)")
-    parser.add_argument("--model", required=True, metavar="M", help="model file (aedmp fit)")
-    parser.add_argument(
-        "--asf",
-        metavar="S.asf",
-        help="the recording's ASF skeleton (default: the model's training skeleton)",
-    )
-    parser.add_argument(
-        "--fps",
-        type=_positive_float,
-        metavar="HZ",
-        help="the recording's frames per second (default: the model's training rate)",
-    )
-    if output:
-        parser.add_argument(
-            "-o",
-            "--output",
-            required=True,
-            metavar="OUT.amc",
-            help="AMC file to write (atomically)",
-        )
-
-
 def _load_recording(args: argparse.Namespace):
     from aedmp.api import load_model
 
@@ -450,19 +393,80 @@ def _write_recording(args: argparse.Namespace, model, motion, what: str) -> None
     )
 
 
+@command(
+    "fit",
+    "train the denoising autoencoder and the AE-DMP on your trials; write one model file",
+    "Preprocess TRIAL.amc... as the paper (III-A: radians, unwrapped, windows "
+    "resampled to a fixed number of frames, root and near-constant channels dropped, "
+    "normalised), train the denoising autoencoder (eq. 2) and the AE-DMP (eq. 9) with the "
+    "project's settings, and write one model file holding both networks, the "
+    "normalisation, the channels, the skeleton, the settings, the training trials and the "
+    "software versions. Every non-overlapping window of a trial is a demonstration.",
+    _arg("amc", nargs="+", metavar="TRIAL.amc", help="training trials (AMC)"),
+    _arg("--asf", required=True, metavar="S.asf", help="their ASF skeleton file"),
+    _output("M", "model file"),
+    _arg(
+        "--frames",
+        type=_positive_int,
+        default=PreprocessSettings.frames,
+        help="frames per window after resampling (default %(default)s, the paper's)",
+    ),
+    _arg(
+        "--window",
+        type=_positive_int,
+        default=PreprocessSettings.window_frames,
+        help="recording frames per window (default %(default)s = 1.75 s at 120 Hz, the workflow's)",
+    ),
+    _arg(
+        "--windows-per-trial",
+        type=_positive_int,
+        default=None,
+        metavar="N",
+        help="at most N windows from the start of each trial (default: every window that fits)",
+    ),
+    _arg(
+        "--latent",
+        type=_positive_int,
+        default=AutoencoderSettings().hidden[-1],
+        help="latent units (default %(default)s)",
+    ),
+    _arg(
+        "--pretrain-epochs",
+        type=_positive_int,
+        default=PretrainSettings().epochs,
+        metavar="N",
+        help="denoising-autoencoder epochs (default %(default)s)",
+    ),
+    _arg(
+        "--finetune-epochs",
+        type=_positive_int,
+        default=FinetuneSettings().epochs,
+        metavar="N",
+        help="AE-DMP epochs (default %(default)s)",
+    ),
+    _arg("--seed", type=int, default=0, help="seed of every draw (default 0)"),
+    _arg(
+        "--device",
+        choices=("auto", "cpu", "cuda"),
+        default="auto",
+        help="where to train (default auto: CUDA if present)",
+    ),
+    _arg(
+        "--fps",
+        type=_positive_float,
+        metavar="HZ",
+        help="the trials' frames per second (default 120, CMU's)",
+    ),
+    _arg("--quiet", action="store_true", help="nothing on stderr but errors"),
+)
 def run_fit(args: argparse.Namespace) -> int:
     """Train a model on the given trials and write the model file."""
     from aedmp.api import AEDMPModel
 
-    given = {"frames": args.frames, "window_frames": args.window}
+    given = ("frames", "windows_per_trial", "latent", "pretrain_epochs", "finetune_epochs")
     model = AEDMPModel(
-        **{name: value for name, value in given.items() if value is not None},
-        windows_per_trial=args.windows_per_trial,
-        latent=args.latent,
-        pretrain_epochs=args.pretrain_epochs,
-        finetune_epochs=args.finetune_epochs,
-        seed=args.seed,
-        device=args.device,
+        **{name: getattr(args, name) for name in (*given, "seed", "device")},
+        window_frames=args.window,
     )
     if not args.quiet:
         print(
@@ -486,80 +490,13 @@ def run_fit(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def add_fit(subparsers: argparse._SubParsersAction) -> None:
-    """Register ``aedmp fit``."""
-    # aedmp.settings is standard library only; aedmp.api (torch) is imported by the handler.
-    from aedmp.settings import AutoencoderSettings, FinetuneSettings, PretrainSettings
-
-    parser = subparsers.add_parser(
-        "fit",
-        help="train the denoising autoencoder and the AE-DMP on your trials; write one model file",
-        description="Preprocess TRIAL.amc... as the paper (III-A: radians, unwrapped, windows "
-        "resampled to a fixed number of frames, root and near-constant channels dropped, "
-        "normalised), train the denoising autoencoder (eq. 2) and the AE-DMP (eq. 9) with the "
-        "project's settings, and write one model file holding both networks, the "
-        "normalisation, the channels, the skeleton, the settings, the training trials and the "
-        "software versions. Every non-overlapping window of a trial is a demonstration.",
-    )
-    parser.add_argument("amc", nargs="+", metavar="TRIAL.amc", help="training trials (AMC)")
-    parser.add_argument("--asf", required=True, metavar="S.asf", help="their ASF skeleton file")
-    parser.add_argument(
-        "-o", "--output", required=True, metavar="M", help="model file to write (atomically)"
-    )
-    parser.add_argument(
-        "--frames",
-        type=_positive_int,
-        help="frames per window after resampling (default 70, the paper's)",
-    )
-    parser.add_argument(
-        "--window",
-        type=_positive_int,
-        help="recording frames per window (default 210 = 1.75 s at 120 Hz, the workflow's)",
-    )
-    parser.add_argument(
-        "--windows-per-trial",
-        type=_positive_int,
-        default=None,
-        metavar="N",
-        help="at most N windows from the start of each trial (default: every window that fits)",
-    )
-    parser.add_argument(
-        "--latent",
-        type=_positive_int,
-        default=AutoencoderSettings().hidden[-1],
-        help=f"latent units (default {AutoencoderSettings().hidden[-1]})",
-    )
-    parser.add_argument(
-        "--pretrain-epochs",
-        type=_positive_int,
-        default=PretrainSettings().epochs,
-        metavar="N",
-        help=f"denoising-autoencoder epochs (default {PretrainSettings().epochs})",
-    )
-    parser.add_argument(
-        "--finetune-epochs",
-        type=_positive_int,
-        default=FinetuneSettings().epochs,
-        metavar="N",
-        help=f"AE-DMP epochs (default {FinetuneSettings().epochs})",
-    )
-    parser.add_argument("--seed", type=int, default=0, help="seed of every draw (default 0)")
-    parser.add_argument(
-        "--device",
-        choices=("auto", "cpu", "cuda"),
-        default="auto",
-        help="where to train (default auto: CUDA if present)",
-    )
-    parser.add_argument(
-        "--fps",
-        type=_positive_float,
-        metavar="HZ",
-        help="the trials' frames per second (default 120, CMU's)",
-    )
-    parser.add_argument("--quiet", action="store_true", help="nothing on stderr but errors")
-    parser.set_defaults(handler=run_fit)
-
-
+@command(
+    "reconstruct",
+    "write the model's version of a recording (every window) as AMC",
+    "Every window of IN.amc encoded, a DMP fitted in the latent space, rolled "
+    "out and decoded; root and non-modelled channels are the recording's own.",
+    *_RECORDING_ARGUMENTS,
+)
 def run_reconstruct(args: argparse.Namespace) -> int:
     """Write the model's version of a recording."""
     model, motion = _load_recording(args)
@@ -567,26 +504,38 @@ def run_reconstruct(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def add_reconstruct(subparsers: argparse._SubParsersAction) -> None:
-    """Register ``aedmp reconstruct``."""
-    parser = subparsers.add_parser(
-        "reconstruct",
-        help="write the model's version of a recording (every window) as AMC",
-        description="Every window of IN.amc encoded, a DMP fitted in the latent space, rolled "
-        "out and decoded; root and non-modelled channels are the recording's own.",
-    )
-    _add_recording_arguments(parser)
-    parser.set_defaults(handler=run_reconstruct)
-
-
+@command(
+    "impute",
+    "fill missing joints (--missing) or a gap of frames (--missing-frames) of a recording",
+    "--missing: the named bones (or bone.dof channels) are missing in every "
+    "frame and are imputed frame by frame by the denoising autoencoder (III-D: start at "
+    "the training mean, --steps passes, the observed joints never change). "
+    "--missing-frames FIRST:LAST: those frames (AMC frame numbers, inclusive) are missing "
+    "entirely; the modelled channels are filled by the AE-DMP from the frames before the "
+    "gap (III-E), the root and other channels interpolated linearly across it; every other "
+    "frame is written unchanged. The missing values in IN.amc are ignored.",
+    *_RECORDING_ARGUMENTS,
+    _arg("--missing", metavar="BONE,...", help="missing bones or channels, e.g. rfemur,rtibia"),
+    _arg(
+        "--missing-frames",
+        type=_frame_ranges,
+        metavar="FIRST:LAST[,...]",
+        help="missing frames, AMC frame numbers (1-based, inclusive), e.g. 120:180",
+    ),
+    _arg(
+        "--steps",
+        type=_positive_int,
+        default=DEFAULT_IMPUTATION_STEPS,
+        help="denoising passes for --missing (default %(default)s, the paper's k)",
+    ),
+)
 def run_impute(args: argparse.Namespace) -> int:
     """Fill missing joints and/or gaps of frames of a recording."""
     if not args.missing and not args.missing_frames:
         return _fail(args, "give --missing and/or --missing-frames")
     missing = [name for name in (args.missing or "").split(",") if name.strip()]
     model, motion = _load_recording(args)
-    steps = {} if args.steps is None else {"steps": args.steps}
-    filled = model.impute(motion, missing=missing, gaps=args.missing_frames or (), **steps)
+    filled = model.impute(motion, missing=missing, gaps=args.missing_frames or (), steps=args.steps)
     what = []
     if missing:
         what.append(f"{', '.join(missing)} imputed by the denoising chain (III-D)")
@@ -597,37 +546,27 @@ def run_impute(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def add_impute(subparsers: argparse._SubParsersAction) -> None:
-    """Register ``aedmp impute``."""
-    parser = subparsers.add_parser(
-        "impute",
-        help="fill missing joints (--missing) or a gap of frames (--missing-frames) of a recording",
-        description="--missing: the named bones (or bone.dof channels) are missing in every "
-        "frame and are imputed frame by frame by the denoising autoencoder (III-D: start at "
-        "the training mean, --steps passes, the observed joints never change). "
-        "--missing-frames FIRST:LAST: those frames (AMC frame numbers, inclusive) are missing "
-        "entirely; the modelled channels are filled by the AE-DMP from the frames before the "
-        "gap (III-E), the root and other channels interpolated linearly across it; every other "
-        "frame is written unchanged. The missing values in IN.amc are ignored.",
-    )
-    _add_recording_arguments(parser)
-    parser.add_argument(
-        "--missing", metavar="BONE,...", help="missing bones or channels, e.g. rfemur,rtibia"
-    )
-    parser.add_argument(
-        "--missing-frames",
-        type=_frame_ranges,
-        metavar="FIRST:LAST[,...]",
-        help="missing frames, AMC frame numbers (1-based, inclusive), e.g. 120:180",
-    )
-    parser.add_argument(
-        "--steps",
-        type=_positive_int,
-        help="denoising passes for --missing (default 4, the paper's k)",
-    )
-    parser.set_defaults(handler=run_impute)
-
-
+@command(
+    "goal",
+    "steer a recording's movement to another recording's final pose (III-F)",
+    "The model's version of IN.amc (as aedmp reconstruct) with the last "
+    "window's latent DMP goal moved towards the encoded final pose of OTHER.amc: "
+    "--fraction 0 gives the reconstruction, 1 the other pose as goal.",
+    *_RECORDING_ARGUMENTS,
+    _arg(
+        "--goal-from",
+        required=True,
+        metavar="OTHER.amc",
+        help="recording whose final pose to reach",
+    ),
+    _arg("--goal-asf", metavar="S.asf", help="OTHER.amc's ASF skeleton (default: as --asf)"),
+    _arg(
+        "--fraction",
+        type=_finite_float,
+        default=1.0,
+        help="how far to move the goal: 0 = unchanged, 1 = the other pose (default 1)",
+    ),
+)
 def run_goal(args: argparse.Namespace) -> int:
     """Steer a recording's last window to another recording's final pose."""
     model, motion = _load_recording(args)
@@ -641,34 +580,6 @@ def run_goal(args: argparse.Namespace) -> int:
         f"{args.goal_from} (III-F)",
     )
     return EXIT_OK
-
-
-def add_goal(subparsers: argparse._SubParsersAction) -> None:
-    """Register ``aedmp goal``."""
-    parser = subparsers.add_parser(
-        "goal",
-        help="steer a recording's movement to another recording's final pose (III-F)",
-        description="The model's version of IN.amc (as aedmp reconstruct) with the last "
-        "window's latent DMP goal moved towards the encoded final pose of OTHER.amc: "
-        "--fraction 0 gives the reconstruction, 1 the other pose as goal.",
-    )
-    _add_recording_arguments(parser)
-    parser.add_argument(
-        "--goal-from",
-        required=True,
-        metavar="OTHER.amc",
-        help="recording whose final pose to reach",
-    )
-    parser.add_argument(
-        "--goal-asf", metavar="S.asf", help="OTHER.amc's ASF skeleton (default: as --asf)"
-    )
-    parser.add_argument(
-        "--fraction",
-        type=_finite_float,
-        default=1.0,
-        help="how far to move the goal: 0 = unchanged, 1 = the other pose (default 1)",
-    )
-    parser.set_defaults(handler=run_goal)
 
 
 def _stage_line(stage: str, record: dict) -> str:
@@ -705,6 +616,14 @@ def _network_line(info: dict) -> str:
     return line
 
 
+@command(
+    "info",
+    "what a model file holds",
+    "Print a model file's skeleton, channels, settings, training trials, "
+    "losses and software versions.",
+    _arg("model", metavar="M", help="model file (aedmp fit or the workflow)"),
+    _arg("--json", action="store_true", help="everything, as JSON"),
+)
 def run_info(args: argparse.Namespace) -> int:
     """Print what a model file holds (from ``aedmp fit`` or the workflow, any kind)."""
     import json
@@ -749,27 +668,82 @@ def run_info(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def add_info(subparsers: argparse._SubParsersAction) -> None:
-    """Register ``aedmp info``."""
-    parser = subparsers.add_parser(
-        "info",
-        help="what a model file holds",
-        description="Print a model file's skeleton, channels, settings, training trials, "
-        "losses and software versions.",
-    )
-    parser.add_argument("model", metavar="M", help="model file (aedmp fit or the workflow)")
-    parser.add_argument("--json", action="store_true", help="everything, as JSON")
-    parser.set_defaults(handler=run_info)
+@command(
+    "update-readme",
+    "regenerate the README's results summary from results/REPORT.md",
+    "Copy the Table I and reading-study sections of the generated report into "
+    "the README, and with --studies the other study sections into that file, between "
+    "their results markers.",
+    _arg("--report", default="results/REPORT.md", help="the generated report"),
+    _arg("--readme", default="README.md", help="the README to update"),
+    _arg("--studies", default=None, help="also update this file's block (docs/studies.md)"),
+)
+def run_update_readme(args: argparse.Namespace) -> int:
+    """Replace the README's generated results block by the report's summary sections, and
+    with ``--studies`` the block of docs/studies.md by the report's study sections."""
+
+    from aedmp.atomic import write_text_atomic
+    from aedmp.report import README_SECTIONS, STUDIES_SECTIONS, report_sections, splice_readme
+
+    report = Path(args.report).read_text(encoding="utf-8")
+    targets = [(Path(args.readme), README_SECTIONS)]
+    if args.studies:
+        targets.append((Path(args.studies), STUDIES_SECTIONS))
+    spliced = []
+    for path, sections in targets:
+        try:
+            text = splice_readme(
+                path.read_text(encoding="utf-8"), report_sections(report, sections)
+            )
+        except ValueError as exc:
+            raise InputFileError(f"{path}: {exc}") from None
+        spliced.append((path, text))
+    for path, text in spliced:  # nothing is written unless every file has its markers
+        write_text_atomic(path, text)
+    return EXIT_OK
 
 
+@command(
+    "sample",
+    "draw new movements from a VAE-DMP's (or AE-DMP's) predictive as AMC files",
+    "Draw N movements from the model's predictive distribution with nothing "
+    "observed (aedmp.experiments.vaedmp_calibration, the workflow's vaedmp_samples): DMP "
+    "parameters (forcing weights, start, initial velocity, goal offset) from the Gaussian "
+    "over the training demonstrations' (parameters) or from a mixture centred on each of "
+    "them (mixture), rolled out in the latent space, latent noise (latent; VAE-DMP only: "
+    "an AE-DMP has no latent posterior), decoded, joint-space noise (observation). Writes "
+    "OUTPUT_DIR/PREFIX{k}.amc (angles in degrees; the root and channels the model does not "
+    "cover at the training frames' mean). The training data and skeleton come with the "
+    "model file; --data and --asf replace them.",
+    *_model_data_arguments(
+        "VAE-DMP or AE-DMP", "its training dataset (default: the one it carries)"
+    ),
+    _arg("-n", type=_positive_int, default=5, help="movements to draw (default 5)"),
+    _arg("--seed", type=int, default=0, help="seed of the draws (default 0)"),
+    _arg(
+        "--sources",
+        metavar="S,...",
+        help="sources of uncertainty switched on, of parameters,mixture,latent,observation "
+        "(parameters required; default: every one the model has but observation, whose "
+        "noise is independent per frame and makes a draw far jerkier than a recording)",
+    ),
+    _arg("--prefix", default="vaedmp_sample_", help="file name prefix"),
+    _arg("--source-rate", action="store_true", help="resample to the source's 120 Hz"),
+    _arg(
+        "-o",
+        "--output-dir",
+        required=True,
+        type=Path,
+        metavar="DIR",
+        help="folder for the AMC files",
+    ),
+)
 def run_sample(args: argparse.Namespace) -> int:
     """Draw movements from a model's predictive (nothing observed) and write them as AMC."""
     from aedmp.dmp import DMPSettings
     from aedmp.experiments.vaedmp import sampling_model, write_sample_amc
     from aedmp.experiments.vaedmp_calibration import movement_sources, sample_movements
 
-    if args.n < 1:
-        return _fail(args, "-n must be at least 1")
     checkpoint, dataset, skeleton = _model_data_skeleton(args)
     kind = checkpoint["kind"]
     try:
@@ -796,70 +770,17 @@ def run_sample(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def add_sample(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser(
-        "sample",
-        help="draw new movements from a VAE-DMP's (or AE-DMP's) predictive as AMC files",
-        description="Draw N movements from the model's predictive distribution with nothing "
-        "observed (aedmp.experiments.vaedmp_calibration, the workflow's vaedmp_samples): DMP "
-        "parameters (forcing weights, start, initial velocity, goal offset) from the Gaussian "
-        "over the training demonstrations' (parameters) or from a mixture centred on each of "
-        "them (mixture), rolled out in the latent space, latent noise (latent; VAE-DMP only: "
-        "an AE-DMP has no latent posterior), decoded, joint-space noise (observation). Writes "
-        "OUTPUT_DIR/PREFIX{k}.amc (angles in degrees; the root and channels the model does not "
-        "cover at the training frames' mean). The training data and skeleton come with the "
-        "model file; --data and --asf replace them.",
-    )
-    _add_model_data_arguments(
-        parser, "VAE-DMP or AE-DMP", "its training dataset (default: the one it carries)"
-    )
-    parser.add_argument("-n", type=int, default=5, help="movements to draw (default 5)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
-    parser.add_argument(
-        "--sources",
-        metavar="S,...",
-        help="sources of uncertainty switched on, of parameters,mixture,latent,observation "
-        "(parameters required; default: every one the model has but observation, whose "
-        "noise is independent per frame and makes a draw far jerkier than a recording)",
-    )
-    parser.add_argument("--prefix", default="vaedmp_sample_", help="file name prefix")
-    parser.add_argument(
-        "--source-rate", action="store_true", help="resample to the source's 120 Hz"
-    )
-    parser.add_argument(
-        "-o",
-        "--output-dir",
-        required=True,
-        type=Path,
-        metavar="DIR",
-        help="folder for the AMC files",
-    )
-    parser.set_defaults(handler=run_sample)
-
-
-#: Registration of subcommands: each adds its parser and sets ``handler``.
-SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
-    add_convert,
-    add_export_amc,
-    add_download,
-    add_fit,
-    add_reconstruct,
-    add_impute,
-    add_goal,
-    add_info,
-    add_update_readme,
-    add_sample,
-]
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="aedmp", description="AE-DMP reproduction on CMU mocap")
     # The installed distribution's version (pyproject.toml reads it from aedmp.__version__,
     # so the two agree unless the package was edited without reinstalling).
     parser.add_argument("--version", action="version", version=f"aedmp {metadata.version('aedmp')}")
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for add_subcommand in SUBCOMMANDS:
-        add_subcommand(subparsers)
+    for name, handler, help, description, arguments in COMMANDS:
+        subcommand = subparsers.add_parser(name, help=help, description=description)
+        for flags, options in arguments:
+            subcommand.add_argument(*flags, **options)
+        subcommand.set_defaults(handler=handler)
     return parser
 
 

@@ -42,9 +42,6 @@ class _Settings:
 class DMPSettings(_Settings):
     """The DMP settings every model shares (config key ``dmp``), as one value.
 
-    The defaults are the configuration schema's (``workflow/schemas/config.schema.yaml``;
-    a test keeps them equal).
-
     Parameters
     ----------
     n_kernels : int
@@ -75,8 +72,6 @@ class DMPSettings(_Settings):
 @dataclass(frozen=True)
 class AutoencoderSettings(_Settings):
     """The autoencoder's architecture and noise (config key ``autoencoder``), as one value.
-
-    Defaults are the configuration schema's (a test keeps them equal).
 
     Parameters
     ----------
@@ -237,8 +232,7 @@ DEFAULT_ETA_SPARSE = 1.0
 class VAEDMPSettings(_Settings):
     """VAE-DMP (config key ``vaedmp``): the probabilistic AE-DMP of ``aedmp.models.vaedmp``.
 
-    Defaults are the configuration schema's (a test keeps them equal); β, λ and the epochs
-    were chosen on the walking training data by ``benchmarks/search_vaedmp.py``.
+    β, λ and the epochs were chosen on the walking training data by ``benchmarks/search_vaedmp.py``.
 
     Parameters
     ----------

@@ -24,18 +24,20 @@ models) carries the same ``format`` entries and its own ``kind``.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import pickle
 import platform
 import warnings
 import zipfile
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
+from aedmp import __version__
 from aedmp.atomic import require_regular_file, verify_checksum, write_bytes_atomic
 from aedmp.data.errors import InputFileError
 from aedmp.data.preprocess import DATASET_ARRAYS, Dataset
@@ -60,17 +62,6 @@ def _builders() -> dict:
         "autoencoder": autoencoder_from_checkpoint,
         "aedmp": aedmp_from_checkpoint,
         "vaedmp": vaedmp_from_checkpoint,
-    }
-
-
-def software_versions() -> dict:
-    from aedmp import __version__
-
-    return {
-        "aedmp": __version__,
-        "torch": str(torch.__version__),
-        "numpy": np.__version__,
-        "python": platform.python_version(),
     }
 
 
@@ -119,7 +110,12 @@ def model_file(
         ae = dict(denoising_autoencoder)
         ae.pop("dataset", None)  # the AE-DMP's own dataset is the one it was trained on
         state["denoising_autoencoder"] = ae
-    state["software"] = software_versions()
+    state["software"] = {
+        "aedmp": __version__,
+        "torch": str(torch.__version__),
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+    }
     return state
 
 
@@ -189,8 +185,6 @@ def load_model_file(path: str | Path, kinds: tuple[str, ...] | None = None) -> d
         raise refused(f"no 'format': {FORMAT!r} entry")
     version = state.get("format_version")
     if version != FORMAT_VERSION:
-        from aedmp import __version__
-
         raise ModelFileError(
             f"{path}: aedmp model file format version {version!r}; this aedmp "
             f"({__version__}) reads version {FORMAT_VERSION}"
@@ -200,18 +194,29 @@ def load_model_file(path: str | Path, kinds: tuple[str, ...] | None = None) -> d
     kind = state.get("kind")
     if kind not in wanted:
         raise refused(f"kind {kind!r}, expected {' or '.join(map(repr, wanted))}")
-    try:
+    with refusing(path, f"its {kind} model cannot be rebuilt"):
         network = builders[kind](state)
         if "denoising_autoencoder" in state:
             builders["autoencoder"](state["denoising_autoencoder"])
         if "dataset" in state:
             _check_dataset(dataset_of(state), network)
+    return state
+
+
+@contextlib.contextmanager
+def refusing(path: str | Path, what: str) -> Iterator[None]:
+    """A missing entry (KeyError) or contents that do not fit together (TypeError,
+    ValueError, ...: ``what: detail``) inside the block as a one-line ModelFileError,
+    ``PATH: not an aedmp model file (...)``."""
+    try:
+        yield
     except KeyError as exc:
-        raise refused(f"no entry {exc.args[0]!r}") from None
+        raise ModelFileError(
+            f"{path}: not an aedmp model file (no entry {exc.args[0]!r})"
+        ) from None
     except (TypeError, ValueError, AttributeError, RuntimeError) as exc:
         detail = " ".join(str(exc).split())
-        raise refused(f"its {kind} model cannot be rebuilt: {detail[:200]}") from None
-    return state
+        raise ModelFileError(f"{path}: not an aedmp model file ({what}: {detail[:200]})") from None
 
 
 def _check_dataset(dataset: Dataset, network) -> None:
