@@ -137,9 +137,7 @@ def window_tiling(n_frames: int, window: int) -> list[tuple[int, int, int]]:
     if n_frames < window:
         raise ValueError(f"{n_frames} frames are fewer than one window of {window}")
     starts = [0, *range(n_frames % window or window, n_frames - window + 1, window)]
-    stops = starts[1:] + [n_frames]
-    firsts = [0] + starts[1:]
-    return list(zip(starts, firsts, stops))
+    return list(zip(starts, [0, *starts[1:]], [*starts[1:], n_frames]))
 
 
 @dataclasses.dataclass(kw_only=True, eq=False)
@@ -692,14 +690,10 @@ def load_model(path: str | os.PathLike) -> AEDMPModel:
 
     Raises
     ------
-    ModelFileError
-        One line, ``PATH: ...``: not a model file (not a PyTorch file, damaged or
-        truncated, objects other than tensors and plain values, no ``format`` entry),
-        another format version, not an AE-DMP, or lacking what the API needs (the
-        training data with its skeleton, the denoising autoencoder).
-    OSError
-        Missing or unreadable file; :class:`~aedmp.atomic.NotARegularFileError` for a FIFO,
-        device or directory (never opened).
+    ModelFileError, OSError
+        As :func:`aedmp.models.model_file.load_model_file` (one line, ``PATH: ...``), and
+        for a model file that is not an AE-DMP or lacks what the API needs (the training
+        data with its skeleton, the denoising autoencoder).
     """
     state = load_model_file(path, kinds=("aedmp",))
     for entry, what in (

@@ -77,16 +77,14 @@ def _frame_ranges(text: str) -> list[tuple[int, int]]:
     return ranges
 
 
-def _arg(*flags: str, **options) -> tuple[tuple[str, ...], dict]:
-    """One ``add_argument(*flags, **options)`` of a :func:`command`."""
-    return flags, options
+def _arg(flags: str, help: str, **options) -> tuple[list[str], dict]:
+    """One ``add_argument(*flags.split(), help=help, **options)`` of a :func:`command`."""
+    return flags.split(), {"help": help, **options}
 
 
 def _output(metavar: str, what: str = "AMC file") -> tuple[tuple[str, ...], dict]:
     """The ``-o/--output`` argument (required) of a command that writes one file."""
-    return _arg(
-        "-o", "--output", required=True, metavar=metavar, help=f"{what} to write (atomically)"
-    )
+    return _arg("-o --output", f"{what} to write (atomically)", required=True, metavar=metavar)
 
 
 def _model_data_arguments(kinds: str, data_help: str) -> list:
@@ -94,31 +92,29 @@ def _model_data_arguments(kinds: str, data_help: str) -> list:
     return [
         _arg(
             "--model",
+            f"{kinds} model file (the workflow's or aedmp fit's)",
             required=True,
             metavar="M",
-            help=f"{kinds} model file (the workflow's or aedmp fit's)",
         ),
-        _arg("--data", metavar="D.npz", help=data_help),
-        _arg(
-            "--asf", metavar="S.asf", help="the subject's ASF file (default: the model's skeleton)"
-        ),
+        _arg("--data", data_help, metavar="D.npz"),
+        _arg("--asf", "the subject's ASF file (default: the model's skeleton)", metavar="S.asf"),
     ]
 
 
 #: IN.amc, --model, --asf, --fps and -o of every command that works on a recording.
 _RECORDING_ARGUMENTS = [
-    _arg("amc", metavar="IN.amc", help="the recording (AMC motion file)"),
-    _arg("--model", required=True, metavar="M", help="model file (aedmp fit)"),
+    _arg("amc", "the recording (AMC motion file)", metavar="IN.amc"),
+    _arg("--model", "model file (aedmp fit)", required=True, metavar="M"),
     _arg(
         "--asf",
+        "the recording's ASF skeleton (default: the model's training skeleton)",
         metavar="S.asf",
-        help="the recording's ASF skeleton (default: the model's training skeleton)",
     ),
     _arg(
         "--fps",
+        "the recording's frames per second (default: the model's training rate)",
         type=_positive_float,
         metavar="HZ",
-        help="the recording's frames per second (default: the model's training rate)",
     ),
     _output("OUT.amc"),
 ]
@@ -176,13 +172,13 @@ def _manifest_frames(manifest_path: str, amc_path: str) -> int:
     "Parse TRIAL.amc against its subject's ASF and write the frames as CSV: "
     "a header of channel names (bone.dof, in the AMC's order) and one row per frame, "
     "values in file units (degrees for angles, ASF length units for root.tx/ty/tz).",
-    _arg("amc", metavar="TRIAL.amc", help="AMC motion file"),
-    _arg("--asf", required=True, metavar="SUBJECT.asf", help="the subject's ASF skeleton file"),
+    _arg("amc", "AMC motion file", metavar="TRIAL.amc"),
+    _arg("--asf", "the subject's ASF skeleton file", required=True, metavar="SUBJECT.asf"),
     _arg(
         "--manifest",
-        metavar="MANIFEST.tsv",
-        help="check the frame count against this manifest (config/manifest.tsv), which must "
+        "check the frame count against this manifest (config/manifest.tsv), which must "
         "know the trial the AMC file is named after: catches a file cut at a frame boundary",
+        metavar="MANIFEST.tsv",
     ),
     _output("OUT.csv", "CSV file"),
 )
@@ -239,14 +235,14 @@ def _model_data_skeleton(args: argparse.Namespace):
         "AE-DMP or autoencoder",
         "a dataset (results/data/NAME.npz; default: the model's own training data)",
     ),
-    _arg("--trial", required=True, metavar="T", help="trial id, e.g. 35_01"),
-    _arg("--segment", type=int, default=0, help="which of the trial's sequences (default 0)"),
-    _arg("--unit", type=int, default=None, metavar="U", help="latent unit to set"),
-    _arg("--level", type=float, default=None, metavar="L", help="value of --unit over every frame"),
+    _arg("--trial", "trial id, e.g. 35_01", required=True, metavar="T"),
+    _arg("--segment", "which of the trial's sequences (default 0)", type=int, default=0),
+    _arg("--unit", "latent unit to set", type=int, default=None, metavar="U"),
+    _arg("--level", "value of --unit over every frame", type=float, default=None, metavar="L"),
     _arg(
         "--source-rate",
+        "resample to the source's 120 Hz so that viewers play it at real speed",
         action="store_true",
-        help="resample to the source's 120 Hz so that viewers play it at real speed",
     ),
     _output("OUT.amc"),
 )
@@ -305,34 +301,34 @@ def run_export_amc(args: argparse.Namespace) -> int:
     "write the status JSON last. Nothing is written when the download fails; an "
     "unavailable trial fails too, unless --skip-unavailable (or "
     "AEDMP_SKIP_UNAVAILABLE=1), which writes an 'unavailable' status instead.",
-    _arg("trial", metavar="TRIAL", help="CMU trial id, e.g. 35_01"),
-    _arg("--status-out", required=True, type=Path, metavar="STATUS.json", help="status file"),
+    _arg("trial", "CMU trial id, e.g. 35_01", metavar="TRIAL"),
+    _arg("--status-out", "status file", required=True, type=Path, metavar="STATUS.json"),
     _arg(
         "--dest-root",
+        "CMU-layout folder for the AMC and ASF (default: %(default)s)",
         type=Path,
         default=DEFAULT_DEST_ROOT,
-        help="CMU-layout folder for the AMC and ASF (default: %(default)s)",
     ),
     _arg(
         "--source",
-        default=None,
-        help="folder, file:// or http(s) mirror URL "
+        "folder, file:// or http(s) mirror URL "
         f"(default: $AEDMP_DATA_MIRROR if set, else {CMU_BASE_URL})",
+        default=None,
     ),
     _arg(
         "--manifest",
+        "manifest of hashes and frame counts (default: %(default)s)",
         type=Path,
         default=Path("config/manifest.tsv"),
-        help="manifest of hashes and frame counts (default: %(default)s)",
     ),
     _arg(
         "--skip-unavailable",
+        "write an 'unavailable' status instead of failing when the source lacks TRIAL",
         action="store_true",
-        help="write an 'unavailable' status instead of failing when the source lacks TRIAL",
     ),
-    _arg("--timeout", type=float, default=30, help="socket timeout in seconds (default 30)"),
-    _arg("--retries", type=int, default=4, help="further attempts per file (default 4)"),
-    _arg("--no-progress", action="store_true", help="no progress bar on stderr"),
+    _arg("--timeout", "socket timeout in seconds (default 30)", type=float, default=30),
+    _arg("--retries", "further attempts per file (default 4)", type=int, default=4),
+    _arg("--no-progress", "no progress bar on stderr", action="store_true"),
 )
 def run_download(args: argparse.Namespace) -> int:
     """Fetch one CMU trial into ``--dest-root`` in CMU's layout and write its status JSON.
@@ -402,62 +398,62 @@ def _write_recording(args: argparse.Namespace, model, motion, what: str) -> None
     "project's settings, and write one model file holding both networks, the "
     "normalisation, the channels, the skeleton, the settings, the training trials and the "
     "software versions. Every non-overlapping window of a trial is a demonstration.",
-    _arg("amc", nargs="+", metavar="TRIAL.amc", help="training trials (AMC)"),
-    _arg("--asf", required=True, metavar="S.asf", help="their ASF skeleton file"),
+    _arg("amc", "training trials (AMC)", nargs="+", metavar="TRIAL.amc"),
+    _arg("--asf", "their ASF skeleton file", required=True, metavar="S.asf"),
     _output("M", "model file"),
     _arg(
         "--frames",
+        "frames per window after resampling (default %(default)s, the paper's)",
         type=_positive_int,
         default=PreprocessSettings.frames,
-        help="frames per window after resampling (default %(default)s, the paper's)",
     ),
     _arg(
         "--window",
+        "recording frames per window (default %(default)s = 1.75 s at 120 Hz, the workflow's)",
         type=_positive_int,
         default=PreprocessSettings.window_frames,
-        help="recording frames per window (default %(default)s = 1.75 s at 120 Hz, the workflow's)",
     ),
     _arg(
         "--windows-per-trial",
+        "at most N windows from the start of each trial (default: every window that fits)",
         type=_positive_int,
         default=None,
         metavar="N",
-        help="at most N windows from the start of each trial (default: every window that fits)",
     ),
     _arg(
         "--latent",
+        "latent units (default %(default)s)",
         type=_positive_int,
         default=AutoencoderSettings().hidden[-1],
-        help="latent units (default %(default)s)",
     ),
     _arg(
         "--pretrain-epochs",
+        "denoising-autoencoder epochs (default %(default)s)",
         type=_positive_int,
         default=PretrainSettings().epochs,
         metavar="N",
-        help="denoising-autoencoder epochs (default %(default)s)",
     ),
     _arg(
         "--finetune-epochs",
+        "AE-DMP epochs (default %(default)s)",
         type=_positive_int,
         default=FinetuneSettings().epochs,
         metavar="N",
-        help="AE-DMP epochs (default %(default)s)",
     ),
-    _arg("--seed", type=int, default=0, help="seed of every draw (default 0)"),
+    _arg("--seed", "seed of every draw (default 0)", type=int, default=0),
     _arg(
         "--device",
+        "where to train (default auto: CUDA if present)",
         choices=("auto", "cpu", "cuda"),
         default="auto",
-        help="where to train (default auto: CUDA if present)",
     ),
     _arg(
         "--fps",
+        "the trials' frames per second (default 120, CMU's)",
         type=_positive_float,
         metavar="HZ",
-        help="the trials' frames per second (default 120, CMU's)",
     ),
-    _arg("--quiet", action="store_true", help="nothing on stderr but errors"),
+    _arg("--quiet", "nothing on stderr but errors", action="store_true"),
 )
 def run_fit(args: argparse.Namespace) -> int:
     """Train a model on the given trials and write the model file."""
@@ -515,18 +511,18 @@ def run_reconstruct(args: argparse.Namespace) -> int:
     "gap (III-E), the root and other channels interpolated linearly across it; every other "
     "frame is written unchanged. The missing values in IN.amc are ignored.",
     *_RECORDING_ARGUMENTS,
-    _arg("--missing", metavar="BONE,...", help="missing bones or channels, e.g. rfemur,rtibia"),
+    _arg("--missing", "missing bones or channels, e.g. rfemur,rtibia", metavar="BONE,..."),
     _arg(
         "--missing-frames",
+        "missing frames, AMC frame numbers (1-based, inclusive), e.g. 120:180",
         type=_frame_ranges,
         metavar="FIRST:LAST[,...]",
-        help="missing frames, AMC frame numbers (1-based, inclusive), e.g. 120:180",
     ),
     _arg(
         "--steps",
+        "denoising passes for --missing (default %(default)s, the paper's k)",
         type=_positive_int,
         default=DEFAULT_IMPUTATION_STEPS,
-        help="denoising passes for --missing (default %(default)s, the paper's k)",
     ),
 )
 def run_impute(args: argparse.Namespace) -> int:
@@ -553,18 +549,13 @@ def run_impute(args: argparse.Namespace) -> int:
     "window's latent DMP goal moved towards the encoded final pose of OTHER.amc: "
     "--fraction 0 gives the reconstruction, 1 the other pose as goal.",
     *_RECORDING_ARGUMENTS,
-    _arg(
-        "--goal-from",
-        required=True,
-        metavar="OTHER.amc",
-        help="recording whose final pose to reach",
-    ),
-    _arg("--goal-asf", metavar="S.asf", help="OTHER.amc's ASF skeleton (default: as --asf)"),
+    _arg("--goal-from", "recording whose final pose to reach", required=True, metavar="OTHER.amc"),
+    _arg("--goal-asf", "OTHER.amc's ASF skeleton (default: as --asf)", metavar="S.asf"),
     _arg(
         "--fraction",
+        "how far to move the goal: 0 = unchanged, 1 = the other pose (default 1)",
         type=_finite_float,
         default=1.0,
-        help="how far to move the goal: 0 = unchanged, 1 = the other pose (default 1)",
     ),
 )
 def run_goal(args: argparse.Namespace) -> int:
@@ -621,8 +612,8 @@ def _network_line(info: dict) -> str:
     "what a model file holds",
     "Print a model file's skeleton, channels, settings, training trials, "
     "losses and software versions.",
-    _arg("model", metavar="M", help="model file (aedmp fit or the workflow)"),
-    _arg("--json", action="store_true", help="everything, as JSON"),
+    _arg("model", "model file (aedmp fit or the workflow)", metavar="M"),
+    _arg("--json", "everything, as JSON", action="store_true"),
 )
 def run_info(args: argparse.Namespace) -> int:
     """Print what a model file holds (from ``aedmp fit`` or the workflow, any kind)."""
@@ -674,9 +665,9 @@ def run_info(args: argparse.Namespace) -> int:
     "Copy the Table I and reading-study sections of the generated report into "
     "the README, and with --studies the other study sections into that file, between "
     "their results markers.",
-    _arg("--report", default="results/REPORT.md", help="the generated report"),
-    _arg("--readme", default="README.md", help="the README to update"),
-    _arg("--studies", default=None, help="also update this file's block (docs/studies.md)"),
+    _arg("--report", "the generated report", default="results/REPORT.md"),
+    _arg("--readme", "the README to update", default="README.md"),
+    _arg("--studies", "also update this file's block (docs/studies.md)", default=None),
 )
 def run_update_readme(args: argparse.Namespace) -> int:
     """Replace the README's generated results block by the report's summary sections, and
@@ -718,25 +709,18 @@ def run_update_readme(args: argparse.Namespace) -> int:
     *_model_data_arguments(
         "VAE-DMP or AE-DMP", "its training dataset (default: the one it carries)"
     ),
-    _arg("-n", type=_positive_int, default=5, help="movements to draw (default 5)"),
-    _arg("--seed", type=int, default=0, help="seed of the draws (default 0)"),
+    _arg("-n", "movements to draw (default 5)", type=_positive_int, default=5),
+    _arg("--seed", "seed of the draws (default 0)", type=int, default=0),
     _arg(
         "--sources",
-        metavar="S,...",
-        help="sources of uncertainty switched on, of parameters,mixture,latent,observation "
+        "sources of uncertainty switched on, of parameters,mixture,latent,observation "
         "(parameters required; default: every one the model has but observation, whose "
         "noise is independent per frame and makes a draw far jerkier than a recording)",
+        metavar="S,...",
     ),
-    _arg("--prefix", default="vaedmp_sample_", help="file name prefix"),
-    _arg("--source-rate", action="store_true", help="resample to the source's 120 Hz"),
-    _arg(
-        "-o",
-        "--output-dir",
-        required=True,
-        type=Path,
-        metavar="DIR",
-        help="folder for the AMC files",
-    ),
+    _arg("--prefix", "file name prefix", default="vaedmp_sample_"),
+    _arg("--source-rate", "resample to the source's 120 Hz", action="store_true"),
+    _arg("-o --output-dir", "folder for the AMC files", required=True, type=Path, metavar="DIR"),
 )
 def run_sample(args: argparse.Namespace) -> int:
     """Draw movements from a model's predictive (nothing observed) and write them as AMC."""
