@@ -241,7 +241,7 @@ class AEDMPModel:
         if not motions:
             raise RecordingError("no training trial given")
         first = motions[0]
-        for m in motions[1:]:
+        for m in motions:
             if m.channels != first.channels:
                 raise RecordingError(
                     f"{m.source}: channel layout differs from {first.source}'s: "
@@ -252,7 +252,6 @@ class AEDMPModel:
                     f"{m.source}: {m.frame_rate:g} Hz, but {first.source} is at "
                     f"{first.frame_rate:g} Hz: all training trials need one frame rate"
                 )
-        for m in motions:
             if m.n_frames < self.window_frames:
                 raise RecordingError(
                     f"{m.source}: {m.n_frames} frames, shorter than one window: training "

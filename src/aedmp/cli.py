@@ -77,17 +77,21 @@ def _frame_ranges(text: str) -> list[tuple[int, int]]:
     return ranges
 
 
-def _arg(flags: str, help: str, **options) -> tuple[list[str], dict]:
+#: One ``add_argument`` call: the flags and the keyword arguments.
+Argument = tuple[list[str], dict]
+
+
+def _arg(flags: str, help: str, **options) -> Argument:
     """One ``add_argument(*flags.split(), help=help, **options)`` of a :func:`command`."""
     return flags.split(), {"help": help, **options}
 
 
-def _output(metavar: str, what: str = "AMC file") -> tuple[tuple[str, ...], dict]:
+def _output(metavar: str, what: str = "AMC file") -> Argument:
     """The ``-o/--output`` argument (required) of a command that writes one file."""
     return _arg("-o --output", f"{what} to write (atomically)", required=True, metavar=metavar)
 
 
-def _model_data_arguments(kinds: str, data_help: str) -> list:
+def _model_data_arguments(kinds: str, data_help: str) -> list[Argument]:
     """--model, --data and --asf of the commands that read :func:`_model_data_skeleton`."""
     return [
         _arg(
@@ -122,10 +126,10 @@ _RECORDING_ARGUMENTS = [
 
 #: Every subcommand, in ``aedmp --help``'s order: ``(name, handler, help, description,
 #: arguments)``, filled by :func:`command`.
-COMMANDS: list[tuple[str, Callable[[argparse.Namespace], int], str, str, tuple]] = []
+COMMANDS: list[tuple[str, Callable[[argparse.Namespace], int], str, str, tuple[Argument, ...]]] = []
 
 
-def command(name: str, help: str, description: str, *arguments: tuple[tuple[str, ...], dict]):
+def command(name: str, help: str, description: str, *arguments: Argument):
     """Register the decorated ``run_NAME(args) -> exit status`` as ``aedmp NAME`` with the
     ``add_argument`` calls ``arguments`` (:func:`_arg`)."""
 
@@ -237,8 +241,8 @@ def _model_data_skeleton(args: argparse.Namespace):
     ),
     _arg("--trial", "trial id, e.g. 35_01", required=True, metavar="T"),
     _arg("--segment", "which of the trial's sequences (default 0)", type=int, default=0),
-    _arg("--unit", "latent unit to set", type=int, default=None, metavar="U"),
-    _arg("--level", "value of --unit over every frame", type=float, default=None, metavar="L"),
+    _arg("--unit", "latent unit to set", type=int, metavar="U"),
+    _arg("--level", "value of --unit over every frame", type=float, metavar="L"),
     _arg(
         "--source-rate",
         "resample to the source's 120 Hz so that viewers play it at real speed",
@@ -313,7 +317,6 @@ def run_export_amc(args: argparse.Namespace) -> int:
         "--source",
         "folder, file:// or http(s) mirror URL "
         f"(default: $AEDMP_DATA_MIRROR if set, else {CMU_BASE_URL})",
-        default=None,
     ),
     _arg(
         "--manifest",
@@ -417,7 +420,6 @@ def _write_recording(args: argparse.Namespace, model, motion, what: str) -> None
         "--windows-per-trial",
         "at most N windows from the start of each trial (default: every window that fits)",
         type=_positive_int,
-        default=None,
         metavar="N",
     ),
     _arg(
@@ -459,9 +461,10 @@ def run_fit(args: argparse.Namespace) -> int:
     """Train a model on the given trials and write the model file."""
     from aedmp.api import AEDMPModel
 
-    given = ("frames", "windows_per_trial", "latent", "pretrain_epochs", "finetune_epochs")
+    # the options named as AEDMPModel's parameters (--window is window_frames)
+    same = ("frames", "windows_per_trial", "latent", "pretrain_epochs", "finetune_epochs")
     model = AEDMPModel(
-        **{name: getattr(args, name) for name in (*given, "seed", "device")},
+        **{name: getattr(args, name) for name in (*same, "seed", "device")},
         window_frames=args.window,
     )
     if not args.quiet:
@@ -667,7 +670,7 @@ def run_info(args: argparse.Namespace) -> int:
     "their results markers.",
     _arg("--report", "the generated report", default="results/REPORT.md"),
     _arg("--readme", "the README to update", default="README.md"),
-    _arg("--studies", "also update this file's block (docs/studies.md)", default=None),
+    _arg("--studies", "also update this file's block (docs/studies.md)"),
 )
 def run_update_readme(args: argparse.Namespace) -> int:
     """Replace the README's generated results block by the report's summary sections, and
