@@ -262,38 +262,24 @@ def run_export_amc(args: argparse.Namespace) -> int:
     checkpoint, dataset, skeleton = _model_data_skeleton(args)
     try:
         frames, info = model_trial_motion(
-            checkpoint,
-            dataset,
-            args.trial,
-            segment=args.segment,
-            unit=args.unit,
-            level=args.level,
+            checkpoint, dataset, args.trial, segment=args.segment, unit=args.unit, level=args.level
         )
     except (KeyError, ValueError) as exc:
         return _fail(args, exc.args[0] if isinstance(exc, KeyError) and exc.args else exc)
+    grid = f"{frames.shape[0]} frames of the dataset's time grid"
     window = window_frames_of(dataset)
     if args.source_rate:
         if window is None:
             return _fail(args, "--source-rate needs a window-segmented dataset")
         frames = resample_to_source_rate(frames, window)
+        grid = "resampled to 120 Hz"
     generated = "" if args.unit is None else f", latent unit {args.unit} held at {args.level}"
-    write_frames_amc(
-        args.output,
-        frames,
-        dataset.all_channels,
-        skeleton,
-        comments=[
-            f"aedmp export-amc: {info['kind']} {args.model} on {args.data or dataset.name}, "
-            f"trial {args.trial} "
-            f"(sequence {info['sequence_index']}){generated}",
-            "root and non-modelled channels from the trial's sequence; "
-            + (
-                "resampled to 120 Hz"
-                if args.source_rate
-                else f"{frames.shape[0]} frames of the dataset's time grid"
-            ),
-        ],
-    )
+    comments = [
+        f"aedmp export-amc: {info['kind']} {args.model} on {args.data or dataset.name}, "
+        f"trial {args.trial} (sequence {info['sequence_index']}){generated}",
+        f"root and non-modelled channels from the trial's sequence; {grid}",
+    ]
+    write_frames_amc(args.output, frames, dataset.all_channels, skeleton, comments=comments)
     return EXIT_OK
 
 
@@ -578,11 +564,9 @@ def run_goal(args: argparse.Namespace) -> int:
 
 def _stage_line(stage: str, record: dict) -> str:
     settings, losses = record.get("settings", {}), record.get("final_losses", {})
-    epochs = {
-        "pretrain": settings.get("pretrain", {}).get("epochs"),
-        "finetune": settings.get("finetune", {}).get("epochs"),
-        "vaedmp": settings.get("vaedmp", {}).get("finetune_epochs"),
-    }.get(stage)
+    # a stage's epochs are settings[stage]["epochs"], but VAE-DMP's are its finetune_epochs
+    section = settings.get(stage, {})
+    epochs = section.get("finetune_epochs" if stage == "vaedmp" else "epochs")
     shown = losses.get("finetune", losses) if stage == "vaedmp" else losses
     terms = ", ".join(f"{k} {v:.4g}" for k, v in shown.items() if isinstance(v, float))
     return (

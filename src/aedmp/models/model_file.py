@@ -46,8 +46,9 @@ FORMAT = "aedmp-model"
 FORMAT_VERSION = 2
 #: First bytes of a zip archive, the container ``torch.save`` writes.
 ZIP_MAGIC = b"PK\x03\x04"
-#: Dataset arrays stored as tensors (the others are lists of names).
+#: Dataset arrays stored as tensors, and those stored as lists of names.
 _NUMERIC_ARRAYS = [name for name, (kinds, _) in DATASET_ARRAYS.items() if kinds == "f"]
+_NAME_ARRAYS = [name for name, (kinds, _) in DATASET_ARRAYS.items() if kinds != "f"]
 
 
 class ModelFileError(InputFileError):
@@ -71,11 +72,7 @@ def pack_dataset(dataset: Dataset) -> dict:
         name: torch.as_tensor(np.asarray(getattr(dataset, name), dtype=np.float64))
         for name in _NUMERIC_ARRAYS
     }
-    arrays.update(
-        sequence_trials=list(dataset.sequence_trials),
-        channels=list(dataset.channels),
-        all_channels=list(dataset.all_channels),
-    )
+    arrays.update({name: list(getattr(dataset, name)) for name in _NAME_ARRAYS})
     return {"name": dataset.name, "arrays": arrays, "meta": dict(dataset.meta)}
 
 
@@ -86,9 +83,7 @@ def dataset_of(model: Mapping) -> Dataset:
     return Dataset(
         name=packed["name"],
         **{name: arrays[name].numpy() for name in _NUMERIC_ARRAYS},
-        sequence_trials=[str(t) for t in arrays["sequence_trials"]],
-        channels=[str(c) for c in arrays["channels"]],
-        all_channels=[str(c) for c in arrays["all_channels"]],
+        **{name: [str(value) for value in arrays[name]] for name in _NAME_ARRAYS},
         meta=dict(packed["meta"]),
     )
 
