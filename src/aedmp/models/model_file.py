@@ -24,18 +24,20 @@ models) carries the same ``format`` entries and its own ``kind``.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import pickle
 import platform
 import warnings
 import zipfile
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
+from aedmp import __version__
 from aedmp.atomic import require_regular_file, verify_checksum, write_bytes_atomic
 from aedmp.data.errors import InputFileError
 from aedmp.data.preprocess import DATASET_ARRAYS, Dataset
@@ -44,8 +46,9 @@ FORMAT = "aedmp-model"
 FORMAT_VERSION = 2
 #: First bytes of a zip archive, the container ``torch.save`` writes.
 ZIP_MAGIC = b"PK\x03\x04"
-#: Dataset arrays stored as tensors (the others are lists of names).
+#: Dataset arrays stored as tensors, and those stored as lists of names.
 _NUMERIC_ARRAYS = [name for name, (kinds, _) in DATASET_ARRAYS.items() if kinds == "f"]
+_NAME_ARRAYS = [name for name, (kinds, _) in DATASET_ARRAYS.items() if kinds != "f"]
 
 
 class ModelFileError(InputFileError):
@@ -63,28 +66,13 @@ def _builders() -> dict:
     }
 
 
-def software_versions() -> dict:
-    from aedmp import __version__
-
-    return {
-        "aedmp": __version__,
-        "torch": str(torch.__version__),
-        "numpy": np.__version__,
-        "python": platform.python_version(),
-    }
-
-
 def pack_dataset(dataset: Dataset) -> dict:
     """A :class:`~aedmp.data.preprocess.Dataset` as tensors and plain values."""
     arrays = {
         name: torch.as_tensor(np.asarray(getattr(dataset, name), dtype=np.float64))
         for name in _NUMERIC_ARRAYS
     }
-    arrays.update(
-        sequence_trials=list(dataset.sequence_trials),
-        channels=list(dataset.channels),
-        all_channels=list(dataset.all_channels),
-    )
+    arrays.update({name: list(getattr(dataset, name)) for name in _NAME_ARRAYS})
     return {"name": dataset.name, "arrays": arrays, "meta": dict(dataset.meta)}
 
 
@@ -95,9 +83,7 @@ def dataset_of(model: Mapping) -> Dataset:
     return Dataset(
         name=packed["name"],
         **{name: arrays[name].numpy() for name in _NUMERIC_ARRAYS},
-        sequence_trials=[str(t) for t in arrays["sequence_trials"]],
-        channels=[str(c) for c in arrays["channels"]],
-        all_channels=[str(c) for c in arrays["all_channels"]],
+        **{name: [str(value) for value in arrays[name]] for name in _NAME_ARRAYS},
         meta=dict(packed["meta"]),
     )
 
@@ -119,7 +105,12 @@ def model_file(
         ae = dict(denoising_autoencoder)
         ae.pop("dataset", None)  # the AE-DMP's own dataset is the one it was trained on
         state["denoising_autoencoder"] = ae
-    state["software"] = software_versions()
+    state["software"] = {
+        "aedmp": __version__,
+        "torch": str(torch.__version__),
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+    }
     return state
 
 
@@ -189,8 +180,6 @@ def load_model_file(path: str | Path, kinds: tuple[str, ...] | None = None) -> d
         raise refused(f"no 'format': {FORMAT!r} entry")
     version = state.get("format_version")
     if version != FORMAT_VERSION:
-        from aedmp import __version__
-
         raise ModelFileError(
             f"{path}: aedmp model file format version {version!r}; this aedmp "
             f"({__version__}) reads version {FORMAT_VERSION}"
@@ -200,18 +189,29 @@ def load_model_file(path: str | Path, kinds: tuple[str, ...] | None = None) -> d
     kind = state.get("kind")
     if kind not in wanted:
         raise refused(f"kind {kind!r}, expected {' or '.join(map(repr, wanted))}")
-    try:
+    with refusing(path, f"its {kind} model cannot be rebuilt"):
         network = builders[kind](state)
         if "denoising_autoencoder" in state:
             builders["autoencoder"](state["denoising_autoencoder"])
         if "dataset" in state:
             _check_dataset(dataset_of(state), network)
+    return state
+
+
+@contextlib.contextmanager
+def refusing(path: str | Path, what: str) -> Iterator[None]:
+    """A missing entry (KeyError) or contents that do not fit together (TypeError,
+    ValueError, ...: ``what: detail``) inside the block as a one-line ModelFileError,
+    ``PATH: not an aedmp model file (...)``."""
+    try:
+        yield
     except KeyError as exc:
-        raise refused(f"no entry {exc.args[0]!r}") from None
+        raise ModelFileError(
+            f"{path}: not an aedmp model file (no entry {exc.args[0]!r})"
+        ) from None
     except (TypeError, ValueError, AttributeError, RuntimeError) as exc:
         detail = " ".join(str(exc).split())
-        raise refused(f"its {kind} model cannot be rebuilt: {detail[:200]}") from None
-    return state
+        raise ModelFileError(f"{path}: not an aedmp model file ({what}: {detail[:200]})") from None
 
 
 def _check_dataset(dataset: Dataset, network) -> None:
