@@ -107,27 +107,16 @@ def _imported_modules(module: str) -> frozenset[str]:
 
 
 def module_sources(module: str) -> list[str]:
-    """Source files of ``module`` and of every ``aedmp`` module it imports, transitively,
-    with the templates of the packages among them.
-
-    Parameters
-    ----------
-    module : str
-        Dotted name, e.g. ``"aedmp.steps.training"``.
-
-    Returns
-    -------
-    list of str
-        Sorted absolute paths; declared as a rule's ``code`` input they make an edit of any
-        module the step can run rerun the rule (Snakemake does not track imports).
-    """
+    """Source files (sorted absolute paths) of ``module`` (dotted, ``"aedmp.steps.training"``)
+    and of every ``aedmp`` module it imports, transitively, with the templates of the
+    packages among them: declared as a rule's ``code`` input they make an edit of any module
+    the step can run rerun the rule (Snakemake does not track imports)."""
     return list(_module_sources(module))
 
 
 @functools.cache
 def _module_sources(module: str) -> tuple[str, ...]:
-    start = _module_file(module)
-    if start is None:
+    if _module_file(module) is None:
         raise FileNotFoundError(f"aedmp module {module!r} not found under {PACKAGE_DIR}")
     seen = {module, *(".".join(module.split(".")[:d]) for d in range(1, module.count(".") + 1))}
     queue = list(seen)
@@ -216,20 +205,20 @@ def check_config_references(config: Mapping[str, Any]) -> None:
         elif movements.index(movement) != index:
             problems.append(f"table1_movements[{index}]: {movement!r} listed twice")
 
+    # every other key that names a dataset
     study = config.get("protocol_study", {})
-    for key, name in (
+    glitch_movements = config.get("glitch_study", {}).get("movements", [])
+    generalisation = config.get("generalisation", {}).get("movements", [])
+    named = [
         ("protocol_study.walking_model.reference", study.get("walking_model", {}).get("reference")),
         ("protocol_study.capacity.dataset", study.get("capacity", {}).get("dataset")),
-    ):
+        ("imputation.dataset", config["imputation"]["dataset"]),
+        *((f"glitch_study.movements[{i}]", m) for i, m in enumerate(glitch_movements)),
+        *((f"generalisation.movements[{i}]", m) for i, m in enumerate(generalisation)),
+    ]
+    for key, name in named:
         if name is not None and name not in datasets:
             problems.append(f"{key}: {name!r} is not a dataset ({known})")
-
-    glitch_movements = config.get("glitch_study", {}).get("movements", [])
-    for index, movement in enumerate(glitch_movements):
-        if movement not in datasets:
-            problems.append(
-                f"glitch_study.movements[{index}]: {movement!r} is not a dataset ({known})"
-            )
     readings = study.get("readings", [])
     if glitch_movements and readings and config["table1_protocol"] not in readings:
         problems.append(
@@ -237,21 +226,15 @@ def check_config_references(config: Mapping[str, Any]) -> None:
             f"(table1_protocol), which protocol_study.readings {readings} lacks"
         )
 
-    for index, movement in enumerate(config.get("generalisation", {}).get("movements", [])):
-        if movement not in datasets:
-            problems.append(
-                f"generalisation.movements[{index}]: {movement!r} is not a dataset ({known})"
-            )
-        elif len(datasets[movement]["trials"]) < 2:
+    for index, movement in enumerate(generalisation):
+        if movement in datasets and len(datasets[movement]["trials"]) < 2:
             problems.append(
                 f"generalisation.movements[{index}]: {movement!r} has one trial; leave-one-out needs 2+"
             )
 
     imputation = config["imputation"]
     held_out_of = imputation["dataset"]
-    if held_out_of not in datasets:
-        problems.append(f"imputation.dataset: {held_out_of!r} is not a dataset ({known})")
-    else:
+    if held_out_of in datasets:
         trials = datasets[held_out_of]["trials"]
         for index, trial in enumerate(imputation["test_trials"]):
             problems += _trial_reference_problems(

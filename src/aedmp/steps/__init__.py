@@ -72,7 +72,7 @@ STEPS: dict[str, str] = {
     "anim_walk_reconstruction": "figures:anim_walk_reconstruction",
     "anim_slow_jog": "figures:anim_slow_jog",
     "anim_punch_goal_shift": "figures:anim_punch_goal_shift",
-    "train_vaedmp": "vaedmp:train_vaedmp",
+    "train_vaedmp": "training:train_vaedmp",
     "vaedmp_samples": "vaedmp:vaedmp_samples",
     "anim_vaedmp_samples": "vaedmp:anim_vaedmp_samples",
     "vaedmp_summary": "vaedmp:vaedmp_summary",

@@ -53,14 +53,8 @@ def evaluate_learned_model(job: SimpleNamespace) -> None:
                 "trials_skipped": dataset.meta.get("trials_skipped"),
             }
         )
-        log.info(
-            "%s %s seed %d: MSE %.3g ± %.3g rad^2",
-            p["model"],
-            dataset.name,
-            seed,
-            summary["mse"],
-            summary["sd"],
-        )
+        message = "%s %s seed %d: MSE %.3g ± %.3g rad^2"
+        log.info(message, p["model"], dataset.name, seed, summary["mse"], summary["sd"])
         save_arrays(predictions_path, arrays)
         write_json_atomic(metrics_path, summary)
         per_seed.append(summary)

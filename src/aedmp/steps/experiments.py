@@ -27,19 +27,22 @@ def _checkpoint_trained_on(path: str, dataset) -> dict:
 
 def _model_settings(checkpoint: dict) -> dict:
     """What a checkpoint says about how it was trained (recorded beside every result)."""
-    keys = (
-        "kind",
-        "seed",
-        "init",
-        "autoencoder_init",
-        "n_steps",
-        "dmp",
-        "n_demos",
-        "lambda_forcing",
-        "eta_sparse",
-        "sequence_trials",
-    )
-    return {k: checkpoint[k] for k in keys if k in checkpoint}
+    keys = "kind seed init autoencoder_init n_steps dmp n_demos lambda_forcing eta_sparse"
+    return {k: checkpoint[k] for k in [*keys.split(), "sequence_trials"] if k in checkpoint}
+
+
+def _seed_models(job: SimpleNamespace, p: dict, dataset) -> tuple[dict, dict]:
+    """seed -> AE-DMP checkpoint of the rule's ``models`` input (each checked to be trained
+    on ``dataset``), and what a result records of them (:func:`_seed_record`)."""
+    files = seed_files(job.input.models, p["seeds"])
+    checkpoints = {s: _checkpoint_trained_on(f, dataset) for s, f in files.items()}
+    return checkpoints, _seed_record(files, p)
+
+
+def _seed_record(files: dict, p: dict) -> dict:
+    """The seeds, the figure's seed (the first), settings and model files of a result."""
+    models = {str(s): f for s, f in files.items()}
+    return {"seeds": list(files), "figure_seed": next(iter(files)), "settings": p, "models": models}
 
 
 def heldout_split(job: SimpleNamespace) -> None:
@@ -87,10 +90,8 @@ def imputation(job: SimpleNamespace) -> None:
         log.warning("Table II joint names disagree with the ASF axes: %s", naming)
     metrics.update(
         {
+            **_seed_record(files, p),
             "experiment": "III-D missing joints (Table II)",
-            "seeds": list(files),
-            "figure_seed": next(iter(files)),
-            "settings": p,
             "train_trials": train.meta.get("train_trials"),
             "test_trials": test.meta.get("test_trials"),
             "trials_skipped": train.meta.get("trials_skipped"),
@@ -100,22 +101,14 @@ def imputation(job: SimpleNamespace) -> None:
             "eval_note": "autoencoder in eval mode: first-layer weights scaled by (1 - p), no masking",
             "unit": "rad^2 (MSE and SD over test frames of the squared joint-angle error)",
             "joint_naming": naming,
-            "models": {str(s): f for s, f in files.items()},
             "model_settings": {str(s): _model_settings(c) for s, c in checkpoints.items()},
         }
     )
     for case, m in metrics["cases"].items():
         for c, v in m["dae"]["per_joint"].items():
-            log.info(
-                "%s %s: DAE %.3g ± %.3g, mean %.3g, PCA %.3g, paper %.3g",
-                case,
-                c,
-                v["mse"],
-                v["sd"],
-                m["baselines"]["mean"]["per_joint"][c]["mse"],
-                m["baselines"]["pca_lstsq"]["per_joint"][c]["mse"],
-                m["paper"][c]["mse"],
-            )
+            baselines = [m["baselines"][b]["per_joint"][c]["mse"] for b in ("mean", "pca_lstsq")]
+            message = "%s %s: DAE %.3g ± %.3g, mean %.3g, PCA %.3g, paper %.3g"
+            log.info(message, case, c, v["mse"], v["sd"], *baselines, m["paper"][c]["mse"])
     save_arrays(job.output.steps, arrays)
     write_json_atomic(job.output.metrics, metrics)
 
@@ -136,12 +129,8 @@ def missing_section(job: SimpleNamespace) -> None:
         test = take_sequences(train, index, f"{train.name}_in_sample", own_normaliser(train), meta)
     else:
         test = load_dataset(job.input.test)
-    files = seed_files(job.input.models, p["seeds"])
-    models, settings = {}, {}
-    for s, f in files.items():
-        ckpt = _checkpoint_trained_on(f, train)
-        settings[str(s)] = _model_settings(ckpt)
-        models[s] = aedmp_from_checkpoint(ckpt)
+    checkpoints, record = _seed_models(job, p, train)
+    models = {s: aedmp_from_checkpoint(c) for s, c in checkpoints.items()}
     metrics, arrays = run_missing_section(
         train,
         test,
@@ -153,11 +142,9 @@ def missing_section(job: SimpleNamespace) -> None:
     )
     metrics.update(
         {
+            **record,
             "experiment": "III-E missing section (Fig 10)",
             "reading": "in_sample" if in_sample else "held_out",
-            "seeds": list(files),
-            "figure_seed": next(iter(files)),
-            "settings": p,
             "train_trials": train.meta.get("train_trials"),
             "test_trials": test.meta.get("test_trials"),
             "test_data_note": "the test trials are training demonstrations of the AE-DMP (in sample)"
@@ -165,8 +152,7 @@ def missing_section(job: SimpleNamespace) -> None:
             else "the test trials are held out of the AE-DMP's training data",
             "dmp_setup": "y0, v0 from the encoded observed frames; forcing weights and goal from the training "
             "demonstration nearest in latent space over the observed window (see method / aedmp_variants)",
-            "models": {str(s): f for s, f in files.items()},
-            "model_settings": settings,
+            "model_settings": {str(s): _model_settings(c) for s, c in checkpoints.items()},
         }
     )
     log.info(
@@ -195,12 +181,15 @@ def generation(job: SimpleNamespace) -> None:
     ]
     source_index = int(dataset.sequences_of(p["source_trial"])[0])
     dt = gen.sequence_dt_seconds(dataset)
-    files = seed_files(job.input.models, p["seeds"])
+    checkpoints, record = _seed_models(job, p, dataset)
     per_seed, arrays_first = {}, None
-    for s, f in files.items():
-        ckpt = _checkpoint_trained_on(f, dataset)
+    for s, ckpt in checkpoints.items():
         if ckpt.get("eta_sparse", 0.0) <= 0:
-            log.warning("%s has eta_sparse = %s: not a sparse AE-DMP", f, ckpt.get("eta_sparse"))
+            log.warning(
+                "%s has eta_sparse = %s: not a sparse AE-DMP",
+                record["models"][str(s)],
+                ckpt.get("eta_sparse"),
+            )
         metrics, arrays = gen.run_generation(
             dataset,
             aedmp_from_checkpoint(ckpt),
@@ -215,15 +204,12 @@ def generation(job: SimpleNamespace) -> None:
         per_seed[s] = metrics
         if arrays_first is None:
             arrays_first = arrays
-        log.info(
-            "seed %d: classes %s, unit %d (fallback %s), periods %s",
-            s,
-            metrics["unit_classes"],
-            metrics["generating_unit"],
-            metrics["generating_unit_fallback"],
-            [round(st["stride_period_s"], 3) for st in metrics["steps"]],
+        periods = [round(st["stride_period_s"], 3) for st in metrics["steps"]]
+        message = (
+            "classes {unit_classes}, unit {generating_unit} (fallback {generating_unit_fallback})"
         )
-    first = next(iter(files))
+        log.info("seed %d: %s, periods %s", s, message.format_map(metrics), periods)
+    first = record["figure_seed"]
     skeleton = parse_asf(asf_of_status(job.input.status))
     window = amc_export.window_frames_of(dataset)
     amc_files = list(job.output.amc)
@@ -253,15 +239,12 @@ def generation(job: SimpleNamespace) -> None:
         "trials_used": dataset.meta.get("trials_used"),
         "trials_skipped": dataset.meta.get("trials_skipped"),
         "source_trial": p["source_trial"],
-        "seeds": list(files),
-        "figure_seed": first,
-        "settings": p,
+        **record,
         "dt_s": dt,
         "per_seed": {str(s): m for s, m in per_seed.items()},
         "across_seeds": gen.aggregate_generation(per_seed),
         "amc_files": amc_files,
         "amc_seed": first,
-        "models": {str(s): f for s, f in files.items()},
     }
     save_arrays(job.output.arrays, arrays_first)
     write_json_atomic(job.output.metrics, summary)
@@ -277,10 +260,9 @@ def goal_change(job: SimpleNamespace) -> None:
     p = params_of(job)
     dataset = load_dataset(job.input.data)
     index = int(dataset.sequences_of(p["trial"])[0])
-    files = seed_files(job.input.models, p["seeds"])
+    checkpoints, record = _seed_models(job, p, dataset)
     per_seed, arrays_first = {}, None
-    for s, f in files.items():
-        ckpt = _checkpoint_trained_on(f, dataset)
+    for s, ckpt in checkpoints.items():
         summary, arrays = run_goal_change(
             aedmp_from_checkpoint(ckpt),
             dataset.sequences[index],
@@ -293,19 +275,14 @@ def goal_change(job: SimpleNamespace) -> None:
         per_seed[s] = summary
         if arrays_first is None:
             arrays_first = arrays
-        log.info(
-            "seed %d: units %s, shift ratio %.6f..%.6f (expected %.6f), unshifted end distance %.3g, "
-            "max jerk ratio latent %.3g joint %.3g",
-            s,
-            summary["units"],
-            summary["shift_ratio_min"],
-            summary["shift_ratio_max"],
-            summary["expected_shift_ratio"],
-            summary["unshifted_end_distance_to_goal"],
-            summary["msj_latent_ratio_max"],
-            summary["msj_joint_ratio_max"],
+        message = (
+            "units {units}, shift ratio {shift_ratio_min:.6f}..{shift_ratio_max:.6f} "
+            "(expected {expected_shift_ratio:.6f}), unshifted end distance "
+            "{unshifted_end_distance_to_goal:.3g}, max jerk ratio latent {msj_latent_ratio_max:.3g} "
+            "joint {msj_joint_ratio_max:.3g}"
         )
-    first = next(iter(files))
+        log.info("seed %d: %s", s, message.format_map(summary))
+    first = record["figure_seed"]
     full = np.repeat(dataset.full_radians[index][None], arrays_first["joint_rad"].shape[0], axis=0)
     cols = [dataset.all_channels.index(c) for c in dataset.channels]
     full[..., cols] = arrays_first["joint_rad"]
@@ -322,14 +299,11 @@ def goal_change(job: SimpleNamespace) -> None:
         "dataset": dataset.name,
         "trial": p["trial"],
         "trials_used": dataset.meta.get("trials_used"),
-        "seeds": list(files),
-        "figure_seed": first,
-        "settings": p,
+        **record,
         "per_seed": {str(s): v for s, v in per_seed.items()},
         "note": "paper forcing (eq. 4, no phase factor): the rollout ends near, not exactly at, its goal; "
         "shift_ratio is how much of the goal offset the end point follows (expected_shift_ratio from the "
         "attractor's step response)",
-        "models": {str(s): f for s, f in files.items()},
     }
     save_arrays(job.output.arrays, arrays_first)
     write_json_atomic(job.output.metrics, write)

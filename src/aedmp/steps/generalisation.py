@@ -10,13 +10,7 @@ from types import SimpleNamespace
 
 from aedmp.atomic import write_json_atomic
 from aedmp.data.preprocess import load_dataset
-from aedmp.settings import (
-    AutoencoderSettings,
-    DMPSettings,
-    FinetuneSettings,
-    PretrainSettings,
-    VAEDMPSettings,
-)
+from aedmp.settings import DMPSettings
 from aedmp.steps import (
     asf_of_status,
     load_json,
@@ -25,9 +19,16 @@ from aedmp.steps import (
     params_of,
     save_arrays,
     seed_checkpoints,
+    write_csv_rows,
 )
 
 BUNDLE_KIND = "fold_bundle"
+#: The columns of goal_generalisation.csv after (movement, model, fraction, n): the goal
+#: error and the plausibility measures of :func:`summarise_goal_rows`.
+GOAL_MEASURES = (
+    "goal_error_rad nearest_pose_rad outside_range_fraction penetration_cm below_floor_fraction "
+    "skating_cm_s msj"
+).split()
 
 
 def _jsonable(value):
@@ -79,16 +80,19 @@ def _save_runs(job: SimpleNamespace, folds, runs, p) -> None:
         },
     )
     bundle = {"kind": BUNDLE_KIND, "seeds": list(p["seeds"]), "folds": {}}
-    for (trial, fold), fold_runs in zip(folds.items(), runs):
-        checkpoints = []
+    for trial, checkpoints in fold_checkpoints_of(folds, runs).items():
+        train_sequences = folds[trial].meta.get("train_sequences")
+        bundle["folds"][trial] = {"train_sequences": train_sequences, "checkpoints": checkpoints}
+    save_model_file(job.output.models, bundle)
+
+
+def fold_checkpoints_of(folds: dict, runs) -> dict:
+    """trial -> [checkpoint per seed] of the (checkpoint, history) ``runs`` of a batched
+    fold training (fold-major, as ``folds``), each stamped with its fold's sequences."""
+    for fold, fold_runs in zip(folds.values(), runs):
         for checkpoint, _ in fold_runs:
             checkpoint["sequence_trials"] = list(fold.sequence_trials)
-            checkpoints.append(checkpoint)
-        bundle["folds"][trial] = {
-            "train_sequences": fold.meta.get("train_sequences"),
-            "checkpoints": checkpoints,
-        }
-    save_model_file(job.output.models, bundle)
+    return {trial: [c for c, _ in fold_runs] for trial, fold_runs in zip(folds, runs)}
 
 
 def load_bundle(path, kind: str = BUNDLE_KIND, what: str = "aedmp fold bundle") -> dict:
@@ -107,58 +111,35 @@ def load_bundle(path, kind: str = BUNDLE_KIND, what: str = "aedmp fold bundle") 
     return bundle
 
 
-def train_folds_autoencoder(job: SimpleNamespace) -> None:
-    """Every fold's (and seed's) denoising autoencoder as one batched model."""
-    from aedmp.models.training import train_autoencoder_folds
+def _train_folds(job: SimpleNamespace, family: str) -> None:
+    """Every fold's (and seed's) ``family`` model as one batched model
+    (:func:`aedmp.steps.training.train_runs`); an AE-DMP from its fold's autoencoders."""
+    from aedmp.steps.training import train_runs
 
     p = params_of(job)
     folds = _folds(job.input.data)
-    runs = train_autoencoder_folds(
-        [f.sequences for f in folds.values()],
-        AutoencoderSettings.from_mapping(p["autoencoder"]),
-        PretrainSettings.from_mapping(p["training"]),
-        seeds=p["seeds"],
-    )
-    _save_runs(job, folds, runs, p)
+    pretrained = None
+    if family == "aedmp":
+        bundle = load_bundle(job.input.autoencoders)
+        pretrained = [bundle["folds"][trial]["checkpoints"] for trial in folds]
+    sequences = [f.sequences for f in folds.values()]
+    _save_runs(job, folds, train_runs(p, family, sequences, pretrained, folds=True), p)
+
+
+def train_folds_autoencoder(job: SimpleNamespace) -> None:
+    """Every fold's (and seed's) denoising autoencoder as one batched model."""
+    _train_folds(job, "autoencoder")
 
 
 def train_folds_aedmp(job: SimpleNamespace) -> None:
     """Every fold's AE-DMP (eq. 9) as one batched model, from the fold autoencoders."""
-    from aedmp.models.training import train_aedmp_folds
-
-    p = params_of(job)
-    folds = _folds(job.input.data)
-    bundle = load_bundle(job.input.autoencoders)
-    runs = train_aedmp_folds(
-        [f.sequences for f in folds.values()],
-        [bundle["folds"][trial]["checkpoints"] for trial in folds],
-        DMPSettings.from_mapping(p["dmp"]),
-        FinetuneSettings.from_mapping(p["training"]),
-        lambda_forcing=p["lambda_forcing"],
-        eta_sparse=p["eta_sparse"],
-        seeds=p["seeds"],
-    )
-    _save_runs(job, folds, runs, p)
+    _train_folds(job, "aedmp")
 
 
 def train_folds_vaedmp(job: SimpleNamespace) -> None:
     """Every fold's (and seed's) VAE-DMP (VAE pre-training, DMP pre-training, joint
     training) as one batched model, with the hyper-parameters of Table I's VAE-DMP."""
-    from aedmp.models.vaedmp import train_vaedmp_folds
-
-    p = params_of(job)
-    folds = _folds(job.input.data)
-    runs = train_vaedmp_folds(
-        [f.sequences for f in folds.values()],
-        AutoencoderSettings.from_mapping(p["autoencoder"]),
-        DMPSettings.from_mapping(p["dmp"]),
-        VAEDMPSettings.from_mapping(p["vaedmp"]),
-        seeds=p["seeds"],
-        device=p["device"],
-        optimizer=p["optimizer"],
-        precision=p["precision"],
-    )
-    _save_runs(job, folds, runs, p)
+    _train_folds(job, "vaedmp")
 
 
 def _fold_checkpoints(job: SimpleNamespace, family: str, folds, seeds) -> dict:
@@ -197,15 +178,12 @@ def _fold_family(job: SimpleNamespace, family: str, folds, seeds) -> dict:
 
 
 def _fold_models(job: SimpleNamespace, folds, seeds):
-    """trial -> (autoencoders, AE-DMPs), one per seed (:func:`_fold_checkpoints`)."""
+    """trial -> [autoencoder per seed], trial -> [AE-DMP per seed] (:func:`_fold_checkpoints`)."""
     from aedmp.models.training import autoencoder_from_checkpoint
 
     ae = _fold_checkpoints(job, "ae", folds, seeds)
     aedmps = _fold_family(job, "aedmp", folds, seeds)
-    return {
-        t: ([autoencoder_from_checkpoint(ae[t][s]) for s in seeds], dict(zip(seeds, aedmps[t])))
-        for t in folds
-    }
+    return {t: [autoencoder_from_checkpoint(ae[t][s]) for s in seeds] for t in folds}, aedmps
 
 
 def _fold_record(folds) -> dict:
@@ -215,70 +193,54 @@ def _fold_record(folds) -> dict:
     }
 
 
-def _write_fold_study(job: SimpleNamespace, full, folds, p, per_fold, what: str, unit: str):
-    """Log and write one movement's per-fold results and their summary over folds."""
-    from aedmp.experiments.generalisation import fold_summary
+def _fold_study(job: SimpleNamespace, study: str) -> None:
+    """One movement's leave-one-trial-out study ``heldout`` (every model represents the
+    held-out trial) or ``missing`` (the MAP fill of its missing section): per-fold results,
+    logged and written with their summary over folds."""
+    from aedmp.experiments.generalisation import (
+        FitSettings,
+        fold_summary,
+        heldout_folds,
+        missing_folds,
+    )
 
+    p = params_of(job)
+    full = load_dataset(job.input.data)
+    folds = _folds(job.input.folds)
+    autoencoders, aedmps = _fold_models(job, folds, p["seeds"])
+    dmp, fit = DMPSettings.from_mapping(p["dmp"]), FitSettings.from_mapping(p["fit"])
+    if study == "heldout":
+        vaedmps = _fold_family(job, "vaedmp", folds, p["seeds"])
+        per_fold = heldout_folds(
+            full, folds, autoencoders, aedmps, dmp, p["n_components"], fit, vaedmps=vaedmps
+        )
+        what, unit = "held out", "rad^2 (MSE over every frame and joint of the held-out sequence)"
+    else:
+        by_seed = {t: dict(zip(p["seeds"], models)) for t, models in aedmps.items()}
+        n_observed = p["n_observed"]
+        per_fold = missing_folds(full, folds, by_seed, dmp, p["n_components"], n_observed, fit)
+        what, unit = "missing", "rad^2 (MSE over the filled frames and every joint)"
     summary = fold_summary(per_fold)
     for model, s in summary.items():
         log.info(
             "%s %s %s: %.3g ± %.3g rad^2", full.name, what, model, s["mse"], s["sd_over_folds"]
         )
-    write_json_atomic(
-        job.output[0],
-        _jsonable(
-            {
-                "movement": full.name,
-                "seeds": p["seeds"],
-                "settings": p,
-                "folds": _fold_record(folds),
-                "per_fold": per_fold,
-                "summary": summary,
-                "unit": unit,
-            }
-        ),
-    )
+    record = _fold_study_record(full, p, folds, per_fold, unit)
+    write_json_atomic(job.output[0], _jsonable({**record, "summary": summary}))
+
+
+def _fold_study_record(full, p: dict, folds, per_fold: dict, unit: str) -> dict:
+    """What every per-movement fold study records beside its results."""
+    record = {"movement": full.name, "seeds": p["seeds"], "settings": p, "unit": unit}
+    return {**record, "folds": _fold_record(folds), "per_fold": per_fold}
 
 
 def heldout_representation(job: SimpleNamespace) -> None:
-    from aedmp.experiments.generalisation import FitSettings, heldout_folds
-
-    p = params_of(job)
-    full = load_dataset(job.input.data)
-    folds = _folds(job.input.folds)
-    models = _fold_models(job, folds, p["seeds"])
-    per_fold = heldout_folds(
-        full,
-        folds,
-        {t: m[0] for t, m in models.items()},
-        {t: list(m[1].values()) for t, m in models.items()},
-        DMPSettings.from_mapping(p["dmp"]),
-        p["n_components"],
-        FitSettings.from_mapping(p["fit"]),
-        vaedmps=_fold_family(job, "vaedmp", folds, p["seeds"]),
-    )
-    unit = "rad^2 (MSE over every frame and joint of the held-out sequence)"
-    _write_fold_study(job, full, folds, p, per_fold, "held out", unit)
+    _fold_study(job, "heldout")
 
 
 def unseen_missing_section(job: SimpleNamespace) -> None:
-    from aedmp.experiments.generalisation import FitSettings, missing_folds
-
-    p = params_of(job)
-    full = load_dataset(job.input.data)
-    folds = _folds(job.input.folds)
-    models = _fold_models(job, folds, p["seeds"])
-    per_fold = missing_folds(
-        full,
-        folds,
-        {t: m[1] for t, m in models.items()},
-        DMPSettings.from_mapping(p["dmp"]),
-        p["n_components"],
-        p["n_observed"],
-        FitSettings.from_mapping(p["fit"]),
-    )
-    unit = "rad^2 (MSE over the filled frames and every joint)"
-    _write_fold_study(job, full, folds, p, per_fold, "missing", unit)
+    _fold_study(job, "missing")
 
 
 def goal_generalisation(job: SimpleNamespace) -> None:
@@ -317,13 +279,8 @@ def goal_generalisation(job: SimpleNamespace) -> None:
         r["movement"] = dataset.name
         if r["seed"] is not None:
             r["seed"] = p["seeds"][r["seed"]]
-    panel.update(
-        {
-            "channels": dataset.channels,
-            "all_channels": dataset.all_channels,
-            "floor": reference.floor,
-        }
-    )
+    panel.update(channels=dataset.channels, all_channels=dataset.all_channels)
+    panel["floor"] = reference.floor
     save_arrays(job.output.arrays, panel)
     write_json_atomic(
         job.output.metrics,
@@ -342,7 +299,6 @@ def goal_generalisation(job: SimpleNamespace) -> None:
 def generalisation_tables(job: SimpleNamespace) -> None:
     """heldout.csv, goal_generalisation.csv, missing_section_unseen.csv and the summary the
     report and the figures read."""
-    from aedmp.atomic import write_text_atomic
     from aedmp.experiments.generalisation import VerdictSettings, verdicts
 
     p = params_of(job)
@@ -354,32 +310,29 @@ def generalisation_tables(job: SimpleNamespace) -> None:
         (missing, "method", job.output.missing),
     ):
         # mse: the mean over the fold's seeds (n_seeds; 1 for the models without a seed)
-        lines = [f"movement,{column},fold,mse,n_seeds,sd_over_seeds"]
+        rows = []
         for h in results:
             for fold, models in h["per_fold"].items():
                 for m, v in models.items():
                     seeds = v.get("per_seed", [v["mse"]])
                     sd = statistics.stdev(seeds) if len(seeds) > 1 else 0.0
-                    lines.append(f"{h['movement']},{m},{fold},{v['mse']:.6g},{len(seeds)},{sd:.6g}")
-        write_text_atomic(path, "\n".join(lines) + "\n")
-    measures = [
-        "goal_error_rad",
-        "nearest_pose_rad",
-        "outside_range_fraction",
-        "penetration_cm",
-        "below_floor_fraction",
-        "skating_cm_s",
-        "msj",
+                    rows.append(
+                        [h["movement"], m, fold, f"{v['mse']:.6g}", len(seeds), f"{sd:.6g}"]
+                    )
+        header = ["movement", column, "fold", "mse", "n_seeds", "sd_over_seeds"]
+        write_csv_rows(path, [dict(zip(header, row)) for row in rows], header)
+    rows = [
+        {
+            "movement": g["movement"],
+            "model": r["model"],
+            "fraction": "" if r["fraction"] is None else f"{r['fraction']:g}",
+            "n": r["n"],
+            **{k: f"{r[k]:.6g}" for k in GOAL_MEASURES},
+        }
+        for g in goal
+        for r in g["summary"]
     ]
-    lines = ["movement,model,fraction,n," + ",".join(measures)]
-    for g in goal:
-        for r in g["summary"]:
-            fraction = "" if r["fraction"] is None else f"{r['fraction']:g}"
-            lines.append(
-                f"{g['movement']},{r['model']},{fraction},{r['n']},"
-                + ",".join(f"{r[k]:.6g}" for k in measures)
-            )
-    write_text_atomic(job.output.goal, "\n".join(lines) + "\n")
+    write_csv_rows(job.output.goal, rows, ["movement", "model", "fraction", "n", *GOAL_MEASURES])
     summary = {
         "heldout": {h["movement"]: h["summary"] for h in heldout},
         "missing": {h["movement"]: h["summary"] for h in missing},
@@ -401,33 +354,45 @@ def generalisation_tables(job: SimpleNamespace) -> None:
         "settings": p,
     }
     summary["verdicts"] = verdicts(summary, VerdictSettings.from_mapping(p["verdict"]))
-    write_text_atomic(job.output.verdicts, verdict_table(summary["verdicts"]))
+    write_csv_rows(job.output.verdicts, verdict_rows(summary["verdicts"]), VERDICT_COLUMNS)
     write_json_atomic(job.output.summary, _jsonable(summary))
 
 
-def verdict_table(v: dict) -> str:
-    """Every held-out verdict of the generalisation summary as CSV rows (one per claim)."""
-    lines = [
-        "study,movement,ours,theirs,n_folds,n_seeds_ours,n_seeds_theirs,folds_lower,"
-        "folds_higher,p_sign,ratio_geomean,ratio_ci95_low,ratio_ci95_high,bootstrap_seed,verdict"
-    ]
+#: The columns of generalisation_verdicts.csv, one row per held-out claim.
+VERDICT_COLUMNS = (
+    "study movement ours theirs n_folds n_seeds_ours n_seeds_theirs folds_lower folds_higher "
+    "p_sign ratio_geomean ratio_ci95_low ratio_ci95_high bootstrap_seed verdict"
+).split()
+
+
+def verdict_rows(v: dict) -> list[dict]:
+    """Every held-out verdict of the generalisation summary as a row of
+    :data:`VERDICT_COLUMNS` (one per claim)."""
     studies = (
         ("heldout", "aedmp", v.get("heldout", {})),
         ("heldout", "vaedmp", v.get("vaedmp", {}).get("heldout", {})),
         ("missing_unseen", "aedmp_map", {m: x["vs"] for m, x in v.get("missing", {}).items()}),
         ("iiie_heldout", "aedmp_cv", v.get("iiie_heldout", {})),
     )
+    rows = []
     for study, ours, per_movement in studies:
         for movement, per in per_movement.items():
             for theirs, r in per.items():
-                lo, hi = r["ratio_ci95"]
-                lines.append(
-                    f"{study},{movement},{ours},{theirs},{r['n_folds']},{r['n_seeds']['ours']},"
-                    f"{r['n_seeds']['theirs']},{r['folds_lower']},{r['folds_higher']},"
-                    f"{r['p_sign']:.4g},{r['ratio_geomean']:.4g},{lo:.4g},{hi:.4g},"
-                    f"{r['bootstrap_seed']},{r['verdict']}"
+                (lo, hi), seeds = r["ratio_ci95"], r["n_seeds"]
+                ratios = (r["p_sign"], r["ratio_geomean"], lo, hi)
+                rows.append(
+                    {
+                        **r,
+                        "study": study,
+                        "movement": movement,
+                        "ours": ours,
+                        "theirs": theirs,
+                        "n_seeds_ours": seeds["ours"],
+                        "n_seeds_theirs": seeds["theirs"],
+                        **{k: f"{x:.4g}" for k, x in zip(VERDICT_COLUMNS[9:13], ratios)},
+                    }
                 )
-    return "\n".join(lines) + "\n"
+    return [{k: row[k] for k in VERDICT_COLUMNS} for row in rows]
 
 
 def fig_generalisation(job: SimpleNamespace) -> None:
@@ -498,16 +463,8 @@ def table2_readings(job: SimpleNamespace) -> None:
     rows = imp.summarise_readings(units)
     for r in rows:
         if r["joint"] == imp.ALL_JOINTS:
-            log.info(
-                "Table II %s %s: DAE %.3g ± %.3g (n = %d), mean %.3g, paper %.3g rad^2",
-                r["reading"],
-                r["case"],
-                r["dae_mse"],
-                r["dae_sd"],
-                r["n"],
-                r["mean_mse"],
-                r["paper_mse"],
-            )
+            message = "Table II {reading} {case}: DAE {dae_mse:.3g} ± {dae_sd:.3g} (n = {n}), "
+            log.info((message + "mean {mean_mse:.3g}, paper {paper_mse:.3g} rad^2").format_map(r))
     n = {r["reading"]: (r["n_folds"], r["n_seeds"]) for r in rows}
     note = (
         f"in sample: {n['in_sample'][0]} trials × {n['in_sample'][1]} seed(s) of the {full.name} models "

@@ -9,7 +9,12 @@ from aedmp.atomic import write_json_atomic
 from aedmp.data.preprocess import load_dataset
 from aedmp.settings import DMPSettings, FinetuneSettings
 from aedmp.steps import load_json, log, params_of
-from aedmp.steps.generalisation import _fold_checkpoints, _folds, load_bundle
+from aedmp.steps.generalisation import (
+    _fold_checkpoints,
+    _folds,
+    fold_checkpoints_of,
+    load_bundle,
+)
 
 BUNDLE_KIND = "joint_objective_bundle"
 
@@ -63,11 +68,7 @@ def train_joint_objective(job: SimpleNamespace) -> None:
             penalties={"aedmp": tuple(p["fold_penalty"])},
             seeds=fold_seeds,
         )["aedmp"]
-        folds_out[movement] = {}
-        for (trial, fold), fold_runs in zip(folds.items(), runs):
-            for checkpoint, _ in fold_runs:
-                checkpoint["sequence_trials"] = list(fold.sequence_trials)
-            folds_out[movement][trial] = [c for c, _ in fold_runs]
+        folds_out[movement] = fold_checkpoints_of(folds, runs)
     bundle = {
         "kind": BUNDLE_KIND,
         "reading": reading_of(training.masking),
@@ -145,12 +146,8 @@ def joint_objective(job: SimpleNamespace) -> None:
         default=default,
     )
     for c in result["comparisons"]:
-        log.info(
-            "%s %s: %s",
-            c["movement"],
-            c["model"],
-            {k: v for k, v in c.items() if k in ("in_sample", "heldout")},
-        )
+        shown = {k: v for k, v in c.items() if k in ("in_sample", "heldout")}
+        log.info("%s %s: %s", c["movement"], c["model"], shown)
     write_text_atomic(job.output.csv, rows_to_csv(result["rows"]))
     result.update(
         {

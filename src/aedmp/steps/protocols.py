@@ -16,13 +16,13 @@ def evaluate_reading(job: SimpleNamespace) -> None:
 
     p = params_of(job)
     dataset, train_set = load_dataset(job.input.data), load_dataset(job.input.train_set)
+    # model -> the rule's input of its per-seed files (VAE-DMP where the rule has it)
+    inputs = {"ae": "autoencoders", **{m: m for m in ("aedmp", "aedmp_nolambda", "vaedmp")}}
     checkpoints = {
-        "ae": seed_checkpoints(job.input.autoencoders, p["seeds"]),
-        "aedmp": seed_checkpoints(job.input.aedmp, p["seeds"]),
-        "aedmp_nolambda": seed_checkpoints(job.input.aedmp_nolambda, p["seeds"]),
+        model: seed_checkpoints(job.input[key], p["seeds"])
+        for model, key in inputs.items()
+        if key != "vaedmp" or key in job.input.keys()
     }
-    if "vaedmp" in job.input.keys():
-        checkpoints["vaedmp"] = seed_checkpoints(job.input.vaedmp, p["seeds"])
     result = evaluate(
         p["reading"],
         dataset,

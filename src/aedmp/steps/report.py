@@ -31,17 +31,14 @@ def report_markdown(job: SimpleNamespace) -> None:
     for path in job.input.table1_metrics:
         m = load_json(path)
         metrics[(m["dataset"], m["model"])] = m
+    # build_report's argument -> the rule's input holding it
+    sections = {"availability": "availability", "walking_iiib": "walking_iiib"}
+    sections |= {"table2": "table2_readings", "missing_section": "missing_section"}
+    sections |= {key: key for key in ("generation", "goal_change", "fig5", "provenance")}
     text = build_report(
-        availability=load_json(job.input.availability),
+        **{argument: load_json(job.input[key]) for argument, key in sections.items()},
         table1_metrics=metrics,
         movements=p["movements"],
-        walking_iiib=load_json(job.input.walking_iiib),
-        table2=load_json(job.input.table2_readings),
-        missing_section=load_json(job.input.missing_section),
-        generation=load_json(job.input.generation),
-        goal_change=load_json(job.input.goal_change),
-        fig5=load_json(job.input.fig5),
-        provenance=load_json(job.input.provenance),
         figures=[str(f) for f in job.input.figures],
         studies={
             key: load_json(job.input[key]) for key in STUDY_SECTIONS if key in job.input.keys()

@@ -1,4 +1,5 @@
-"""Workflow steps of stage 5: autoencoder pre-training (eq. 2) and joint AE-DMP training (eq. 9)."""
+"""Workflow steps of stage 5: autoencoder pre-training (eq. 2), joint AE-DMP training (eq. 9)
+and VAE-DMP training."""
 
 from __future__ import annotations
 
@@ -7,7 +8,13 @@ from types import SimpleNamespace
 
 from aedmp.atomic import write_json_atomic
 from aedmp.data.preprocess import load_dataset
-from aedmp.settings import AutoencoderSettings, DMPSettings, FinetuneSettings, PretrainSettings
+from aedmp.settings import (
+    AutoencoderSettings,
+    DMPSettings,
+    FinetuneSettings,
+    PretrainSettings,
+    VAEDMPSettings,
+)
 from aedmp.steps import params_of
 
 
@@ -75,39 +82,52 @@ def write_runs(job: SimpleNamespace, runs, dataset, p: dict, stage: str, pretrai
         )
 
 
+def train_runs(p: dict, family: str, sequences, pretrained=None, *, folds: bool = False):
+    """Every seed's ``family`` model (``autoencoder``, ``aedmp`` or ``vaedmp``) in one batch,
+    with the settings of a training rule's ``params``: on one training set ``sequences``
+    (N, T, d) (``train_{family}_runs``) or, with ``folds``, on a list of them of one shape
+    (``train_{family}_folds``). ``pretrained``: an AE-DMP's autoencoder checkpoints, one per
+    seed (per fold and seed with ``folds``)."""
+    from aedmp.models import training, vaedmp
+
+    if family == "autoencoder":
+        trainer = training.train_autoencoder_folds if folds else training.train_autoencoder_runs
+        settings = [AutoencoderSettings.from_mapping(p["autoencoder"])]
+        settings.append(PretrainSettings.from_mapping(p["training"]))
+        options = {}
+    elif family == "aedmp":
+        trainer = training.train_aedmp_folds if folds else training.train_aedmp_runs
+        settings = [pretrained, DMPSettings.from_mapping(p["dmp"])]
+        settings.append(FinetuneSettings.from_mapping(p["training"]))
+        options = {k: p[k] for k in ("lambda_forcing", "eta_sparse")}
+    else:
+        trainer = vaedmp.train_vaedmp_folds if folds else vaedmp.train_vaedmp_runs
+        settings = [AutoencoderSettings.from_mapping(p["autoencoder"])]
+        settings += [DMPSettings.from_mapping(p["dmp"]), VAEDMPSettings.from_mapping(p["vaedmp"])]
+        options = {k: p[k] for k in ("device", "optimizer", "precision")}
+    return trainer(sequences, *settings, seeds=p["seeds"], **options)
+
+
 def pretrain_autoencoder(job: SimpleNamespace) -> None:
     """Every seed's denoising autoencoder (eq. 2) on the training set, in one batch."""
-    from aedmp.models.training import train_autoencoder_runs
-
-    p = params_of(job)
-    dataset = load_dataset(job.input.data)
-    runs = train_autoencoder_runs(
-        dataset.sequences,
-        AutoencoderSettings.from_mapping(p["autoencoder"]),
-        PretrainSettings.from_mapping(p["training"]),
-        seeds=p["seeds"],
-    )
-    write_runs(job, runs, dataset, p, "pretrain")
+    p, dataset = params_of(job), load_dataset(job.input.data)
+    write_runs(job, train_runs(p, "autoencoder", dataset.sequences), dataset, p, "pretrain")
 
 
 def train_aedmp(job: SimpleNamespace) -> None:
     """Every seed's AE-DMP (eq. 9, eq. 10 for the sparse variant), in one batch."""
     from aedmp.models.model_file import load_model_file
-    from aedmp.models.training import train_aedmp_runs
 
-    p = params_of(job)
-    dataset = load_dataset(job.input.data)
+    p, dataset = params_of(job), load_dataset(job.input.data)
     pretrained = [load_model_file(path) for path in job.input.autoencoders]
-    runs = train_aedmp_runs(
-        dataset.sequences,
-        pretrained,
-        DMPSettings.from_mapping(p["dmp"]),
-        FinetuneSettings.from_mapping(p["training"]),
-        lambda_forcing=p["lambda_forcing"],
-        eta_sparse=p["eta_sparse"],
-        seeds=p["seeds"],
-    )
+    runs = train_runs(p, "aedmp", dataset.sequences, pretrained)
     write_runs(job, runs, dataset, p, "finetune", pretrained)
+
+
+def train_vaedmp(job: SimpleNamespace) -> None:
+    """Every seed's VAE-DMP (VAE pre-training, DMP pre-training, joint training), one batch."""
+    p, dataset = params_of(job), load_dataset(job.input.data)
+    write_runs(job, train_runs(p, "vaedmp", dataset.sequences), dataset, p, "vaedmp")
 
 
 def train_aedmp_with_ablation(job: SimpleNamespace) -> None:

@@ -8,28 +8,8 @@ import numpy as np
 
 from aedmp.atomic import write_json_atomic
 from aedmp.data.preprocess import load_dataset
-from aedmp.settings import AutoencoderSettings, DMPSettings, VAEDMPSettings
+from aedmp.settings import DMPSettings
 from aedmp.steps import asf_of_status, load_json, log, params_of, save_arrays, write_csv_rows
-
-
-def train_vaedmp(job: SimpleNamespace) -> None:
-    """Every seed's VAE-DMP (VAE pre-training, DMP pre-training, joint training), one batch."""
-    from aedmp.models.vaedmp import train_vaedmp_runs
-    from aedmp.steps.training import write_runs
-
-    p = params_of(job)
-    dataset = load_dataset(job.input.data)
-    runs = train_vaedmp_runs(
-        dataset.sequences,
-        AutoencoderSettings.from_mapping(p["autoencoder"]),
-        DMPSettings.from_mapping(p["dmp"]),
-        VAEDMPSettings.from_mapping(p["vaedmp"]),
-        seeds=p["seeds"],
-        device=p["device"],
-        optimizer=p["optimizer"],
-        precision=p["precision"],
-    )
-    write_runs(job, runs, dataset, p, "vaedmp")
 
 
 def vaedmp_samples(job: SimpleNamespace) -> None:
@@ -170,14 +150,13 @@ def vaedmp_calibration(job: SimpleNamespace) -> None:
     baselines, scored (:mod:`aedmp.experiments.vaedmp_calibration`)."""
 
     from aedmp.experiments import vaedmp_calibration as ex
-    from aedmp.steps.generalisation import _fold_family, _fold_record, _folds
+    from aedmp.steps.generalisation import _fold_family, _fold_study_record, _folds
 
     p = params_of(job)
     full = load_dataset(job.input.data)
     folds = _folds(job.input.folds)
     seeds = p["seeds"]
     aedmps = _fold_family(job, "aedmp", folds, seeds)
-    settings = ex.CalibrationSettings.from_mapping(p["calibration"])
     per_fold = ex.calibration_folds(
         full,
         folds,
@@ -185,20 +164,13 @@ def vaedmp_calibration(job: SimpleNamespace) -> None:
         aedmps,
         DMPSettings.from_mapping(p["dmp"]),
         p["n_observed"],
-        settings,
+        ex.CalibrationSettings.from_mapping(p["calibration"]),
     )
-    write_json_atomic(
-        job.output[0],
-        {
-            "movement": full.name,
-            "seeds": seeds,
-            "settings": p,
-            "folds": _fold_record(folds),
-            "per_fold": per_fold,
-            "unit": "rad (coverage: fraction of predicted (frame, joint) cells; width, CRPS: rad; "
-            "log density: nats per cell of radians)",
-        },
+    unit = (
+        "rad (coverage: fraction of predicted (frame, joint) cells; width, CRPS: rad; "
+        "log density: nats per cell of radians)"
     )
+    write_json_atomic(job.output[0], _fold_study_record(full, p, folds, per_fold, unit))
 
 
 def vaedmp_calibration_summary(job: SimpleNamespace) -> None:
