@@ -292,14 +292,6 @@ def _cleanup_on_signals() -> Iterator[None]:
                 _previous_handlers.clear()
 
 
-def _fsync_file(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
 def _fsync_directory(folder: Path) -> None:
     """Make a rename in ``folder`` durable (skipped where the file system cannot)."""
     try:
@@ -350,7 +342,8 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
             tmp = _create_temporary(target)
             _open_temporaries.add(tmp)
             yield tmp
-            _fsync_file(tmp)
+            with open(tmp, "rb") as written:
+                os.fsync(written.fileno())
             _refuse_non_regular_target(target)
             if _record_checksums:
                 # Before the rename: the new content never stands without its checksum (a

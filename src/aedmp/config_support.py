@@ -174,12 +174,8 @@ def check_config_references(config: Mapping[str, Any]) -> None:
     ``trials``; ``table1_movements`` and ``imputation.dataset`` name datasets;
     ``imputation.test_trials`` are trials of that dataset and leave at least one for
     training; ``experiments.generation_source_trial`` is a walking trial of the generation
-    dataset; frame indices are within ``preprocess.frames``.
-
-    Raises
-    ------
-    ConfigError
-        Listing every problem found, each naming its key.
+    dataset; frame indices are within ``preprocess.frames``. Raises :class:`ConfigError`
+    listing every problem found, each naming its key.
     """
     problems: list[str] = []
     problems += _non_finite_numbers(config, "")
@@ -200,16 +196,15 @@ def check_config_references(config: Mapping[str, Any]) -> None:
     known = ", ".join(map(repr, datasets))
     movements = config["table1_movements"]
     for index, movement in enumerate(movements):
-        if movement not in datasets:
-            problems.append(f"table1_movements[{index}]: {movement!r} is not a dataset ({known})")
-        elif movements.index(movement) != index:
+        if movement in datasets and movements.index(movement) != index:
             problems.append(f"table1_movements[{index}]: {movement!r} listed twice")
 
-    # every other key that names a dataset
+    # every key that names a dataset
     study = config.get("protocol_study", {})
     glitch_movements = config.get("glitch_study", {}).get("movements", [])
     generalisation = config.get("generalisation", {}).get("movements", [])
     named = [
+        *((f"table1_movements[{i}]", m) for i, m in enumerate(movements)),
         ("protocol_study.walking_model.reference", study.get("walking_model", {}).get("reference")),
         ("protocol_study.capacity.dataset", study.get("capacity", {}).get("dataset")),
         ("imputation.dataset", config["imputation"]["dataset"]),

@@ -25,62 +25,43 @@ from typing import Any
 
 log = logging.getLogger("aedmp")
 
-#: Rule name → ``"module:function"`` of its step (modules relative to this package).
-#: ``heldout_*`` are the ``use rule`` copies of the training rules for III-D/III-E.
-STEPS: dict[str, str] = {
-    "download_trial": "download:download_trial",
-    "data_availability": "download:data_availability",
-    "preprocess_dataset": "preprocess:preprocess_dataset",
-    "derive_training_set": "preprocess:derive_training_set",
-    "find_glitches": "preprocess:find_glitches",
-    "preprocess_repaired_dataset": "preprocess:preprocess_dataset",
-    "derive_repaired_training_set": "preprocess:derive_training_set",
-    "evaluate_repaired_reading": "protocols:evaluate_reading",
-    "glitch_repair_table": "protocols:glitch_repair_table",
-    "calibrate_segmentation": "calibrate:calibrate_segmentation",
-    "baseline_dmp": "baselines:baseline_dmp",
-    "baseline_pca_dmp": "baselines:baseline_pca_dmp",
-    "pretrain_autoencoder": "training:pretrain_autoencoder",
-    "train_aedmp": "training:train_aedmp",
-    "train_aedmp_with_ablation": "training:train_aedmp_with_ablation",
-    "evaluate_learned_model": "evaluation:evaluate_learned_model",
-    "table1": "evaluation:table1",
-    "evaluate_reading": "protocols:evaluate_reading",
-    "table1_protocols": "protocols:table1_protocols",
-    "capacity": "protocols:capacity",
-    "fig_protocols": "protocols:fig_protocols",
-    "train_folds_autoencoder": "generalisation:train_folds_autoencoder",
-    "train_folds_aedmp": "generalisation:train_folds_aedmp",
-    "train_folds_vaedmp": "generalisation:train_folds_vaedmp",
-    "heldout_representation": "generalisation:heldout_representation",
-    "unseen_missing_section": "generalisation:unseen_missing_section",
-    "goal_generalisation": "generalisation:goal_generalisation",
-    "table2_readings": "generalisation:table2_readings",
-    "generalisation_tables": "generalisation:generalisation_tables",
-    "fig_generalisation": "generalisation:fig_generalisation",
-    "train_joint_objective": "joint_objective:train_joint_objective",
-    "joint_objective": "joint_objective:joint_objective",
-    "heldout_split": "experiments:heldout_split",
-    "heldout_autoencoder": "training:pretrain_autoencoder",
-    "heldout_aedmp": "training:train_aedmp",
-    "imputation": "experiments:imputation",
-    "missing_section": "experiments:missing_section",
-    "missing_section_in_sample": "experiments:missing_section",
-    "generation": "experiments:generation",
-    "goal_change": "experiments:goal_change",
-    **{f"fig{n}": f"figures:fig{n}" for n in range(3, 12)},
-    "anim_walk_reconstruction": "figures:anim_walk_reconstruction",
-    "anim_slow_jog": "figures:anim_slow_jog",
-    "anim_punch_goal_shift": "figures:anim_punch_goal_shift",
-    "train_vaedmp": "training:train_vaedmp",
-    "vaedmp_samples": "vaedmp:vaedmp_samples",
-    "anim_vaedmp_samples": "vaedmp:anim_vaedmp_samples",
-    "vaedmp_summary": "vaedmp:vaedmp_summary",
-    "vaedmp_calibration": "vaedmp:vaedmp_calibration",
-    "vaedmp_calibration_summary": "vaedmp:vaedmp_calibration_summary",
-    "provenance": "report:provenance",
-    "report_markdown": "report:report_markdown",
+#: Step module (relative to this package) → the rules whose step is its function of the
+#: rule's own name.
+_STEP_MODULES = {
+    "download": "download_trial data_availability",
+    "preprocess": "preprocess_dataset derive_training_set find_glitches",
+    "calibrate": "calibrate_segmentation",
+    "baselines": "baseline_dmp baseline_pca_dmp",
+    "training": "pretrain_autoencoder train_aedmp train_aedmp_with_ablation train_vaedmp",
+    "evaluation": "evaluate_learned_model table1",
+    "protocols": "evaluate_reading glitch_repair_table table1_protocols capacity fig_protocols",
+    "generalisation": "train_folds_autoencoder train_folds_aedmp train_folds_vaedmp "
+    "heldout_representation unseen_missing_section goal_generalisation table2_readings "
+    "generalisation_tables fig_generalisation",
+    "joint_objective": "train_joint_objective joint_objective",
+    "experiments": "heldout_split imputation missing_section generation goal_change",
+    "figures": "fig3 fig4 fig5 fig6 fig7 fig8 fig9 fig10 fig11 anim_walk_reconstruction "
+    "anim_slow_jog anim_punch_goal_shift",
+    "vaedmp": "vaedmp_samples anim_vaedmp_samples vaedmp_summary vaedmp_calibration "
+    "vaedmp_calibration_summary",
+    "report": "provenance report_markdown",
 }
+#: Rules that run another rule's step: the glitch-repaired copies of the data rules, the
+#: in-sample reading of III-E, and ``heldout_*``, the ``use rule`` copies of the training
+#: rules for III-D/III-E.
+_SAME_STEP = {
+    "preprocess_repaired_dataset": "preprocess_dataset",
+    "derive_repaired_training_set": "derive_training_set",
+    "evaluate_repaired_reading": "evaluate_reading",
+    "missing_section_in_sample": "missing_section",
+    "heldout_autoencoder": "pretrain_autoencoder",
+    "heldout_aedmp": "train_aedmp",
+}
+#: Rule name → ``"module:function"`` of its step.
+STEPS: dict[str, str] = {
+    rule: f"{module}:{rule}" for module, rules in _STEP_MODULES.items() for rule in rules.split()
+}
+STEPS |= {rule: STEPS[step] for rule, step in _SAME_STEP.items()}
 
 
 def step_module(rule: str) -> str:
@@ -200,6 +181,11 @@ def params_of(job: SimpleNamespace) -> dict:
 def load_json(path) -> Any:
     """The content of a JSON input (metrics, a status file, a sidecar)."""
     return json.loads(Path(path).read_text())
+
+
+def load_json_by(paths, *fields: str) -> dict:
+    """The JSON inputs ``paths`` keyed by the tuple of their ``fields``, in input order."""
+    return {tuple(m[f] for f in fields): m for m in map(load_json, paths)}
 
 
 def asf_of_status(status_path) -> Path:

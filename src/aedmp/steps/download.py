@@ -40,10 +40,7 @@ def download_trial(job: SimpleNamespace) -> None:
 
 def data_availability(job: SimpleNamespace) -> None:
     """Summarise the per-trial status files into which datasets can be built/evaluated."""
-    status = {}
-    for path in job.input.status:
-        entry = load_json(path)
-        status[entry["trial"]] = entry
+    status = {entry["trial"]: entry for entry in map(load_json, job.input.status)}
     datasets = {}
     for name, spec in job.params.datasets.items():
         used = [t for t in spec["trials"] if status[t]["status"] == "ok"]

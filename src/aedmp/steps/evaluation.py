@@ -7,7 +7,7 @@ from types import SimpleNamespace
 from aedmp.atomic import write_json_atomic, write_text_atomic
 from aedmp.data.preprocess import load_dataset
 from aedmp.settings import DMPSettings
-from aedmp.steps import load_json, log, params_of, reference_dataset, save_arrays
+from aedmp.steps import load_json, load_json_by, log, params_of, reference_dataset, save_arrays
 
 
 def evaluate_learned_model(job: SimpleNamespace) -> None:
@@ -67,10 +67,7 @@ def table1(job: SimpleNamespace) -> None:
 
     p = params_of(job)
     availability = load_json(job.input.availability)["datasets"]
-    metrics = {}
-    for path in job.input.metrics:
-        m = load_json(path)
-        metrics[(m["dataset"], m["model"])] = m
+    metrics = load_json_by(job.input.metrics, "dataset", "model")
     rows = experiment.table1_rows(
         metrics, experiment.table1_columns(p["movements"]), p["models"], availability
     )

@@ -286,14 +286,8 @@ def goal_change(job: SimpleNamespace) -> None:
     full = np.repeat(dataset.full_radians[index][None], arrays_first["joint_rad"].shape[0], axis=0)
     cols = [dataset.all_channels.index(c) for c in dataset.channels]
     full[..., cols] = arrays_first["joint_rad"]
-    arrays_first.update(
-        {
-            "joint_full_rad": full,
-            "channels": np.asarray(dataset.channels),
-            "all_channels": np.asarray(dataset.all_channels),
-            "figure_seed": np.asarray(first),
-        }
-    )
+    arrays_first.update(joint_full_rad=full, channels=dataset.channels)
+    arrays_first.update(all_channels=dataset.all_channels, figure_seed=first)
     write = {
         "experiment": "III-F changing the goal attractor (Fig 11)",
         "dataset": dataset.name,

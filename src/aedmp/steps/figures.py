@@ -89,42 +89,33 @@ def fig3(job: SimpleNamespace) -> None:
     _save(job, fig, p["dpi"])
 
 
+def _latents(runs: dict) -> tuple[dict, dict]:
+    """model -> encoder latent and model -> latent DMP rollout of the models' ``.npz``."""
+    runs = {model: _npz(path) for model, path in runs.items()}
+    return tuple({k: v[key] for k, v in runs.items()} for key in ("latent", "latent_rollout"))
+
+
 def fig4(job: SimpleNamespace) -> None:
     p = params_of(job)
-    runs = {"aedmp_nolambda": _npz(job.input.nolambda), "aedmp": _npz(job.input.aedmp)}
-    fig = paper_figures.fig4(
-        {k: v["latent"] for k, v in runs.items()}, {k: v["latent_rollout"] for k, v in runs.items()}
-    )
-    _save(job, fig, p["dpi"])
+    latents = _latents({"aedmp_nolambda": job.input.nolambda, "aedmp": job.input.aedmp})
+    _save(job, paper_figures.fig4(*latents), p["dpi"])
 
 
 def fig5(job: SimpleNamespace) -> None:
     p = params_of(job)
-    runs = {"aedmp": _npz(job.input.aedmp), "noninteg": _npz(job.input.noninteg)}
-    fig, numbers = paper_figures.fig5(
-        {k: v["latent"] for k, v in runs.items()},
-        {k: v["latent_rollout"] for k, v in runs.items()},
-        dt=p["dt"],
-    )
+    latents = _latents({"aedmp": job.input.aedmp, "noninteg": job.input.noninteg})
+    fig, numbers = paper_figures.fig5(*latents, dt=p["dt"])
     _save(job, fig, p["dpi"])
+    ours, theirs = (numbers[k]["mean_squared_jerk"] for k in ("aedmp", "noninteg"))
     summary = {
         "claim": "Fig 5: the integrated AE-DMP's latent trajectory of kicking is smoother than the non-integrated model's",
         "measure": "mean squared jerk (third finite difference / dt^3, squared, averaged) of the encoder latent (T, k)",
-        "dt": p["dt"],
-        "dataset": p["dataset"],
-        "seed": p["seed"],
-        "aedmp": numbers["aedmp"],
-        "noninteg": numbers["noninteg"],
-        "ratio_noninteg_over_aedmp": numbers["noninteg"]["mean_squared_jerk"]
-        / numbers["aedmp"]["mean_squared_jerk"],
-        "aedmp_smoother": numbers["aedmp"]["mean_squared_jerk"]
-        < numbers["noninteg"]["mean_squared_jerk"],
+        **{k: p[k] for k in ("dt", "dataset", "seed")},
+        **{k: numbers[k] for k in ("aedmp", "noninteg")},
+        "ratio_noninteg_over_aedmp": theirs / ours,
+        "aedmp_smoother": ours < theirs,
     }
-    log.info(
-        "Fig 5 smoothness: AE-DMP %.4g, non-integrated %.4g",
-        numbers["aedmp"]["mean_squared_jerk"],
-        numbers["noninteg"]["mean_squared_jerk"],
-    )
+    log.info("Fig 5 smoothness: AE-DMP %.4g, non-integrated %.4g", ours, theirs)
     write_json_atomic(job.output.smoothness, summary)
 
 
@@ -286,23 +277,12 @@ def anim_walk_reconstruction(job: SimpleNamespace) -> None:
     z = _npz(job.input.predictions)
     truth = stick.positions(z["truth_rad"][0], dataset.channels)
     recon = stick.positions(z["prediction_rad"][0], dataset.channels)
-    _animate(
-        job,
-        p,
-        stick,
-        [
-            {
-                "positions": truth,
-                "label": "recorded (ground truth)",
-                "color": style.TRUTH_COLOR,
-                "linestyle": "--",
-                "linewidth": 1.0,
-                "zorder": 3,
-            },
-            {"positions": recon, "label": "AE-DMP reconstruction"},
-        ],
-        title=f"walking {p['eval_trial']}, seed {p['seed']}",
-    )
+    truth_style = {"color": style.TRUTH_COLOR, "linestyle": "--", "linewidth": 1.0, "zorder": 3}
+    tracks = [
+        {"positions": truth, "label": "recorded (ground truth)", **truth_style},
+        {"positions": recon, "label": "AE-DMP reconstruction"},
+    ]
+    _animate(job, p, stick, tracks, title=f"walking {p['eval_trial']}, seed {p['seed']}")
 
 
 def anim_slow_jog(job: SimpleNamespace) -> None:
@@ -310,21 +290,13 @@ def anim_slow_jog(job: SimpleNamespace) -> None:
     g, stick, channels, _, jog, source = _generation_poses(job)
     gen = stick.positions(g["generated_full_rad"][-1], channels)
     gap = _gap([source, gen, jog], p["view"])
+    tracks = [
+        {"positions": source, "label": "walking (source)", "offset": (-gap, 0.0)},
+        {"positions": gen, "label": "generated slow jog", "color": style.PREDICTION_COLOR},
+        {"positions": jog, "label": "jogging (training)", "offset": (gap, 0.0), "color": "0.45"},
+    ]
     _animate(
-        job,
-        p,
-        stick,
-        [
-            {"positions": source, "label": "walking (source)", "offset": (-gap, 0.0)},
-            {"positions": gen, "label": "generated slow jog", "color": style.PREDICTION_COLOR},
-            {
-                "positions": jog,
-                "label": "jogging (training)",
-                "offset": (gap, 0.0),
-                "color": "0.45",
-            },
-        ],
-        title=f"unit {int(g['generating_unit']) + 1} at the jogging level",
+        job, p, stick, tracks, title=f"unit {int(g['generating_unit']) + 1} at the jogging level"
     )
 
 

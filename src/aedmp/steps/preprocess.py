@@ -19,6 +19,8 @@ def _glitch_settings(p: dict):
 
 
 def preprocess_dataset(job: SimpleNamespace) -> None:
+    from dataclasses import fields
+
     from aedmp.data.preprocess import SegmentationSettings, build_dataset, save_dataset
 
     p = params_of(job)
@@ -32,13 +34,8 @@ def preprocess_dataset(job: SimpleNamespace) -> None:
         # The count the download checked against the manifest: a file changed since
         # (cut at a frame boundary, say) is refused rather than silently shorter.
         expected_frames[trial] = entry["frames"]
-    settings = SegmentationSettings(
-        frames=p["frames"],
-        segmentation=p["segmentation"],
-        window_frames=p["window_frames"],
-        start_frame=p["start_frame"],
-        segments_per_trial=p["segments_per_trial"],
-    )
+    # every field from the rule's params of the same name
+    settings = SegmentationSettings(**{f.name: p[f.name] for f in fields(SegmentationSettings)})
     dataset = build_dataset(
         # the repaired copy of a dataset (preprocess_repaired_dataset) has its own name
         p.get("dataset_name", job.wildcards.dataset),

@@ -7,7 +7,7 @@ from types import SimpleNamespace
 from aedmp.atomic import write_json_atomic, write_text_atomic
 from aedmp.data.preprocess import load_dataset
 from aedmp.settings import DMPSettings
-from aedmp.steps import load_json, log, params_of, seed_checkpoints, write_csv_rows
+from aedmp.steps import load_json, load_json_by, log, params_of, seed_checkpoints, write_csv_rows
 
 
 def evaluate_reading(job: SimpleNamespace) -> None:
@@ -47,10 +47,7 @@ def table1_protocols(job: SimpleNamespace) -> None:
     from aedmp.experiments import protocols as experiment
 
     p = params_of(job)
-    results = {}
-    for path in job.input.results:
-        result = load_json(path)
-        results[(result["reading"], result["dataset"])] = result
+    results = load_json_by(job.input.results, "reading", "dataset")
     rows = experiment.protocol_rows(results, p["readings"], p["movements"])
     summaries = [experiment.reading_summary(rows, reading) for reading in p["readings"]]
     write_text_atomic(job.output.csv, experiment.rows_to_csv(rows))
@@ -112,17 +109,11 @@ def capacity(job: SimpleNamespace) -> None:
             **_capacity_point(job.input.data[k], ae_paths[window], aedmp_paths[window], seeds),
         }
         results.append(result)
-        for model, m in result["models"].items():
-            points.append(
-                {
-                    "latent": latent,
-                    "n_train": n_train,
-                    "n_sequences": result["n_sequences"],
-                    "model": model,
-                    "mse": m["mse"],
-                    "seed_spread": m["seed_spread"],
-                }
-            )
+        point = {"latent": latent, "n_train": n_train, "n_sequences": result["n_sequences"]}
+        points += [
+            {**point, "model": model, "mse": m["mse"], "seed_spread": m["seed_spread"]}
+            for model, m in result["models"].items()
+        ]
         log.info("capacity latent %d, %s sequences: %s", latent, n_train, result["models"])
     write_csv_rows(
         job.output.csv,
@@ -145,6 +136,12 @@ def fig_protocols(job: SimpleNamespace) -> None:
     save_figure(protocols_figure(rows), job.output.png, dpi=p["dpi"])
 
 
+def _raw_and_repaired(movements, raw, repaired) -> dict:
+    """(reading, movement) -> the JSON result of each movement's raw and repaired input."""
+    readings = (("raw", raw), ("repaired", repaired))
+    return {(r, m): load_json(path) for r, paths in readings for m, path in zip(movements, paths)}
+
+
 def glitch_repair_table(job: SimpleNamespace) -> None:
     """``glitch_repair.csv`` (Table I: movement × model × reading raw/repaired),
     ``glitch_repair_heldout.csv`` (the held-out fold tables of ``heldout_movements``, raw
@@ -153,23 +150,12 @@ def glitch_repair_table(job: SimpleNamespace) -> None:
     from aedmp.experiments.generalisation import VerdictSettings
 
     p = params_of(job)
-    movements = p["movements"]
-    results, meta = {}, {}
-    for movement, raw, repaired, repaired_meta in zip(
-        movements, job.input.raw, job.input.repaired, job.input.repaired_meta
-    ):
-        results[("raw", movement)] = load_json(raw)
-        results[("repaired", movement)] = load_json(repaired)
-        meta[movement] = load_json(repaired_meta)
+    movements, heldout_movements = p["movements"], p["heldout_movements"]
+    meta = {m: load_json(path) for m, path in zip(movements, job.input.repaired_meta)}
+    results = _raw_and_repaired(movements, job.input.raw, job.input.repaired)
     rows = experiment.glitch_rows(results, meta, movements)
     write_text_atomic(job.output.csv, experiment.rows_to_csv(rows))
-    heldout_movements = p["heldout_movements"]
-    folds = {}
-    for movement, raw, repaired in zip(
-        heldout_movements, job.input.heldout_raw, job.input.heldout_repaired
-    ):
-        folds[("raw", movement)] = load_json(raw)
-        folds[("repaired", movement)] = load_json(repaired)
+    folds = _raw_and_repaired(heldout_movements, job.input.heldout_raw, job.input.heldout_repaired)
     fold_rows = experiment.heldout_rows(folds, meta, heldout_movements)
     write_text_atomic(job.output.heldout_csv, experiment.heldout_rows_to_csv(fold_rows))
     verdict_settings = VerdictSettings.from_mapping(p["verdict"])

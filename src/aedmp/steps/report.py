@@ -6,7 +6,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from aedmp.atomic import write_json_atomic, write_text_atomic
-from aedmp.steps import load_json, params_of
+from aedmp.steps import load_json, load_json_by, params_of
 
 
 def provenance(job: SimpleNamespace) -> None:
@@ -27,10 +27,7 @@ def report_markdown(job: SimpleNamespace) -> None:
     from aedmp.report import STUDY_SECTIONS, build_report
 
     p = params_of(job)
-    metrics = {}
-    for path in job.input.table1_metrics:
-        m = load_json(path)
-        metrics[(m["dataset"], m["model"])] = m
+    metrics = load_json_by(job.input.table1_metrics, "dataset", "model")
     # build_report's argument -> the rule's input holding it
     sections = {"availability": "availability", "walking_iiib": "walking_iiib"}
     sections |= {"table2": "table2_readings", "missing_section": "missing_section"}
