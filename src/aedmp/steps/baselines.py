@@ -10,12 +10,13 @@ from aedmp.settings import DMPSettings
 from aedmp.steps import log, params_of, reference_dataset, save_arrays
 
 
-def _write_baseline(job: SimpleNamespace, model: str, seed_note: str, evaluate) -> None:
-    """Shared body of the baselines: evaluate on the dataset's eval trial, record, write."""
-
+def _write_baseline(job: SimpleNamespace, model: str, seed_note: str, evaluate, **options) -> None:
+    """Shared body of the baselines: ``evaluate(dataset, eval_trial, dmp, **options)`` on
+    the dataset's eval trial, record, write."""
     p = params_of(job)
     dataset = load_dataset(job.input.data)
-    summary, arrays = evaluate(dataset, p)
+    dmp = DMPSettings.from_mapping(p["dmp"])
+    summary, arrays = evaluate(dataset, p["eval_trial"], dmp, **options)
     summary.update(
         {
             "model": model,
@@ -36,28 +37,12 @@ def _write_baseline(job: SimpleNamespace, model: str, seed_note: str, evaluate) 
 def baseline_dmp(job: SimpleNamespace) -> None:
     from aedmp.experiments.table1 import evaluate_joint_dmp
 
-    _write_baseline(
-        job,
-        "dmp",
-        "deterministic (no random draws)",
-        lambda dataset, p: evaluate_joint_dmp(
-            dataset, p["eval_trial"], DMPSettings.from_mapping(p["dmp"])
-        ),
-    )
+    _write_baseline(job, "dmp", "deterministic (no random draws)", evaluate_joint_dmp)
 
 
 def baseline_pca_dmp(job: SimpleNamespace) -> None:
     from aedmp.experiments.table1 import evaluate_pca_dmp
 
-    _write_baseline(
-        job,
-        "pca_dmp",
-        "deterministic (SVD, sign-fixed)",
-        lambda dataset, p: evaluate_pca_dmp(
-            dataset,
-            p["eval_trial"],
-            DMPSettings.from_mapping(p["dmp"]),
-            n_components=p["n_components"],
-            reference=reference_dataset(job),
-        ),
-    )
+    n_components, reference = params_of(job)["n_components"], reference_dataset(job)
+    options = {"n_components": n_components, "reference": reference}
+    _write_baseline(job, "pca_dmp", "deterministic (SVD, sign-fixed)", evaluate_pca_dmp, **options)

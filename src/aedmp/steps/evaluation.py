@@ -83,11 +83,7 @@ def table1(job: SimpleNamespace) -> None:
             "claim": "III-B: AE-DMP on walking (trained on every walking sequence), MSE in joint space",
             "paper_mse": paper.WALKING_IIIB[0],
             "paper_sd": paper.WALKING_IIIB[1],
-            "mse": walk["mse"],
-            "sd": walk["sd"],
-            "seed_spread": walk["seed_spread"],
-            "seeds": walk["seeds"],
+            **{k: walk[k] for k in ("mse", "sd", "seed_spread", "seeds", "train_sequences")},
             "eval_trial": iiib["eval_trial"],
-            "train_sequences": walk["train_sequences"],
         },
     )

@@ -54,12 +54,8 @@ def heldout_split(job: SimpleNamespace) -> None:
     train, test = split(dataset, p["test_trials"])
     for part in (train, test):
         part.meta["trials_skipped"] = dataset.meta.get("trials_skipped", [])
-    log.info(
-        "held-out split of %s: train %s, test %s",
-        dataset.name,
-        train.meta["train_trials"],
-        p["test_trials"],
-    )
+    message = "held-out split of %s: train %s, test %s"
+    log.info(message, dataset.name, train.meta["train_trials"], p["test_trials"])
     save_dataset(test, job.output.test, job.output.test_meta)
     save_dataset(train, job.output.train, job.output.train_meta)
 
@@ -155,12 +151,10 @@ def missing_section(job: SimpleNamespace) -> None:
             "model_settings": {str(s): _model_settings(c) for s, c in checkpoints.items()},
         }
     )
+    ours = [metrics["aedmp"][k] for k in ("mse", "sd")] + list(metrics["paper"].values())
+    baselines = {k: round(v["mse"], 6) for k, v in metrics["baselines"].items()}
     log.info(
-        "missing section: AE-DMP %.3g ± %.3g (paper %.3g ± %.3g); baselines %s",
-        metrics["aedmp"]["mse"],
-        metrics["aedmp"]["sd"],
-        *metrics["paper"].values(),
-        {k: round(v["mse"], 6) for k, v in metrics["baselines"].items()},
+        "missing section: AE-DMP %.3g ± %.3g (paper %.3g ± %.3g); baselines %s", *ours, baselines
     )
     save_arrays(job.output.arrays, arrays)
     write_json_atomic(job.output.metrics, metrics)

@@ -101,29 +101,22 @@ def joint_objective(job: SimpleNamespace) -> None:
     movements, seeds = p["movements"], p["seeds"]
     in_sample: dict = {default: {}, other: {}}
     ae_paths = _per_movement(job.input.autoencoders, movements, len(seeds))
+    models = ("aedmp", "aedmp_nolambda")
     for k, movement in enumerate(movements):
         table1 = load_json(job.input.protocol_results[k])
-        in_sample[default][movement] = {
-            model: table1["models"][model]["per_seed_mse"] for model in ("aedmp", "aedmp_nolambda")
-        }
+        in_sample[default][movement] = {m: table1["models"][m]["per_seed_mse"] for m in models}
+        checkpoints = {m: dict(zip(seeds, bundle["in_sample"][movement][m])) for m in models}
+        checkpoints["ae"] = {s: load_model_file(path) for s, path in zip(seeds, ae_paths[movement])}
         result = evaluate_reading(
             p["reading"],
             load_dataset(job.input.data[k]),
             p["eval_trials"][movement],
             load_dataset(job.input.train_sets[k]),
-            {
-                "ae": {s: load_model_file(path) for s, path in zip(seeds, ae_paths[movement])},
-                **{
-                    model: dict(zip(seeds, bundle["in_sample"][movement][model]))
-                    for model in ("aedmp", "aedmp_nolambda")
-                },
-            },
+            checkpoints,
             dmp,
             n_components=p["n_components"],
         )
-        in_sample[other][movement] = {
-            model: result["models"][model]["per_seed_mse"] for model in ("aedmp", "aedmp_nolambda")
-        }
+        in_sample[other][movement] = {m: result["models"][m]["per_seed_mse"] for m in models}
     heldout: dict = {default: {}, other: {}}
     fit = FitSettings.from_mapping(p["fit"])
     for k, movement in enumerate(p["fold_movements"]):
