@@ -197,34 +197,28 @@ def _fold_study(job: SimpleNamespace, study: str) -> None:
     """One movement's leave-one-trial-out study ``heldout`` (every model represents the
     held-out trial) or ``missing`` (the MAP fill of its missing section): per-fold results,
     logged and written with their summary over folds."""
-    from aedmp.experiments.generalisation import (
-        FitSettings,
-        fold_summary,
-        heldout_folds,
-        missing_folds,
-    )
+    from aedmp.experiments import generalisation as experiment
 
     p = params_of(job)
     full = load_dataset(job.input.data)
     folds = _folds(job.input.folds)
     autoencoders, aedmps = _fold_models(job, folds, p["seeds"])
-    dmp, fit = DMPSettings.from_mapping(p["dmp"]), FitSettings.from_mapping(p["fit"])
+    dmp, fit = DMPSettings.from_mapping(p["dmp"]), experiment.FitSettings.from_mapping(p["fit"])
     if study == "heldout":
         vaedmps = _fold_family(job, "vaedmp", folds, p["seeds"])
-        per_fold = heldout_folds(
+        per_fold = experiment.heldout_folds(
             full, folds, autoencoders, aedmps, dmp, p["n_components"], fit, vaedmps=vaedmps
         )
         what, unit = "held out", "rad^2 (MSE over every frame and joint of the held-out sequence)"
     else:
         by_seed = {t: dict(zip(p["seeds"], models)) for t, models in aedmps.items()}
-        n_observed = p["n_observed"]
-        per_fold = missing_folds(full, folds, by_seed, dmp, p["n_components"], n_observed, fit)
+        k, n_observed = p["n_components"], p["n_observed"]
+        per_fold = experiment.missing_folds(full, folds, by_seed, dmp, k, n_observed, fit)
         what, unit = "missing", "rad^2 (MSE over the filled frames and every joint)"
-    summary = fold_summary(per_fold)
+    summary = experiment.fold_summary(per_fold)
     for model, s in summary.items():
-        log.info(
-            "%s %s %s: %.3g ± %.3g rad^2", full.name, what, model, s["mse"], s["sd_over_folds"]
-        )
+        message = "%s %s %s: %.3g ± %.3g rad^2"
+        log.info(message, full.name, what, model, s["mse"], s["sd_over_folds"])
     record = _fold_study_record(full, p, folds, per_fold, unit)
     write_json_atomic(job.output[0], _jsonable({**record, "summary": summary}))
 
@@ -245,11 +239,7 @@ def unseen_missing_section(job: SimpleNamespace) -> None:
 
 def goal_generalisation(job: SimpleNamespace) -> None:
     from aedmp.data.asf import parse_asf
-    from aedmp.experiments.generalisation import (
-        PlausibilityReference,
-        run_goal_generalisation,
-        summarise_goal_rows,
-    )
+    from aedmp.experiments import generalisation as experiment
     from aedmp.experiments.generation import sequence_dt_seconds
     from aedmp.models.model_file import load_model_file
     from aedmp.models.training import aedmp_from_checkpoint, autoencoder_from_checkpoint
@@ -259,13 +249,13 @@ def goal_generalisation(job: SimpleNamespace) -> None:
     p = params_of(job)
     dataset = load_dataset(job.input.data)
     skeleton = parse_asf(asf_of_status(job.input.status))
-    reference = PlausibilityReference.of(
+    reference = experiment.PlausibilityReference.of(
         dataset, skeleton, contact_cm=p["contact_cm"], dt=sequence_dt_seconds(dataset)
     )
     aedmps = [aedmp_from_checkpoint(_checkpoint_trained_on(f, dataset)) for f in job.input.aedmp]
     vaedmps = [vaedmp_from_checkpoint(_checkpoint_trained_on(f, dataset)) for f in job.input.vaedmp]
     autoencoders = [autoencoder_from_checkpoint(load_model_file(f)) for f in job.input.autoencoders]
-    rows, panel = run_goal_generalisation(
+    rows, panel = experiment.run_goal_generalisation(
         dataset,
         autoencoders,
         aedmps,
@@ -291,7 +281,7 @@ def goal_generalisation(job: SimpleNamespace) -> None:
             "floor_asf_units": reference.floor,
             "cm_per_asf_unit": reference.cm_per_unit,
             "rows": rows,
-            "summary": summarise_goal_rows(rows),
+            "summary": experiment.summarise_goal_rows(rows),
         },
     )
 

@@ -63,45 +63,38 @@ def find_glitches(job: SimpleNamespace) -> None:
     import numpy as np
 
     from aedmp.atomic import write_json_atomic
-    from aedmp.data.glitches import (
-        GLITCH_COLUMNS,
-        angular_speeds,
-        glitch_summary,
-        speed_percentiles,
-    )
-    from aedmp.data.preprocess import (
-        CMU_FRAME_RATE_HZ,
-        detect_trial_glitches,
-        is_angle_channel,
-        load_trial_radians,
-    )
+    from aedmp.data import glitches, preprocess
 
     p = params_of(job)
     settings = _glitch_settings(p)
-    glitches, speeds, searched = [], [], []
+    found, speeds, searched = [], [], []
     for trial, status_path in zip(p["trials"], job.input.status):
         entry = load_json(status_path)
         if entry["status"] != "ok":
             continue
-        frames, channels = load_trial_radians(entry["asf"], entry["amc"], entry["frames"])
-        angles = [i for i, c in enumerate(channels) if is_angle_channel(c)]
-        speeds.append(angular_speeds(np.degrees(frames[:, angles]), CMU_FRAME_RATE_HZ))
-        glitches += detect_trial_glitches(frames, channels, settings, trial)
+        frames, channels = preprocess.load_trial_radians(
+            entry["asf"], entry["amc"], entry["frames"]
+        )
+        angles = [i for i, c in enumerate(channels) if preprocess.is_angle_channel(c)]
+        degrees = np.degrees(frames[:, angles])
+        speeds.append(glitches.angular_speeds(degrees, preprocess.CMU_FRAME_RATE_HZ))
+        found += preprocess.detect_trial_glitches(frames, channels, settings, trial)
         searched.append(trial)
-    rows = [g.as_row() for g in glitches]
+    rows = [g.as_row() for g in found]
     write_csv_rows(
         job.output.csv,
         [
             {**r, "size_deg": f"{r['size_deg']:.2f}", "speed_deg_s": f"{r['speed_deg_s']:.0f}"}
             for r in rows
         ],
-        GLITCH_COLUMNS,
+        glitches.GLITCH_COLUMNS,
     )
-    summary = glitch_summary(
-        glitches, searched, speed_percentiles(speeds), settings, datasets=p["datasets"]
+    percentiles = glitches.speed_percentiles(speeds)
+    summary = glitches.glitch_summary(
+        found, searched, percentiles, settings, datasets=p["datasets"]
     )
     write_json_atomic(job.output.summary, summary)
-    log.info("%d glitches in %s", len(glitches), summary["per_trial"])
+    log.info("%d glitches in %s", len(found), summary["per_trial"])
 
 
 def derive_training_set(job: SimpleNamespace) -> None:

@@ -55,12 +55,8 @@ def write_runs(job: SimpleNamespace, runs, dataset, p: dict, stage: str, pretrai
         if stage == "pretrain":
             settings = {"autoencoder": p["autoencoder"], "pretrain": p["training"]}
         elif stage == "finetune":
-            settings = {
-                "dmp": checkpoint["dmp"],
-                "finetune": p["training"],
-                "lambda_forcing": checkpoint["lambda_forcing"],
-                "eta_sparse": checkpoint["eta_sparse"],
-            }
+            settings = {k: checkpoint[k] for k in ("dmp", "lambda_forcing", "eta_sparse")}
+            settings["finetune"] = p["training"]
         else:
             settings = {k: p[k] for k in ("autoencoder", "dmp", "vaedmp")}
         training = {
@@ -69,17 +65,11 @@ def write_runs(job: SimpleNamespace, runs, dataset, p: dict, stage: str, pretrai
             "settings": settings,
             "final_losses": last_epoch(history),
         }
-        save_model_file(
-            model_path,
-            model_file(
-                checkpoint,
-                dataset,
-                training=training,
-                denoising_autoencoder=None
-                if pretrained is None
-                else pretrained[k % len(p["seeds"])],
-            ),
+        autoencoder = None if pretrained is None else pretrained[k % len(p["seeds"])]
+        model = model_file(
+            checkpoint, dataset, training=training, denoising_autoencoder=autoencoder
         )
+        save_model_file(model_path, model)
 
 
 def train_runs(p: dict, family: str, sequences, pretrained=None, *, folds: bool = False):
