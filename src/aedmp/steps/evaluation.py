@@ -7,7 +7,7 @@ from types import SimpleNamespace
 from aedmp.atomic import write_json_atomic, write_text_atomic
 from aedmp.data.preprocess import load_dataset
 from aedmp.settings import DMPSettings
-from aedmp.steps import load_json, log, params_of, reference_dataset, save_arrays
+from aedmp.steps import load_json, load_json_by, log, params_of, reference_dataset, save_arrays
 
 
 def evaluate_learned_model(job: SimpleNamespace) -> None:
@@ -53,14 +53,8 @@ def evaluate_learned_model(job: SimpleNamespace) -> None:
                 "trials_skipped": dataset.meta.get("trials_skipped"),
             }
         )
-        log.info(
-            "%s %s seed %d: MSE %.3g ± %.3g rad^2",
-            p["model"],
-            dataset.name,
-            seed,
-            summary["mse"],
-            summary["sd"],
-        )
+        message = "%s %s seed %d: MSE %.3g ± %.3g rad^2"
+        log.info(message, p["model"], dataset.name, seed, summary["mse"], summary["sd"])
         save_arrays(predictions_path, arrays)
         write_json_atomic(metrics_path, summary)
         per_seed.append(summary)
@@ -73,10 +67,7 @@ def table1(job: SimpleNamespace) -> None:
 
     p = params_of(job)
     availability = load_json(job.input.availability)["datasets"]
-    metrics = {}
-    for path in job.input.metrics:
-        m = load_json(path)
-        metrics[(m["dataset"], m["model"])] = m
+    metrics = load_json_by(job.input.metrics, "dataset", "model")
     rows = experiment.table1_rows(
         metrics, experiment.table1_columns(p["movements"]), p["models"], availability
     )
@@ -92,11 +83,7 @@ def table1(job: SimpleNamespace) -> None:
             "claim": "III-B: AE-DMP on walking (trained on every walking sequence), MSE in joint space",
             "paper_mse": paper.WALKING_IIIB[0],
             "paper_sd": paper.WALKING_IIIB[1],
-            "mse": walk["mse"],
-            "sd": walk["sd"],
-            "seed_spread": walk["seed_spread"],
-            "seeds": walk["seeds"],
+            **{k: walk[k] for k in ("mse", "sd", "seed_spread", "seeds", "train_sequences")},
             "eval_trial": iiib["eval_trial"],
-            "train_sequences": walk["train_sequences"],
         },
     )

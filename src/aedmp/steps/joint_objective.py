@@ -9,7 +9,12 @@ from aedmp.atomic import write_json_atomic
 from aedmp.data.preprocess import load_dataset
 from aedmp.settings import DMPSettings, FinetuneSettings
 from aedmp.steps import load_json, log, params_of
-from aedmp.steps.generalisation import _fold_checkpoints, _folds, load_bundle
+from aedmp.steps.generalisation import (
+    _fold_checkpoints,
+    _folds,
+    fold_checkpoints_of,
+    load_bundle,
+)
 
 BUNDLE_KIND = "joint_objective_bundle"
 
@@ -63,11 +68,7 @@ def train_joint_objective(job: SimpleNamespace) -> None:
             penalties={"aedmp": tuple(p["fold_penalty"])},
             seeds=fold_seeds,
         )["aedmp"]
-        folds_out[movement] = {}
-        for (trial, fold), fold_runs in zip(folds.items(), runs):
-            for checkpoint, _ in fold_runs:
-                checkpoint["sequence_trials"] = list(fold.sequence_trials)
-            folds_out[movement][trial] = [c for c, _ in fold_runs]
+        folds_out[movement] = fold_checkpoints_of(folds, runs)
     bundle = {
         "kind": BUNDLE_KIND,
         "reading": reading_of(training.masking),
@@ -100,29 +101,22 @@ def joint_objective(job: SimpleNamespace) -> None:
     movements, seeds = p["movements"], p["seeds"]
     in_sample: dict = {default: {}, other: {}}
     ae_paths = _per_movement(job.input.autoencoders, movements, len(seeds))
+    models = ("aedmp", "aedmp_nolambda")
     for k, movement in enumerate(movements):
         table1 = load_json(job.input.protocol_results[k])
-        in_sample[default][movement] = {
-            model: table1["models"][model]["per_seed_mse"] for model in ("aedmp", "aedmp_nolambda")
-        }
+        in_sample[default][movement] = {m: table1["models"][m]["per_seed_mse"] for m in models}
+        checkpoints = {m: dict(zip(seeds, bundle["in_sample"][movement][m])) for m in models}
+        checkpoints["ae"] = {s: load_model_file(path) for s, path in zip(seeds, ae_paths[movement])}
         result = evaluate_reading(
             p["reading"],
             load_dataset(job.input.data[k]),
             p["eval_trials"][movement],
             load_dataset(job.input.train_sets[k]),
-            {
-                "ae": {s: load_model_file(path) for s, path in zip(seeds, ae_paths[movement])},
-                **{
-                    model: dict(zip(seeds, bundle["in_sample"][movement][model]))
-                    for model in ("aedmp", "aedmp_nolambda")
-                },
-            },
+            checkpoints,
             dmp,
             n_components=p["n_components"],
         )
-        in_sample[other][movement] = {
-            model: result["models"][model]["per_seed_mse"] for model in ("aedmp", "aedmp_nolambda")
-        }
+        in_sample[other][movement] = {m: result["models"][m]["per_seed_mse"] for m in models}
     heldout: dict = {default: {}, other: {}}
     fit = FitSettings.from_mapping(p["fit"])
     for k, movement in enumerate(p["fold_movements"]):
@@ -145,12 +139,8 @@ def joint_objective(job: SimpleNamespace) -> None:
         default=default,
     )
     for c in result["comparisons"]:
-        log.info(
-            "%s %s: %s",
-            c["movement"],
-            c["model"],
-            {k: v for k, v in c.items() if k in ("in_sample", "heldout")},
-        )
+        shown = {k: v for k, v in c.items() if k in ("in_sample", "heldout")}
+        log.info("%s %s: %s", c["movement"], c["model"], shown)
     write_text_atomic(job.output.csv, rows_to_csv(result["rows"]))
     result.update(
         {

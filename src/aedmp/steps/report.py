@@ -6,7 +6,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from aedmp.atomic import write_json_atomic, write_text_atomic
-from aedmp.steps import load_json, params_of
+from aedmp.steps import load_json, load_json_by, params_of
 
 
 def provenance(job: SimpleNamespace) -> None:
@@ -27,21 +27,15 @@ def report_markdown(job: SimpleNamespace) -> None:
     from aedmp.report import STUDY_SECTIONS, build_report
 
     p = params_of(job)
-    metrics = {}
-    for path in job.input.table1_metrics:
-        m = load_json(path)
-        metrics[(m["dataset"], m["model"])] = m
+    metrics = load_json_by(job.input.table1_metrics, "dataset", "model")
+    # build_report's argument -> the rule's input holding it
+    sections = {"availability": "availability", "walking_iiib": "walking_iiib"}
+    sections |= {"table2": "table2_readings", "missing_section": "missing_section"}
+    sections |= {key: key for key in ("generation", "goal_change", "fig5", "provenance")}
     text = build_report(
-        availability=load_json(job.input.availability),
+        **{argument: load_json(job.input[key]) for argument, key in sections.items()},
         table1_metrics=metrics,
         movements=p["movements"],
-        walking_iiib=load_json(job.input.walking_iiib),
-        table2=load_json(job.input.table2_readings),
-        missing_section=load_json(job.input.missing_section),
-        generation=load_json(job.input.generation),
-        goal_change=load_json(job.input.goal_change),
-        fig5=load_json(job.input.fig5),
-        provenance=load_json(job.input.provenance),
         figures=[str(f) for f in job.input.figures],
         studies={
             key: load_json(job.input[key]) for key in STUDY_SECTIONS if key in job.input.keys()
