@@ -202,9 +202,7 @@ def parse_amc_text(
     bone_order: list[str] | None = None  # layout, fixed by frame 1
     slot: dict[str, int] = {}  # bone -> position in bone_order
     frame_number = 0
-    frame_lines: list[
-        tuple[str, list[str], int]
-    ] = []  # (bone, value tokens, line) of current frame
+    frame_lines: list[tuple[str, list[str], int]] = []  # (bone, values, line) of this frame
     seen: set[str] = set()
     last_content_line = index
 
@@ -217,19 +215,14 @@ def parse_amc_text(
             raise ParseError(
                 source, found_line, f"a line for bone '{missing[0]}' in frame {frame_number}", found
             )
-        names = [bone for bone, _, _ in frame_lines]
         if bone_order is None:
-            bone_order = names
-            slot = {bone: position for position, bone in enumerate(names)}
-        if names == bone_order:
-            for _, values, _ in frame_lines:
-                tokens.extend(values)
-            line_numbers.append([number for _, _, number in frame_lines])
-        else:
-            ordered = sorted(frame_lines, key=lambda item: slot[item[0]])
-            for _, values, _ in ordered:
-                tokens.extend(values)
-            line_numbers.append([number for _, _, number in ordered])
+            bone_order = [bone for bone, _, _ in frame_lines]
+            slot = {bone: position for position, bone in enumerate(bone_order)}
+        # Stable and linear for a frame already in layout order (every CMU frame).
+        ordered = sorted(frame_lines, key=lambda item: slot[item[0]])
+        for _, values, _ in ordered:
+            tokens.extend(values)
+        line_numbers.append([number for _, _, number in ordered])
 
     first_frame_line = index
     for index in range(first_frame_line, n_lines):

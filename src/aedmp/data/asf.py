@@ -66,12 +66,6 @@ _LIMIT_PAIR_RE = re.compile(rf"\(\s*({_LIMIT_VALUE})\s+({_LIMIT_VALUE})\s*\)")
 _LIMIT_PAIRS_RE = re.compile(rf"(?:\s*\(\s*{_LIMIT_VALUE}\s+{_LIMIT_VALUE}\s*\))*\s*")
 
 
-def _frozen_vector(values: list[float]) -> np.ndarray:
-    array = np.array(values, dtype=np.float64)
-    array.setflags(write=False)  # the dataclasses are frozen; so are their arrays
-    return array
-
-
 @dataclass(frozen=True, eq=False)
 class Bone:
     """One ``:bonedata`` block.
@@ -145,6 +139,9 @@ class Skeleton:
         return tuple(name for name, bone in self.bones.items() if bone.dof)
 
 
+_LINE_TEXT = object()  # ``got`` of _AsfParser.fail: the text of the offending line
+
+
 @dataclass(frozen=True)
 class _Line:
     number: int  # 1-based, counting "\n"
@@ -167,6 +164,10 @@ class _AsfParser:
     """Single-use recursive-descent reader over the significant lines of one file."""
 
     REQUIRED_SECTIONS = (":version", ":name", ":units", ":root", ":bonedata", ":hierarchy")
+    #: The root's fields, all required, in :class:`Root`'s order.
+    ROOT_FIELDS = ("order", "axis", "position", "orientation")
+    #: A bone block's required fields, in :class:`Bone`'s order.
+    REQUIRED_BONE_FIELDS = ("id", "name", "direction", "length", "axis")
 
     def __init__(self, text: str, source: str) -> None:
         self.source = source
@@ -186,7 +187,12 @@ class _AsfParser:
         self.hierarchy_end: _Line | None = None
 
     # -- helpers -------------------------------------------------------------------
-    def fail(self, line: _Line | int | None, expected: str, got: str | None) -> ParseError:
+    def fail(
+        self, line: _Line | int | None, expected: str, got: str | None | object = _LINE_TEXT
+    ) -> ParseError:
+        """The ParseError at ``line``; ``got`` defaults to the line's text."""
+        if got is _LINE_TEXT:
+            got = line.text if isinstance(line, _Line) else None
         number = line.number if isinstance(line, _Line) else line
         return ParseError(self.source, number, expected, got)
 
@@ -201,16 +207,21 @@ class _AsfParser:
 
     def expect_no_body(self, keyword: str) -> None:
         for line in self.body():
-            raise self.fail(line, f"a section keyword after the one-line {keyword}", line.text)
+            raise self.fail(line, f"a section keyword after the one-line {keyword}")
 
-    def floats(self, line: _Line, tokens: tuple[str, ...], what: str) -> list[float]:
-        return [parse_float(t, path=self.source, line=line.number, expected=what) for t in tokens]
+    def number(self, line: _Line, token: str, what: str) -> float:
+        return parse_float(token, path=self.source, line=line.number, expected=what)
+
+    def floats(self, line: _Line, tokens: tuple[str, ...], what: str) -> np.ndarray:
+        array = np.array([self.number(line, token, what) for token in tokens], dtype=np.float64)
+        array.setflags(write=False)  # the dataclasses are frozen; so are their arrays
+        return array
 
     def arity(self, line: _Line, count: int, what: str) -> tuple[str, ...]:
         """Arguments after the line's keyword, which must be exactly ``count`` of them."""
         args = line.tokens[1:]
         if len(args) != count:
-            raise self.fail(line, f"'{line.tokens[0]}' followed by {what}", line.text)
+            raise self.fail(line, f"'{line.tokens[0]}' followed by {what}")
         return args
 
     # -- top level -----------------------------------------------------------------
@@ -231,9 +242,7 @@ class _AsfParser:
             if keyword not in sections:
                 raise self.fail(line, "a section keyword (" + ", ".join(sections) + ")", line.text)
             if keyword in seen:
-                raise self.fail(
-                    line, f"{keyword} only once (first at line {seen[keyword]})", line.text
-                )
+                raise self.fail(line, f"{keyword} only once (first at line {seen[keyword]})")
             seen[keyword] = line.number
             self.pos += 1
             sections[keyword](line)
@@ -257,13 +266,13 @@ class _AsfParser:
     # -- sections ------------------------------------------------------------------
     def section_version(self, line: _Line) -> None:
         (version,) = self.arity(line, 1, "one version number")
-        parse_float(version, path=self.source, line=line.number, expected="a version number")
+        self.number(line, version, "a version number")
         self.version = version
         self.expect_no_body(":version")
 
     def section_name(self, line: _Line) -> None:
         if len(line.tokens) < 2:
-            raise self.fail(line, "':name' followed by the skeleton name", line.text)
+            raise self.fail(line, "':name' followed by the skeleton name")
         self.name = " ".join(line.tokens[1:])
         self.expect_no_body(":name")
 
@@ -276,25 +285,21 @@ class _AsfParser:
         for entry in self.body():
             key = entry.tokens[0]
             if key not in ("mass", "length", "angle"):
-                raise self.fail(
-                    entry, "a units entry 'mass X', 'length X' or 'angle deg|rad'", entry.text
-                )
+                raise self.fail(entry, "a units entry 'mass X', 'length X' or 'angle deg|rad'")
             if key in self.units:
-                raise self.fail(entry, f"units '{key}' only once", entry.text)
+                raise self.fail(entry, f"units '{key}' only once")
             (value,) = self.arity(entry, 1, "one value")
             if key == "angle":
                 if value not in ANGLE_UNITS:
                     raise self.fail(entry, "angle unit 'deg' or 'rad'", value)
                 self.units[key] = value
             else:
-                scale = parse_float(
-                    value, path=self.source, line=entry.number, expected=f"a number for {key}"
-                )
+                scale = self.number(entry, value, f"a number for {key}")
                 if scale <= 0:
                     raise self.fail(entry, f"a positive {key} scale", value)
                 self.units[key] = scale
         if "angle" not in self.units:
-            raise self.fail(line, "an 'angle deg|rad' entry in :units", line.text)
+            raise self.fail(line, "an 'angle deg|rad' entry in :units")
 
     def section_root(self, line: _Line) -> None:
         self.arity(line, 0, "nothing (root fields go on the following lines)")
@@ -302,12 +307,12 @@ class _AsfParser:
         for entry in self.body():
             key = entry.tokens[0]
             if key in fields:
-                raise self.fail(entry, f"root field '{key}' only once", entry.text)
+                raise self.fail(entry, f"root field '{key}' only once")
             if key == "order":
                 order = tuple(token.upper() for token in entry.tokens[1:])
                 if sorted(order) != sorted(ROOT_CHANNELS):
                     raise self.fail(
-                        entry, "root order: a permutation of " + " ".join(ROOT_CHANNELS), entry.text
+                        entry, "root order: a permutation of " + " ".join(ROOT_CHANNELS)
                     )
                 fields[key] = order
             elif key == "axis":
@@ -315,20 +320,13 @@ class _AsfParser:
                 fields[key] = self.rotation_order(entry, axis_order)
             elif key in ("position", "orientation"):
                 values = self.arity(entry, 3, "three numbers")
-                fields[key] = _frozen_vector(self.floats(entry, values, f"a number in root {key}"))
+                fields[key] = self.floats(entry, values, f"a number in root {key}")
             else:
-                raise self.fail(
-                    entry, "a root field (order, axis, position, orientation)", entry.text
-                )
-        for key in ("order", "axis", "position", "orientation"):
+                raise self.fail(entry, "a root field (order, axis, position, orientation)")
+        for key in self.ROOT_FIELDS:
             if key not in fields:
-                raise self.fail(line, f"a root '{key}' line", line.text)
-        self.root = Root(
-            order=fields["order"],
-            axis_order=fields["axis"],
-            position=fields["position"],
-            orientation=fields["orientation"],
-        )
+                raise self.fail(line, f"a root '{key}' line")
+        self.root = Root(*(fields[key] for key in self.ROOT_FIELDS))
 
     def rotation_order(self, line: _Line, token: str) -> str:
         order = token.upper()
@@ -342,7 +340,7 @@ class _AsfParser:
         while (begin := self.peek()) is not None and not begin.tokens[0].startswith(":"):
             self.pos += 1
             if begin.tokens != ("begin",):
-                raise self.fail(begin, "'begin' opening a bone block", begin.text)
+                raise self.fail(begin, "'begin' opening a bone block")
             bone, id_line = self.bone_block(begin)
             first_id = ids.setdefault(bone.id, id_line.number)
             if first_id != id_line.number:
@@ -372,7 +370,7 @@ class _AsfParser:
             if entry.tokens == ("end",):
                 break
             if key in fields:
-                raise self.fail(entry, f"bone field '{key}' only once per block", entry.text)
+                raise self.fail(entry, f"bone field '{key}' only once per block")
             if key == "id":
                 (token,) = self.arity(entry, 1, "one integer")
                 fields[key] = parse_int(
@@ -385,27 +383,25 @@ class _AsfParser:
                 fields[key] = name
             elif key == "direction":
                 values = self.arity(entry, 3, "three numbers")
-                fields[key] = _frozen_vector(self.floats(entry, values, "a number in direction"))
+                fields[key] = self.floats(entry, values, "a number in direction")
             elif key == "length":
                 (token,) = self.arity(entry, 1, "one number")
-                length = parse_float(
-                    token, path=self.source, line=entry.number, expected="a number for length"
-                )
+                length = self.number(entry, token, "a number for length")
                 if length < 0:
                     raise self.fail(entry, "a non-negative bone length", token)
                 fields[key] = length
             elif key == "axis":
                 *values, order = self.arity(entry, 4, "three angles and a rotation order")
-                fields[key] = _frozen_vector(self.floats(entry, tuple(values), "an angle in axis"))
+                fields[key] = self.floats(entry, tuple(values), "an angle in axis")
                 axis_order = self.rotation_order(entry, order)
             elif key == "dof":
                 dof = tuple(token.lower() for token in entry.tokens[1:])
                 if not dof or any(d not in BONE_DOFS for d in dof) or len(set(dof)) != len(dof):
-                    raise self.fail(entry, "dof: distinct rotations among rx ry rz", entry.text)
+                    raise self.fail(entry, "dof: distinct rotations among rx ry rz")
                 fields[key] = dof
             elif key == "limits":
                 if "dof" not in fields:
-                    raise self.fail(entry, "a 'dof' line before 'limits'", entry.text)
+                    raise self.fail(entry, "a 'dof' line before 'limits'")
                 limits_line = entry
                 limits.extend(self.limit_pairs(entry, entry.text[len("limits") :]))
                 # Further pairs continue on following lines that start with "(".
@@ -415,25 +411,20 @@ class _AsfParser:
                 fields[key] = True
             elif key in ("bodymass", "cofmass"):
                 (token,) = self.arity(entry, 1, "one number")
-                parse_float(
-                    token, path=self.source, line=entry.number, expected=f"a number for {key}"
-                )
-                fields[key] = True
+                fields[key] = self.number(entry, token, f"a number for {key}")
             else:
                 raise self.fail(
-                    entry,
-                    "a bone field (id, name, direction, length, axis, dof, limits) or 'end'",
-                    entry.text,
+                    entry, "a bone field (id, name, direction, length, axis, dof, limits) or 'end'"
                 )
         end = entry
-        for key in ("id", "name", "direction", "length", "axis"):
+        for key in self.REQUIRED_BONE_FIELDS:
             if key not in fields:
                 raise self.fail(
-                    end, f"a '{key}' line in the bone block begun at line {begin.number}", end.text
+                    end, f"a '{key}' line in the bone block begun at line {begin.number}"
                 )
         dof: tuple[str, ...] = fields.get("dof", ())
         if dof and limits_line is None:
-            raise self.fail(end, f"a 'limits' line for dof {' '.join(dof)}", end.text)
+            raise self.fail(end, f"a 'limits' line for dof {' '.join(dof)}")
         if limits_line is not None and len(limits) != len(dof):
             raise self.fail(
                 limits_line,
@@ -441,17 +432,8 @@ class _AsfParser:
                 f"{len(limits)} pairs",
             )
         assert id_line is not None and axis_order is not None  # set with the required id/axis
-        bone = Bone(
-            id=fields["id"],
-            name=fields["name"],
-            direction=fields["direction"],
-            length=fields["length"],
-            axis=fields["axis"],
-            axis_order=axis_order,
-            dof=dof,
-            limits=tuple(limits),
-        )
-        return bone, id_line
+        values = (fields[key] for key in self.REQUIRED_BONE_FIELDS)
+        return Bone(*values, axis_order=axis_order, dof=dof, limits=tuple(limits)), id_line
 
     def check_bone_name(self, line: _Line, name: str) -> None:
         if name == ROOT:
@@ -463,7 +445,7 @@ class _AsfParser:
 
     def limit_pairs(self, line: _Line, text: str) -> list[tuple[float, float]]:
         if _LIMIT_PAIRS_RE.fullmatch(text) is None:
-            raise self.fail(line, "limit pairs of the form (lo hi)", line.text)
+            raise self.fail(line, "limit pairs of the form (lo hi)")
         pairs = []
         for match in _LIMIT_PAIR_RE.finditer(text):
             lo, hi = (float(value) for value in match.groups())
@@ -485,7 +467,7 @@ class _AsfParser:
                 self.hierarchy_end = entry
                 break
             if len(entry.tokens) < 2:
-                raise self.fail(entry, "a hierarchy line 'parent child [child ...]'", entry.text)
+                raise self.fail(entry, "a hierarchy line 'parent child [child ...]'")
             self.hierarchy.append(entry)
         if self.hierarchy_end is None:
             found = self.peek()
@@ -495,9 +477,7 @@ class _AsfParser:
                 None if found is None else found.text,
             )
         for extra in self.body():
-            raise self.fail(
-                extra, "a section keyword after the hierarchy block's 'end'", extra.text
-            )
+            raise self.fail(extra, "a section keyword after the hierarchy block's 'end'")
 
     def resolve_hierarchy(self) -> tuple[dict[str, tuple[str, ...]], dict[str, str]]:
         """Check the recorded hierarchy lines against the bones; build children/parent maps."""

@@ -89,30 +89,19 @@ SKIP_UNAVAILABLE_ENV_VAR = "AEDMP_SKIP_UNAVAILABLE"
 USER_AGENT = "aedmp-data-download/0.1 (Python urllib)"
 
 _CHUNK_BYTES = 64 * 1024
-_TRUE_WORDS = frozenset({"1", "true", "yes", "on"})
-_FALSE_WORDS = frozenset({"", "0", "false", "no", "off"})
+_BOOL_WORDS = {
+    **dict.fromkeys(("1", "true", "yes", "on"), True),
+    **dict.fromkeys(("", "0", "false", "no", "off"), False),
+}
 
 
 # ----------------------------------------------------------------------------- errors
 
 
 class DownloadError(RuntimeError, UserInputError):
-    """A file could not be fetched or did not validate.
-
-    Parameters
-    ----------
-    url : str
-        The URL or path of the file.
-    message : str
-        What went wrong (the last error, after any retries).
-
-    Attributes
-    ----------
-    url : str
-        As given.
-    detail : str
-        ``message``; ``str(error)`` is ``"{url}: {message}"``.
-    """
+    """A file could not be fetched or did not validate: ``str(error)`` is ``"{url}: {detail}"``
+    with ``url`` the URL or path of the file and ``detail`` what went wrong (the last error,
+    after any retries)."""
 
     def __init__(self, url: str, message: str) -> None:
         super().__init__(f"{url}: {message}")
@@ -123,14 +112,9 @@ class DownloadError(RuntimeError, UserInputError):
 class TrialUnavailable(DownloadError):
     """The source does not have the trial (HTTP 404/410, or the file is absent).
 
-    Parameters
-    ----------
-    trial : str
-        The trial id, e.g. ``"35_14"``.
-    looked_at : str
-        The URL or path that was missing.
-    reason : str
-        The source's answer, e.g. ``"HTTP 404 Not Found"`` or ``"no such file"``.
+    ``trial``: the trial id, e.g. ``"35_14"``; ``looked_at``: the URL or path that was
+    missing; ``reason``: the source's answer, e.g. ``"HTTP 404 Not Found"`` or ``"no such
+    file"``.
     """
 
     def __init__(self, trial: str, looked_at: str, reason: str) -> None:
@@ -163,12 +147,8 @@ class _RetryableError(Exception):
 class Source:
     """Where files come from: a local folder or an http(s) base URL, both in CMU's layout.
 
-    Attributes
-    ----------
-    location : str
-        Absolute folder path, or base URL without a trailing slash.
-    is_local : bool
-        True for a folder.
+    ``location``: absolute folder path, or base URL without a trailing slash; ``is_local``:
+    True for a folder.
     """
 
     location: str
@@ -190,15 +170,8 @@ CMU_SOURCE = Source(CMU_BASE_URL, is_local=False)
 def parse_source(value: str | os.PathLike | Source | None) -> Source:
     """Turn a source setting into a :class:`Source` (no environment lookup).
 
-    Parameters
-    ----------
-    value : str, path-like, Source or None
-        ``None``, ``""`` or ``"cmu"``: CMU's site; ``http://``/``https://``: a mirror URL;
-        ``file://`` or anything else: a local folder.
-
-    Returns
-    -------
-    Source
+    ``value``: ``None``, ``""`` or ``"cmu"``: CMU's site; ``http://``/``https://``: a mirror
+    URL; ``file://`` or anything else: a local folder.
 
     Raises
     ------
@@ -232,19 +205,8 @@ def parse_source(value: str | os.PathLike | Source | None) -> Source:
 def resolve_source(
     config_value: str | os.PathLike | None, env: Mapping[str, str] = os.environ
 ) -> Source:
-    """The source to use: ``$AEDMP_DATA_MIRROR`` if set and non-empty, else ``config_value``.
-
-    Parameters
-    ----------
-    config_value : str, path-like or None
-        The configured source, as for :func:`parse_source`.
-    env : mapping, default ``os.environ``
-        The environment to read ``AEDMP_DATA_MIRROR`` from.
-
-    Returns
-    -------
-    Source
-    """
+    """The source to use: ``$AEDMP_DATA_MIRROR`` in ``env`` if set and non-empty, else
+    ``config_value`` (the configured source, as for :func:`parse_source`)."""
     override = env.get(MIRROR_ENV_VAR, "").strip()
     return parse_source(override or config_value)
 
@@ -252,35 +214,16 @@ def resolve_source(
 def _as_bool(value: Any, what: str) -> bool:
     if isinstance(value, bool):
         return value
-    if value is None:
-        return False
-    word = str(value).strip().lower()
-    if word in _TRUE_WORDS:
-        return True
-    if word in _FALSE_WORDS:
-        return False
-    raise ValueError(f"{what}: expected a boolean (1/0, true/false, yes/no), got {value!r}")
+    word = "" if value is None else str(value).strip().lower()
+    if word not in _BOOL_WORDS:
+        raise ValueError(f"{what}: expected a boolean (1/0, true/false, yes/no), got {value!r}")
+    return _BOOL_WORDS[word]
 
 
 def skip_unavailable_from_env(config_value: Any, env: Mapping[str, str] = os.environ) -> bool:
-    """The configured ``skip_unavailable``, switched on (never off) by the environment.
-
-    Parameters
-    ----------
-    config_value : bool, str or None
-        The configuration value (``1``/``0``, ``true``/``false``, ``yes``/``no`` as text).
-    env : mapping, default ``os.environ``
-        ``AEDMP_SKIP_UNAVAILABLE=1`` there enables skipping.
-
-    Returns
-    -------
-    bool
-
-    Raises
-    ------
-    ValueError
-        A value that is not a boolean word.
-    """
+    """The configured ``skip_unavailable`` (a bool, or ``1``/``0``, ``true``/``false``,
+    ``yes``/``no`` as text), switched on (never off) by ``AEDMP_SKIP_UNAVAILABLE=1`` in
+    ``env``. Raises ValueError for a value that is not a boolean word."""
     from_env = _as_bool(env.get(SKIP_UNAVAILABLE_ENV_VAR), f"${SKIP_UNAVAILABLE_ENV_VAR}")
     return from_env or _as_bool(config_value, "skip_unavailable")
 
@@ -359,22 +302,60 @@ def download_trial_to(
     DownloadError
         Any other failure, after the retries; no file is written.
     """
+    # Imported here: the parsers are only needed once something is fetched.
+    from aedmp.data.amc import parse_amc_text
+    from aedmp.data.asf import parse_asf_text
+
     subject_number, trial_id = normalise_trial_id(subject, trial)
     resolved_source = resolve_source(source, env)
     skip = skip_unavailable_from_env(skip_unavailable, env)
     manifest = _as_manifest(manifest_path)
-    try:
-        status = _fetch_trial_to(
-            subject_number,
+    amc_path, asf_path = Path(amc_out), Path(asf_out)
+    asf_entry = manifest.get((subject_number, ASF_TRIAL))
+    amc_entry = manifest.get((subject_number, trial_id))
+    folder = f"subjects/{subject_dir_name(subject_number)}"
+    asf_location = resolved_source.locate(f"{folder}/{asf_file_name(subject_number)}")
+    amc_location = resolved_source.locate(f"{folder}/{trial_id}.amc")
+    attempts = 1 if resolved_source.is_local else 1 + max(0, retries)
+
+    def obtain(
+        path: Path, location: str, entry: ManifestEntry | None, parse: Callable[[str], Any]
+    ) -> _ValidatedFile:
+        """The file in place at ``path`` if the manifest vouches for it, else fetched and
+        validated in memory (not written yet)."""
+        kept = _reusable_bytes(path, entry)
+        if kept is not None:
+            return _ValidatedFile(kept, entry.canonical_sha256, None)
+        fetched = _fetch_validated(
+            location,
+            lambda: _retrieve(resolved_source, location, timeout, progress),
+            parse,
+            entry,
             trial_id,
-            amc_path=Path(amc_out),
-            asf_path=Path(asf_out),
-            source=resolved_source,
-            manifest=manifest,
-            timeout=timeout,
-            retries=retries,
-            backoff=backoff,
-            progress=progress,
+            attempts,
+            backoff,
+        )
+        if entry is None or entry.canonical_sha256 is None:
+            why = "the manifest has no hash for it" if entry else "it is not in the manifest"
+            warnings.warn(
+                f"{location}: validated by parsing only, not by hash: {why}",
+                UnverifiedDownloadWarning,
+                stacklevel=3,
+            )
+        return fetched
+
+    try:
+        # Everything is validated in memory first, and written only once both files are good.
+        asf = obtain(
+            asf_path, asf_location, asf_entry, lambda text: parse_asf_text(text, asf_location)
+        )
+        # A reused ASF (parsed None) is parsed from its bytes.
+        skeleton = asf.parsed or parse_asf_text(asf.data.decode("utf-8"), str(asf_path))
+        amc = obtain(
+            amc_path,
+            amc_location,
+            amc_entry,
+            lambda text: parse_amc_text(text, skeleton, amc_location),
         )
     except TrialUnavailable as exc:
         if not skip:
@@ -391,6 +372,24 @@ def download_trial_to(
             "looked_at": exc.looked_at,
             "reason": exc.reason,
         }
+    else:
+        frames = amc_entry.frames if amc.parsed is None else amc.parsed.n_frames
+        for path, file in ((asf_path, asf), (amc_path, amc)):
+            if file.parsed is not None:  # fetched, not reused
+                write_bytes_atomic(path, file.data)
+        by_hash = all(entry and entry.canonical_sha256 for entry in (asf_entry, amc_entry))
+        status = {
+            "trial": trial_id,
+            "subject": subject_number,
+            "status": "ok",
+            "amc": str(amc_path),
+            "asf": str(asf_path),
+            "frames": frames,
+            "amc_canonical_sha256": amc.canonical_sha256,
+            "asf_canonical_sha256": asf.canonical_sha256,
+            "validated_by": "canonical_sha256, frames and parse" if by_hash else "parse only",
+            "fetched_from": {"amc": amc_location, "asf": asf_location},
+        }
     write_json_atomic(status_out, status)
     return status
 
@@ -402,101 +401,6 @@ def _as_manifest(manifest: Manifest | str | os.PathLike | None) -> Manifest:
     if isinstance(manifest, Mapping):
         return dict(manifest)
     return load_manifest(manifest)
-
-
-def _fetch_trial_to(
-    subject: int,
-    trial_id: str,
-    *,
-    amc_path: Path,
-    asf_path: Path,
-    source: Source,
-    manifest: Manifest,
-    timeout: float,
-    retries: int,
-    backoff: float,
-    progress: bool,
-) -> dict[str, Any]:
-    """Validate both files in memory, write them, return the ``"ok"`` status."""
-    # Imported here: the parsers are only needed once something is fetched.
-    from aedmp.data.amc import parse_amc_text
-    from aedmp.data.asf import parse_asf_text
-
-    asf_entry = manifest.get((subject, ASF_TRIAL))
-    amc_entry = manifest.get((subject, trial_id))
-    folder = f"subjects/{subject_dir_name(subject)}"
-    asf_location = source.locate(f"{folder}/{asf_file_name(subject)}")
-    amc_location = source.locate(f"{folder}/{trial_id}.amc")
-    attempts = 1 if source.is_local else 1 + max(0, retries)
-
-    def warn_unverified(location: str, entry: ManifestEntry | None) -> None:
-        why = "the manifest has no hash for it" if entry else "it is not in the manifest"
-        warnings.warn(
-            f"{location}: validated by parsing only, not by hash: {why}",
-            UnverifiedDownloadWarning,
-            stacklevel=4,
-        )
-
-    # Everything is validated in memory first, and written only once both files are good.
-    asf_kept = _reusable_bytes(asf_path, asf_entry)
-    amc_kept = _reusable_bytes(amc_path, amc_entry)
-
-    if asf_kept is not None:
-        asf = _ValidatedFile(asf_kept, asf_entry.canonical_sha256, None)
-    else:
-        asf = _fetch_validated(
-            asf_location,
-            lambda: _retrieve(source, asf_location, timeout, progress),
-            lambda text: parse_asf_text(text, asf_location),
-            asf_entry,
-            trial_id,
-            attempts,
-            backoff,
-        )
-        if asf_entry is None or asf_entry.canonical_sha256 is None:
-            warn_unverified(asf_location, asf_entry)
-
-    if amc_kept is not None:
-        amc = _ValidatedFile(amc_kept, amc_entry.canonical_sha256, None)
-        frames = amc_entry.frames
-    else:
-        skeleton = (
-            asf.parsed
-            if asf.parsed is not None
-            else parse_asf_text(asf.data.decode("utf-8"), str(asf_path))
-        )
-        amc = _fetch_validated(
-            amc_location,
-            lambda: _retrieve(source, amc_location, timeout, progress),
-            lambda text: parse_amc_text(text, skeleton, amc_location),
-            amc_entry,
-            trial_id,
-            attempts,
-            backoff,
-        )
-        frames = amc.parsed.n_frames
-        if amc_entry is None or amc_entry.canonical_sha256 is None:
-            warn_unverified(amc_location, amc_entry)
-
-    if asf_kept is None:
-        write_bytes_atomic(asf_path, asf.data)
-    if amc_kept is None:
-        write_bytes_atomic(amc_path, amc.data)
-    verified_by_hash = bool(
-        asf_entry and asf_entry.canonical_sha256 and amc_entry and amc_entry.canonical_sha256
-    )
-    return {
-        "trial": trial_id,
-        "subject": subject,
-        "status": "ok",
-        "amc": str(amc_path),
-        "asf": str(asf_path),
-        "frames": frames,
-        "amc_canonical_sha256": amc.canonical_sha256,
-        "asf_canonical_sha256": asf.canonical_sha256,
-        "validated_by": "canonical_sha256, frames and parse" if verified_by_hash else "parse only",
-        "fetched_from": {"amc": amc_location, "asf": asf_location},
-    }
 
 
 def _reusable_bytes(path: Path, entry: ManifestEntry | None) -> bytes | None:
@@ -551,25 +455,17 @@ def _validate(
     except ParseError as exc:
         raise _RetryableError(f"not text: {exc}") from None
     got_hash = canonical_sha256(text)
+    known_hash, known_frames = (entry.canonical_sha256, entry.frames) if entry else (None, None)
     differences = []
-    if (
-        entry is not None
-        and entry.canonical_sha256 is not None
-        and got_hash != entry.canonical_sha256
-    ):
-        differences.append(
-            f"canonical sha256 mismatch: expected {entry.canonical_sha256}, got {got_hash}"
-        )
+    if known_hash is not None and got_hash != known_hash:
+        differences.append(f"canonical sha256 mismatch: expected {known_hash}, got {got_hash}")
     try:
         parsed = parse(text)
     except ParseError as exc:
         differences.append(f"does not parse: {exc}")
         parsed = None
-    if parsed is not None and entry is not None and entry.frames is not None:
-        if parsed.n_frames != entry.frames:
-            differences.append(
-                f"frame count mismatch: expected {entry.frames}, got {parsed.n_frames}"
-            )
+    if parsed is not None and known_frames is not None and parsed.n_frames != known_frames:
+        differences.append(f"frame count mismatch: expected {known_frames}, got {parsed.n_frames}")
     if differences:
         raise _RetryableError("; ".join(differences))
     return _ValidatedFile(data, got_hash, parsed)
@@ -602,7 +498,6 @@ def _http_get(url: str, timeout: float, progress: bool) -> bytes:
             length_header = response.headers.get("Content-Length")
             expected = int(length_header) if length_header and length_header.isdigit() else None
             chunks: list[bytes] = []
-            received = 0
             with tqdm(
                 total=expected,
                 unit="B",
@@ -614,7 +509,6 @@ def _http_get(url: str, timeout: float, progress: bool) -> bytes:
             ) as bar:
                 while chunk := response.read(_CHUNK_BYTES):
                     chunks.append(chunk)
-                    received += len(chunk)
                     bar.update(len(chunk))
     except urllib.error.HTTPError as exc:
         exc.close()
@@ -632,7 +526,8 @@ def _http_get(url: str, timeout: float, progress: bool) -> bytes:
         # URLError: refused/unreachable; OSError: reset, timeout; HTTPException: a bad reply.
         reason = exc.reason if isinstance(exc, urllib.error.URLError) else exc
         raise _RetryableError(f"network error: {type(reason).__name__}: {reason}") from None
+    data = b"".join(chunks)
     # http.client does not raise when a body with Content-Length ends early; check here.
-    if expected is not None and received != expected:
-        raise _RetryableError(f"truncated body: got {received} of {expected} bytes")
-    return b"".join(chunks)
+    if expected is not None and len(data) != expected:
+        raise _RetryableError(f"truncated body: got {len(data)} of {expected} bytes")
+    return data

@@ -27,6 +27,7 @@ of the data (:func:`speed_percentiles`) and is a config key
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 
@@ -249,11 +250,9 @@ def glitch_summary(
     percentiles it was chosen against, and the glitches counted per trial and channel, and
     per dataset of ``datasets`` (name -> its trials; a dataset without a glitch has the
     same data raw and repaired)."""
-    per_trial: dict[str, int] = {t: 0 for t in trials}
-    per_channel: dict[str, int] = {}
-    for g in glitches:
-        per_trial[g.trial] = per_trial.get(g.trial, 0) + 1
-        per_channel[g.channel] = per_channel.get(g.channel, 0) + 1
+    per_trial = Counter({t: 0 for t in trials})  # in the order of trials, then any other
+    per_trial.update(g.trial for g in glitches)
+    per_channel = Counter(g.channel for g in glitches)
     return {
         "threshold_deg_s": settings.threshold_deg_s,
         "max_s": settings.max_s,
@@ -266,7 +265,7 @@ def glitch_summary(
         "per_channel": dict(sorted(per_channel.items(), key=lambda kv: (-kv[1], kv[0]))),
         "glitches": [g.as_row() for g in glitches],
         "per_dataset": {
-            name: sum(per_trial.get(t, 0) for t in trials_of)
+            name: sum(per_trial[t] for t in trials_of)
             for name, trials_of in (datasets or {}).items()
         },
     }

@@ -48,7 +48,7 @@ import io
 import re
 import sys
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from aedmp.atomic import write_text_atomic
@@ -87,7 +87,6 @@ TEST_TRIALS: dict[str, tuple[str, ...]] = {"tests": ("49_06",)}
 MANIFEST_TRIALS: dict[str, tuple[str, ...]] = {**PAPER_DATASET_TRIALS, **TEST_TRIALS}
 
 _TRIAL_ID = re.compile(r"^(\d+)_(\d+)$")
-_SHA256_HEX = re.compile(r"^[0-9a-f]{64}$")
 
 
 @dataclass(frozen=True)
@@ -253,14 +252,12 @@ def build_manifest(
 
 
 def _with_content(entry: ManifestEntry, path: Path, frames: int | None) -> ManifestEntry:
-    return ManifestEntry(
-        entry.subject,
-        entry.trial,
-        entry.kind,
-        entry.description,
-        frames,
-        canonical_sha256(path.read_bytes()),
-        True,
+    """``entry`` completed from the mirror's file at ``path``."""
+    return replace(
+        entry,
+        frames=frames,
+        canonical_sha256=canonical_sha256(path.read_bytes()),
+        available_in_reference_mirror=True,
     )
 
 
@@ -311,12 +308,6 @@ def format_manifest(entries: Iterable[ManifestEntry], header_comment: str = "") 
     return out.getvalue()
 
 
-def write_manifest(
-    path: str | Path, entries: Iterable[ManifestEntry], header_comment: str = ""
-) -> None:
-    write_text_atomic(path, format_manifest(entries, header_comment))
-
-
 def load_manifest(path: str | Path) -> Manifest:
     """Read a manifest TSV into ``{(subject, trial): ManifestEntry}``.
 
@@ -363,53 +354,42 @@ def load_manifest(path: str | Path) -> Manifest:
     return manifest
 
 
+#: The syntax of each field that does not depend on the row's kind, checked in column order
+#: before the checks between fields: column -> (regular expression, what it must be).
+_FIELD_SYNTAX = {
+    "subject": ("[0-9]+", "a subject number"),
+    "kind": ("asf|amc", "'asf' or 'amc'"),
+    "frames": (f"{UNKNOWN}|0*[1-9][0-9]*", f"a positive frame count or '{UNKNOWN}'"),
+    "canonical_sha256": (f"{UNKNOWN}|[0-9a-f]{{64}}", f"64 lowercase hex digits or '{UNKNOWN}'"),
+    "available_in_reference_mirror": ("yes|no", "'yes' or 'no'"),
+}
+
+
 def _parse_row(path: Path, line_number: int, fields: list[str]) -> ManifestEntry:
-    subject_text, trial, kind, description, frames_text, hash_text, available_text = fields
+    row = dict(zip(MANIFEST_COLUMNS, fields))
 
-    def fail(column: str, expected: str, got: str) -> ParseError:
-        return ParseError(path, line_number, f"{column}: {expected}", got=got)
+    def fail(column: str, expected: str) -> ParseError:
+        return ParseError(path, line_number, f"{column}: {expected}", got=row[column])
 
-    if not subject_text.isdigit():
-        raise fail("subject", "a subject number", subject_text)
-    subject = int(subject_text)
-    if kind not in ("asf", "amc"):
-        raise fail("kind", "'asf' or 'amc'", kind)
+    for column, (pattern, expected) in _FIELD_SYNTAX.items():
+        if re.fullmatch(pattern, row[column]) is None:
+            raise fail(column, expected)
+    subject, trial, kind = int(row["subject"]), row["trial"], row["kind"]
+    frames = None if row["frames"] == UNKNOWN else int(row["frames"])
+    canonical = None if row["canonical_sha256"] == UNKNOWN else row["canonical_sha256"]
+    available = row["available_in_reference_mirror"] == "yes"
     if kind == "asf":
         if trial != ASF_TRIAL:
-            raise fail("trial", f"'{ASF_TRIAL}' for kind asf", trial)
-        if frames_text != UNKNOWN:
-            raise fail("frames", f"'{UNKNOWN}' for kind asf", frames_text)
-    else:
-        try:
-            trial_subject, normalised = split_trial_id(trial)
-        except ValueError:
-            raise fail("trial", "a CMU trial id like '35_01'", trial) from None
-        if trial_subject != subject or normalised != trial:
-            raise fail(
-                "trial", f"a trial id '{subject_dir_name(subject)}_TT' of subject {subject}", trial
-            )
-    if frames_text == UNKNOWN:
-        frames = None
-    elif frames_text.isdigit() and int(frames_text) > 0:
-        frames = int(frames_text)
-    else:
-        raise fail("frames", f"a positive frame count or '{UNKNOWN}'", frames_text)
-    if hash_text == UNKNOWN:
-        canonical = None
-    elif _SHA256_HEX.match(hash_text):
-        canonical = hash_text
-    else:
-        raise fail("canonical_sha256", f"64 lowercase hex digits or '{UNKNOWN}'", hash_text)
-    if available_text not in ("yes", "no"):
-        raise fail("available_in_reference_mirror", "'yes' or 'no'", available_text)
-    available = available_text == "yes"
+            raise fail("trial", f"'{ASF_TRIAL}' for kind asf")
+        if frames is not None:
+            raise fail("frames", f"'{UNKNOWN}' for kind asf")
+    elif not _TRIAL_ID.match(trial) or split_trial_id(trial) != (subject, trial):
+        raise fail("trial", f"a CMU trial id '{subject_dir_name(subject)}_TT' of subject {subject}")
     if available and canonical is None:
-        raise fail(
-            "canonical_sha256", "a hash for a file available in the reference mirror", hash_text
-        )
+        raise fail("canonical_sha256", "a hash for a file available in the reference mirror")
     if kind == "amc" and canonical is not None and frames is None:
-        raise fail("frames", "the frame count of an AMC whose hash is known", frames_text)
-    return ManifestEntry(subject, trial, kind, description, frames, canonical, available)
+        raise fail("frames", "the frame count of an AMC whose hash is known")
+    return ManifestEntry(subject, trial, kind, row["description"], frames, canonical, available)
 
 
 # ----------------------------------------------------------------------------- CLI
@@ -441,7 +421,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             *dataset_lines,
         ]
     )
-    write_manifest(args.output, entries, header_comment=comment)
+    write_text_atomic(args.output, format_manifest(entries, header_comment=comment))
     missing = [
         e.trial if e.kind == "amc" else e.file_name
         for e in entries

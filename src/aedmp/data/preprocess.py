@@ -27,6 +27,7 @@ Steps, in order:
 from __future__ import annotations
 
 import json
+from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,14 +35,14 @@ from pathlib import Path
 import numpy as np
 
 from aedmp.atomic import atomic_path, require_regular_file, verify_checksum, write_json_atomic
-from aedmp.data.amc import parse_amc
+from aedmp.data.amc import CMU_FRAME_RATE, ROOT_TRANSLATION_CHANNELS, parse_amc
 from aedmp.data.asf import parse_asf, parse_asf_text
 from aedmp.data.errors import InputFileError, read_text
 from aedmp.data.glitches import Glitch, GlitchSettings, find_glitches, repair_glitches
 from aedmp.settings import PreprocessSettings
 
 ROOT_PREFIX = "root."
-CMU_FRAME_RATE_HZ = 120.0
+CMU_FRAME_RATE_HZ = CMU_FRAME_RATE
 
 
 @dataclass(frozen=True)
@@ -66,7 +67,11 @@ class SegmentationSettings:
 
 def is_angle_channel(name: str) -> bool:
     """Every channel is an angle except the root's translation (``root.tx/ty/tz``)."""
-    return name not in ("root.tx", "root.ty", "root.tz")
+    return name not in ROOT_TRANSLATION_CHANNELS
+
+
+def _angle_columns(channels: Sequence[str]) -> list[int]:
+    return [i for i, c in enumerate(channels) if is_angle_channel(c)]
 
 
 def unwrap_angles(frames_rad: np.ndarray, channels: Sequence[str]) -> np.ndarray:
@@ -75,7 +80,7 @@ def unwrap_angles(frames_rad: np.ndarray, channels: Sequence[str]) -> np.ndarray
     frames_rad: (T, C) radians (translations untouched). Returns a new (T, C) array.
     """
     out = np.array(frames_rad, dtype=np.float64, copy=True)
-    angle_cols = [i for i, c in enumerate(channels) if is_angle_channel(c)]
+    angle_cols = _angle_columns(channels)
     out[:, angle_cols] = np.unwrap(out[:, angle_cols], axis=0)
     return out
 
@@ -91,7 +96,7 @@ def detect_trial_glitches(
 
     frames_rad: (T, C) radians, unwrapped (so a 2π wrap is never a glitch).
     """
-    angle_cols = [i for i, c in enumerate(channels) if is_angle_channel(c)]
+    angle_cols = _angle_columns(channels)
     return find_glitches(
         np.degrees(np.asarray(frames_rad, dtype=np.float64)[:, angle_cols]),
         [channels[i] for i in angle_cols],
@@ -384,11 +389,11 @@ def dataset_from_trials(
 def sequence_ids(dataset: Dataset) -> list[list]:
     """``[trial, segment]`` of every sequence: the trial it was cut from and which of that
     trial's segments it is (0 = the first window)."""
-    seen: dict[str, int] = {}
+    seen: Counter[str] = Counter()
     ids = []
     for trial in dataset.sequence_trials:
-        ids.append([trial, seen.get(trial, 0)])
-        seen[trial] = seen.get(trial, 0) + 1
+        ids.append([trial, seen[trial]])
+        seen[trial] += 1
     return ids
 
 
@@ -443,17 +448,7 @@ def save_dataset(dataset: Dataset, npz_path: str | Path, json_path: str | Path) 
     """Write the arrays (npz) and the sidecar (JSON), each atomically."""
     with atomic_path(npz_path) as tmp:
         with open(tmp, "wb") as fh:
-            np.savez(
-                fh,
-                sequences=dataset.sequences,
-                radians=dataset.radians,
-                full_radians=dataset.full_radians,
-                sequence_trials=np.asarray(dataset.sequence_trials),
-                channels=np.asarray(dataset.channels),
-                all_channels=np.asarray(dataset.all_channels),
-                offset=dataset.offset,
-                scale=dataset.scale,
-            )
+            np.savez(fh, **{name: np.asarray(getattr(dataset, name)) for name in DATASET_ARRAYS})
     write_json_atomic(json_path, dataset.meta)
 
 
@@ -522,15 +517,9 @@ def load_dataset(npz_path: str | Path) -> Dataset:
             raise refused(f"sidecar {sidecar}: not JSON ({exc})") from None
         if not isinstance(meta, dict):
             raise refused(f"sidecar {sidecar}: not a JSON object")
-    return Dataset(
-        name=meta.get("dataset", npz_path.stem),
-        sequences=arrays["sequences"],
-        radians=arrays["radians"],
-        full_radians=arrays["full_radians"],
-        sequence_trials=[str(t) for t in arrays["sequence_trials"]],
-        channels=[str(c) for c in arrays["channels"]],
-        all_channels=[str(c) for c in arrays["all_channels"]],
-        offset=arrays["offset"],
-        scale=arrays["scale"],
-        meta=meta,
-    )
+    # Name arrays become lists of Python str, as the Dataset fields are.
+    fields = {
+        k: arrays[k].tolist() if kinds == "U" else arrays[k]
+        for k, (kinds, _) in DATASET_ARRAYS.items()
+    }
+    return Dataset(name=meta.get("dataset", npz_path.stem), meta=meta, **fields)

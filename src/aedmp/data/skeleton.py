@@ -70,11 +70,7 @@ def euler_matrix(angles: Sequence[float] | np.ndarray, order: str) -> np.ndarray
     ``order``. Returns shape (..., 3, 3); ``"XYZ"`` gives ``Rz @ Ry @ Rx``.
     """
     angles = np.asarray(angles, dtype=np.float64)
-    result = np.broadcast_to(np.eye(3), angles.shape[:-1] + (3, 3))
-    for letter in order.upper():
-        axis_index = "XYZ".index(letter)
-        result = axis_rotation(letter, angles[..., axis_index]) @ result
-    return result
+    return _dof_rotation(angles, [(letter, "XYZ".index(letter)) for letter in order.upper()])
 
 
 def joint_names(skeleton: Skeleton) -> list[str]:
@@ -117,7 +113,8 @@ def _skeleton_angles(skeleton: Skeleton, angles: np.ndarray) -> np.ndarray:
 
 
 def _dof_rotation(frames: np.ndarray, dofs: Sequence[tuple[str, int]]) -> np.ndarray:
-    """Compose per-frame rotations for ``(axis letter, column)`` dofs, first applied first.
+    """Compose per-frame rotations for ``(axis letter, column)`` dofs, first applied first
+    (for Euler angles, the columns are the angles' axes).
 
     ``frames``: (..., C) radians. Returns (..., 3, 3).
     """
