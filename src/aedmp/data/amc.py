@@ -54,7 +54,8 @@ from .errors import NUMBER_LIST_RE, ParseError, check_line_structure, parse_floa
 CMU_FRAME_RATE = 120.0
 #: Root channels that are translations (ASF length units), not angles.
 ROOT_TRANSLATION_CHANNELS = ("root.tx", "root.ty", "root.tz")
-_HEADER_KEYWORDS = (":FULLY-SPECIFIED", ":DEGREES", ":RADIANS")
+#: The header keywords, each with the angle unit it declares.
+_HEADER_KEYWORDS = {":FULLY-SPECIFIED": None, ":DEGREES": "deg", ":RADIANS": "rad"}
 
 
 @dataclass(frozen=True, eq=False)
@@ -177,8 +178,8 @@ def parse_amc_text(
                     "a header keyword (" + ", ".join(_HEADER_KEYWORDS) + ")",
                     stripped,
                 )
-            if stripped != ":FULLY-SPECIFIED":
-                unit = "deg" if stripped == ":DEGREES" else "rad"
+            unit = _HEADER_KEYWORDS[stripped]
+            if unit is not None:
                 if angle_unit not in (None, unit):
                     raise ParseError(
                         source, index + 1, "only one of :DEGREES and :RADIANS", stripped

@@ -256,51 +256,26 @@ def download_trial_to(
 ) -> dict[str, Any]:
     """Fetch one trial's AMC and its subject's ASF to the given paths, then write its status.
 
-    Parameters
-    ----------
-    subject : int or str
-        Subject number, e.g. ``35``.
-    trial : int or str
-        ``"35_01"``, ``"01"`` or ``1``.
-    amc_out, asf_out : path-like
-        Where the AMC and the subject's ASF go (folders are created).
-    status_out : path-like
-        The status JSON, written last and atomically.
-    source : str, path-like, Source or None
-        The configured source (see :func:`parse_source`); ``$AEDMP_DATA_MIRROR`` in ``env``
-        overrides it.
-    manifest_path : path-like, manifest or None
-        The manifest file (or an already loaded manifest); ``None`` validates by parsing
-        only.
-    skip_unavailable : bool or str, default False
-        The configured flag; ``$AEDMP_SKIP_UNAVAILABLE=1`` in ``env`` switches it on.
-    timeout : float, default 30
-        Socket timeout in seconds for each connect and read.
-    retries : int, default 4
-        Further attempts per file after a retryable failure (not for a local folder).
-    backoff : float, default 1.0
-        Seconds before the first retry; doubled for each further one.
-    progress : bool, default True
-        Show the download progress on stderr.
-    env : mapping, default ``os.environ``
-        The environment; pass ``{}`` where ``source``/``skip_unavailable`` are already
-        resolved against it.
+    ``subject``: e.g. ``35``; ``trial``: ``"35_01"``, ``"01"`` or ``1``. ``amc_out``,
+    ``asf_out``: where the AMC and the subject's ASF go (folders are created); ``status_out``:
+    the status JSON, written last and atomically. ``source``: the configured source (see
+    :func:`parse_source`), overridden by ``$AEDMP_DATA_MIRROR`` in ``env``. ``manifest_path``:
+    the manifest file or an already loaded manifest (``None``: validate by parsing only).
+    ``skip_unavailable``: the configured flag, switched on by ``$AEDMP_SKIP_UNAVAILABLE=1`` in
+    ``env``. ``timeout``: socket timeout (s) for each connect and read; ``retries``: further
+    attempts per file after a retryable failure (not for a local folder); ``backoff``: seconds
+    before the first retry, doubled for each further one; ``progress``: show the download
+    progress on stderr. ``env``: the environment; pass ``{}`` where ``source`` and
+    ``skip_unavailable`` are already resolved against it.
 
-    Returns
-    -------
-    dict
-        The status written: ``{"trial", "subject", "status": "ok", "amc", "asf", "frames",
-        "amc_canonical_sha256", "asf_canonical_sha256", "validated_by", "fetched_from"}``,
-        or for a skipped trial ``{"trial", "subject", "status": "unavailable",
-        "looked_at", "reason"}``, and then no AMC or ASF is written.
+    Returns the status written: ``{"trial", "subject", "status": "ok", "amc", "asf",
+    "frames", "amc_canonical_sha256", "asf_canonical_sha256", "validated_by",
+    "fetched_from"}``, or for a skipped trial ``{"trial", "subject", "status":
+    "unavailable", "looked_at", "reason"}``, and then no AMC or ASF is written.
 
-    Raises
-    ------
-    TrialUnavailable
-        The source lacks the trial and skipping is off; no file is written, so the job
-        fails.
-    DownloadError
-        Any other failure, after the retries; no file is written.
+    Raises :class:`TrialUnavailable` when the source lacks the trial and skipping is off,
+    :class:`DownloadError` for any other failure after the retries; either way no file is
+    written, so the job fails.
     """
     # Imported here: the parsers are only needed once something is fetched.
     from aedmp.data.amc import parse_amc_text
@@ -326,15 +301,22 @@ def download_trial_to(
         kept = _reusable_bytes(path, entry)
         if kept is not None:
             return _ValidatedFile(kept, entry.canonical_sha256, None)
-        fetched = _fetch_validated(
-            location,
-            lambda: _retrieve(resolved_source, location, timeout, progress),
-            parse,
-            entry,
-            trial_id,
-            attempts,
-            backoff,
-        )
+        # Network and validation failures are retried; a missing file is not.
+        last_error = ""
+        for attempt in range(attempts):
+            if attempt:
+                time.sleep(backoff * 2 ** (attempt - 1))
+            try:
+                data = _retrieve(resolved_source, location, timeout, progress)
+                fetched = _validate(data, location, parse, entry)
+                break
+            except _NotFound as exc:
+                raise TrialUnavailable(trial_id, location, str(exc)) from None
+            except _RetryableError as exc:
+                last_error = str(exc)
+        else:
+            tries = f" (after {attempts} attempts)" if attempts > 1 else ""
+            raise DownloadError(location, f"{last_error}{tries}")
         if entry is None or entry.canonical_sha256 is None:
             why = "the manifest has no hash for it" if entry else "it is not in the manifest"
             warnings.warn(
@@ -419,31 +401,6 @@ def _reusable_bytes(path: Path, entry: ManifestEntry | None) -> bytes | None:
     except UnicodeDecodeError:
         return None
     return data if matches else None
-
-
-def _fetch_validated(
-    location: str,
-    retrieve: Callable[[], bytes],
-    parse: Callable[[str], Any],
-    entry: ManifestEntry | None,
-    trial_id: str,
-    attempts: int,
-    backoff: float,
-) -> _ValidatedFile:
-    """Retrieve and validate one file, retrying network and validation failures."""
-    last_error = ""
-    for attempt in range(attempts):
-        if attempt:
-            time.sleep(backoff * 2 ** (attempt - 1))
-        try:
-            data = retrieve()
-            return _validate(data, location, parse, entry)
-        except _NotFound as exc:
-            raise TrialUnavailable(trial_id, location, str(exc)) from None
-        except _RetryableError as exc:
-            last_error = str(exc)
-    tries = f" (after {attempts} attempts)" if attempts > 1 else ""
-    raise DownloadError(location, f"{last_error}{tries}")
 
 
 def _validate(

@@ -41,19 +41,12 @@ class UserInputError(Exception):
 
 
 class ParseError(ValueError, UserInputError):
-    """A malformed ASF or AMC input.
+    """A malformed ASF or AMC input (or manifest, or index).
 
-    Attributes
-    ----------
-    path:
-        The file (or pseudo-name such as ``"<string>"``) being read.
-    line:
-        1-based line number of the offending line, or ``None`` if the defect is not
-        located on one line.
-    expected:
-        Human-readable description of what the reader expected.
-    got:
-        The text found instead; ``None`` means the input ended.
+    ``path``: the file (or a pseudo-name such as ``"<string>"``) being read; ``line``: the
+    1-based number of the offending line, ``None`` if the defect is not on one line;
+    ``expected``: what the reader expected, in words; ``got``: the text found instead
+    (``None``: the input ended).
     """
 
     def __init__(self, path: str, line: int | None, expected: str, got: str | None = None) -> None:

@@ -319,19 +319,17 @@ def load_manifest(path: str | Path) -> Manifest:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
         raise ParseError(path, None, "UTF-8 text", got=str(exc)) from exc
-    manifest: Manifest = {}
-    header_seen = False
+    header = "header '" + "<TAB>".join(MANIFEST_COLUMNS) + "'"
+    manifest: Manifest | None = None  # None until the header is read
     for line_number, raw in enumerate(text.split("\n"), start=1):
         line = raw.rstrip("\r")
         if not line.strip() or line.startswith("#"):
             continue
         fields = line.split("\t")
-        if not header_seen:
+        if manifest is None:
             if tuple(fields) != MANIFEST_COLUMNS:
-                raise ParseError(
-                    path, line_number, "header '" + "<TAB>".join(MANIFEST_COLUMNS) + "'", got=line
-                )
-            header_seen = True
+                raise ParseError(path, line_number, header, got=line)
+            manifest = {}
             continue
         if len(fields) != len(MANIFEST_COLUMNS):
             raise ParseError(
@@ -347,10 +345,8 @@ def load_manifest(path: str | Path) -> Manifest:
                 path, line_number, "one row per (subject, trial)", got=f"second row for {key}"
             )
         manifest[key] = entry
-    if not header_seen:
-        raise ParseError(
-            path, None, "a header line '" + "<TAB>".join(MANIFEST_COLUMNS) + "'", got="no rows"
-        )
+    if manifest is None:
+        raise ParseError(path, None, f"a {header} line", got="no rows")
     return manifest
 
 

@@ -165,17 +165,10 @@ def select_channels(
 
     sequences: (N, F, C) radians. The root's channels are always dropped (not listed).
     """
-    flat = sequences.reshape(-1, sequences.shape[-1])
-    variance = flat.var(axis=0)
-    kept, dropped = [], {}
-    for i, name in enumerate(channels):
-        if name.startswith(ROOT_PREFIX):
-            continue
-        if variance[i] < variance_threshold:
-            dropped[name] = float(variance[i])
-        else:
-            kept.append(name)
-    return kept, dropped
+    variance = sequences.reshape(-1, sequences.shape[-1]).var(axis=0)
+    candidates = {c: float(v) for c, v in zip(channels, variance) if not c.startswith(ROOT_PREFIX)}
+    dropped = {name: v for name, v in candidates.items() if v < variance_threshold}
+    return [name for name in candidates if name not in dropped], dropped
 
 
 @dataclass

@@ -51,14 +51,13 @@ def axis_rotation(axis: str, angle: np.ndarray | float) -> np.ndarray:
     angle = np.asarray(angle, dtype=np.float64)
     cos, sin = np.cos(angle), np.sin(angle)
     one, zero = np.ones_like(angle), np.zeros_like(angle)
-    axis = axis.lower()
-    if axis == "x":
-        rows = ((one, zero, zero), (zero, cos, -sin), (zero, sin, cos))
-    elif axis == "y":
-        rows = ((cos, zero, sin), (zero, one, zero), (-sin, zero, cos))
-    elif axis == "z":
-        rows = ((cos, -sin, zero), (sin, cos, zero), (zero, zero, one))
-    else:
+    matrices = {
+        "x": ((one, zero, zero), (zero, cos, -sin), (zero, sin, cos)),
+        "y": ((cos, zero, sin), (zero, one, zero), (-sin, zero, cos)),
+        "z": ((cos, -sin, zero), (sin, cos, zero), (zero, zero, one)),
+    }
+    rows = matrices.get(axis.lower())
+    if rows is None:
         raise ValueError(f"axis must be x, y or z, not {axis!r}")
     return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
 
