@@ -203,27 +203,26 @@ def parse_amc_text(
     bone_order: list[str] | None = None  # layout, fixed by frame 1
     slot: dict[str, int] = {}  # bone -> position in bone_order
     frame_number = 0
-    frame_lines: list[tuple[str, list[str], int]] = []  # (bone, values, line) of this frame
-    seen: set[str] = set()
+    frame: dict[str, tuple[list[str], int]] = {}  # bone -> (values, line), this frame
     last_content_line = index
 
     def close_frame(found_line: int | None, found: str | None) -> None:
         """Check that the current frame lists every bone; append its values in layout order."""
         nonlocal bone_order, slot
-        if len(frame_lines) != n_bones:
+        if len(frame) != n_bones:
             # Name the first missing bone in the layout's order once frame 1 fixed it.
-            missing = [bone for bone in (bone_order or arity) if bone not in seen]
+            missing = [bone for bone in (bone_order or arity) if bone not in frame]
             raise ParseError(
                 source, found_line, f"a line for bone '{missing[0]}' in frame {frame_number}", found
             )
         if bone_order is None:
-            bone_order = [bone for bone, _, _ in frame_lines]
+            bone_order = list(frame)
             slot = {bone: position for position, bone in enumerate(bone_order)}
         # Stable and linear for a frame already in layout order (every CMU frame).
-        ordered = sorted(frame_lines, key=lambda item: slot[item[0]])
-        for _, values, _ in ordered:
+        ordered = sorted(frame.items(), key=lambda item: slot[item[0]])
+        for _, (values, _) in ordered:
             tokens.extend(values)
-        line_numbers.append([number for _, _, number in ordered])
+        line_numbers.append([number for _, (_, number) in ordered])
 
     first_frame_line = index
     for index in range(first_frame_line, n_lines):
@@ -239,8 +238,7 @@ def parse_amc_text(
             if int(head) != frame_number + 1:
                 raise ParseError(source, number, f"frame number {frame_number + 1}", head)
             frame_number += 1
-            frame_lines = []
-            seen = set()
+            frame = {}
             continue
         if not frame_number:
             raise ParseError(source, number, "frame number 1", lines[index].strip())
@@ -251,7 +249,7 @@ def parse_amc_text(
             raise ParseError(
                 source, number, "a bone name from the skeleton or the next frame number", head
             )
-        if head in seen:
+        if head in frame:
             raise ParseError(
                 source,
                 number,
@@ -266,8 +264,7 @@ def parse_amc_text(
         if NUMBER_LIST_RE.fullmatch(" ".join(values)) is None:
             for token in values:
                 parse_float(token, path=source, line=number, expected=f"a number for '{head}'")
-        seen.add(head)
-        frame_lines.append((head, values, number))
+        frame[head] = (values, number)
 
     if not frame_number:
         raise ParseError(source, None, "at least one frame", None)

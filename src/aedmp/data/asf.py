@@ -172,7 +172,6 @@ class _AsfParser:
     def __init__(self, text: str, source: str) -> None:
         self.source = source
         self.lines: list[_Line] = []
-        number = 0
         for number, raw in enumerate(text.split("\n"), start=1):
             stripped = raw.strip()
             if stripped and not stripped.startswith("#"):
@@ -240,7 +239,7 @@ class _AsfParser:
         while (line := self.peek()) is not None:
             keyword = line.tokens[0]
             if keyword not in sections:
-                raise self.fail(line, "a section keyword (" + ", ".join(sections) + ")", line.text)
+                raise self.fail(line, "a section keyword (" + ", ".join(sections) + ")")
             if keyword in seen:
                 raise self.fail(line, f"{keyword} only once (first at line {seen[keyword]})")
             seen[keyword] = line.number

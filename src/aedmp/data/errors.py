@@ -20,6 +20,7 @@ line ends are reported as such rather than as a confusing first-line error.
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 from aedmp.atomic import require_regular_file
 
@@ -141,6 +142,4 @@ def read_text(path) -> str:
     (missing file, ...) propagate unchanged.
     """
     require_regular_file(path)
-    with open(path, "rb") as handle:
-        data = handle.read()
-    return decode_text(data, str(path))
+    return decode_text(Path(path).read_bytes(), str(path))

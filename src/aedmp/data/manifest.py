@@ -231,9 +231,8 @@ def build_manifest(
         asf_path = mirror / asf_entry.relative_path
         skeleton = None
         if asf_path.is_file():
-            _check_against_sources(asf_path, asf_entry.relative_path, recorded, frames=None)
             skeleton = parse_asf(asf_path)
-            asf_entry = _with_content(asf_entry, asf_path, frames=None)
+            asf_entry = _from_mirror(asf_entry, asf_path, recorded, frames=None)
         entries.append(asf_entry)
 
         for trial_id in sorted(trials_by_subject[subject]):
@@ -245,20 +244,9 @@ def build_manifest(
                 if skeleton is None:
                     raise ValueError(f"{amc_path} is in the mirror but {asf_path} is not")
                 frames = parse_amc(amc_path, skeleton).n_frames
-                _check_against_sources(amc_path, entry.relative_path, recorded, frames=frames)
-                entry = _with_content(entry, amc_path, frames=frames)
+                entry = _from_mirror(entry, amc_path, recorded, frames=frames)
             entries.append(entry)
     return entries
-
-
-def _with_content(entry: ManifestEntry, path: Path, frames: int | None) -> ManifestEntry:
-    """``entry`` completed from the mirror's file at ``path``."""
-    return replace(
-        entry,
-        frames=frames,
-        canonical_sha256=canonical_sha256(path.read_bytes()),
-        available_in_reference_mirror=True,
-    )
 
 
 def _read_sources_tsv(path: Path) -> dict[str, dict[str, str]]:
@@ -269,18 +257,25 @@ def _read_sources_tsv(path: Path) -> dict[str, dict[str, str]]:
         return {row["file"]: row for row in csv.DictReader(handle, delimiter="\t")}
 
 
-def _check_against_sources(
-    path: Path, relative_path: str, recorded: Mapping[str, Mapping[str, str]], frames: int | None
-) -> None:
-    row = recorded.get(relative_path)
-    if row is None:
-        return
-    byte_hash = hashlib.sha256(path.read_bytes()).hexdigest()
+def _from_mirror(
+    entry: ManifestEntry, path: Path, recorded: Mapping[str, Mapping[str, str]], frames: int | None
+) -> ManifestEntry:
+    """``entry`` completed from the mirror's file at ``path`` (of ``frames`` frames, None for
+    an ASF), once that file matches the byte sha256 and frames ``SOURCES.tsv`` records."""
+    data = path.read_bytes()
+    row = recorded.get(entry.relative_path, {})
+    byte_hash = hashlib.sha256(data).hexdigest()
     if row.get("sha256") and row["sha256"] != byte_hash:
         raise ValueError(f"{path}: sha256 {byte_hash} differs from SOURCES.tsv's {row['sha256']}")
     if frames is not None and row.get("frames", UNKNOWN) not in ("", UNKNOWN):
         if int(row["frames"]) != frames:
             raise ValueError(f"{path}: {frames} frames, SOURCES.tsv says {row['frames']}")
+    return replace(
+        entry,
+        frames=frames,
+        canonical_sha256=canonical_sha256(data),
+        available_in_reference_mirror=True,
+    )
 
 
 # ----------------------------------------------------------------------------- TSV I/O
