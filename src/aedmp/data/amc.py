@@ -160,6 +160,10 @@ def parse_amc_text(
     See :func:`parse_amc` for ``expected_frames``.
     """
     check_line_structure(text, source)
+
+    def fail(line: int | None, expected: str, got: str | None) -> ParseError:
+        return ParseError(source, line, expected, got)
+
     lines = text.split("\n")
     n_lines = len(lines)
 
@@ -172,8 +176,7 @@ def parse_amc_text(
             if not stripped.startswith(":"):
                 break
             if stripped not in _HEADER_KEYWORDS:
-                raise ParseError(
-                    source,
+                raise fail(
                     index + 1,
                     "a header keyword (" + ", ".join(_HEADER_KEYWORDS) + ")",
                     stripped,
@@ -181,9 +184,7 @@ def parse_amc_text(
             unit = _HEADER_KEYWORDS[stripped]
             if unit is not None:
                 if angle_unit not in (None, unit):
-                    raise ParseError(
-                        source, index + 1, "only one of :DEGREES and :RADIANS", stripped
-                    )
+                    raise fail(index + 1, "only one of :DEGREES and :RADIANS", stripped)
                 angle_unit = unit
         index += 1
     if angle_unit is None:
@@ -212,9 +213,7 @@ def parse_amc_text(
         if len(frame) != n_bones:
             # Name the first missing bone in the layout's order once frame 1 fixed it.
             missing = [bone for bone in (bone_order or arity) if bone not in frame]
-            raise ParseError(
-                source, found_line, f"a line for bone '{missing[0]}' in frame {frame_number}", found
-            )
+            raise fail(found_line, f"a line for bone '{missing[0]}' in frame {frame_number}", found)
         if bone_order is None:
             bone_order = list(frame)
             slot = {bone: position for position, bone in enumerate(bone_order)}
@@ -236,43 +235,37 @@ def parse_amc_text(
             if frame_number:
                 close_frame(number, head)
             if int(head) != frame_number + 1:
-                raise ParseError(source, number, f"frame number {frame_number + 1}", head)
+                raise fail(number, f"frame number {frame_number + 1}", head)
             frame_number += 1
             frame = {}
             continue
         if not frame_number:
-            raise ParseError(source, number, "frame number 1", lines[index].strip())
+            raise fail(number, "frame number 1", lines[index].strip())
         expected_count = arity.get(head)
         if expected_count is None:
             if head in skeleton.bones:
-                raise ParseError(source, number, f"a bone with dofs (bone '{head}' has none)", head)
-            raise ParseError(
-                source, number, "a bone name from the skeleton or the next frame number", head
-            )
+                raise fail(number, f"a bone with dofs (bone '{head}' has none)", head)
+            raise fail(number, "a bone name from the skeleton or the next frame number", head)
         if head in frame:
-            raise ParseError(
-                source,
+            raise fail(
                 number,
                 f"each bone once per frame ('{head}' repeated in frame {frame_number})",
                 head,
             )
         values = parts[1:]
         if len(values) != expected_count:
-            raise ParseError(
-                source, number, f"{expected_count} values for '{head}'", lines[index].strip()
-            )
+            raise fail(number, f"{expected_count} values for '{head}'", lines[index].strip())
         if NUMBER_LIST_RE.fullmatch(" ".join(values)) is None:
             for token in values:
                 parse_float(token, path=source, line=number, expected=f"a number for '{head}'")
         frame[head] = (values, number)
 
     if not frame_number:
-        raise ParseError(source, None, "at least one frame", None)
+        raise fail(None, "at least one frame", None)
     # A frame cut short by the end of the file is reported where its next line belongs.
     close_frame(last_content_line + 1, None)
     if expected_frames is not None and frame_number != expected_frames:
-        raise ParseError(
-            source,
+        raise fail(
             None,
             f"{expected_frames} frames (the manifest's count for this trial; fewer: truncated?)",
             f"{frame_number} frames",
@@ -286,9 +279,7 @@ def parse_amc_text(
         t, c = np.argwhere(~np.isfinite(frames))[0]
         bone = channels[c].split(".", 1)[0]
         line = line_numbers[t][bone_order.index(bone)]
-        raise ParseError(
-            source, int(line), f"a finite number for '{bone}'", lines[line - 1].strip()
-        )
+        raise fail(int(line), f"a finite number for '{bone}'", lines[line - 1].strip())
     return Motion(
         frames=frames,
         channels=channels,
@@ -305,12 +296,8 @@ def amc_text(motion: Motion, skeleton: Skeleton, comments: Sequence[str] = ()) -
     frame its number (from 1) and one line per bone in ``motion``'s bone order. Every value
     is written by ``repr``, the shortest text that reads back as the same float64, so the
     values an operation leaves alone are the file's exactly (CMU writes ``-0.0942617`` and
-    ``1.18525e-014``; fixed-point text would round them).
-
-    Raises
-    ------
-    ValueError
-        Channels that are not ``skeleton``'s per-bone dof layout, or non-finite values.
+    ``1.18525e-014``; fixed-point text would round them). Raises ValueError for channels
+    that are not ``skeleton``'s per-bone dof layout, or non-finite values.
     """
     if channel_layout(skeleton, motion.bone_order) != tuple(motion.channels):
         raise ValueError(

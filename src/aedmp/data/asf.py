@@ -189,7 +189,8 @@ class _AsfParser:
     def fail(
         self, line: _Line | int | None, expected: str, got: str | None | object = _LINE_TEXT
     ) -> ParseError:
-        """The ParseError at ``line``; ``got`` defaults to the line's text."""
+        """The ParseError at ``line``; ``got`` defaults to the line's text (None: no line,
+        the input ended)."""
         if got is _LINE_TEXT:
             got = line.text if isinstance(line, _Line) else None
         number = line.number if isinstance(line, _Line) else line
@@ -250,7 +251,7 @@ class _AsfParser:
                 raise self.fail(None, f"a {keyword} section", None)
         children, parent = self.resolve_hierarchy()
         assert self.root is not None  # guaranteed: ":root" is required and always sets it
-        return Skeleton(
+        skeleton = Skeleton(
             name=self.name,
             units=dict(self.units),
             angle_unit=self.units["angle"],
@@ -261,6 +262,15 @@ class _AsfParser:
             source=self.source,
             version=self.version,
         )
+        # Every bone must be reachable from root; this also rules out cycles (each bone has
+        # one parent, so a cycle is never reached from root).
+        reached = set(skeleton.topological_order())
+        for name in self.bones:
+            if name not in reached:
+                raise self.fail(
+                    self.hierarchy_end, "every bone to hang below 'root' in :hierarchy", name
+                )
+        return skeleton
 
     # -- sections ------------------------------------------------------------------
     def section_version(self, line: _Line) -> None:
@@ -359,11 +369,7 @@ class _AsfParser:
         while True:
             entry = self.peek()
             if entry is None or entry.tokens[0].startswith(":"):
-                raise self.fail(
-                    entry,
-                    f"'end' closing the bone block begun at line {begin.number}",
-                    None if entry is None else entry.text,
-                )
+                raise self.fail(entry, f"'end' closing the bone block begun at line {begin.number}")
             self.pos += 1
             key = entry.tokens[0]
             if entry.tokens == ("end",):
@@ -456,10 +462,8 @@ class _AsfParser:
     def section_hierarchy(self, line: _Line) -> None:
         self.arity(line, 0, "nothing (the hierarchy block goes on the following lines)")
         begin = self.peek()
-        if begin is None or begin.tokens[0].startswith(":") or begin.tokens != ("begin",):
-            raise self.fail(
-                begin, "'begin' opening the hierarchy block", None if begin is None else begin.text
-            )
+        if begin is None or begin.tokens != ("begin",):
+            raise self.fail(begin, "'begin' opening the hierarchy block")
         self.pos += 1
         for entry in self.body():
             if entry.tokens == ("end",):
@@ -471,9 +475,7 @@ class _AsfParser:
         if self.hierarchy_end is None:
             found = self.peek()
             raise self.fail(
-                found,
-                f"'end' closing the hierarchy block begun at line {begin.number}",
-                None if found is None else found.text,
+                found, f"'end' closing the hierarchy block begun at line {begin.number}"
             )
         for extra in self.body():
             raise self.fail(extra, "a section keyword after the hierarchy block's 'end'")
@@ -499,16 +501,4 @@ class _AsfParser:
                 parent[kid] = head
                 parent_line[kid] = entry.number
                 children[head].append(kid)
-        # Every bone must be reachable from root; this also rules out cycles.
-        reached = {ROOT}
-        frontier = [ROOT]
-        while frontier:
-            for kid in children[frontier.pop()]:
-                reached.add(kid)
-                frontier.append(kid)
-        for name in self.bones:
-            if name not in reached:
-                raise self.fail(
-                    self.hierarchy_end, "every bone to hang below 'root' in :hierarchy", name
-                )
         return {name: tuple(kids) for name, kids in children.items()}, parent

@@ -44,14 +44,13 @@ Workflow
 Snakemake requires every declared output of a job to exist afterwards, and a skipped trial
 has no AMC. So the rule ``download_trial`` (``workflow/rules/download.smk``) declares one
 output per trial, the status JSON ``resources/cmu/status/{trial}.json``; its step
-(:func:`aedmp.steps.data.download_trial`) calls :func:`download_trial_to`, which writes the
-AMC and ASF under ``resources/cmu/subjects/<NN>/`` (undeclared; the ASF is shared by the
-subject's trials, which is safe because each writer renames a complete, validated file into
-place) and the status file last, atomically. The rule's params carry the source and skip
-flag already resolved against the environment, so that a change of either reruns the
-download, and the step passes ``env={}``. Downstream rules take the status files as input
-and use the ``amc``/``asf`` paths of those whose ``status`` is ``"ok"``. The same from a
-shell: ``aedmp download TRIAL --status-out ...`` (:mod:`aedmp.cli`).
+(:func:`aedmp.steps.download.download_trial`, which says why it passes ``env={}``) calls
+:func:`download_trial_to`, which writes the AMC and ASF under ``resources/cmu/subjects/<NN>/``
+(undeclared; the ASF is shared by the subject's trials, which is safe because each writer
+renames a complete, validated file into place) and the status file last, atomically.
+Downstream rules take the status files as input and use the ``amc``/``asf`` paths of those
+whose ``status`` is ``"ok"``. The same from a shell: ``aedmp download TRIAL --status-out
+...`` (:mod:`aedmp.cli`).
 """
 
 from __future__ import annotations
@@ -393,7 +392,7 @@ def _reusable_bytes(path: Path, entry: ManifestEntry | None) -> bytes | None:
     """
     if entry is None or entry.canonical_sha256 is None or not path.is_file():
         return None
-    if entry.kind == "amc" and entry.frames is None:
+    if entry.kind == "amc" and entry.frames is None:  # the status needs its frame count
         return None
     data = path.read_bytes()
     try:

@@ -258,10 +258,10 @@ def build_dataset(
         raise ValueError(
             f"dataset {name!r}: no trial available (skipped: {[s.get('trial') for s in skipped]})"
         )
-    loaded = []
-    for trial_id, asf_path, amc_path in trials:
-        frames, channels = load_trial_radians(asf_path, amc_path, expected_frames.get(trial_id))
-        loaded.append((trial_id, frames, channels, str(amc_path)))
+    loaded = [
+        (trial_id, *load_trial_radians(asf, amc, expected_frames.get(trial_id)), str(amc))
+        for trial_id, asf, amc in trials
+    ]
     asf_path = trials[0][1]
     asf_text = read_text(asf_path)
     skeleton = {
@@ -297,12 +297,8 @@ def dataset_from_trials(
     docstring says; ``skeleton`` (``name``, ``file``, ``asf_text``) is recorded in the
     metadata. ``glitches`` (default :class:`GlitchSettings`: none repaired): with
     ``repair="interpolate"`` every trial's glitches are bridged before segmentation and
-    listed in ``meta["glitches_repaired"]``.
-
-    Raises
-    ------
-    ValueError
-        No trial, a trial too short for one window, or layouts that differ (naming them).
+    listed in ``meta["glitches_repaired"]``. Raises ValueError for no trial, a trial too
+    short for one window, or layouts that differ (naming them).
     """
     if not trials:
         raise ValueError(f"dataset {name!r}: no trial given")
@@ -415,12 +411,8 @@ def select_trials(dataset: Dataset, trials: Sequence[str], name: str) -> Dataset
 
     The normalisation map is refitted on the selected sequences: a model trained on them
     sees nothing of the others (paper III-A normalises the training data). The channel
-    selection of ``dataset`` is kept, so every subset has the same channels.
-
-    Raises
-    ------
-    KeyError
-        Naming a trial that ``dataset`` lacks.
+    selection of ``dataset`` is kept, so every subset has the same channels. Raises
+    KeyError naming a trial that ``dataset`` lacks.
     """
     missing = [t for t in trials if t not in dataset.sequence_trials]
     if missing:
