@@ -1,20 +1,16 @@
 """Errors raised by the ASF/AMC readers (and other input readers), and the strict number
 syntax the ASF/AMC readers share.
 
-Every defect in an input file is reported as :class:`ParseError`, which names the file,
-the 1-based line number (``None`` when the problem is not tied to one line, e.g. a
-missing section) and what the reader expected there. Line numbers count ``\\n``
-terminators, so they agree with editors for both LF and CRLF files.
+Every defect in an input file is reported as :class:`ParseError` (file, line, what was
+expected, what was found). Line numbers count ``\\n`` terminators, so they agree with editors
+for both LF and CRLF files.
 
 Numbers are read with one grammar for both formats: optional sign, ASCII digits with an
 optional decimal point, optional exponent (``-7.62852e-016``, ``.5``, ``20``). Python's
 ``float`` is deliberately not the judge: it also accepts ``nan``, ``inf``, ``1_0`` and
 non-ASCII digits, none of which belong in a mocap file.
 
-Both readers first check the text's layout (:func:`check_line_structure`): every line,
-the last one included, ends with LF (CRLF is LF preceded by a CR); a last line without
-a terminator means the file was cut short. A byte-order mark and CR-only (classic Mac)
-line ends are reported as such rather than as a confusing first-line error.
+Both readers first check the text's layout: :func:`check_line_structure`.
 """
 
 from __future__ import annotations
@@ -104,11 +100,13 @@ def decode_text(data: bytes, path: str) -> str:
 
 
 def check_line_structure(text: str, path: str) -> None:
-    """Raise :class:`ParseError` unless ``text`` is LF- or CRLF-terminated lines.
+    """Raise :class:`ParseError` unless ``text`` is lines that each end with LF (CRLF is LF
+    preceded by a CR), the last one included.
 
-    Rejected, each with a message that says what it is: a leading byte-order mark, CR-only
-    line ends, and a non-empty last line without its terminator (a truncated file: CMU's
-    files end with a line terminator). The empty text passes (the parsers report it).
+    Rejected, each with a message that says what it is rather than as a confusing first-line
+    error: a leading byte-order mark, CR-only (classic Mac) line ends, and a non-empty last
+    line without its terminator (a truncated file: CMU's files end with a line terminator).
+    The empty text passes (the parsers report it).
     """
     if text.startswith("\ufeff"):
         raise ParseError(
