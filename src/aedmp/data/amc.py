@@ -54,7 +54,8 @@ from .errors import NUMBER_LIST_RE, ParseError, check_line_structure, parse_floa
 CMU_FRAME_RATE = 120.0
 #: Root channels that are translations (ASF length units), not angles.
 ROOT_TRANSLATION_CHANNELS = ("root.tx", "root.ty", "root.tz")
-_HEADER_KEYWORDS = (":FULLY-SPECIFIED", ":DEGREES", ":RADIANS")
+#: The header keywords, each with the angle unit it declares.
+_HEADER_KEYWORDS = {":FULLY-SPECIFIED": None, ":DEGREES": "deg", ":RADIANS": "rad"}
 
 
 @dataclass(frozen=True, eq=False)
@@ -159,6 +160,10 @@ def parse_amc_text(
     See :func:`parse_amc` for ``expected_frames``.
     """
     check_line_structure(text, source)
+
+    def fail(line: int | None, expected: str, got: str | None) -> ParseError:
+        return ParseError(source, line, expected, got)
+
     lines = text.split("\n")
     n_lines = len(lines)
 
@@ -171,18 +176,15 @@ def parse_amc_text(
             if not stripped.startswith(":"):
                 break
             if stripped not in _HEADER_KEYWORDS:
-                raise ParseError(
-                    source,
+                raise fail(
                     index + 1,
                     "a header keyword (" + ", ".join(_HEADER_KEYWORDS) + ")",
                     stripped,
                 )
-            if stripped != ":FULLY-SPECIFIED":
-                unit = "deg" if stripped == ":DEGREES" else "rad"
+            unit = _HEADER_KEYWORDS[stripped]
+            if unit is not None:
                 if angle_unit not in (None, unit):
-                    raise ParseError(
-                        source, index + 1, "only one of :DEGREES and :RADIANS", stripped
-                    )
+                    raise fail(index + 1, "only one of :DEGREES and :RADIANS", stripped)
                 angle_unit = unit
         index += 1
     if angle_unit is None:
@@ -202,34 +204,24 @@ def parse_amc_text(
     bone_order: list[str] | None = None  # layout, fixed by frame 1
     slot: dict[str, int] = {}  # bone -> position in bone_order
     frame_number = 0
-    frame_lines: list[
-        tuple[str, list[str], int]
-    ] = []  # (bone, value tokens, line) of current frame
-    seen: set[str] = set()
+    frame: dict[str, tuple[list[str], int]] = {}  # bone -> (values, line), this frame
     last_content_line = index
 
     def close_frame(found_line: int | None, found: str | None) -> None:
         """Check that the current frame lists every bone; append its values in layout order."""
         nonlocal bone_order, slot
-        if len(frame_lines) != n_bones:
+        if len(frame) != n_bones:
             # Name the first missing bone in the layout's order once frame 1 fixed it.
-            missing = [bone for bone in (bone_order or arity) if bone not in seen]
-            raise ParseError(
-                source, found_line, f"a line for bone '{missing[0]}' in frame {frame_number}", found
-            )
-        names = [bone for bone, _, _ in frame_lines]
+            missing = [bone for bone in (bone_order or arity) if bone not in frame]
+            raise fail(found_line, f"a line for bone '{missing[0]}' in frame {frame_number}", found)
         if bone_order is None:
-            bone_order = names
-            slot = {bone: position for position, bone in enumerate(names)}
-        if names == bone_order:
-            for _, values, _ in frame_lines:
-                tokens.extend(values)
-            line_numbers.append([number for _, _, number in frame_lines])
-        else:
-            ordered = sorted(frame_lines, key=lambda item: slot[item[0]])
-            for _, values, _ in ordered:
-                tokens.extend(values)
-            line_numbers.append([number for _, _, number in ordered])
+            bone_order = list(frame)
+            slot = {bone: position for position, bone in enumerate(bone_order)}
+        # Stable and linear for a frame already in layout order (every CMU frame).
+        ordered = sorted(frame.items(), key=lambda item: slot[item[0]])
+        for _, (values, _) in ordered:
+            tokens.extend(values)
+        line_numbers.append([number for _, (_, number) in ordered])
 
     first_frame_line = index
     for index in range(first_frame_line, n_lines):
@@ -243,45 +235,37 @@ def parse_amc_text(
             if frame_number:
                 close_frame(number, head)
             if int(head) != frame_number + 1:
-                raise ParseError(source, number, f"frame number {frame_number + 1}", head)
+                raise fail(number, f"frame number {frame_number + 1}", head)
             frame_number += 1
-            frame_lines = []
-            seen = set()
+            frame = {}
             continue
         if not frame_number:
-            raise ParseError(source, number, "frame number 1", lines[index].strip())
+            raise fail(number, "frame number 1", lines[index].strip())
         expected_count = arity.get(head)
         if expected_count is None:
             if head in skeleton.bones:
-                raise ParseError(source, number, f"a bone with dofs (bone '{head}' has none)", head)
-            raise ParseError(
-                source, number, "a bone name from the skeleton or the next frame number", head
-            )
-        if head in seen:
-            raise ParseError(
-                source,
+                raise fail(number, f"a bone with dofs (bone '{head}' has none)", head)
+            raise fail(number, "a bone name from the skeleton or the next frame number", head)
+        if head in frame:
+            raise fail(
                 number,
                 f"each bone once per frame ('{head}' repeated in frame {frame_number})",
                 head,
             )
         values = parts[1:]
         if len(values) != expected_count:
-            raise ParseError(
-                source, number, f"{expected_count} values for '{head}'", lines[index].strip()
-            )
+            raise fail(number, f"{expected_count} values for '{head}'", lines[index].strip())
         if NUMBER_LIST_RE.fullmatch(" ".join(values)) is None:
             for token in values:
                 parse_float(token, path=source, line=number, expected=f"a number for '{head}'")
-        seen.add(head)
-        frame_lines.append((head, values, number))
+        frame[head] = (values, number)
 
     if not frame_number:
-        raise ParseError(source, None, "at least one frame", None)
+        raise fail(None, "at least one frame", None)
     # A frame cut short by the end of the file is reported where its next line belongs.
     close_frame(last_content_line + 1, None)
     if expected_frames is not None and frame_number != expected_frames:
-        raise ParseError(
-            source,
+        raise fail(
             None,
             f"{expected_frames} frames (the manifest's count for this trial; fewer: truncated?)",
             f"{frame_number} frames",
@@ -295,9 +279,7 @@ def parse_amc_text(
         t, c = np.argwhere(~np.isfinite(frames))[0]
         bone = channels[c].split(".", 1)[0]
         line = line_numbers[t][bone_order.index(bone)]
-        raise ParseError(
-            source, int(line), f"a finite number for '{bone}'", lines[line - 1].strip()
-        )
+        raise fail(int(line), f"a finite number for '{bone}'", lines[line - 1].strip())
     return Motion(
         frames=frames,
         channels=channels,
@@ -314,12 +296,8 @@ def amc_text(motion: Motion, skeleton: Skeleton, comments: Sequence[str] = ()) -
     frame its number (from 1) and one line per bone in ``motion``'s bone order. Every value
     is written by ``repr``, the shortest text that reads back as the same float64, so the
     values an operation leaves alone are the file's exactly (CMU writes ``-0.0942617`` and
-    ``1.18525e-014``; fixed-point text would round them).
-
-    Raises
-    ------
-    ValueError
-        Channels that are not ``skeleton``'s per-bone dof layout, or non-finite values.
+    ``1.18525e-014``; fixed-point text would round them). Raises ValueError for channels
+    that are not ``skeleton``'s per-bone dof layout, or non-finite values.
     """
     if channel_layout(skeleton, motion.bone_order) != tuple(motion.channels):
         raise ValueError(

@@ -44,14 +44,13 @@ Workflow
 Snakemake requires every declared output of a job to exist afterwards, and a skipped trial
 has no AMC. So the rule ``download_trial`` (``workflow/rules/download.smk``) declares one
 output per trial, the status JSON ``resources/cmu/status/{trial}.json``; its step
-(:func:`aedmp.steps.data.download_trial`) calls :func:`download_trial_to`, which writes the
-AMC and ASF under ``resources/cmu/subjects/<NN>/`` (undeclared; the ASF is shared by the
-subject's trials, which is safe because each writer renames a complete, validated file into
-place) and the status file last, atomically. The rule's params carry the source and skip
-flag already resolved against the environment, so that a change of either reruns the
-download, and the step passes ``env={}``. Downstream rules take the status files as input
-and use the ``amc``/``asf`` paths of those whose ``status`` is ``"ok"``. The same from a
-shell: ``aedmp download TRIAL --status-out ...`` (:mod:`aedmp.cli`).
+(:func:`aedmp.steps.download.download_trial`, which says why it passes ``env={}``) calls
+:func:`download_trial_to`, which writes the AMC and ASF under ``resources/cmu/subjects/<NN>/``
+(undeclared; the ASF is shared by the subject's trials, which is safe because each writer
+renames a complete, validated file into place) and the status file last, atomically.
+Downstream rules take the status files as input and use the ``amc``/``asf`` paths of those
+whose ``status`` is ``"ok"``. The same from a shell: ``aedmp download TRIAL --status-out
+...`` (:mod:`aedmp.cli`).
 """
 
 from __future__ import annotations
@@ -89,30 +88,19 @@ SKIP_UNAVAILABLE_ENV_VAR = "AEDMP_SKIP_UNAVAILABLE"
 USER_AGENT = "aedmp-data-download/0.1 (Python urllib)"
 
 _CHUNK_BYTES = 64 * 1024
-_TRUE_WORDS = frozenset({"1", "true", "yes", "on"})
-_FALSE_WORDS = frozenset({"", "0", "false", "no", "off"})
+_BOOL_WORDS = {
+    **dict.fromkeys(("1", "true", "yes", "on"), True),
+    **dict.fromkeys(("", "0", "false", "no", "off"), False),
+}
 
 
 # ----------------------------------------------------------------------------- errors
 
 
 class DownloadError(RuntimeError, UserInputError):
-    """A file could not be fetched or did not validate.
-
-    Parameters
-    ----------
-    url : str
-        The URL or path of the file.
-    message : str
-        What went wrong (the last error, after any retries).
-
-    Attributes
-    ----------
-    url : str
-        As given.
-    detail : str
-        ``message``; ``str(error)`` is ``"{url}: {message}"``.
-    """
+    """A file could not be fetched or did not validate: ``str(error)`` is ``"{url}: {detail}"``
+    with ``url`` the URL or path of the file and ``detail`` what went wrong (the last error,
+    after any retries)."""
 
     def __init__(self, url: str, message: str) -> None:
         super().__init__(f"{url}: {message}")
@@ -123,14 +111,9 @@ class DownloadError(RuntimeError, UserInputError):
 class TrialUnavailable(DownloadError):
     """The source does not have the trial (HTTP 404/410, or the file is absent).
 
-    Parameters
-    ----------
-    trial : str
-        The trial id, e.g. ``"35_14"``.
-    looked_at : str
-        The URL or path that was missing.
-    reason : str
-        The source's answer, e.g. ``"HTTP 404 Not Found"`` or ``"no such file"``.
+    ``trial``: the trial id, e.g. ``"35_14"``; ``looked_at``: the URL or path that was
+    missing; ``reason``: the source's answer, e.g. ``"HTTP 404 Not Found"`` or ``"no such
+    file"``.
     """
 
     def __init__(self, trial: str, looked_at: str, reason: str) -> None:
@@ -163,12 +146,8 @@ class _RetryableError(Exception):
 class Source:
     """Where files come from: a local folder or an http(s) base URL, both in CMU's layout.
 
-    Attributes
-    ----------
-    location : str
-        Absolute folder path, or base URL without a trailing slash.
-    is_local : bool
-        True for a folder.
+    ``location``: absolute folder path, or base URL without a trailing slash; ``is_local``:
+    True for a folder.
     """
 
     location: str
@@ -190,15 +169,8 @@ CMU_SOURCE = Source(CMU_BASE_URL, is_local=False)
 def parse_source(value: str | os.PathLike | Source | None) -> Source:
     """Turn a source setting into a :class:`Source` (no environment lookup).
 
-    Parameters
-    ----------
-    value : str, path-like, Source or None
-        ``None``, ``""`` or ``"cmu"``: CMU's site; ``http://``/``https://``: a mirror URL;
-        ``file://`` or anything else: a local folder.
-
-    Returns
-    -------
-    Source
+    ``value``: ``None``, ``""`` or ``"cmu"``: CMU's site; ``http://``/``https://``: a mirror
+    URL; ``file://`` or anything else: a local folder.
 
     Raises
     ------
@@ -232,19 +204,8 @@ def parse_source(value: str | os.PathLike | Source | None) -> Source:
 def resolve_source(
     config_value: str | os.PathLike | None, env: Mapping[str, str] = os.environ
 ) -> Source:
-    """The source to use: ``$AEDMP_DATA_MIRROR`` if set and non-empty, else ``config_value``.
-
-    Parameters
-    ----------
-    config_value : str, path-like or None
-        The configured source, as for :func:`parse_source`.
-    env : mapping, default ``os.environ``
-        The environment to read ``AEDMP_DATA_MIRROR`` from.
-
-    Returns
-    -------
-    Source
-    """
+    """The source to use: ``$AEDMP_DATA_MIRROR`` in ``env`` if set and non-empty, else
+    ``config_value`` (the configured source, as for :func:`parse_source`)."""
     override = env.get(MIRROR_ENV_VAR, "").strip()
     return parse_source(override or config_value)
 
@@ -252,35 +213,16 @@ def resolve_source(
 def _as_bool(value: Any, what: str) -> bool:
     if isinstance(value, bool):
         return value
-    if value is None:
-        return False
-    word = str(value).strip().lower()
-    if word in _TRUE_WORDS:
-        return True
-    if word in _FALSE_WORDS:
-        return False
-    raise ValueError(f"{what}: expected a boolean (1/0, true/false, yes/no), got {value!r}")
+    word = "" if value is None else str(value).strip().lower()
+    if word not in _BOOL_WORDS:
+        raise ValueError(f"{what}: expected a boolean (1/0, true/false, yes/no), got {value!r}")
+    return _BOOL_WORDS[word]
 
 
 def skip_unavailable_from_env(config_value: Any, env: Mapping[str, str] = os.environ) -> bool:
-    """The configured ``skip_unavailable``, switched on (never off) by the environment.
-
-    Parameters
-    ----------
-    config_value : bool, str or None
-        The configuration value (``1``/``0``, ``true``/``false``, ``yes``/``no`` as text).
-    env : mapping, default ``os.environ``
-        ``AEDMP_SKIP_UNAVAILABLE=1`` there enables skipping.
-
-    Returns
-    -------
-    bool
-
-    Raises
-    ------
-    ValueError
-        A value that is not a boolean word.
-    """
+    """The configured ``skip_unavailable`` (a bool, or ``1``/``0``, ``true``/``false``,
+    ``yes``/``no`` as text), switched on (never off) by ``AEDMP_SKIP_UNAVAILABLE=1`` in
+    ``env``. Raises ValueError for a value that is not a boolean word."""
     from_env = _as_bool(env.get(SKIP_UNAVAILABLE_ENV_VAR), f"${SKIP_UNAVAILABLE_ENV_VAR}")
     return from_env or _as_bool(config_value, "skip_unavailable")
 
@@ -313,68 +255,88 @@ def download_trial_to(
 ) -> dict[str, Any]:
     """Fetch one trial's AMC and its subject's ASF to the given paths, then write its status.
 
-    Parameters
-    ----------
-    subject : int or str
-        Subject number, e.g. ``35``.
-    trial : int or str
-        ``"35_01"``, ``"01"`` or ``1``.
-    amc_out, asf_out : path-like
-        Where the AMC and the subject's ASF go (folders are created).
-    status_out : path-like
-        The status JSON, written last and atomically.
-    source : str, path-like, Source or None
-        The configured source (see :func:`parse_source`); ``$AEDMP_DATA_MIRROR`` in ``env``
-        overrides it.
-    manifest_path : path-like, manifest or None
-        The manifest file (or an already loaded manifest); ``None`` validates by parsing
-        only.
-    skip_unavailable : bool or str, default False
-        The configured flag; ``$AEDMP_SKIP_UNAVAILABLE=1`` in ``env`` switches it on.
-    timeout : float, default 30
-        Socket timeout in seconds for each connect and read.
-    retries : int, default 4
-        Further attempts per file after a retryable failure (not for a local folder).
-    backoff : float, default 1.0
-        Seconds before the first retry; doubled for each further one.
-    progress : bool, default True
-        Show the download progress on stderr.
-    env : mapping, default ``os.environ``
-        The environment; pass ``{}`` where ``source``/``skip_unavailable`` are already
-        resolved against it.
+    ``subject``: e.g. ``35``; ``trial``: ``"35_01"``, ``"01"`` or ``1``. ``amc_out``,
+    ``asf_out``: where the AMC and the subject's ASF go (folders are created); ``status_out``:
+    the status JSON, written last and atomically. ``source``: the configured source (see
+    :func:`parse_source`), overridden by ``$AEDMP_DATA_MIRROR`` in ``env``. ``manifest_path``:
+    the manifest file or an already loaded manifest (``None``: validate by parsing only).
+    ``skip_unavailable``: the configured flag, switched on by ``$AEDMP_SKIP_UNAVAILABLE=1`` in
+    ``env``. ``timeout``: socket timeout (s) for each connect and read; ``retries``: further
+    attempts per file after a retryable failure (not for a local folder); ``backoff``: seconds
+    before the first retry, doubled for each further one; ``progress``: show the download
+    progress on stderr. ``env``: the environment; pass ``{}`` where ``source`` and
+    ``skip_unavailable`` are already resolved against it.
 
-    Returns
-    -------
-    dict
-        The status written: ``{"trial", "subject", "status": "ok", "amc", "asf", "frames",
-        "amc_canonical_sha256", "asf_canonical_sha256", "validated_by", "fetched_from"}``,
-        or for a skipped trial ``{"trial", "subject", "status": "unavailable",
-        "looked_at", "reason"}``, and then no AMC or ASF is written.
+    Returns the status written: ``{"trial", "subject", "status": "ok", "amc", "asf",
+    "frames", "amc_canonical_sha256", "asf_canonical_sha256", "validated_by",
+    "fetched_from"}``, or for a skipped trial ``{"trial", "subject", "status":
+    "unavailable", "looked_at", "reason"}``, and then no AMC or ASF is written.
 
-    Raises
-    ------
-    TrialUnavailable
-        The source lacks the trial and skipping is off; no file is written, so the job
-        fails.
-    DownloadError
-        Any other failure, after the retries; no file is written.
+    Raises :class:`TrialUnavailable` when the source lacks the trial and skipping is off,
+    :class:`DownloadError` for any other failure after the retries; either way no file is
+    written, so the job fails.
     """
+    # Imported here: the parsers are only needed once something is fetched.
+    from aedmp.data.amc import parse_amc_text
+    from aedmp.data.asf import parse_asf_text
+
     subject_number, trial_id = normalise_trial_id(subject, trial)
     resolved_source = resolve_source(source, env)
     skip = skip_unavailable_from_env(skip_unavailable, env)
     manifest = _as_manifest(manifest_path)
+    amc_path, asf_path = Path(amc_out), Path(asf_out)
+    asf_entry = manifest.get((subject_number, ASF_TRIAL))
+    amc_entry = manifest.get((subject_number, trial_id))
+    folder = f"subjects/{subject_dir_name(subject_number)}"
+    asf_location = resolved_source.locate(f"{folder}/{asf_file_name(subject_number)}")
+    amc_location = resolved_source.locate(f"{folder}/{trial_id}.amc")
+    attempts = 1 if resolved_source.is_local else 1 + max(0, retries)
+
+    def obtain(
+        path: Path, location: str, entry: ManifestEntry | None, parse: Callable[[str], Any]
+    ) -> _ValidatedFile:
+        """The file in place at ``path`` if the manifest vouches for it, else fetched and
+        validated in memory (not written yet)."""
+        kept = _reusable_bytes(path, entry)
+        if kept is not None:
+            return _ValidatedFile(kept, entry.canonical_sha256, None)
+        # Network and validation failures are retried; a missing file is not.
+        last_error = ""
+        for attempt in range(attempts):
+            if attempt:
+                time.sleep(backoff * 2 ** (attempt - 1))
+            try:
+                data = _retrieve(resolved_source, location, timeout, progress)
+                fetched = _validate(data, location, parse, entry)
+                break
+            except _NotFound as exc:
+                raise TrialUnavailable(trial_id, location, str(exc)) from None
+            except _RetryableError as exc:
+                last_error = str(exc)
+        else:
+            tries = f" (after {attempts} attempts)" if attempts > 1 else ""
+            raise DownloadError(location, f"{last_error}{tries}")
+        if entry is None or entry.canonical_sha256 is None:
+            why = "the manifest has no hash for it" if entry else "it is not in the manifest"
+            warnings.warn(
+                f"{location}: validated by parsing only, not by hash: {why}",
+                UnverifiedDownloadWarning,
+                stacklevel=3,
+            )
+        return fetched
+
     try:
-        status = _fetch_trial_to(
-            subject_number,
-            trial_id,
-            amc_path=Path(amc_out),
-            asf_path=Path(asf_out),
-            source=resolved_source,
-            manifest=manifest,
-            timeout=timeout,
-            retries=retries,
-            backoff=backoff,
-            progress=progress,
+        # Everything is validated in memory first, and written only once both files are good.
+        asf = obtain(
+            asf_path, asf_location, asf_entry, lambda text: parse_asf_text(text, asf_location)
+        )
+        # A reused ASF (parsed None) is parsed from its bytes.
+        skeleton = asf.parsed or parse_asf_text(asf.data.decode("utf-8"), str(asf_path))
+        amc = obtain(
+            amc_path,
+            amc_location,
+            amc_entry,
+            lambda text: parse_amc_text(text, skeleton, amc_location),
         )
     except TrialUnavailable as exc:
         if not skip:
@@ -391,6 +353,24 @@ def download_trial_to(
             "looked_at": exc.looked_at,
             "reason": exc.reason,
         }
+    else:
+        frames = amc_entry.frames if amc.parsed is None else amc.parsed.n_frames
+        for path, file in ((asf_path, asf), (amc_path, amc)):
+            if file.parsed is not None:  # fetched, not reused
+                write_bytes_atomic(path, file.data)
+        by_hash = all(entry and entry.canonical_sha256 for entry in (asf_entry, amc_entry))
+        status = {
+            "trial": trial_id,
+            "subject": subject_number,
+            "status": "ok",
+            "amc": str(amc_path),
+            "asf": str(asf_path),
+            "frames": frames,
+            "amc_canonical_sha256": amc.canonical_sha256,
+            "asf_canonical_sha256": asf.canonical_sha256,
+            "validated_by": "canonical_sha256, frames and parse" if by_hash else "parse only",
+            "fetched_from": {"amc": amc_location, "asf": asf_location},
+        }
     write_json_atomic(status_out, status)
     return status
 
@@ -404,101 +384,6 @@ def _as_manifest(manifest: Manifest | str | os.PathLike | None) -> Manifest:
     return load_manifest(manifest)
 
 
-def _fetch_trial_to(
-    subject: int,
-    trial_id: str,
-    *,
-    amc_path: Path,
-    asf_path: Path,
-    source: Source,
-    manifest: Manifest,
-    timeout: float,
-    retries: int,
-    backoff: float,
-    progress: bool,
-) -> dict[str, Any]:
-    """Validate both files in memory, write them, return the ``"ok"`` status."""
-    # Imported here: the parsers are only needed once something is fetched.
-    from aedmp.data.amc import parse_amc_text
-    from aedmp.data.asf import parse_asf_text
-
-    asf_entry = manifest.get((subject, ASF_TRIAL))
-    amc_entry = manifest.get((subject, trial_id))
-    folder = f"subjects/{subject_dir_name(subject)}"
-    asf_location = source.locate(f"{folder}/{asf_file_name(subject)}")
-    amc_location = source.locate(f"{folder}/{trial_id}.amc")
-    attempts = 1 if source.is_local else 1 + max(0, retries)
-
-    def warn_unverified(location: str, entry: ManifestEntry | None) -> None:
-        why = "the manifest has no hash for it" if entry else "it is not in the manifest"
-        warnings.warn(
-            f"{location}: validated by parsing only, not by hash: {why}",
-            UnverifiedDownloadWarning,
-            stacklevel=4,
-        )
-
-    # Everything is validated in memory first, and written only once both files are good.
-    asf_kept = _reusable_bytes(asf_path, asf_entry)
-    amc_kept = _reusable_bytes(amc_path, amc_entry)
-
-    if asf_kept is not None:
-        asf = _ValidatedFile(asf_kept, asf_entry.canonical_sha256, None)
-    else:
-        asf = _fetch_validated(
-            asf_location,
-            lambda: _retrieve(source, asf_location, timeout, progress),
-            lambda text: parse_asf_text(text, asf_location),
-            asf_entry,
-            trial_id,
-            attempts,
-            backoff,
-        )
-        if asf_entry is None or asf_entry.canonical_sha256 is None:
-            warn_unverified(asf_location, asf_entry)
-
-    if amc_kept is not None:
-        amc = _ValidatedFile(amc_kept, amc_entry.canonical_sha256, None)
-        frames = amc_entry.frames
-    else:
-        skeleton = (
-            asf.parsed
-            if asf.parsed is not None
-            else parse_asf_text(asf.data.decode("utf-8"), str(asf_path))
-        )
-        amc = _fetch_validated(
-            amc_location,
-            lambda: _retrieve(source, amc_location, timeout, progress),
-            lambda text: parse_amc_text(text, skeleton, amc_location),
-            amc_entry,
-            trial_id,
-            attempts,
-            backoff,
-        )
-        frames = amc.parsed.n_frames
-        if amc_entry is None or amc_entry.canonical_sha256 is None:
-            warn_unverified(amc_location, amc_entry)
-
-    if asf_kept is None:
-        write_bytes_atomic(asf_path, asf.data)
-    if amc_kept is None:
-        write_bytes_atomic(amc_path, amc.data)
-    verified_by_hash = bool(
-        asf_entry and asf_entry.canonical_sha256 and amc_entry and amc_entry.canonical_sha256
-    )
-    return {
-        "trial": trial_id,
-        "subject": subject,
-        "status": "ok",
-        "amc": str(amc_path),
-        "asf": str(asf_path),
-        "frames": frames,
-        "amc_canonical_sha256": amc.canonical_sha256,
-        "asf_canonical_sha256": asf.canonical_sha256,
-        "validated_by": "canonical_sha256, frames and parse" if verified_by_hash else "parse only",
-        "fetched_from": {"amc": amc_location, "asf": asf_location},
-    }
-
-
 def _reusable_bytes(path: Path, entry: ManifestEntry | None) -> bytes | None:
     """The bytes of ``path`` if it exists and has the manifest's canonical hash, else None.
 
@@ -507,7 +392,7 @@ def _reusable_bytes(path: Path, entry: ManifestEntry | None) -> bytes | None:
     """
     if entry is None or entry.canonical_sha256 is None or not path.is_file():
         return None
-    if entry.kind == "amc" and entry.frames is None:
+    if entry.kind == "amc" and entry.frames is None:  # the status needs its frame count
         return None
     data = path.read_bytes()
     try:
@@ -515,31 +400,6 @@ def _reusable_bytes(path: Path, entry: ManifestEntry | None) -> bytes | None:
     except UnicodeDecodeError:
         return None
     return data if matches else None
-
-
-def _fetch_validated(
-    location: str,
-    retrieve: Callable[[], bytes],
-    parse: Callable[[str], Any],
-    entry: ManifestEntry | None,
-    trial_id: str,
-    attempts: int,
-    backoff: float,
-) -> _ValidatedFile:
-    """Retrieve and validate one file, retrying network and validation failures."""
-    last_error = ""
-    for attempt in range(attempts):
-        if attempt:
-            time.sleep(backoff * 2 ** (attempt - 1))
-        try:
-            data = retrieve()
-            return _validate(data, location, parse, entry)
-        except _NotFound as exc:
-            raise TrialUnavailable(trial_id, location, str(exc)) from None
-        except _RetryableError as exc:
-            last_error = str(exc)
-    tries = f" (after {attempts} attempts)" if attempts > 1 else ""
-    raise DownloadError(location, f"{last_error}{tries}")
 
 
 def _validate(
@@ -551,25 +411,17 @@ def _validate(
     except ParseError as exc:
         raise _RetryableError(f"not text: {exc}") from None
     got_hash = canonical_sha256(text)
+    known_hash, known_frames = (entry.canonical_sha256, entry.frames) if entry else (None, None)
     differences = []
-    if (
-        entry is not None
-        and entry.canonical_sha256 is not None
-        and got_hash != entry.canonical_sha256
-    ):
-        differences.append(
-            f"canonical sha256 mismatch: expected {entry.canonical_sha256}, got {got_hash}"
-        )
+    if known_hash is not None and got_hash != known_hash:
+        differences.append(f"canonical sha256 mismatch: expected {known_hash}, got {got_hash}")
     try:
         parsed = parse(text)
     except ParseError as exc:
         differences.append(f"does not parse: {exc}")
         parsed = None
-    if parsed is not None and entry is not None and entry.frames is not None:
-        if parsed.n_frames != entry.frames:
-            differences.append(
-                f"frame count mismatch: expected {entry.frames}, got {parsed.n_frames}"
-            )
+    if parsed is not None and known_frames is not None and parsed.n_frames != known_frames:
+        differences.append(f"frame count mismatch: expected {known_frames}, got {parsed.n_frames}")
     if differences:
         raise _RetryableError("; ".join(differences))
     return _ValidatedFile(data, got_hash, parsed)
@@ -602,7 +454,6 @@ def _http_get(url: str, timeout: float, progress: bool) -> bytes:
             length_header = response.headers.get("Content-Length")
             expected = int(length_header) if length_header and length_header.isdigit() else None
             chunks: list[bytes] = []
-            received = 0
             with tqdm(
                 total=expected,
                 unit="B",
@@ -614,7 +465,6 @@ def _http_get(url: str, timeout: float, progress: bool) -> bytes:
             ) as bar:
                 while chunk := response.read(_CHUNK_BYTES):
                     chunks.append(chunk)
-                    received += len(chunk)
                     bar.update(len(chunk))
     except urllib.error.HTTPError as exc:
         exc.close()
@@ -632,7 +482,8 @@ def _http_get(url: str, timeout: float, progress: bool) -> bytes:
         # URLError: refused/unreachable; OSError: reset, timeout; HTTPException: a bad reply.
         reason = exc.reason if isinstance(exc, urllib.error.URLError) else exc
         raise _RetryableError(f"network error: {type(reason).__name__}: {reason}") from None
+    data = b"".join(chunks)
     # http.client does not raise when a body with Content-Length ends early; check here.
-    if expected is not None and received != expected:
-        raise _RetryableError(f"truncated body: got {received} of {expected} bytes")
-    return b"".join(chunks)
+    if expected is not None and len(data) != expected:
+        raise _RetryableError(f"truncated body: got {len(data)} of {expected} bytes")
+    return data

@@ -51,14 +51,13 @@ def axis_rotation(axis: str, angle: np.ndarray | float) -> np.ndarray:
     angle = np.asarray(angle, dtype=np.float64)
     cos, sin = np.cos(angle), np.sin(angle)
     one, zero = np.ones_like(angle), np.zeros_like(angle)
-    axis = axis.lower()
-    if axis == "x":
-        rows = ((one, zero, zero), (zero, cos, -sin), (zero, sin, cos))
-    elif axis == "y":
-        rows = ((cos, zero, sin), (zero, one, zero), (-sin, zero, cos))
-    elif axis == "z":
-        rows = ((cos, -sin, zero), (sin, cos, zero), (zero, zero, one))
-    else:
+    matrices = {
+        "x": ((one, zero, zero), (zero, cos, -sin), (zero, sin, cos)),
+        "y": ((cos, zero, sin), (zero, one, zero), (-sin, zero, cos)),
+        "z": ((cos, -sin, zero), (sin, cos, zero), (zero, zero, one)),
+    }
+    rows = matrices.get(axis.lower())
+    if rows is None:
         raise ValueError(f"axis must be x, y or z, not {axis!r}")
     return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
 
@@ -70,11 +69,7 @@ def euler_matrix(angles: Sequence[float] | np.ndarray, order: str) -> np.ndarray
     ``order``. Returns shape (..., 3, 3); ``"XYZ"`` gives ``Rz @ Ry @ Rx``.
     """
     angles = np.asarray(angles, dtype=np.float64)
-    result = np.broadcast_to(np.eye(3), angles.shape[:-1] + (3, 3))
-    for letter in order.upper():
-        axis_index = "XYZ".index(letter)
-        result = axis_rotation(letter, angles[..., axis_index]) @ result
-    return result
+    return _dof_rotation(angles, [(letter, "XYZ".index(letter)) for letter in order.upper()])
 
 
 def joint_names(skeleton: Skeleton) -> list[str]:
@@ -117,7 +112,8 @@ def _skeleton_angles(skeleton: Skeleton, angles: np.ndarray) -> np.ndarray:
 
 
 def _dof_rotation(frames: np.ndarray, dofs: Sequence[tuple[str, int]]) -> np.ndarray:
-    """Compose per-frame rotations for ``(axis letter, column)`` dofs, first applied first.
+    """Compose per-frame rotations for ``(axis letter, column)`` dofs, first applied first
+    (for Euler angles, the columns are the angles' axes).
 
     ``frames``: (..., C) radians. Returns (..., 3, 3).
     """
