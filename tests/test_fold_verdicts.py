@@ -5,18 +5,21 @@ on training trials only, and the joint-space baselines that must generalise."""
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 import torch
 
 from aedmp.experiments import generalisation as gen
+from aedmp.experiments import verdict_statistics as stats
 from aedmp.models.aedmp import AEDMP
 from aedmp.models.autoencoder import TiedDenoisingAutoencoder
 from aedmp.models.dmp_layer import LatentDMPLayer
 from aedmp.settings import DMPSettings
 
-SETTINGS = gen.VerdictSettings(bootstrap_samples=2000)
+SETTINGS = stats.VerdictSettings(bootstrap_samples=2000)
 
 
 def _folds(n: int, ratio: float, seed: int = 0) -> tuple[dict, dict]:
@@ -40,23 +43,23 @@ def _folds(n: int, ratio: float, seed: int = 0) -> tuple[dict, dict]:
     ],
 )
 def test_sign_test_p_is_the_exact_two_sided_binomial_tail(k, n, p):
-    assert gen.sign_test_p(k, n) == pytest.approx(p, rel=1e-12)
+    assert stats.sign_test_p(k, n) == pytest.approx(p, rel=1e-12)
 
 
 def test_sign_test_refuses_a_count_above_n():
     with pytest.raises(ValueError, match="0 <= n_lower <= n"):
-        gen.sign_test_p(5, 4)
+        stats.sign_test_p(5, 4)
 
 
 def test_a_lower_error_in_every_fold_holds_and_swapped_it_fails():
     ours, theirs = _folds(13, 0.5)
-    v = gen.fold_verdict(ours, theirs, SETTINGS)
+    v = stats.fold_verdict(ours, theirs, SETTINGS)
     assert v["verdict"] == "holds"
     assert (v["folds_lower"], v["n_folds"]) == (13, 13)
     assert v["p_sign"] == pytest.approx(2 / 2**13)
     assert 0.45 < v["ratio_geomean"] < 0.55
     assert v["ratio_ci95"][0] <= v["ratio_geomean"] <= v["ratio_ci95"][1] < 1.0
-    swapped = gen.fold_verdict(theirs, ours, SETTINGS)  # the arguments swapped: the opposite
+    swapped = stats.fold_verdict(theirs, ours, SETTINGS)  # the arguments swapped: the opposite
     assert swapped["verdict"] == "fails" and swapped["folds_lower"] == 0
     assert swapped["ratio_geomean"] == pytest.approx(1 / v["ratio_geomean"])
     assert swapped["ratio_ci95"][0] > 1.0
@@ -65,10 +68,10 @@ def test_a_lower_error_in_every_fold_holds_and_swapped_it_fails():
 def test_one_fold_or_four_folds_never_give_a_verdict():
     ours, theirs = _folds(13, 0.1)
     one = {f: ours[f] for f in list(ours)[:1]}
-    v = gen.fold_verdict(one, theirs, SETTINGS)
+    v = stats.fold_verdict(one, theirs, SETTINGS)
     assert v["n_folds"] == 1 and v["verdict"] == "inconclusive" and v["p_sign"] == 1.0
     four = {f: ours[f] for f in list(ours)[:4]}  # kicking: the smallest p of 4 folds is 0.125
-    v = gen.fold_verdict(four, theirs, SETTINGS)
+    v = stats.fold_verdict(four, theirs, SETTINGS)
     assert v["folds_lower"] == 4 and v["verdict"] == "inconclusive"
     assert v["p_sign"] == pytest.approx(0.125)
 
@@ -76,7 +79,7 @@ def test_one_fold_or_four_folds_never_give_a_verdict():
 def test_no_difference_is_inconclusive():
     ours, theirs = _folds(13, 1.0)
     alternate = {f: v * (0.8 if k % 2 else 1.25) for k, (f, v) in enumerate(theirs.items())}
-    v = gen.fold_verdict(alternate, theirs, SETTINGS)
+    v = stats.fold_verdict(alternate, theirs, SETTINGS)
     assert v["verdict"] == "inconclusive" and v["folds_lower"] == 6
 
 
@@ -84,30 +87,30 @@ def test_the_fold_value_is_the_mean_over_its_seeds_not_the_first_seed():
     # seed 0 alone is lower in every fold; the seed means are higher in every fold
     theirs = {f"t{k}": [1.0] for k in range(12)}
     ours = {f: [0.5, 2.0, 2.0] for f in theirs}
-    v = gen.fold_verdict(ours, theirs, SETTINGS)
+    v = stats.fold_verdict(ours, theirs, SETTINGS)
     assert v["verdict"] == "fails" and v["folds_higher"] == 12
     assert v["ours"] == pytest.approx(1.5)
     assert v["n_seeds"] == {"ours": 3, "theirs": 1}
-    first_seed = gen.fold_verdict({f: s[0] for f, s in ours.items()}, theirs, SETTINGS)
+    first_seed = stats.fold_verdict({f: s[0] for f, s in ours.items()}, theirs, SETTINGS)
     assert first_seed["verdict"] == "holds"  # what a one-seed rule would have said
 
 
 def test_the_bootstrap_is_seeded_and_recorded():
     ours, theirs = _folds(13, 0.7, seed=3)
-    a = gen.fold_verdict(ours, theirs, gen.VerdictSettings(bootstrap_seed=5))
-    b = gen.fold_verdict(ours, theirs, gen.VerdictSettings(bootstrap_seed=5))
-    c = gen.fold_verdict(ours, theirs, gen.VerdictSettings(bootstrap_seed=6))
+    a = stats.fold_verdict(ours, theirs, stats.VerdictSettings(bootstrap_seed=5))
+    b = stats.fold_verdict(ours, theirs, stats.VerdictSettings(bootstrap_seed=5))
+    c = stats.fold_verdict(ours, theirs, stats.VerdictSettings(bootstrap_seed=6))
     assert a["ratio_ci95"] == b["ratio_ci95"] and a["bootstrap_seed"] == 5
     assert c["ratio_ci95"] != a["ratio_ci95"]
-    constant = gen.fold_verdict({f: 0.5 * v for f, v in theirs.items()}, theirs, SETTINGS)
+    constant = stats.fold_verdict({f: 0.5 * v for f, v in theirs.items()}, theirs, SETTINGS)
     assert constant["ratio_ci95"] == pytest.approx([0.5, 0.5])
 
 
 def test_only_common_folds_are_compared():
     ours, theirs = _folds(13, 0.5)
     with pytest.raises(ValueError, match="no fold in common"):
-        gen.fold_verdict({"x": 1.0}, theirs, SETTINGS)
-    v = gen.fold_verdict({**ours, "extra": 0.0}, theirs, SETTINGS)
+        stats.fold_verdict({"x": 1.0}, theirs, SETTINGS)
+    v = stats.fold_verdict({**ours, "extra": 0.0}, theirs, SETTINGS)
     assert v["n_folds"] == 13
 
 
@@ -119,7 +122,7 @@ def test_verdict_settings_defaults_are_the_schemas():
     schema = yaml.safe_load(
         (Path(__file__).resolve().parents[1] / "workflow/schemas/config.schema.yaml").read_text()
     )["properties"]["generalisation"]["properties"]
-    defaults = gen.VerdictSettings()
+    defaults = stats.VerdictSettings()
     for name in ("verdict_alpha", "bootstrap_samples", "bootstrap_seed"):
         assert getattr(defaults, name) == schema[name]["default"], name
 
@@ -273,3 +276,15 @@ def test_the_recipe_is_the_lowest_mean_over_seeds():
     assert gen.choose_recipe(cv) == "map"  # 2.25 < 3 < 3 < 5
     assert gen.choose_recipe(cv[:1]) == "nearest_shifted"
     assert gen.choose_recipe([{"mean": 1.0}, {"mean": 2.0, "map": 0.0}]) == "mean"
+
+
+def test_the_verdict_statistics_and_the_glitch_tables_load_without_torch():
+    """verdict_statistics (and glitch_repair, which tests its verdicts with it) import numpy
+    only: a fresh interpreter that imports them has not loaded torch."""
+    code = (
+        "import sys\n"
+        "import aedmp.experiments.glitch_repair, aedmp.experiments.verdict_statistics\n"
+        "print('torch' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

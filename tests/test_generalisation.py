@@ -15,6 +15,7 @@ import torch
 from aedmp.data.asf import parse_asf
 from aedmp.data.preprocess import load_dataset, save_dataset, select_trials, sequence_ids
 from aedmp.experiments import generalisation as gen
+from aedmp.experiments import verdict_statistics as stats
 from aedmp.models.autoencoder import TiedDenoisingAutoencoder
 from aedmp.models.dmp_layer import LatentDMPLayer
 from aedmp.settings import AutoencoderSettings, DMPSettings, FinetuneSettings, PretrainSettings
@@ -563,7 +564,9 @@ def test_vaedmp_latent_model_encodes_by_the_posterior_mean(walking_dataset):
     torch.manual_seed(3)
     vae = TiedGaussianVAE(walking_dataset.sequences.shape[-1]).double()
     weights = torch.randn(4, 5, 20, dtype=torch.float64)
-    model = gen.vae_model(vae, walking_dataset.sequences[:4], weights)
+    vaedmp = SimpleNamespace(vae=vae, forcing_weights=weights)  # what latent_model reads
+    layer = LatentDMPLayer(walking_dataset.sequences.shape[1], DMPSettings())
+    model = gen.latent_model("vaedmp", vaedmp, walking_dataset.sequences[:4], layer)
     mu, logvar = vae.encode(torch.as_tensor(walking_dataset.sequences[:4]))
     assert torch.equal(model.train_latent, mu.detach())
     assert torch.equal(model.train_weights, weights)
@@ -778,7 +781,7 @@ def check_heldout_verdicts(wd):
     applied to the tables' seed-mean errors (recomputed here), and REPORT.md's III-E held out
     comes from every fold, not from one trial."""
     cfg = json.loads((wd / "results/metrics/generalisation.json").read_text())
-    settings = gen.VerdictSettings.from_mapping(cfg["settings"]["verdict"])
+    settings = stats.VerdictSettings.from_mapping(cfg["settings"]["verdict"])
     tables = {
         "heldout": _csv(wd / "results/tables/heldout.csv"),
         "iiie_heldout": _csv(wd / "results/tables/missing_section_unseen.csv"),
@@ -797,7 +800,7 @@ def check_heldout_verdicts(wd):
             }
             for name in (r["ours"], r["theirs"])
         }
-        v = gen.fold_verdict(per[r["ours"]], per[r["theirs"]], settings)
+        v = stats.fold_verdict(per[r["ours"]], per[r["theirs"]], settings)
         assert (v["verdict"], v["folds_lower"], v["n_folds"]) == (
             r["verdict"],
             int(r["folds_lower"]),

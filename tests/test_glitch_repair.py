@@ -235,8 +235,8 @@ def _fold_result(errors: dict) -> dict:
 def test_heldout_summary_verdicts_compare_the_right_reading():
     """Repaired lower than raw in every fold, and AE-DMP below the DMP only when raw: the
     summary's verdicts and the report's sentence say so (a swap of readings fails)."""
-    from aedmp.experiments.generalisation import VerdictSettings
     from aedmp.experiments.glitch_repair import heldout_rows, heldout_summary
+    from aedmp.experiments.verdict_statistics import VerdictSettings
     from aedmp.report import section
 
     folds = [f"74_0{k}" for k in range(3, 9)]  # six folds: a sign test can decide

@@ -103,7 +103,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -114,6 +114,12 @@ from aedmp.experiments.amc_export import embed
 from aedmp.experiments.metrics import mean_sd, mean_squared_jerk
 from aedmp.experiments.missing_section import METHODS as MISSING_SECTION_METHODS
 from aedmp.experiments.missing_section import dmp_parameters, run_missing_section
+from aedmp.experiments.verdict_statistics import (
+    DEFAULT_VERDICT_SETTINGS,
+    VerdictSettings,
+    fold_verdict,
+    from_config,
+)
 from aedmp.models.dmp_layer import LatentDMPLayer
 from aedmp.models.engine import StackedOptimizer
 
@@ -147,20 +153,6 @@ TOE_JOINTS = ("ltoes", "rtoes")
 INCH_CM = 2.54
 
 
-def _from_config(cls, m: Mapping):
-    """The settings ``cls`` of the config mapping ``m`` (other keys ignored), each cast to
-    its default's type (tuples of floats)."""
-    return cls(
-        **{
-            f.name: tuple(float(v) for v in m[f.name])
-            if isinstance(f.default, tuple)
-            else type(f.default)(m[f.name])
-            for f in fields(cls)
-            if f.name in m
-        }
-    )
-
-
 @dataclass(frozen=True)
 class FitSettings:
     """Gradient-descent fits through a frozen decoder (config ``generalisation``)."""
@@ -172,7 +164,7 @@ class FitSettings:
     map_strengths: tuple[float, ...] = (0.0, 0.01, 0.1, 1.0, 10.0, 100.0)
     map_shrinkages: tuple[float, ...] = (1.0,)
 
-    from_mapping = classmethod(_from_config)
+    from_mapping = classmethod(from_config)
 
 
 # ----------------------------------------------------------------------------- decoders
@@ -298,33 +290,36 @@ def _spread(x: torch.Tensor, dim: int = 0) -> torch.Tensor:
 
 @dataclass
 class LatentModel:
-    """One fold model's DMP space: encoder (numpy/torch frames -> latent), batched decoder
-    index, and the training demonstrations' latent trajectories and DMP weights."""
+    """One fold model's DMP space: its encoder (numpy/torch frames -> latent), the
+    training demonstrations' latent trajectories and DMP weights, and the network whose
+    decoder is frozen in the fits (None for PCA)."""
 
     encode: Callable[[torch.Tensor], torch.Tensor]
     train_latent: torch.Tensor  # (N, T, k)
     train_weights: torch.Tensor  # (N, k, K)
+    network: object = None
 
 
-def autoencoder_model(ae, train_x: np.ndarray, layer: LatentDMPLayer, weights=None) -> LatentModel:
-    ae.eval()
-    with torch.no_grad():
-        y = ae.encode(torch.as_tensor(train_x, dtype=torch.float64))
-        w = layer.fit_weights(y) if weights is None else torch.as_tensor(weights).detach()
-    return LatentModel(lambda x: ae.encode(torch.as_tensor(x, dtype=torch.float64)), y, w)
-
-
-def vae_model(vae, train_x: np.ndarray, weights) -> LatentModel:
-    """A VAE-DMP's DMP space: frames are encoded by the posterior mean (no sampling), the
-    training demonstrations' weights are the model's own."""
-    vae.eval()
+def latent_model(family: str, member, train_x: np.ndarray, layer: LatentDMPLayer) -> LatentModel:
+    """The DMP space of one trained model of ``family`` (eval mode) on its training
+    demonstrations ``train_x`` (N, T, d) normalised: an AE-DMP's autoencoder and its own
+    forcing weights (``"aedmp"``); a VAE-DMP's VAE, which encodes by the posterior mean (no
+    sampling), and its own weights (``"vaedmp"``); otherwise the non-integrated autoencoder
+    ``member`` itself, with the least-squares weights of its encoding."""
+    network = (
+        member.vae if family == "vaedmp" else member.autoencoder if family == "aedmp" else member
+    )
+    network.eval()
 
     def encode(x):
-        return vae.encode(torch.as_tensor(x, dtype=torch.float64))[0]
+        z = network.encode(torch.as_tensor(x, dtype=torch.float64))
+        return z[0] if family == "vaedmp" else z  # a VAE's (mean, log-variance): the mean
 
     with torch.no_grad():
         y = encode(train_x)
-    return LatentModel(encode, y, torch.as_tensor(weights).detach())
+        own = family in ("aedmp", "vaedmp")
+        w = member.forcing_weights.detach() if own else layer.fit_weights(y)
+    return LatentModel(encode, y, w, network)
 
 
 def pca_model(pca, train_x: np.ndarray, layer: LatentDMPLayer) -> LatentModel:
@@ -765,19 +760,15 @@ def heldout_folds(
             refine=False,
         )
         out[h]["pca_dmp"] = _heldout_errors(test, [rep["decoded"][0].numpy()])
-    families = [
-        ("noninteg", False, autoencoders),
-        ("noninteg_refined", True, autoencoders),
-        ("aedmp", True, aedmps),
-    ]
-    if vaedmps is not None:
-        families.append(("vaedmp", True, vaedmps))
-    for name, refine, fold_models in families:
-        represented = represent_heldout(
-            name, tests, folds, fold_models, layer, settings, refine=refine
-        )
-        for h in names:
-            out[h][name] = represented[h]
+    families = {"noninteg": autoencoders, "noninteg_refined": autoencoders, "aedmp": aedmps}
+    for name, fold_models in {**families, "vaedmp": vaedmps}.items():
+        if fold_models is not None:
+            refine = name != "noninteg"
+            represented = represent_heldout(
+                name, tests, folds, fold_models, layer, settings, refine=refine
+            )
+            for h in names:
+                out[h][name] = represented[h]
     return _with_mean_mse(out)
 
 
@@ -796,22 +787,13 @@ def represent_heldout(
     non-integrated families, AE-DMPs for ``"aedmp"``, VAE-DMPs for ``"vaedmp"``), all
     (fold, seed) fits as one batch. Returns fold -> {per_seed: MSE (rad²) per model,
     per_joint_mse, normalised_sse_before/after} (:func:`_heldout_errors`)."""
-    owners, nets, models = [], [], []
-    for h in folds:
-        for member in fold_models[h]:
-            if family == "vaedmp":
-                net = member.vae
-                model = vae_model(net, folds[h].sequences, member.forcing_weights)
-            elif family == "aedmp":
-                net = member.autoencoder
-                model = autoencoder_model(net, folds[h].sequences, layer, member.forcing_weights)
-            else:
-                net, model = member, autoencoder_model(member, folds[h].sequences, layer)
-            owners.append(h)
-            nets.append(net)
-            models.append(model)
+    owners = [h for h in folds for _ in fold_models[h]]
+    models = [
+        latent_model(family, m, folds[h].sequences, layer) for h in folds for m in fold_models[h]
+    ]
     x = np.stack([tests[h].sequences for h in owners])
-    rep = refine_representation(models, stacked_decoder(nets), layer, x, settings, refine=refine)
+    decode = stacked_decoder([m.network for m in models])
+    rep = refine_representation(models, decode, layer, x, settings, refine=refine)
     out = {}
     for h in folds:
         rows = [k for k, owner in enumerate(owners) if owner == h]
@@ -916,15 +898,15 @@ def missing_folds(
         for h, f in folds.items()
     }
     families = {}  # name -> (the fold of each model, the models, their batched decoder)
-    owners = [h for h in names for _ in aedmps[h]]
+    aedmp_models = [
+        latent_model("aedmp", m, folds[h].sequences, layer)
+        for h in names
+        for m in aedmps[h].values()
+    ]
     families["aedmp_map"] = (
-        owners,
-        [
-            autoencoder_model(m.autoencoder, folds[h].sequences, layer, m.forcing_weights)
-            for h in names
-            for m in aedmps[h].values()
-        ],
-        stacked_decoder([m.autoencoder for h in names for m in aedmps[h].values()]),
+        [h for h in names for _ in aedmps[h]],
+        aedmp_models,
+        stacked_decoder([m.network for m in aedmp_models]),
     )
     families["pca_map"] = (
         names,
@@ -998,11 +980,6 @@ def missing_folds(
     return _with_mean_mse(out)
 
 
-def goal_pairs(n: int) -> list[tuple[int, int]]:
-    """Source -> target demonstration pairs: each demonstration to the next (cyclic)."""
-    return [(i, (i + 1) % n) for i in range(n)] if n > 1 else []
-
-
 def goal_movements(
     dataset: Dataset,
     autoencoders: Sequence,
@@ -1013,14 +990,14 @@ def goal_movements(
     vaedmps: Sequence = (),
 ) -> dict:
     """Part 2's movements: model -> array (S, P, F, T, d) normalised, with S seeds (1 for
-    the models without seeds), P pairs (:func:`goal_pairs`), F fractions; and the target
+    the models without seeds), P pairs (each demonstration to the next, cyclic), F fractions; and the target
     poses (P, F, d) normalised. VAE-DMP (when ``vaedmps`` are given) encodes by the
     posterior mean: its latent goal is the mean of the target pose."""
     from aedmp.models.pca import PCA
 
     x = torch.as_tensor(dataset.sequences, dtype=torch.float64)
     n, n_frames = x.shape[0], x.shape[1]
-    pairs = goal_pairs(n)
+    pairs = [(i, (i + 1) % n) for i in range(n)] if n > 1 else []  # source -> target
     src = [i for i, _ in pairs]
     dst = [j for _, j in pairs]
     a = torch.tensor(list(fractions), dtype=torch.float64)
@@ -1048,25 +1025,15 @@ def goal_movements(
         out["pca_dmp"] = pca.inverse_transform(roll(scores, layer.fit_weights(scores)).numpy())[
             None
         ]
-        families = {
-            "noninteg": [(ae, ae.encode, None) for ae in autoencoders],
-            "aedmp": [
-                (m.autoencoder, m.autoencoder.encode, m.forcing_weights.detach()) for m in aedmps
-            ],
-        }
-        if len(vaedmps):
-            families["vaedmp"] = [
-                (m.vae, lambda frames, vae=m.vae: vae.encode(frames)[0], m.forcing_weights.detach())
-                for m in vaedmps
-            ]
-        for name, members in families.items():
-            per_seed = []
-            for net, encode, weights in members:
-                net.eval()
-                y = encode(x)
-                w = layer.fit_weights(y) if weights is None else weights
-                per_seed.append(net.decode(roll(y, w)).numpy())
-            out[name] = np.stack(per_seed)
+        for name, members in {"noninteg": autoencoders, "aedmp": aedmps, "vaedmp": vaedmps}.items():
+            models = [latent_model(name, m, dataset.sequences, layer) for m in members]
+            if models:  # one movement per seed
+                out[name] = np.stack(
+                    [
+                        m.network.decode(roll(m.train_latent, m.train_weights)).numpy()
+                        for m in models
+                    ]
+                )
         targets = interpolated(x[src, -1], x[dst, -1]).numpy()
     return {"movements": out, "targets": targets, "pairs": pairs}
 
@@ -1189,104 +1156,6 @@ GOAL_MEASURES = (
 )
 
 
-@dataclass(frozen=True)
-class VerdictSettings:
-    """How a held-out claim is tested (config ``generalisation``: ``verdict_alpha``,
-    ``bootstrap_samples``, ``bootstrap_seed``)."""
-
-    verdict_alpha: float = 0.05
-    bootstrap_samples: int = 10000
-    bootstrap_seed: int = 0
-
-    from_mapping = classmethod(_from_config)
-
-
-def sign_test_p(n_lower: int, n: int) -> float:
-    """Exact two-sided sign test: P(a Binomial(n, 1/2) count at least as far from n/2 as
-    ``n_lower``), i.e. ``min(1, 2 P(X <= min(k, n - k)))``; 1 for n = 0."""
-    if not 0 <= n_lower <= n:
-        raise ValueError(f"need 0 <= n_lower <= n, got {n_lower} of {n}")
-    if n == 0:
-        return 1.0
-    k = min(n_lower, n - n_lower)
-    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2.0**n
-    return min(1.0, 2.0 * tail)
-
-
-def _seed_means(values: Mapping[str, float | Sequence[float]]) -> tuple[dict, int]:
-    """fold -> mean over its seeds (a number is one seed); and the fewest seeds of a fold."""
-    means, n_seeds = {}, []
-    for fold, v in values.items():
-        arr = np.atleast_1d(np.asarray(v, dtype=np.float64))
-        if arr.size == 0:
-            raise ValueError(f"fold {fold!r} has no values")
-        means[fold] = float(arr.mean())
-        n_seeds.append(arr.size)
-    return means, min(n_seeds) if n_seeds else 0
-
-
-def fold_verdict(
-    ours: Mapping[str, float | Sequence[float]],
-    theirs: Mapping[str, float | Sequence[float]],
-    settings: VerdictSettings = VerdictSettings(),
-) -> dict:
-    """Is ``ours`` lower than ``theirs`` on held-out folds? The one rule of every held-out
-    claim of the report.
-
-    ``ours``, ``theirs``: fold -> error (a number, or the per-seed errors of that fold's
-    models). Per fold the seed mean is compared (the unit of replication is the held-out
-    trial; seeds of one fold are not independent evidence). Tests over the n folds both
-    have: the exact two-sided sign test of "lower in more folds" (ties dropped) and a
-    percentile bootstrap interval (``bootstrap_samples`` resamples of the folds, generator
-    seeded with ``bootstrap_seed``) of the geometric-mean ratio ours/theirs.
-
-    ``holds``: lower in most folds with sign-test p <= ``verdict_alpha`` and the interval
-    below 1; ``fails``: the mirror image; otherwise ``inconclusive`` (always so for
-    n <= 5 folds at alpha 0.05: the smallest two-sided p of 5 folds is 0.0625).
-    """
-    folds = [f for f in ours if f in theirs]
-    if not folds:
-        raise ValueError("no fold in common: nothing to compare")
-    a, seeds_a = _seed_means({f: ours[f] for f in folds})
-    b, seeds_b = _seed_means({f: theirs[f] for f in folds})
-    x = np.array([a[f] for f in folds])
-    y = np.array([b[f] for f in folds])
-    lower, higher = int((x < y).sum()), int((x > y).sum())
-    p = sign_test_p(lower, lower + higher)
-    ratio, interval = math.nan, (math.nan, math.nan)
-    if (x > 0).all() and (y > 0).all():
-        log_ratio = np.log(x) - np.log(y)
-        ratio = float(np.exp(log_ratio.mean()))
-        rng = np.random.default_rng(settings.bootstrap_seed)
-        picks = rng.integers(0, len(folds), size=(settings.bootstrap_samples, len(folds)))
-        boot = np.exp(log_ratio[picks].mean(axis=1))
-        interval = (float(np.quantile(boot, 0.025)), float(np.quantile(boot, 0.975)))
-    alpha = settings.verdict_alpha
-    if p <= alpha and lower > higher and interval[1] < 1.0:
-        word = "holds"
-    elif p <= alpha and higher > lower and interval[0] > 1.0:
-        word = "fails"
-    else:
-        word = "inconclusive"
-    return {
-        "verdict": word,
-        "folds_lower": lower,
-        "folds_higher": higher,
-        "n_folds": len(folds),
-        "n_seeds": {"ours": seeds_a, "theirs": seeds_b},
-        "ours": float(x.mean()),
-        "theirs": float(y.mean()),
-        "ratio_geomean": ratio,
-        "ratio_ci95": list(interval),
-        "p_sign": p,
-        "alpha": alpha,
-        "bootstrap_samples": settings.bootstrap_samples,
-        "bootstrap_seed": settings.bootstrap_seed,
-        "test": "exact two-sided sign test over folds of the seed-mean error; percentile "
-        "bootstrap over folds of the geometric-mean ratio",
-    }
-
-
 def _fold_values(summary_entry: Mapping) -> Mapping:
     """fold -> per-seed errors of one model's summary (the seed means when no seeds kept)."""
     return summary_entry.get("per_fold_seeds") or summary_entry["per_fold"]
@@ -1328,7 +1197,7 @@ def _goal_verdicts(at_one: Mapping, ours: str) -> dict:
     }
 
 
-def verdicts(summary: Mapping, settings: VerdictSettings = VerdictSettings()) -> dict:
+def verdicts(summary: Mapping, settings: VerdictSettings = DEFAULT_VERDICT_SETTINGS) -> dict:
     """One verdict per measure, computed from the tables' summary (module docstring):
     AE-DMP against every model (``heldout``, ``goal``, ``missing``), VAE-DMP against every
     model on the held-out and goal measures (``vaedmp``), and III-E held out: AE-DMP's

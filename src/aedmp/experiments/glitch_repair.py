@@ -18,14 +18,11 @@ a fold's repaired channels are those of its held-out trial.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING
 
 from aedmp.experiments import paper
 from aedmp.experiments.metrics import mean_sd
+from aedmp.experiments.verdict_statistics import VerdictSettings, fold_verdict
 from aedmp.tables import csv_table
-
-if TYPE_CHECKING:
-    from aedmp.experiments.generalisation import VerdictSettings
 
 #: The two readings, in table order.
 GLITCH_READINGS = ("raw", "repaired")
@@ -110,16 +107,19 @@ def glitch_rows(
     return rows
 
 
-def rows_to_csv(rows: Sequence[Mapping]) -> str:
-    cells = {
-        "mse_rad2": lambda v: f"{v:.4g}",
-        "paper_mse_rad2": lambda v: "" if v is None else f"{v:.2g}",
-        "repaired_channels": " ".join,
-        "repaired_share": lambda v: f"{v:.3f}",
-    }
-    return csv_table(
-        [{k: cells.get(k, str)(v) for k, v in row.items()} for row in rows], GLITCH_TABLE_COLUMNS
-    )
+#: How each column that is not written by ``str`` is written.
+CELLS = {
+    "mse_rad2": lambda v: f"{v:.4g}",
+    "sd_over_folds_rad2": lambda v: f"{v:.4g}",
+    "paper_mse_rad2": lambda v: "" if v is None else f"{v:.2g}",
+    "repaired_channels": " ".join,
+    "repaired_share": lambda v: f"{v:.3f}",
+}
+
+
+def rows_to_csv(rows: Sequence[Mapping], columns: Sequence[str] = GLITCH_TABLE_COLUMNS) -> str:
+    """The Table I table (or, with ``HELDOUT_TABLE_COLUMNS``, the held-out one) as CSV."""
+    return csv_table([{k: CELLS.get(k, str)(row[k]) for k in columns} for row in rows], columns)
 
 
 def movement_summary(rows: Sequence[Mapping], movement: str) -> dict:
@@ -208,15 +208,7 @@ def heldout_rows(
 
 
 def heldout_rows_to_csv(rows: Sequence[Mapping]) -> str:
-    cells = {
-        "mse_rad2": lambda v: f"{v:.4g}",
-        "sd_over_folds_rad2": lambda v: f"{v:.4g}",
-        "repaired_share": lambda v: f"{v:.3f}",
-    }
-    return csv_table(
-        [{k: cells.get(k, str)(row[k]) for k in HELDOUT_TABLE_COLUMNS} for row in rows],
-        HELDOUT_TABLE_COLUMNS,
-    )
+    return rows_to_csv(rows, HELDOUT_TABLE_COLUMNS)
 
 
 def heldout_summary(rows: Sequence[Mapping], movement: str, settings: VerdictSettings) -> dict:
@@ -224,9 +216,6 @@ def heldout_summary(rows: Sequence[Mapping], movement: str, settings: VerdictSet
     held-out verdicts (:func:`fold_verdict`, over folds × seeds): the repaired reading's
     error against the raw one's (``repaired_vs_raw``: "holds" = lower repaired), and AE-DMP
     against the model under each reading (``aedmp_vs``: {raw, repaired})."""
-    # the verdict rule of every held-out claim (its module loads torch: only when needed)
-    from aedmp.experiments.generalisation import fold_verdict
-
     mine = [r for r in rows if r["movement"] == movement]
     by = {(r["model"], r["reading"]): r for r in mine}
     first = mine[0]

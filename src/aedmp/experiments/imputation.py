@@ -439,9 +439,7 @@ def run_case(
         f"{case}_truth_full_rad": flat_full[frames],
         f"{case}_missing_channels": np.asarray(list(names)),
         f"{case}_missing_columns": np.asarray(missing),
-        f"{case}_per_step_mse": np.asarray(
-            [[p for p in per_seed[seeds[0]]["per_step_mse"][c]] for c in names]
-        ),
+        f"{case}_per_step_mse": np.asarray([per_seed[seeds[0]]["per_step_mse"][c] for c in names]),
     }
     return metrics, arrays
 
@@ -485,8 +483,9 @@ def run_imputation(
 TABLE2_BASELINES = ("mean", "pca_lstsq", "pca_iterative")
 
 
-def _pm(mse: float, sd: float, unit: float = 1e-3) -> str:
-    return f"{mse / unit:.2f} ± {sd / unit:.2f}"
+def _pm(mse: float, sd: float | None, pm: str = " ± ") -> str:
+    """An MSE and its SD (rad²) in 10⁻³ rad²; the MSE alone where there is no SD."""
+    return f"{mse / 1e-3:.2f}" if sd is None else f"{mse / 1e-3:.2f}{pm}{sd / 1e-3:.2f}"
 
 
 # ----------------------------------------------------------------------------- two readings
@@ -524,7 +523,7 @@ def check_reading(reading: str, test_trial: str, train_trials: Sequence[str]) ->
 
 
 def case_errors(
-    train_frames: np.ndarray,
+    train: Dataset,
     test: Dataset,
     reconstructors: Mapping[int, Reconstructor],
     *,
@@ -533,35 +532,23 @@ def case_errors(
 ) -> dict:
     """Every Table II model's error on one test set, both cases.
 
-    ``train_frames``: (m, D) normalised training frames (the reference imputers' data);
-    ``test``: the test trial's sequences in the same normalisation; ``reconstructors``:
-    seed -> autoencoder. Returns ``{case: {"dae": {seed: entry}, baseline: entry}}``, an
+    ``train``: the reference imputers' training sequences (:func:`run_case`); ``test``: the
+    test trial's sequences in the same normalisation; ``reconstructors``: seed ->
+    autoencoder. Returns ``{case: {"dae": {seed: entry}, baseline: entry}}``, an
     entry being ``{"mse": mean over the case's joints, "per_joint": {channel: mse}}`` in rad²
     (mean over the test frames of the squared joint-angle error).
     """
-    channels = list(test.channels)
-    x = test.sequences.reshape(-1, len(channels))
-    truth = test.radians.reshape(-1, len(channels))
 
-    def entry(pred_norm: np.ndarray, missing: list[int]) -> dict:
-        per_joint = per_joint_errors(truth, test.to_radians(pred_norm), missing, channels)
+    def entry(per_joint: Mapping[str, dict]) -> dict:
         mses = {c: v["mse"] for c, v in per_joint.items()}
         return {"mse": float(np.mean(list(mses.values()))), "per_joint": mses}
 
     out = {}
-    for case, names in CASES.items():
-        missing = [channels.index(c) for c in names]
+    for case in CASES:
+        m, _ = run_case(train, test, reconstructors, case, steps=steps, pca=pca, figure_frames=())
         out[case] = {
-            "dae": {
-                int(seed): entry(impute_iterative(f, x, missing, steps, init=0.0)[-1], missing)
-                for seed, f in reconstructors.items()
-            },
-            **{
-                name: entry(fill, missing)
-                for name, fill in reference_imputations(
-                    train_frames, pca, x, missing, steps
-                ).items()
-            },
+            "dae": {int(s): entry(v["final"]) for s, v in m["dae_per_seed"].items()},
+            **{name: entry(v["per_joint"]) for name, v in m["baselines"].items()},
         }
     return out
 
@@ -604,7 +591,7 @@ def reading_unit(
         "seeds": [int(s) for s in autoencoders],
         "train_trials": {str(s): sorted(set(t)) for s, t in train_trials.items()},
         "n_test_frames": int(test.sequences.shape[0] * test.sequences.shape[1]),
-        "cases": case_errors(frames, test, reconstructors, steps=steps, pca=pca),
+        "cases": case_errors(train, test, reconstructors, steps=steps, pca=pca),
     }
 
 
@@ -688,13 +675,7 @@ def readings_to_markdown(rows: Sequence[dict], note: str = "") -> str:
             first = by.get((readings[0], case, joint)) if readings else None
             if first is None:
                 continue
-            paper_sd = first["paper_sd"]
-            paper_cell = (
-                f"{first['paper_mse'] / 1e-3:.2f}"
-                if paper_sd is None
-                else _pm(first["paper_mse"], paper_sd)
-            )
-            row = [case.replace("_", " "), joint, paper_cell]
+            row = [case.replace("_", " "), joint, _pm(first["paper_mse"], first["paper_sd"])]
             for g in readings:
                 r = by[(g, case, joint)]
                 row += [
@@ -711,8 +692,8 @@ def readings_to_markdown(rows: Sequence[dict], note: str = "") -> str:
 
 
 def readings_to_latex(rows: Sequence[dict]) -> str:
-    def cell(mse: float, sd: float) -> str:
-        return f"${mse / 1e-3:.2f}$" if sd is None else f"${mse / 1e-3:.2f} \\pm {sd / 1e-3:.2f}$"
+    def cell(mse: float, sd: float | None) -> str:
+        return "$" + _pm(mse, sd, r" \pm ") + "$"
 
     head = ["reading", "limb", "joint", "$n$", "DAE (ours)", "mean", "PCA (iter.)", "paper"]
     body = [

@@ -24,8 +24,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from aedmp.experiments.generalisation import sign_test_p
 from aedmp.experiments.metrics import mean_sd
+from aedmp.experiments.verdict_statistics import sign_test_p
 from aedmp.settings import DMPSettings, FinetuneSettings
 from aedmp.tables import csv_table, number_cell
 

@@ -67,6 +67,14 @@ from aedmp.experiments.metrics import error_summary, mean_sd
 from aedmp.models.dmp_layer import LatentDMPLayer
 
 METHODS = ("nearest_shifted", "nearest_absolute", "mean")
+#: What the metrics keep of each seed's fill by each method.
+PER_SEED_KEYS = (
+    "mse",
+    "sd",
+    "nearest_training_trial",
+    "seam_jump_rad_mean",
+    "observed_window_rollout_mse",
+)
 
 
 def nearest_demonstration(observed: np.ndarray, demos: np.ndarray) -> tuple[int, np.ndarray]:
@@ -238,20 +246,19 @@ def run_missing_section(
 
     seeds = list(per_seed)
 
-    def aggregate(m: str) -> dict:
+    def aggregate(m: str) -> dict:  # the seeds' mean of each measure, and their spread
         mses = [per_seed[s][m]["mse"] for s in seeds]
         mse, spread = mean_sd(mses)
+        means = {
+            k: float(np.mean([per_seed[s][m][k] for s in seeds]))
+            for k in ("sd", "seam_jump_rad_mean", "observed_window_rollout_mse")
+        }
         return {
             "mse": mse,
-            "sd": float(np.mean([per_seed[s][m]["sd"] for s in seeds])),
+            "sd": means.pop("sd"),
             "seed_spread": spread,
             "per_seed_mse": mses,
-            "seam_jump_rad_mean": float(
-                np.mean([per_seed[s][m]["seam_jump_rad_mean"] for s in seeds])
-            ),
-            "observed_window_rollout_mse": float(
-                np.mean([per_seed[s][m]["observed_window_rollout_mse"] for s in seeds])
-            ),
+            **means,
         }
 
     baseline_fills = {
@@ -277,19 +284,7 @@ def run_missing_section(
         "aedmp": {**primary, "per_joint_mse": primary_per_joint},
         "aedmp_variants": {m: aggregate(m) for m in METHODS},
         "aedmp_per_seed": {
-            str(s): {
-                m: {
-                    k: v[k]
-                    for k in (
-                        "mse",
-                        "sd",
-                        "nearest_training_trial",
-                        "seam_jump_rad_mean",
-                        "observed_window_rollout_mse",
-                    )
-                }
-                for m, v in per_seed[s].items()
-            }
+            str(s): {m: {k: v[k] for k in PER_SEED_KEYS} for m, v in per_seed[s].items()}
             for s in seeds
         },
         "baselines": baselines,

@@ -65,7 +65,7 @@ both draw through :func:`sample_movements`.
 Scores on the held-out trial's predicted cells: coverage and mean width (rad) of the 50,
 80, 90, 95 % bands, CRPS (rad; Gaussian closed form) and mean log predictive density
 (nats per cell, radians). Per fold the mean over seeds; verdicts
-:func:`aedmp.experiments.generalisation.fold_verdict` on the per-fold CRPS.
+:func:`aedmp.experiments.verdict_statistics.fold_verdict` on the per-fold CRPS.
 """
 
 from __future__ import annotations
@@ -545,7 +545,7 @@ def _seed_mean(rows: Sequence[Mapping], key: str, level: str | None = None) -> f
 def summarise(per_movement: Mapping[str, Mapping], levels, verdict_settings=None) -> dict:
     """movement -> {table rows (method: mean over folds of the seed means), verdicts of
     VAE-DMP's CRPS against each baseline (:func:`fold_verdict`), n folds and seeds}."""
-    from aedmp.experiments.generalisation import VerdictSettings, fold_verdict
+    from aedmp.experiments.verdict_statistics import VerdictSettings, fold_verdict
 
     vs = verdict_settings or VerdictSettings()
     out = {}

@@ -5,7 +5,7 @@ ratio is the fair yardstick): *reproduced* if 1/2 ≤ r ≤ 2, *better* if r < 1
 r > 2, *not run* when the data or the experiment is missing. Orderings the paper claims
 (e.g. "AE-DMP is more accurate than DMP") are checked on our means and marked *holds* or
 *fails*; where the gap is smaller than the spread over seeds, *within seed spread*. Held-out
-verdicts come from :func:`aedmp.experiments.generalisation.fold_verdict` (its statistics stay
+verdicts come from :func:`aedmp.experiments.verdict_statistics.fold_verdict` (its statistics stay
 there); :func:`fold_words` writes one as the report states it.
 """
 

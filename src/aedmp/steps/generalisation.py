@@ -343,7 +343,8 @@ def generalisation_tables(job: SimpleNamespace) -> None:
     """heldout.csv, goal_generalisation.csv, missing_section_unseen.csv and the summary the
     report and the figures read."""
     from aedmp.atomic import write_text_atomic
-    from aedmp.experiments.generalisation import VerdictSettings, verdicts
+    from aedmp.experiments.generalisation import verdicts
+    from aedmp.experiments.verdict_statistics import VerdictSettings
 
     p = params_of(job)
     heldout = [load_json(f) for f in job.input.heldout]

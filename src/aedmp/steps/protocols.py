@@ -150,7 +150,7 @@ def glitch_repair_table(job: SimpleNamespace) -> None:
     ``glitch_repair_heldout.csv`` (the held-out fold tables of ``heldout_movements``, raw
     and repaired) and their summary, with the glitch count of every dataset a table reads."""
     from aedmp.experiments import glitch_repair as experiment
-    from aedmp.experiments.generalisation import VerdictSettings
+    from aedmp.experiments.verdict_statistics import VerdictSettings
 
     p = params_of(job)
     movements = p["movements"]

@@ -204,7 +204,7 @@ def vaedmp_calibration(job: SimpleNamespace) -> None:
 def vaedmp_calibration_summary(job: SimpleNamespace) -> None:
     """The table, the reliability diagram and the report's metrics over the movements."""
     from aedmp.experiments import vaedmp_calibration as ex
-    from aedmp.experiments.generalisation import VerdictSettings
+    from aedmp.experiments.verdict_statistics import VerdictSettings
     from aedmp.figures.style import save_figure
     from aedmp.figures.vaedmp_calibration import reliability_figure
 
