@@ -1106,18 +1106,14 @@ def summarise_goal_rows(rows: Sequence[Mapping]) -> list[dict]:
     groups: dict[tuple, list] = {}
     for r in rows:
         groups.setdefault((r.get("movement"), r["model"], r["fraction"]), []).append(r)
-    out = []
-    for (movement, model, fraction), rs in groups.items():
-        out.append(
-            {
-                "movement": movement,
-                "model": model,
-                "fraction": fraction,
-                "n": len(rs),
-                **{k: float(np.mean([r[k] for r in rs])) for k in measures},
-            }
-        )
-    return out
+    return [
+        {
+            **dict(zip(("movement", "model", "fraction"), key)),
+            "n": len(rs),
+            **{k: float(np.mean([r[k] for r in rs])) for k in measures},
+        }
+        for key, rs in groups.items()
+    ]
 
 
 def fold_summary(per_fold: Mapping[str, Mapping[str, Mapping]]) -> dict:
@@ -1210,17 +1206,13 @@ def verdicts(summary: Mapping, settings: VerdictSettings = DEFAULT_VERDICT_SETTI
         "iiie_heldout": {},
         "vaedmp": {"heldout": {}, "goal": {}},
     }
-    for movement, models in summary.get("heldout", {}).items():
-        if "aedmp" in models:
-            out["heldout"][movement] = _heldout_verdicts(models, "aedmp", settings)
-        if "vaedmp" in models:
-            out["vaedmp"]["heldout"][movement] = _heldout_verdicts(models, "vaedmp", settings)
-    for movement, rows in summary.get("goal", {}).items():
-        at_one = _goal_at_one(rows)
-        if "aedmp" in at_one:
-            out["goal"][movement] = _goal_verdicts(at_one, "aedmp")
-        if "vaedmp" in at_one:
-            out["vaedmp"]["goal"][movement] = _goal_verdicts(at_one, "vaedmp")
+    for ours, into in (("aedmp", out), ("vaedmp", out["vaedmp"])):
+        for movement, models in summary.get("heldout", {}).items():
+            if ours in models:
+                into["heldout"][movement] = _heldout_verdicts(models, ours, settings)
+        for movement, rows in summary.get("goal", {}).items():
+            if ours in (at_one := _goal_at_one(rows)):
+                into["goal"][movement] = _goal_verdicts(at_one, ours)
     for movement, methods in summary.get("missing", {}).items():
         if "aedmp_cv" in methods:
             out["iiie_heldout"][movement] = _heldout_verdicts(

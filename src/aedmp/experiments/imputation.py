@@ -112,10 +112,7 @@ def heldout_split(dataset: Dataset, test_trials: Sequence[str]) -> tuple[Dataset
     """
     test_trials = list(test_trials)
     test_idx = np.concatenate([dataset.sequences_of(t) for t in test_trials])
-    train_idx = np.array(
-        [i for i in range(len(dataset.sequence_trials)) if i not in set(test_idx.tolist())],
-        dtype=int,
-    )
+    train_idx = np.setdiff1d(np.arange(len(dataset.sequence_trials)), test_idx)
     if train_idx.size == 0:
         raise ValueError(
             f"dataset {dataset.name!r}: no sequence left for training after holding out {test_trials}"
