@@ -17,6 +17,7 @@ a fold's repaired channels are those of its held-out trial.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Mapping, Sequence
 
 from aedmp.experiments import paper
@@ -90,20 +91,19 @@ def glitch_rows(
         channels = repaired_channels(
             repaired_meta[movement], results[("raw", movement)]["eval_trial"]
         )
-        for model in TABLE1_MODELS:
-            for reading in GLITCH_READINGS:
-                m = results[(reading, movement)]["models"][model]
-                rows.append(
-                    {
-                        "movement": movement,
-                        "model": model,
-                        "reading": reading,
-                        "mse_rad2": float(m["mse"]),
-                        "paper_mse_rad2": paper.TABLE1.get(movement, {}).get(model, (None,))[0],
-                        "repaired_channels": channels,
-                        "repaired_share": channel_share(m["per_joint_mse"], channels),
-                    }
-                )
+        for model, reading in itertools.product(TABLE1_MODELS, GLITCH_READINGS):
+            m = results[(reading, movement)]["models"][model]
+            rows.append(
+                {
+                    "movement": movement,
+                    "model": model,
+                    "reading": reading,
+                    "mse_rad2": float(m["mse"]),
+                    "paper_mse_rad2": paper.TABLE1.get(movement, {}).get(model, (None,))[0],
+                    "repaired_channels": channels,
+                    "repaired_share": channel_share(m["per_joint_mse"], channels),
+                }
+            )
     return rows
 
 

@@ -19,6 +19,7 @@ folds: the exact two-sided sign test on the per-fold seed-mean errors.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 
@@ -133,67 +134,62 @@ def study(
         raise ValueError(f"unknown reading {default!r}; expected one of {READINGS}")
     movements = list(dict.fromkeys(m for r in READINGS for m in in_sample.get(r, {})))
     rows, comparisons = [], []
-    for reading in READINGS:
-        for movement in movements:
-            for model in MODELS:
-                values = in_sample.get(reading, {}).get(movement, {}).get(model)
-                if not values:
-                    continue
-                mean, sd = mean_sd(values)
-                held = heldout.get(reading, {}).get(movement) if model == "aedmp" else None
-                h = heldout_summary(held) if held else None
-                rows.append(
-                    {
-                        "reading": reading,
-                        "movement": movement,
-                        "model": model,
-                        "in_sample_mse": mean,
-                        "in_sample_seed_sd": sd,
-                        "n_seeds": len(values),
-                        "paper_in_sample_mse": paper_in_sample.get(movement)
-                        if model == "aedmp"
-                        else None,
-                        "heldout_mse": h["mse"] if h else None,
-                        "heldout_sd_over_folds": h["sd_over_folds"] if h else None,
-                        "n_folds": h["n_folds"] if h else None,
-                        "n_fold_seeds": h["n_fold_seeds"] if h else None,
-                    }
-                )
-    for movement in movements:
-        for model in MODELS:
-            pair = [in_sample.get(r, {}).get(movement, {}).get(model) for r in READINGS]
-            if not all(pair):
-                continue
-            masked, unmasked = (float(np.mean(v)) for v in pair)
-            entry = {
+    for reading, movement, model in itertools.product(READINGS, movements, MODELS):
+        values = in_sample.get(reading, {}).get(movement, {}).get(model)
+        if not values:
+            continue
+        mean, sd = mean_sd(values)
+        held = heldout.get(reading, {}).get(movement) if model == "aedmp" else None
+        h = heldout_summary(held) if held else {}  # no held-out value: empty cells
+        rows.append(
+            {
+                "reading": reading,
                 "movement": movement,
                 "model": model,
-                "in_sample": {
-                    "masked": masked,
-                    "unmasked": unmasked,
-                    "better": "masked" if masked < unmasked else "unmasked",
-                    "n_seeds": min(len(v) for v in pair),
-                },
+                "in_sample_mse": mean,
+                "in_sample_seed_sd": sd,
+                "n_seeds": len(values),
+                "paper_in_sample_mse": paper_in_sample.get(movement) if model == "aedmp" else None,
+                "heldout_mse": h.get("mse"),
+                "heldout_sd_over_folds": h.get("sd_over_folds"),
+                "n_folds": h.get("n_folds"),
+                "n_fold_seeds": h.get("n_fold_seeds"),
             }
-            folds = [heldout.get(r, {}).get(movement) for r in READINGS]
-            if model == "aedmp" and all(folds):
-                common = [h for h in folds[0] if h in folds[1]]
-                if len(common) != len(folds[0]) or len(common) != len(folds[1]):
-                    raise ValueError(f"{movement}: the readings' held-out folds differ")
-                diffs = [float(np.mean(folds[0][h]) - np.mean(folds[1][h])) for h in common]
-                test = sign_test(diffs)
-                s_masked, s_unmasked = heldout_summary(folds[0]), heldout_summary(folds[1])
-                entry["heldout"] = {
-                    "masked": s_masked["mse"],
-                    "unmasked": s_unmasked["mse"],
-                    "better": "masked" if s_masked["mse"] < s_unmasked["mse"] else "unmasked",
-                    "masked_lower_in_folds": test["negative"],
-                    "unmasked_lower_in_folds": test["positive"],
-                    "n_folds": len(common),
-                    "n_fold_seeds": s_masked["n_fold_seeds"],
-                    "sign_test_p": test["p"],
-                }
-            comparisons.append(entry)
+        )
+    for movement, model in itertools.product(movements, MODELS):
+        pair = [in_sample.get(r, {}).get(movement, {}).get(model) for r in READINGS]
+        if not all(pair):
+            continue
+        masked, unmasked = (float(np.mean(v)) for v in pair)
+        entry = {
+            "movement": movement,
+            "model": model,
+            "in_sample": {
+                "masked": masked,
+                "unmasked": unmasked,
+                "better": "masked" if masked < unmasked else "unmasked",
+                "n_seeds": min(len(v) for v in pair),
+            },
+        }
+        folds = [heldout.get(r, {}).get(movement) for r in READINGS]
+        if model == "aedmp" and all(folds):
+            common = [h for h in folds[0] if h in folds[1]]
+            if len(common) != len(folds[0]) or len(common) != len(folds[1]):
+                raise ValueError(f"{movement}: the readings' held-out folds differ")
+            diffs = [float(np.mean(folds[0][h]) - np.mean(folds[1][h])) for h in common]
+            test = sign_test(diffs)
+            s_masked, s_unmasked = heldout_summary(folds[0]), heldout_summary(folds[1])
+            entry["heldout"] = {
+                "masked": s_masked["mse"],
+                "unmasked": s_unmasked["mse"],
+                "better": "masked" if s_masked["mse"] < s_unmasked["mse"] else "unmasked",
+                "masked_lower_in_folds": test["negative"],
+                "unmasked_lower_in_folds": test["positive"],
+                "n_folds": len(common),
+                "n_fold_seeds": s_masked["n_fold_seeds"],
+                "sign_test_p": test["p"],
+            }
+        comparisons.append(entry)
     return {"default": default, "rows": rows, "comparisons": comparisons}
 
 

@@ -224,13 +224,11 @@ def run_missing_section(
     truth = test.sequences
     observed = truth[:, :n_obs]
 
-    per_seed, first_fill = {}, None
+    per_seed, fig = {}, None  # fig: the first seed's fills by ``method``, for Fig 10
     for seed, model in models.items():
         variants = {}
         for m in METHODS:
-            fills = [
-                fill_aedmp(model, train.sequences, observed[s], m) for s in range(truth.shape[0])
-            ]
+            fills = [fill_aedmp(model, train.sequences, obs, m) for obs in observed]
             decoded = np.stack([f["decoded"] for f in fills])
             filled = np.concatenate([observed, decoded[:, n_obs:]], axis=1)
             summary = _section_errors(test, truth, filled, n_obs)
@@ -240,8 +238,8 @@ def run_missing_section(
             summary["observed_window_rollout_mse"] = obs_err["mse"]
             summary["nearest_training_trial"] = [train.sequence_trials[f["nearest"]] for f in fills]
             variants[m] = summary
-            if m == method and first_fill is None:
-                first_fill = {"filled": filled, "decoded": decoded, "fills": fills}
+            if m == method and fig is None:
+                fig = {"filled": filled, "decoded": decoded, "fills": fills}
         per_seed[int(seed)] = variants
 
     seeds = list(per_seed)
@@ -294,7 +292,6 @@ def run_missing_section(
         "n_test_sequences": int(truth.shape[0]),
         "unit": "rad^2 (squared joint-angle error over the filled frames and all joints)",
     }
-    fig = first_fill
     arrays = {
         "truth_rad": test.to_radians(truth),
         "filled_rad": test.to_radians(fig["filled"]),
