@@ -643,14 +643,10 @@ def fold_test_set(full: Dataset, fold: Dataset, trial: str) -> Dataset:
     """The held-out trial's sequences of ``full`` in the fold's normalisation."""
     if trial in fold.sequence_trials:
         raise ValueError(f"fold {fold.name!r} trains on its held-out trial {trial}")
-    normaliser = Normaliser()
-    normaliser.offset_, normaliser.scale_ = fold.offset, fold.scale
+    normaliser = Normaliser(fold.offset, fold.scale)
+    name = f"{full.name}_heldout_{trial}"
     return take_sequences(
-        full,
-        full.sequences_of(trial),
-        f"{full.name}_heldout_{trial}",
-        normaliser,
-        {"test_trials": [trial]},
+        full, full.sequences_of(trial), name, normaliser, {"test_trials": [trial]}
     )
 
 

@@ -70,7 +70,7 @@ import numpy as np
 
 from aedmp.data.preprocess import Dataset, Normaliser, take_sequences
 from aedmp.experiments import paper
-from aedmp.experiments.metrics import mean_sd
+from aedmp.experiments.metrics import mean_sd, seed_summary
 from aedmp.models.pca import PCA
 from aedmp.tables import csv_table, latex_table, markdown_table
 
@@ -392,19 +392,15 @@ def run_case(
             states_first = states_rad
 
     seeds = list(per_seed)
-    ours = {}
-    for c in names:
-        mses = [per_seed[s]["final"][c]["mse"] for s in seeds]
-        mse, spread = mean_sd(mses)
-        ours[c] = {
-            "mse": mse,
-            "sd": float(np.mean([per_seed[s]["final"][c]["sd"] for s in seeds])),
-            "seed_spread": spread,
-            "per_seed_mse": mses,
+    ours = {
+        c: {
+            **seed_summary([per_seed[s]["final"][c] for s in seeds]),
             "per_step_mse": np.mean(
                 [per_seed[s]["per_step_mse"][c] for s in seeds], axis=0
             ).tolist(),
         }
+        for c in names
+    }
 
     baselines = {
         name: per_joint_errors(truth, test.to_radians(fill), missing, channels)

@@ -10,7 +10,7 @@ Fig 6: per-joint R² = 1 − Σ_t e_{t,j} / Σ_t (x_{t,j} − mean_t x_{t,j})²,
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -56,6 +56,21 @@ def mean_sd(values: Sequence[float]) -> tuple[float, float]:
     spread of a number over seeds or folds."""
     v = np.asarray(values, dtype=np.float64)
     return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0
+
+
+def seed_summary(per_seed: Sequence[Mapping[str, float]], means: Sequence[str] = ()) -> dict:
+    """One error over a model's seeds (each entry a seed's ``mse`` and ``sd``, rad²): the
+    mean MSE, the mean SD, the ``seed_spread`` (SD of the MSE over the seeds, ddof 1), the
+    per-seed MSEs, and the mean over the seeds of each key of ``means``."""
+    mses = [e["mse"] for e in per_seed]
+    mse, spread = mean_sd(mses)
+    return {
+        "mse": mse,
+        "sd": float(np.mean([e["sd"] for e in per_seed])),
+        "seed_spread": spread,
+        "per_seed_mse": mses,
+        **{k: float(np.mean([e[k] for e in per_seed])) for k in means},
+    }
 
 
 def mean_squared_jerk(trajectory: np.ndarray, dt: float) -> float:

@@ -63,7 +63,7 @@ from aedmp.data.preprocess import Dataset
 from aedmp.dmp import DMPSettings
 from aedmp.experiments import paper
 from aedmp.experiments.amc_export import embed
-from aedmp.experiments.metrics import error_summary, mean_sd
+from aedmp.experiments.metrics import error_summary, seed_summary
 from aedmp.models.dmp_layer import LatentDMPLayer
 
 METHODS = ("nearest_shifted", "nearest_absolute", "mean")
@@ -244,20 +244,9 @@ def run_missing_section(
 
     seeds = list(per_seed)
 
-    def aggregate(m: str) -> dict:  # the seeds' mean of each measure, and their spread
-        mses = [per_seed[s][m]["mse"] for s in seeds]
-        mse, spread = mean_sd(mses)
-        means = {
-            k: float(np.mean([per_seed[s][m][k] for s in seeds]))
-            for k in ("sd", "seam_jump_rad_mean", "observed_window_rollout_mse")
-        }
-        return {
-            "mse": mse,
-            "sd": means.pop("sd"),
-            "seed_spread": spread,
-            "per_seed_mse": mses,
-            **means,
-        }
+    def aggregate(m: str) -> dict:
+        means = ("seam_jump_rad_mean", "observed_window_rollout_mse")
+        return seed_summary([per_seed[s][m] for s in seeds], means)
 
     baseline_fills = {
         "hold_last_pose": lambda obs: fill_hold(obs, n_frames),
