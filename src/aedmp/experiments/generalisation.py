@@ -833,10 +833,7 @@ def recipe_loo_fills(
                     dmp_parameters(recipe, demos[i, :n_obs], demos[others], weights[others], layer)
                 )
             roll = layer.rollout(
-                torch.stack([p["weights"] for p in params]),
-                torch.stack([p["y0"] for p in params]),
-                torch.stack([p["goal"] for p in params]),
-                torch.stack([p["v0"] for p in params]),
+                *(torch.stack([p[k] for p in params]) for k in ("weights", "y0", "goal", "v0"))
             )
             out[recipe] = ae.decode(roll).numpy()
     return out

@@ -179,31 +179,28 @@ def heldout_rows(
         raw = results[("raw", movement)]["per_fold"]
         folds = list(raw)
         channels = [repaired_channels(repaired_meta[movement], f) for f in folds]
-        for model in next(iter(raw.values())):
-            for reading in GLITCH_READINGS:
-                per_fold = results[(reading, movement)]["per_fold"]
-                if sorted(per_fold) != sorted(folds):
-                    raise ValueError(
-                        f"{movement} {reading}: folds {sorted(per_fold)}, raw has {sorted(folds)}"
-                    )
-                entries = [per_fold[f][model] for f in folds]
-                mse, sd = mean_sd([e["mse"] for e in entries])
-                rows.append(
-                    {
-                        "movement": movement,
-                        "model": model,
-                        "reading": reading,
-                        "n_folds": len(folds),
-                        "n_seeds": min(len(e["per_seed"]) for e in entries),
-                        "mse_rad2": mse,
-                        "sd_over_folds_rad2": sd,
-                        "repaired_share": pooled_share(
-                            [e["per_joint_mse"] for e in entries], channels
-                        ),
-                        "per_fold_seeds": {f: list(e["per_seed"]) for f, e in zip(folds, entries)},
-                        "repaired_channels": dict(zip(folds, channels)),
-                    }
+        for model, reading in itertools.product(next(iter(raw.values())), GLITCH_READINGS):
+            per_fold = results[(reading, movement)]["per_fold"]
+            if sorted(per_fold) != sorted(folds):
+                raise ValueError(
+                    f"{movement} {reading}: folds {sorted(per_fold)}, raw has {sorted(folds)}"
                 )
+            entries = [per_fold[f][model] for f in folds]
+            mse, sd = mean_sd([e["mse"] for e in entries])
+            rows.append(
+                {
+                    "movement": movement,
+                    "model": model,
+                    "reading": reading,
+                    "n_folds": len(folds),
+                    "n_seeds": min(len(e["per_seed"]) for e in entries),
+                    "mse_rad2": mse,
+                    "sd_over_folds_rad2": sd,
+                    "repaired_share": pooled_share([e["per_joint_mse"] for e in entries], channels),
+                    "per_fold_seeds": {f: list(e["per_seed"]) for f, e in zip(folds, entries)},
+                    "repaired_channels": dict(zip(folds, channels)),
+                }
+            )
     return rows
 
 
