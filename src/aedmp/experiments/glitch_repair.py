@@ -17,15 +17,13 @@ a fold's repaired channels are those of its held-out trial.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING
 
 from aedmp.experiments import paper
 from aedmp.experiments.metrics import mean_sd
+from aedmp.experiments.verdict_statistics import VerdictSettings, fold_verdict
 from aedmp.tables import csv_table
-
-if TYPE_CHECKING:
-    from aedmp.experiments.generalisation import VerdictSettings
 
 #: The two readings, in table order.
 GLITCH_READINGS = ("raw", "repaired")
@@ -93,33 +91,35 @@ def glitch_rows(
         channels = repaired_channels(
             repaired_meta[movement], results[("raw", movement)]["eval_trial"]
         )
-        for model in TABLE1_MODELS:
-            for reading in GLITCH_READINGS:
-                m = results[(reading, movement)]["models"][model]
-                rows.append(
-                    {
-                        "movement": movement,
-                        "model": model,
-                        "reading": reading,
-                        "mse_rad2": float(m["mse"]),
-                        "paper_mse_rad2": paper.TABLE1.get(movement, {}).get(model, (None,))[0],
-                        "repaired_channels": channels,
-                        "repaired_share": channel_share(m["per_joint_mse"], channels),
-                    }
-                )
+        for model, reading in itertools.product(TABLE1_MODELS, GLITCH_READINGS):
+            m = results[(reading, movement)]["models"][model]
+            rows.append(
+                {
+                    "movement": movement,
+                    "model": model,
+                    "reading": reading,
+                    "mse_rad2": float(m["mse"]),
+                    "paper_mse_rad2": paper.TABLE1.get(movement, {}).get(model, (None,))[0],
+                    "repaired_channels": channels,
+                    "repaired_share": channel_share(m["per_joint_mse"], channels),
+                }
+            )
     return rows
 
 
-def rows_to_csv(rows: Sequence[Mapping]) -> str:
-    cells = {
-        "mse_rad2": lambda v: f"{v:.4g}",
-        "paper_mse_rad2": lambda v: "" if v is None else f"{v:.2g}",
-        "repaired_channels": " ".join,
-        "repaired_share": lambda v: f"{v:.3f}",
-    }
-    return csv_table(
-        [{k: cells.get(k, str)(v) for k, v in row.items()} for row in rows], GLITCH_TABLE_COLUMNS
-    )
+#: How each column that is not written by ``str`` is written.
+CELLS = {
+    "mse_rad2": lambda v: f"{v:.4g}",
+    "sd_over_folds_rad2": lambda v: f"{v:.4g}",
+    "paper_mse_rad2": lambda v: "" if v is None else f"{v:.2g}",
+    "repaired_channels": " ".join,
+    "repaired_share": lambda v: f"{v:.3f}",
+}
+
+
+def rows_to_csv(rows: Sequence[Mapping], columns: Sequence[str] = GLITCH_TABLE_COLUMNS) -> str:
+    """The Table I table (or, with ``HELDOUT_TABLE_COLUMNS``, the held-out one) as CSV."""
+    return csv_table([{k: CELLS.get(k, str)(row[k]) for k in columns} for row in rows], columns)
 
 
 def movement_summary(rows: Sequence[Mapping], movement: str) -> dict:
@@ -179,44 +179,33 @@ def heldout_rows(
         raw = results[("raw", movement)]["per_fold"]
         folds = list(raw)
         channels = [repaired_channels(repaired_meta[movement], f) for f in folds]
-        for model in next(iter(raw.values())):
-            for reading in GLITCH_READINGS:
-                per_fold = results[(reading, movement)]["per_fold"]
-                if sorted(per_fold) != sorted(folds):
-                    raise ValueError(
-                        f"{movement} {reading}: folds {sorted(per_fold)}, raw has {sorted(folds)}"
-                    )
-                entries = [per_fold[f][model] for f in folds]
-                mse, sd = mean_sd([e["mse"] for e in entries])
-                rows.append(
-                    {
-                        "movement": movement,
-                        "model": model,
-                        "reading": reading,
-                        "n_folds": len(folds),
-                        "n_seeds": min(len(e["per_seed"]) for e in entries),
-                        "mse_rad2": mse,
-                        "sd_over_folds_rad2": sd,
-                        "repaired_share": pooled_share(
-                            [e["per_joint_mse"] for e in entries], channels
-                        ),
-                        "per_fold_seeds": {f: list(e["per_seed"]) for f, e in zip(folds, entries)},
-                        "repaired_channels": dict(zip(folds, channels)),
-                    }
+        for model, reading in itertools.product(next(iter(raw.values())), GLITCH_READINGS):
+            per_fold = results[(reading, movement)]["per_fold"]
+            if sorted(per_fold) != sorted(folds):
+                raise ValueError(
+                    f"{movement} {reading}: folds {sorted(per_fold)}, raw has {sorted(folds)}"
                 )
+            entries = [per_fold[f][model] for f in folds]
+            mse, sd = mean_sd([e["mse"] for e in entries])
+            rows.append(
+                {
+                    "movement": movement,
+                    "model": model,
+                    "reading": reading,
+                    "n_folds": len(folds),
+                    "n_seeds": min(len(e["per_seed"]) for e in entries),
+                    "mse_rad2": mse,
+                    "sd_over_folds_rad2": sd,
+                    "repaired_share": pooled_share([e["per_joint_mse"] for e in entries], channels),
+                    "per_fold_seeds": {f: list(e["per_seed"]) for f, e in zip(folds, entries)},
+                    "repaired_channels": dict(zip(folds, channels)),
+                }
+            )
     return rows
 
 
 def heldout_rows_to_csv(rows: Sequence[Mapping]) -> str:
-    cells = {
-        "mse_rad2": lambda v: f"{v:.4g}",
-        "sd_over_folds_rad2": lambda v: f"{v:.4g}",
-        "repaired_share": lambda v: f"{v:.3f}",
-    }
-    return csv_table(
-        [{k: cells.get(k, str)(row[k]) for k in HELDOUT_TABLE_COLUMNS} for row in rows],
-        HELDOUT_TABLE_COLUMNS,
-    )
+    return rows_to_csv(rows, HELDOUT_TABLE_COLUMNS)
 
 
 def heldout_summary(rows: Sequence[Mapping], movement: str, settings: VerdictSettings) -> dict:
@@ -224,9 +213,6 @@ def heldout_summary(rows: Sequence[Mapping], movement: str, settings: VerdictSet
     held-out verdicts (:func:`fold_verdict`, over folds × seeds): the repaired reading's
     error against the raw one's (``repaired_vs_raw``: "holds" = lower repaired), and AE-DMP
     against the model under each reading (``aedmp_vs``: {raw, repaired})."""
-    # the verdict rule of every held-out claim (its module loads torch: only when needed)
-    from aedmp.experiments.generalisation import fold_verdict
-
     mine = [r for r in rows if r["movement"] == movement]
     by = {(r["model"], r["reading"]): r for r in mine}
     first = mine[0]

@@ -63,10 +63,18 @@ from aedmp.data.preprocess import Dataset
 from aedmp.dmp import DMPSettings
 from aedmp.experiments import paper
 from aedmp.experiments.amc_export import embed
-from aedmp.experiments.metrics import error_summary, mean_sd
+from aedmp.experiments.metrics import error_summary, seed_summary
 from aedmp.models.dmp_layer import LatentDMPLayer
 
 METHODS = ("nearest_shifted", "nearest_absolute", "mean")
+#: What the metrics keep of each seed's fill by each method.
+PER_SEED_KEYS = (
+    "mse",
+    "sd",
+    "nearest_training_trial",
+    "seam_jump_rad_mean",
+    "observed_window_rollout_mse",
+)
 
 
 def nearest_demonstration(observed: np.ndarray, demos: np.ndarray) -> tuple[int, np.ndarray]:
@@ -216,13 +224,11 @@ def run_missing_section(
     truth = test.sequences
     observed = truth[:, :n_obs]
 
-    per_seed, first_fill = {}, None
+    per_seed, fig = {}, None  # fig: the first seed's fills by ``method``, for Fig 10
     for seed, model in models.items():
         variants = {}
         for m in METHODS:
-            fills = [
-                fill_aedmp(model, train.sequences, observed[s], m) for s in range(truth.shape[0])
-            ]
+            fills = [fill_aedmp(model, train.sequences, obs, m) for obs in observed]
             decoded = np.stack([f["decoded"] for f in fills])
             filled = np.concatenate([observed, decoded[:, n_obs:]], axis=1)
             summary = _section_errors(test, truth, filled, n_obs)
@@ -232,27 +238,15 @@ def run_missing_section(
             summary["observed_window_rollout_mse"] = obs_err["mse"]
             summary["nearest_training_trial"] = [train.sequence_trials[f["nearest"]] for f in fills]
             variants[m] = summary
-            if m == method and first_fill is None:
-                first_fill = {"filled": filled, "decoded": decoded, "fills": fills}
+            if m == method and fig is None:
+                fig = {"filled": filled, "decoded": decoded, "fills": fills}
         per_seed[int(seed)] = variants
 
     seeds = list(per_seed)
 
     def aggregate(m: str) -> dict:
-        mses = [per_seed[s][m]["mse"] for s in seeds]
-        mse, spread = mean_sd(mses)
-        return {
-            "mse": mse,
-            "sd": float(np.mean([per_seed[s][m]["sd"] for s in seeds])),
-            "seed_spread": spread,
-            "per_seed_mse": mses,
-            "seam_jump_rad_mean": float(
-                np.mean([per_seed[s][m]["seam_jump_rad_mean"] for s in seeds])
-            ),
-            "observed_window_rollout_mse": float(
-                np.mean([per_seed[s][m]["observed_window_rollout_mse"] for s in seeds])
-            ),
-        }
+        means = ("seam_jump_rad_mean", "observed_window_rollout_mse")
+        return seed_summary([per_seed[s][m] for s in seeds], means)
 
     baseline_fills = {
         "hold_last_pose": lambda obs: fill_hold(obs, n_frames),
@@ -277,19 +271,7 @@ def run_missing_section(
         "aedmp": {**primary, "per_joint_mse": primary_per_joint},
         "aedmp_variants": {m: aggregate(m) for m in METHODS},
         "aedmp_per_seed": {
-            str(s): {
-                m: {
-                    k: v[k]
-                    for k in (
-                        "mse",
-                        "sd",
-                        "nearest_training_trial",
-                        "seam_jump_rad_mean",
-                        "observed_window_rollout_mse",
-                    )
-                }
-                for m, v in per_seed[s].items()
-            }
+            str(s): {m: {k: v[k] for k in PER_SEED_KEYS} for m, v in per_seed[s].items()}
             for s in seeds
         },
         "baselines": baselines,
@@ -299,7 +281,6 @@ def run_missing_section(
         "n_test_sequences": int(truth.shape[0]),
         "unit": "rad^2 (squared joint-angle error over the filled frames and all joints)",
     }
-    fig = first_fill
     arrays = {
         "truth_rad": test.to_radians(truth),
         "filled_rad": test.to_radians(fig["filled"]),
