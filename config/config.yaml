@@ -105,7 +105,7 @@ generalisation:
   # has fewer: the ci profile's one), every fold x seed in the same batched job. Each fold's
   # error is the mean over its seeds.
   fold_seeds: 3
-  # Every held-out verdict (aedmp.experiments.generalisation.fold_verdict): exact two-sided
+  # Every held-out verdict (aedmp.experiments.verdict_statistics.fold_verdict): exact two-sided
   # sign test over folds of the seed-mean error at this level, and a percentile bootstrap
   # interval (this many resamples of the folds, generator seeded) of the geometric-mean
   # error ratio; "holds"/"fails" need both, else "inconclusive".
