@@ -3,8 +3,10 @@
 
 from __future__ import annotations
 
+import ast
 import modulefinder
 import re
+import textwrap
 from pathlib import Path
 
 import pytest
@@ -12,6 +14,7 @@ import pytest
 from aedmp.config_support import (
     JOB_MALLOC_DEFAULTS,
     PACKAGE_DIR,
+    _import_statements,
     module_sources,
     set_job_malloc_defaults,
     step_sources,
@@ -84,6 +87,55 @@ def _modulefinder_sources(module: str) -> set[str]:
 @pytest.mark.parametrize("module", sorted({step_module(r) for r in STEPS}))
 def test_code_inputs_equal_the_modules_the_step_imports(module):
     assert set(module_sources(module)) == _modulefinder_sources(module)
+
+
+def test_imports_are_found_in_every_kind_of_statement_block():
+    # The code inputs' walk visits statement blocks only (not expressions): it must find
+    # every import that a walk of the whole tree finds, however deeply nested.
+    tree = ast.parse(
+        textwrap.dedent(
+            """
+            import a
+            def f():
+                from b import c
+                async def g():
+                    async with q:
+                        import d
+            class K:
+                import e
+            if x:
+                import f
+            elif y:
+                import g
+            else:
+                import h
+            try:
+                import i
+            except E:
+                import j
+            else:
+                import k
+            finally:
+                import l
+            for v in w:
+                import m
+            else:
+                import n
+            while u:
+                import o
+            with p:
+                from . import r
+            match s:
+                case 1:
+                    import t
+            z = lambda: [n for n in range(3)]
+            """
+        )
+    )
+    found = [ast.dump(node) for node in _import_statements(tree.body)]
+    walked = [ast.dump(n) for n in ast.walk(tree) if isinstance(n, (ast.Import, ast.ImportFrom))]
+    assert len(found) == 16
+    assert sorted(found) == sorted(walked)
 
 
 def test_editing_the_report_template_reruns_the_report():

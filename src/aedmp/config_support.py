@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import ast
 import functools
+import gc
 import math
 import os
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -63,6 +64,7 @@ def set_job_malloc_defaults(env: dict = os.environ) -> dict:
     return dict(JOB_MALLOC_DEFAULTS)
 
 
+@functools.cache  # asked for every dotted prefix of every import, of every module walked
 def _module_file(module: str) -> Path | None:
     """Source file of an ``aedmp`` module (``aedmp.models.training``), None if not one."""
     parts = module.split(".")
@@ -75,6 +77,35 @@ def _module_file(module: str) -> Path | None:
     return None
 
 
+def _import_statements(body: list[ast.AST]) -> Iterator[ast.Import | ast.ImportFrom]:
+    """The ``import`` statements in ``body`` and in the statement blocks nested in it.
+
+    An import is a statement, so only statement blocks are searched (``body``, ``orelse``,
+    ``finalbody``, ``except`` handlers and ``match`` cases), never expressions: what
+    ``ast.walk`` finds, without visiting the expression nodes, most of a module's tree
+    (measured over the 66 modules the rules import: 0.075 s of CPU for ``ast.walk``, 0.010 s
+    here; every Snakemake process pays it, on a cluster each job's own).
+    """
+    for node in body:
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            yield node
+        for block in ("body", "orelse", "finalbody", "handlers", "cases"):
+            yield from _import_statements(getattr(node, block, ()))
+
+
+def _parse(path: Path) -> ast.Module:
+    """``ast.parse`` of ``path`` with the cyclic garbage collector paused: a tree is many
+    new objects and no garbage, and the collections they trigger doubled the parse time
+    (the 66 modules, 0.7 MB: 0.21-0.25 s of CPU, 0.10-0.12 s paused)."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return ast.parse(path.read_text(), str(path))
+    finally:
+        if enabled:
+            gc.enable()
+
+
 # Cached for the process: Snakemake parses the workflow once per process (the main one,
 # and each job's own on a cluster), and ~50 rules walk the same few dozen modules.
 @functools.cache
@@ -85,7 +116,7 @@ def _imported_modules(module: str) -> frozenset[str]:
     path = _module_file(module)
     package = module if path.name == "__init__.py" else module.rpartition(".")[0]
     found: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+    for node in _import_statements(_parse(path).body):
         if isinstance(node, ast.Import):
             names = [alias.name for alias in node.names]
         elif isinstance(node, ast.ImportFrom):
@@ -95,8 +126,6 @@ def _imported_modules(module: str) -> frozenset[str]:
                 base = ".".join([*anchor, *([base] if base else [])])
             # ``from aedmp.experiments import paper``: ``paper`` may be a module itself.
             names = [base, *(f"{base}.{alias.name}" for alias in node.names)]
-        else:
-            continue
         for name in names:
             parts = name.split(".")
             for depth in range(1, len(parts) + 1):

@@ -1,5 +1,6 @@
 # Shared helpers: data source, trial lists, seeds, source-module inputs.
 
+import functools
 import os
 import re
 from pathlib import Path
@@ -90,10 +91,15 @@ def step_code(rule):
     imports, so the list cannot drift), declared as inputs so that editing one reruns the
     rules that use it (Snakemake does not track imported modules). Paths inside the working
     directory are relative, so that a copy of a finished run directory is still finished."""
-    return [
+    return [workdir_relative(path) for path in step_sources(rule)]
+
+
+@functools.cache  # the rules share a few dozen modules: each path resolved once, not per rule
+def workdir_relative(path):
+    """``path`` relative to the working directory if it lies inside it, else as it is."""
+    return (
         os.path.relpath(path) if Path(path).resolve().is_relative_to(Path.cwd().resolve()) else path
-        for path in step_sources(rule)
-    ]
+    )
 
 
 # from Snakefile
