@@ -53,11 +53,13 @@ slurm-init-seconds-before-status-checks: 20
 # Job groups (set with `group:` in workflow/rules/*.smk): many small jobs go to SLURM as
 # one job. Inside a group job, the job's own Snakemake runs with `--jobs 1` (the plugin,
 # 2.8, sets it: snakemake-executor-plugin-slurm issue 469): it starts one `srun` and a fresh
-# Snakemake (its imports and the workflow's parsing, ≈ 2.5 s on the 2-core test machine, more
-# than most ci-config jobs take) for each connected part of the group (a training chain, one
-# evaluation, one figure), one part after the other; that Snakemake runs the part's members
-# on the CPUs its job step may use (one, where SLURM binds tasks to CPUs, e.g.
-# task/affinity or task/cgroup). So a group job asks for one CPU (`cores: 1`: the most
+# Snakemake (≈ 1.8 s of CPU on the 2-core test machine: 1.1 s Snakemake's imports, the rest
+# its set-up and the workflow's parsing; more than most ci-config jobs take) for each
+# connected part of the group (a training chain, one evaluation, one figure), one part after
+# the other (the plugin passes no --group-components to the job's Snakemake, so that splits
+# the SLURM job into its parts again, and no setting changes that); that Snakemake runs the
+# part's members on the CPUs its job step may use (one, where SLURM binds tasks to CPUs,
+# e.g. task/affinity or task/cgroup). So a group job asks for one CPU (`cores: 1`: the most
 # CPUs a group job requests) and its members' summed runtime, and the parallelism comes
 # from SLURM jobs running side by side: more CPUs for a group job would help only inside
 # one connected part (its members that do not need each other), never across parts, and
