@@ -174,7 +174,7 @@ def test_capacity_curve_covers_every_point(ci_runs):
 
 def test_readme_block_is_the_reports_sections_and_splices_between_markers(tmp_path):
     from aedmp.cli import main
-    from aedmp.report import README_BEGIN, README_END, report_sections
+    from aedmp.report.readme import README_BEGIN, README_END, report_sections
 
     report = "\n".join(
         [
@@ -214,7 +214,7 @@ def test_update_readme_fills_the_studies_page_with_the_other_sections(tmp_path):
     """`--studies` copies the study sections (not Table I) into that page; a page without the
     markers stops the command before either file is written."""
     from aedmp.cli import main
-    from aedmp.report import README_BEGIN, README_END
+    from aedmp.report.readme import README_BEGIN, README_END
 
     report = "\n".join(
         ["# report", "## Table I: model error", "t1", "## Table II: imputation", "t2"]

@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 
 from aedmp import report
+from aedmp.experiments.imputation import ALL_JOINTS, CASES
+from aedmp.report import context, provenance, verdicts
 
 # ---------------------------------------------------------------------------- verdict
 
@@ -33,47 +35,48 @@ from aedmp import report
     ],
 )
 def test_verdict_by_the_ratio_and_its_boundaries(ours, theirs, expected):
-    assert report.verdict(ours, theirs) == expected
+    assert verdicts.verdict(ours, theirs) == expected
 
 
 def test_verdict_factor_is_two():
-    assert report.VERDICT_FACTOR == 2.0
+    assert verdicts.VERDICT_FACTOR == 2.0
 
 
 def test_ordering_verdict_against_the_seed_spread():
     a = {"mse": 1.0, "seed_spread": 0.3}
     b = {"mse": 2.0, "seed_spread": 0.4}
-    assert report.ordering_verdict(a, b) == "holds"  # gap 1 > hypot(0.3, 0.4) = 0.5
-    assert report.ordering_verdict(b, a) == "fails"
+    assert verdicts.ordering_verdict(a, b) == "holds"  # gap 1 > hypot(0.3, 0.4) = 0.5
+    assert verdicts.ordering_verdict(b, a) == "fails"
     # gap equal to the combined spread is within it; just above it is not
-    assert report.ordering_verdict(
+    assert verdicts.ordering_verdict(
         {"mse": 1.0, "seed_spread": 0.3}, {"mse": 1.5, "seed_spread": 0.4}
     ) == ("within seed spread")
-    assert report.ordering_verdict(
+    assert verdicts.ordering_verdict(
         {"mse": 1.0, "seed_spread": 0.3}, {"mse": 1.51, "seed_spread": 0.4}
     ) == ("holds")
-    assert report.ordering_verdict({"mse": 1.0}, {"mse": 1.51, "seed_spread": 0.4}) == "holds"
-    assert report.ordering_verdict({"mse": 1.0}, {"mse": 1.39, "seed_spread": 0.4}) == (
+    assert verdicts.ordering_verdict({"mse": 1.0}, {"mse": 1.51, "seed_spread": 0.4}) == "holds"
+    assert verdicts.ordering_verdict({"mse": 1.0}, {"mse": 1.39, "seed_spread": 0.4}) == (
         "within seed spread"
     )
     # no spread (one seed): any gap decides, a tie is within the (zero) spread
     assert (
-        report.ordering_verdict({"mse": 1.0, "seed_spread": None}, {"mse": 1.0 + 1e-12}) == "holds"
+        verdicts.ordering_verdict({"mse": 1.0, "seed_spread": None}, {"mse": 1.0 + 1e-12})
+        == "holds"
     )
-    assert report.ordering_verdict({"mse": 1.0}, {"mse": 1.0}) == "within seed spread"
-    assert report.ordering_verdict({"mse": 1.0 + 1e-12}, {"mse": 1.0}) == "fails"
-    assert report.ordering_verdict(None, b) == "not run"
-    assert report.ordering_verdict(a, None) == "not run"
-    assert report.ordering_verdict(a, {}) == "not run"
+    assert verdicts.ordering_verdict({"mse": 1.0}, {"mse": 1.0}) == "within seed spread"
+    assert verdicts.ordering_verdict({"mse": 1.0 + 1e-12}, {"mse": 1.0}) == "fails"
+    assert verdicts.ordering_verdict(None, b) == "not run"
+    assert verdicts.ordering_verdict(a, None) == "not run"
+    assert verdicts.ordering_verdict(a, {}) == "not run"
 
 
 def test_fmt_and_ours():
-    assert report.fmt(None) == "–" and report.fmt(math.nan) == "–"
-    assert report.fmt(3.3e-4) == "3.30e-04"
-    assert report._ours(None) == "–"
-    assert report._ours({"mse": 1e-3, "sd": 2e-3}) == "1.00e-03 ± 2.00e-03"
+    assert context.fmt(None) == "–" and context.fmt(math.nan) == "–"
+    assert context.fmt(3.3e-4) == "3.30e-04"
+    assert context.ours_cell(None) == "–"
+    assert context.ours_cell({"mse": 1e-3, "sd": 2e-3}) == "1.00e-03 ± 2.00e-03"
     assert (
-        report._ours({"mse": 1e-3, "sd": 2e-3, "seed_spread": 1e-4, "seeds": [0, 1]})
+        context.ours_cell({"mse": 1e-3, "sd": 2e-3, "seed_spread": 1e-4, "seeds": [0, 1]})
         == "1.00e-03 ± 2.00e-03 (seeds [0, 1]: ±1.00e-04)"
     )
 
@@ -215,9 +218,9 @@ def table2_readings_metrics(readings=("in_sample", "held_out")):
     rows = []
     for reading in readings:
         n_folds, n_seeds = (13, 3) if reading == "in_sample" else (13, 1)
-        for case, names in report.CASES.items():
+        for case, names in CASES.items():
             ours = [1e-3 * (k + 1) * OURS_SCALE[reading] for k in range(4)]
-            for k, (channel, joint) in enumerate([*names.items(), ("", report.ALL_JOINTS)]):
+            for k, (channel, joint) in enumerate([*names.items(), ("", ALL_JOINTS)]):
                 all_four = not channel
                 rows.append(
                     {
@@ -483,17 +486,17 @@ def test_capacity_section_verdicts_against_the_papers_walking_number():
 
 def test_provenance_helpers(tmp_path):
     cfg = {"b": 1, "a": [1, 2]}
-    assert report.config_hash(cfg) == hashlib.sha256(b'{"a": [1, 2], "b": 1}').hexdigest()
+    assert provenance.config_hash(cfg) == hashlib.sha256(b'{"a": [1, 2], "b": 1}').hexdigest()
     (tmp_path / "x.tsv").write_text("s\th:m:s\tmax_rss\n1.5\t0:00:01\t100.25\n")
     (tmp_path / "empty.tsv").write_text("s\n")
     (tmp_path / "norss.tsv").write_text("s\tmax_rss\n2.0\t\n")
-    bench = report.read_benchmarks(tmp_path.glob("*.tsv"))
+    bench = provenance.read_benchmarks(tmp_path.glob("*.tsv"))
     assert bench[str(tmp_path / "x.tsv")] == {"s": 1.5, "max_rss_mb": 100.25}
     assert math.isnan(bench[str(tmp_path / "norss.tsv")]["max_rss_mb"])
     assert str(tmp_path / "empty.tsv") not in bench
     status = tmp_path / "35_01.json"
     status.write_text(json.dumps({"trial": "35_01", "status": "ok", "frames": 10, "extra": 1}))
-    prov = report.build_provenance(
+    prov = provenance.build_provenance(
         repo=tmp_path,
         config={"training": {"seeds": [0, 1]}},
         status_files=[status],
@@ -510,7 +513,7 @@ def test_provenance_helpers(tmp_path):
 
 
 def test_git_state_of_this_repository(repo):
-    state = report.git_state(repo)
+    state = provenance.git_state(repo)
     assert len(state["commit"]) == 40 and isinstance(state["dirty"], bool)
 
 

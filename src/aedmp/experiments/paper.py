@@ -3,47 +3,22 @@ transcribed from Tables I and II and Sections III-B and III-E, for side-by-side 
 
 from __future__ import annotations
 
-# Table I: movement -> model -> (mse, sd).  Column headers: walking 35, balance 49,
-# kicking 74, tai chi 120, punching 143.
+#: Table I's rows (models), in the order of each movement's cells below.
+TABLE1_MODELS = ("aedmp", "noninteg", "dmp", "pca_dmp")
+# Table I: movement -> model -> (mse, sd), a line per column of the paper's table.
 TABLE1 = {
-    "walking": {
-        "aedmp": (3.3e-4, 1.2e-3),
-        "noninteg": (5.1e-4, 2.4e-3),
-        "dmp": (5.6e-4, 2.5e-3),
-        "pca_dmp": (11e-4, 4.0e-3),
-    },
-    "balance": {
-        "aedmp": (2.8e-4, 1.7e-3),
-        "noninteg": (2.9e-4, 1.8e-3),
-        "dmp": (2.7e-4, 1.8e-3),
-        "pca_dmp": (6.0e-4, 2.4e-3),
-    },
-    "kicking": {
-        "aedmp": (2.3e-4, 1.7e-3),
-        "noninteg": (21e-4, 30e-3),
-        "dmp": (20e-4, 27e-3),
-        "pca_dmp": (45e-4, 28e-3),
-    },
-    "taichi": {
-        "aedmp": (3.4e-4, 1.7e-3),
-        "noninteg": (25e-4, 12e-3),
-        "dmp": (26e-4, 13e-3),
-        "pca_dmp": (38e-4, 14e-3),
-    },
-    "punching": {
-        "aedmp": (1.5e-4, 0.93e-3),
-        "noninteg": (2.4e-4, 1.7e-3),
-        "dmp": (8.4e-4, 4.4e-3),
-        "pca_dmp": (17e-4, 57e-3),
-    },
+    movement: dict(zip(TABLE1_MODELS, cells))
+    for movement, cells in {
+        "walking": ((3.3e-4, 1.2e-3), (5.1e-4, 2.4e-3), (5.6e-4, 2.5e-3), (11e-4, 4.0e-3)),
+        "balance": ((2.8e-4, 1.7e-3), (2.9e-4, 1.8e-3), (2.7e-4, 1.8e-3), (6.0e-4, 2.4e-3)),
+        "kicking": ((2.3e-4, 1.7e-3), (21e-4, 30e-3), (20e-4, 27e-3), (45e-4, 28e-3)),
+        "taichi": ((3.4e-4, 1.7e-3), (25e-4, 12e-3), (26e-4, 13e-3), (38e-4, 14e-3)),
+        "punching": ((1.5e-4, 0.93e-3), (2.4e-4, 1.7e-3), (8.4e-4, 4.4e-3), (17e-4, 57e-3)),
+    }.items()
 }
-TABLE1_SUBJECT = {
-    "walking": "35",
-    "balance": "49",
-    "kicking": "74",
-    "taichi": "120",
-    "punching": "143",
-}
+#: The subject of each Table I column (walking 35, balance 49, kicking 74, tai chi 120,
+#: punching 143).
+TABLE1_SUBJECT = dict(zip(TABLE1, ("35", "49", "74", "120", "143")))
 
 # Section III-B: AE-DMP on walking, error in joint space.
 WALKING_IIIB = (3.8e-4, 1.2e-3)

@@ -42,7 +42,7 @@ from aedmp.tables import csv_table, markdown_table, number_cell
 READINGS = ("per_movement", "walking_model", "one_sequence")
 LEARNED_MODELS = ("aedmp", "aedmp_nolambda", "noninteg")
 #: Table I's rows (the ablation is evaluated too, but the paper reports no number for it).
-TABLE1_MODELS = ("aedmp", "noninteg", "dmp", "pca_dmp")
+TABLE1_MODELS = paper.TABLE1_MODELS
 #: The orderings the paper's Table I shows for every movement ("AE-DMP is superior").
 PAPER_ORDERING = ("aedmp", "noninteg", "dmp", "pca_dmp")
 
@@ -146,16 +146,7 @@ def _summary(metrics: Mapping) -> dict:
     }
 
 
-PROTOCOL_COLUMNS = [
-    "protocol",
-    "movement",
-    "model",
-    "mse",
-    "sd",
-    "seed_spread",
-    "paper_mse",
-    "ratio",
-]
+PROTOCOL_COLUMNS = "protocol movement model mse sd seed_spread paper_mse ratio".split()
 
 
 def protocol_rows(

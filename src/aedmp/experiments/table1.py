@@ -51,16 +51,35 @@ def fit_rollout_dmp(sequences: np.ndarray, dmp: DMPSettings) -> np.ndarray:
     return estimator.fit(sequences, sequence_dt(sequences.shape[1])).predict()
 
 
+def evaluation(dataset: Dataset, idx: np.ndarray, pred_rad: np.ndarray, **arrays) -> tuple:
+    """(error summary, arrays) of a prediction (N, T, D) in radians of the sequences ``idx``
+    of ``dataset``: the evaluate functions' common result; ``arrays`` adds to the truth and
+    the prediction (radians)."""
+    truth = dataset.radians[idx]
+    summary = error_summary(truth, pred_rad, dataset.channels)
+    return summary, {"truth_rad": truth, "prediction_rad": pred_rad, **arrays}
+
+
+def evaluated_input(dataset: Dataset, eval_trial: str, reference: Dataset | None) -> tuple:
+    """(sequence indices of ``eval_trial``, the dataset whose normalisation the models run
+    in (``reference`` or ``dataset``), those sequences in it as a float64 tensor (N, T, D))."""
+    import torch
+
+    idx = dataset.sequences_of(eval_trial)
+    space = reference or dataset
+    return (
+        idx,
+        space,
+        torch.as_tensor(space.to_normalised(dataset.radians[idx]), dtype=torch.float64),
+    )
+
+
 def evaluate_joint_dmp(dataset: Dataset, eval_trial: str, dmp: DMPSettings) -> tuple[dict, dict]:
     """The plain DMP baseline: a DMP per channel of the normalised joint-space sequence."""
     idx = dataset.sequences_of(eval_trial)
-    pred_norm = fit_rollout_dmp(dataset.sequences[idx], dmp)
-    truth = dataset.radians[idx]
-    pred = dataset.to_radians(pred_norm)
-    return error_summary(truth, pred, dataset.channels), {
-        "truth_rad": truth,
-        "prediction_rad": pred,
-    }
+    return evaluation(
+        dataset, idx, dataset.to_radians(fit_rollout_dmp(dataset.sequences[idx], dmp))
+    )
 
 
 def evaluate_pca_dmp(
@@ -83,15 +102,9 @@ def evaluate_pca_dmp(
     scores = pca.transform(space.to_normalised(dataset.radians[idx]))
     pred_scores = fit_rollout_dmp(scores, dmp)
     pred = space.to_radians(pca.inverse_transform(pred_scores))
-    truth = dataset.radians[idx]
-    summary = error_summary(truth, pred, dataset.channels)
+    summary, arrays = evaluation(dataset, idx, pred, latent=scores, latent_rollout=pred_scores)
     summary["pca_explained_variance_ratio"] = pca.explained_variance_ratio_.tolist()
-    return summary, {
-        "truth_rad": truth,
-        "prediction_rad": pred,
-        "latent": scores,
-        "latent_rollout": pred_scores,
-    }
+    return summary, arrays
 
 
 def evaluate_learned_model(
@@ -117,9 +130,7 @@ def evaluate_learned_model(
     from aedmp.models.dmp_layer import LatentDMPLayer
     from aedmp.models.training import aedmp_from_checkpoint, autoencoder_from_checkpoint
 
-    idx = dataset.sequences_of(eval_trial)
-    space = reference or dataset
-    x = torch.as_tensor(space.to_normalised(dataset.radians[idx]), dtype=torch.float64)
+    idx, space, x = evaluated_input(dataset, eval_trial, reference)
     if model == "noninteg":
         autoencoder = autoencoder_from_checkpoint(ae_checkpoint)
         layer = LatentDMPLayer(x.shape[1], dmp)
@@ -131,16 +142,14 @@ def evaluate_learned_model(
         out = non_integrated_reconstruction(trained.autoencoder, trained.dmp, x)
     else:
         out = aedmp_from_checkpoint(aedmp_checkpoint).reconstruct(x, torch.as_tensor(idx))
-    pred = space.to_radians(out["reconstruction"].numpy())
-    truth = dataset.radians[idx]
-    summary = error_summary(truth, pred, dataset.channels)
-    arrays = {
-        "truth_rad": truth,
-        "prediction_rad": pred,
-        "latent": out["latent"].numpy(),
-        "latent_rollout": out["latent_rollout"].numpy(),
-    }
-    return summary, arrays
+    return learned_evaluation(dataset, idx, space, out)
+
+
+def learned_evaluation(dataset: Dataset, idx: np.ndarray, space: Dataset, out: dict) -> tuple:
+    """:func:`evaluation` of a learned model's output ``out`` (reconstruction in ``space``'s
+    normalisation, latent and latent rollout tensors)."""
+    latents = {k: out[k].numpy() for k in ("latent", "latent_rollout")}
+    return evaluation(dataset, idx, space.to_radians(out["reconstruction"].numpy()), **latents)
 
 
 def aggregate_seeds(per_seed: Sequence[dict]) -> dict:
@@ -171,18 +180,7 @@ def aggregate_seeds(per_seed: Sequence[dict]) -> dict:
     return out
 
 
-TABLE1_COLUMNS = [
-    "movement",
-    "subject",
-    "trials",
-    "model",
-    "mse",
-    "sd",
-    "seeds",
-    "seed_spread",
-    "paper_mse",
-    "paper_sd",
-]
+TABLE1_COLUMNS = "movement subject trials model mse sd seeds seed_spread paper_mse paper_sd".split()
 
 
 NOT_CONFIGURED = "not run: not in this configuration"

@@ -57,7 +57,8 @@ import numpy as np
 import torch
 
 from aedmp.data.preprocess import Dataset
-from aedmp.experiments.metrics import error_summary, mean_squared_jerk
+from aedmp.experiments.metrics import mean_squared_jerk
+from aedmp.experiments.table1 import evaluated_input, learned_evaluation
 from aedmp.models.dmp_layer import LatentDMPLayer
 from aedmp.settings import DMPSettings
 
@@ -79,9 +80,7 @@ def evaluate_vaedmp(
     """VAE-DMP's Table I error (rad²) of ``eval_trial`` (module docstring)."""
     from aedmp.models.vaedmp import vaedmp_from_checkpoint
 
-    idx = dataset.sequences_of(eval_trial)
-    space = reference or dataset
-    x = torch.as_tensor(space.to_normalised(dataset.radians[idx]), dtype=torch.float64)
+    idx, space, x = evaluated_input(dataset, eval_trial, reference)
     model = vaedmp_from_checkpoint(checkpoint)
     with torch.no_grad():
         if reference is not None:
@@ -92,14 +91,7 @@ def evaluate_vaedmp(
             out = {"reconstruction": model.vae.decode(roll), "latent": mu, "latent_rollout": roll}
         else:
             out = model.reconstruct(x, torch.as_tensor(idx))
-    pred = space.to_radians(out["reconstruction"].numpy())
-    truth = dataset.radians[idx]
-    return error_summary(truth, pred, dataset.channels), {
-        "truth_rad": truth,
-        "prediction_rad": pred,
-        "latent": out["latent"].numpy(),
-        "latent_rollout": out["latent_rollout"].numpy(),
-    }
+    return learned_evaluation(dataset, idx, space, out)
 
 
 # ------------------------------------------------------------------ movement prior

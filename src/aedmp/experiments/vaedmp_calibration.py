@@ -70,6 +70,7 @@ Scores on the held-out trial's predicted cells: coverage and mean width (rad) of
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -365,13 +366,14 @@ def _moments(draws_rad: np.ndarray, n_obs: int, floor: float = 1e-9) -> tuple:
     return section.mean(0), np.maximum(section.std(0), floor)
 
 
-def _residual_sd(residuals: np.ndarray) -> np.ndarray:
-    """Per channel RMS over cases and frames of residuals (N, T', d): (d,)."""
-    return np.sqrt((residuals**2).mean(axis=(0, 1)))
-
-
-def _leave_one_out(n: int) -> list[list[int]]:
-    return [[i for i in range(n) if i != j] for j in range(n)]
+def _predictive_moments(predict, cases, dataset: Dataset, n_obs: int, sources, loo=None) -> tuple:
+    """Per-cell mean and SD (S, T', d) (radians, predicted frames) of the predictive draws of
+    each case (its observed frames); ``loo``: per case the demonstrations it may use."""
+    pairs = [
+        _moments(dataset.to_radians(predict(observed, sources=sources, train_index=index)), n_obs)
+        for observed, index in zip(cases, loo or [None] * len(cases))
+    ]
+    return np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs])
 
 
 def fold_scores(
@@ -388,6 +390,8 @@ def fold_scores(
     """Every method's scores on one fold's held-out sequences (their predicted cells
     pooled; method -> per-seed list of :func:`score` dicts; the joint-space DMP has one),
     calibrated on the fold's training trials only (module docstring)."""
+    from aedmp.experiments.generalisation import recipe_loo_fills
+
     train = fold.sequences
     n, t, d = train.shape
     if n < 2:
@@ -395,84 +399,46 @@ def fold_scores(
     truth = test.radians[:, n_obs:]  # (S, T', d)
     observed = test.sequences[:, :n_obs]
     cal_truth = fold.radians[:, n_obs:]
-    loo = _leave_one_out(n)
+    loo = [[i for i in range(n) if i != j] for j in range(n)]  # leave one out
     out: dict = {m: [] for m in METHODS}
     for seed_index, model in enumerate(vaedmps):
-        rng = np.random.default_rng([settings.seed, fold_index, seed_index])
-        summ = model_summaries(model, train)
-        fill = {"model": model, "train": train, "n_obs": n_obs, "settings": settings, "rng": rng}
-        fill["summaries"] = summ
-        cal = [_moments_of(fill, train[j, :n_obs], fold, SOURCES, loo[j]) for j in range(n)]
-        m_c, s_c = np.stack([c[0] for c in cal]), np.stack([c[1] for c in cal])
-        m, s = _stacked(_moments_of(fill, obs, test, SOURCES) for obs in observed)
+        predict = functools.partial(
+            vaedmp_predictive,
+            model,
+            train,
+            n_draws=settings.n_draws,
+            rng=np.random.default_rng([settings.seed, fold_index, seed_index]),
+            summaries=model_summaries(model, train),
+        )
+        m_c, s_c = _predictive_moments(predict, train[:, :n_obs], fold, n_obs, SOURCES, loo)
+        m, s = _predictive_moments(predict, observed, test, n_obs, SOURCES)
         calibration = conformal_calibration(cal_truth, m_c, s_c, settings.levels)
         out["vaedmp"].append(score(truth, m, s, calibration))
         out["vaedmp_uncalibrated"].append(score(truth, m, s, uncalibrated(settings.levels)))
-        m, s = _stacked(_moments_of(fill, obs, test, ("latent",)) for obs in observed)
+        m, s = _predictive_moments(predict, observed, test, n_obs, ("latent",))
         out["vaedmp_latent_only"].append(score(truth, m, s, uncalibrated(settings.levels)))
-    from aedmp.experiments.generalisation import recipe_loo_fills
+
+    def baseline(cal_fills: np.ndarray, point: np.ndarray) -> dict:
+        """A point fill (S, T, d) with, per channel, the RMS over cases and frames of its
+        training leave-one-out fills' (N, T, d) residuals as its SD, conformal."""
+        m_c = fold.to_radians(cal_fills)[:, n_obs:]
+        sd = np.maximum(np.sqrt(((m_c - cal_truth) ** 2).mean(axis=(0, 1))), 1e-9)
+        cal = conformal_calibration(cal_truth, m_c, np.broadcast_to(sd, m_c.shape), settings.levels)
+        return score(
+            truth, test.to_radians(point)[:, n_obs:], np.broadcast_to(sd, truth.shape), cal
+        )
 
     for model in aedmps:
         fills = recipe_loo_fills(model, train, n_obs, ("nearest_shifted",))["nearest_shifted"]
-        sd = _residual_sd(fold.to_radians(fills)[:, n_obs:] - cal_truth)
-        point = np.stack(
-            [fill_aedmp(model, train, obs, "nearest_shifted")["decoded"] for obs in observed]
-        )
-        out["aedmp"].append(
-            _baseline_score(
-                truth,
-                test.to_radians(point)[:, n_obs:],
-                sd,
-                cal_truth,
-                fold,
-                fills,
-                n_obs,
-                settings,
-            )
-        )
-    fills = np.stack(
-        [
-            fill_joint_dmp(train[loo[j]], train[j, :n_obs], t, layer.settings)["decoded"]
-            for j in range(n)
-        ]
-    )
-    sd = _residual_sd(fold.to_radians(fills)[:, n_obs:] - cal_truth)
-    point = np.stack([fill_joint_dmp(train, obs, t, layer.settings)["decoded"] for obs in observed])
-    out["joint_dmp"].append(
-        _baseline_score(
-            truth, test.to_radians(point)[:, n_obs:], sd, cal_truth, fold, fills, n_obs, settings
-        )
-    )
+        point = [fill_aedmp(model, train, obs, "nearest_shifted")["decoded"] for obs in observed]
+        out["aedmp"].append(baseline(fills, np.stack(point)))
+    fills = [
+        fill_joint_dmp(train[loo[j]], train[j, :n_obs], t, layer.settings)["decoded"]
+        for j in range(n)
+    ]
+    point = [fill_joint_dmp(train, obs, t, layer.settings)["decoded"] for obs in observed]
+    out["joint_dmp"].append(baseline(np.stack(fills), np.stack(point)))
     return out
-
-
-def _stacked(moments) -> tuple:
-    """(mean, SD) pairs of several sequences -> stacked (S, T', d) each."""
-    pairs = list(moments)
-    return np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs])
-
-
-def _moments_of(fill: Mapping, observed, dataset: Dataset, sources, train_index=None) -> tuple:
-    """Per-cell mean and SD (radians, predicted frames) of one case's predictive draws."""
-    draws = vaedmp_predictive(
-        fill["model"],
-        fill["train"],
-        observed,
-        n_draws=fill["settings"].n_draws,
-        rng=fill["rng"],
-        sources=sources,
-        train_index=train_index,
-        summaries=fill["summaries"],
-    )
-    return _moments(dataset.to_radians(draws), fill["n_obs"])
-
-
-def _baseline_score(truth, point, sd, cal_truth, fold, cal_fills, n_obs, settings) -> dict:
-    """A point fill with the per-channel SD of its training LOO residuals, conformal."""
-    sd = np.maximum(sd, 1e-9)
-    m_c = fold.to_radians(cal_fills)[:, n_obs:]
-    cal = conformal_calibration(cal_truth, m_c, np.broadcast_to(sd, m_c.shape), settings.levels)
-    return score(truth, point, np.broadcast_to(sd, truth.shape), cal)
 
 
 def calibration_folds(
@@ -537,9 +503,18 @@ def source_samples(model, train_x: np.ndarray, n: int, seed: int) -> dict:
 # ----------------------------------------------------------------- summaries
 
 
-def _seed_mean(rows: Sequence[Mapping], key: str, level: str | None = None) -> float:
-    vals = [r[key][level] if level else r[key] for r in rows]
-    return float(np.mean(vals))
+def _fold_mean(per_fold: Mapping, method: str, key: str, level: str | None = None) -> float:
+    """Mean over the folds that ran ``method`` of its mean over seeds of score ``key``
+    (its ``level`` entry for the per-level scores)."""
+    folds = [f for f in per_fold if per_fold[f].get(method)]
+    return float(
+        np.mean(
+            [
+                np.mean([r[key][level] if level else r[key] for r in per_fold[f][method]])
+                for f in folds
+            ]
+        )
+    )
 
 
 def summarise(per_movement: Mapping[str, Mapping], levels, verdict_settings=None) -> dict:
@@ -561,21 +536,14 @@ def summarise(per_movement: Mapping[str, Mapping], levels, verdict_settings=None
                 "label": LABELS[method],
                 "n_folds": len(folds),
                 "n_seeds": min(len(per_fold[f][method]) for f in folds),
-                "crps_rad": float(
-                    np.mean([_seed_mean(per_fold[f][method], "crps_rad") for f in folds])
-                ),
-                "log_density": float(
-                    np.mean([_seed_mean(per_fold[f][method], "log_density") for f in folds])
-                ),
+                "crps_rad": _fold_mean(per_fold, method, "crps_rad"),
+                "log_density": _fold_mean(per_fold, method, "log_density"),
             }
             for a in levels:
-                key = str(float(a))
-                row[f"coverage_{key}"] = float(
-                    np.mean([_seed_mean(per_fold[f][method], "coverage", key) for f in folds])
-                )
-                row[f"width_rad_{key}"] = float(
-                    np.mean([_seed_mean(per_fold[f][method], "width_rad", key) for f in folds])
-                )
+                for measure in ("coverage", "width_rad"):
+                    row[f"{measure}_{float(a)}"] = _fold_mean(
+                        per_fold, method, measure, str(float(a))
+                    )
             rows.append(row)
         crps = {
             m: {f: [r["crps_rad"] for r in per_fold[f][m]] for f in per_fold if per_fold[f].get(m)}

@@ -27,6 +27,9 @@ from aedmp.atomic import atomic_path
 from aedmp.figures import style
 from aedmp.figures.stick import DEFAULT_VIEW, draw_pose, pose_extent, project
 
+#: A track's drawing settings where it has none (see the module docstring).
+TRACK_DEFAULTS = {"linestyle": "-", "linewidth": 1.4, "alpha": 1.0, "zorder": 2.0}
+
 
 class GifWriter(PillowWriter):
     """PillowWriter that names the GIF format explicitly (so it can write to a temporary
@@ -95,19 +98,9 @@ def animate_tracks(
     artists = []
     for t, pos, off in zip(tracks, placed, offsets):
         colors = stick.segment_colors(t.get("color"), t.get("highlight"))
+        drawn = {k: t.get(k, default) for k, default in TRACK_DEFAULTS.items()}
         artists.append(
-            draw_pose(
-                ax,
-                pos[0],
-                stick.segments,
-                view=view,
-                offset=off,
-                color=colors,
-                linestyle=t.get("linestyle", "-"),
-                linewidth=t.get("linewidth", 1.4),
-                alpha=t.get("alpha", 1.0),
-                zorder=t.get("zorder", 2.0),
-            )
+            draw_pose(ax, pos[0], stick.segments, view=view, offset=off, color=colors, **drawn)
         )
     handles = [
         Line2D(

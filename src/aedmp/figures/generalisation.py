@@ -101,27 +101,14 @@ def goal_sticks_figure(array_paths: Sequence[str], asf_paths: Sequence[str]) -> 
             ax = axes[row]
             frames = d[f"full_{name}"][:, cols]
             pos = model.positions(frames, keep)
-            step = 10
-            spacing = 0.9
+            step, spacing, segs = 10, 0.9, model.segments
             for k, t in enumerate(range(0, pos.shape[0], step)):
                 draw_pose(
-                    ax,
-                    pos[t],
-                    model.segments,
-                    offset=(k * spacing, 0.0),
-                    color=COLOURS[name],
-                    linewidth=0.8,
+                    ax, pos[t], segs, offset=(k * spacing, 0.0), color=COLOURS[name], linewidth=0.8
                 )
+            dashed = {"color": "0.3", "linestyle": "--", "linewidth": 0.8}
             target_pos = model.positions(d["full_target"][-1, cols], keep)
-            draw_pose(
-                ax,
-                target_pos,
-                model.segments,
-                offset=((k + 1) * spacing, 0.0),
-                color="0.3",
-                linestyle="--",
-                linewidth=0.8,
-            )
+            draw_pose(ax, target_pos, segs, offset=((k + 1) * spacing, 0.0), **dashed)
             ax.set_aspect("equal", adjustable="box")
             ax.set_axis_off()
             ax.set_title(

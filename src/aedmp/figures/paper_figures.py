@@ -79,8 +79,9 @@ def smoothness(latent: np.ndarray, dt: float) -> dict:
 
 
 def _latent_panel(
-    ax, latent: np.ndarray, rollout: np.ndarray, unit: int, legend: bool = True
+    ax, latent: np.ndarray, rollout: np.ndarray, unit: int, legend: bool, title: str, size: float
 ) -> None:
+    """Encoder (red) and DMP (blue) trajectory of one unit of (T, k) latents, titled."""
     frames = np.arange(latent.shape[0])
     ax.plot(frames, latent[:, unit], color=style.TRUTH_COLOR, label="encoder (ground truth)")
     ax.plot(frames, rollout[:, unit], color=style.PREDICTION_COLOR, label="DMP prediction")
@@ -91,8 +92,14 @@ def _latent_panel(
     ax.set_xlabel(frame_label(latent.shape[0]))
     ax.set_ylabel(unit_label(unit, two_lines=True))
     ax.set_xlim(frames[0], frames[-1])
+    ax.set_title(title, fontsize=size)
     if legend:
         ax.legend(loc="best", frameon=True)
+
+
+def _in_plane(ax, points: np.ndarray, units: Sequence[int], **kwargs) -> None:
+    """Plot points (..., k) in the plane of latent units (a, b)."""
+    ax.plot(points[..., units[0]], points[..., units[1]], **kwargs)
 
 
 # ---------------------------------------------------------------------------- Fig 3
@@ -137,35 +144,14 @@ def fig3(
     fig = style.new_figure(style.PAGE_WIDTH, 4.1)
     left, right = fig.subplots(1, 2, width_ratios=[1.0, 1.3])
     flat = np.asarray(rollout_latents).reshape(-1, rollout_latents.shape[-1])
-    left.plot(
-        flat[:, a],
-        flat[:, b],
-        linestyle="none",
-        marker="*",
-        markersize=3.0,
-        color=style.PREDICTION_COLOR,
-        alpha=0.55,
-        label="walking sequences (DMP rollout)",
-    )
+    blue = {"color": style.PREDICTION_COLOR}
+    walking = "walking sequences (DMP rollout)"
+    _in_plane(left, flat, units, ls="none", marker="*", ms=3.0, **blue, alpha=0.55, label=walking)
     if highlight_sequence is not None:
-        left.plot(
-            highlight_sequence[:, a],
-            highlight_sequence[:, b],
-            color=style.PREDICTION_COLOR,
-            linewidth=0.8,
-            label="evaluation sequence",
-        )
+        _in_plane(left, highlight_sequence, units, **blue, lw=0.8, label="evaluation sequence")
     ga, gb = np.meshgrid(grid_a, grid_b)
-    left.plot(
-        ga.ravel(),
-        gb.ravel(),
-        linestyle="none",
-        marker="o",
-        markersize=5,
-        markerfacecolor="none",
-        markeredgecolor=style.TRUTH_COLOR,
-        label="grid points (decoded right)",
-    )
+    circles = {"ls": "none", "marker": "o", "mfc": "none", "label": "grid points (decoded right)"}
+    left.plot(ga.ravel(), gb.ravel(), ms=5, mec=style.TRUTH_COLOR, **circles)
     left.set_xlabel(unit_label(a))
     left.set_ylabel(unit_label(b))
     left.set_title("DMP-layer output of the walking data", fontsize=7)
@@ -228,12 +214,8 @@ def fig4(
         latent, rollout = _as_2d(latents[variant]), _as_2d(rollouts[variant])
         order = units_by_variance(latent)
         for col, (unit, what) in enumerate(((order[0], "highest"), (order[-1], "lowest"))):
-            ax = axes[row, col]
-            _latent_panel(ax, latent, rollout, int(unit), legend=(row == 0 and col == 0))
-            ax.set_title(
-                f"({'ab'[row]}) {FIG4_TITLES.get(variant, variant)}\nunit {unit + 1} ({what} variance)",
-                fontsize=7,
-            )
+            title = f"({'ab'[row]}) {FIG4_TITLES.get(variant, variant)}\nunit {unit + 1} ({what} variance)"
+            _latent_panel(axes[row, col], latent, rollout, int(unit), row + col == 0, title, 7)
     return fig
 
 
@@ -257,14 +239,12 @@ def fig5(
         latent, rollout = _as_2d(latents[variant]), _as_2d(rollouts[variant])
         numbers[variant] = smooth = smoothness(latent, dt)
         unit = int(np.argmax(smooth["per_unit"]))
-        ax = axes[k]
-        _latent_panel(ax, latent, rollout, unit, legend=(k == 0))
-        ax.set_title(
+        title = (
             f"({'ab'[k]}) {paper.MODEL_LABELS.get(variant, variant)}: unit {unit + 1} (its least smooth unit)\n"
             f"mean squared jerk of the encoder latent:\n"
-            f"{smooth['mean_squared_jerk']:.3g} (all units), {smooth['per_unit'][unit]:.3g} (this unit)",
-            fontsize=6.5,
+            f"{smooth['mean_squared_jerk']:.3g} (all units), {smooth['per_unit'][unit]:.3g} (this unit)"
         )
+        _latent_panel(axes[k], latent, rollout, unit, k == 0, title, 6.5)
     return fig, numbers
 
 
@@ -316,17 +296,12 @@ def fig6(
 
 # ---------------------------------------------------------------------------- Fig 7
 
-KIND_SHORT = {
-    "both": "both-active",
-    "jogging_only": "jogging-only",
-    "walking_only": "walking-only",
-    "neither": "inactive",
-}
-KIND_DESCRIPTIONS = {
-    "both": "walking and jogging active",
-    "jogging_only": "jogging active, walking not",
-    "walking_only": "walking active, jogging not",
-    "neither": "neither active",
+#: kind -> (short name, panel description)
+UNIT_KINDS = {
+    "both": ("both-active", "walking and jogging active"),
+    "jogging_only": ("jogging-only", "jogging active, walking not"),
+    "walking_only": ("walking-only", "walking active, jogging not"),
+    "neither": ("inactive", "neither active"),
 }
 
 
@@ -363,15 +338,11 @@ def pick_unit_kinds(
         )
         unit = int(max(pool, key=lambda u: score[kind][u]))
         used.add(unit)
-        text = KIND_DESCRIPTIONS.get(kind, kind)
+        short, text = UNIT_KINDS.get(kind, (kind, kind))
         if not members:
-            text = f"no {KIND_SHORT.get(kind, kind)} unit; closest shown ({classes[unit]})"
-        out.append(
-            (
-                unit,
-                f"{text}\nmean |activation|: walking {act_w[unit]:.2f}, jogging {act_j[unit]:.2f}",
-            )
-        )
+            text = f"no {short} unit; closest shown ({classes[unit]})"
+        activity = f"mean |activation|: walking {act_w[unit]:.2f}, jogging {act_j[unit]:.2f}"
+        out.append((unit, f"{text}\n{activity}"))
     return out
 
 
@@ -393,33 +364,15 @@ def fig7(
     for k, (ax, (unit, description)) in enumerate(zip(axes, kinds)):
         for label, sequences, color in groups:
             for n, seq in enumerate(sequences):
-                ax.plot(
-                    np.arange(seq.shape[0]),
-                    seq[:, unit],
-                    color=color,
-                    linewidth=0.8,
-                    alpha=0.7,
-                    label=label if n == 0 else None,
-                )
+                ax.plot(seq[:, unit], color=color, lw=0.8, alpha=0.7, label=None if n else label)
         if threshold is not None:
-            for sign in (-1, 1):
-                ax.axhline(
-                    sign * threshold,
-                    color="0.6",
-                    linewidth=0.5,
-                    linestyle=":",
-                    label="activity threshold" if sign > 0 else None,
-                )
+            for sign, label in ((-1, None), (1, "activity threshold")):
+                ax.axhline(sign * threshold, color="0.6", lw=0.5, ls=":", label=label)
         ax.set_title(f"({'abcdefgh'[k]}) unit {unit + 1}: {description}", fontsize=6)
         ax.set_ylabel(f"unit {unit + 1}\n{LATENT_UNIT}")
         ax.set_ylim(-1.05, 1.05)
-    fig.legend(
-        *axes[0].get_legend_handles_labels(),
-        loc="outside upper center",
-        ncol=3,
-        fontsize=6,
-        frameon=False,
-    )
+    handles = axes[0].get_legend_handles_labels()
+    fig.legend(*handles, loc="outside upper center", ncol=3, fontsize=6, frameon=False)
     axes[-1].set_xlabel(frame_label(len(frames)))
     axes[-1].set_xlim(frames[0], frames[-1])
     return fig
@@ -499,6 +452,7 @@ def fig9(
     panel_w = (style.PAGE_WIDTH - 0.6) / n_steps
     fig = style.new_figure(style.PAGE_WIDTH, len(cases) * (panel_w * data_h / data_w + 0.45) + 0.5)
     axes = fig.subplots(len(cases), n_steps, squeeze=False, sharex=True, sharey=True)
+    segs, limb = stick.segments, {"color": style.MISSING_COLOR, "linestyle": "--", "zorder": 3}
     for r, case in enumerate(cases):
         colors = stick.segment_colors(
             None, {k: style.MISSING_COLOR for k in missing_segments[case]}
@@ -509,28 +463,9 @@ def fig9(
                 ax.set_visible(False)
                 continue
             for f in range(steps[case].shape[1]):
-                off = (f * spacing, 0.0)
-                draw_pose(
-                    ax,
-                    truth[case][f],
-                    stick.segments,
-                    view=view,
-                    offset=off,
-                    color=style.MISSING_COLOR,
-                    linestyle="--",
-                    linewidth=0.9,
-                    only=missing_segments[case],
-                    zorder=3,
-                )
-                draw_pose(
-                    ax,
-                    steps[case][s, f],
-                    stick.segments,
-                    view=view,
-                    offset=off,
-                    color=colors,
-                    linewidth=0.9,
-                )
+                place = {"view": view, "offset": (f * spacing, 0.0), "linewidth": 0.9}
+                draw_pose(ax, truth[case][f], segs, **place, **limb, only=missing_segments[case])
+                draw_pose(ax, steps[case][s, f], segs, **place, color=colors)
             ax.set_aspect("equal")
             ax.set_xlim(lo[0] - 0.05, hi[0] + (n_frames - 1) * spacing + 0.05)
             ax.set_ylim(lo[1] - 0.05, hi[1] + 0.05)
@@ -549,9 +484,7 @@ def fig9(
                     else "horizontal (m)"
                 )
     handles = [
-        Line2D(
-            [], [], color=style.MISSING_COLOR, linestyle="--", label="missing limb, ground truth"
-        ),
+        Line2D([], [], color=style.MISSING_COLOR, ls="--", label="missing limb, ground truth"),
         Line2D([], [], color=style.MISSING_COLOR, label="missing limb, reconstruction"),
         Line2D([], [], color=style.POSE_COLOR, label="observed joints"),
     ]
@@ -584,15 +517,8 @@ def fig10(
             ax.plot(frames[part], values[part, k], color=color, linestyle=linestyle, label=label)
         ax.axvline(n_observed - 0.5, color="0.6", linewidth=0.5)
         ax.set_ylabel(f"{labels[k]} (deg)")
-    axes[0].legend(
-        loc="lower center",
-        bbox_to_anchor=(0.5, 1.0),
-        ncol=3,
-        fontsize=6,
-        frameon=False,
-        handlelength=1.6,
-        columnspacing=1.0,
-    )
+    legend = {"ncol": 3, "fontsize": 6, "frameon": False, "handlelength": 1.6, "columnspacing": 1.0}
+    axes[0].legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), **legend)
     axes[-1].set_xlabel(frame_label(len(frames)))
     axes[-1].set_xlim(frames[0], frames[-1])
     return fig
@@ -626,77 +552,26 @@ def fig11(
     latent trajectory, rollouts (G, T, k), goals (G, k); ``demo_rollout`` (T, k), the DMP
     rollout towards the unshifted goal, is drawn thin if given."""
     a, b = units
-    demo = _as_2d(demo)
+    demo, goals = _as_2d(demo), np.asarray(goals)
     fig = style.new_figure(style.COLUMN_WIDTH, 3.4)
     ax = fig.subplots()
+    blue = {"color": style.PREDICTION_COLOR}
     for g, roll in enumerate(np.asarray(rollouts)):
-        ax.plot(
-            roll[:, a],
-            roll[:, b],
-            color=style.PREDICTION_COLOR,
-            linestyle="--",
-            linewidth=0.8,
-            alpha=0.8,
-            label="generalised (shifted goal)" if g == 0 else None,
-        )
-        ax.plot(
-            roll[-1, a],
-            roll[-1, b],
-            marker=".",
-            color=style.PREDICTION_COLOR,
-            markersize=3,
-            linestyle="none",
-        )
-    ax.plot(
-        demo[:, a],
-        demo[:, b],
-        color=style.TRUTH_COLOR,
-        linestyle="-",
-        linewidth=1.4,
-        label="demonstration",
-        zorder=3,
-    )
+        label = None if g else "generalised (shifted goal)"
+        _in_plane(ax, roll, units, **blue, ls="--", lw=0.8, alpha=0.8, label=label)
+        _in_plane(ax, roll[-1], units, marker=".", **blue, ms=3, ls="none")
+    curves = [(demo, {"color": style.TRUTH_COLOR, "lw": 1.4, "label": "demonstration"})]
     if demo_rollout is not None:
-        demo_rollout = _as_2d(demo_rollout)
-        ax.plot(
-            demo_rollout[:, a],
-            demo_rollout[:, b],
-            color="0.3",
-            linestyle="-",
-            linewidth=0.7,
-            label="DMP rollout, original goal",
-            zorder=3,
-        )
-    ax.plot(
-        demo[0, a],
-        demo[0, b],
-        marker="s",
-        color="0.3",
-        linestyle="none",
-        markersize=4,
-        label="common start",
-        zorder=4,
-    )
-    goals = np.asarray(goals)
-    ax.plot(
-        goals[:, a],
-        goals[:, b],
-        linestyle="none",
-        marker="o",
-        markersize=6,
-        markerfacecolor="none",
-        markeredgecolor=style.GOAL_COLOR,
-        markeredgewidth=1.0,
-        label="shifted goals",
-        zorder=4,
-    )
+        original = {"color": "0.3", "lw": 0.7, "label": "DMP rollout, original goal"}
+        curves.append((_as_2d(demo_rollout), original))
+    for points, kwargs in curves:
+        _in_plane(ax, points, units, ls="-", zorder=3, **kwargs)
+    start = {"marker": "s", "color": "0.3", "ms": 4, "label": "common start"}
+    _in_plane(ax, demo[0], units, ls="none", zorder=4, **start)
+    circles = {"marker": "o", "ms": 6, "mfc": "none", "mec": style.GOAL_COLOR, "mew": 1.0}
+    _in_plane(ax, goals, units, ls="none", **circles, label="shifted goals", zorder=4)
     ax.set_xlabel(unit_label(a))
     ax.set_ylabel(unit_label(b))
-    fig.legend(
-        *ax.get_legend_handles_labels(),
-        loc="outside lower center",
-        ncol=2,
-        fontsize=6,
-        frameon=False,
-    )
+    handles = ax.get_legend_handles_labels()
+    fig.legend(*handles, loc="outside lower center", ncol=2, fontsize=6, frameon=False)
     return fig

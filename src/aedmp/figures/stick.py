@@ -241,17 +241,9 @@ def draw_filmstrip(
     lo, hi = pose_extent(positions[frames], view)
     if spacing is None:
         spacing = float(hi[0] - lo[0]) * 1.15 + 1e-9
-    colors = model.segment_colors()
+    pose = {"view": view, "color": model.segment_colors(), "linewidth": 0.9}
     for k, t in enumerate(frames):
-        draw_pose(
-            ax,
-            positions[t],
-            model.segments,
-            view=view,
-            offset=(k * spacing, 0.0),
-            color=colors,
-            linewidth=0.9,
-        )
+        draw_pose(ax, positions[t], model.segments, offset=(k * spacing, 0.0), **pose)
     ax.set_xticks(frames / step * spacing)
     ax.set_xticklabels([str(int(t)) for t in frames])
     ax.set_aspect("equal", adjustable="box")

@@ -11,44 +11,19 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-from aedmp.experiments.imputation import ALL_JOINTS, CASES
 from aedmp.experiments.table1 import table1_columns
-from aedmp.report.context import TABLE2_JOINTS, fmt, render
 from aedmp.report.context import lines as section
-from aedmp.report.context import ours_cell as _ours
-from aedmp.report.provenance import build_provenance, config_hash, git_state, read_benchmarks
-from aedmp.report.readme import (
-    README_BEGIN,
-    README_END,
-    README_SECTIONS,
-    STUDIES_SECTIONS,
-    report_sections,
-    splice_readme,
-)
-from aedmp.report.verdicts import VERDICT_FACTOR, ordering_verdict, verdict
+from aedmp.report.context import render
+from aedmp.report.readme import README_SECTIONS, STUDIES_SECTIONS, report_sections, splice_readme
 
-__all__ = [
-    "ALL_JOINTS",
-    "CASES",
-    "README_BEGIN",
-    "README_END",
+__all__ = [  # the names the command line (update-readme) and the tests read from here
     "README_SECTIONS",
     "STUDIES_SECTIONS",
     "STUDY_SECTIONS",
-    "TABLE2_JOINTS",
-    "VERDICT_FACTOR",
-    "_ours",
-    "build_provenance",
     "build_report",
-    "config_hash",
-    "fmt",
-    "git_state",
-    "ordering_verdict",
-    "read_benchmarks",
-    "section",
     "report_sections",
+    "section",
     "splice_readme",
-    "verdict",
 ]
 
 #: The studies of this reproduction beyond the paper: metrics key -> the template's macro.

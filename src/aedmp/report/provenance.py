@@ -12,18 +12,13 @@ from collections.abc import Iterable, Mapping
 from importlib import metadata
 from pathlib import Path
 
-PACKAGES = [
-    "aedmp",
-    "torch",
-    "numpy",
-    "scipy",
-    "pandas",
-    "matplotlib",
-    "snakemake",
-    "pyyaml",
-    "jsonschema",
-    "pillow",
-]
+#: The distributions whose versions a run records.
+PACKAGES = "aedmp torch numpy scipy pandas matplotlib snakemake pyyaml jsonschema pillow".split()
+#: What provenance.json keeps of each trial's download status file.
+STATUS_KEYS = (
+    "status validated_by amc_canonical_sha256 asf_canonical_sha256 frames fetched_from "
+    "looked_at reason"
+).split()
 
 
 def versions() -> dict[str, str]:
@@ -76,19 +71,7 @@ def build_provenance(
     data = {}
     for path in status_files:
         entry = json.loads(Path(path).read_text())
-        data[entry["trial"]] = {
-            k: entry.get(k)
-            for k in (
-                "status",
-                "validated_by",
-                "amc_canonical_sha256",
-                "asf_canonical_sha256",
-                "frames",
-                "fetched_from",
-                "looked_at",
-                "reason",
-            )
-        }
+        data[entry["trial"]] = {k: entry.get(k) for k in STATUS_KEYS}
     bench = read_benchmarks(Path(p) for p in benchmark_files)
     return {
         "git": git_state(repo),

@@ -10,7 +10,7 @@ from aedmp.steps import load_json, params_of
 
 
 def provenance(job: SimpleNamespace) -> None:
-    from aedmp.report import build_provenance
+    from aedmp.report.provenance import build_provenance
 
     p = params_of(job)
     bench = (
