@@ -86,6 +86,17 @@ def window_frames_of(dataset: Dataset) -> int | None:
 # ----------------------------------------------------------------------------- models
 
 
+def check_trained_on(checkpoint: dict, dataset: Dataset, model: str) -> None:
+    """A model with weights per demonstration must have been trained on ``dataset``'s
+    sequences, in that order (where its checkpoint records them)."""
+    trained = checkpoint.get("sequence_trials")
+    if trained is not None and list(trained) != list(dataset.sequence_trials):
+        raise ValueError(
+            f"{model} was trained on sequences {trained}, not on {dataset.name!r}'s "
+            f"{dataset.sequence_trials}: its demonstration weights do not match"
+        )
+
+
 def model_trial_motion(
     checkpoint: dict,
     dataset: Dataset,
@@ -125,12 +136,7 @@ def model_trial_motion(
         )
     with torch.no_grad():
         if kind == "aedmp":
-            trained = checkpoint.get("sequence_trials")
-            if trained is not None and list(trained) != list(dataset.sequence_trials):
-                raise ValueError(
-                    f"the AE-DMP was trained on sequences {trained}, not on {dataset.name!r}'s "
-                    f"{dataset.sequence_trials}: its demonstration weights do not match"
-                )
+            check_trained_on(checkpoint, dataset, "the AE-DMP")
             if checkpoint["n_demos"] != len(dataset.sequence_trials):
                 raise ValueError(
                     f"the AE-DMP has {checkpoint['n_demos']} demonstrations, the dataset "

@@ -203,16 +203,15 @@ def run_generation(
         name: np.array([stride_period(s, channels, dt, band_hz) for s in truth[idx]])
         for name, idx in (("walking", walk), ("jogging", jog))
     }
-    steps = []
-    for a, g in zip(alphas, generated_rad):
-        steps.append(
-            {
-                "alpha": float(a),
-                "stride_period_s": stride_period(g, channels, dt, band_hz),
-                "posture_rad": dict(zip(POSTURE_CHANNELS, posture(g, channels).tolist())),
-                **posture_measures(posture(g, channels), p_walk, p_jog),
-            }
-        )
+    steps = [
+        {
+            "alpha": float(a),
+            "stride_period_s": stride_period(g, channels, dt, band_hz),
+            "posture_rad": dict(zip(POSTURE_CHANNELS, posture(g, channels).tolist())),
+            **posture_measures(posture(g, channels), p_walk, p_jog),
+        }
+        for a, g in zip(alphas, generated_rad)
+    ]
     source_truth = truth[source_index]
     metrics = {
         "unit_activity": {"walking": act_w.tolist(), "jogging": act_j.tolist()},

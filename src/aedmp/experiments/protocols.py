@@ -57,31 +57,18 @@ def evaluate_reading(
     *,
     n_components: int,
 ) -> dict:
-    """Every model of one movement under one reading.
+    """Every model of one movement (``dataset``, its ``eval_trial`` evaluated) under one
+    ``reading`` of :data:`READINGS`.
 
-    Parameters
-    ----------
-    reading : {"per_movement", "walking_model", "one_sequence"}
-    dataset : Dataset
-        The movement's dataset (its evaluation trial is evaluated).
-    eval_trial : str
-    train_set : Dataset
-        What this reading's models were trained on: ``dataset`` itself, the walking
-        dataset, or the one-sequence subset of ``dataset``.
-    checkpoints : mapping
-        ``model -> seed -> checkpoint`` for ``"ae"`` (the pre-trained autoencoders),
-        ``"aedmp"`` and ``"aedmp_nolambda"``, trained on ``train_set``; optionally
-        ``"vaedmp"`` (``aedmp.models.vaedmp``), which adds a ``vaedmp`` model.
-    dmp : DMPSettings
-    n_components : int
-        PCA components of PCA-DMP.
+    ``train_set``: what this reading's models were trained on (``dataset`` itself, the
+    walking dataset, or the one-sequence subset of ``dataset``); ``checkpoints``:
+    ``model -> seed -> checkpoint`` for ``"ae"`` (the pre-trained autoencoders), ``"aedmp"``
+    and ``"aedmp_nolambda"``, trained on ``train_set``, optionally ``"vaedmp"``
+    (``aedmp.models.vaedmp``, adds a ``vaedmp`` model); ``n_components``: PCA-DMP's.
 
-    Returns
-    -------
-    dict
-        ``{"reading", "dataset", "eval_trial", "models": {model: summary}}``; each summary
-        has ``mse``, ``sd``, ``seed_spread``, ``per_seed_mse``, ``seeds`` and
-        ``train_sequences`` (``[trial, segment]`` pairs the model was fitted on).
+    Returns ``{"reading", "dataset", "eval_trial", "models": {model: summary}}``; each summary
+    has ``mse``, ``sd``, ``seed_spread``, ``per_seed_mse``, ``seeds`` and ``train_sequences``
+    (``[trial, segment]`` pairs the model was fitted on).
     """
     if reading not in READINGS:
         raise ValueError(f"unknown reading {reading!r}; expected one of {READINGS}")
@@ -199,15 +186,10 @@ def ordering_holds(mses: Mapping[str, float], order: Sequence[str] = PAPER_ORDER
 
 
 def reading_summary(rows: Sequence[Mapping], reading: str) -> dict:
-    """How close one reading's Table I is to the paper's.
-
-    Returns
-    -------
-    dict
-        ``cells`` (Table I cells with a paper value), ``within_2x`` (cells whose ratio lies
-        in [1/2, 2]), ``mean_abs_log10_ratio``, and per movement whether the paper's
-        ordering AE-DMP < non-integrated < DMP < PCA-DMP holds (``orderings``) and
-        whether AE-DMP beats the joint-space DMP (``aedmp_beats_dmp``).
+    """How close one reading's Table I is to the paper's: ``cells`` (Table I cells with a
+    paper value), ``within_2x`` (cells whose ratio lies in [1/2, 2]), ``mean_abs_log10_ratio``,
+    and per movement whether the paper's ordering AE-DMP < non-integrated < DMP < PCA-DMP
+    holds (``orderings``) and whether AE-DMP beats the joint-space DMP (``aedmp_beats_dmp``).
     """
     mine = [r for r in rows if r["protocol"] == reading and r["model"] in TABLE1_MODELS]
     with_paper = [r for r in mine if np.isfinite(r["paper_mse"])]

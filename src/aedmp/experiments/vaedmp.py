@@ -152,6 +152,7 @@ def sampling_model(kind: str, checkpoint: dict | None, dataset: Dataset, dmp: DM
     sequences, in order, the checkpoint was trained on; none for ``joint_dmp``)."""
     if kind == "joint_dmp":
         return JointSpaceDMP(torch.as_tensor(dataset.sequences, dtype=torch.float64), dmp)
+    from aedmp.experiments.amc_export import check_trained_on
     from aedmp.models.training import aedmp_from_checkpoint
     from aedmp.models.vaedmp import vaedmp_from_checkpoint
 
@@ -160,12 +161,7 @@ def sampling_model(kind: str, checkpoint: dict | None, dataset: Dataset, dmp: DM
         raise ValueError(f"unknown model {kind!r}; expected one of {PRIOR_MODELS}")
     if checkpoint.get("kind") != kind:
         raise ValueError(f"expected a {kind} checkpoint, got kind {checkpoint.get('kind')!r}")
-    trained = checkpoint.get("sequence_trials")
-    if trained is not None and list(trained) != list(dataset.sequence_trials):
-        raise ValueError(
-            f"the {kind} model was trained on sequences {trained}, not on {dataset.name!r}'s "
-            f"{dataset.sequence_trials}: its demonstration weights do not match"
-        )
+    check_trained_on(checkpoint, dataset, f"the {kind} model")
     model = build[kind](checkpoint)
     if model.forcing_weights.shape[0] != dataset.sequences.shape[0]:
         raise ValueError(

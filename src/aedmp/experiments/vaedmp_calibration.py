@@ -85,7 +85,6 @@ from aedmp.experiments.vaedmp import GaussianPrior
 from aedmp.models.dmp_layer import LatentDMPLayer
 
 SOURCES = ("parameters", "mixture", "latent", "observation")
-METHODS = ("vaedmp", "vaedmp_uncalibrated", "vaedmp_latent_only", "aedmp", "joint_dmp")
 BASELINES = ("aedmp", "joint_dmp")
 LABELS = {
     "vaedmp": "VAE-DMP, every source, conformal",
@@ -94,6 +93,7 @@ LABELS = {
     "aedmp": "AE-DMP point + conformal",
     "joint_dmp": "joint-space DMP + conformal",
 }
+METHODS = tuple(LABELS)
 
 
 @dataclass(frozen=True)

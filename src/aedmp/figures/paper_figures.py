@@ -269,9 +269,8 @@ def fig6(
         style.PAGE_WIDTH, 1.15 + 0.2 * len(models) * max(len(movements), 1) + 0.6
     )
     axes = fig.subplots(len(models), 1, squeeze=False, sharex=True)[:, 0]
-    cmap = matplotlib.colormaps[style.GREY_CMAP].with_extremes(
-        bad="white"
-    )  # missing cells: white with a cross
+    # missing cells: white with a cross
+    cmap = matplotlib.colormaps[style.GREY_CMAP].with_extremes(bad="white")
     image = None
     for ax, model in zip(axes, models):
         rows = [sqrt_r2_matrix(r2.get(model, {}).get(m, {}), channels) for m in movements]

@@ -22,14 +22,9 @@ MODEL_COLOURS = {
 
 def protocols_figure(rows: Sequence[Mapping]) -> Figure:
     """Per movement (panels) and model (x positions): ours under each reading (markers)
-    against the paper's value (a black bar), on a log axis.
-
-    Parameters
-    ----------
-    rows : sequence of mapping
-        :func:`aedmp.experiments.protocols.protocol_rows` (``protocol``, ``movement``,
-        ``model``, ``mse``, ``paper_mse``).
-    """
+    against the paper's value (a black bar), on a log axis. ``rows``:
+    :func:`aedmp.experiments.protocols.protocol_rows` (``protocol``, ``movement``, ``model``,
+    ``mse``, ``paper_mse``)."""
     movements = list(dict.fromkeys(r["movement"] for r in rows))
     models = [m for m in MODEL_COLOURS if any(r["model"] == m for r in rows)]
     readings = list(dict.fromkeys(r["protocol"] for r in rows))
@@ -72,18 +67,9 @@ def capacity_figure(
 ) -> Figure:
     """Reconstruction error of AE-DMP and of the autoencoder alone against the number of
     training sequences, one line per (model, latent size), with the paper's walking values
-    as horizontal reference lines.
-
-    Parameters
-    ----------
-    points : sequence of mapping
-        ``latent``, ``n_sequences``, ``model`` (``aedmp`` or ``autoencoder``), ``mse``,
-        ``seed_spread``.
-    reference : mapping
-        Label → the paper's MSE (rad²).
-    n_all : int
-        Sequences of the whole dataset (the ``all`` point).
-    """
+    as horizontal reference lines. ``points``: ``latent``, ``n_sequences``, ``model``
+    (``aedmp`` or ``autoencoder``), ``mse``, ``seed_spread``; ``reference``: label → the
+    paper's MSE (rad²); ``n_all``: sequences of the whole dataset (the ``all`` point)."""
     fig = style.new_figure(width=style.COLUMN_WIDTH, height=2.6)
     ax = fig.add_subplot()
     styles = {"aedmp": "-", "autoencoder": "--"}
